@@ -1,0 +1,325 @@
+//! The alternating frequency/time (AFT) transform on a real FFT.
+//!
+//! Coefficient ordering ([`Layout`]): for each degree of freedom `d`, a block of `2H + 1`
+//! numbers `(q_0, qc_1, qs_1, ..., qc_H, qs_H)` in the plain convention
+//!
+//! ```text
+//! q_d(tau) = q_0 + sum_{k=1..H} qc_k cos(k tau) + qs_k sin(k tau),   tau = omega_f t.
+//! ```
+//!
+//! Samples sit at `tau_n = 2 pi n / N`, `n = 0..N-1`. The inverse transform evaluates the series
+//! at the samples; the forward transform returns the Fourier coefficients of harmonics `0..H`
+//! of the sampled signal in the same convention (mean, cos, sin; normalised by `1/N`, doubled for
+//! `k >= 1`). Aliasing rule: `N > 2H`, so that the product of the tangent matrix with a
+//! perturbation is projected exactly and the Nyquist bin is never an unknown.
+
+use std::sync::Arc;
+
+use realfft::num_complex::Complex;
+use realfft::{ComplexToReal, RealFftPlanner, RealToComplex};
+
+use crate::HbError;
+
+/// Index map of the harmonic coefficients of an `ndof`-dof series with `harmonics` harmonics.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Layout {
+    /// Degrees of freedom.
+    pub ndof: usize,
+    /// Harmonics `H` (not counting the mean).
+    pub harmonics: usize,
+}
+
+impl Layout {
+    /// Coefficients per degree of freedom, `2H + 1`.
+    pub fn block(&self) -> usize {
+        2 * self.harmonics + 1
+    }
+    /// Total number of unknowns, `ndof (2H + 1)`.
+    pub fn len(&self) -> usize {
+        self.ndof * self.block()
+    }
+    /// Never true for a valid layout (there is always a mean).
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+    /// Index of the mean of `dof`.
+    pub fn mean(&self, dof: usize) -> usize {
+        dof * self.block()
+    }
+    /// Index of the cosine coefficient of harmonic `k >= 1` of `dof`.
+    pub fn cos(&self, dof: usize, k: usize) -> usize {
+        dof * self.block() + 2 * k - 1
+    }
+    /// Index of the sine coefficient of harmonic `k >= 1` of `dof`.
+    pub fn sin(&self, dof: usize, k: usize) -> usize {
+        dof * self.block() + 2 * k
+    }
+}
+
+/// A planned real FFT pair of length `N` for `ndof` signals with `H` harmonics, with scratch.
+pub struct AftPlan {
+    layout: Layout,
+    samples: usize,
+    forward: Arc<dyn RealToComplex<f64>>,
+    inverse: Arc<dyn ComplexToReal<f64>>,
+    spectrum: Vec<Complex<f64>>,
+    time: Vec<f64>,
+    scratch_f: Vec<Complex<f64>>,
+    scratch_i: Vec<Complex<f64>>,
+}
+
+impl std::fmt::Debug for AftPlan {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("AftPlan")
+            .field("layout", &self.layout)
+            .field("samples", &self.samples)
+            .finish()
+    }
+}
+
+impl Clone for AftPlan {
+    fn clone(&self) -> Self {
+        Self {
+            layout: self.layout,
+            samples: self.samples,
+            forward: Arc::clone(&self.forward),
+            inverse: Arc::clone(&self.inverse),
+            spectrum: self.spectrum.clone(),
+            time: self.time.clone(),
+            scratch_f: self.scratch_f.clone(),
+            scratch_i: self.scratch_i.clone(),
+        }
+    }
+}
+
+impl AftPlan {
+    /// Plans the transforms.
+    ///
+    /// # Errors
+    /// [`HbError::InvalidParameter`] when `ndof == 0`, `harmonics == 0` or `samples <= 2 harmonics`.
+    pub fn new(ndof: usize, harmonics: usize, samples: usize) -> Result<Self, HbError> {
+        if ndof == 0 {
+            return Err(HbError::InvalidParameter {
+                field: "ndof".into(),
+                value: "0".into(),
+                allowed: "an integer >= 1".into(),
+            });
+        }
+        if harmonics == 0 {
+            return Err(HbError::InvalidParameter {
+                field: "harmonics".into(),
+                value: "0".into(),
+                allowed: "an integer >= 1".into(),
+            });
+        }
+        if samples <= 2 * harmonics {
+            return Err(HbError::InvalidParameter {
+                field: "samples".into(),
+                value: samples.to_string(),
+                allowed: format!("an integer > 2 * harmonics = {}", 2 * harmonics),
+            });
+        }
+        let mut planner = RealFftPlanner::<f64>::new();
+        let forward = planner.plan_fft_forward(samples);
+        let inverse = planner.plan_fft_inverse(samples);
+        let scratch_f = forward.make_scratch_vec();
+        let scratch_i = inverse.make_scratch_vec();
+        Ok(Self {
+            layout: Layout { ndof, harmonics },
+            samples,
+            forward,
+            inverse,
+            spectrum: vec![Complex::new(0.0, 0.0); samples / 2 + 1],
+            time: vec![0.0; samples],
+            scratch_f,
+            scratch_i,
+        })
+    }
+
+    /// The coefficient layout.
+    pub fn layout(&self) -> Layout {
+        self.layout
+    }
+    /// Samples `N` per orbit period.
+    pub fn samples(&self) -> usize {
+        self.samples
+    }
+    /// Harmonics `H`.
+    pub fn harmonics(&self) -> usize {
+        self.layout.harmonics
+    }
+
+    /// Evaluates one series `(q_0, qc_1, qs_1, ...)` (length `2H + 1`) at the `N` samples.
+    ///
+    /// # Panics
+    /// If `coeffs.len() != 2H + 1` or `out.len() != N`.
+    pub fn to_time(&mut self, coeffs: &[f64], out: &mut [f64]) {
+        let h = self.layout.harmonics;
+        assert_eq!(coeffs.len(), 2 * h + 1, "coefficient block length");
+        assert_eq!(out.len(), self.samples, "sample count");
+        self.spectrum.fill(Complex::new(0.0, 0.0));
+        self.spectrum[0] = Complex::new(coeffs[0], 0.0);
+        for k in 1..=h {
+            self.spectrum[k] = Complex::new(0.5 * coeffs[2 * k - 1], -0.5 * coeffs[2 * k]);
+        }
+        self.inverse
+            .process_with_scratch(&mut self.spectrum, out, &mut self.scratch_i)
+            .expect("inverse FFT lengths are fixed by the plan");
+    }
+
+    /// Fourier coefficients of harmonics `0..H` of the sampled signal `samples` (length `N`),
+    /// written into `coeffs` (length `2H + 1`) in the layout's convention.
+    ///
+    /// # Panics
+    /// If the lengths do not match the plan.
+    pub fn to_freq(&mut self, samples: &[f64], coeffs: &mut [f64]) {
+        let h = self.layout.harmonics;
+        assert_eq!(coeffs.len(), 2 * h + 1, "coefficient block length");
+        self.spectrum_of(samples);
+        let inv_n = 1.0 / self.samples as f64;
+        coeffs[0] = self.spectrum[0].re * inv_n;
+        for k in 1..=h {
+            coeffs[2 * k - 1] = 2.0 * self.spectrum[k].re * inv_n;
+            coeffs[2 * k] = -2.0 * self.spectrum[k].im * inv_n;
+        }
+    }
+
+    /// The doubled real cosine/sine coefficients `a_m = 2 Re K_m`, `b_m = -2 Im K_m` of the sampled
+    /// signal for `m = 0..=2H`, with `K_m = (1/N) sum_n s_n exp(-i m tau_n)` aliased modulo `N`
+    /// (so `a_0` is twice the mean). These fill the Galerkin blocks of the Jacobian exactly.
+    ///
+    /// # Panics
+    /// If the lengths do not match the plan.
+    pub fn galerkin_coefficients(&mut self, samples: &[f64], a: &mut [f64], b: &mut [f64]) {
+        let h = self.layout.harmonics;
+        assert_eq!(a.len(), 2 * h + 1);
+        assert_eq!(b.len(), 2 * h + 1);
+        self.spectrum_of(samples);
+        let n = self.samples;
+        let scale = 2.0 / n as f64;
+        for m in 0..=2 * h {
+            let r = m % n;
+            let (z, sign) = if r <= n / 2 {
+                (self.spectrum[r], 1.0)
+            } else {
+                (self.spectrum[n - r], -1.0)
+            };
+            a[m] = scale * z.re;
+            b[m] = -scale * sign * z.im;
+        }
+    }
+
+    fn spectrum_of(&mut self, samples: &[f64]) {
+        assert_eq!(samples.len(), self.samples, "sample count");
+        self.time.copy_from_slice(samples);
+        self.forward
+            .process_with_scratch(&mut self.time, &mut self.spectrum, &mut self.scratch_f)
+            .expect("forward FFT lengths are fixed by the plan");
+    }
+}
+
+/// Adds the Galerkin block of a sampled scalar coefficient `K(tau)` (given by its
+/// [`AftPlan::galerkin_coefficients`] `a`, `b`) to `jac[row0.., col0..]`, scaled by `scale`:
+/// the derivative of the Fourier coefficients of `K(tau) q(tau)` with respect to those of `q`.
+pub(crate) fn add_galerkin_block(
+    a: &[f64],
+    b: &[f64],
+    h: usize,
+    scale: f64,
+    mut add: impl FnMut(usize, usize, f64),
+) {
+    // Row/column 0 is the mean, 2k-1 the cosine, 2k the sine of harmonic k.
+    add(0, 0, scale * 0.5 * a[0]);
+    for k in 1..=h {
+        add(0, 2 * k - 1, scale * 0.5 * a[k]);
+        add(0, 2 * k, scale * 0.5 * b[k]);
+    }
+    for j in 1..=h {
+        let (rc, rs) = (2 * j - 1, 2 * j);
+        add(rc, 0, scale * a[j]);
+        add(rs, 0, scale * b[j]);
+        for k in 1..=h {
+            let (cc, cs) = (2 * k - 1, 2 * k);
+            let d = j.abs_diff(k);
+            let sgn = match j.cmp(&k) {
+                std::cmp::Ordering::Greater => 1.0,
+                std::cmp::Ordering::Less => -1.0,
+                std::cmp::Ordering::Equal => 0.0,
+            };
+            let s = j + k;
+            add(rc, cc, scale * 0.5 * (a[d] + a[s]));
+            add(rc, cs, scale * 0.5 * (b[s] - sgn * b[d]));
+            add(rs, cc, scale * 0.5 * (b[s] + sgn * b[d]));
+            add(rs, cs, scale * 0.5 * (a[d] - a[s]));
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Naive DFT oracle in the same convention.
+    fn naive(samples: &[f64], h: usize) -> Vec<f64> {
+        let n = samples.len();
+        let mut c = vec![0.0; 2 * h + 1];
+        for (i, s) in samples.iter().enumerate() {
+            let tau = 2.0 * std::f64::consts::PI * i as f64 / n as f64;
+            c[0] += s / n as f64;
+            for k in 1..=h {
+                c[2 * k - 1] += 2.0 * s * (k as f64 * tau).cos() / n as f64;
+                c[2 * k] += 2.0 * s * (k as f64 * tau).sin() / n as f64;
+            }
+        }
+        c
+    }
+
+    fn lcg(seed: &mut u64) -> f64 {
+        *seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        ((*seed >> 11) as f64 / (1u64 << 53) as f64) - 0.5
+    }
+
+    #[test]
+    fn fft_matches_naive_dft_and_round_trips() {
+        let mut seed = 7;
+        for &(h, n) in &[(1, 3), (1, 4), (2, 5), (3, 7), (4, 16), (16, 256), (5, 11)] {
+            let mut plan = AftPlan::new(1, h, n).unwrap();
+            let signal: Vec<f64> = (0..n).map(|_| lcg(&mut seed)).collect();
+            let mut c = vec![0.0; 2 * h + 1];
+            plan.to_freq(&signal, &mut c);
+            let oracle = naive(&signal, h);
+            for (x, y) in c.iter().zip(&oracle) {
+                assert!((x - y).abs() < 1e-13, "h={h} n={n}: {x} vs {y}");
+            }
+            // A band-limited series survives the round trip exactly.
+            let coeffs: Vec<f64> = (0..2 * h + 1).map(|_| lcg(&mut seed)).collect();
+            let mut t = vec![0.0; n];
+            plan.to_time(&coeffs, &mut t);
+            for (i, ti) in t.iter().enumerate() {
+                let tau = 2.0 * std::f64::consts::PI * i as f64 / n as f64;
+                let mut v = coeffs[0];
+                for k in 1..=h {
+                    v += coeffs[2 * k - 1] * (k as f64 * tau).cos()
+                        + coeffs[2 * k] * (k as f64 * tau).sin();
+                }
+                assert!((ti - v).abs() < 1e-13);
+            }
+            let mut back = vec![0.0; 2 * h + 1];
+            plan.to_freq(&t, &mut back);
+            for (x, y) in back.iter().zip(&coeffs) {
+                assert!((x - y).abs() < 1e-13);
+            }
+        }
+    }
+
+    #[test]
+    fn rejects_aliasing_and_empty_plans() {
+        assert!(matches!(
+            AftPlan::new(2, 4, 8),
+            Err(HbError::InvalidParameter { field, .. }) if field == "samples"
+        ));
+        assert!(AftPlan::new(2, 0, 8).is_err());
+        assert!(AftPlan::new(0, 1, 8).is_err());
+        assert!(AftPlan::new(2, 4, 9).is_ok());
+    }
+}

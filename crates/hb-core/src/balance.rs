@@ -1,0 +1,505 @@
+//! The HB-AFT residual `R(P, Omega)`, its analytic Jacobian `dR/dP` and `dR/dOmega`.
+//!
+//! For a period-`nu` orbit the fundamental is `omega_f = rho Omega`, `rho = 2 pi / (nu phi_T)`,
+//! with `phi_T` the model's [`phase_period`](crate::System::phase_period). In the scaled time
+//! `tau = omega_f t` the excitation angle is `phi = tau nu phi_T / (2 pi)`, independent of
+//! `Omega`, so the force samples do not depend on `Omega` (except through `q'` for
+//! velocity-dependent forces). At harmonic `k`, with `w = k omega_f`, the linear part acting on
+//! the cosine/sine pair `(qc_k, qs_k)` is
+//!
+//! ```text
+//! R_cos = -w^2 M qc + w C qs + F_cos - Fex_cos
+//! R_sin = -w C qc - w^2 M qs + F_sin - Fex_sin
+//! ```
+//!
+//! `dF/dP` is the Galerkin projection of the sampled tangent matrices: one FFT of each entry of
+//! `K(tau_n)` gives its coefficients at `|j - k|` and `j + k`, which fill every block
+//! (`O(N log N + H^2)`). For a velocity-dependent force the tangent `df/dq'` enters through the
+//! derivative operator `d/dt`.
+
+use nalgebra::DMatrix;
+
+use crate::aft::{add_galerkin_block, AftPlan, Layout};
+use crate::{Discretisation, HbError, System};
+
+/// HB-AFT residual assembly for a [`System`] and one orbit period `nu`, with its scratch.
+#[derive(Debug, Clone)]
+pub struct HarmonicBalance<S> {
+    system: S,
+    period: usize,
+    plan: AftPlan,
+    phases: Vec<f64>,
+    q: Vec<f64>,
+    qd: Vec<f64>,
+    f: Vec<f64>,
+    kq: Vec<f64>,
+    kqd: Vec<f64>,
+    block: Vec<f64>,
+    block2: Vec<f64>,
+    a: Vec<f64>,
+    b: Vec<f64>,
+    galerkin: Vec<f64>,
+    local: Local,
+}
+
+#[derive(Debug, Clone)]
+struct Local {
+    q: Vec<f64>,
+    qd: Vec<f64>,
+    f: Vec<f64>,
+    fex: Vec<f64>,
+    kq: Vec<f64>,
+    kqd: Vec<f64>,
+}
+
+impl<S: System> HarmonicBalance<S> {
+    /// Sets up the harmonic balance of `system` for orbits of period `period * phase_period`
+    /// (in `phi`), with the given harmonics and samples per orbit period.
+    ///
+    /// # Errors
+    /// [`HbError::InvalidParameter`] when `period == 0`, `harmonics == 0` or
+    /// `samples <= 2 harmonics`.
+    pub fn new(system: S, period: usize, disc: Discretisation) -> Result<Self, HbError> {
+        if period == 0 {
+            return Err(HbError::InvalidParameter {
+                field: "period".into(),
+                value: "0".into(),
+                allowed: "an integer >= 1".into(),
+            });
+        }
+        let n = system.ndof();
+        let plan = AftPlan::new(n, disc.harmonics, disc.samples)?;
+        let ns = disc.samples;
+        let phi_step = system.phase_period() * period as f64 / ns as f64;
+        let h = disc.harmonics;
+        Ok(Self {
+            period,
+            phases: (0..ns).map(|i| i as f64 * phi_step).collect(),
+            q: vec![0.0; n * ns],
+            qd: vec![0.0; n * ns],
+            f: vec![0.0; n * ns],
+            kq: vec![0.0; n * n * ns],
+            kqd: vec![0.0; n * n * ns],
+            block: vec![0.0; 2 * h + 1],
+            block2: vec![0.0; ns],
+            a: vec![0.0; 2 * h + 1],
+            b: vec![0.0; 2 * h + 1],
+            galerkin: vec![0.0; (2 * h + 1) * (2 * h + 1)],
+            local: Local {
+                q: vec![0.0; n],
+                qd: vec![0.0; n],
+                f: vec![0.0; n],
+                fex: vec![0.0; n],
+                kq: vec![0.0; n * n],
+                kqd: vec![0.0; n * n],
+            },
+            plan,
+            system,
+        })
+    }
+
+    /// The model.
+    pub fn system(&self) -> &S {
+        &self.system
+    }
+    /// The orbit period `nu` in units of the equations' period.
+    pub fn period(&self) -> usize {
+        self.period
+    }
+    /// Coefficient layout of `P`.
+    pub fn layout(&self) -> Layout {
+        self.plan.layout()
+    }
+    /// Harmonics and samples.
+    pub fn discretisation(&self) -> Discretisation {
+        Discretisation {
+            harmonics: self.plan.harmonics(),
+            samples: self.plan.samples(),
+        }
+    }
+    /// `rho` in `omega_f = rho Omega`.
+    pub fn rho(&self) -> f64 {
+        2.0 * std::f64::consts::PI / (self.period as f64 * self.system.phase_period())
+    }
+    /// The fundamental frequency `omega_f = rho Omega` (rad/s).
+    pub fn omega_f(&self, omega: f64) -> f64 {
+        self.rho() * omega
+    }
+
+    /// Evaluates the series `p` and its velocity at the samples, and the force (and tangents).
+    fn sample(&mut self, p: &[f64], omega: f64, tangents: bool) {
+        let lay = self.plan.layout();
+        let (n, ns, bl) = (lay.ndof, self.plan.samples(), lay.block());
+        let vel = self.system.velocity_dependent();
+        let wf = self.omega_f(omega);
+        for d in 0..n {
+            let coeffs = &p[d * bl..(d + 1) * bl];
+            self.plan.to_time(coeffs, &mut self.q[d * ns..(d + 1) * ns]);
+            if vel {
+                self.block[0] = 0.0;
+                for k in 1..=lay.harmonics {
+                    let w = k as f64 * wf;
+                    self.block[2 * k - 1] = w * coeffs[2 * k];
+                    self.block[2 * k] = -w * coeffs[2 * k - 1];
+                }
+                self.plan.to_time(&self.block, &mut self.qd[d * ns..(d + 1) * ns]);
+            }
+        }
+        let l = &mut self.local;
+        for (i, &phi) in self.phases.iter().enumerate() {
+            for d in 0..n {
+                l.q[d] = self.q[d * ns + i];
+                l.qd[d] = if vel { self.qd[d * ns + i] } else { 0.0 };
+            }
+            if tangents {
+                self.system
+                    .force_and_tangents(phi, &l.q, &l.qd, &mut l.f, &mut l.kq, &mut l.kqd);
+                for e in 0..n * n {
+                    self.kq[e * ns + i] = l.kq[e];
+                    if vel {
+                        self.kqd[e * ns + i] = l.kqd[e];
+                    }
+                }
+            } else {
+                self.system.force(phi, &l.q, &l.qd, &mut l.f);
+            }
+            self.system.excitation(phi, &mut l.fex);
+            for d in 0..n {
+                self.f[d * ns + i] = l.f[d] - l.fex[d];
+            }
+        }
+    }
+
+    /// Fourier coefficients of the sampled `f - f_ex` into `r`, plus the linear part.
+    fn assemble_residual(&mut self, p: &[f64], omega: f64, r: &mut [f64]) {
+        let lay = self.plan.layout();
+        let (n, ns, bl) = (lay.ndof, self.plan.samples(), lay.block());
+        for d in 0..n {
+            self.plan
+                .to_freq(&self.f[d * ns..(d + 1) * ns], &mut r[d * bl..(d + 1) * bl]);
+        }
+        let wf = self.omega_f(omega);
+        let (m, c) = (self.system.mass(), self.system.damping());
+        for k in 1..=lay.harmonics {
+            let w = k as f64 * wf;
+            for d in 0..n {
+                let (mut rc, mut rs) = (0.0, 0.0);
+                for e in 0..n {
+                    let (qc, qs) = (p[lay.cos(e, k)], p[lay.sin(e, k)]);
+                    let (mde, cde) = (m[d * n + e], c[d * n + e]);
+                    rc += -w * w * mde * qc + w * cde * qs;
+                    rs += -w * cde * qc - w * w * mde * qs;
+                }
+                r[lay.cos(d, k)] += rc;
+                r[lay.sin(d, k)] += rs;
+            }
+        }
+    }
+
+    /// The residual `R(P, Omega)` (N).
+    ///
+    /// # Panics
+    /// If `p` or `r` does not have the layout's length.
+    pub fn residual(&mut self, p: &[f64], omega: f64, r: &mut [f64]) {
+        let len = self.layout().len();
+        assert_eq!(p.len(), len, "unknown vector length");
+        assert_eq!(r.len(), len, "residual length");
+        self.sample(p, omega, false);
+        self.assemble_residual(p, omega, r);
+    }
+
+    /// The residual, its Jacobian `dR/dP` (overwritten) and `dR/dOmega`.
+    ///
+    /// # Panics
+    /// If the lengths or the Jacobian's shape do not match the layout.
+    pub fn residual_and_jacobian(
+        &mut self,
+        p: &[f64],
+        omega: f64,
+        r: &mut [f64],
+        jac: &mut DMatrix<f64>,
+        dr_domega: &mut [f64],
+    ) {
+        let lay = self.plan.layout();
+        let len = lay.len();
+        assert_eq!(p.len(), len, "unknown vector length");
+        assert_eq!(r.len(), len, "residual length");
+        assert_eq!(dr_domega.len(), len, "dR/dOmega length");
+        assert_eq!(jac.shape(), (len, len), "Jacobian shape");
+        self.sample(p, omega, true);
+        self.assemble_residual(p, omega, r);
+
+        let (n, ns, bl, h) = (lay.ndof, self.plan.samples(), lay.block(), lay.harmonics);
+        let vel = self.system.velocity_dependent();
+        let wf = self.omega_f(omega);
+        let rho = self.rho();
+        jac.fill(0.0);
+        dr_domega.fill(0.0);
+        for d in 0..n {
+            for e in 0..n {
+                let idx = d * n + e;
+                self.plan.galerkin_coefficients(
+                    &self.kq[idx * ns..(idx + 1) * ns],
+                    &mut self.a,
+                    &mut self.b,
+                );
+                add_galerkin_block(&self.a, &self.b, h, 1.0, |i, j, v| {
+                    jac[(d * bl + i, e * bl + j)] += v;
+                });
+                if vel {
+                    self.plan.galerkin_coefficients(
+                        &self.kqd[idx * ns..(idx + 1) * ns],
+                        &mut self.a,
+                        &mut self.b,
+                    );
+                    self.galerkin.fill(0.0);
+                    let g = &mut self.galerkin;
+                    add_galerkin_block(&self.a, &self.b, h, 1.0, |i, j, v| g[i * bl + j] += v);
+                    // Columns of G_v D: D maps qc_k -> -k w_f e_{s_k}, qs_k -> k w_f e_{c_k}.
+                    for i in 0..bl {
+                        for k in 1..=h {
+                            let w = k as f64 * wf;
+                            jac[(d * bl + i, e * bl + 2 * k - 1)] += -w * g[i * bl + 2 * k];
+                            jac[(d * bl + i, e * bl + 2 * k)] += w * g[i * bl + 2 * k - 1];
+                        }
+                    }
+                }
+            }
+        }
+        let (m, c) = (self.system.mass(), self.system.damping());
+        for k in 1..=h {
+            let w = k as f64 * wf;
+            let dw = k as f64 * rho;
+            for d in 0..n {
+                let (rc, rs) = (lay.cos(d, k), lay.sin(d, k));
+                for e in 0..n {
+                    let (cc, cs) = (lay.cos(e, k), lay.sin(e, k));
+                    let (mde, cde) = (m[d * n + e], c[d * n + e]);
+                    jac[(rc, cc)] += -w * w * mde;
+                    jac[(rc, cs)] += w * cde;
+                    jac[(rs, cc)] += -w * cde;
+                    jac[(rs, cs)] += -w * w * mde;
+                    let (qc, qs) = (p[cc], p[cs]);
+                    dr_domega[rc] += -2.0 * w * dw * mde * qc + dw * cde * qs;
+                    dr_domega[rs] += -dw * cde * qc - 2.0 * w * dw * mde * qs;
+                }
+            }
+        }
+        if vel && omega != 0.0 {
+            // dF/dOmega at fixed P: (df/dq') q' / Omega, projected.
+            for d in 0..n {
+                for i in 0..ns {
+                    let mut s = 0.0;
+                    for e in 0..n {
+                        s += self.kqd[(d * n + e) * ns + i] * self.qd[e * ns + i];
+                    }
+                    self.block2[i] = s / omega;
+                }
+                self.plan.to_freq(&self.block2, &mut self.block);
+                for (i, v) in self.block.iter().enumerate() {
+                    dr_domega[d * bl + i] += v;
+                }
+            }
+        }
+    }
+
+    /// Max-norm of the residual at `p` (N); allocates.
+    pub fn residual_norm(&mut self, p: &[f64], omega: f64) -> f64 {
+        let mut r = vec![0.0; p.len()];
+        self.residual(p, omega, &mut r);
+        r.iter().fold(0.0_f64, |m, v| m.max(v.abs()))
+    }
+
+    /// A harmonic balance of the same system with another period and discretisation.
+    ///
+    /// # Errors
+    /// As [`HarmonicBalance::new`].
+    pub fn with(&self, period: usize, disc: Discretisation) -> Result<Self, HbError>
+    where
+        S: Clone,
+    {
+        Self::new(self.system.clone(), period, disc)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::models::{Bearing, BearingParams, Duffing, DuffingParams};
+    use proptest::prelude::*;
+
+    /// A 2-dof test model with velocity-dependent, parametric and coupled forces:
+    /// `f = [k (1 + e cos phi) x + g x'|x'| + a x y^2, k y + b x'^2 y + a x^2 y]`.
+    #[derive(Debug, Clone)]
+    struct Coupled;
+    impl System for Coupled {
+        fn ndof(&self) -> usize {
+            2
+        }
+        fn mass(&self) -> &[f64] {
+            &[1.0, 0.2, 0.2, 2.0]
+        }
+        fn damping(&self) -> &[f64] {
+            &[0.1, 0.0, 0.03, 0.2]
+        }
+        fn phase_period(&self) -> f64 {
+            std::f64::consts::TAU
+        }
+        fn velocity_dependent(&self) -> bool {
+            true
+        }
+        fn force(&self, phi: f64, q: &[f64], qd: &[f64], f: &mut [f64]) {
+            let (x, y, u, v) = (q[0], q[1], qd[0], qd[1]);
+            f[0] = 3.0 * (1.0 + 0.4 * phi.cos()) * x + 0.7 * u * u.abs() + 0.5 * x * y * y + 0.1 * v;
+            f[1] = 2.0 * y + 0.3 * u * u * y + 0.5 * x * x * y;
+        }
+        fn excitation(&self, phi: f64, f: &mut [f64]) {
+            f[0] = 0.2 + phi.sin();
+            f[1] = 0.1 * (2.0 * phi).cos();
+        }
+        fn force_and_tangents(
+            &self,
+            phi: f64,
+            q: &[f64],
+            qd: &[f64],
+            f: &mut [f64],
+            kq: &mut [f64],
+            kqd: &mut [f64],
+        ) {
+            self.force(phi, q, qd, f);
+            let (x, y, u) = (q[0], q[1], qd[0]);
+            kq.copy_from_slice(&[
+                3.0 * (1.0 + 0.4 * phi.cos()) + 0.5 * y * y,
+                x * y,
+                x * y,
+                2.0 + 0.3 * u * u + 0.5 * x * x,
+            ]);
+            kqd.copy_from_slice(&[1.4 * u.abs(), 0.1, 0.6 * u * y, 0.0]);
+        }
+    }
+
+    /// Central-difference Jacobian and dR/dOmega of `hb` at `(p, omega)`.
+    fn fd_jacobian<S: System>(hb: &mut HarmonicBalance<S>, p: &[f64], omega: f64, h: f64) -> (DMatrix<f64>, Vec<f64>) {
+        let n = p.len();
+        let mut jac = DMatrix::zeros(n, n);
+        let (mut rp, mut rm) = (vec![0.0; n], vec![0.0; n]);
+        for j in 0..n {
+            let (mut pp, mut pm) = (p.to_vec(), p.to_vec());
+            pp[j] += h;
+            pm[j] -= h;
+            hb.residual(&pp, omega, &mut rp);
+            hb.residual(&pm, omega, &mut rm);
+            for i in 0..n {
+                jac[(i, j)] = (rp[i] - rm[i]) / (2.0 * h);
+            }
+        }
+        let hw = 1e-6 * omega;
+        hb.residual(p, omega + hw, &mut rp);
+        hb.residual(p, omega - hw, &mut rm);
+        let dw = rp.iter().zip(&rm).map(|(a, b)| (a - b) / (2.0 * hw)).collect();
+        (jac, dw)
+    }
+
+    fn analytic<S: System>(hb: &mut HarmonicBalance<S>, p: &[f64], omega: f64) -> (DMatrix<f64>, Vec<f64>) {
+        let n = p.len();
+        let (mut r, mut dw, mut jac) = (vec![0.0; n], vec![0.0; n], DMatrix::zeros(n, n));
+        hb.residual_and_jacobian(p, omega, &mut r, &mut jac, &mut dw);
+        let mut r2 = vec![0.0; n];
+        hb.residual(p, omega, &mut r2);
+        assert_eq!(r, r2, "residual_and_jacobian and residual agree");
+        (jac, dw)
+    }
+
+    /// Column-wise relative comparison: `|J_a - J_fd|` per column against `rtol |J_a| + atol`.
+    fn assert_close(a: &DMatrix<f64>, b: &DMatrix<f64>, rtol: f64, atol: f64) {
+        let scale = a.amax();
+        for j in 0..a.ncols() {
+            for i in 0..a.nrows() {
+                let d = (a[(i, j)] - b[(i, j)]).abs();
+                assert!(d <= rtol * scale + atol, "J[{i},{j}] analytic {} fd {} (scale {scale})", a[(i, j)], b[(i, j)]);
+            }
+        }
+    }
+
+    fn lcg(seed: &mut u64) -> f64 {
+        *seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        ((*seed >> 11) as f64 / (1u64 << 53) as f64) - 0.5
+    }
+
+    #[test]
+    fn velocity_dependent_jacobian_matches_central_differences() {
+        let mut seed = 11;
+        for &(period, h, n) in &[(1, 1, 3), (1, 2, 5), (2, 3, 8), (1, 5, 16)] {
+            let mut hb = HarmonicBalance::new(Coupled, period, Discretisation { harmonics: h, samples: n }).unwrap();
+            let p: Vec<f64> = (0..hb.layout().len()).map(|_| lcg(&mut seed)).collect();
+            let (ja, dwa) = analytic(&mut hb, &p, 1.3);
+            let (jf, dwf) = fd_jacobian(&mut hb, &p, 1.3, 1e-6);
+            assert_close(&ja, &jf, 1e-7, 1e-7);
+            for (a, f) in dwa.iter().zip(&dwf) {
+                assert!((a - f).abs() < 1e-6 * (1.0 + a.abs()), "dR/dOmega {a} vs {f}");
+            }
+        }
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(48))]
+        /// The bearing's analytic Jacobian against central differences, at random states where
+        /// all, some or none of the balls are in contact (mean from 0 to 2.3e-5 m, harmonics up
+        /// to 4e-6 m), for periods 1 and 2 and edge sizes of H.
+        #[test]
+        fn bearing_jacobian_matches_central_differences(
+            seed in 0u64..1_000_000,
+            mean_x in 0.0..2.3e-5f64,
+            amp in 0.0..4.0e-6f64,
+            period in 1usize..=2,
+            h in 1usize..=5,
+            extra in 1usize..=12,
+            omega in 450.0..1000.0f64,
+        ) {
+            let bearing = Bearing::new(BearingParams::default()).unwrap();
+            let disc = Discretisation { harmonics: h, samples: 2 * h + extra };
+            let mut hb = HarmonicBalance::new(bearing, period, disc).unwrap();
+            let lay = hb.layout();
+            let mut s = seed;
+            let mut p: Vec<f64> = (0..lay.len()).map(|_| amp * lcg(&mut s)).collect();
+            p[lay.mean(0)] = mean_x;
+            p[lay.mean(1)] = 2.0e-6 * lcg(&mut s);
+            let (ja, dwa) = analytic(&mut hb, &p, omega);
+            let step = 1e-12;
+            let (jf, dwf) = fd_jacobian(&mut hb, &p, omega, step);
+            // Central differences of a C^1 force whose second derivative has a square-root
+            // singularity at contact onset: error about k_b sqrt(step) ~ 7e3 N/m against
+            // entries of 1e7..1e10 N/m.
+            assert_close(&ja, &jf, 1e-6, 1.5 * 7.055e9 * step.sqrt());
+            let scale = dwa.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
+            for (a, f) in dwa.iter().zip(&dwf) {
+                prop_assert!((a - f).abs() <= 1e-6 * scale + 1e-12, "dR/dOmega {} vs {}", a, f);
+            }
+        }
+    }
+
+    /// A linear oscillator `m x'' + c x' + k x = F cos(Omega t)` (Duffing with `k3 = 0`): the
+    /// harmonic balance is exact and matches the closed form `X = F / (k - m W^2 + i c W)`.
+    #[test]
+    fn linear_oscillator_matches_closed_form() {
+        let p = DuffingParams { mass: 2.0, damping: 0.3, stiffness: 5.0, cubic: 0.0, force: 0.7 };
+        let sys = Duffing::new(p).unwrap();
+        for &omega in &[0.5, 1.58, 3.0] {
+            let mut hb = HarmonicBalance::new(sys.clone(), 1, Discretisation { harmonics: 3, samples: 8 }).unwrap();
+            let mut x = vec![0.0; hb.layout().len()];
+            let rep = crate::newton::solve(&mut hb, &mut x, omega, &Default::default()).unwrap();
+            assert!(rep.iterations <= 2);
+            let (re, im) = (p.stiffness - p.mass * omega * omega, p.damping * omega);
+            let den = re * re + im * im;
+            // x = Re(X e^{i W t}) = Re X cos - Im X sin.
+            let (xr, xi) = (p.force * re / den, -p.force * im / den);
+            let lay = hb.layout();
+            assert!((x[lay.cos(0, 1)] - xr).abs() < 1e-14, "{} vs {xr}", x[lay.cos(0, 1)]);
+            assert!((x[lay.sin(0, 1)] + xi).abs() < 1e-14);
+            for k in 2..=3 {
+                assert!(x[lay.cos(0, k)].abs() < 1e-15 && x[lay.sin(0, k)].abs() < 1e-15);
+            }
+            assert!(x[0].abs() < 1e-15);
+        }
+    }
+}

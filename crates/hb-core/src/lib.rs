@@ -1,0 +1,126 @@
+//! Harmonic balance with alternating frequency/time (HB-AFT) for parametrically excited
+//! vibration systems.
+//!
+//! A model is an `n`-degree-of-freedom system (see [`System`])
+//!
+//! ```text
+//! M q'' + C q' + f(q, q', phi) = f_ex(phi),      phi = Omega t,
+//! ```
+//!
+//! whose right-hand side is periodic in the excitation angle `phi` with period
+//! [`System::phase_period`] (`2 pi / N_b` for the ball bearing). A period-`nu` orbit is expanded
+//! in `H` harmonics of `omega_f = Omega * (2 pi / phase_period) / nu`, and the Fourier
+//! coefficients of the force are computed by AFT on `N` samples per orbit period
+//! ([`aft::AftPlan`]). [`HarmonicBalance`] assembles the residual, its analytic Jacobian and
+//! `dR/dOmega`; [`newton`] solves `R = 0`.
+//!
+//! This crate knows nothing of continuation or stability.
+
+pub mod aft;
+pub mod balance;
+pub mod models;
+pub mod newton;
+pub mod orbit;
+pub mod preset;
+
+pub use aft::{AftPlan, Layout};
+pub use balance::HarmonicBalance;
+pub use newton::{NewtonReport, NewtonSettings};
+pub use orbit::Orbit;
+pub use preset::{Discretisation, Preset};
+
+/// An `n`-dof mechanical model `M q'' + C q' + f(q, q', phi) = f_ex(phi)`, `phi = Omega t`.
+///
+/// Matrices are row-major `ndof x ndof` slices. The force and its tangent matrices are filled
+/// in place at one time sample; the harmonic balance never knows which model it runs.
+pub trait System {
+    /// Number of degrees of freedom `n`.
+    fn ndof(&self) -> usize;
+    /// Mass matrix `M`, row-major `n x n` (kg).
+    fn mass(&self) -> &[f64];
+    /// Viscous damping matrix `C`, row-major `n x n` (N s/m).
+    fn damping(&self) -> &[f64];
+    /// Smallest period of the equations in the excitation angle `phi = Omega t` (rad).
+    fn phase_period(&self) -> f64;
+    /// Whether `f` depends on the velocities `q'`. When `false`, the velocity tangent is
+    /// never requested and `q'` passed to the force may be left at zero.
+    fn velocity_dependent(&self) -> bool {
+        false
+    }
+    /// The nonlinear force `f(q, q', phi)` (N), written into `f` (length `n`).
+    fn force(&self, phi: f64, q: &[f64], qd: &[f64], f: &mut [f64]);
+    /// The excitation `f_ex(phi)` (N), written into `f` (length `n`).
+    fn excitation(&self, phi: f64, f: &mut [f64]);
+    /// The force and its tangent matrices `df/dq` (N/m) and, when
+    /// [`velocity_dependent`](System::velocity_dependent), `df/dq'` (N s/m), row-major.
+    fn force_and_tangents(
+        &self,
+        phi: f64,
+        q: &[f64],
+        qd: &[f64],
+        f: &mut [f64],
+        kq: &mut [f64],
+        kqd: &mut [f64],
+    );
+}
+
+/// Errors of the harmonic-balance core.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum HbError {
+    /// A model or discretisation parameter is outside its allowed range.
+    #[error("invalid parameter `{field}` = {value}: must be {allowed}")]
+    InvalidParameter {
+        /// Name of the field, as in the configuration file.
+        field: String,
+        /// The value given.
+        value: String,
+        /// The allowed range, in words.
+        allowed: String,
+    },
+    /// Newton's method did not converge.
+    #[error(
+        "Newton did not converge at Omega = {omega} rad/s after {iterations} iterations \
+         (residual norm {residual_norm:.3e} N, last relative step {step_norm:.3e})"
+    )]
+    NewtonDiverged {
+        /// Cage speed (rad/s).
+        omega: f64,
+        /// Iterations taken.
+        iterations: usize,
+        /// Max-norm of the residual at the last iterate (N).
+        residual_norm: f64,
+        /// Relative max-norm of the last Newton step.
+        step_norm: f64,
+    },
+    /// The Jacobian was singular (for example: no ball in contact).
+    #[error("singular Jacobian at Omega = {omega} rad/s (Newton iteration {iteration})")]
+    SingularJacobian {
+        /// Cage speed (rad/s).
+        omega: f64,
+        /// Iteration at which the factorisation failed.
+        iteration: usize,
+    },
+    /// The residual became non-finite.
+    #[error("non-finite residual at Omega = {omega} rad/s")]
+    NonFinite {
+        /// Cage speed (rad/s).
+        omega: f64,
+    },
+}
+
+/// Checks that `value` is finite and strictly positive; names `field` otherwise.
+///
+/// # Errors
+/// [`HbError::InvalidParameter`] when `value` is not finite or `<= 0`.
+pub fn check_positive(field: &str, value: f64) -> Result<(), HbError> {
+    if value.is_finite() && value > 0.0 {
+        Ok(())
+    } else {
+        Err(HbError::InvalidParameter {
+            field: field.to_string(),
+            value: value.to_string(),
+            allowed: "a finite number > 0".to_string(),
+        })
+    }
+}

@@ -1,0 +1,199 @@
+//! Damped Newton for `R(P, Omega) = 0` at fixed `Omega`, and an a-posteriori error estimate.
+//!
+//! Damping follows Deuflhard's natural monotonicity test: a step `lambda dP` is accepted when
+//! the simplified correction `J^-1 R(P + lambda dP)` (same factorisation) is smaller than
+//! `(1 - lambda/4) |dP|`; otherwise `lambda` is halved. The test is affine invariant, so it
+//! does not care that the unknowns are about 1e-5 m and the residuals a few newtons.
+//! Convergence is judged on the Newton step relative to the solution's scale.
+//!
+//! Reference: P. Deuflhard, *Newton Methods for Nonlinear Problems*, Springer 2004, ch. 3.
+
+use nalgebra::{DMatrix, DVector};
+
+use crate::{HarmonicBalance, HbError, Orbit, System};
+
+/// Newton settings.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct NewtonSettings {
+    /// Maximum Jacobian evaluations.
+    pub max_iterations: usize,
+    /// Converged when `|dP|_inf <= step_tolerance * max(|P|_inf, scale_floor)`.
+    pub step_tolerance: f64,
+    /// Lower bound of the scale used for the relative step (units of `P`).
+    pub scale_floor: f64,
+    /// Smallest damping factor before giving up.
+    pub min_damping: f64,
+}
+
+impl Default for NewtonSettings {
+    fn default() -> Self {
+        Self { max_iterations: 60, step_tolerance: 1e-11, scale_floor: 1e-300, min_damping: 1e-6 }
+    }
+}
+
+/// What a converged Newton solve did.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct NewtonReport {
+    /// Jacobian evaluations.
+    pub iterations: usize,
+    /// Max-norm of the residual at the solution (N).
+    pub residual_norm: f64,
+    /// Relative max-norm of the last correction.
+    pub step_norm: f64,
+}
+
+fn inf_norm(v: &[f64]) -> f64 {
+    v.iter().fold(0.0_f64, |m, x| m.max(x.abs()))
+}
+
+/// Solves `R(P, Omega) = 0` from the start `p` (overwritten with the solution).
+///
+/// # Errors
+/// [`HbError::NewtonDiverged`] when the iteration limit is reached or the damping factor falls
+/// below its minimum; [`HbError::SingularJacobian`]; [`HbError::NonFinite`].
+pub fn solve<S: System>(
+    hb: &mut HarmonicBalance<S>,
+    p: &mut [f64],
+    omega: f64,
+    settings: &NewtonSettings,
+) -> Result<NewtonReport, HbError> {
+    let n = hb.layout().len();
+    let mut r = vec![0.0; n];
+    let mut rt = vec![0.0; n];
+    let mut trial = vec![0.0; n];
+    let mut drw = vec![0.0; n];
+    let mut jac = DMatrix::zeros(n, n);
+    let mut lambda: f64 = 1.0;
+    let mut last_step = f64::INFINITY;
+    for it in 1..=settings.max_iterations {
+        hb.residual_and_jacobian(p, omega, &mut r, &mut jac, &mut drw);
+        if r.iter().any(|v| !v.is_finite()) {
+            return Err(HbError::NonFinite { omega });
+        }
+        let lu = jac.clone().lu();
+        let dp = lu
+            .solve(&DVector::from_column_slice(&r))
+            .ok_or(HbError::SingularJacobian { omega, iteration: it })?;
+        let dp: Vec<f64> = dp.iter().map(|v| -v).collect();
+        let scale = inf_norm(p).max(settings.scale_floor);
+        let dp_norm = inf_norm(&dp);
+        last_step = dp_norm / scale;
+        if !last_step.is_finite() {
+            return Err(HbError::NonFinite { omega });
+        }
+        if last_step <= settings.step_tolerance {
+            for (pi, d) in p.iter_mut().zip(&dp) {
+                *pi += d;
+            }
+            hb.residual(p, omega, &mut r);
+            return Ok(NewtonReport { iterations: it, residual_norm: inf_norm(&r), step_norm: last_step });
+        }
+        lambda = (2.0 * lambda).min(1.0);
+        loop {
+            for ((t, pi), d) in trial.iter_mut().zip(p.iter()).zip(&dp) {
+                *t = pi + lambda * d;
+            }
+            hb.residual(&trial, omega, &mut rt);
+            if rt.iter().all(|v| v.is_finite()) {
+                if let Some(bar) = lu.solve(&DVector::from_column_slice(&rt)) {
+                    let bar_norm = bar.amax();
+                    if bar_norm <= (1.0 - 0.25 * lambda) * dp_norm {
+                        p.copy_from_slice(&trial);
+                        // A full step whose simplified correction is already negligible: done.
+                        if lambda == 1.0 && bar_norm <= settings.step_tolerance * scale {
+                            for (pi, b) in p.iter_mut().zip(bar.iter()) {
+                                *pi -= b;
+                            }
+                            hb.residual(p, omega, &mut r);
+                            return Ok(NewtonReport {
+                                iterations: it,
+                                residual_norm: inf_norm(&r),
+                                step_norm: bar_norm / scale,
+                            });
+                        }
+                        break;
+                    }
+                }
+            }
+            lambda *= 0.5;
+            if lambda < settings.min_damping {
+                hb.residual(p, omega, &mut r);
+                return Err(HbError::NewtonDiverged {
+                    omega,
+                    iterations: it,
+                    residual_norm: inf_norm(&r),
+                    step_norm: last_step,
+                });
+            }
+        }
+    }
+    hb.residual(p, omega, &mut r);
+    Err(HbError::NewtonDiverged {
+        omega,
+        iterations: settings.max_iterations,
+        residual_norm: inf_norm(&r),
+        step_norm: last_step,
+    })
+}
+
+/// A-posteriori discretisation error of a solution, from one Newton correction on a grid with
+/// twice the samples and twice the harmonics (the coarse solution padded with zeros).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ErrorEstimate {
+    /// Largest change of a mean, relative to that mean's magnitude (max over dofs).
+    pub mean: f64,
+    /// Largest change of a first-harmonic amplitude vector `(qc_1, qs_1)`, relative to its
+    /// magnitude (max over dofs).
+    pub first_harmonic: f64,
+    /// Largest change of any coefficient (m), absolute.
+    pub absolute: f64,
+}
+
+/// Estimates the discretisation error of the solution `p` of `hb` at `omega` by one Newton
+/// correction on the refined discretisation `(2H, 2N)`.
+///
+/// # Errors
+/// [`HbError::SingularJacobian`] when the refined Jacobian cannot be factorised.
+pub fn error_estimate<S: System + Clone>(
+    hb: &HarmonicBalance<S>,
+    p: &[f64],
+    omega: f64,
+) -> Result<ErrorEstimate, HbError> {
+    let disc = hb.discretisation();
+    let fine_disc = crate::Discretisation { harmonics: 2 * disc.harmonics, samples: 2 * disc.samples };
+    let mut fine = hb.with(hb.period(), fine_disc)?;
+    let (lay, flay) = (hb.layout(), fine.layout());
+    let mut pf = vec![0.0; flay.len()];
+    for d in 0..lay.ndof {
+        pf[flay.mean(d)] = p[lay.mean(d)];
+        for k in 1..=lay.harmonics {
+            pf[flay.cos(d, k)] = p[lay.cos(d, k)];
+            pf[flay.sin(d, k)] = p[lay.sin(d, k)];
+        }
+    }
+    let n = flay.len();
+    let (mut r, mut drw, mut jac) = (vec![0.0; n], vec![0.0; n], DMatrix::zeros(n, n));
+    fine.residual_and_jacobian(&pf, omega, &mut r, &mut jac, &mut drw);
+    let delta = jac
+        .lu()
+        .solve(&DVector::from_column_slice(&r))
+        .ok_or(HbError::SingularJacobian { omega, iteration: 0 })?;
+    let (mut mean, mut first) = (0.0_f64, 0.0_f64);
+    for d in 0..lay.ndof {
+        let m = pf[flay.mean(d)].abs();
+        if m > 0.0 {
+            mean = mean.max(delta[flay.mean(d)].abs() / m);
+        }
+        let (c, s) = (pf[flay.cos(d, 1)], pf[flay.sin(d, 1)]);
+        let a = c.hypot(s);
+        if a > 0.0 {
+            first = first.max(delta[flay.cos(d, 1)].hypot(delta[flay.sin(d, 1)]) / a);
+        }
+    }
+    Ok(ErrorEstimate { mean, first_harmonic: first, absolute: delta.amax() })
+}
+
+/// The orbit of a solution vector.
+pub fn orbit<S: System>(hb: &HarmonicBalance<S>, p: &[f64], omega: f64) -> Orbit {
+    Orbit { omega, period: hb.period(), layout: hb.layout(), coeffs: p.to_vec(), rho: hb.rho() }
+}

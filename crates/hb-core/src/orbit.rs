@@ -1,0 +1,143 @@
+//! A periodic orbit as a truncated Fourier series, evaluated at any time.
+
+use crate::aft::Layout;
+
+/// A period-`nu` orbit: harmonic coefficients in the [`Layout`] convention at cage speed `omega`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Orbit {
+    /// Cage speed `Omega` (rad/s).
+    pub omega: f64,
+    /// Period `nu` in units of the equations' period.
+    pub period: usize,
+    /// Coefficient layout.
+    pub layout: Layout,
+    /// Coefficients `P` (m).
+    pub coeffs: Vec<f64>,
+    /// `omega_f = rho * Omega`.
+    pub rho: f64,
+}
+
+impl Orbit {
+    /// The fundamental `omega_f` (rad/s).
+    pub fn omega_f(&self) -> f64 {
+        self.rho * self.omega
+    }
+    /// The orbit's period in seconds, `2 pi / omega_f`.
+    pub fn duration(&self) -> f64 {
+        std::f64::consts::TAU / self.omega_f()
+    }
+    /// Mean of `dof`.
+    pub fn mean(&self, dof: usize) -> f64 {
+        self.coeffs[self.layout.mean(dof)]
+    }
+    /// Cosine coefficients of `dof`, harmonics `1..=H`.
+    pub fn cos(&self, dof: usize) -> Vec<f64> {
+        (1..=self.layout.harmonics).map(|k| self.coeffs[self.layout.cos(dof, k)]).collect()
+    }
+    /// Sine coefficients of `dof`, harmonics `1..=H`.
+    pub fn sin(&self, dof: usize) -> Vec<f64> {
+        (1..=self.layout.harmonics).map(|k| self.coeffs[self.layout.sin(dof, k)]).collect()
+    }
+
+    /// Position `q(t)` and velocity `q'(t)` at time `t` (s).
+    ///
+    /// # Panics
+    /// If `q` or `qd` is shorter than `ndof`.
+    pub fn eval(&self, t: f64, q: &mut [f64], qd: &mut [f64]) {
+        let wf = self.omega_f();
+        let (s1, c1) = (wf * t).sin_cos();
+        let lay = self.layout;
+        for d in 0..lay.ndof {
+            q[d] = self.coeffs[lay.mean(d)];
+            qd[d] = 0.0;
+        }
+        let (mut ck, mut sk) = (1.0, 0.0);
+        for k in 1..=lay.harmonics {
+            let c = ck * c1 - sk * s1;
+            sk = sk * c1 + ck * s1;
+            ck = c;
+            let w = k as f64 * wf;
+            for d in 0..lay.ndof {
+                let (a, b) = (self.coeffs[lay.cos(d, k)], self.coeffs[lay.sin(d, k)]);
+                q[d] += a * ck + b * sk;
+                qd[d] += w * (b * ck - a * sk);
+            }
+        }
+    }
+
+    /// The maximum of `q_dof(t)` over one period: a fine grid, then parabolic refinement.
+    pub fn peak(&self, dof: usize) -> f64 {
+        let n = 64 * self.layout.harmonics.max(8);
+        let dt = self.duration() / n as f64;
+        let mut q = vec![0.0; self.layout.ndof];
+        let mut qd = vec![0.0; self.layout.ndof];
+        let mut at = |t: f64| {
+            self.eval(t, &mut q, &mut qd);
+            q[dof]
+        };
+        let (mut best, mut ibest) = (f64::NEG_INFINITY, 0);
+        for i in 0..n {
+            let v = at(i as f64 * dt);
+            if v > best {
+                best = v;
+                ibest = i;
+            }
+        }
+        // Golden-section search on the bracket around the best sample.
+        let (mut a, mut b) = ((ibest as f64 - 1.0) * dt, (ibest as f64 + 1.0) * dt);
+        let g = 0.5 * (5f64.sqrt() - 1.0);
+        let (mut x1, mut x2) = (b - g * (b - a), a + g * (b - a));
+        let (mut f1, mut f2) = (at(x1), at(x2));
+        for _ in 0..60 {
+            if f1 > f2 {
+                b = x2;
+                x2 = x1;
+                f2 = f1;
+                x1 = b - g * (b - a);
+                f1 = at(x1);
+            } else {
+                a = x1;
+                x1 = x2;
+                f1 = f2;
+                x2 = a + g * (b - a);
+                f2 = at(x2);
+            }
+        }
+        best.max(f1).max(f2)
+    }
+
+    /// The same orbit written on the doubled base: period `2 nu`, `2H` harmonics of
+    /// `omega_f / 2`, harmonic `k` moved to `2k`, odd harmonics zero.
+    pub fn doubled(&self) -> Orbit {
+        let lay = Layout { ndof: self.layout.ndof, harmonics: 2 * self.layout.harmonics };
+        let mut coeffs = vec![0.0; lay.len()];
+        for d in 0..lay.ndof {
+            coeffs[lay.mean(d)] = self.coeffs[self.layout.mean(d)];
+            for k in 1..=self.layout.harmonics {
+                coeffs[lay.cos(d, 2 * k)] = self.coeffs[self.layout.cos(d, k)];
+                coeffs[lay.sin(d, 2 * k)] = self.coeffs[self.layout.sin(d, k)];
+            }
+        }
+        Orbit { omega: self.omega, period: 2 * self.period, layout: lay, coeffs, rho: self.rho / 2.0 }
+    }
+
+    /// For an orbit of even period: chooses, of the two copies shifted by half the period, the
+    /// one whose first-harmonic cosine of dof 0 is `<= 0` (odd harmonics change sign).
+    pub fn canonical_phase(&mut self) {
+        if self.period % 2 == 0 {
+            flip_odd_if_positive(self.layout, &mut self.coeffs);
+        }
+    }
+}
+
+/// Flips the odd harmonics of `p` when its first cosine coefficient of dof 0 is positive.
+pub fn flip_odd_if_positive(layout: Layout, p: &mut [f64]) {
+    if p[layout.cos(0, 1)] > 0.0 {
+        for d in 0..layout.ndof {
+            for k in (1..=layout.harmonics).step_by(2) {
+                p[layout.cos(d, k)] = -p[layout.cos(d, k)];
+                p[layout.sin(d, k)] = -p[layout.sin(d, k)];
+            }
+        }
+    }
+}

@@ -1,0 +1,68 @@
+//! Reference tests: the period-1 orbit at Omega = 500 rad/s against the published coefficients
+//! (paper preset) and the independently converged ones (converged preset).
+
+use hb_core::models::{Bearing, BearingParams};
+use hb_core::newton::{self, error_estimate};
+use hb_core::{HarmonicBalance, Preset};
+
+fn solve(preset: Preset, omega: f64) -> (HarmonicBalance<Bearing>, Vec<f64>) {
+    let bearing = Bearing::new(BearingParams::default()).unwrap();
+    let x0 = bearing.static_deflection();
+    let mut hb = HarmonicBalance::new(bearing, 1, preset.discretisation(1)).unwrap();
+    let mut p = vec![0.0; hb.layout().len()];
+    p[hb.layout().mean(0)] = x0;
+    newton::solve(&mut hb, &mut p, omega, &Default::default()).unwrap();
+    (hb, p)
+}
+
+/// The published values are printed to 11 significant digits; our paper-preset solution must
+/// reproduce them to 1e-6 relative on every term above 1e-9 m (the criterion).
+#[test]
+fn paper_preset_matches_published_coefficients() {
+    let reference = hb_core_reference();
+    let (hb, p) = solve(Preset::Paper, 500.0);
+    let lay = hb.layout();
+    let x = &reference.published.x;
+    let mut pairs = vec![(p[lay.mean(0)], x.mean)];
+    for k in 1..=4 {
+        pairs.push((p[lay.cos(0, k)], x.cos[k - 1]));
+        pairs.push((p[lay.sin(0, k)], x.sin[k - 1]));
+    }
+    let mut checked = 0;
+    for (ours, theirs) in pairs {
+        eprintln!("ours {ours:.10e} published {theirs:.10e}");
+        if theirs.abs() > 1e-9 {
+            assert!(((ours - theirs) / theirs).abs() < 1e-6, "{ours} vs {theirs}");
+            checked += 1;
+        }
+    }
+    assert_eq!(checked, 6, "mean, c1, s1, c2, s2, c3 exceed 1e-9 m");
+}
+
+/// The converged preset against the independent 64-harmonic, 1024-sample reference: 1e-5
+/// relative on the mean and the first harmonic of x and y.
+#[test]
+fn converged_preset_matches_converged_reference() {
+    let reference = hb_core_reference();
+    let (hb, p) = solve(Preset::Converged, 500.0);
+    let lay = hb.layout();
+    let y = reference.converged.y.as_ref().unwrap();
+    for (d, c) in [(0, &reference.converged.x), (1, y)] {
+        for (ours, theirs) in [
+            (p[lay.mean(d)], c.mean),
+            (p[lay.cos(d, 1)], c.cos[0]),
+            (p[lay.sin(d, 1)], c.sin[0]),
+        ] {
+            eprintln!("dof {d}: ours {ours:.10e} reference {theirs:.10e} rel {:.2e}", ((ours - theirs) / theirs).abs());
+            assert!(((ours - theirs) / theirs).abs() < 1e-5, "dof {d}: {ours} vs {theirs}");
+        }
+    }
+    let est = error_estimate(&hb, &p, 500.0).unwrap();
+    eprintln!("{est:?}");
+    // The a-posteriori estimate must be small and consistent with the measured error.
+    assert!(est.mean < 1e-5 && est.first_harmonic < 1e-5, "{est:?}");
+}
+
+fn hb_core_reference() -> hbcont_tests::Reference {
+    hbcont_tests::p1_omega500()
+}
