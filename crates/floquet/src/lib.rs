@@ -1,1 +1,448 @@
-//! placeholder
+//! Monodromy matrices and Floquet multipliers of linear periodic systems `U' = A(t) U`,
+//! `A(t + T) = A(t)`.
+//!
+//! Two methods:
+//!
+//! * [`hsu`]: Hsu's products of truncated exponentials, with `A` frozen at the right end of each
+//!   of `Nbar` equal steps: `M = prod_{n=Nbar..1} (I + sum_{j=1..n_j} (A_n dt)^j / j!)`
+//!   (first order in `dt`). Reference: C. S. Hsu, "Impulsive parametric excitation: theory",
+//!   J. Appl. Mech. 39 (1972); Hsu & Cheng, J. Appl. Mech. 40 (1973).
+//! * [`magnus4`]: the 4th-order Magnus integrator with two Gauss points,
+//!   `Omega_n = h/2 (A_1 + A_2) + sqrt(3)/12 h^2 [A_2, A_1]`, `M = prod exp(Omega_n)`, with the
+//!   step count doubled until two successive monodromy matrices agree to a tolerance. Optional
+//!   breakpoints (times where `A` is not smooth) start sub-intervals whose steps are graded
+//!   towards both ends (`t = a + L s^4 / (s^4 + (1-s)^4)`), which restores the order for the
+//!   square-root onsets of Hertz contact. Reference: Blanes, Casas, Oteo & Ros, "The Magnus
+//!   expansion and some of its applications", Phys. Rep. 470 (2009), section 5.
+//!
+//! [`Multipliers`] are the eigenvalues of the monodromy matrix sorted by modulus, largest first.
+//! The crate knows nothing of harmonics or mechanics.
+
+use nalgebra::{Complex, DMatrix, SMatrix};
+
+/// Errors of the Floquet computations.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum FloquetError {
+    /// The period is not finite and positive.
+    #[error("invalid period {period}: must be a finite number > 0")]
+    InvalidPeriod {
+        /// The period given.
+        period: f64,
+    },
+    /// A step count of zero (or a truncation order of zero).
+    #[error("invalid `{field}` = 0: must be an integer >= 1")]
+    ZeroSteps {
+        /// Which setting.
+        field: &'static str,
+    },
+    /// `A(t)` had a non-finite entry.
+    #[error("non-finite entry in A(t) at t = {t}")]
+    NonFinite {
+        /// Time of the sample.
+        t: f64,
+    },
+    /// The adaptive method did not reach its tolerance within the step limit.
+    #[error("monodromy not converged: {steps} steps, estimated error {error:.3e} > tolerance {tolerance:.3e}")]
+    NotConverged {
+        /// Steps of the last attempt.
+        steps: usize,
+        /// Error estimate of the last attempt.
+        error: f64,
+        /// The tolerance asked for.
+        tolerance: f64,
+    },
+    /// The eigenvalue computation failed.
+    #[error("eigenvalue computation of the monodromy matrix failed")]
+    Eigen,
+}
+
+/// Hsu's method settings: `n_j` Taylor terms, `Nbar` steps per period.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Hsu {
+    /// Terms of the truncated exponential, `n_j >= 1`.
+    pub terms: usize,
+    /// Steps per period, `Nbar >= 1`.
+    pub steps: usize,
+}
+
+fn check_period(period: f64) -> Result<(), FloquetError> {
+    if period.is_finite() && period > 0.0 {
+        Ok(())
+    } else {
+        Err(FloquetError::InvalidPeriod { period })
+    }
+}
+
+fn check_finite<const N: usize>(a: &SMatrix<f64, N, N>, t: f64) -> Result<(), FloquetError> {
+    if a.iter().all(|v| v.is_finite()) {
+        Ok(())
+    } else {
+        Err(FloquetError::NonFinite { t })
+    }
+}
+
+/// Monodromy matrix by Hsu's products, `A` sampled at the right end of each step.
+///
+/// # Errors
+/// [`FloquetError::InvalidPeriod`], [`FloquetError::ZeroSteps`], [`FloquetError::NonFinite`].
+///
+/// # Examples
+/// ```
+/// use nalgebra::Matrix2;
+/// // x'' + x = 0 over 2 pi: the monodromy is the identity.
+/// let m = floquet::hsu(|_t| Matrix2::new(0.0, 1.0, -1.0, 0.0), std::f64::consts::TAU,
+///     &floquet::Hsu { terms: 5, steps: 2000 }).unwrap();
+/// assert!((m - Matrix2::identity()).amax() < 1e-9);
+/// ```
+pub fn hsu<const N: usize>(
+    mut a: impl FnMut(f64) -> SMatrix<f64, N, N>,
+    period: f64,
+    settings: &Hsu,
+) -> Result<SMatrix<f64, N, N>, FloquetError> {
+    check_period(period)?;
+    if settings.steps == 0 {
+        return Err(FloquetError::ZeroSteps { field: "steps" });
+    }
+    if settings.terms == 0 {
+        return Err(FloquetError::ZeroSteps { field: "terms" });
+    }
+    let dt = period / settings.steps as f64;
+    let mut m = SMatrix::<f64, N, N>::identity();
+    for n in 1..=settings.steps {
+        let t = n as f64 * dt;
+        let an = a(t);
+        check_finite(&an, t)?;
+        m = truncated_exp(&(an * dt), settings.terms) * m;
+    }
+    Ok(m)
+}
+
+/// Hsu's products from `A` already sampled at the right ends `t_n = n dt`, `n = 1..=len`.
+///
+/// # Errors
+/// As [`hsu`].
+pub fn hsu_sampled<const N: usize>(
+    samples: &[SMatrix<f64, N, N>],
+    dt: f64,
+    terms: usize,
+) -> Result<SMatrix<f64, N, N>, FloquetError> {
+    check_period(dt)?;
+    if samples.is_empty() {
+        return Err(FloquetError::ZeroSteps { field: "steps" });
+    }
+    if terms == 0 {
+        return Err(FloquetError::ZeroSteps { field: "terms" });
+    }
+    let mut m = SMatrix::<f64, N, N>::identity();
+    for (n, an) in samples.iter().enumerate() {
+        check_finite(an, (n + 1) as f64 * dt)?;
+        m = truncated_exp(&(an * dt), terms) * m;
+    }
+    Ok(m)
+}
+
+/// `I + sum_{j=1..terms} X^j / j!`.
+fn truncated_exp<const N: usize>(x: &SMatrix<f64, N, N>, terms: usize) -> SMatrix<f64, N, N> {
+    let mut sum = SMatrix::<f64, N, N>::identity();
+    let mut term = SMatrix::<f64, N, N>::identity();
+    for j in 1..=terms {
+        term = term * x / j as f64;
+        sum += term;
+    }
+    sum
+}
+
+/// The matrix exponential by scaling and squaring of an order-14 Taylor polynomial
+/// (truncation below `1e-17` relative after scaling to norm `<= 1/2`).
+pub fn expm<const N: usize>(x: &SMatrix<f64, N, N>) -> SMatrix<f64, N, N> {
+    let norm = x.abs().row_sum().amax(); // infinity-norm bound via column sums of |x|^T
+    let mut s = 0;
+    let mut scale = 1.0;
+    while norm * scale > 0.5 {
+        scale *= 0.5;
+        s += 1;
+    }
+    let mut e = truncated_exp(&(x * scale), 14);
+    for _ in 0..s {
+        e = e * e;
+    }
+    e
+}
+
+/// Adaptive 4th-order Magnus settings.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Magnus {
+    /// Target: `|M_2n - M_n|_max <= tolerance * max(1, |M_2n|_max)`.
+    pub tolerance: f64,
+    /// Steps per sub-interval of the first attempt.
+    pub initial_steps: usize,
+    /// Largest total step count.
+    pub max_steps: usize,
+}
+
+impl Default for Magnus {
+    fn default() -> Self {
+        Self { tolerance: 1e-10, initial_steps: 16, max_steps: 1 << 17 }
+    }
+}
+
+/// An accurate monodromy matrix with its error estimate.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Accurate<const N: usize> {
+    /// The monodromy matrix of the finest attempt.
+    pub monodromy: SMatrix<f64, N, N>,
+    /// Its step count.
+    pub steps: usize,
+    /// `|M_2n - M_n|_max / max(1, |M_2n|_max)` of the last doubling (a bound on the coarser
+    /// attempt's error; the finer one is about 16 times better for a smooth `A`).
+    pub error: f64,
+    /// Multipliers of the finest attempt.
+    pub multipliers: Multipliers,
+    /// Largest difference of the sorted multipliers between the last two attempts.
+    pub multiplier_error: f64,
+}
+
+/// One Magnus-4 product over `[0, period]` with the given sub-intervals, `n` steps each.
+fn magnus_product<const N: usize>(
+    a: &mut impl FnMut(f64) -> SMatrix<f64, N, N>,
+    knots: &[f64],
+    graded: bool,
+    n: usize,
+) -> Result<SMatrix<f64, N, N>, FloquetError> {
+    let g1 = 0.5 - 3f64.sqrt() / 6.0;
+    let g2 = 0.5 + 3f64.sqrt() / 6.0;
+    let c = 3f64.sqrt() / 12.0;
+    let map = |s: f64| -> f64 {
+        if graded {
+            let (p, q) = (s.powi(4), (1.0 - s).powi(4));
+            p / (p + q)
+        } else {
+            s
+        }
+    };
+    let mut m = SMatrix::<f64, N, N>::identity();
+    for w in knots.windows(2) {
+        let (t0, len) = (w[0], w[1] - w[0]);
+        if len <= 0.0 {
+            continue;
+        }
+        // Gauss points in s, mapped through the grading; the step in t is the mapped width and
+        // the Gauss weights carry the map's derivative (quadrature in s of A(t(s)) t'(s)).
+        let ds = 1.0 / n as f64;
+        for i in 0..n {
+            let s0 = i as f64 * ds;
+            let (sa, sb) = (s0 + g1 * ds, s0 + g2 * ds);
+            let (ta, tb) = (t0 + len * map(sa), t0 + len * map(sb));
+            let (da, db) = (len * dmap(sa, graded), len * dmap(sb, graded));
+            let (a1, a2) = (a(ta) * da, a(tb) * db);
+            check_finite(&a1, ta)?;
+            check_finite(&a2, tb)?;
+            let omega = (a1 + a2) * (0.5 * ds) + (a2 * a1 - a1 * a2) * (c * ds * ds);
+            m = expm(&omega) * m;
+        }
+    }
+    Ok(m)
+}
+
+fn dmap(s: f64, graded: bool) -> f64 {
+    if !graded {
+        return 1.0;
+    }
+    let (p, q) = (s.powi(4), (1.0 - s).powi(4));
+    let (dp, dq) = (4.0 * s.powi(3), -4.0 * (1.0 - s).powi(3));
+    (dp * (p + q) - p * (dp + dq)) / ((p + q) * (p + q))
+}
+
+/// Monodromy matrix by the adaptive 4th-order Magnus method.
+///
+/// `breakpoints` are times in `(0, period)` where `A` is not smooth (may be empty; sorted or
+/// not). Without breakpoints the steps are uniform; with them, each sub-interval is graded
+/// towards its ends.
+///
+/// # Errors
+/// [`FloquetError::InvalidPeriod`], [`FloquetError::ZeroSteps`], [`FloquetError::NonFinite`],
+/// [`FloquetError::NotConverged`], [`FloquetError::Eigen`].
+///
+/// # Examples
+/// ```
+/// use nalgebra::Matrix2;
+/// let acc = floquet::magnus4(|_t| Matrix2::new(0.0, 1.0, -1.0, 0.0), std::f64::consts::TAU,
+///     &[], &floquet::Magnus::default()).unwrap();
+/// assert!((acc.monodromy - Matrix2::identity()).amax() < 1e-9);
+/// ```
+pub fn magnus4<const N: usize>(
+    mut a: impl FnMut(f64) -> SMatrix<f64, N, N>,
+    period: f64,
+    breakpoints: &[f64],
+    settings: &Magnus,
+) -> Result<Accurate<N>, FloquetError> {
+    check_period(period)?;
+    if settings.initial_steps == 0 {
+        return Err(FloquetError::ZeroSteps { field: "initial_steps" });
+    }
+    let mut knots = vec![0.0];
+    let mut inner: Vec<f64> = breakpoints
+        .iter()
+        .copied()
+        .filter(|t| t.is_finite() && *t > 0.0 && *t < period)
+        .collect();
+    inner.sort_by(f64::total_cmp);
+    inner.dedup_by(|x, y| (*x - *y).abs() <= 1e-14 * period);
+    knots.extend(inner);
+    knots.push(period);
+    let graded = knots.len() > 2;
+    let intervals = knots.len() - 1;
+    let mut n = settings.initial_steps;
+    let mut prev = magnus_product(&mut a, &knots, graded, n)?;
+    let mut prev_mult = Multipliers::of(&prev)?;
+    loop {
+        n *= 2;
+        let next = magnus_product(&mut a, &knots, graded, n)?;
+        let mult = Multipliers::of(&next)?;
+        let scale = next.amax().max(1.0);
+        let error = (next - prev).amax() / scale;
+        let multiplier_error = mult.distance(&prev_mult);
+        if error <= settings.tolerance {
+            return Ok(Accurate { monodromy: next, steps: n * intervals, error, multipliers: mult, multiplier_error });
+        }
+        if 2 * n * intervals > settings.max_steps {
+            return Err(FloquetError::NotConverged { steps: n * intervals, error, tolerance: settings.tolerance });
+        }
+        prev = next;
+        prev_mult = mult;
+    }
+}
+
+/// Which way a multiplier leaves the unit circle.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Exit {
+    /// A real multiplier beyond -1 (period doubling).
+    PeriodDoubling,
+    /// A real multiplier beyond +1 (fold or branch point).
+    Fold,
+    /// A complex pair outside the unit circle (Neimark-Sacker).
+    NeimarkSacker,
+}
+
+/// Stability classification from the leading multiplier.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Stability {
+    /// All multipliers strictly inside the unit circle.
+    Stable,
+    /// The leading multiplier is outside, leaving as given.
+    Unstable(Exit),
+}
+
+/// Floquet multipliers sorted by modulus, largest first (ties: larger real part, then larger
+/// imaginary part first).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Multipliers {
+    /// The multipliers.
+    pub values: Vec<Complex<f64>>,
+}
+
+/// Imaginary parts below this fraction of the modulus count as real when classifying.
+const REAL_TOL: f64 = 1e-9;
+
+impl Multipliers {
+    /// The eigenvalues of a monodromy matrix.
+    ///
+    /// # Errors
+    /// [`FloquetError::Eigen`] when the matrix is not finite.
+    pub fn of<const N: usize>(m: &SMatrix<f64, N, N>) -> Result<Self, FloquetError> {
+        if !m.iter().all(|v| v.is_finite()) {
+            return Err(FloquetError::Eigen);
+        }
+        let d = DMatrix::from_column_slice(N, N, m.as_slice());
+        let mut values: Vec<Complex<f64>> = d.complex_eigenvalues().iter().copied().collect();
+        sort(&mut values);
+        Ok(Self { values })
+    }
+
+    /// The leading multiplier (largest modulus).
+    pub fn leading(&self) -> Complex<f64> {
+        self.values[0]
+    }
+
+    /// Stable when the leading modulus is below one; otherwise the way it leaves.
+    pub fn stability(&self) -> Stability {
+        let mu = self.leading();
+        if mu.norm() < 1.0 {
+            Stability::Stable
+        } else if mu.im.abs() > REAL_TOL * mu.norm() {
+            Stability::Unstable(Exit::NeimarkSacker)
+        } else if mu.re < 0.0 {
+            Stability::Unstable(Exit::PeriodDoubling)
+        } else {
+            Stability::Unstable(Exit::Fold)
+        }
+    }
+
+    /// Largest distance between corresponding multipliers, matched greedily (both sorted).
+    pub fn distance(&self, other: &Multipliers) -> f64 {
+        let mut used = vec![false; other.values.len()];
+        let mut worst = 0.0_f64;
+        for a in &self.values {
+            let mut best = (f64::INFINITY, usize::MAX);
+            for (j, b) in other.values.iter().enumerate() {
+                if !used[j] && (a - b).norm() < best.0 {
+                    best = ((a - b).norm(), j);
+                }
+            }
+            if best.1 != usize::MAX {
+                used[best.1] = true;
+                worst = worst.max(best.0);
+            }
+        }
+        worst
+    }
+
+    /// The multipliers raised to the integer power `p` (for example over `N_b` ball passages:
+    /// the cage-period convention of the literature).
+    pub fn powi(&self, p: i32) -> Multipliers {
+        let mut values: Vec<Complex<f64>> = self.values.iter().map(|v| v.powi(p)).collect();
+        sort(&mut values);
+        Multipliers { values }
+    }
+}
+
+fn sort(values: &mut [Complex<f64>]) {
+    // Snap conjugate pairs' tiny imaginary parts deterministically: order by modulus (rounded
+    // to 14 digits so that a conjugate pair ties), then real part, then imaginary part.
+    values.sort_by(|a, b| {
+        let (na, nb) = (round14(a.norm()), round14(b.norm()));
+        nb.total_cmp(&na).then(b.re.total_cmp(&a.re)).then(b.im.total_cmp(&a.im))
+    });
+}
+
+fn round14(x: f64) -> f64 {
+    if x == 0.0 {
+        return 0.0;
+    }
+    let e = 10f64.powi(13 - x.abs().log10().floor() as i32);
+    (x * e).round() / e
+}
+
+/// A unit eigenvector of the real matrix `m` for the real eigenvalue `mu`: the right singular
+/// vector of `m - mu I` with the smallest singular value. Its sign makes the largest-magnitude
+/// component positive.
+pub fn real_eigenvector<const N: usize>(m: &SMatrix<f64, N, N>, mu: f64) -> SMatrix<f64, N, 1> {
+    let d = DMatrix::from_column_slice(N, N, m.as_slice()) - DMatrix::identity(N, N) * mu;
+    let svd = d.svd(false, true);
+    let v_t = svd.v_t.expect("requested V^T");
+    let (imin, _) = svd
+        .singular_values
+        .iter()
+        .enumerate()
+        .fold((0, f64::INFINITY), |acc, (i, s)| if *s < acc.1 { (i, *s) } else { acc });
+    let mut v = SMatrix::<f64, N, 1>::from_iterator(v_t.row(imin).iter().copied());
+    let imax = v.iamax();
+    if v[imax] < 0.0 {
+        v = -v;
+    }
+    v
+}
+
+#[cfg(test)]
+mod tests;
