@@ -35,3 +35,18 @@ pub struct Reference {
 pub fn p1_omega500() -> Reference {
     serde_json::from_str(include_str!("../data/reference/p1-omega500.json")).expect("reference file parses")
 }
+
+use hb_core::models::{Bearing, BearingParams};
+use hb_core::{newton, HarmonicBalance, Orbit, Preset};
+
+/// The default bearing's period-1 orbit at `omega` from a cold start.
+pub fn bearing_p1(preset: Preset, omega: f64) -> (HarmonicBalance<Bearing>, Orbit) {
+    let bearing = Bearing::new(BearingParams::default()).unwrap();
+    let x0 = bearing.static_deflection();
+    let mut hb = HarmonicBalance::new(bearing, 1, preset.discretisation(1)).unwrap();
+    let mut p = vec![0.0; hb.layout().len()];
+    p[hb.layout().mean(0)] = x0;
+    newton::solve(&mut hb, &mut p, omega, &Default::default()).unwrap();
+    let orbit = newton::orbit(&hb, &p, omega);
+    (hb, orbit)
+}

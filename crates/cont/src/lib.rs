@@ -1,1 +1,79 @@
-//! placeholder
+//! Continuation of periodic orbits along the cage speed, their Floquet stability, bifurcation
+//! detection and location, and branch switching.
+//!
+//! * [`engine`]: a generic pseudo-arclength engine for `R(u, lambda) = 0` that sees only the
+//!   residual, its Jacobian and `dR/dlambda` (tested on algebraic folds, pitchforks, circles).
+//! * [`stability`]: the layer joining `hb-core` and `floquet`: `A(t)` of an HB orbit from the
+//!   model's tangent matrices along the Fourier series, multipliers over the orbit's minimal
+//!   period, Hsu's products and the accurate method with their difference as the error bar.
+//! * [`branches`]: periodic-orbit continuation in `Omega` with stability at every point,
+//!   detection and location of folds, branch points, period doubling and Neimark-Sacker points,
+//!   and switching onto the period-doubled branches.
+
+pub mod branches;
+pub mod engine;
+pub mod stability;
+
+/// Errors of continuation and stability.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum ContError {
+    /// A harmonic-balance error.
+    #[error(transparent)]
+    Hb(#[from] hb_core::HbError),
+    /// A Floquet error.
+    #[error("Floquet analysis at Omega = {omega} rad/s: {source}")]
+    Floquet {
+        /// Cage speed (rad/s).
+        omega: f64,
+        /// The underlying error.
+        source: floquet::FloquetError,
+    },
+    /// The step length fell below its minimum.
+    #[error(
+        "step too small at lambda = {lambda}: ds = {ds:.3e} < ds_min = {ds_min:.3e} \
+         (last good point at lambda = {last_lambda})"
+    )]
+    StepTooSmall {
+        /// Step length tried.
+        ds: f64,
+        /// Minimum step length.
+        ds_min: f64,
+        /// Parameter where the corrector failed.
+        lambda: f64,
+        /// Parameter of the last converged point.
+        last_lambda: f64,
+    },
+    /// The corrector did not converge at the start.
+    #[error("corrector did not converge at lambda = {lambda} after {iterations} iterations (residual {residual_norm:.3e})")]
+    CorrectorFailed {
+        /// Parameter.
+        lambda: f64,
+        /// Iterations.
+        iterations: usize,
+        /// Residual norm.
+        residual_norm: f64,
+    },
+    /// The bordered system was singular.
+    #[error("singular bordered system at lambda = {lambda}")]
+    Singular {
+        /// Parameter.
+        lambda: f64,
+    },
+    /// A setting is out of range.
+    #[error("invalid setting `{field}` = {value}: must be {allowed}")]
+    InvalidSetting {
+        /// Field name.
+        field: &'static str,
+        /// Value.
+        value: String,
+        /// Allowed range.
+        allowed: String,
+    },
+    /// The model has a dimension this layer does not support.
+    #[error("unsupported number of degrees of freedom {ndof} (supported: 1 to 4)")]
+    UnsupportedDimension {
+        /// Degrees of freedom.
+        ndof: usize,
+    },
+}

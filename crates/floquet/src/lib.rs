@@ -173,7 +173,7 @@ pub fn expm<const N: usize>(x: &SMatrix<f64, N, N>) -> SMatrix<f64, N, N> {
 /// Adaptive 4th-order Magnus settings.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Magnus {
-    /// Target: `|M_2n - M_n|_max <= tolerance * max(1, |M_2n|_max)`.
+    /// Target for the estimated error of the monodromy, relative to `max(1, |M|_max)`.
     pub tolerance: f64,
     /// Steps per sub-interval of the first attempt.
     pub initial_steps: usize,
@@ -194,12 +194,13 @@ pub struct Accurate<const N: usize> {
     pub monodromy: SMatrix<f64, N, N>,
     /// Its step count.
     pub steps: usize,
-    /// `|M_2n - M_n|_max / max(1, |M_2n|_max)` of the last doubling (a bound on the coarser
-    /// attempt's error; the finer one is about 16 times better for a smooth `A`).
+    /// Estimated error of `monodromy`, relative to `max(1, |M|_max)`: the last doubling's
+    /// difference `|M_2n - M_n|_max`, divided by 15 once the observed convergence ratio
+    /// confirms 4th order (Richardson), else taken whole.
     pub error: f64,
     /// Multipliers of the finest attempt.
     pub multipliers: Multipliers,
-    /// Largest difference of the sorted multipliers between the last two attempts.
+    /// Estimated error of the multipliers, from the last two attempts in the same way.
     pub multiplier_error: f64,
 }
 
@@ -215,7 +216,7 @@ fn magnus_product<const N: usize>(
     let c = 3f64.sqrt() / 12.0;
     let map = |s: f64| -> f64 {
         if graded {
-            let (p, q) = (s.powi(4), (1.0 - s).powi(4));
+            let (p, q) = (s * s, (1.0 - s) * (1.0 - s));
             p / (p + q)
         } else {
             s
@@ -249,8 +250,8 @@ fn dmap(s: f64, graded: bool) -> f64 {
     if !graded {
         return 1.0;
     }
-    let (p, q) = (s.powi(4), (1.0 - s).powi(4));
-    let (dp, dq) = (4.0 * s.powi(3), -4.0 * (1.0 - s).powi(3));
+    let (p, q) = (s * s, (1.0 - s) * (1.0 - s));
+    let (dp, dq) = (2.0 * s, -2.0 * (1.0 - s));
     (dp * (p + q) - p * (dp + dq)) / ((p + q) * (p + q))
 }
 
@@ -296,13 +297,24 @@ pub fn magnus4<const N: usize>(
     let mut n = settings.initial_steps;
     let mut prev = magnus_product(&mut a, &knots, graded, n)?;
     let mut prev_mult = Multipliers::of(&prev)?;
+    let mut prev_diff = f64::NAN;
     loop {
         n *= 2;
         let next = magnus_product(&mut a, &knots, graded, n)?;
         let mult = Multipliers::of(&next)?;
         let scale = next.amax().max(1.0);
-        let error = (next - prev).amax() / scale;
-        let multiplier_error = mult.distance(&prev_mult);
+        let diff = (next - prev).amax() / scale;
+        let mult_diff = mult.distance(&prev_mult);
+        // In the asymptotic range of a 4th-order method the difference drops by 16 per
+        // doubling and the finer result's error is diff / 15. Use that only once the observed
+        // ratio of successive differences confirms an order of about 4 (ratio >= 10); else
+        // take the difference itself as the error.
+        let asymptotic = prev_diff.is_finite() && prev_diff >= 10.0 * diff;
+        let factor = if asymptotic { 1.0 / 15.0 } else { 1.0 };
+        let (error, multiplier_error) = (diff * factor, mult_diff * factor);
+        if std::env::var_os("FLOQUET_TRACE").is_some() {
+            eprintln!("magnus n={n} intervals={intervals} diff={diff:.3e} error={error:.3e} multiplier_error={multiplier_error:.3e}");
+        }
         if error <= settings.tolerance {
             return Ok(Accurate { monodromy: next, steps: n * intervals, error, multipliers: mult, multiplier_error });
         }
@@ -311,6 +323,7 @@ pub fn magnus4<const N: usize>(
         }
         prev = next;
         prev_mult = mult;
+        prev_diff = diff;
     }
 }
 
@@ -424,11 +437,16 @@ fn round14(x: f64) -> f64 {
     (x * e).round() / e
 }
 
-/// A unit eigenvector of the real matrix `m` for the real eigenvalue `mu`: the right singular
-/// vector of `m - mu I` with the smallest singular value. Its sign makes the largest-magnitude
-/// component positive.
-pub fn real_eigenvector<const N: usize>(m: &SMatrix<f64, N, N>, mu: f64) -> SMatrix<f64, N, 1> {
-    let d = DMatrix::from_column_slice(N, N, m.as_slice()) - DMatrix::identity(N, N) * mu;
+/// A unit eigenvector of the real square matrix `m` for the real eigenvalue `mu`: the right
+/// singular vector of `m - mu I` with the smallest singular value. Its sign makes the
+/// largest-magnitude component positive.
+///
+/// # Panics
+/// If `m` is not square.
+pub fn real_eigenvector(m: &DMatrix<f64>, mu: f64) -> Vec<f64> {
+    assert_eq!(m.nrows(), m.ncols(), "square matrix");
+    let n = m.nrows();
+    let d = m - DMatrix::identity(n, n) * mu;
     let svd = d.svd(false, true);
     let v_t = svd.v_t.expect("requested V^T");
     let (imin, _) = svd
@@ -436,10 +454,10 @@ pub fn real_eigenvector<const N: usize>(m: &SMatrix<f64, N, N>, mu: f64) -> SMat
         .iter()
         .enumerate()
         .fold((0, f64::INFINITY), |acc, (i, s)| if *s < acc.1 { (i, *s) } else { acc });
-    let mut v = SMatrix::<f64, N, 1>::from_iterator(v_t.row(imin).iter().copied());
-    let imax = v.iamax();
+    let mut v: Vec<f64> = v_t.row(imin).iter().copied().collect();
+    let imax = (0..n).fold(0, |b, i| if v[i].abs() > v[b].abs() { i } else { b });
     if v[imax] < 0.0 {
-        v = -v;
+        v.iter_mut().for_each(|x| *x = -*x);
     }
     v
 }

@@ -169,7 +169,7 @@ fn eigenvector_of_a_real_multiplier() {
     let m = Matrix2::new(-1.5, 0.3, 0.2, 0.4);
     let mult = Multipliers::of(&m).unwrap();
     let mu = mult.leading().re;
-    let v = real_eigenvector(&m, mu);
+    let v = nalgebra::Vector2::from_column_slice(&real_eigenvector(&DMatrix::from_column_slice(2, 2, m.as_slice()), mu));
     assert!((m * v - v * mu).amax() < 1e-12);
     assert!((v.norm() - 1.0).abs() < 1e-12);
 }

@@ -47,6 +47,14 @@ pub trait System {
     fn velocity_dependent(&self) -> bool {
         false
     }
+    /// Number of switching functions: scalar functions of `(phi, q)` whose sign changes mark
+    /// where the force is not smooth (contact gained or lost). Zero for a smooth model.
+    fn switching_count(&self) -> usize {
+        0
+    }
+    /// The switching functions at one sample, written into `out` (length
+    /// [`switching_count`](System::switching_count)).
+    fn switching(&self, _phi: f64, _q: &[f64], _out: &mut [f64]) {}
     /// The nonlinear force `f(q, q', phi)` (N), written into `f` (length `n`).
     fn force(&self, phi: f64, q: &[f64], qd: &[f64], f: &mut [f64]);
     /// The excitation `f_ex(phi)` (N), written into `f` (length `n`).

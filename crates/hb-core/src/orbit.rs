@@ -107,18 +107,28 @@ impl Orbit {
     }
 
     /// The same orbit written on the doubled base: period `2 nu`, `2H` harmonics of
-    /// `omega_f / 2`, harmonic `k` moved to `2k`, odd harmonics zero.
+    /// `omega_f / 2`, harmonic `k` moved to `2k`, odd harmonics zero (the embedding rule).
     pub fn doubled(&self) -> Orbit {
-        let lay = Layout { ndof: self.layout.ndof, harmonics: 2 * self.layout.harmonics };
+        self.repeated(2)
+    }
+
+    /// The same orbit seen as one of period `r nu`: `r H` harmonics of `omega_f / r`, harmonic
+    /// `k` moved to `r k`, the others zero.
+    ///
+    /// # Panics
+    /// If `r == 0`.
+    pub fn repeated(&self, r: usize) -> Orbit {
+        assert!(r >= 1, "repetition factor");
+        let lay = Layout { ndof: self.layout.ndof, harmonics: r * self.layout.harmonics };
         let mut coeffs = vec![0.0; lay.len()];
         for d in 0..lay.ndof {
             coeffs[lay.mean(d)] = self.coeffs[self.layout.mean(d)];
             for k in 1..=self.layout.harmonics {
-                coeffs[lay.cos(d, 2 * k)] = self.coeffs[self.layout.cos(d, k)];
-                coeffs[lay.sin(d, 2 * k)] = self.coeffs[self.layout.sin(d, k)];
+                coeffs[lay.cos(d, r * k)] = self.coeffs[self.layout.cos(d, k)];
+                coeffs[lay.sin(d, r * k)] = self.coeffs[self.layout.sin(d, k)];
             }
         }
-        Orbit { omega: self.omega, period: 2 * self.period, layout: lay, coeffs, rho: self.rho / 2.0 }
+        Orbit { omega: self.omega, period: r * self.period, layout: lay, coeffs, rho: self.rho / r as f64 }
     }
 
     /// For an orbit of even period: chooses, of the two copies shifted by half the period, the

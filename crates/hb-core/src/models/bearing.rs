@@ -194,6 +194,17 @@ impl System for Bearing {
         f[0] = fx;
         f[1] = fy;
     }
+    fn switching_count(&self) -> usize {
+        self.balls
+    }
+    /// The ball compressions `delta_i` (m): contact is gained or lost where one changes sign.
+    fn switching(&self, phi: f64, q: &[f64], out: &mut [f64]) {
+        let (s0, c0) = phi.sin_cos();
+        for (o, &(ca, sa)) in out.iter_mut().zip(&self.offsets) {
+            let (c, s) = (c0 * ca - s0 * sa, s0 * ca + c0 * sa);
+            *o = q[0] * c + q[1] * s - self.params.clearance;
+        }
+    }
     fn excitation(&self, _phi: f64, f: &mut [f64]) {
         f[0] = self.params.load;
         f[1] = 0.0;

@@ -1,0 +1,288 @@
+//! Floquet stability of HB orbits.
+//!
+//! State `U = (q_1, q_1', q_2, q_2', ...)` (for the bearing `(x, x', y, y')`), linearised along
+//! the orbit `q*(t)` given by its Fourier series:
+//!
+//! ```text
+//! U' = A(t) U,   A = [ 0  I ; -M^-1 K(t)   -M^-1 (C + K_v(t)) ]   (interleaved per dof)
+//! ```
+//!
+//! with `K = df/dq`, `K_v = df/dq'` from the model at `phi = Omega t`. The monodromy matrix is
+//! taken over the orbit's minimal period `nu * phase_period / Omega` (`nu T_vc` for the
+//! bearing); multipliers over the cage period are their `N_b`-th powers
+//! ([`cage_multipliers`]). For the accurate method the switching functions of the model (ball
+//! compressions) are scanned along the orbit and their roots passed to `floquet::magnus4` as
+//! breakpoints.
+
+use floquet::{Exit, Hsu, Magnus, Multipliers, Stability};
+use hb_core::{Orbit, System};
+use nalgebra::{DMatrix, SMatrix};
+
+use crate::ContError;
+
+/// Which monodromy method is primary.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Method {
+    /// Hsu's products (the published method).
+    Hsu,
+    /// Adaptive 4th-order Magnus with breakpoints (the accurate reference).
+    Accurate,
+}
+
+/// Stability settings.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StabilitySettings {
+    /// The method whose multipliers are reported.
+    pub method: Method,
+    /// Also compute the other method and report the difference (the error bar).
+    pub cross_check: bool,
+    /// Hsu's Taylor terms `n_j`.
+    pub hsu_terms: usize,
+    /// Hsu's steps per cage period `2 pi / Omega` (scaled to the orbit's period).
+    pub hsu_steps_per_cage_period: usize,
+    /// The accurate method's settings.
+    pub magnus: Magnus,
+}
+
+impl StabilitySettings {
+    /// The published setting: Hsu, `n_j = 5`, `Nbar = 20000` per cage period, cross-checked.
+    pub fn paper() -> Self {
+        Self { method: Method::Hsu, ..Self::accurate() }
+    }
+    /// The default: adaptive Magnus-4 (estimated error 1e-9), cross-checked against Hsu.
+    pub fn accurate() -> Self {
+        Self {
+            method: Method::Accurate,
+            cross_check: true,
+            hsu_terms: 5,
+            hsu_steps_per_cage_period: 20000,
+            magnus: Magnus { tolerance: 1e-9, initial_steps: 16, max_steps: 1 << 18 },
+        }
+    }
+}
+
+impl Default for StabilitySettings {
+    fn default() -> Self {
+        Self::accurate()
+    }
+}
+
+/// Multipliers of one orbit, with their error estimates.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StabilityReport {
+    /// Multipliers of the primary method over the orbit's minimal period, modulus descending.
+    pub multipliers: Multipliers,
+    /// Classification of the primary multipliers.
+    pub stability: Stability,
+    /// The primary method.
+    pub method: Method,
+    /// The monodromy matrix of the primary method.
+    pub monodromy: DMatrix<f64>,
+    /// Largest difference between the Hsu and accurate multipliers (when cross-checked).
+    pub method_difference: Option<f64>,
+    /// The accurate method's own multiplier error estimate (step doubling), when computed.
+    pub accurate_error: Option<f64>,
+    /// Steps of the accurate method, when computed.
+    pub accurate_steps: Option<usize>,
+    /// Steps of Hsu's method, when computed.
+    pub hsu_steps: Option<usize>,
+}
+
+impl StabilityReport {
+    /// Whether every multiplier lies strictly inside the unit circle.
+    pub fn stable(&self) -> bool {
+        self.stability == Stability::Stable
+    }
+}
+
+/// Multipliers over the cage period `2 pi / Omega` (the literature's habit): the
+/// `(2 pi / (nu phase_period))`-th powers of the minimal-period ones (`N_b / nu` for the bearing).
+///
+/// # Panics
+/// If the ratio is not an integer.
+pub fn cage_multipliers<S: System>(system: &S, orbit: &Orbit, m: &Multipliers) -> Multipliers {
+    let ratio = std::f64::consts::TAU / (orbit.period as f64 * system.phase_period());
+    let p = ratio.round();
+    assert!((ratio - p).abs() < 1e-9, "cage period is not a multiple of the orbit period");
+    m.powi(p as i32)
+}
+
+/// The orbit's period in seconds and `A(t)` builder pieces.
+struct Linearised<'a, S> {
+    system: &'a S,
+    orbit: &'a Orbit,
+    minv: DMatrix<f64>,
+    damping: DMatrix<f64>,
+}
+
+impl<'a, S: System> Linearised<'a, S> {
+    fn new(system: &'a S, orbit: &'a Orbit) -> Result<Self, ContError> {
+        let n = system.ndof();
+        let m = DMatrix::from_row_slice(n, n, system.mass());
+        let minv = m.try_inverse().ok_or(ContError::InvalidSetting {
+            field: "mass",
+            value: "singular".into(),
+            allowed: "an invertible mass matrix".into(),
+        })?;
+        Ok(Self { system, orbit, minv, damping: DMatrix::from_row_slice(n, n, system.damping()) })
+    }
+
+    fn a_matrix<const D: usize>(&self) -> impl FnMut(f64) -> SMatrix<f64, D, D> + '_ {
+        let n = self.system.ndof();
+        let mut q = vec![0.0; n];
+        let mut qd = vec![0.0; n];
+        let mut f = vec![0.0; n];
+        let mut kq = vec![0.0; n * n];
+        let mut kqd = vec![0.0; n * n];
+        let vel = self.system.velocity_dependent();
+        let omega = self.orbit.omega;
+        move |t| {
+            self.orbit.eval(t, &mut q, &mut qd);
+            self.system.force_and_tangents(omega * t, &q, &qd, &mut f, &mut kq, &mut kqd);
+            let mut a = SMatrix::<f64, D, D>::zeros();
+            for d in 0..n {
+                a[(2 * d, 2 * d + 1)] = 1.0;
+                for e in 0..n {
+                    let (mut sk, mut sc) = (0.0, 0.0);
+                    for l in 0..n {
+                        sk += self.minv[(d, l)] * kq[l * n + e];
+                        let cv = self.damping[(l, e)] + if vel { kqd[l * n + e] } else { 0.0 };
+                        sc += self.minv[(d, l)] * cv;
+                    }
+                    a[(2 * d + 1, 2 * e)] = -sk;
+                    a[(2 * d + 1, 2 * e + 1)] = -sc;
+                }
+            }
+            a
+        }
+    }
+
+    /// Roots in `(0, T)` of the model's switching functions along the orbit.
+    fn breakpoints(&self) -> Vec<f64> {
+        let ns = self.system.switching_count();
+        if ns == 0 {
+            return Vec::new();
+        }
+        let n = self.system.ndof();
+        let period = self.orbit.duration();
+        let scan = 16 * self.orbit.layout.harmonics.max(8);
+        let dt = period / scan as f64;
+        let omega = self.orbit.omega;
+        let (mut q, mut qd) = (vec![0.0; n], vec![0.0; n]);
+        let mut values = |t: f64, out: &mut [f64]| {
+            self.orbit.eval(t, &mut q, &mut qd);
+            self.system.switching(omega * t, &q, out);
+        };
+        let (mut prev, mut cur) = (vec![0.0; ns], vec![0.0; ns]);
+        let mut tmp = vec![0.0; ns];
+        values(0.0, &mut prev);
+        let mut roots = Vec::new();
+        for i in 1..=scan {
+            let t1 = i as f64 * dt;
+            values(t1, &mut cur);
+            for j in 0..ns {
+                if (prev[j] > 0.0) != (cur[j] > 0.0) {
+                    let (mut lo, mut hi) = (t1 - dt, t1);
+                    let lo_pos = prev[j] > 0.0;
+                    for _ in 0..60 {
+                        let mid = 0.5 * (lo + hi);
+                        values(mid, &mut tmp);
+                        if (tmp[j] > 0.0) == lo_pos {
+                            lo = mid;
+                        } else {
+                            hi = mid;
+                        }
+                        if hi - lo <= 1e-15 * period {
+                            break;
+                        }
+                    }
+                    roots.push(0.5 * (lo + hi));
+                }
+            }
+            std::mem::swap(&mut prev, &mut cur);
+        }
+        roots
+    }
+
+    fn hsu_steps(&self, settings: &StabilitySettings) -> usize {
+        let cages = self.orbit.period as f64 * self.system.phase_period() / std::f64::consts::TAU;
+        ((settings.hsu_steps_per_cage_period as f64 * cages).round() as usize).max(1)
+    }
+
+    fn run<const D: usize>(&self, settings: &StabilitySettings) -> Result<StabilityReport, ContError> {
+        let omega = self.orbit.omega;
+        let period = self.orbit.duration();
+        let fl = |source| ContError::Floquet { omega, source };
+        let want_hsu = settings.method == Method::Hsu || settings.cross_check;
+        let want_acc = settings.method == Method::Accurate || settings.cross_check;
+        let hsu_steps = self.hsu_steps(settings);
+        let hsu = if want_hsu {
+            let m = floquet::hsu(self.a_matrix::<D>(), period, &Hsu { terms: settings.hsu_terms, steps: hsu_steps })
+                .map_err(fl)?;
+            Some((m, Multipliers::of(&m).map_err(fl)?))
+        } else {
+            None
+        };
+        let acc = if want_acc {
+            let bps = self.breakpoints();
+            log::debug!("breakpoints {:?} of period {}", bps, period);
+            Some(floquet::magnus4(self.a_matrix::<D>(), period, &bps, &settings.magnus).map_err(fl)?)
+        } else {
+            None
+        };
+        let method_difference = match (&hsu, &acc) {
+            (Some((_, h)), Some(a)) => Some(h.distance(&a.multipliers)),
+            _ => None,
+        };
+        let (monodromy, multipliers) = match settings.method {
+            Method::Hsu => {
+                let (m, mu) = hsu.clone().expect("computed");
+                (m, mu)
+            }
+            Method::Accurate => {
+                let a = acc.as_ref().expect("computed");
+                (a.monodromy, a.multipliers.clone())
+            }
+        };
+        Ok(StabilityReport {
+            stability: multipliers.stability(),
+            multipliers,
+            method: settings.method,
+            monodromy: DMatrix::from_column_slice(D, D, monodromy.as_slice()),
+            method_difference,
+            accurate_error: acc.as_ref().map(|a| a.multiplier_error),
+            accurate_steps: acc.as_ref().map(|a| a.steps),
+            hsu_steps: hsu.as_ref().map(|_| hsu_steps),
+        })
+    }
+}
+
+/// Floquet multipliers of an HB orbit of `system`.
+///
+/// # Errors
+/// [`ContError::Floquet`] (non-finite `A`, accurate method not converged),
+/// [`ContError::UnsupportedDimension`] for more than 4 dof.
+pub fn orbit_stability<S: System>(
+    system: &S,
+    orbit: &Orbit,
+    settings: &StabilitySettings,
+) -> Result<StabilityReport, ContError> {
+    let lin = Linearised::new(system, orbit)?;
+    match system.ndof() {
+        1 => lin.run::<2>(settings),
+        2 => lin.run::<4>(settings),
+        3 => lin.run::<6>(settings),
+        4 => lin.run::<8>(settings),
+        ndof => Err(ContError::UnsupportedDimension { ndof }),
+    }
+}
+
+/// The leading multiplier's way out, as a short label (`"stable"`, `"pd"`, `"fold"`, `"ns"`).
+pub fn stability_label(s: Stability) -> &'static str {
+    match s {
+        Stability::Stable => "stable",
+        Stability::Unstable(Exit::PeriodDoubling) => "pd",
+        Stability::Unstable(Exit::Fold) => "fold",
+        Stability::Unstable(Exit::NeimarkSacker) => "ns",
+    }
+}
