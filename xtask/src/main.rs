@@ -1,1 +1,39 @@
-fn main() {}
+//! `cargo xtask`: the command line of the workspace (see the README).
+
+mod convergence;
+mod io;
+mod plot;
+mod point;
+mod solve;
+mod wire;
+
+use clap::{Parser, Subcommand};
+
+/// Harmonic balance, continuation and Floquet stability of the ball-bearing rotor.
+#[derive(Debug, Parser)]
+#[command(name = "cargo xtask", version)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// One periodic orbit at one Omega.
+    Solve(solve::SolveArgs),
+    /// The discretisation convergence study (Markdown table on stdout).
+    Convergence(convergence::ConvergenceArgs),
+}
+
+fn main() {
+    env_logger::Builder::from_env(env_logger::Env::default().default_filter_or("warn")).init();
+    let cli = Cli::parse();
+    let result = match &cli.command {
+        Command::Solve(a) => solve::run(a),
+        Command::Convergence(a) => convergence::run(a),
+    };
+    if let Err(e) = result {
+        eprintln!("error: {e:#}");
+        std::process::exit(1);
+    }
+}

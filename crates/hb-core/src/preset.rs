@@ -4,7 +4,7 @@
 //!   period for period 1 and (as published, not embedding period 1) for period 2.
 //! * `converged`: `H = 16` harmonics and `N = 1024` samples per ball-passage period for
 //!   period 1, chosen from the convergence study in `docs/convergence.md` (mean and first harmonic
-//!   converged to about 1e-7 relative); period `nu` uses `nu H` and `nu N` so that period 1 embeds
+//!   converged to about 1e-7 relative (x), 1e-6 (y mean)); period `nu` uses `nu H` and `nu N` so that period 1 embeds
 //!   exactly.
 
 /// Harmonics and samples per orbit period.

@@ -1,0 +1,250 @@
+//! The versioned wire format of the output files (`hbcont.diagram`, `hbcont.branch`) and of
+//! `solve --json`. Library structs never leak here; every number goes through [`Num`], which
+//! refuses to serialise a non-finite value.
+
+use serde::{Serialize, Serializer};
+
+/// Version of both schemas.
+pub const SCHEMA_VERSION: u32 = 1;
+
+/// A finite `f64`; serialising a NaN or an infinity is an error.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Num(pub f64);
+
+impl Serialize for Num {
+    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        if self.0.is_finite() {
+            s.serialize_f64(self.0)
+        } else {
+            Err(serde::ser::Error::custom(format!("refusing to write the non-finite number {}", self.0)))
+        }
+    }
+}
+
+/// Wraps a slice of numbers.
+pub fn nums(v: &[f64]) -> Vec<Num> {
+    v.iter().copied().map(Num).collect()
+}
+
+/// One dof's Fourier coefficients (m): `q = mean + sum cos[k-1] cos(k w t) + sin[k-1] sin(k w t)`.
+#[derive(Debug, Clone, Serialize)]
+pub struct Series {
+    /// Mean (m).
+    pub mean: Num,
+    /// Cosine coefficients of harmonics 1..=harmonics (m).
+    pub cos: Vec<Num>,
+    /// Sine coefficients of harmonics 1..=harmonics (m).
+    pub sin: Vec<Num>,
+}
+
+/// A complex number.
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct ComplexJson {
+    /// Real part.
+    pub re: Num,
+    /// Imaginary part.
+    pub im: Num,
+}
+
+/// A-posteriori discretisation error of the HB solution.
+#[derive(Debug, Clone, Serialize)]
+pub struct ErrorJson {
+    /// Largest relative change of a mean when harmonics and samples are doubled.
+    pub mean_relative: Num,
+    /// Largest relative change of a first-harmonic amplitude under the same refinement.
+    pub first_harmonic_relative: Num,
+    /// Largest absolute change of any coefficient (m).
+    pub absolute: Num,
+}
+
+/// How the multipliers were computed, and their error bars.
+#[derive(Debug, Clone, Serialize)]
+pub struct FloquetJson {
+    /// `"hsu"` or `"magnus4"`: the method of `multipliers`.
+    pub method: &'static str,
+    /// Largest distance between the Hsu and Magnus-4 multipliers (the stability error bar).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub method_difference: Option<Num>,
+    /// The Magnus-4 multipliers' own error estimate (step doubling).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub accurate_error: Option<Num>,
+    /// Magnus-4 steps over the orbit's period.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub accurate_steps: Option<usize>,
+    /// Hsu steps over the orbit's period.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub hsu_steps: Option<usize>,
+}
+
+/// One point of a branch (and the output of `solve --json`, with `period`, `harmonics`,
+/// `samples` added).
+#[derive(Debug, Clone, Serialize)]
+pub struct PointJson {
+    /// Orbit period in ball passages (`solve --json` only).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub period: Option<usize>,
+    /// Harmonics (`solve --json` only).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub harmonics: Option<usize>,
+    /// Samples per orbit period (`solve --json` only).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub samples: Option<usize>,
+    /// Cage speed Omega (rad/s).
+    pub omega: Num,
+    /// x coefficients (m).
+    pub x: Series,
+    /// y coefficients (m).
+    pub y: Series,
+    /// Maximum of x(t) over one period (m).
+    pub peak_x: Num,
+    /// All four multipliers over the orbit's minimal period, modulus descending.
+    pub multipliers: Vec<ComplexJson>,
+    /// Multipliers over the cage period 2 pi / Omega (only with `--cage-multipliers`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub multipliers_cage: Option<Vec<ComplexJson>>,
+    /// Modulus of the leading multiplier.
+    pub leading_modulus: Num,
+    /// All multipliers strictly inside the unit circle.
+    pub stable: bool,
+    /// Floquet method and error bars.
+    pub floquet: FloquetJson,
+    /// Newton (corrector) iterations.
+    pub newton_iterations: usize,
+    /// Max-norm of the HB residual at the point (N).
+    pub residual_norm: Num,
+    /// A-posteriori discretisation error (only where computed).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub error_estimate: Option<ErrorJson>,
+    /// Pseudo-arclength from the branch's first point (scaled units; branches only).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub arclength: Option<Num>,
+}
+
+/// A branch file.
+#[derive(Debug, Clone, Serialize)]
+pub struct BranchJson {
+    /// `"hbcont.branch"`.
+    pub schema: &'static str,
+    /// Schema version.
+    pub schema_version: u32,
+    /// Branch id.
+    pub id: String,
+    /// Period in ball passages.
+    pub period: usize,
+    /// Harmonics of `omega_f`.
+    pub harmonics: usize,
+    /// Samples per orbit period.
+    pub samples: usize,
+    /// The fundamental's definition.
+    pub fundamental: &'static str,
+    /// Why the continuation stopped.
+    pub termination: String,
+    /// Points in continuation order.
+    pub points: Vec<PointJson>,
+}
+
+/// A model parameter with its unit.
+#[derive(Debug, Clone, Serialize)]
+pub struct Param {
+    /// Value.
+    pub value: Num,
+    /// Unit.
+    pub unit: &'static str,
+}
+
+/// The bearing model's parameters, with units.
+#[derive(Debug, Clone, Serialize)]
+pub struct ModelJson {
+    /// `"ball-bearing rotor"`.
+    pub name: &'static str,
+    /// Number of balls.
+    pub balls: Param,
+    /// Radial clearance.
+    pub clearance: Param,
+    /// Hertz contact stiffness.
+    pub contact_stiffness: Param,
+    /// Mass.
+    pub mass: Param,
+    /// Radial load.
+    pub load: Param,
+    /// Viscous damping.
+    pub damping: Param,
+}
+
+/// Settings recorded in the diagram.
+#[derive(Debug, Clone, Serialize)]
+pub struct SettingsJson {
+    /// Discretisation preset.
+    pub preset: &'static str,
+    /// Lower end of the Omega range (rad/s).
+    pub omega_min: Num,
+    /// Upper end of the Omega range (rad/s).
+    pub omega_max: Num,
+    /// Highest period followed.
+    pub max_period: usize,
+    /// Period-1 harmonics.
+    pub harmonics_p1: usize,
+    /// Period-1 samples per ball passage.
+    pub samples_p1: usize,
+    /// Floquet method of the reported multipliers.
+    pub floquet_method: &'static str,
+    /// Location tolerance of special points in Omega (rad/s).
+    pub omega_tolerance: Num,
+}
+
+/// One branch in the diagram index.
+#[derive(Debug, Clone, Serialize)]
+pub struct BranchRef {
+    /// Branch id.
+    pub id: String,
+    /// Period in ball passages.
+    pub period: usize,
+    /// File name in the output folder.
+    pub file: String,
+    /// Special point the branch was switched from, or null.
+    pub parent: Option<String>,
+}
+
+/// A special point.
+#[derive(Debug, Clone, Serialize)]
+pub struct SpecialJson {
+    /// Id, for example `pd-1`.
+    pub id: String,
+    /// `"fold"`, `"bp"`, `"pd"` or `"ns"`.
+    pub kind: &'static str,
+    /// Branch it lies on.
+    pub branch: String,
+    /// Cage speed (rad/s).
+    pub omega: Num,
+    /// The critical multiplier.
+    pub multiplier: ComplexJson,
+    /// Argument of the critical multiplier (rad), NS points only.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub angle: Option<Num>,
+    /// Whether the point was located to `omega_tolerance`.
+    pub located: bool,
+    /// Location tolerance in Omega (rad/s).
+    pub omega_tolerance: Num,
+    /// Peak of x at the point (m).
+    pub peak_x: Num,
+    /// Branch switched onto from this point, if any.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub child: Option<String>,
+}
+
+/// The diagram index.
+#[derive(Debug, Clone, Serialize)]
+pub struct DiagramJson {
+    /// `"hbcont.diagram"`.
+    pub schema: &'static str,
+    /// Schema version.
+    pub schema_version: u32,
+    /// Model parameters with units.
+    pub model: ModelJson,
+    /// Settings.
+    pub settings: SettingsJson,
+    /// Branches.
+    pub branches: Vec<BranchRef>,
+    /// Special points.
+    pub special_points: Vec<SpecialJson>,
+}
