@@ -1,1 +1,586 @@
-//! placeholder
+//! A generic pseudo-arclength continuation engine for `R(u, lambda) = 0`, `R: R^n x R -> R^n`.
+//!
+//! The engine sees only the residual, its Jacobian `R_u` and `R_lambda` ([`Problem`]). It works
+//! in scaled variables `w = (u / u_scale, lambda / lambda_scale)`, so that the arclength mixes
+//! metres and rad/s sensibly. A step: tangent predictor `w_p = w_k + ds tau_k`; Newton corrector
+//! on the bordered system
+//!
+//! ```text
+//! [ R_w    ] dw = - [ R(w)                ]
+//! [ tau_k^T]        [ tau_k . (w - w_p)   ]
+//! ```
+//!
+//! then the new tangent from the same bordered matrix (`[R_w; tau_k^T] z = e_{n+1}`). The step
+//! length grows after easy corrections, shrinks after hard or failed ones and when the tangent
+//! turns by more than `max_angle`. The sign of `det [R_w; tau^T]` is kept at every point: it
+//! changes at a simple branch point; the `lambda` component of the tangent changes sign at a fold.
+//!
+//! Reference: E. L. Allgower & K. Georg, *Introduction to Numerical Continuation Methods*,
+//! SIAM 2003, ch. 2 and 8; H. B. Keller (1977).
+
+use nalgebra::{DMatrix, DVector};
+
+use crate::ContError;
+
+/// A parametrised nonlinear system `R(u, lambda) = 0`.
+pub trait Problem {
+    /// Number of unknowns `n` (and equations).
+    fn dim(&self) -> usize;
+    /// The residual `R(u, lambda)`.
+    fn residual(&mut self, u: &[f64], lambda: f64, r: &mut [f64]);
+    /// The residual, `R_u` (overwritten) and `R_lambda`.
+    fn jacobian(&mut self, u: &[f64], lambda: f64, r: &mut [f64], ju: &mut DMatrix<f64>, jl: &mut [f64]);
+}
+
+/// Continuation settings (scaled arclength units unless stated).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Settings {
+    /// First step length.
+    pub ds: f64,
+    /// Smallest step length before giving up.
+    pub ds_min: f64,
+    /// Largest step length.
+    pub ds_max: f64,
+    /// Lower bound of `lambda` (unscaled).
+    pub lambda_min: f64,
+    /// Upper bound of `lambda` (unscaled).
+    pub lambda_max: f64,
+    /// Largest number of steps.
+    pub max_steps: usize,
+    /// Corrector converged when the scaled Newton step's max-norm is below this.
+    pub tolerance: f64,
+    /// Corrector iterations before a step counts as failed.
+    pub max_corrector_iterations: usize,
+    /// Largest angle between successive tangents (rad).
+    pub max_angle: f64,
+    /// Scale of `u` in the arclength.
+    pub u_scale: f64,
+    /// Scale of `lambda` in the arclength.
+    pub lambda_scale: f64,
+}
+
+impl Default for Settings {
+    fn default() -> Self {
+        Self {
+            ds: 0.1,
+            ds_min: 1e-8,
+            ds_max: 1.0,
+            lambda_min: f64::NEG_INFINITY,
+            lambda_max: f64::INFINITY,
+            max_steps: 10_000,
+            tolerance: 1e-10,
+            max_corrector_iterations: 8,
+            max_angle: 0.35,
+            u_scale: 1.0,
+            lambda_scale: 1.0,
+        }
+    }
+}
+
+impl Settings {
+    /// Checks the ranges.
+    ///
+    /// # Errors
+    /// [`ContError::InvalidSetting`] naming the field.
+    pub fn validate(&self) -> Result<(), ContError> {
+        let pos = |field: &'static str, v: f64| {
+            if v.is_finite() && v > 0.0 {
+                Ok(())
+            } else {
+                Err(ContError::InvalidSetting { field, value: v.to_string(), allowed: "a finite number > 0".into() })
+            }
+        };
+        pos("ds", self.ds)?;
+        pos("ds_min", self.ds_min)?;
+        pos("ds_max", self.ds_max)?;
+        pos("tolerance", self.tolerance)?;
+        pos("max_angle", self.max_angle)?;
+        pos("u_scale", self.u_scale)?;
+        pos("lambda_scale", self.lambda_scale)?;
+        if !(self.ds_min <= self.ds && self.ds <= self.ds_max) {
+            return Err(ContError::InvalidSetting {
+                field: "ds",
+                value: self.ds.to_string(),
+                allowed: format!("between ds_min = {} and ds_max = {}", self.ds_min, self.ds_max),
+            });
+        }
+        if self.lambda_min.is_nan() || self.lambda_max.is_nan() || self.lambda_min >= self.lambda_max {
+            return Err(ContError::InvalidSetting {
+                field: "lambda_min",
+                value: self.lambda_min.to_string(),
+                allowed: format!("less than lambda_max = {}", self.lambda_max),
+            });
+        }
+        if self.max_corrector_iterations == 0 {
+            return Err(ContError::InvalidSetting { field: "max_corrector_iterations", value: "0".into(), allowed: ">= 1".into() });
+        }
+        Ok(())
+    }
+}
+
+/// A converged point of the curve.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Point {
+    /// Unknowns `u` (unscaled).
+    pub u: Vec<f64>,
+    /// Parameter `lambda` (unscaled).
+    pub lambda: f64,
+    /// Unit tangent in scaled variables (`n + 1` entries, `lambda` last).
+    pub tangent: Vec<f64>,
+    /// Corrector iterations.
+    pub iterations: usize,
+    /// Max-norm of the residual at the point.
+    pub residual_norm: f64,
+    /// Sign of `det [R_w; tau^T]` (changes at a simple branch point).
+    pub det_sign: f64,
+    /// Arclength from the first point (scaled, sum of chord lengths).
+    pub arclength: f64,
+}
+
+impl Point {
+    /// The tangent's `lambda` component (changes sign at a fold).
+    pub fn tangent_lambda(&self) -> f64 {
+        *self.tangent.last().expect("tangent has n + 1 entries")
+    }
+}
+
+/// Why a continuation ended.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum TerminationReason {
+    /// The curve left `[lambda_min, lambda_max]`; the last point lies on the bound.
+    LambdaBound {
+        /// The bound reached.
+        lambda: f64,
+    },
+    /// The step limit was reached.
+    MaxSteps,
+    /// The curve came back to its first point.
+    ClosedLoop,
+    /// Stopped by the caller (for example, the branch returned to its parent).
+    Stopped,
+}
+
+/// The result of one [`Continuation::step`].
+#[derive(Debug, Clone, PartialEq)]
+pub enum StepOutcome {
+    /// A new point.
+    Point(Point),
+    /// The continuation has ended.
+    Done(TerminationReason),
+}
+
+/// A pseudo-arclength continuation in progress: a value you step.
+#[derive(Debug)]
+pub struct Continuation<P> {
+    problem: P,
+    settings: Settings,
+    first: Point,
+    last: Point,
+    ds: f64,
+    steps: usize,
+    done: Option<TerminationReason>,
+    r: Vec<f64>,
+    jl: Vec<f64>,
+    ju: DMatrix<f64>,
+}
+
+impl<P: Problem> Continuation<P> {
+    /// Starts at `(u0, lambda0)`: corrects `u0` at fixed `lambda0`, then orients the tangent
+    /// so that `lambda` first moves with the sign of `direction`.
+    ///
+    /// # Errors
+    /// [`ContError::InvalidSetting`]; [`ContError::CorrectorFailed`] when the start does not
+    /// converge.
+    pub fn new(problem: P, u0: &[f64], lambda0: f64, direction: f64, settings: Settings) -> Result<Self, ContError> {
+        settings.validate()?;
+        let mut c = Self::bare(problem, settings);
+        let n = c.problem.dim();
+        let mut normal = vec![0.0; n + 1];
+        normal[n] = 1.0;
+        let w0 = c.scaled(u0, lambda0);
+        let mut p = c.correct(&w0, &normal, lambda0 / settings.lambda_scale)?;
+        if direction < 0.0 {
+            p.tangent.iter_mut().for_each(|t| *t = -*t);
+            p.det_sign = -p.det_sign;
+        }
+        c.first = p.clone();
+        c.last = p;
+        Ok(c)
+    }
+
+    /// Starts from a converged point (for example one found by [`Continuation::correct`] on a
+    /// new branch), continuing along its tangent.
+    ///
+    /// # Errors
+    /// [`ContError::InvalidSetting`].
+    pub fn from_point(problem: P, point: Point, settings: Settings) -> Result<Self, ContError> {
+        settings.validate()?;
+        let mut c = Self::bare(problem, settings);
+        c.first = point.clone();
+        c.last = point;
+        Ok(c)
+    }
+
+    fn bare(problem: P, settings: Settings) -> Self {
+        let n = problem.dim();
+        let empty = Point { u: vec![], lambda: 0.0, tangent: vec![], iterations: 0, residual_norm: 0.0, det_sign: 1.0, arclength: 0.0 };
+        Self {
+            problem,
+            settings,
+            first: empty.clone(),
+            last: empty,
+            ds: settings.ds,
+            steps: 0,
+            done: None,
+            r: vec![0.0; n],
+            jl: vec![0.0; n],
+            ju: DMatrix::zeros(n, n),
+        }
+    }
+
+    /// The problem.
+    pub fn problem(&self) -> &P {
+        &self.problem
+    }
+    /// The problem, mutably.
+    pub fn problem_mut(&mut self) -> &mut P {
+        &mut self.problem
+    }
+    /// The settings.
+    pub fn settings(&self) -> &Settings {
+        &self.settings
+    }
+    /// The last accepted point.
+    pub fn current(&self) -> &Point {
+        &self.last
+    }
+    /// The current step length.
+    pub fn step_length(&self) -> f64 {
+        self.ds
+    }
+    /// Why the continuation ended, once it has.
+    pub fn termination(&self) -> Option<TerminationReason> {
+        self.done
+    }
+    /// Ends the continuation (the next [`step`](Self::step) returns `Done(Stopped)`).
+    pub fn stop(&mut self) {
+        self.done.get_or_insert(TerminationReason::Stopped);
+    }
+
+    /// Scaled coordinates `w` of `(u, lambda)`.
+    pub fn scaled(&self, u: &[f64], lambda: f64) -> Vec<f64> {
+        let mut w: Vec<f64> = u.iter().map(|x| x / self.settings.u_scale).collect();
+        w.push(lambda / self.settings.lambda_scale);
+        w
+    }
+
+    /// Scaled coordinates of a point.
+    pub fn w(&self, p: &Point) -> Vec<f64> {
+        self.scaled(&p.u, p.lambda)
+    }
+
+    /// Newton on `R(w) = 0`, `normal . w = c` from `w0` (scaled). The returned point's tangent
+    /// satisfies `normal . tangent > 0`; its arclength is left at 0.
+    ///
+    /// # Errors
+    /// [`ContError::CorrectorFailed`] after `max_corrector_iterations`, or on a non-finite or
+    /// singular system.
+    pub fn correct(&mut self, w0: &[f64], normal: &[f64], c: f64) -> Result<Point, ContError> {
+        let n = self.problem.dim();
+        let (su, sl) = (self.settings.u_scale, self.settings.lambda_scale);
+        let mut w = w0.to_vec();
+        let mut u = vec![0.0; n];
+        let mut b = DMatrix::zeros(n + 1, n + 1);
+        let fail = |lambda: f64, it: usize, res: f64| ContError::CorrectorFailed { lambda, iterations: it, residual_norm: res };
+        for it in 1..=self.settings.max_corrector_iterations {
+            for i in 0..n {
+                u[i] = w[i] * su;
+            }
+            let lambda = w[n] * sl;
+            self.problem.jacobian(&u, lambda, &mut self.r, &mut self.ju, &mut self.jl);
+            let res = self.r.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
+            if !res.is_finite() {
+                return Err(fail(lambda, it, res));
+            }
+            for i in 0..n {
+                for j in 0..n {
+                    b[(i, j)] = self.ju[(i, j)] * su;
+                }
+                b[(i, n)] = self.jl[i] * sl;
+            }
+            for j in 0..=n {
+                b[(n, j)] = normal[j];
+            }
+            let mut rhs = DVector::zeros(n + 1);
+            for i in 0..n {
+                rhs[i] = self.r[i];
+            }
+            rhs[n] = normal.iter().zip(&w).map(|(a, x)| a * x).sum::<f64>() - c;
+            let lu = b.clone().lu();
+            let Some(dw) = lu.solve(&rhs) else {
+                return Err(ContError::Singular { lambda });
+            };
+            for i in 0..=n {
+                w[i] -= dw[i];
+            }
+            let step = dw.amax();
+            if !step.is_finite() {
+                return Err(fail(lambda, it, res));
+            }
+            if step <= self.settings.tolerance {
+                let mut e = DVector::zeros(n + 1);
+                e[n] = 1.0;
+                let z = lu.solve(&e).ok_or(ContError::Singular { lambda })?;
+                let norm = z.norm();
+                let tangent: Vec<f64> = z.iter().map(|v| v / norm).collect();
+                let diag_sign = lu.u().diagonal().iter().fold(1.0, |s, d| s * d.signum());
+                let det_sign = diag_sign * lu.p().determinant::<f64>();
+                for i in 0..n {
+                    u[i] = w[i] * su;
+                }
+                let lambda = w[n] * sl;
+                self.problem.residual(&u, lambda, &mut self.r);
+                let residual_norm = self.r.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
+                return Ok(Point { u, lambda, tangent, iterations: it, residual_norm, det_sign, arclength: 0.0 });
+            }
+        }
+        let lambda = w[n] * sl;
+        for i in 0..n {
+            u[i] = w[i] * su;
+        }
+        self.problem.residual(&u, lambda, &mut self.r);
+        let res = self.r.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
+        Err(fail(lambda, self.settings.max_corrector_iterations, res))
+    }
+
+    /// One predictor-corrector step from `from` of length `s` along its tangent (no step
+    /// control, no bookkeeping): the point on the plane `tau . (w - w_from) = s`.
+    ///
+    /// # Errors
+    /// As [`correct`](Self::correct).
+    pub fn point_at(&mut self, from: &Point, s: f64) -> Result<Point, ContError> {
+        let w0 = self.w(from);
+        let pred: Vec<f64> = w0.iter().zip(&from.tangent).map(|(w, t)| w + s * t).collect();
+        let c: f64 = from.tangent.iter().zip(&pred).map(|(t, w)| t * w).sum();
+        let tangent = from.tangent.clone();
+        let mut p = self.correct(&pred, &tangent, c)?;
+        p.arclength = from.arclength + s;
+        Ok(p)
+    }
+
+    /// Advances by one step.
+    ///
+    /// # Errors
+    /// [`ContError::StepTooSmall`] when the corrector fails at `ds_min` (the continuation can
+    /// not go on; the points so far stay valid).
+    pub fn step(&mut self) -> Result<StepOutcome, ContError> {
+        if let Some(reason) = self.done {
+            return Ok(StepOutcome::Done(reason));
+        }
+        let s = self.settings;
+        let cos_max = s.max_angle.cos();
+        let last = self.last.clone();
+        let point = loop {
+            match self.point_at(&last, self.ds) {
+                Ok(mut p) => {
+                    let dot: f64 = p.tangent.iter().zip(&last.tangent).map(|(a, b)| a * b).sum();
+                    if dot >= cos_max || self.ds <= s.ds_min {
+                        if dot < 0.0 {
+                            p.tangent.iter_mut().for_each(|t| *t = -*t);
+                        }
+                        // Orientation of [R_w; tau^T]: flipping tau flips the determinant.
+                        if dot < 0.0 {
+                            p.det_sign = -p.det_sign;
+                        }
+                        break p;
+                    }
+                }
+                Err(ContError::Singular { .. } | ContError::CorrectorFailed { .. }) => {}
+                Err(e) => return Err(e),
+            }
+            self.ds *= 0.5;
+            if self.ds < s.ds_min {
+                return Err(ContError::StepTooSmall {
+                    ds: self.ds,
+                    ds_min: s.ds_min,
+                    lambda: last.lambda + self.ds * 2.0 * last.tangent_lambda() * s.lambda_scale,
+                    last_lambda: last.lambda,
+                });
+            }
+        };
+        let mut point = point;
+        point.arclength = last.arclength + chord(&self.w(&last), &self.w(&point));
+        // Step control from the corrector's effort.
+        if point.iterations <= 3 {
+            self.ds = (self.ds * 1.5).min(s.ds_max);
+        } else if point.iterations >= 6 {
+            self.ds = (self.ds * 0.6).max(s.ds_min);
+        }
+        self.steps += 1;
+        // Leaving the parameter range: put the last point exactly on the bound.
+        for bound in [s.lambda_min, s.lambda_max] {
+            let crossed = (last.lambda - bound) * (point.lambda - bound) < 0.0 || point.lambda == bound;
+            if crossed && bound.is_finite() {
+                let t = (bound - last.lambda) / (point.lambda - last.lambda);
+                let (wl, wp) = (self.w(&last), self.w(&point));
+                let guess: Vec<f64> = wl.iter().zip(&wp).map(|(a, b)| a + t * (b - a)).collect();
+                let n = self.problem.dim();
+                let mut normal = vec![0.0; n + 1];
+                normal[n] = 1.0;
+                let mut end = self.correct(&guess, &normal, bound / s.lambda_scale).unwrap_or_else(|_| point.clone());
+                end.lambda = bound;
+                // Keep the orientation of the curve.
+                let dot: f64 = end.tangent.iter().zip(&point.tangent).map(|(a, b)| a * b).sum();
+                if dot < 0.0 {
+                    end.tangent.iter_mut().for_each(|x| *x = -*x);
+                    end.det_sign = -end.det_sign;
+                }
+                end.arclength = last.arclength + chord(&self.w(&last), &self.w(&end));
+                self.done = Some(TerminationReason::LambdaBound { lambda: bound });
+                self.last = end.clone();
+                return Ok(StepOutcome::Point(end));
+            }
+        }
+        // Back at the start: the plane through the first point, normal to its tangent, was
+        // crossed close to it.
+        if self.steps > 3 {
+            let (w0, wl, wp) = (self.w(&self.first), self.w(&last), self.w(&point));
+            let side = |w: &[f64]| -> f64 { self.first.tangent.iter().zip(w.iter().zip(&w0)).map(|(t, (a, b))| t * (a - b)).sum() };
+            if side(&wl) < 0.0 && side(&wp) >= 0.0 && chord(&w0, &wp) <= 2.0 * chord(&wl, &wp) {
+                self.done = Some(TerminationReason::ClosedLoop);
+            }
+        }
+        if self.steps >= s.max_steps {
+            self.done.get_or_insert(TerminationReason::MaxSteps);
+        }
+        self.last = point.clone();
+        Ok(StepOutcome::Point(point))
+    }
+
+    /// Locates a root of the test function `g` between the points `a` and `b` (adjacent on
+    /// the curve, `g(a) g(b) < 0`) by the Illinois variant of regula falsi on the arclength
+    /// from `a`; stops when the bracket's `lambda` width is below `lambda_tol` or `g` vanishes.
+    /// Returns the located point and its test value.
+    ///
+    /// # Errors
+    /// As [`correct`](Self::correct), or an error from `g`.
+    pub fn locate<E>(
+        &mut self,
+        a: &Point,
+        b: &Point,
+        ga: f64,
+        gb: f64,
+        lambda_tol: f64,
+        mut g: impl FnMut(&mut Self, &Point) -> Result<f64, E>,
+    ) -> Result<(Point, f64, bool), E>
+    where
+        E: From<ContError>,
+    {
+        let (wa, wb) = (self.w(a), self.w(b));
+        let s_b: f64 = a.tangent.iter().zip(wb.iter().zip(&wa)).map(|(t, (x, y))| t * (x - y)).sum();
+        let (mut s_lo, mut g_lo, mut s_hi, mut g_hi) = (0.0, ga, s_b, gb);
+        let (mut p_lo, mut p_hi) = (a.clone(), b.clone());
+        let mut side = 0;
+        for _ in 0..60 {
+            if (p_hi.lambda - p_lo.lambda).abs() < lambda_tol {
+                break;
+            }
+            let s = (s_lo * g_hi - s_hi * g_lo) / (g_hi - g_lo);
+            let s = if s.is_finite() && s > s_lo.min(s_hi) && s < s_lo.max(s_hi) { s } else { 0.5 * (s_lo + s_hi) };
+            // Exactly at a branch point the bordered system is singular: nudge off it.
+            let p = match self.point_at(a, s) {
+                Err(ContError::Singular { .. }) => {
+                    let nudge = (1e-6 * (s_hi - s_lo).abs()).max(1e-9 * s_b.abs());
+                    match self.point_at(a, s + nudge) {
+                        Ok(p) => p,
+                        Err(ContError::Singular { .. }) => break,
+                        Err(e) => return Err(e.into()),
+                    }
+                }
+                other => other?,
+            };
+            let gp = g(self, &p)?;
+            if gp == 0.0 {
+                return Ok((p, gp, true));
+            }
+            if gp * g_lo > 0.0 {
+                s_lo = s;
+                g_lo = gp;
+                p_lo = p;
+                if side == -1 {
+                    g_hi *= 0.5;
+                }
+                side = -1;
+            } else {
+                s_hi = s;
+                g_hi = gp;
+                p_hi = p;
+                if side == 1 {
+                    g_lo *= 0.5;
+                }
+                side = 1;
+            }
+        }
+        let located = (p_hi.lambda - p_lo.lambda).abs() < lambda_tol;
+        // Report the bracket end with the smaller test value (both are within the tolerance).
+        if g_lo.abs() <= g_hi.abs() {
+            Ok((p_lo, g_lo, located))
+        } else {
+            Ok((p_hi, g_hi, located))
+        }
+    }
+}
+
+impl<P: Problem> Continuation<P> {
+    /// At a branch point `p`: the direction of the other branch, the unit vector of the kernel
+    /// of `R_w` (two-dimensional at a simple branch point) orthogonal to the current tangent.
+    pub fn branch_direction(&mut self, p: &Point) -> Vec<f64> {
+        let n = self.problem.dim();
+        let (su, sl) = (self.settings.u_scale, self.settings.lambda_scale);
+        self.problem.jacobian(&p.u, p.lambda, &mut self.r, &mut self.ju, &mut self.jl);
+        let mut a = DMatrix::zeros(n + 1, n + 1);
+        for i in 0..n {
+            for j in 0..n {
+                a[(i, j)] = self.ju[(i, j)] * su;
+            }
+            a[(i, n)] = self.jl[i] * sl;
+        }
+        // The extra zero row keeps the matrix square so that the SVD returns all n + 1 vectors.
+        let svd = a.svd(false, true);
+        let v_t = svd.v_t.expect("requested V^T");
+        let sv = &svd.singular_values;
+        let mut order: Vec<usize> = (0..=n).collect();
+        order.sort_by(|&i, &j| sv[i].total_cmp(&sv[j]));
+        let (k1, k2) = (order[0], order[1]);
+        let v1: Vec<f64> = v_t.row(k1).iter().copied().collect();
+        let v2: Vec<f64> = v_t.row(k2).iter().copied().collect();
+        let dot = |x: &[f64], y: &[f64]| x.iter().zip(y).map(|(a, b)| a * b).sum::<f64>();
+        let (a1, a2) = (dot(&v1, &p.tangent), dot(&v2, &p.tangent));
+        // The kernel vector orthogonal to the tangent: a2 v1 - a1 v2.
+        let mut d: Vec<f64> = v1.iter().zip(&v2).map(|(x, y)| a2 * x - a1 * y).collect();
+        let norm = dot(&d, &d).sqrt();
+        d.iter_mut().for_each(|x| *x /= norm);
+        d
+    }
+}
+
+fn chord(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| (x - y) * (x - y)).sum::<f64>().sqrt()
+}
+
+impl<P: Problem> Iterator for Continuation<P> {
+    type Item = Result<Point, ContError>;
+    fn next(&mut self) -> Option<Self::Item> {
+        match self.step() {
+            Ok(StepOutcome::Point(p)) => Some(Ok(p)),
+            Ok(StepOutcome::Done(_)) => None,
+            Err(e) => {
+                self.done = Some(TerminationReason::Stopped);
+                Some(Err(e))
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests;
