@@ -1,5 +1,6 @@
 //! `cargo xtask`: the command line of the workspace (see the README).
 
+mod branches;
 mod convergence;
 mod io;
 mod plot;
@@ -19,6 +20,8 @@ struct Cli {
 
 #[derive(Debug, Subcommand)]
 enum Command {
+    /// The main job: period-1 and period-2 branches, stability and special points.
+    Branches(branches::BranchesArgs),
     /// One periodic orbit at one Omega.
     Solve(solve::SolveArgs),
     /// The discretisation convergence study (Markdown table on stdout).
@@ -29,6 +32,7 @@ fn main() {
     env_logger::Builder::from_env(env_logger::Env::default().default_filter_or("warn")).init();
     let cli = Cli::parse();
     let result = match &cli.command {
+        Command::Branches(a) => branches::run(a),
         Command::Solve(a) => solve::run(a),
         Command::Convergence(a) => convergence::run(a),
     };

@@ -8,3 +8,8 @@ use hb_core::{Orbit, System};
 pub fn orbit_plots<S: System>(_dir: &Path, _system: &S, _orbit: &Orbit) -> Result<()> {
     anyhow::bail!("--plot is not available yet")
 }
+
+/// Diagram plots.
+pub fn diagram_plots(_dir: &Path, _c: &crate::branches::Computed) -> Result<()> {
+    Ok(())
+}

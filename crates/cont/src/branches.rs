@@ -119,3 +119,658 @@ pub fn period_doubled_orbit<S: System + Clone>(
     }
     Err(last)
 }
+
+// ---------------------------------------------------------------------------------------------
+// Periodic-orbit continuation.
+
+use floquet::Multipliers;
+use nalgebra::Complex;
+
+use crate::engine::{self, Continuation, Point, StepOutcome, TerminationReason};
+use crate::stability::{orbit_stability, StabilityReport, StabilitySettings};
+use crate::ContError;
+use hb_core::Orbit;
+
+/// The HB equations of one period as a continuation [`engine::Problem`] in `Omega`.
+#[derive(Debug, Clone)]
+pub struct HbProblem<S> {
+    /// The harmonic balance.
+    pub hb: HarmonicBalance<S>,
+}
+
+impl<S: System> engine::Problem for HbProblem<S> {
+    fn dim(&self) -> usize {
+        self.hb.layout().len()
+    }
+    fn residual(&mut self, u: &[f64], lambda: f64, r: &mut [f64]) {
+        self.hb.residual(u, lambda, r);
+    }
+    fn jacobian(&mut self, u: &[f64], lambda: f64, r: &mut [f64], ju: &mut DMatrix<f64>, jl: &mut [f64]) {
+        self.hb.residual_and_jacobian(u, lambda, r, ju, jl);
+    }
+}
+
+/// Kinds of special points.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum SpecialKind {
+    /// Fold (limit point): the tangent's `Omega` component changes sign.
+    Fold,
+    /// Branch point: the bordered determinant changes sign.
+    BranchPoint,
+    /// Period doubling: a real multiplier crosses -1.
+    PeriodDoubling,
+    /// Neimark-Sacker: a complex pair crosses the unit circle.
+    NeimarkSacker,
+}
+
+impl SpecialKind {
+    /// The label of the output files: `fold`, `bp`, `pd`, `ns`.
+    pub fn label(self) -> &'static str {
+        match self {
+            SpecialKind::Fold => "fold",
+            SpecialKind::BranchPoint => "bp",
+            SpecialKind::PeriodDoubling => "pd",
+            SpecialKind::NeimarkSacker => "ns",
+        }
+    }
+}
+
+/// One analysed point of a branch.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BranchPoint {
+    /// The continuation point (unknowns, `Omega`, tangent, ...).
+    pub point: Point,
+    /// The orbit.
+    pub orbit: Orbit,
+    /// Its Floquet multipliers and error bars.
+    pub stability: StabilityReport,
+}
+
+impl BranchPoint {
+    /// Cage speed (rad/s).
+    pub fn omega(&self) -> f64 {
+        self.point.lambda
+    }
+}
+
+/// A located special point.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SpecialPoint {
+    /// Kind.
+    pub kind: SpecialKind,
+    /// Cage speed (rad/s).
+    pub omega: f64,
+    /// The critical multiplier.
+    pub multiplier: Complex<f64>,
+    /// Argument of the critical multiplier (NS only, rad).
+    pub angle: Option<f64>,
+    /// Whether the location met the tolerance.
+    pub located: bool,
+    /// Location tolerance in `Omega` (rad/s).
+    pub tolerance: f64,
+    /// The special point lies between `points[after]` and `points[after + 1]` of its branch.
+    pub after: usize,
+    /// The located point.
+    pub at: BranchPoint,
+    /// Test-function value at the located point.
+    pub test_value: f64,
+}
+
+/// How a branch ended.
+#[derive(Debug, Clone, PartialEq)]
+pub enum BranchEnd {
+    /// Left `[omega_min, omega_max]` at this bound.
+    Range(f64),
+    /// Reached the step limit.
+    MaxSteps,
+    /// Closed on itself.
+    ClosedLoop,
+    /// Returned to the parent period (odd harmonics vanish) at this `Omega`: a PD point of the
+    /// parent branch.
+    Returned(f64),
+    /// The continuation failed; the points so far are kept.
+    Failed(ContError),
+}
+
+/// Wall time spent in the parts of a computation.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct Timings {
+    /// Predictor-corrector steps (HB residuals, Jacobians, factorisations).
+    pub continuation: std::time::Duration,
+    /// Floquet multipliers of the branch points.
+    pub floquet: std::time::Duration,
+    /// Location of special points (correctors and multipliers inside the bracket).
+    pub location: std::time::Duration,
+    /// Branch switching (doubled systems, null vectors, first corrector).
+    pub switching: std::time::Duration,
+}
+
+impl std::ops::AddAssign for Timings {
+    fn add_assign(&mut self, o: Self) {
+        self.continuation += o.continuation;
+        self.floquet += o.floquet;
+        self.location += o.location;
+        self.switching += o.switching;
+    }
+}
+
+/// A continued branch.
+#[derive(Debug, Clone)]
+pub struct Branch {
+    /// Where the time went.
+    pub timings: Timings,
+    /// Period in ball passages.
+    pub period: usize,
+    /// Discretisation.
+    pub discretisation: Discretisation,
+    /// Points in continuation order.
+    pub points: Vec<BranchPoint>,
+    /// Special points in continuation order.
+    pub specials: Vec<SpecialPoint>,
+    /// How it ended.
+    pub end: BranchEnd,
+}
+
+/// Settings of branch computations.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BranchSettings {
+    /// Continuation settings (`lambda` is `Omega`).
+    pub cont: engine::Settings,
+    /// Stability settings at every point.
+    pub stability: StabilitySettings,
+    /// Location tolerance in `Omega` (rad/s).
+    pub omega_tolerance: f64,
+    /// Odd-harmonic amplitude of the first point of a switched branch (scaled units).
+    pub switch_amplitude: f64,
+    /// Cross-check the multipliers with the other Floquet method at every point (by default
+    /// only at special points; every point carries the accurate method's own error estimate).
+    pub cross_check_every_point: bool,
+}
+
+impl BranchSettings {
+    /// Defaults for the bearing-like scale (`u` in metres, about 1e-5; `Omega` in rad/s).
+    pub fn new(omega_min: f64, omega_max: f64) -> Self {
+        Self {
+            cont: engine::Settings {
+                ds: 0.2,
+                ds_min: 1e-7,
+                ds_max: 2.0,
+                lambda_min: omega_min,
+                lambda_max: omega_max,
+                max_steps: 2000,
+                tolerance: 1e-9,
+                max_corrector_iterations: 8,
+                max_angle: 0.3,
+                max_lambda_step: f64::INFINITY,
+                u_scale: 1e-7,
+                lambda_scale: 10.0,
+            },
+            stability: StabilitySettings::accurate(),
+            omega_tolerance: 1e-6,
+            switch_amplitude: 0.02,
+            cross_check_every_point: false,
+        }
+    }
+}
+
+/// Test functions of one point: fold, branch point (sign), PD, NS.
+#[derive(Debug, Clone, Copy)]
+struct Tests {
+    fold: f64,
+    bp: f64,
+    pd: f64,
+    ns: f64,
+}
+
+fn multiplier_tests(m: &Multipliers) -> (f64, f64) {
+    // det(M + I) = prod (mu + 1): changes sign when a real multiplier crosses -1.
+    let pd = m.values.iter().fold(Complex::new(1.0, 0.0), |p, mu| p * (mu + 1.0)).re;
+    // Bialternate product prod_{i<j} (mu_i mu_j - 1): vanishes when a pair has unit product,
+    // in particular when a complex pair crosses the unit circle.
+    let mut ns = Complex::new(1.0, 0.0);
+    for i in 0..m.values.len() {
+        for j in i + 1..m.values.len() {
+            ns *= m.values[i] * m.values[j] - 1.0;
+        }
+    }
+    (pd, ns.re)
+}
+
+fn tests_of(p: &BranchPoint) -> Tests {
+    let (pd, ns) = multiplier_tests(&p.stability.multipliers);
+    Tests { fold: p.point.tangent_lambda(), bp: p.point.det_sign, pd, ns }
+}
+
+/// The critical multiplier of a special point.
+fn critical(kind: SpecialKind, m: &Multipliers) -> Complex<f64> {
+    let target = match kind {
+        SpecialKind::PeriodDoubling => Complex::new(-1.0, 0.0),
+        SpecialKind::Fold | SpecialKind::BranchPoint => Complex::new(1.0, 0.0),
+        SpecialKind::NeimarkSacker => {
+            return *m
+                .values
+                .iter()
+                .filter(|v| v.im > 0.0)
+                .min_by(|a, b| (a.norm() - 1.0).abs().total_cmp(&(b.norm() - 1.0).abs()))
+                .unwrap_or(&m.values[0]);
+        }
+    };
+    *m.values.iter().min_by(|a, b| (*a - target).norm().total_cmp(&(*b - target).norm())).expect("multipliers")
+}
+
+/// Continues one branch of period `hb.period()` from the converged `start` point, analysing
+/// every point, detecting and locating special points. `returns_to` gives, for switched
+/// branches, the layout in which vanishing odd harmonics mean a return to the parent period.
+struct Follower<'a, S: System + Clone> {
+    settings: &'a BranchSettings,
+    cont: Continuation<HbProblem<S>>,
+    switched: bool,
+    /// For a switched branch: the parent's PD points written in this branch's layout
+    /// (`Omega`, odd-free solution). A branch whose odd harmonics pass through zero ends at the
+    /// nearest one.
+    junctions: Vec<(f64, Vec<f64>)>,
+    progress: &'a mut dyn FnMut(f64),
+    timings: Timings,
+}
+
+impl<S: System + Clone> Follower<'_, S> {
+    /// Orbit and multipliers of a point; the Hsu cross-check only where `cross_check`.
+    fn analyse_with(&mut self, point: Point, cross_check: bool) -> Result<BranchPoint, ContError> {
+        let hb = &self.cont.problem().hb;
+        let orbit = hb_core::newton::orbit(hb, &point.u, point.lambda);
+        let settings = StabilitySettings { cross_check: cross_check && self.settings.stability.cross_check, ..self.settings.stability };
+        let t0 = std::time::Instant::now();
+        let stability = orbit_stability(hb.system(), &orbit, &settings)?;
+        self.timings.floquet += t0.elapsed();
+        Ok(BranchPoint { point, orbit, stability })
+    }
+
+    fn analyse(&mut self, point: Point) -> Result<BranchPoint, ContError> {
+        let all = self.settings.cross_check_every_point;
+        self.analyse_with(point, all)
+    }
+
+    /// A point at a junction with the parent branch (odd harmonics zero), with the tangent and
+    /// orientation of the neighbouring point `near`.
+    fn junction_point(&mut self, u: &[f64], omega: f64, near: &Point) -> Point {
+        let n = u.len();
+        let mut r = vec![0.0; n];
+        engine::Problem::residual(self.cont.problem_mut(), u, omega, &mut r);
+        Point {
+            u: u.to_vec(),
+            lambda: omega,
+            tangent: near.tangent.clone(),
+            iterations: 0,
+            residual_norm: r.iter().fold(0.0_f64, |m, v| m.max(v.abs())),
+            det_sign: near.det_sign,
+            arclength: 0.0,
+        }
+    }
+
+    fn odd_dot(&self, a: &[f64], b: &[f64]) -> f64 {
+        odd_indices(self.cont.problem().hb.layout()).iter().map(|&i| a[i] * b[i]).sum()
+    }
+
+    fn locate(&mut self, kind: SpecialKind, a: &BranchPoint, b: &BranchPoint, after: usize) -> Result<SpecialPoint, ContError> {
+        let (ta, tb) = (tests_of(a), tests_of(b));
+        let pick = |t: &Tests| match kind {
+            SpecialKind::Fold => t.fold,
+            SpecialKind::BranchPoint => t.bp,
+            SpecialKind::PeriodDoubling => t.pd,
+            SpecialKind::NeimarkSacker => t.ns,
+        };
+        let stab = self.settings.stability;
+        let tol = self.settings.omega_tolerance;
+        let (p, value, located) = self.cont.locate(&a.point, &b.point, pick(&ta), pick(&tb), tol, |c, p| {
+            Ok::<f64, ContError>(match kind {
+                SpecialKind::Fold => p.tangent_lambda(),
+                SpecialKind::BranchPoint => p.det_sign,
+                _ => {
+                    let hb = &c.problem().hb;
+                    let orbit = hb_core::newton::orbit(hb, &p.u, p.lambda);
+                    let s = orbit_stability(hb.system(), &orbit, &StabilitySettings { cross_check: false, ..stab })?;
+                    let (pd, ns) = multiplier_tests(&s.multipliers);
+                    if kind == SpecialKind::PeriodDoubling {
+                        pd
+                    } else {
+                        ns
+                    }
+                }
+            })
+        })?;
+        let at = self.analyse_with(p, true)?;
+        let multiplier = critical(kind, &at.stability.multipliers);
+        Ok(SpecialPoint {
+            kind,
+            omega: at.omega(),
+            multiplier,
+            angle: (kind == SpecialKind::NeimarkSacker).then(|| multiplier.arg()),
+            located,
+            tolerance: tol,
+            after,
+            at,
+            test_value: value,
+        })
+    }
+
+    /// Special points between two consecutive analysed points.
+    fn detect(&mut self, a: &BranchPoint, b: &BranchPoint, after: usize) -> Result<Vec<SpecialPoint>, ContError> {
+        let t0 = std::time::Instant::now();
+        let floquet_before = self.timings.floquet;
+        let found = self.detect_untimed(a, b, after);
+        // Multipliers computed while locating count as location time.
+        let spent = t0.elapsed();
+        self.timings.floquet = floquet_before;
+        self.timings.location += spent;
+        found
+    }
+
+    fn detect_untimed(&mut self, a: &BranchPoint, b: &BranchPoint, after: usize) -> Result<Vec<SpecialPoint>, ContError> {
+        let (ta, tb) = (tests_of(a), tests_of(b));
+        let mut found = Vec::new();
+        if ta.fold * tb.fold < 0.0 {
+            found.push(self.locate(SpecialKind::Fold, a, b, after)?);
+        }
+        if ta.bp * tb.bp < 0.0 {
+            found.push(self.locate(SpecialKind::BranchPoint, a, b, after)?);
+        }
+        if ta.pd * tb.pd < 0.0 {
+            found.push(self.locate(SpecialKind::PeriodDoubling, a, b, after)?);
+        }
+        if ta.ns * tb.ns < 0.0 {
+            let sp = self.locate(SpecialKind::NeimarkSacker, a, b, after)?;
+            // A pair of real multipliers with unit product (a neutral saddle) also zeroes the
+            // bialternate product; only a complex pair on the unit circle is a Neimark-Sacker point.
+            if sp.multiplier.im.abs() > 1e-6 && (sp.multiplier.norm() - 1.0).abs() < 1e-4 {
+                found.push(sp);
+            }
+        }
+        found.sort_by(|x, y| {
+            let sx = (x.omega - a.omega()).abs();
+            let sy = (y.omega - a.omega()).abs();
+            sx.total_cmp(&sy)
+        });
+        Ok(found)
+    }
+
+    fn run(mut self, birth: Option<Point>, first: Point) -> Result<Branch, ContError> {
+        let hb = &self.cont.problem().hb;
+        let (period, discretisation) = (hb.period(), hb.discretisation());
+        let mut points = Vec::new();
+        if let Some(b) = birth {
+            points.push(self.analyse(b)?);
+        }
+        points.push(self.analyse(first)?);
+        let mut specials = Vec::new();
+        (self.progress)(points[0].omega());
+        let end = loop {
+            let t0 = std::time::Instant::now();
+            let stepped = self.cont.step();
+            self.timings.continuation += t0.elapsed();
+            match stepped {
+                Ok(StepOutcome::Point(p)) => {
+                    let b = self.analyse(p)?;
+                    let a = points.last().expect("first point").clone();
+                    log::debug!(
+                        "period {period}: Omega {:.6} odd dot {:.3e} iterations {} ds {:.3e} odd fraction {:.3e} leading |mu| {:.6}",
+                        b.omega(),
+                        self.odd_dot(&a.point.u, &b.point.u),
+                        b.point.iterations,
+                        self.cont.step_length(),
+                        odd_fraction(&b.point.u, self.cont.problem().hb.layout()),
+                        b.stability.multipliers.leading().norm()
+                    );
+                    (self.progress)(b.omega());
+                    if self.switched && self.odd_dot(&a.point.u, &b.point.u) < 0.0 {
+                        // Odd harmonics passed through zero: back on the parent branch, at one of
+                        // its period-doubling points (a branch point of this system, where the
+                        // corrector is singular). End exactly on the nearest parent PD point.
+                        let (oa, ob) = (self.odd_dot(&a.point.u, &a.point.u), self.odd_dot(&a.point.u, &b.point.u));
+                        let omega_c = a.omega() + (b.omega() - a.omega()) * oa / (oa - ob);
+                        let near = self
+                            .junctions
+                            .iter()
+                            .min_by(|x, y| (x.0 - omega_c).abs().total_cmp(&(y.0 - omega_c).abs()))
+                            .filter(|j| (j.0 - omega_c).abs() <= (b.omega() - a.omega()).abs().max(1e-3))
+                            .cloned();
+                        if let Some((w, u)) = near {
+                            let mut end = self.junction_point(&u, w, &a.point);
+                            end.arclength = a.point.arclength + (self.cont.w(&end).iter().zip(self.cont.w(&a.point)).map(|(x, y)| (x - y) * (x - y)).sum::<f64>()).sqrt();
+                            points.push(self.analyse(end)?);
+                            break BranchEnd::Returned(w);
+                        }
+                        break BranchEnd::Returned(omega_c);
+                    }
+                    let found = self.detect(&a, &b, points.len() - 1)?;
+                    specials.extend(found);
+                    points.push(b);
+                }
+                Ok(StepOutcome::Done(reason)) => {
+                    break match reason {
+                        TerminationReason::LambdaBound { lambda } => BranchEnd::Range(lambda),
+                        TerminationReason::MaxSteps => BranchEnd::MaxSteps,
+                        TerminationReason::ClosedLoop => BranchEnd::ClosedLoop,
+                        TerminationReason::Stopped => BranchEnd::MaxSteps,
+                    }
+                }
+                Err(e) => break BranchEnd::Failed(e),
+            }
+        };
+        Ok(Branch { timings: self.timings, period, discretisation, points, specials, end })
+    }
+}
+
+/// Follows the branch of `hb`'s period from the solution `u0` at `omega0` towards increasing
+/// (`direction > 0`) or decreasing `Omega`.
+///
+/// # Errors
+/// When the start does not converge or the first point's stability fails; later failures end
+/// the branch with [`BranchEnd::Failed`] and keep its points.
+pub fn follow<S: System + Clone>(
+    hb: HarmonicBalance<S>,
+    u0: &[f64],
+    omega0: f64,
+    direction: f64,
+    settings: &BranchSettings,
+    progress: &mut dyn FnMut(f64),
+) -> Result<Branch, ContError> {
+    let cont = Continuation::new(HbProblem { hb }, u0, omega0, direction, settings.cont)?;
+    let first = cont.current().clone();
+    Follower { settings, cont, switched: false, junctions: vec![], progress, timings: Timings::default() }.run(None, first)
+}
+
+/// Switches at the period-doubling point `pd` of a period-`nu` branch onto the period-`2 nu`
+/// branch born there and follows it until it leaves the range, returns to a PD point of the
+/// period-`nu` branch, closes or reaches the step limit.
+///
+/// The predictor is the doubled orbit plus `switch_amplitude` along the odd-harmonic null
+/// vector of the doubled Jacobian (the Floquet eigenvector of -1 in the doubled harmonics),
+/// corrected on the plane of fixed odd amplitude, which excludes the period-`nu` branch. The
+/// two signs of the amplitude give the two copies of the same orbit shifted by `nu T_vc`, so
+/// one direction covers the branch.
+///
+/// # Errors
+/// When the corrector fails at the first point.
+pub fn switch_period_doubling<S: System + Clone>(
+    parent: &HarmonicBalance<S>,
+    pd: &SpecialPoint,
+    parent_pds: &[&SpecialPoint],
+    disc2: Discretisation,
+    settings: &BranchSettings,
+    progress: &mut dyn FnMut(f64),
+) -> Result<Branch, ContError> {
+    let t_switch = std::time::Instant::now();
+    let mut hb2 = parent.with(2 * parent.period(), disc2)?;
+    let omega = pd.omega;
+    let base = doubled_solution(parent, &mut hb2, &pd.at.point.u, omega)?;
+    let mut junctions = Vec::new();
+    for other in parent_pds {
+        junctions.push((other.omega, doubled_solution(parent, &mut hb2, &other.at.point.u, other.omega)?));
+    }
+    let (dir, _) = odd_null_direction(&mut hb2, &base, omega);
+    let eps = settings.switch_amplitude;
+    let careful = engine::Settings { max_lambda_step: 5.0 * eps, max_corrector_iterations: 60, ..settings.cont };
+    let mut cont = Continuation::from_point(
+        HbProblem { hb: hb2 },
+        Point { u: base.clone(), lambda: omega, tangent: vec![], iterations: 0, residual_norm: 0.0, det_sign: 1.0, arclength: 0.0 },
+        careful,
+    )?;
+    let wb = cont.scaled(&base, omega);
+    let mut normal = cont.scaled(&dir, 0.0);
+    let norm = normal.iter().map(|x| x * x).sum::<f64>().sqrt();
+    normal.iter_mut().for_each(|x| *x /= norm);
+    let guess: Vec<f64> = wb.iter().zip(&normal).map(|(w, v)| w + eps * v).collect();
+    let c: f64 = normal.iter().zip(&guess).map(|(v, w)| v * w).sum();
+    let first = cont.correct(&guess, &normal, c)?;
+    let cont = Continuation::from_point(HbProblem { hb: cont.problem().hb.clone() }, first.clone(), settings.cont)?;
+    let timings = Timings { switching: t_switch.elapsed(), ..Timings::default() };
+    let mut follower = Follower { settings, cont, switched: true, junctions, progress, timings };
+    let birth = follower.junction_point(&base, omega, &first);
+    follower.run(Some(birth), first)
+}
+
+/// The period-`nu` solution `u` of `parent` written as an odd-free solution of the doubled
+/// system `hb2`. Where the doubled discretisation embeds the parent (converged preset) this is
+/// exact; otherwise (paper preset) the doubled system is first solved on its odd-free subspace,
+/// which the half-period shift leaves invariant.
+fn doubled_solution<S: System>(
+    parent: &HarmonicBalance<S>,
+    hb2: &mut HarmonicBalance<S>,
+    u: &[f64],
+    omega: f64,
+) -> Result<Vec<f64>, ContError> {
+    let mut base = rebase(u, parent.layout(), hb2.layout(), 2);
+    let (d1, d2) = (parent.discretisation(), hb2.discretisation());
+    if d2.harmonics < 2 * d1.harmonics || d2.samples != 2 * d1.samples {
+        newton::solve(hb2, &mut base, omega, &NewtonSettings::default())?;
+    }
+    Ok(base)
+}
+
+/// A branch of the diagram with its id and origin.
+#[derive(Debug, Clone)]
+pub struct DiagramBranch {
+    /// Id: `p1`, `p2-a`, `p2-b`, `p4-a`, ...
+    pub id: String,
+    /// Id of the special point it was switched from.
+    pub parent: Option<String>,
+    /// The branch.
+    pub branch: Branch,
+}
+
+/// A special point of the diagram with its id.
+#[derive(Debug, Clone)]
+pub struct DiagramSpecial {
+    /// Id: `pd-1`, `fold-1`, ...
+    pub id: String,
+    /// Branch id.
+    pub branch: String,
+    /// The point.
+    pub special: SpecialPoint,
+    /// The branch switched onto from here, or that arrived here.
+    pub child: Option<String>,
+}
+
+/// The whole branch diagram.
+#[derive(Debug, Clone)]
+pub struct Diagram {
+    /// Where the time went, summed over the branches.
+    pub timings: Timings,
+    /// Branches, in the order computed.
+    pub branches: Vec<DiagramBranch>,
+    /// Special points, in the order found.
+    pub specials: Vec<DiagramSpecial>,
+}
+
+/// Computes the period-1 branch from the solution `u0` at `omega_min` (of `hb1`) up to
+/// `omega_max`, then every period-`2 nu` branch born at a period-doubling point of a
+/// period-`nu` branch, for `2 nu <= max_period`. A branch that returns to a PD point of its
+/// parent ends there and that point is not switched from again.
+///
+/// `progress` receives the branch id and the `Omega` of every new point.
+///
+/// # Errors
+/// When the period-1 branch cannot start. Failures later end the affected branch (kept, with
+/// [`BranchEnd::Failed`]).
+pub fn diagram<S: System + Clone>(
+    hb1: HarmonicBalance<S>,
+    u0: &[f64],
+    disc: impl Fn(usize) -> Discretisation,
+    max_period: usize,
+    settings: &BranchSettings,
+    progress: &mut dyn FnMut(&str, f64),
+) -> Result<Diagram, ContError> {
+    let omega0 = settings.cont.lambda_min;
+    let mut hbs = vec![hb1.clone()];
+    let p1 = follow(hb1, u0, omega0, 1.0, settings, &mut |w| progress("p1", w))?;
+    let mut out = Diagram { timings: p1.timings, branches: vec![], specials: vec![] };
+    let mut counters: std::collections::BTreeMap<&'static str, usize> = Default::default();
+    let mut letters: std::collections::BTreeMap<usize, u8> = Default::default();
+    let mut label = |out: &mut Diagram, branch_id: &str, b: &Branch| {
+        for sp in &b.specials {
+            let n = counters.entry(sp.kind.label()).or_insert(0);
+            *n += 1;
+            out.specials.push(DiagramSpecial {
+                id: format!("{}-{}", sp.kind.label(), n),
+                branch: branch_id.to_string(),
+                special: sp.clone(),
+                child: None,
+            });
+        }
+    };
+    label(&mut out, "p1", &p1);
+    out.branches.push(DiagramBranch { id: "p1".into(), parent: None, branch: p1 });
+    let mut next = 0;
+    while next < out.specials.len() {
+        let idx = next;
+        next += 1;
+        let sp = out.specials[idx].clone();
+        if sp.special.kind != SpecialKind::PeriodDoubling || sp.child.is_some() {
+            continue;
+        }
+        let bi = out.branches.iter().position(|b| b.id == sp.branch).expect("branch of a special point");
+        let period = out.branches[bi].branch.period;
+        if 2 * period > max_period {
+            continue;
+        }
+        let parent_hb = hbs.iter().find(|h| h.period() == period).expect("parent system").clone();
+        let letter = letters.entry(2 * period).or_insert(b'a');
+        let id = format!("p{}-{}", 2 * period, *letter as char);
+        *letter += 1;
+        let parent_pds: Vec<&SpecialPoint> = out
+            .specials
+            .iter()
+            .filter(|s| s.branch == sp.branch && s.special.kind == SpecialKind::PeriodDoubling)
+            .map(|s| &s.special)
+            .collect();
+        let branch = match switch_period_doubling(&parent_hb, &sp.special, &parent_pds, disc(2 * period), settings, &mut |w| progress(&id, w)) {
+            Ok(b) => b,
+            Err(e) => {
+                log::warn!("switching at {} (Omega = {}) failed: {e}", sp.id, sp.special.omega);
+                continue;
+            }
+        };
+        if !hbs.iter().any(|h| h.period() == 2 * period) {
+            hbs.push(parent_hb.with(2 * period, disc(2 * period))?);
+        }
+        out.specials[idx].child = Some(id.clone());
+        if let BranchEnd::Returned(w) = branch.end {
+            // The parent's PD point nearest to the return, not yet used.
+            let target = out
+                .specials
+                .iter()
+                .enumerate()
+                .filter(|(j, s)| *j != idx && s.branch == sp.branch && s.special.kind == SpecialKind::PeriodDoubling && s.child.is_none())
+                .min_by(|a, b| (a.1.special.omega - w).abs().total_cmp(&(b.1.special.omega - w).abs()))
+                .map(|(j, s)| (j, (s.special.omega - w).abs()));
+            match target {
+                Some((j, d)) if d < 1e-2 => out.specials[j].child = Some(id.clone()),
+                _ => log::warn!("{id} returned to period {period} at Omega = {w} away from any located PD point"),
+            }
+        }
+        label(&mut out, &id, &branch);
+        out.timings += branch.timings;
+        out.branches.push(DiagramBranch { id, parent: Some(sp.id.clone()), branch });
+    }
+    Ok(out)
+}

@@ -53,6 +53,10 @@ pub struct Settings {
     pub max_corrector_iterations: usize,
     /// Largest angle between successive tangents (rad).
     pub max_angle: f64,
+    /// Largest change of the scaled `lambda` in one corrector iteration (the whole Newton step
+    /// is shortened to respect it); infinite by default. Useful next to a branch point, where
+    /// the first bordered system is nearly singular in the `lambda` direction.
+    pub max_lambda_step: f64,
     /// Scale of `u` in the arclength.
     pub u_scale: f64,
     /// Scale of `lambda` in the arclength.
@@ -71,6 +75,7 @@ impl Default for Settings {
             tolerance: 1e-10,
             max_corrector_iterations: 8,
             max_angle: 0.35,
+            max_lambda_step: f64::INFINITY,
             u_scale: 1.0,
             lambda_scale: 1.0,
         }
@@ -250,6 +255,10 @@ impl<P: Problem> Continuation<P> {
     pub fn settings(&self) -> &Settings {
         &self.settings
     }
+    /// The settings, mutably (for example to change the step limits between phases).
+    pub fn settings_mut(&mut self) -> &mut Settings {
+        &mut self.settings
+    }
     /// The last accepted point.
     pub fn current(&self) -> &Point {
         &self.last
@@ -317,9 +326,14 @@ impl<P: Problem> Continuation<P> {
             }
             rhs[n] = normal.iter().zip(&w).map(|(a, x)| a * x).sum::<f64>() - c;
             let lu = b.clone().lu();
-            let Some(dw) = lu.solve(&rhs) else {
+            let Some(mut dw) = lu.solve(&rhs) else {
                 return Err(ContError::Singular { lambda });
             };
+            let mut damped = false;
+            if dw[n].abs() > self.settings.max_lambda_step {
+                dw *= self.settings.max_lambda_step / dw[n].abs();
+                damped = true;
+            }
             for i in 0..=n {
                 w[i] -= dw[i];
             }
@@ -327,7 +341,7 @@ impl<P: Problem> Continuation<P> {
             if !step.is_finite() {
                 return Err(fail(lambda, it, res));
             }
-            if step <= self.settings.tolerance {
+            if step <= self.settings.tolerance && !damped {
                 let mut e = DVector::zeros(n + 1);
                 e[n] = 1.0;
                 let z = lu.solve(&e).ok_or(ContError::Singular { lambda })?;

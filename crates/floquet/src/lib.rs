@@ -153,17 +153,27 @@ fn truncated_exp<const N: usize>(x: &SMatrix<f64, N, N>, terms: usize) -> SMatri
     sum
 }
 
-/// The matrix exponential by scaling and squaring of an order-14 Taylor polynomial
-/// (truncation below `1e-17` relative after scaling to norm `<= 1/2`).
+/// The matrix exponential by scaling and squaring of a Taylor polynomial: the argument is
+/// scaled to a 1-norm `<= 1/2`, and the series is summed until the next term's bound
+/// `norm^(k+1) / (k+1)!` falls below `1e-17` (at most 14 terms; about 8 for the small
+/// arguments of a Magnus step).
 pub fn expm<const N: usize>(x: &SMatrix<f64, N, N>) -> SMatrix<f64, N, N> {
-    let norm = x.abs().row_sum().amax(); // infinity-norm bound via column sums of |x|^T
+    let norm = x.abs().row_sum().amax(); // 1-norm: the largest column sum of |x|
     let mut s = 0;
     let mut scale = 1.0;
     while norm * scale > 0.5 {
         scale *= 0.5;
         s += 1;
     }
-    let mut e = truncated_exp(&(x * scale), 14);
+    let y = x * scale;
+    let ny = norm * scale;
+    let mut terms = 1;
+    let mut bound = ny;
+    while terms < 14 && bound > 1e-17 {
+        terms += 1;
+        bound *= ny / terms as f64;
+    }
+    let mut e = truncated_exp(&y, terms);
     for _ in 0..s {
         e = e * e;
     }
