@@ -1,15 +1,329 @@
-//! Plots (placeholder until the plotting issue lands).
-use std::path::Path;
+//! Plots written by the commands themselves: SVG and PNG, text in the embedded DejaVu Sans
+//! (no system fonts needed).
+//!
+//! * `branches`: `peaks.{svg,png}` (peak of x against Omega for every branch, stable solid,
+//!   unstable dashed, special points marked and labelled) and `multipliers.{svg,png}` (the
+//!   leading multiplier's modulus against Omega, with the unit level).
+//! * `solve --plot DIR`: `orbit.{svg,png}` (x-y orbit) and `spectrum.{svg,png}` (harmonic
+//!   amplitudes of x and y).
 
-use anyhow::Result;
+use std::path::{Path, PathBuf};
+use std::sync::Once;
+
+use anyhow::{anyhow, Context, Result};
 use hb_core::{Orbit, System};
+use plotters::coord::Shift;
+use plotters::prelude::*;
+use plotters::style::FontStyle;
 
-/// Orbit and spectrum plots of one solution.
-pub fn orbit_plots<S: System>(_dir: &Path, _system: &S, _orbit: &Orbit) -> Result<()> {
-    anyhow::bail!("--plot is not available yet")
+use crate::branches::Computed;
+use crate::io::write_atomic;
+
+static FONT: Once = Once::new();
+
+fn register_font() {
+    FONT.call_once(|| {
+        let _ = plotters::style::register_font("sans-serif", FontStyle::Normal, dejavu::sans::regular());
+    });
 }
 
-/// Diagram plots.
-pub fn diagram_plots(_dir: &Path, _c: &crate::branches::Computed) -> Result<()> {
+const SIZE: (u32, u32) = (1000, 640);
+
+/// Draws `$body` (with `$root` bound to the drawing area) into `<dir>/<stem>.svg` and
+/// `<dir>/<stem>.png`, each written atomically (a closure cannot be generic over the backend,
+/// so the body is expanded once per backend).
+macro_rules! both {
+    ($dir:expr, $stem:expr, |$root:ident| $body:block) => {{
+        register_font();
+        let (dir, stem): (&Path, &str) = ($dir, $stem);
+        let mut svg = String::new();
+        {
+            let $root = SVGBackend::with_string(&mut svg, SIZE).into_drawing_area();
+            let r: Result<()> = $body;
+            r?;
+            $root.present().map_err(|e| anyhow!("drawing {stem}.svg: {e}"))?;
+        }
+        write_atomic(&dir.join(format!("{stem}.svg")), svg.as_bytes())?;
+        let tmp: PathBuf = dir.join(format!(".{stem}.tmp{}.png", std::process::id()));
+        {
+            let $root = BitMapBackend::new(&tmp, SIZE).into_drawing_area();
+            let r: Result<()> = $body;
+            r?;
+            $root.present().map_err(|e| anyhow!("drawing {stem}.png: {e}"))?;
+        }
+        let dest = dir.join(format!("{stem}.png"));
+        std::fs::rename(&tmp, &dest).map_err(|e| {
+            let _ = std::fs::remove_file(&tmp);
+            anyhow!("cannot rename `{}` to `{}`: {e}", tmp.display(), dest.display())
+        })
+    }};
+}
+
+fn colour(i: usize) -> RGBColor {
+    const C: [RGBColor; 6] = [
+        RGBColor(31, 119, 180),
+        RGBColor(214, 39, 40),
+        RGBColor(44, 160, 44),
+        RGBColor(148, 103, 189),
+        RGBColor(255, 127, 14),
+        RGBColor(140, 86, 75),
+    ];
+    C[i % C.len()]
+}
+
+/// Runs of consecutive points with the same stability: `(stable, points)`.
+fn runs(points: &[(f64, f64, bool)]) -> Vec<(bool, Vec<(f64, f64)>)> {
+    let mut out: Vec<(bool, Vec<(f64, f64)>)> = Vec::new();
+    for &(x, y, s) in points {
+        match out.last_mut() {
+            Some((st, v)) if *st == s => v.push((x, y)),
+            Some((_, v)) => {
+                let last = *v.last().expect("non-empty run");
+                out.push((s, vec![last, (x, y)]));
+            }
+            None => out.push((s, vec![(x, y)])),
+        }
+    }
+    out
+}
+
+/// Plots of the diagram.
+pub fn diagram_plots(dir: &Path, c: &Computed) -> Result<()> {
+    let series: Vec<(String, Vec<(f64, f64, bool)>, Vec<(f64, f64, bool)>)> = c
+        .diagram
+        .branches
+        .iter()
+        .map(|b| {
+            // The branch's points with its located special points slotted in, so that the
+            // stable/unstable changes fall where they are.
+            let mut pts: Vec<&cont::branches::BranchPoint> = Vec::new();
+            for (i, p) in b.branch.points.iter().enumerate() {
+                pts.push(p);
+                let mut here: Vec<&cont::branches::SpecialPoint> = b.branch.specials.iter().filter(|s| s.after == i).collect();
+                here.sort_by(|x, y| x.at.point.arclength.total_cmp(&y.at.point.arclength));
+                pts.extend(here.into_iter().map(|s| &s.at));
+            }
+            let peaks = pts.iter().map(|p| (p.omega(), p.orbit.peak(0) * 1e6, p.stability.stable())).collect();
+            let lead = pts.iter().map(|p| (p.omega(), p.stability.multipliers.leading().norm(), p.stability.stable())).collect();
+            (b.id.clone(), peaks, lead)
+        })
+        .collect();
+    let specials: Vec<(String, f64, f64, &'static str)> = c
+        .diagram
+        .specials
+        .iter()
+        .map(|s| (s.id.clone(), s.special.omega, s.special.at.orbit.peak(0) * 1e6, s.special.kind.label()))
+        .collect();
+    let (wmin, wmax) = (c.settings.cont.lambda_min, c.settings.cont.lambda_max);
+    let title = format!("Ball-bearing rotor, {} preset", c.preset.name());
+    both!(dir, "peaks", |root| {
+        let (lo, hi) = series
+            .iter()
+            .flat_map(|s| s.1.iter().map(|p| p.1))
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| (a.min(v), b.max(v)));
+        let pad = 0.05 * (hi - lo).max(1e-3);
+        draw_branches(&root, &title, "peak of x (µm)", (wmin, wmax), (lo - pad, hi + pad), &series.iter().map(|s| (s.0.clone(), s.1.clone())).collect::<Vec<_>>(), &specials, None)
+    })?;
+    both!(dir, "multipliers", |root| {
+        let hi = series.iter().flat_map(|s| s.2.iter().map(|p| p.1)).fold(1.1_f64, f64::max);
+        draw_branches(
+            &root,
+            &title,
+            "|leading Floquet multiplier| over the orbit's period",
+            (wmin, wmax),
+            (0.0, hi * 1.05),
+            &series.iter().map(|s| (s.0.clone(), s.2.clone())).collect::<Vec<_>>(),
+            &[],
+            Some(1.0),
+        )
+    })
+}
+
+#[allow(clippy::too_many_arguments)]
+fn draw_branches<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    title: &str,
+    ylabel: &str,
+    xr: (f64, f64),
+    yr: (f64, f64),
+    series: &[(String, Vec<(f64, f64, bool)>)],
+    specials: &[(String, f64, f64, &'static str)],
+    level: Option<f64>,
+) -> Result<()>
+where
+    DB::ErrorType: 'static,
+{
+    let e = |e: DrawingAreaErrorKind<DB::ErrorType>| anyhow!("plot: {e:?}");
+    root.fill(&WHITE).map_err(e)?;
+    let mut chart = ChartBuilder::on(root)
+        .caption(title, ("sans-serif", 24))
+        .margin(16)
+        .x_label_area_size(50)
+        .y_label_area_size(80)
+        .build_cartesian_2d(xr.0..xr.1, yr.0..yr.1)
+        .map_err(e)?;
+    chart
+        .configure_mesh()
+        .x_desc("cage speed Ω (rad/s)")
+        .y_desc(ylabel)
+        .label_style(("sans-serif", 16))
+        .axis_desc_style(("sans-serif", 18))
+        .draw()
+        .map_err(e)?;
+    if let Some(l) = level {
+        chart
+            .draw_series(LineSeries::new([(xr.0, l), (xr.1, l)], BLACK.mix(0.5).stroke_width(1)))
+            .map_err(e)?
+            .label("unit circle")
+            .legend(|(x, y)| PathElement::new([(x, y), (x + 20, y)], BLACK.mix(0.5)));
+    }
+    for (i, (id, pts)) in series.iter().enumerate() {
+        let col = colour(i);
+        let mut labelled = false;
+        for (stable, run) in runs(pts) {
+            let style = col.stroke_width(2);
+            if stable {
+                let s = chart.draw_series(LineSeries::new(run.clone(), style)).map_err(e)?;
+                if !labelled {
+                    s.label(format!("{id} (solid: stable, dashed: unstable)"))
+                        .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], col.stroke_width(2)));
+                    labelled = true;
+                }
+            } else {
+                let s = chart.draw_series(DashedLineSeries::new(run.clone(), 8, 5, style)).map_err(e)?;
+                if !labelled {
+                    s.label(format!("{id} (solid: stable, dashed: unstable)"))
+                        .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], col.stroke_width(2)));
+                    labelled = true;
+                }
+            }
+        }
+    }
+    for (i, (id, w, y, kind)) in specials.iter().enumerate() {
+        // Marker by kind, label beside it; labels of close neighbours are stacked downwards.
+        let close = specials[..i]
+            .iter()
+            .filter(|o| (o.1 - w).abs() < 0.04 * (xr.1 - xr.0) && (o.2 - y).abs() < 0.05 * (yr.1 - yr.0))
+            .count() as i32;
+        let dy = -20 + 16 * close;
+        let label = Text::new(format!("{id} {w:.2}"), (9, dy), ("sans-serif", 14).into_font());
+        let at = EmptyElement::at((*w, *y));
+        match *kind {
+            "pd" => chart.draw_series([at + Circle::new((0, 0), 6, BLACK.filled()) + label]).map_err(e)?,
+            "fold" => chart.draw_series([at + TriangleMarker::new((0, 0), 8, BLACK.filled()) + label]).map_err(e)?,
+            "ns" => chart.draw_series([at + Rectangle::new([(-5, -5), (5, 5)], BLACK.filled()) + label]).map_err(e)?,
+            _ => chart.draw_series([at + Cross::new((0, 0), 6, BLACK.stroke_width(2)) + label]).map_err(e)?,
+        };
+    }
+    // Legend entries for the markers.
+    for (name, kind) in [("period doubling (pd)", 0), ("fold", 1), ("Neimark-Sacker (ns)", 2)] {
+        if specials.iter().any(|s| s.3 == ["pd", "fold", "ns"][kind]) {
+            chart
+                .draw_series(std::iter::empty::<Circle<(f64, f64), i32>>())
+                .map_err(e)?
+                .label(name)
+                .legend(move |(x, y)| -> DynElement<'static, DB, (i32, i32)> {
+                    match kind {
+                        0 => Circle::new((x + 10, y), 5, BLACK.filled()).into_dyn(),
+                        1 => TriangleMarker::new((x + 10, y), 6, BLACK.filled()).into_dyn(),
+                        _ => Rectangle::new([(x + 6, y - 4), (x + 14, y + 4)], BLACK.filled()).into_dyn(),
+                    }
+                });
+        }
+    }
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .label_font(("sans-serif", 15))
+        .position(SeriesLabelPosition::UpperRight)
+        .draw()
+        .map_err(e)?;
     Ok(())
+}
+
+/// Orbit and spectrum plots of one solution.
+pub fn orbit_plots<S: System>(dir: &Path, _system: &S, orbit: &Orbit) -> Result<()> {
+    std::fs::create_dir_all(dir).with_context(|| format!("cannot create plot folder `{}`", dir.display()))?;
+    let n = 2000;
+    let (mut q, mut qd) = (vec![0.0; 2], vec![0.0; 2]);
+    let pts: Vec<(f64, f64)> = (0..=n)
+        .map(|i| {
+            orbit.eval(orbit.duration() * i as f64 / n as f64, &mut q, &mut qd);
+            (q[0] * 1e6, q[1] * 1e6)
+        })
+        .collect();
+    let title = format!("Period-{} orbit at Ω = {} rad/s", orbit.period, orbit.omega);
+    both!(dir, "orbit", |root| {
+        root.fill(&WHITE).map_err(|e| anyhow!("plot: {e:?}"))?;
+        let (x0, x1) = pts.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| (a.min(p.0), b.max(p.0)));
+        let (y0, y1) = pts.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| (a.min(p.1), b.max(p.1)));
+        let (px, py) = (0.05 * (x1 - x0).max(1e-6), 0.05 * (y1 - y0).max(1e-6));
+        let mut chart = ChartBuilder::on(&root)
+            .caption(&title, ("sans-serif", 24))
+            .margin(16)
+            .x_label_area_size(50)
+            .y_label_area_size(80)
+            .build_cartesian_2d(x0 - px..x1 + px, y0 - py..y1 + py)
+            .map_err(|e| anyhow!("plot: {e:?}"))?;
+        chart
+            .configure_mesh()
+            .x_desc("x (µm)")
+            .y_desc("y (µm)")
+            .label_style(("sans-serif", 16))
+            .axis_desc_style(("sans-serif", 18))
+            .draw()
+            .map_err(|e| anyhow!("plot: {e:?}"))?;
+        chart.draw_series(LineSeries::new(pts.clone(), colour(0).stroke_width(2))).map_err(|e| anyhow!("plot: {e:?}"))?;
+        chart.draw_series([Circle::new(pts[0], 5, colour(1).filled())]).map_err(|e| anyhow!("plot: {e:?}"))?;
+        Ok(())
+    })?;
+    let h = orbit.layout.harmonics;
+    let amp = |d: usize| -> Vec<(f64, f64)> {
+        (1..=h)
+            .map(|k| {
+                let (c, s) = (orbit.cos(d)[k - 1], orbit.sin(d)[k - 1]);
+                (k as f64, c.hypot(s).max(1e-18))
+            })
+            .collect()
+    };
+    let (ax, ay) = (amp(0), amp(1));
+    let title = format!("Harmonic amplitudes, period {} at Ω = {} rad/s (ω_f = {:.1} rad/s)", orbit.period, orbit.omega, orbit.omega_f());
+    both!(dir, "spectrum", |root| {
+        root.fill(&WHITE).map_err(|e| anyhow!("plot: {e:?}"))?;
+        let lo = ax.iter().chain(&ay).map(|p| p.1).fold(f64::INFINITY, f64::min);
+        let hi = ax.iter().chain(&ay).map(|p| p.1).fold(f64::NEG_INFINITY, f64::max);
+        let mut chart = ChartBuilder::on(&root)
+            .caption(&title, ("sans-serif", 22))
+            .margin(16)
+            .x_label_area_size(50)
+            .y_label_area_size(90)
+            .build_cartesian_2d(0.0..(h as f64 + 1.0), (lo * 0.5..hi * 2.0).log_scale())
+            .map_err(|e| anyhow!("plot: {e:?}"))?;
+        chart
+            .configure_mesh()
+            .x_desc("harmonic k of ω_f")
+            .y_desc("amplitude (m)")
+            .y_label_formatter(&|v| format!("{v:.0e}"))
+            .label_style(("sans-serif", 16))
+            .axis_desc_style(("sans-serif", 18))
+            .draw()
+            .map_err(|e| anyhow!("plot: {e:?}"))?;
+        for (i, (name, a)) in [("x", &ax), ("y", &ay)].into_iter().enumerate() {
+            let col = colour(i);
+            chart
+                .draw_series(a.iter().map(|&(k, v)| Circle::new((k + 0.1 * i as f64, v), 4, col.filled())))
+                .map_err(|e| anyhow!("plot: {e:?}"))?
+                .label(name)
+                .legend(move |(x, y)| Circle::new((x + 10, y), 4, col.filled()));
+        }
+        chart
+            .configure_series_labels()
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK)
+            .label_font(("sans-serif", 15))
+            .draw()
+            .map_err(|e| anyhow!("plot: {e:?}"))?;
+        Ok(())
+    })
 }
