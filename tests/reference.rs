@@ -66,3 +66,49 @@ fn converged_preset_matches_converged_reference() {
 fn hb_core_reference() -> hbcont_tests::Reference {
     hbcont_tests::p1_omega500()
 }
+
+/// A cold start (mean at clearance plus static deflection, harmonics zero) converges for period
+/// 1 at every Omega from 450 to 1000 rad/s, in both presets, to a small residual.
+#[test]
+fn cold_start_converges_from_450_to_1000() {
+    for preset in [Preset::Paper, Preset::Converged] {
+        let mut omega: f64 = 450.0;
+        while omega <= 1000.0 {
+            let bearing = Bearing::new(BearingParams::default()).unwrap();
+            let x0 = bearing.static_deflection();
+            let mut hb = HarmonicBalance::new(bearing, 1, preset.discretisation(1)).unwrap();
+            let mut p = vec![0.0; hb.layout().len()];
+            p[hb.layout().mean(0)] = x0;
+            let rep = newton::solve(&mut hb, &mut p, omega, &Default::default())
+                .unwrap_or_else(|e| panic!("{preset:?} at {omega}: {e}"));
+            assert!(rep.residual_norm < 1e-10, "{preset:?} at {omega}: residual {}", rep.residual_norm);
+            omega += 5.0;
+        }
+    }
+}
+
+/// Non-convergence is an error carrying Omega, the iterations and the residual.
+#[test]
+fn newton_failure_reports_its_numbers() {
+    let bearing = Bearing::new(BearingParams::default()).unwrap();
+    let mut hb = HarmonicBalance::new(bearing, 1, Preset::Converged.discretisation(1)).unwrap();
+    let mut p = vec![0.0; hb.layout().len()];
+    p[0] = 2.3e-5;
+    let settings = hb_core::NewtonSettings { max_iterations: 2, ..Default::default() };
+    match newton::solve(&mut hb, &mut p, 640.0, &settings) {
+        Err(hb_core::HbError::NewtonDiverged { omega, iterations, residual_norm, .. }) => {
+            assert_eq!(omega, 640.0);
+            assert_eq!(iterations, 2);
+            assert!(residual_norm > 0.0 && residual_norm.is_finite());
+            let msg = hb_core::HbError::NewtonDiverged { omega, iterations, residual_norm, step_norm: 0.1 }.to_string();
+            assert!(msg.contains("640") && msg.contains("2 iterations"), "{msg}");
+        }
+        other => panic!("expected NewtonDiverged, got {other:?}"),
+    }
+    // All balls out of contact: the mean-force rows vanish and the Jacobian is singular.
+    let mut q = vec![0.0; hb.layout().len()];
+    assert!(matches!(
+        newton::solve(&mut hb, &mut q, 640.0, &Default::default()),
+        Err(hb_core::HbError::SingularJacobian { .. })
+    ));
+}

@@ -512,7 +512,9 @@ impl<S: System + Clone> Follower<'_, S> {
                     let b = self.analyse(p)?;
                     let a = points.last().expect("first point").clone();
                     log::debug!(
-                        "period {period}: Omega {:.6} odd dot {:.3e} iterations {} ds {:.3e} odd fraction {:.3e} leading |mu| {:.6}",
+                        "period {period}: tau_lambda {:.3e} -> {:.3e} Omega {:.6} odd dot {:.3e} iterations {} ds {:.3e} odd fraction {:.3e} leading |mu| {:.6}",
+                        a.point.tangent_lambda(),
+                        b.point.tangent_lambda(),
                         b.omega(),
                         self.odd_dot(&a.point.u, &b.point.u),
                         b.point.iterations,
@@ -621,7 +623,8 @@ pub fn switch_period_doubling<S: System + Clone>(
     normal.iter_mut().for_each(|x| *x /= norm);
     let guess: Vec<f64> = wb.iter().zip(&normal).map(|(w, v)| w + eps * v).collect();
     let c: f64 = normal.iter().zip(&guess).map(|(v, w)| v * w).sum();
-    let first = cont.correct(&guess, &normal, c)?;
+    let mut first = cont.correct(&guess, &normal, c)?;
+    first.arclength = cont.w(&first).iter().zip(&wb).map(|(a, b)| (a - b) * (a - b)).sum::<f64>().sqrt();
     let cont = Continuation::from_point(HbProblem { hb: cont.problem().hb.clone() }, first.clone(), settings.cont)?;
     let timings = Timings { switching: t_switch.elapsed(), ..Timings::default() };
     let mut follower = Follower { settings, cont, switched: true, junctions, progress, timings };

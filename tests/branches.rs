@@ -1,0 +1,60 @@
+//! The bearing's branch diagram over 480..1000 rad/s (converged preset): the branch checker on
+//! period 1 and on every branch switched from it, and the special points stated in the README.
+
+use cont::branches::{diagram, BranchEnd, BranchSettings, SpecialKind};
+use hb_core::models::{Bearing, BearingParams};
+use hb_core::{newton, HarmonicBalance, Preset};
+use hbcont_tests::check_branch;
+
+fn default_diagram() -> cont::branches::Diagram {
+    let bearing = Bearing::new(BearingParams::default()).unwrap();
+    let preset = Preset::Converged;
+    let mut hb1 = HarmonicBalance::new(bearing.clone(), 1, preset.discretisation(1)).unwrap();
+    let mut u0 = vec![0.0; hb1.layout().len()];
+    u0[0] = bearing.static_deflection();
+    newton::solve(&mut hb1, &mut u0, 480.0, &Default::default()).unwrap();
+    diagram(hb1, &u0, |p| preset.discretisation(p), 2, &BranchSettings::new(480.0, 1000.0), &mut |_, _| {}).unwrap()
+}
+
+#[test]
+fn default_bearing_diagram() {
+    let d = default_diagram();
+    for b in &d.branches {
+        check_branch(&b.id, &b.branch, (480.0, 1000.0));
+    }
+    // Period 1: stable, then unstable through -1 between two PD points, then stable again.
+    let p1 = &d.branches[0].branch;
+    assert!(matches!(p1.end, BranchEnd::Range(w) if w == 1000.0));
+    let pds: Vec<_> = d.specials.iter().filter(|s| s.branch == "p1").collect();
+    assert_eq!(pds.len(), 2, "two special points on period 1");
+    assert!(pds.iter().all(|s| s.special.kind == SpecialKind::PeriodDoubling));
+    // Values quoted in the README (Floquet location tolerance 1e-6 rad/s; the discretisation
+    // moves them by about 1e-4 rad/s, see docs/convergence.md).
+    assert!((pds[0].special.omega - 697.50343).abs() < 1e-4, "{}", pds[0].special.omega);
+    assert!((pds[1].special.omega - 953.98951).abs() < 1e-4, "{}", pds[1].special.omega);
+    for p in &p1.points {
+        let inside = p.omega() > pds[0].special.omega && p.omega() < pds[1].special.omega;
+        assert_eq!(p.stability.stable(), !inside, "p1 stability at {}", p.omega());
+    }
+    // One period-2 branch joins both PD points: born at pd-1, it returns at pd-2, which is
+    // therefore not switched from a second time.
+    assert_eq!(d.branches.len(), 2);
+    let p2 = &d.branches[1];
+    assert_eq!(p2.parent.as_deref(), Some("pd-1"));
+    assert!(matches!(p2.branch.end, BranchEnd::Returned(w) if (w - pds[1].special.omega).abs() < 1e-9));
+    assert_eq!(pds[0].child.as_deref(), Some("p2-a"));
+    assert_eq!(pds[1].child.as_deref(), Some("p2-a"));
+    // Its ends are the doubled period-1 orbits at the PD points (odd harmonics zero).
+    let lay = p2.branch.points[0].orbit.layout;
+    for end in [&p2.branch.points[0], p2.branch.points.last().unwrap()] {
+        assert!(cont::branches::odd_fraction(&end.point.u, lay) == 0.0);
+    }
+    // The PD is subcritical-looking: the branch first folds back just above pd-1, then runs down
+    // to a fold near 492.8 rad/s before climbing to pd-2.
+    let kinds: Vec<(&str, f64)> = d.specials.iter().filter(|s| s.branch == "p2-a").map(|s| (s.special.kind.label(), s.special.omega)).collect();
+    let folds: Vec<f64> = kinds.iter().filter(|k| k.0 == "fold").map(|k| k.1).collect();
+    assert_eq!(folds.len(), 2, "{kinds:?}");
+    assert!((folds[1] - 492.79).abs() < 0.05, "{kinds:?}");
+    assert_eq!(kinds.iter().filter(|k| k.0 == "pd").count(), 2, "{kinds:?}");
+    assert_eq!(kinds.iter().filter(|k| k.0 == "ns").count(), 4, "{kinds:?}");
+}

@@ -1,0 +1,109 @@
+//! The forced Duffing oscillator through the same `System` trait: its frequency response is
+//! continued through both folds, and the fold frequencies match the closed-form amplitude
+//! equation of the single-harmonic balance, solved independently here.
+
+use cont::branches::{follow, BranchEnd, BranchSettings, SpecialKind};
+use cont::engine::Settings;
+use hb_core::models::{Duffing, DuffingParams};
+use hb_core::{newton, Discretisation, HarmonicBalance};
+
+/// Single-harmonic balance of `m x'' + c x' + k x + k3 x^3 = F cos(w t)`:
+/// `G(A, w) = [s^2 + (c w)^2] A^2 - F^2 = 0`, `s = k - m w^2 + 3/4 k3 A^2`. On the response
+/// curve, `w^2` solves a quadratic for each amplitude `A`; a fold (`dw/dA = 0`) also has
+/// `dG/dA = 2 A (s^2 + c^2 w^2) + 3 k3 A^3 s = 0`. The folds are bracketed by a scan of the two
+/// sheets `w(A)` and polished by Newton on `(G, dG/dA)` with a difference Jacobian.
+fn closed_form_folds(p: &DuffingParams) -> Vec<f64> {
+    let (m, c, k, k3, f) = (p.mass, p.damping, p.stiffness, p.cubic, p.force);
+    let g = |a: f64, w: f64| {
+        let s = k - m * w * w + 0.75 * k3 * a * a;
+        (s * s + c * c * w * w) * a * a - f * f
+    };
+    let ga = |a: f64, w: f64| {
+        let s = k - m * w * w + 0.75 * k3 * a * a;
+        2.0 * a * (s * s + c * c * w * w) + 3.0 * k3 * a * a * a * s
+    };
+    let sheets = |a: f64| -> Option<(f64, f64)> {
+        let al = k + 0.75 * k3 * a * a;
+        let (qa, qb, qc) = (m * m, c * c - 2.0 * al * m, al * al - f * f / (a * a));
+        let disc = qb * qb - 4.0 * qa * qc;
+        if disc < 0.0 {
+            return None;
+        }
+        let (x1, x2) = ((-qb - disc.sqrt()) / (2.0 * qa), (-qb + disc.sqrt()) / (2.0 * qa));
+        Some((x1.max(0.0).sqrt(), x2.max(0.0).sqrt()))
+    };
+    let mut folds = Vec::new();
+    for sheet in 0..2 {
+        let pick = |a: f64| sheets(a).map(|s| if sheet == 0 { s.0 } else { s.1 });
+        let n = 4000;
+        let amp = |i: usize| 0.05 + 5.0 * i as f64 / n as f64;
+        for i in 1..n - 1 {
+            if let (Some(w0), Some(w1), Some(w2)) = (pick(amp(i - 1)), pick(amp(i)), pick(amp(i + 1))) {
+                if (w1 - w0) * (w2 - w1) < 0.0 {
+                    let (mut a, mut w) = (amp(i), w1);
+                    for _ in 0..50 {
+                        let (h, e) = (1e-7 * a, 1e-7 * w);
+                        let j = [
+                            [(g(a + h, w) - g(a - h, w)) / (2.0 * h), (g(a, w + e) - g(a, w - e)) / (2.0 * e)],
+                            [(ga(a + h, w) - ga(a - h, w)) / (2.0 * h), (ga(a, w + e) - ga(a, w - e)) / (2.0 * e)],
+                        ];
+                        let (r0, r1) = (g(a, w), ga(a, w));
+                        let det = j[0][0] * j[1][1] - j[0][1] * j[1][0];
+                        let da = (r0 * j[1][1] - j[0][1] * r1) / det;
+                        let dw = (j[0][0] * r1 - j[1][0] * r0) / det;
+                        a -= da;
+                        w -= dw;
+                        if da.abs() < 1e-15 && dw.abs() < 1e-15 {
+                            break;
+                        }
+                    }
+                    folds.push(w);
+                }
+            }
+        }
+    }
+    folds.sort_by(f64::total_cmp);
+    folds
+}
+
+#[test]
+fn duffing_response_passes_both_folds() {
+    let p = DuffingParams { mass: 1.0, damping: 0.05, stiffness: 1.0, cubic: 0.1, force: 0.1 };
+    let sys = Duffing::new(p).unwrap();
+    // One harmonic; 8 samples project the cubic exactly (no aliasing of harmonic 3 onto 1).
+    let mut hb = HarmonicBalance::new(sys, 1, Discretisation { harmonics: 1, samples: 8 }).unwrap();
+    let (w0, w1) = (0.5, 2.0);
+    let mut u = vec![0.0; hb.layout().len()];
+    newton::solve(&mut hb, &mut u, w0, &Default::default()).unwrap();
+    let mut settings = BranchSettings::new(w0, w1);
+    settings.cont = Settings { u_scale: 0.1, lambda_scale: 0.1, ds: 0.05, ds_max: 0.5, ..settings.cont };
+    let branch = follow(hb, &u, w0, 1.0, &settings, &mut |_| {}).unwrap();
+    assert!(matches!(branch.end, BranchEnd::Range(w) if w == w1), "{:?}", branch.end);
+    let folds: Vec<f64> = branch.specials.iter().filter(|s| s.kind == SpecialKind::Fold).map(|s| s.omega).collect();
+    assert_eq!(folds.len(), 2, "two folds: {folds:?}");
+    // Independent: the closed-form amplitude equation.
+    let reference = closed_form_folds(&p);
+    assert_eq!(reference.len(), 2, "closed form has two folds: {reference:?}");
+    let (lo, hi) = (folds[0].min(folds[1]), folds[0].max(folds[1]));
+    assert!(((lo - reference[0]) / reference[0]).abs() < 1e-6, "lower fold {lo} vs closed form {}", reference[0]);
+    assert!(((hi - reference[1]) / reference[1]).abs() < 1e-6, "upper fold {hi} vs closed form {}", reference[1]);
+    eprintln!("folds {folds:?}, closed form {reference:?}");
+    // The middle branch between the folds is unstable (a saddle: real multiplier > 1).
+    let idx: Vec<usize> = branch.specials.iter().filter(|s| s.kind == SpecialKind::Fold).map(|s| s.after).collect();
+    let middle = &branch.points[idx[0] + 1..=idx[1]];
+    // Floquet analysis linearises along the one-harmonic orbit, which is not the exact Duffing
+    // orbit, so the multiplier +1 sits slightly off the HB folds; judge away from them.
+    let mid = middle
+        .iter()
+        .min_by(|a, b| (a.omega() - 0.5 * (lo + hi)).abs().total_cmp(&(b.omega() - 0.5 * (lo + hi)).abs()))
+        .unwrap();
+    let mu = mid.stability.multipliers.leading();
+    assert!(!mid.stability.stable() && mu.re > 1.0 && mu.im == 0.0, "saddle at {}: {mu}", mid.omega());
+    let outer: Vec<_> = branch.points[..idx[0]].iter().chain(&branch.points[idx[1] + 2..]).collect();
+    for b in outer {
+        assert!(b.stability.stable(), "outer branches stable at {}", b.omega());
+    }
+    for s in &branch.specials {
+        assert!(s.located);
+    }
+}
