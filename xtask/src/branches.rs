@@ -1,6 +1,6 @@
 //! `cargo xtask branches`: the period-1 / period-2 branch diagram as JSON files and plots.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::time::Instant;
 
 use anyhow::{bail, Context, Result};
@@ -11,7 +11,7 @@ use hb_core::newton;
 use hb_core::{HarmonicBalance, Preset};
 use indicatif::{ProgressBar, ProgressStyle};
 
-use crate::io::{read_bearing, to_json, write_atomic};
+use crate::io::{read_bearing, to_json, Staging};
 use crate::point::{complexes, point_json};
 use crate::wire::*;
 
@@ -241,12 +241,12 @@ pub fn write_outputs(args: &BranchesArgs, c: &Computed) -> Result<()> {
         files.push((args.out.join(format!("{}.json", b.id)), to_json(&json)?));
     }
     std::fs::create_dir_all(&args.out).with_context(|| format!("cannot create output folder `{}`", args.out.display()))?;
+    let mut staging = Staging::default();
     for (path, bytes) in &files {
-        write_atomic(path, bytes)?;
+        staging.write(path, bytes)?;
     }
     if !args.no_plots {
-        crate::plot::diagram_plots(&args.out, c)?;
+        crate::plot::diagram_plots(&mut staging, &args.out, c)?;
     }
-    let _ = Path::new("");
-    Ok(())
+    staging.commit()
 }

@@ -20,21 +20,6 @@ pub fn read_bearing(path: &Path) -> Result<Bearing> {
     Bearing::new(params).with_context(|| format!("config `{}`", path.display()))
 }
 
-/// Writes `bytes` to `path` atomically: a temporary file in the same folder, then a rename.
-///
-/// # Errors
-/// When the folder cannot be written.
-pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
-    let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
-    let name = path.file_name().context("output path has no file name")?.to_string_lossy();
-    let tmp = dir.join(format!(".{name}.tmp{}", std::process::id()));
-    std::fs::write(&tmp, bytes).with_context(|| format!("cannot write `{}`", tmp.display()))?;
-    std::fs::rename(&tmp, path).map_err(|e| {
-        let _ = std::fs::remove_file(&tmp);
-        anyhow::anyhow!("cannot rename `{}` to `{}`: {e}", tmp.display(), path.display())
-    })
-}
-
 /// Serialises `value` as pretty JSON with a trailing newline; fails on a non-finite number.
 ///
 /// # Errors
@@ -43,4 +28,50 @@ pub fn to_json<T: serde::Serialize>(value: &T) -> Result<Vec<u8>> {
     let mut v = serde_json::to_vec_pretty(value).context("serialising output")?;
     v.push(b'\n');
     Ok(v)
+}
+
+/// Output files staged as temporary files in their folder and renamed into place together by
+/// [`Staging::commit`]; dropped uncommitted, it removes its temporaries, so a failure part-way
+/// leaves no partial output.
+#[derive(Debug, Default)]
+pub struct Staging {
+    files: Vec<(std::path::PathBuf, std::path::PathBuf)>,
+    committed: bool,
+}
+
+impl Staging {
+    /// A temporary path next to `dest` for a writer that needs a path (PNG encoders).
+    pub fn temp_for(&mut self, dest: &Path) -> Result<std::path::PathBuf> {
+        let dir = dest.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+        let name = dest.file_name().context("output path has no file name")?.to_string_lossy();
+        let ext = dest.extension().map(|e| format!(".{}", e.to_string_lossy())).unwrap_or_default();
+        let tmp = dir.join(format!(".{name}.tmp{}{ext}", std::process::id()));
+        self.files.push((tmp.clone(), dest.to_path_buf()));
+        Ok(tmp)
+    }
+
+    /// Writes `bytes` to a temporary file for `dest`.
+    pub fn write(&mut self, dest: &Path, bytes: &[u8]) -> Result<()> {
+        let tmp = self.temp_for(dest)?;
+        std::fs::write(&tmp, bytes).with_context(|| format!("cannot write `{}`", tmp.display()))
+    }
+
+    /// Renames every staged file into place.
+    pub fn commit(mut self) -> Result<()> {
+        for (tmp, dest) in &self.files {
+            std::fs::rename(tmp, dest).with_context(|| format!("cannot rename `{}` to `{}`", tmp.display(), dest.display()))?;
+        }
+        self.committed = true;
+        Ok(())
+    }
+}
+
+impl Drop for Staging {
+    fn drop(&mut self) {
+        if !self.committed {
+            for (tmp, _) in &self.files {
+                let _ = std::fs::remove_file(tmp);
+            }
+        }
+    }
 }

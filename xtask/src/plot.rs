@@ -7,17 +7,17 @@
 //! * `solve --plot DIR`: `orbit.{svg,png}` (x-y orbit) and `spectrum.{svg,png}` (harmonic
 //!   amplitudes of x and y).
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::sync::Once;
 
 use anyhow::{anyhow, Context, Result};
-use hb_core::{Orbit, System};
+use hb_core::Orbit;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use plotters::style::FontStyle;
 
 use crate::branches::Computed;
-use crate::io::write_atomic;
+use crate::io::Staging;
 
 static FONT: Once = Once::new();
 
@@ -33,9 +33,9 @@ const SIZE: (u32, u32) = (1000, 640);
 /// `<dir>/<stem>.png`, each written atomically (a closure cannot be generic over the backend,
 /// so the body is expanded once per backend).
 macro_rules! both {
-    ($dir:expr, $stem:expr, |$root:ident| $body:block) => {{
+    ($staging:expr, $dir:expr, $stem:expr, |$root:ident| $body:block) => {{
         register_font();
-        let (dir, stem): (&Path, &str) = ($dir, $stem);
+        let (staging, dir, stem): (&mut Staging, &Path, &str) = ($staging, $dir, $stem);
         let mut svg = String::new();
         {
             let $root = SVGBackend::with_string(&mut svg, SIZE).into_drawing_area();
@@ -43,19 +43,15 @@ macro_rules! both {
             r?;
             $root.present().map_err(|e| anyhow!("drawing {stem}.svg: {e}"))?;
         }
-        write_atomic(&dir.join(format!("{stem}.svg")), svg.as_bytes())?;
-        let tmp: PathBuf = dir.join(format!(".{stem}.tmp{}.png", std::process::id()));
+        staging.write(&dir.join(format!("{stem}.svg")), svg.as_bytes())?;
+        let tmp = staging.temp_for(&dir.join(format!("{stem}.png")))?;
         {
             let $root = BitMapBackend::new(&tmp, SIZE).into_drawing_area();
             let r: Result<()> = $body;
             r?;
             $root.present().map_err(|e| anyhow!("drawing {stem}.png: {e}"))?;
         }
-        let dest = dir.join(format!("{stem}.png"));
-        std::fs::rename(&tmp, &dest).map_err(|e| {
-            let _ = std::fs::remove_file(&tmp);
-            anyhow!("cannot rename `{}` to `{}`: {e}", tmp.display(), dest.display())
-        })
+        Ok::<(), anyhow::Error>(())
     }};
 }
 
@@ -88,7 +84,7 @@ fn runs(points: &[(f64, f64, bool)]) -> Vec<(bool, Vec<(f64, f64)>)> {
 }
 
 /// Plots of the diagram.
-pub fn diagram_plots(dir: &Path, c: &Computed) -> Result<()> {
+pub fn diagram_plots(staging: &mut Staging, dir: &Path, c: &Computed) -> Result<()> {
     let series: Vec<(String, Vec<(f64, f64, bool)>, Vec<(f64, f64, bool)>)> = c
         .diagram
         .branches
@@ -116,7 +112,7 @@ pub fn diagram_plots(dir: &Path, c: &Computed) -> Result<()> {
         .collect();
     let (wmin, wmax) = (c.settings.cont.lambda_min, c.settings.cont.lambda_max);
     let title = format!("Ball-bearing rotor, {} preset", c.preset.name());
-    both!(dir, "peaks", |root| {
+    both!(staging, dir, "peaks", |root| {
         let (lo, hi) = series
             .iter()
             .flat_map(|s| s.1.iter().map(|p| p.1))
@@ -124,7 +120,7 @@ pub fn diagram_plots(dir: &Path, c: &Computed) -> Result<()> {
         let pad = 0.05 * (hi - lo).max(1e-3);
         draw_branches(&root, &title, "peak of x (µm)", (wmin, wmax), (lo - pad, hi + pad), &series.iter().map(|s| (s.0.clone(), s.1.clone())).collect::<Vec<_>>(), &specials, None)
     })?;
-    both!(dir, "multipliers", |root| {
+    both!(staging, dir, "multipliers", |root| {
         let hi = series.iter().flat_map(|s| s.2.iter().map(|p| p.1)).fold(1.1_f64, f64::max);
         draw_branches(
             &root,
@@ -243,8 +239,9 @@ where
 }
 
 /// Orbit and spectrum plots of one solution.
-pub fn orbit_plots<S: System>(dir: &Path, _system: &S, orbit: &Orbit) -> Result<()> {
+pub fn orbit_plots(dir: &Path, orbit: &Orbit) -> Result<()> {
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create plot folder `{}`", dir.display()))?;
+    let mut staging = Staging::default();
     let n = 2000;
     let (mut q, mut qd) = (vec![0.0; 2], vec![0.0; 2]);
     let pts: Vec<(f64, f64)> = (0..=n)
@@ -254,7 +251,7 @@ pub fn orbit_plots<S: System>(dir: &Path, _system: &S, orbit: &Orbit) -> Result<
         })
         .collect();
     let title = format!("Period-{} orbit at Ω = {} rad/s", orbit.period, orbit.omega);
-    both!(dir, "orbit", |root| {
+    both!(&mut staging, dir, "orbit", |root| {
         root.fill(&WHITE).map_err(|e| anyhow!("plot: {e:?}"))?;
         let (x0, x1) = pts.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| (a.min(p.0), b.max(p.0)));
         let (y0, y1) = pts.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| (a.min(p.1), b.max(p.1)));
@@ -289,7 +286,7 @@ pub fn orbit_plots<S: System>(dir: &Path, _system: &S, orbit: &Orbit) -> Result<
     };
     let (ax, ay) = (amp(0), amp(1));
     let title = format!("Harmonic amplitudes, period {} at Ω = {} rad/s (ω_f = {:.1} rad/s)", orbit.period, orbit.omega, orbit.omega_f());
-    both!(dir, "spectrum", |root| {
+    both!(&mut staging, dir, "spectrum", |root| {
         root.fill(&WHITE).map_err(|e| anyhow!("plot: {e:?}"))?;
         let lo = ax.iter().chain(&ay).map(|p| p.1).fold(f64::INFINITY, f64::min);
         let hi = ax.iter().chain(&ay).map(|p| p.1).fold(f64::NEG_INFINITY, f64::max);
@@ -325,5 +322,6 @@ pub fn orbit_plots<S: System>(dir: &Path, _system: &S, orbit: &Orbit) -> Result<
             .draw()
             .map_err(|e| anyhow!("plot: {e:?}"))?;
         Ok(())
-    })
+    })?;
+    staging.commit()
 }

@@ -21,6 +21,11 @@ pub fn point_json<S: System>(
     error: Option<&ErrorEstimate>,
     cage: bool,
 ) -> PointJson {
+    // Of the two copies of an even-period orbit shifted by half its period, report the one with
+    // xc_1 <= 0 (model contract, section 2); the multipliers are the same for both.
+    let mut orbit = orbit.clone();
+    orbit.canonical_phase();
+    let orbit = &orbit;
     let series = |d: usize| Series { mean: Num(orbit.mean(d)), cos: nums(&orbit.cos(d)), sin: nums(&orbit.sin(d)) };
     PointJson {
         period: None,

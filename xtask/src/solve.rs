@@ -81,7 +81,7 @@ pub fn run(args: &SolveArgs) -> Result<()> {
     point.harmonics = Some(disc.harmonics);
     point.samples = Some(disc.samples);
     if let Some(dir) = &args.plot {
-        crate::plot::orbit_plots(dir, hb.system(), &orbit)?;
+        crate::plot::orbit_plots(dir, &orbit)?;
     }
     if args.json {
         let text = serde_json::to_string_pretty(&point)?;
