@@ -5,6 +5,16 @@ use std::path::Path;
 use anyhow::{Context, Result};
 use hb_core::models::{Bearing, BearingParams};
 
+/// The bearing configuration's fields and their allowed ranges.
+const FIELDS: [(&str, &str); 6] = [
+    ("balls", "an integer from 1 to 1000"),
+    ("clearance", "a finite number > 0 (m)"),
+    ("contact_stiffness", "a finite number > 0 (N/m^1.5)"),
+    ("mass", "a finite number > 0 (kg)"),
+    ("load", "a finite number > 0 (N)"),
+    ("damping", "a finite number > 0 (N s/m)"),
+];
+
 /// The default model file, relative to the workspace root.
 pub const DEFAULT_CONFIG: &str = "data/bearing.json";
 
@@ -15,8 +25,19 @@ pub const DEFAULT_CONFIG: &str = "data/bearing.json";
 /// value out of range (naming the field and the range).
 pub fn read_bearing(path: &Path) -> Result<Bearing> {
     let text = std::fs::read_to_string(path).with_context(|| format!("cannot read config `{}`", path.display()))?;
-    let params: BearingParams = serde_json::from_str(&text)
-        .map_err(|e| anyhow::anyhow!("config `{}`: {e}", path.display()))?;
+    let params: BearingParams = serde_json::from_str(&text).map_err(|e| {
+        // serde names missing and unknown fields itself; for a bad value (NaN, Infinity, 1e999,
+        // a string) it gives only line and column, so name the field found on that line.
+        let line = text.lines().nth(e.line().saturating_sub(1)).unwrap_or("").trim();
+        let field = line.strip_prefix('"').and_then(|l| l.split('"').next()).filter(|f| FIELDS.iter().any(|(n, _)| n == f));
+        match field {
+            Some(f) => {
+                let allowed = FIELDS.iter().find(|(n, _)| *n == f).map(|(_, a)| *a).unwrap_or("");
+                anyhow::anyhow!("config `{}`: invalid value of field `{f}` ({e}; `{line}`): must be {allowed}", path.display())
+            }
+            None => anyhow::anyhow!("config `{}`: {e}", path.display()),
+        }
+    })?;
     Bearing::new(params).with_context(|| format!("config `{}`", path.display()))
 }
 

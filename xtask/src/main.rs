@@ -4,6 +4,7 @@ mod branches;
 mod convergence;
 mod io;
 mod plot;
+mod schema;
 mod point;
 mod solve;
 mod wire;
@@ -24,6 +25,8 @@ enum Command {
     Branches(branches::BranchesArgs),
     /// One periodic orbit at one Omega.
     Solve(solve::SolveArgs),
+    /// Write (or check) the JSON Schema files of the outputs, or validate an output folder.
+    Schema(schema::SchemaArgs),
     /// The discretisation convergence study (Markdown table on stdout).
     Convergence(convergence::ConvergenceArgs),
 }
@@ -35,6 +38,7 @@ fn main() {
         Command::Branches(a) => branches::run(a),
         Command::Solve(a) => solve::run(a),
         Command::Convergence(a) => convergence::run(a),
+        Command::Schema(a) => schema::run(a),
     };
     if let Err(e) = result {
         eprintln!("error: {e:#}");

@@ -35,6 +35,13 @@ pub struct SolveArgs {
     /// Write plots of the orbit (x-y) and its spectrum to this folder.
     #[arg(long)]
     pub plot: Option<PathBuf>,
+    /// Override the preset's period-1 harmonics (period 2 uses twice as many), >= 1.
+    #[arg(long)]
+    pub harmonics: Option<usize>,
+    /// Override the preset's period-1 samples per ball passage (period 2 uses twice as many),
+    /// > 2 * harmonics.
+    #[arg(long)]
+    pub samples: Option<usize>,
 }
 
 /// Runs `solve`.
@@ -49,14 +56,23 @@ pub fn run(args: &SolveArgs) -> Result<()> {
     let bearing = read_bearing(&args.config)?;
     let x0 = bearing.static_deflection();
     let settings = newton::NewtonSettings::default();
-    let mut hb1 = HarmonicBalance::new(bearing, 1, preset.discretisation(1))?;
+    let mut disc1 = preset.discretisation(1);
+    disc1.harmonics = args.harmonics.unwrap_or(disc1.harmonics);
+    disc1.samples = args.samples.unwrap_or(disc1.samples);
+    let custom = args.harmonics.is_some() || args.samples.is_some();
+    let disc2 = if custom {
+        hb_core::Discretisation { harmonics: 2 * disc1.harmonics, samples: 2 * disc1.samples }
+    } else {
+        preset.discretisation(2)
+    };
+    let mut hb1 = HarmonicBalance::new(bearing, 1, disc1)?;
     let mut p1 = vec![0.0; hb1.layout().len()];
     p1[hb1.layout().mean(0)] = x0;
     let rep1 = newton::solve(&mut hb1, &mut p1, args.omega, &settings).context("period-1 orbit")?;
     let (hb, p, rep) = if args.period == 1 {
         (hb1, p1, rep1)
     } else {
-        period_doubled_orbit(&hb1, &p1, args.omega, preset.discretisation(2), &settings).with_context(|| {
+        period_doubled_orbit(&hb1, &p1, args.omega, disc2, &settings).with_context(|| {
             format!(
                 "no period-2 orbit found near the doubled period-1 orbit at Omega = {} rad/s \
                  (period-2 orbits exist only past a period-doubling point; `cargo xtask branches` lists them)",

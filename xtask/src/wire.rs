@@ -248,3 +248,19 @@ pub struct DiagramJson {
     /// Special points.
     pub special_points: Vec<SpecialJson>,
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn non_finite_numbers_are_refused_at_write_time() {
+        for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+            let s = Series { mean: Num(1.0), cos: nums(&[0.5, bad]), sin: vec![] };
+            let err = serde_json::to_string(&s).unwrap_err().to_string();
+            assert!(err.contains("non-finite"), "{err}");
+            assert!(crate::io::to_json(&s).is_err());
+        }
+        assert_eq!(serde_json::to_string(&Num(2.5e-5)).unwrap(), "2.5e-5");
+    }
+}
