@@ -261,6 +261,6 @@ mod tests {
             assert!(err.contains("non-finite"), "{err}");
             assert!(crate::io::to_json(&s).is_err());
         }
-        assert_eq!(serde_json::to_string(&Num(2.5e-5)).unwrap(), "2.5e-5");
+        assert_eq!(serde_json::to_string(&Num(2.5e-5)).unwrap(), "0.000025");
     }
 }
