@@ -56,7 +56,7 @@ impl StabilitySettings {
             cross_check: true,
             hsu_terms: 5,
             hsu_steps_per_cage_period: 20000,
-            magnus: Magnus { tolerance: 1e-9, initial_steps: 16, max_steps: 1 << 18 },
+            magnus: Magnus { tolerance: 1e-9, initial_steps: 8, max_steps: 1 << 18 },
         }
     }
 }
@@ -165,7 +165,7 @@ impl<'a, S: System> Linearised<'a, S> {
         }
         let n = self.system.ndof();
         let period = self.orbit.duration();
-        let scan = 16 * self.orbit.layout.harmonics.max(8);
+        let scan = 8 * self.orbit.layout.harmonics.max(8);
         let dt = period / scan as f64;
         let omega = self.orbit.omega;
         let (mut q, mut qd) = (vec![0.0; n], vec![0.0; n]);
@@ -182,21 +182,40 @@ impl<'a, S: System> Linearised<'a, S> {
             values(t1, &mut cur);
             for j in 0..ns {
                 if (prev[j] > 0.0) != (cur[j] > 0.0) {
-                    let (mut lo, mut hi) = (t1 - dt, t1);
-                    let lo_pos = prev[j] > 0.0;
+                    // Illinois regula falsi on the bracket (the functions are smooth series).
+                    let (mut lo, mut hi, mut flo, mut fhi) = (t1 - dt, t1, prev[j], cur[j]);
+                    let mut side = 0;
+                    let mut root = 0.5 * (lo + hi);
                     for _ in 0..60 {
-                        let mid = 0.5 * (lo + hi);
-                        values(mid, &mut tmp);
-                        if (tmp[j] > 0.0) == lo_pos {
-                            lo = mid;
-                        } else {
-                            hi = mid;
+                        root = (lo * fhi - hi * flo) / (fhi - flo);
+                        if !(root > lo && root < hi) {
+                            root = 0.5 * (lo + hi);
                         }
-                        if hi - lo <= 1e-15 * period {
+                        values(root, &mut tmp);
+                        let f = tmp[j];
+                        if f == 0.0 || hi - lo <= 1e-14 * period {
+                            break;
+                        }
+                        if (f > 0.0) == (flo > 0.0) {
+                            lo = root;
+                            flo = f;
+                            if side == -1 {
+                                fhi *= 0.5;
+                            }
+                            side = -1;
+                        } else {
+                            hi = root;
+                            fhi = f;
+                            if side == 1 {
+                                flo *= 0.5;
+                            }
+                            side = 1;
+                        }
+                        if (hi - lo).abs() <= 1e-13 * period || f.abs() <= 1e-16 * self.orbit.coeffs[0].abs() {
                             break;
                         }
                     }
-                    roots.push(0.5 * (lo + hi));
+                    roots.push(root);
                 }
             }
             std::mem::swap(&mut prev, &mut cur);

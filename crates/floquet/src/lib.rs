@@ -9,7 +9,8 @@
 //!   J. Appl. Mech. 39 (1972); Hsu & Cheng, J. Appl. Mech. 40 (1973).
 //! * [`magnus4`]: the 4th-order Magnus integrator with two Gauss points,
 //!   `Omega_n = h/2 (A_1 + A_2) + sqrt(3)/12 h^2 [A_2, A_1]`, `M = prod exp(Omega_n)`, with the
-//!   step count doubled until two successive monodromy matrices agree to a tolerance. Optional
+//!   step count doubled, each pair of attempts Richardson-extrapolated (6th order), until two
+//!   successive extrapolations agree to a tolerance. Optional
 //!   breakpoints (times where `A` is not smooth) start sub-intervals whose steps are graded
 //!   towards both ends (`t = a + L s^4 / (s^4 + (1-s)^4)`), which restores the order for the
 //!   square-root onsets of Hertz contact. Reference: Blanes, Casas, Oteo & Ros, "The Magnus
@@ -193,22 +194,22 @@ pub struct Magnus {
 
 impl Default for Magnus {
     fn default() -> Self {
-        Self { tolerance: 1e-10, initial_steps: 16, max_steps: 1 << 17 }
+        Self { tolerance: 1e-10, initial_steps: 8, max_steps: 1 << 17 }
     }
 }
 
 /// An accurate monodromy matrix with its error estimate.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Accurate<const N: usize> {
-    /// The monodromy matrix of the finest attempt.
+    /// The monodromy matrix: Richardson extrapolation of the two finest attempts.
     pub monodromy: SMatrix<f64, N, N>,
-    /// Its step count.
+    /// Steps of the finest attempt.
     pub steps: usize,
-    /// Estimated error of `monodromy`, relative to `max(1, |M|_max)`: the last doubling's
-    /// difference `|M_2n - M_n|_max`, divided by 15 once the observed convergence ratio
-    /// confirms 4th order (Richardson), else taken whole.
+    /// Estimated error of `monodromy`, relative to `max(1, |M|_max)`: the change of the
+    /// Richardson-extrapolated monodromy between the last two doublings, divided by 63 once the
+    /// observed convergence confirms 6th order (taken whole before).
     pub error: f64,
-    /// Multipliers of the finest attempt.
+    /// Multipliers of `monodromy`.
     pub multipliers: Multipliers,
     /// Estimated error of the multipliers, from the last two attempts in the same way.
     pub multiplier_error: f64,
@@ -304,37 +305,96 @@ pub fn magnus4<const N: usize>(
     knots.push(period);
     let graded = knots.len() > 2;
     let intervals = knots.len() - 1;
+    // Diagonal balancing (Parlett-Reinsch, powers of 2) from |A| at a few times: states in
+    // mixed units (metres and metres per second) give A entries of wildly different size, which
+    // would inflate the step exponentials' norms; a similarity leaves the multipliers unchanged.
+    let d = balance(&mut a, period);
+    let mut a = |t: f64| {
+        let m = a(t);
+        SMatrix::<f64, N, N>::from_fn(|i, j| m[(i, j)] * d[j] / d[i])
+    };
+    let unbalance = |m: SMatrix<f64, N, N>| SMatrix::<f64, N, N>::from_fn(|i, j| m[(i, j)] * d[i] / d[j]);
+    // Step doubling with Richardson extrapolation: the symmetric (Gauss) Magnus-4 error expands
+    // in h^4, h^6, ..., so E_k = M_k + (M_k - M_{k-1}) / 15 is 6th order. The error estimate of
+    // E_k is |E_k - E_{k-1}| (about the error of E_{k-1}: conservative).
     let mut n = settings.initial_steps;
     let mut prev = magnus_product(&mut a, &knots, graded, n)?;
-    let mut prev_mult = Multipliers::of(&prev)?;
-    let mut prev_diff = f64::NAN;
+    let mut prev_extrapolated: Option<(SMatrix<f64, N, N>, Multipliers)> = None;
+    let mut prev_change = f64::NAN;
     loop {
         n *= 2;
         let next = magnus_product(&mut a, &knots, graded, n)?;
-        let mult = Multipliers::of(&next)?;
-        let scale = next.amax().max(1.0);
-        let diff = (next - prev).amax() / scale;
-        let mult_diff = mult.distance(&prev_mult);
-        // In the asymptotic range of a 4th-order method the difference drops by 16 per
-        // doubling and the finer result's error is diff / 15. Use that only once the observed
-        // ratio of successive differences confirms an order of about 4 (ratio >= 10); else
-        // take the difference itself as the error.
-        let asymptotic = prev_diff.is_finite() && prev_diff >= 10.0 * diff;
-        let factor = if asymptotic { 1.0 / 15.0 } else { 1.0 };
-        let (error, multiplier_error) = (diff * factor, mult_diff * factor);
-        if std::env::var_os("FLOQUET_TRACE").is_some() {
-            eprintln!("magnus n={n} intervals={intervals} diff={diff:.3e} error={error:.3e} multiplier_error={multiplier_error:.3e}");
-        }
-        if error <= settings.tolerance {
-            return Ok(Accurate { monodromy: next, steps: n * intervals, error, multipliers: mult, multiplier_error });
-        }
-        if 2 * n * intervals > settings.max_steps {
-            return Err(FloquetError::NotConverged { steps: n * intervals, error, tolerance: settings.tolerance });
+        let extrapolated = next + (next - prev) / 15.0;
+        let mult = Multipliers::of(&extrapolated)?;
+        if let Some((pe, pm)) = &prev_extrapolated {
+            let scale = extrapolated.amax().max(1.0);
+            let change = (extrapolated - pe).amax() / scale;
+            // |E_k - E_{k-1}| is about the error of E_{k-1}. Once successive changes fall by 32
+            // or more (observed order >= 5; 6th order gives 64), E_k's own error is about
+            // change / 63; before that, keep the conservative estimate.
+            let factor = if prev_change.is_finite() && prev_change >= 32.0 * change { 1.0 / 63.0 } else { 1.0 };
+            prev_change = change;
+            let error = change * factor;
+            let multiplier_error = mult.distance(pm) * factor;
+            if std::env::var_os("FLOQUET_TRACE").is_some() {
+                eprintln!("magnus n={n} intervals={intervals} error={error:.3e} multiplier_error={multiplier_error:.3e}");
+            }
+            if error <= settings.tolerance {
+                let monodromy = unbalance(extrapolated);
+                let multipliers = Multipliers::of(&monodromy)?;
+                return Ok(Accurate { monodromy, steps: n * intervals, error, multipliers, multiplier_error });
+            }
+            if 2 * n * intervals > settings.max_steps {
+                return Err(FloquetError::NotConverged { steps: n * intervals, error, tolerance: settings.tolerance });
+            }
         }
         prev = next;
-        prev_mult = mult;
-        prev_diff = diff;
+        prev_extrapolated = Some((extrapolated, mult));
     }
+}
+
+/// Diagonal scaling `d` (powers of two) that balances the row and column norms of
+/// `sum_i |A(t_i)|` over 16 times in the period: `D^-1 A D` is better scaled.
+fn balance<const N: usize>(a: &mut impl FnMut(f64) -> SMatrix<f64, N, N>, period: f64) -> [f64; N] {
+    let mut s = SMatrix::<f64, N, N>::zeros();
+    for i in 0..16 {
+        s += a(period * (i as f64 + 0.5) / 16.0).abs();
+    }
+    let mut d = [1.0; N];
+    for _ in 0..100 {
+        let mut done = true;
+        for i in 0..N {
+            let (mut c, mut r) = (0.0, 0.0);
+            for j in 0..N {
+                if j != i {
+                    c += s[(j, i)] * d[i] / d[j];
+                    r += s[(i, j)] * d[j] / d[i];
+                }
+            }
+            if c == 0.0 || r == 0.0 || !c.is_finite() || !r.is_finite() {
+                continue;
+            }
+            let mut f = 1.0;
+            let (mut cc, rr) = (c, r);
+            while cc < rr / 2.0 {
+                cc *= 2.0;
+                f *= 2.0;
+            }
+            while cc > rr * 2.0 {
+                cc /= 2.0;
+                f /= 2.0;
+            }
+            // Scaling column i by f and row i by 1/f: c -> c f, r -> r / f.
+            if (c * f + r / f) < 0.95 * (c + r) {
+                d[i] *= f;
+                done = false;
+            }
+        }
+        if done {
+            break;
+        }
+    }
+    d
 }
 
 /// Which way a multiplier leaves the unit circle.

@@ -1,1 +1,39 @@
-fn main() {}
+//! Residual plus Jacobian, and one Newton solve from a neighbouring solution, for both presets.
+
+use criterion::{criterion_group, criterion_main, Criterion};
+use hb_core::models::{Bearing, BearingParams};
+use hb_core::{newton, HarmonicBalance, Preset};
+use nalgebra::DMatrix;
+use std::hint::black_box;
+
+fn solved(preset: Preset, omega: f64) -> (HarmonicBalance<Bearing>, Vec<f64>) {
+    let b = Bearing::new(BearingParams::default()).unwrap();
+    let x0 = b.static_deflection();
+    let mut hb = HarmonicBalance::new(b, 1, preset.discretisation(1)).unwrap();
+    let mut p = vec![0.0; hb.layout().len()];
+    p[0] = x0;
+    newton::solve(&mut hb, &mut p, omega, &Default::default()).unwrap();
+    (hb, p)
+}
+
+fn bench(c: &mut Criterion) {
+    for preset in [Preset::Paper, Preset::Converged] {
+        let (mut hb, p) = solved(preset, 500.0);
+        let n = p.len();
+        let (mut r, mut dw, mut j) = (vec![0.0; n], vec![0.0; n], DMatrix::zeros(n, n));
+        c.bench_function(&format!("residual+jacobian/{}", preset.name()), |b| {
+            b.iter(|| hb.residual_and_jacobian(black_box(&p), 500.0, &mut r, &mut j, &mut dw))
+        });
+        c.bench_function(&format!("residual/{}", preset.name()), |b| b.iter(|| hb.residual(black_box(&p), 500.0, &mut r)));
+        // Newton at Omega = 501 from the solution at 500 (a continuation-sized step).
+        c.bench_function(&format!("newton-from-neighbour/{}", preset.name()), |b| {
+            b.iter(|| {
+                let mut q = p.clone();
+                newton::solve(&mut hb, &mut q, 501.0, &Default::default()).unwrap()
+            })
+        });
+    }
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);

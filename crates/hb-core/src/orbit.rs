@@ -46,22 +46,39 @@ impl Orbit {
     pub fn eval(&self, t: f64, q: &mut [f64], qd: &mut [f64]) {
         let wf = self.omega_f();
         let (s1, c1) = (wf * t).sin_cos();
-        let lay = self.layout;
-        for d in 0..lay.ndof {
-            q[d] = self.coeffs[lay.mean(d)];
+        let h = self.layout.harmonics;
+        let block = self.layout.block();
+        // Four interleaved angle-addition chains (harmonics k, k+1, k+2, k+3, each advanced by
+        // 4 wt per group) keep the recurrence's dependency chain short.
+        let (c2, s2) = (c1 * c1 - s1 * s1, 2.0 * c1 * s1);
+        let (c3, s3) = (c2 * c1 - s2 * s1, s2 * c1 + c2 * s1);
+        let (c4, s4) = (c2 * c2 - s2 * s2, 2.0 * c2 * s2);
+        let mut cs = [(c1, s1), (c2, s2), (c3, s3), (c4, s4)];
+        for d in 0..self.layout.ndof {
+            q[d] = self.coeffs[d * block];
             qd[d] = 0.0;
         }
-        let (mut ck, mut sk) = (1.0, 0.0);
-        for k in 1..=lay.harmonics {
-            let c = ck * c1 - sk * s1;
-            sk = sk * c1 + ck * s1;
-            ck = c;
-            let w = k as f64 * wf;
-            for d in 0..lay.ndof {
-                let (a, b) = (self.coeffs[lay.cos(d, k)], self.coeffs[lay.sin(d, k)]);
-                q[d] += a * ck + b * sk;
-                qd[d] += w * (b * ck - a * sk);
+        let mut k = 1;
+        while k <= h {
+            for (j, &(ck, sk)) in cs.iter().enumerate() {
+                let kk = k + j;
+                if kk > h {
+                    break;
+                }
+                for d in 0..self.layout.ndof {
+                    let base = d * block + 2 * kk - 1;
+                    let (a, b) = (self.coeffs[base], self.coeffs[base + 1]);
+                    q[d] += a * ck + b * sk;
+                    qd[d] += kk as f64 * (b * ck - a * sk);
+                }
             }
+            for x in cs.iter_mut() {
+                *x = (x.0 * c4 - x.1 * s4, x.1 * c4 + x.0 * s4);
+            }
+            k += 4;
+        }
+        for v in qd.iter_mut().take(self.layout.ndof) {
+            *v *= wf;
         }
     }
 
@@ -147,6 +164,37 @@ pub fn flip_odd_if_positive(layout: Layout, p: &mut [f64]) {
             for k in (1..=layout.harmonics).step_by(2) {
                 p[layout.cos(d, k)] = -p[layout.cos(d, k)];
                 p[layout.sin(d, k)] = -p[layout.sin(d, k)];
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The fast evaluation agrees with direct trigonometric sums, short and long series.
+    #[test]
+    fn eval_matches_direct_sums() {
+        for h in [1usize, 2, 3, 16, 33, 300] {
+            let layout = Layout { ndof: 2, harmonics: h };
+            let coeffs: Vec<f64> = (0..layout.len()).map(|i| ((i * 7919) % 13) as f64 / 13.0 - 0.5).collect();
+            let o = Orbit { omega: 3.0, period: 1, layout, coeffs, rho: 1.7 };
+            for &t in &[0.0, 0.31, 2.9, 11.0] {
+                let (mut q, mut qd) = ([0.0; 2], [0.0; 2]);
+                o.eval(t, &mut q, &mut qd);
+                let wf = o.omega_f();
+                for d in 0..2 {
+                    let (mut x, mut v) = (o.coeffs[layout.mean(d)], 0.0);
+                    for k in 1..=h {
+                        let (a, b) = (o.coeffs[layout.cos(d, k)], o.coeffs[layout.sin(d, k)]);
+                        let ph = k as f64 * wf * t;
+                        x += a * ph.cos() + b * ph.sin();
+                        v += k as f64 * wf * (b * ph.cos() - a * ph.sin());
+                    }
+                    assert!((q[d] - x).abs() < 1e-11 * (h as f64), "h={h} t={t}: {} vs {x}", q[d]);
+                    assert!((qd[d] - v).abs() < 1e-11 * (h * h) as f64 * wf, "h={h} t={t}: {} vs {v}", qd[d]);
+                }
             }
         }
     }
