@@ -13,7 +13,15 @@ fn default_diagram() -> cont::branches::Diagram {
     let mut u0 = vec![0.0; hb1.layout().len()];
     u0[0] = bearing.static_deflection();
     newton::solve(&mut hb1, &mut u0, 480.0, &Default::default()).unwrap();
-    diagram(hb1, &u0, |p| preset.discretisation(p), 2, &BranchSettings::new(480.0, 1000.0), &mut |_, _| {}).unwrap()
+    diagram(
+        hb1,
+        &u0,
+        |p| preset.discretisation(p),
+        2,
+        &BranchSettings::new(480.0, 1000.0),
+        &mut |_, _| {},
+    )
+    .unwrap()
 }
 
 #[test]
@@ -27,21 +35,38 @@ fn default_bearing_diagram() {
     assert!(matches!(p1.end, BranchEnd::Range(w) if w == 1000.0));
     let pds: Vec<_> = d.specials.iter().filter(|s| s.branch == "p1").collect();
     assert_eq!(pds.len(), 2, "two special points on period 1");
-    assert!(pds.iter().all(|s| s.special.kind == SpecialKind::PeriodDoubling));
+    assert!(pds
+        .iter()
+        .all(|s| s.special.kind == SpecialKind::PeriodDoubling));
     // Values quoted in the README (Floquet location tolerance 1e-6 rad/s; the discretisation
     // moves them by about 1e-4 rad/s, see docs/convergence.md).
-    assert!((pds[0].special.omega - 697.50343).abs() < 1e-4, "{}", pds[0].special.omega);
-    assert!((pds[1].special.omega - 953.98951).abs() < 1e-4, "{}", pds[1].special.omega);
+    assert!(
+        (pds[0].special.omega - 697.50343).abs() < 1e-4,
+        "{}",
+        pds[0].special.omega
+    );
+    assert!(
+        (pds[1].special.omega - 953.98951).abs() < 1e-4,
+        "{}",
+        pds[1].special.omega
+    );
     for p in &p1.points {
         let inside = p.omega() > pds[0].special.omega && p.omega() < pds[1].special.omega;
-        assert_eq!(p.stability.stable(), !inside, "p1 stability at {}", p.omega());
+        assert_eq!(
+            p.stability.stable(),
+            !inside,
+            "p1 stability at {}",
+            p.omega()
+        );
     }
     // One period-2 branch joins both PD points: born at pd-1, it returns at pd-2, which is
     // therefore not switched from a second time.
     assert_eq!(d.branches.len(), 2);
     let p2 = &d.branches[1];
     assert_eq!(p2.parent.as_deref(), Some("pd-1"));
-    assert!(matches!(p2.branch.end, BranchEnd::Returned(w) if (w - pds[1].special.omega).abs() < 1e-9));
+    assert!(
+        matches!(p2.branch.end, BranchEnd::Returned(w) if (w - pds[1].special.omega).abs() < 1e-9)
+    );
     assert_eq!(pds[0].child.as_deref(), Some("p2-a"));
     assert_eq!(pds[1].child.as_deref(), Some("p2-a"));
     // Its ends are the doubled period-1 orbits at the PD points (odd harmonics zero).
@@ -51,8 +76,17 @@ fn default_bearing_diagram() {
     }
     // The PD is subcritical-looking: the branch first folds back just above pd-1, then runs down
     // to a fold near 492.8 rad/s before climbing to pd-2.
-    let kinds: Vec<(&str, f64)> = d.specials.iter().filter(|s| s.branch == "p2-a").map(|s| (s.special.kind.label(), s.special.omega)).collect();
-    let folds: Vec<f64> = kinds.iter().filter(|k| k.0 == "fold").map(|k| k.1).collect();
+    let kinds: Vec<(&str, f64)> = d
+        .specials
+        .iter()
+        .filter(|s| s.branch == "p2-a")
+        .map(|s| (s.special.kind.label(), s.special.omega))
+        .collect();
+    let folds: Vec<f64> = kinds
+        .iter()
+        .filter(|k| k.0 == "fold")
+        .map(|k| k.1)
+        .collect();
     assert_eq!(folds.len(), 2, "{kinds:?}");
     assert!((folds[1] - 492.79).abs() < 0.05, "{kinds:?}");
     assert_eq!(kinds.iter().filter(|k| k.0 == "pd").count(), 2, "{kinds:?}");

@@ -29,7 +29,10 @@ fn closed_form_folds(p: &DuffingParams) -> Vec<f64> {
         if disc < 0.0 {
             return None;
         }
-        let (x1, x2) = ((-qb - disc.sqrt()) / (2.0 * qa), (-qb + disc.sqrt()) / (2.0 * qa));
+        let (x1, x2) = (
+            (-qb - disc.sqrt()) / (2.0 * qa),
+            (-qb + disc.sqrt()) / (2.0 * qa),
+        );
         Some((x1.max(0.0).sqrt(), x2.max(0.0).sqrt()))
     };
     let mut folds = Vec::new();
@@ -38,14 +41,22 @@ fn closed_form_folds(p: &DuffingParams) -> Vec<f64> {
         let n = 4000;
         let amp = |i: usize| 0.05 + 5.0 * i as f64 / n as f64;
         for i in 1..n - 1 {
-            if let (Some(w0), Some(w1), Some(w2)) = (pick(amp(i - 1)), pick(amp(i)), pick(amp(i + 1))) {
+            if let (Some(w0), Some(w1), Some(w2)) =
+                (pick(amp(i - 1)), pick(amp(i)), pick(amp(i + 1)))
+            {
                 if (w1 - w0) * (w2 - w1) < 0.0 {
                     let (mut a, mut w) = (amp(i), w1);
                     for _ in 0..50 {
                         let (h, e) = (1e-7 * a, 1e-7 * w);
                         let j = [
-                            [(g(a + h, w) - g(a - h, w)) / (2.0 * h), (g(a, w + e) - g(a, w - e)) / (2.0 * e)],
-                            [(ga(a + h, w) - ga(a - h, w)) / (2.0 * h), (ga(a, w + e) - ga(a, w - e)) / (2.0 * e)],
+                            [
+                                (g(a + h, w) - g(a - h, w)) / (2.0 * h),
+                                (g(a, w + e) - g(a, w - e)) / (2.0 * e),
+                            ],
+                            [
+                                (ga(a + h, w) - ga(a - h, w)) / (2.0 * h),
+                                (ga(a, w + e) - ga(a, w - e)) / (2.0 * e),
+                            ],
                         ];
                         let (r0, r1) = (g(a, w), ga(a, w));
                         let det = j[0][0] * j[1][1] - j[0][1] * j[1][0];
@@ -68,40 +79,101 @@ fn closed_form_folds(p: &DuffingParams) -> Vec<f64> {
 
 #[test]
 fn duffing_response_passes_both_folds() {
-    let p = DuffingParams { mass: 1.0, damping: 0.05, stiffness: 1.0, cubic: 0.1, force: 0.1 };
+    let p = DuffingParams {
+        mass: 1.0,
+        damping: 0.05,
+        stiffness: 1.0,
+        cubic: 0.1,
+        force: 0.1,
+    };
     let sys = Duffing::new(p).unwrap();
     // One harmonic; 8 samples project the cubic exactly (no aliasing of harmonic 3 onto 1).
-    let mut hb = HarmonicBalance::new(sys, 1, Discretisation { harmonics: 1, samples: 8 }).unwrap();
+    let mut hb = HarmonicBalance::new(
+        sys,
+        1,
+        Discretisation {
+            harmonics: 1,
+            samples: 8,
+        },
+    )
+    .unwrap();
     let (w0, w1) = (0.5, 2.0);
     let mut u = vec![0.0; hb.layout().len()];
     newton::solve(&mut hb, &mut u, w0, &Default::default()).unwrap();
     let mut settings = BranchSettings::new(w0, w1);
-    settings.cont = Settings { u_scale: 0.1, lambda_scale: 0.1, ds: 0.05, ds_max: 0.5, ..settings.cont };
+    settings.cont = Settings {
+        u_scale: 0.1,
+        lambda_scale: 0.1,
+        ds: 0.05,
+        ds_max: 0.5,
+        ..settings.cont
+    };
     let branch = follow(hb, &u, w0, 1.0, &settings, &mut |_| {}).unwrap();
-    assert!(matches!(branch.end, BranchEnd::Range(w) if w == w1), "{:?}", branch.end);
-    let folds: Vec<f64> = branch.specials.iter().filter(|s| s.kind == SpecialKind::Fold).map(|s| s.omega).collect();
+    assert!(
+        matches!(branch.end, BranchEnd::Range(w) if w == w1),
+        "{:?}",
+        branch.end
+    );
+    let folds: Vec<f64> = branch
+        .specials
+        .iter()
+        .filter(|s| s.kind == SpecialKind::Fold)
+        .map(|s| s.omega)
+        .collect();
     assert_eq!(folds.len(), 2, "two folds: {folds:?}");
     // Independent: the closed-form amplitude equation.
     let reference = closed_form_folds(&p);
-    assert_eq!(reference.len(), 2, "closed form has two folds: {reference:?}");
+    assert_eq!(
+        reference.len(),
+        2,
+        "closed form has two folds: {reference:?}"
+    );
     let (lo, hi) = (folds[0].min(folds[1]), folds[0].max(folds[1]));
-    assert!(((lo - reference[0]) / reference[0]).abs() < 1e-6, "lower fold {lo} vs closed form {}", reference[0]);
-    assert!(((hi - reference[1]) / reference[1]).abs() < 1e-6, "upper fold {hi} vs closed form {}", reference[1]);
+    assert!(
+        ((lo - reference[0]) / reference[0]).abs() < 1e-6,
+        "lower fold {lo} vs closed form {}",
+        reference[0]
+    );
+    assert!(
+        ((hi - reference[1]) / reference[1]).abs() < 1e-6,
+        "upper fold {hi} vs closed form {}",
+        reference[1]
+    );
     eprintln!("folds {folds:?}, closed form {reference:?}");
     // The middle branch between the folds is unstable (a saddle: real multiplier > 1).
-    let idx: Vec<usize> = branch.specials.iter().filter(|s| s.kind == SpecialKind::Fold).map(|s| s.after).collect();
+    let idx: Vec<usize> = branch
+        .specials
+        .iter()
+        .filter(|s| s.kind == SpecialKind::Fold)
+        .map(|s| s.after)
+        .collect();
     let middle = &branch.points[idx[0] + 1..=idx[1]];
     // Floquet analysis linearises along the one-harmonic orbit, which is not the exact Duffing
     // orbit, so the multiplier +1 sits slightly off the HB folds; judge away from them.
     let mid = middle
         .iter()
-        .min_by(|a, b| (a.omega() - 0.5 * (lo + hi)).abs().total_cmp(&(b.omega() - 0.5 * (lo + hi)).abs()))
+        .min_by(|a, b| {
+            (a.omega() - 0.5 * (lo + hi))
+                .abs()
+                .total_cmp(&(b.omega() - 0.5 * (lo + hi)).abs())
+        })
         .unwrap();
     let mu = mid.stability.multipliers.leading();
-    assert!(!mid.stability.stable() && mu.re > 1.0 && mu.im == 0.0, "saddle at {}: {mu}", mid.omega());
-    let outer: Vec<_> = branch.points[..idx[0]].iter().chain(&branch.points[idx[1] + 2..]).collect();
+    assert!(
+        !mid.stability.stable() && mu.re > 1.0 && mu.im == 0.0,
+        "saddle at {}: {mu}",
+        mid.omega()
+    );
+    let outer: Vec<_> = branch.points[..idx[0]]
+        .iter()
+        .chain(&branch.points[idx[1] + 2..])
+        .collect();
     for b in outer {
-        assert!(b.stability.stable(), "outer branches stable at {}", b.omega());
+        assert!(
+            b.stability.stable(),
+            "outer branches stable at {}",
+            b.omega()
+        );
     }
     for s in &branch.specials {
         assert!(s.located);

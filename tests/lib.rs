@@ -33,7 +33,8 @@ pub struct Reference {
 
 /// Loads `data/reference/p1-omega500.json` (embedded at compile time).
 pub fn p1_omega500() -> Reference {
-    serde_json::from_str(include_str!("../data/reference/p1-omega500.json")).expect("reference file parses")
+    serde_json::from_str(include_str!("../data/reference/p1-omega500.json"))
+        .expect("reference file parses")
 }
 
 use hb_core::models::{Bearing, BearingParams};
@@ -62,43 +63,92 @@ use cont::branches::{Branch, BranchEnd, SpecialKind};
 pub fn check_branch(name: &str, b: &Branch, omega_range: (f64, f64)) {
     assert!(b.points.len() >= 2, "{name}: at least two points");
     for (i, w) in b.points.windows(2).enumerate() {
-        assert!(w[1].point.arclength > w[0].point.arclength, "{name}: arclength increases at point {i}");
+        assert!(
+            w[1].point.arclength > w[0].point.arclength,
+            "{name}: arclength increases at point {i}"
+        );
     }
     for (i, p) in b.points.iter().enumerate() {
         let lead = p.stability.multipliers.leading().norm();
-        assert_eq!(p.stability.stable(), lead < 1.0, "{name}: point {i} stable flag vs |mu| = {lead}");
-        assert!(p.point.residual_norm < 1e-8, "{name}: point {i} residual {}", p.point.residual_norm);
+        assert_eq!(
+            p.stability.stable(),
+            lead < 1.0,
+            "{name}: point {i} stable flag vs |mu| = {lead}"
+        );
+        assert!(
+            p.point.residual_norm < 1e-8,
+            "{name}: point {i} residual {}",
+            p.point.residual_norm
+        );
         let w = p.omega();
-        assert!(w >= omega_range.0 - 1e-9 && w <= omega_range.1 + 1e-9, "{name}: point {i} Omega {w} in range");
+        assert!(
+            w >= omega_range.0 - 1e-9 && w <= omega_range.1 + 1e-9,
+            "{name}: point {i} Omega {w} in range"
+        );
         assert!(p.point.u.iter().all(|v| v.is_finite()));
         // Liouville, for the bearing: det M = exp(-2 c/m T) with c/m = 200/0.6.
         let det = p.stability.monodromy.determinant();
         let expect = (-2.0 * 200.0 / 0.6 * p.orbit.duration()).exp();
-        assert!((det / expect - 1.0).abs() < 1e-8, "{name}: point {i} det M {det} vs {expect}");
+        assert!(
+            (det / expect - 1.0).abs() < 1e-8,
+            "{name}: point {i} det M {det} vs {expect}"
+        );
     }
     for s in &b.specials {
         assert!(s.located, "{name}: {:?} at {} located", s.kind, s.omega);
-        let (a, c) = (&b.points[s.after], &b.points[(s.after + 1).min(b.points.len() - 1)]);
-        let (lo, hi) = (a.point.arclength.min(c.point.arclength), a.point.arclength.max(c.point.arclength));
+        let (a, c) = (
+            &b.points[s.after],
+            &b.points[(s.after + 1).min(b.points.len() - 1)],
+        );
+        let (lo, hi) = (
+            a.point.arclength.min(c.point.arclength),
+            a.point.arclength.max(c.point.arclength),
+        );
         let sa = s.at.point.arclength;
-        assert!(sa >= lo - 1e-9 && sa <= hi + 1e-9, "{name}: {:?} at {} lies between its neighbours", s.kind, s.omega);
+        assert!(
+            sa >= lo - 1e-9 && sa <= hi + 1e-9,
+            "{name}: {:?} at {} lies between its neighbours",
+            s.kind,
+            s.omega
+        );
         // In Omega too, except for a fold: there Omega is extremal and may exceed both neighbours.
         let (wlo, whi) = (a.omega().min(c.omega()), a.omega().max(c.omega()));
         if s.kind != SpecialKind::Fold {
-            assert!(s.omega >= wlo - 1e-6 && s.omega <= whi + 1e-6, "{name}: {:?} Omega {} in [{wlo}, {whi}]", s.kind, s.omega);
+            assert!(
+                s.omega >= wlo - 1e-6 && s.omega <= whi + 1e-6,
+                "{name}: {:?} Omega {} in [{wlo}, {whi}]",
+                s.kind,
+                s.omega
+            );
         } else {
-            assert!(s.omega >= wlo - 1.0 && s.omega <= whi + 1.0, "{name}: fold Omega {} near [{wlo}, {whi}]", s.omega);
+            assert!(
+                s.omega >= wlo - 1.0 && s.omega <= whi + 1.0,
+                "{name}: fold Omega {} near [{wlo}, {whi}]",
+                s.omega
+            );
         }
         match s.kind {
             SpecialKind::PeriodDoubling => {
-                assert!((s.multiplier + 1.0).norm() < 1e-6, "{name}: PD multiplier {}", s.multiplier)
+                assert!(
+                    (s.multiplier + 1.0).norm() < 1e-6,
+                    "{name}: PD multiplier {}",
+                    s.multiplier
+                )
             }
             SpecialKind::NeimarkSacker => {
-                assert!((s.multiplier.norm() - 1.0).abs() < 1e-6 && s.multiplier.im > 0.0, "{name}: NS multiplier {}", s.multiplier);
+                assert!(
+                    (s.multiplier.norm() - 1.0).abs() < 1e-6 && s.multiplier.im > 0.0,
+                    "{name}: NS multiplier {}",
+                    s.multiplier
+                );
                 assert!((s.angle.unwrap() - s.multiplier.arg()).abs() < 1e-12);
             }
             SpecialKind::Fold => {
-                assert!(s.at.point.tangent_lambda().abs() < 1e-3, "{name}: fold tangent {}", s.at.point.tangent_lambda())
+                assert!(
+                    s.at.point.tangent_lambda().abs() < 1e-3,
+                    "{name}: fold tangent {}",
+                    s.at.point.tangent_lambda()
+                )
             }
             SpecialKind::BranchPoint => {}
         }

@@ -32,7 +32,10 @@ fn paper_preset_matches_published_coefficients() {
     for (ours, theirs) in pairs {
         eprintln!("ours {ours:.10e} published {theirs:.10e}");
         if theirs.abs() > 1e-9 {
-            assert!(((ours - theirs) / theirs).abs() < 1e-6, "{ours} vs {theirs}");
+            assert!(
+                ((ours - theirs) / theirs).abs() < 1e-6,
+                "{ours} vs {theirs}"
+            );
             checked += 1;
         }
     }
@@ -53,8 +56,14 @@ fn converged_preset_matches_converged_reference() {
             (p[lay.cos(d, 1)], c.cos[0]),
             (p[lay.sin(d, 1)], c.sin[0]),
         ] {
-            eprintln!("dof {d}: ours {ours:.10e} reference {theirs:.10e} rel {:.2e}", ((ours - theirs) / theirs).abs());
-            assert!(((ours - theirs) / theirs).abs() < 1e-5, "dof {d}: {ours} vs {theirs}");
+            eprintln!(
+                "dof {d}: ours {ours:.10e} reference {theirs:.10e} rel {:.2e}",
+                ((ours - theirs) / theirs).abs()
+            );
+            assert!(
+                ((ours - theirs) / theirs).abs() < 1e-5,
+                "dof {d}: {ours} vs {theirs}"
+            );
         }
     }
     let est = error_estimate(&hb, &p, 500.0).unwrap();
@@ -81,7 +90,11 @@ fn cold_start_converges_from_450_to_1000() {
             p[hb.layout().mean(0)] = x0;
             let rep = newton::solve(&mut hb, &mut p, omega, &Default::default())
                 .unwrap_or_else(|e| panic!("{preset:?} at {omega}: {e}"));
-            assert!(rep.residual_norm < 1e-10, "{preset:?} at {omega}: residual {}", rep.residual_norm);
+            assert!(
+                rep.residual_norm < 1e-10,
+                "{preset:?} at {omega}: residual {}",
+                rep.residual_norm
+            );
             omega += 5.0;
         }
     }
@@ -94,13 +107,27 @@ fn newton_failure_reports_its_numbers() {
     let mut hb = HarmonicBalance::new(bearing, 1, Preset::Converged.discretisation(1)).unwrap();
     let mut p = vec![0.0; hb.layout().len()];
     p[0] = 2.3e-5;
-    let settings = hb_core::NewtonSettings { max_iterations: 2, ..Default::default() };
+    let settings = hb_core::NewtonSettings {
+        max_iterations: 2,
+        ..Default::default()
+    };
     match newton::solve(&mut hb, &mut p, 640.0, &settings) {
-        Err(hb_core::HbError::NewtonDiverged { omega, iterations, residual_norm, .. }) => {
+        Err(hb_core::HbError::NewtonDiverged {
+            omega,
+            iterations,
+            residual_norm,
+            ..
+        }) => {
             assert_eq!(omega, 640.0);
             assert_eq!(iterations, 2);
             assert!(residual_norm > 0.0 && residual_norm.is_finite());
-            let msg = hb_core::HbError::NewtonDiverged { omega, iterations, residual_norm, step_norm: 0.1 }.to_string();
+            let msg = hb_core::HbError::NewtonDiverged {
+                omega,
+                iterations,
+                residual_norm,
+                step_norm: 0.1,
+            }
+            .to_string();
             assert!(msg.contains("640") && msg.contains("2 iterations"), "{msg}");
         }
         other => panic!("expected NewtonDiverged, got {other:?}"),

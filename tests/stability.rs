@@ -14,7 +14,10 @@ fn determinant_is_exp_of_damping_over_the_period() {
         let rep = orbit_stability(hb.system(), &orbit, &StabilitySettings::accurate()).unwrap();
         let expect = (-2.0 * p.damping / p.mass * orbit.duration()).exp();
         let det = rep.monodromy.determinant();
-        assert!((det / expect - 1.0).abs() < 1e-10, "Omega {omega}: det {det} vs {expect}");
+        assert!(
+            (det / expect - 1.0).abs() < 1e-10,
+            "Omega {omega}: det {det} vs {expect}"
+        );
         let mut prod = 1.0;
         for m in &rep.multipliers.values {
             prod *= m.norm();
@@ -29,7 +32,10 @@ fn determinant_is_exp_of_damping_over_the_period() {
 fn cage_period_monodromy_is_the_power_of_the_ball_passage_one() {
     let (hb, orbit) = bearing_p1(Preset::Converged, 600.0);
     let nb = hb.system().balls();
-    let s = StabilitySettings { cross_check: false, ..StabilitySettings::accurate() };
+    let s = StabilitySettings {
+        cross_check: false,
+        ..StabilitySettings::accurate()
+    };
     let one = orbit_stability(hb.system(), &orbit, &s).unwrap();
     let cage = orbit_stability(hb.system(), &orbit.repeated(nb), &s).unwrap();
     let power = one.monodromy.pow(nb as u32);
@@ -38,7 +44,10 @@ fn cage_period_monodromy_is_the_power_of_the_ball_passage_one() {
     assert!(diff < 1e-8, "relative difference {diff}");
     let lit = cage_multipliers(hb.system(), &orbit, &one.multipliers);
     assert!(lit.distance(&cage.multipliers) < 1e-8 * scale);
-    assert_eq!(hb.system().phase_period() * nb as f64, std::f64::consts::TAU);
+    assert_eq!(
+        hb.system().phase_period() * nb as f64,
+        std::f64::consts::TAU
+    );
 }
 
 /// At Omega = 500 the period-1 orbit is stable; at 800 it is unstable through a real
@@ -47,14 +56,20 @@ fn cage_period_monodromy_is_the_power_of_the_ball_passage_one() {
 fn stable_at_500_flip_unstable_at_800() {
     let (hb, orbit) = bearing_p1(Preset::Converged, 500.0);
     let rep = orbit_stability(hb.system(), &orbit, &StabilitySettings::accurate()).unwrap();
-    eprintln!("500: {:?} diff {:?} err {:?} steps {:?}", rep.multipliers.values, rep.method_difference, rep.accurate_error, rep.accurate_steps);
+    eprintln!(
+        "500: {:?} diff {:?} err {:?} steps {:?}",
+        rep.multipliers.values, rep.method_difference, rep.accurate_error, rep.accurate_steps
+    );
     assert_eq!(rep.stability, Stability::Stable);
     assert!(rep.method_difference.unwrap() < 2e-3);
     assert!(rep.accurate_error.unwrap() < 1e-8);
 
     let (hb, orbit) = bearing_p1(Preset::Converged, 800.0);
     let rep = orbit_stability(hb.system(), &orbit, &StabilitySettings::accurate()).unwrap();
-    eprintln!("800: {:?} diff {:?}", rep.multipliers.values, rep.method_difference);
+    eprintln!(
+        "800: {:?} diff {:?}",
+        rep.multipliers.values, rep.method_difference
+    );
     assert_eq!(rep.stability, Stability::Unstable(Exit::PeriodDoubling));
     let lead = rep.multipliers.leading();
     assert!(lead.re < -1.0 && lead.im.abs() < 1e-9 * lead.norm());

@@ -46,16 +46,26 @@ pub struct BranchesArgs {
 
 /// Checks the options before any work.
 fn validate(args: &BranchesArgs) -> Result<Preset> {
-    for (name, v) in [("--omega-min", args.omega_min), ("--omega-max", args.omega_max)] {
+    for (name, v) in [
+        ("--omega-min", args.omega_min),
+        ("--omega-max", args.omega_max),
+    ] {
         if !(v.is_finite() && v > 0.0) {
             bail!("invalid {name} {v}: must be a finite number > 0 (rad/s)");
         }
     }
     if args.omega_min >= args.omega_max {
-        bail!("invalid range: --omega-min {} must be less than --omega-max {}", args.omega_min, args.omega_max);
+        bail!(
+            "invalid range: --omega-min {} must be less than --omega-max {}",
+            args.omega_min,
+            args.omega_max
+        );
     }
     if !(args.max_period >= 1 && args.max_period.is_power_of_two() && args.max_period <= 16) {
-        bail!("invalid --max-period {}: must be 1, 2, 4, 8 or 16", args.max_period);
+        bail!(
+            "invalid --max-period {}: must be 1, 2, 4, 8 or 16",
+            args.max_period
+        );
     }
     Ok(args.preset.parse()?)
 }
@@ -88,8 +98,20 @@ pub fn compute(args: &BranchesArgs, progress: &mut dyn FnMut(&str, f64)) -> Resu
     if preset == Preset::Paper {
         settings.stability = StabilitySettings::paper();
     }
-    let d = diagram(hb1, &u0, |p| preset.discretisation(p), args.max_period, &settings, progress)?;
-    Ok(Computed { bearing, preset, diagram: d, settings })
+    let d = diagram(
+        hb1,
+        &u0,
+        |p| preset.discretisation(p),
+        args.max_period,
+        &settings,
+        progress,
+    )?;
+    Ok(Computed {
+        bearing,
+        preset,
+        diagram: d,
+        settings,
+    })
 }
 
 /// Runs `branches`.
@@ -97,8 +119,10 @@ pub fn run(args: &BranchesArgs) -> Result<()> {
     let t0 = Instant::now();
     let bar = ProgressBar::new(((args.omega_max - args.omega_min) * 10.0) as u64);
     bar.set_style(
-        ProgressStyle::with_template("{spinner} [{elapsed_precise}] {msg:>12} Omega {prefix} rad/s")
-            .expect("progress template"),
+        ProgressStyle::with_template(
+            "{spinner} [{elapsed_precise}] {msg:>12} Omega {prefix} rad/s",
+        )
+        .expect("progress template"),
     );
     let computed = compute(args, &mut |id, w| {
         bar.set_message(id.to_string());
@@ -125,7 +149,10 @@ pub fn run(args: &BranchesArgs) -> Result<()> {
 }
 
 fn print_summary(c: &Computed) {
-    println!("{:<8} {:<5} {:<7} {:>16} {:>14} {:>14} {:>10}", "id", "kind", "branch", "Omega (rad/s)", "mu re", "mu im", "|mu|");
+    println!(
+        "{:<8} {:<5} {:<7} {:>16} {:>14} {:>14} {:>10}",
+        "id", "kind", "branch", "Omega (rad/s)", "mu re", "mu im", "|mu|"
+    );
     for s in &c.diagram.specials {
         let m = s.special.multiplier;
         println!(
@@ -140,9 +167,27 @@ fn print_summary(c: &Computed) {
         );
     }
     for b in &c.diagram.branches {
-        let first = b.branch.points.first().map(|p| p.omega()).unwrap_or(f64::NAN);
-        let last = b.branch.points.last().map(|p| p.omega()).unwrap_or(f64::NAN);
-        println!("branch {:<6} period {} points {:>4} Omega {:.4} -> {:.4} ({})", b.id, b.branch.period, b.branch.points.len(), first, last, end_label(&b.branch.end));
+        let first = b
+            .branch
+            .points
+            .first()
+            .map(|p| p.omega())
+            .unwrap_or(f64::NAN);
+        let last = b
+            .branch
+            .points
+            .last()
+            .map(|p| p.omega())
+            .unwrap_or(f64::NAN);
+        println!(
+            "branch {:<6} period {} points {:>4} Omega {:.4} -> {:.4} ({})",
+            b.id,
+            b.branch.period,
+            b.branch.points.len(),
+            first,
+            last,
+            end_label(&b.branch.end)
+        );
     }
 }
 
@@ -158,7 +203,10 @@ pub fn end_label(e: &BranchEnd) -> String {
 }
 
 fn param(value: f64, unit: &'static str) -> Param {
-    Param { value: Num(value), unit }
+    Param {
+        value: Num(value),
+        unit,
+    }
 }
 
 /// Writes diagram.json, the branch files and the plots, each atomically. Everything is
@@ -195,7 +243,12 @@ pub fn write_outputs(args: &BranchesArgs, c: &Computed) -> Result<()> {
             .diagram
             .branches
             .iter()
-            .map(|b| BranchRef { id: b.id.clone(), period: b.branch.period, file: format!("{}.json", b.id), parent: b.parent.clone() })
+            .map(|b| BranchRef {
+                id: b.id.clone(),
+                period: b.branch.period,
+                file: format!("{}.json", b.id),
+                parent: b.parent.clone(),
+            })
             .collect(),
         special_points: c
             .diagram
@@ -215,14 +268,23 @@ pub fn write_outputs(args: &BranchesArgs, c: &Computed) -> Result<()> {
             })
             .collect(),
     };
-    let mut files: Vec<(PathBuf, Vec<u8>)> = vec![(args.out.join("diagram.json"), to_json(&diagram)?)];
+    let mut files: Vec<(PathBuf, Vec<u8>)> =
+        vec![(args.out.join("diagram.json"), to_json(&diagram)?)];
     for b in &c.diagram.branches {
         let points = b
             .branch
             .points
             .iter()
             .map(|bp| {
-                let mut pj = point_json(&c.bearing, &bp.orbit, &bp.stability, bp.point.iterations, bp.point.residual_norm, None, args.cage_multipliers);
+                let mut pj = point_json(
+                    &c.bearing,
+                    &bp.orbit,
+                    &bp.stability,
+                    bp.point.iterations,
+                    bp.point.residual_norm,
+                    None,
+                    args.cage_multipliers,
+                );
                 pj.arclength = Some(Num(bp.point.arclength));
                 pj
             })
@@ -240,7 +302,8 @@ pub fn write_outputs(args: &BranchesArgs, c: &Computed) -> Result<()> {
         };
         files.push((args.out.join(format!("{}.json", b.id)), to_json(&json)?));
     }
-    std::fs::create_dir_all(&args.out).with_context(|| format!("cannot create output folder `{}`", args.out.display()))?;
+    std::fs::create_dir_all(&args.out)
+        .with_context(|| format!("cannot create output folder `{}`", args.out.display()))?;
     let mut staging = Staging::default();
     for (path, bytes) in &files {
         staging.write(path, bytes)?;

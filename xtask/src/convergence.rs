@@ -42,17 +42,50 @@ fn key_values(args: &ConvergenceArgs, disc: Discretisation) -> Result<[f64; 4]> 
 
 /// Runs the study.
 pub fn run(args: &ConvergenceArgs) -> Result<()> {
-    let fine = key_values(args, Discretisation { harmonics: 64, samples: 8192 })?;
-    println!("Relative deviation from H = 64, N = 8192 at Omega = {} rad/s (period 1):\n", args.omega);
+    let fine = key_values(
+        args,
+        Discretisation {
+            harmonics: 64,
+            samples: 8192,
+        },
+    )?;
+    println!(
+        "Relative deviation from H = 64, N = 8192 at Omega = {} rad/s (period 1):\n",
+        args.omega
+    );
     println!("| H | N | x mean | x first harmonic | y mean | y first harmonic |");
     println!("|---|---|---|---|---|---|");
     for &(h, n) in &[
-        (4, 16), (4, 64), (4, 256), (4, 1024),
-        (8, 256), (8, 1024), (16, 128), (16, 256), (16, 512), (16, 1024), (16, 2048),
-        (32, 512), (32, 1024), (32, 2048), (32, 4096), (64, 1024), (64, 4096),
+        (4, 16),
+        (4, 64),
+        (4, 256),
+        (4, 1024),
+        (8, 256),
+        (8, 1024),
+        (16, 128),
+        (16, 256),
+        (16, 512),
+        (16, 1024),
+        (16, 2048),
+        (32, 512),
+        (32, 1024),
+        (32, 2048),
+        (32, 4096),
+        (64, 1024),
+        (64, 4096),
     ] {
-        let v = key_values(args, Discretisation { harmonics: h, samples: n })?;
-        let rel: Vec<String> = v.iter().zip(&fine).map(|(a, b)| format!("{:.1e}", ((a - b) / b).abs())).collect();
+        let v = key_values(
+            args,
+            Discretisation {
+                harmonics: h,
+                samples: n,
+            },
+        )?;
+        let rel: Vec<String> = v
+            .iter()
+            .zip(&fine)
+            .map(|(a, b)| format!("{:.1e}", ((a - b) / b).abs()))
+            .collect();
         println!("| {h} | {n} | {} |", rel.join(" | "));
     }
     Ok(())

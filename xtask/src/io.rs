@@ -24,16 +24,31 @@ pub const DEFAULT_CONFIG: &str = "data/bearing.json";
 /// Unreadable file, malformed JSON (with line and column), a missing or unknown field, or a
 /// value out of range (naming the field and the range).
 pub fn read_bearing(path: &Path) -> Result<Bearing> {
-    let text = std::fs::read_to_string(path).with_context(|| format!("cannot read config `{}`", path.display()))?;
+    let text = std::fs::read_to_string(path)
+        .with_context(|| format!("cannot read config `{}`", path.display()))?;
     let params: BearingParams = serde_json::from_str(&text).map_err(|e| {
         // serde names missing and unknown fields itself; for a bad value (NaN, Infinity, 1e999,
         // a string) it gives only line and column, so name the field found on that line.
-        let line = text.lines().nth(e.line().saturating_sub(1)).unwrap_or("").trim();
-        let field = line.strip_prefix('"').and_then(|l| l.split('"').next()).filter(|f| FIELDS.iter().any(|(n, _)| n == f));
+        let line = text
+            .lines()
+            .nth(e.line().saturating_sub(1))
+            .unwrap_or("")
+            .trim();
+        let field = line
+            .strip_prefix('"')
+            .and_then(|l| l.split('"').next())
+            .filter(|f| FIELDS.iter().any(|(n, _)| n == f));
         match field {
             Some(f) => {
-                let allowed = FIELDS.iter().find(|(n, _)| *n == f).map(|(_, a)| *a).unwrap_or("");
-                anyhow::anyhow!("config `{}`: invalid value of field `{f}` ({e}; `{line}`): must be {allowed}", path.display())
+                let allowed = FIELDS
+                    .iter()
+                    .find(|(n, _)| *n == f)
+                    .map(|(_, a)| *a)
+                    .unwrap_or("");
+                anyhow::anyhow!(
+                    "config `{}`: invalid value of field `{f}` ({e}; `{line}`): must be {allowed}",
+                    path.display()
+                )
             }
             None => anyhow::anyhow!("config `{}`: {e}", path.display()),
         }
@@ -63,9 +78,18 @@ pub struct Staging {
 impl Staging {
     /// A temporary path next to `dest` for a writer that needs a path (PNG encoders).
     pub fn temp_for(&mut self, dest: &Path) -> Result<std::path::PathBuf> {
-        let dir = dest.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
-        let name = dest.file_name().context("output path has no file name")?.to_string_lossy();
-        let ext = dest.extension().map(|e| format!(".{}", e.to_string_lossy())).unwrap_or_default();
+        let dir = dest
+            .parent()
+            .filter(|p| !p.as_os_str().is_empty())
+            .unwrap_or(Path::new("."));
+        let name = dest
+            .file_name()
+            .context("output path has no file name")?
+            .to_string_lossy();
+        let ext = dest
+            .extension()
+            .map(|e| format!(".{}", e.to_string_lossy()))
+            .unwrap_or_default();
         let tmp = dir.join(format!(".{name}.tmp{}{ext}", std::process::id()));
         self.files.push((tmp.clone(), dest.to_path_buf()));
         Ok(tmp)
@@ -80,7 +104,9 @@ impl Staging {
     /// Renames every staged file into place.
     pub fn commit(mut self) -> Result<()> {
         for (tmp, dest) in &self.files {
-            std::fs::rename(tmp, dest).with_context(|| format!("cannot rename `{}` to `{}`", tmp.display(), dest.display()))?;
+            std::fs::rename(tmp, dest).with_context(|| {
+                format!("cannot rename `{}` to `{}`", tmp.display(), dest.display())
+            })?;
         }
         self.committed = true;
         Ok(())

@@ -1,11 +1,12 @@
 //! `cargo xtask`: the command line of the workspace (see the README).
 
+mod bench;
 mod branches;
 mod convergence;
 mod io;
 mod plot;
-mod schema;
 mod point;
+mod schema;
 mod solve;
 mod wire;
 
@@ -23,6 +24,8 @@ struct Cli {
 enum Command {
     /// The main job: period-1 and period-2 branches, stability and special points.
     Branches(branches::BranchesArgs),
+    /// End-to-end timing of the default `branches` job (repeated).
+    Bench(bench::BenchArgs),
     /// One periodic orbit at one Omega.
     Solve(solve::SolveArgs),
     /// Write (or check) the JSON Schema files of the outputs, or validate an output folder.
@@ -35,6 +38,7 @@ fn main() {
     env_logger::Builder::from_env(env_logger::Env::default().default_filter_or("warn")).init();
     let cli = Cli::parse();
     let result = match &cli.command {
+        Command::Bench(a) => bench::run(a),
         Command::Branches(a) => branches::run(a),
         Command::Solve(a) => solve::run(a),
         Command::Convergence(a) => convergence::run(a),

@@ -23,7 +23,11 @@ static FONT: Once = Once::new();
 
 fn register_font() {
     FONT.call_once(|| {
-        let _ = plotters::style::register_font("sans-serif", FontStyle::Normal, dejavu::sans::regular());
+        let _ = plotters::style::register_font(
+            "sans-serif",
+            FontStyle::Normal,
+            dejavu::sans::regular(),
+        );
     });
 }
 
@@ -41,7 +45,9 @@ macro_rules! both {
             let $root = SVGBackend::with_string(&mut svg, SIZE).into_drawing_area();
             let r: Result<()> = $body;
             r?;
-            $root.present().map_err(|e| anyhow!("drawing {stem}.svg: {e}"))?;
+            $root
+                .present()
+                .map_err(|e| anyhow!("drawing {stem}.svg: {e}"))?;
         }
         staging.write(&dir.join(format!("{stem}.svg")), svg.as_bytes())?;
         let tmp = staging.temp_for(&dir.join(format!("{stem}.png")))?;
@@ -49,7 +55,9 @@ macro_rules! both {
             let $root = BitMapBackend::new(&tmp, SIZE).into_drawing_area();
             let r: Result<()> = $body;
             r?;
-            $root.present().map_err(|e| anyhow!("drawing {stem}.png: {e}"))?;
+            $root
+                .present()
+                .map_err(|e| anyhow!("drawing {stem}.png: {e}"))?;
         }
         Ok::<(), anyhow::Error>(())
     }};
@@ -95,12 +103,25 @@ pub fn diagram_plots(staging: &mut Staging, dir: &Path, c: &Computed) -> Result<
             let mut pts: Vec<&cont::branches::BranchPoint> = Vec::new();
             for (i, p) in b.branch.points.iter().enumerate() {
                 pts.push(p);
-                let mut here: Vec<&cont::branches::SpecialPoint> = b.branch.specials.iter().filter(|s| s.after == i).collect();
+                let mut here: Vec<&cont::branches::SpecialPoint> =
+                    b.branch.specials.iter().filter(|s| s.after == i).collect();
                 here.sort_by(|x, y| x.at.point.arclength.total_cmp(&y.at.point.arclength));
                 pts.extend(here.into_iter().map(|s| &s.at));
             }
-            let peaks = pts.iter().map(|p| (p.omega(), p.orbit.peak(0) * 1e6, p.stability.stable())).collect();
-            let lead = pts.iter().map(|p| (p.omega(), p.stability.multipliers.leading().norm(), p.stability.stable())).collect();
+            let peaks = pts
+                .iter()
+                .map(|p| (p.omega(), p.orbit.peak(0) * 1e6, p.stability.stable()))
+                .collect();
+            let lead = pts
+                .iter()
+                .map(|p| {
+                    (
+                        p.omega(),
+                        p.stability.multipliers.leading().norm(),
+                        p.stability.stable(),
+                    )
+                })
+                .collect();
             (b.id.clone(), peaks, lead)
         })
         .collect();
@@ -108,7 +129,14 @@ pub fn diagram_plots(staging: &mut Staging, dir: &Path, c: &Computed) -> Result<
         .diagram
         .specials
         .iter()
-        .map(|s| (s.id.clone(), s.special.omega, s.special.at.orbit.peak(0) * 1e6, s.special.kind.label()))
+        .map(|s| {
+            (
+                s.id.clone(),
+                s.special.omega,
+                s.special.at.orbit.peak(0) * 1e6,
+                s.special.kind.label(),
+            )
+        })
         .collect();
     let (wmin, wmax) = (c.settings.cont.lambda_min, c.settings.cont.lambda_max);
     let title = format!("Ball-bearing rotor, {} preset", c.preset.name());
@@ -116,19 +144,39 @@ pub fn diagram_plots(staging: &mut Staging, dir: &Path, c: &Computed) -> Result<
         let (lo, hi) = series
             .iter()
             .flat_map(|s| s.1.iter().map(|p| p.1))
-            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| (a.min(v), b.max(v)));
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+                (a.min(v), b.max(v))
+            });
         let pad = 0.05 * (hi - lo).max(1e-3);
-        draw_branches(&root, &title, "peak of x (µm)", (wmin, wmax), (lo - pad, hi + pad), &series.iter().map(|s| (s.0.clone(), s.1.clone())).collect::<Vec<_>>(), &specials, None)
+        draw_branches(
+            &root,
+            &title,
+            "peak of x (µm)",
+            (wmin, wmax),
+            (lo - pad, hi + pad),
+            &series
+                .iter()
+                .map(|s| (s.0.clone(), s.1.clone()))
+                .collect::<Vec<_>>(),
+            &specials,
+            None,
+        )
     })?;
     both!(staging, dir, "multipliers", |root| {
-        let hi = series.iter().flat_map(|s| s.2.iter().map(|p| p.1)).fold(1.1_f64, f64::max);
+        let hi = series
+            .iter()
+            .flat_map(|s| s.2.iter().map(|p| p.1))
+            .fold(1.1_f64, f64::max);
         draw_branches(
             &root,
             &title,
             "|leading Floquet multiplier| over the orbit's period",
             (wmin, wmax),
             (0.0, hi * 1.05),
-            &series.iter().map(|s| (s.0.clone(), s.2.clone())).collect::<Vec<_>>(),
+            &series
+                .iter()
+                .map(|s| (s.0.clone(), s.2.clone()))
+                .collect::<Vec<_>>(),
             &[],
             Some(1.0),
         )
@@ -168,7 +216,10 @@ where
         .map_err(e)?;
     if let Some(l) = level {
         chart
-            .draw_series(LineSeries::new([(xr.0, l), (xr.1, l)], BLACK.mix(0.5).stroke_width(1)))
+            .draw_series(LineSeries::new(
+                [(xr.0, l), (xr.1, l)],
+                BLACK.mix(0.5).stroke_width(1),
+            ))
             .map_err(e)?
             .label("unit circle")
             .legend(|(x, y)| PathElement::new([(x, y), (x + 20, y)], BLACK.mix(0.5)));
@@ -179,17 +230,25 @@ where
         for (stable, run) in runs(pts) {
             let style = col.stroke_width(2);
             if stable {
-                let s = chart.draw_series(LineSeries::new(run.clone(), style)).map_err(e)?;
+                let s = chart
+                    .draw_series(LineSeries::new(run.clone(), style))
+                    .map_err(e)?;
                 if !labelled {
                     s.label(format!("{id} (solid: stable, dashed: unstable)"))
-                        .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], col.stroke_width(2)));
+                        .legend(move |(x, y)| {
+                            PathElement::new([(x, y), (x + 20, y)], col.stroke_width(2))
+                        });
                     labelled = true;
                 }
             } else {
-                let s = chart.draw_series(DashedLineSeries::new(run.clone(), 8, 5, style)).map_err(e)?;
+                let s = chart
+                    .draw_series(DashedLineSeries::new(run.clone(), 8, 5, style))
+                    .map_err(e)?;
                 if !labelled {
                     s.label(format!("{id} (solid: stable, dashed: unstable)"))
-                        .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], col.stroke_width(2)));
+                        .legend(move |(x, y)| {
+                            PathElement::new([(x, y), (x + 20, y)], col.stroke_width(2))
+                        });
                     labelled = true;
                 }
             }
@@ -199,20 +258,38 @@ where
         // Marker by kind, label beside it; labels of close neighbours are stacked downwards.
         let close = specials[..i]
             .iter()
-            .filter(|o| (o.1 - w).abs() < 0.04 * (xr.1 - xr.0) && (o.2 - y).abs() < 0.05 * (yr.1 - yr.0))
+            .filter(|o| {
+                (o.1 - w).abs() < 0.04 * (xr.1 - xr.0) && (o.2 - y).abs() < 0.05 * (yr.1 - yr.0)
+            })
             .count() as i32;
         let dy = -20 + 16 * close;
-        let label = Text::new(format!("{id} {w:.2}"), (9, dy), ("sans-serif", 14).into_font());
+        let label = Text::new(
+            format!("{id} {w:.2}"),
+            (9, dy),
+            ("sans-serif", 14).into_font(),
+        );
         let at = EmptyElement::at((*w, *y));
         match *kind {
-            "pd" => chart.draw_series([at + Circle::new((0, 0), 6, BLACK.filled()) + label]).map_err(e)?,
-            "fold" => chart.draw_series([at + TriangleMarker::new((0, 0), 8, BLACK.filled()) + label]).map_err(e)?,
-            "ns" => chart.draw_series([at + Rectangle::new([(-5, -5), (5, 5)], BLACK.filled()) + label]).map_err(e)?,
-            _ => chart.draw_series([at + Cross::new((0, 0), 6, BLACK.stroke_width(2)) + label]).map_err(e)?,
+            "pd" => chart
+                .draw_series([at + Circle::new((0, 0), 6, BLACK.filled()) + label])
+                .map_err(e)?,
+            "fold" => chart
+                .draw_series([at + TriangleMarker::new((0, 0), 8, BLACK.filled()) + label])
+                .map_err(e)?,
+            "ns" => chart
+                .draw_series([at + Rectangle::new([(-5, -5), (5, 5)], BLACK.filled()) + label])
+                .map_err(e)?,
+            _ => chart
+                .draw_series([at + Cross::new((0, 0), 6, BLACK.stroke_width(2)) + label])
+                .map_err(e)?,
         };
     }
     // Legend entries for the markers.
-    for (name, kind) in [("period doubling (pd)", 0), ("fold", 1), ("Neimark-Sacker (ns)", 2)] {
+    for (name, kind) in [
+        ("period doubling (pd)", 0),
+        ("fold", 1),
+        ("Neimark-Sacker (ns)", 2),
+    ] {
         if specials.iter().any(|s| s.3 == ["pd", "fold", "ns"][kind]) {
             chart
                 .draw_series(std::iter::empty::<Circle<(f64, f64), i32>>())
@@ -222,7 +299,8 @@ where
                     match kind {
                         0 => Circle::new((x + 10, y), 5, BLACK.filled()).into_dyn(),
                         1 => TriangleMarker::new((x + 10, y), 6, BLACK.filled()).into_dyn(),
-                        _ => Rectangle::new([(x + 6, y - 4), (x + 14, y + 4)], BLACK.filled()).into_dyn(),
+                        _ => Rectangle::new([(x + 6, y - 4), (x + 14, y + 4)], BLACK.filled())
+                            .into_dyn(),
                     }
                 });
         }
@@ -240,7 +318,8 @@ where
 
 /// Orbit and spectrum plots of one solution.
 pub fn orbit_plots(dir: &Path, orbit: &Orbit) -> Result<()> {
-    std::fs::create_dir_all(dir).with_context(|| format!("cannot create plot folder `{}`", dir.display()))?;
+    std::fs::create_dir_all(dir)
+        .with_context(|| format!("cannot create plot folder `{}`", dir.display()))?;
     let mut staging = Staging::default();
     let n = 2000;
     let (mut q, mut qd) = (vec![0.0; 2], vec![0.0; 2]);
@@ -253,8 +332,16 @@ pub fn orbit_plots(dir: &Path, orbit: &Orbit) -> Result<()> {
     let title = format!("Period-{} orbit at Ω = {} rad/s", orbit.period, orbit.omega);
     both!(&mut staging, dir, "orbit", |root| {
         root.fill(&WHITE).map_err(|e| anyhow!("plot: {e:?}"))?;
-        let (x0, x1) = pts.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| (a.min(p.0), b.max(p.0)));
-        let (y0, y1) = pts.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| (a.min(p.1), b.max(p.1)));
+        let (x0, x1) = pts
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| {
+                (a.min(p.0), b.max(p.0))
+            });
+        let (y0, y1) = pts
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| {
+                (a.min(p.1), b.max(p.1))
+            });
         let (px, py) = (0.05 * (x1 - x0).max(1e-6), 0.05 * (y1 - y0).max(1e-6));
         let mut chart = ChartBuilder::on(&root)
             .caption(&title, ("sans-serif", 24))
@@ -271,8 +358,12 @@ pub fn orbit_plots(dir: &Path, orbit: &Orbit) -> Result<()> {
             .axis_desc_style(("sans-serif", 18))
             .draw()
             .map_err(|e| anyhow!("plot: {e:?}"))?;
-        chart.draw_series(LineSeries::new(pts.clone(), colour(0).stroke_width(2))).map_err(|e| anyhow!("plot: {e:?}"))?;
-        chart.draw_series([Circle::new(pts[0], 5, colour(1).filled())]).map_err(|e| anyhow!("plot: {e:?}"))?;
+        chart
+            .draw_series(LineSeries::new(pts.clone(), colour(0).stroke_width(2)))
+            .map_err(|e| anyhow!("plot: {e:?}"))?;
+        chart
+            .draw_series([Circle::new(pts[0], 5, colour(1).filled())])
+            .map_err(|e| anyhow!("plot: {e:?}"))?;
         Ok(())
     })?;
     let h = orbit.layout.harmonics;
@@ -285,11 +376,24 @@ pub fn orbit_plots(dir: &Path, orbit: &Orbit) -> Result<()> {
             .collect()
     };
     let (ax, ay) = (amp(0), amp(1));
-    let title = format!("Harmonic amplitudes, period {} at Ω = {} rad/s (ω_f = {:.1} rad/s)", orbit.period, orbit.omega, orbit.omega_f());
+    let title = format!(
+        "Harmonic amplitudes, period {} at Ω = {} rad/s (ω_f = {:.1} rad/s)",
+        orbit.period,
+        orbit.omega,
+        orbit.omega_f()
+    );
     both!(&mut staging, dir, "spectrum", |root| {
         root.fill(&WHITE).map_err(|e| anyhow!("plot: {e:?}"))?;
-        let lo = ax.iter().chain(&ay).map(|p| p.1).fold(f64::INFINITY, f64::min);
-        let hi = ax.iter().chain(&ay).map(|p| p.1).fold(f64::NEG_INFINITY, f64::max);
+        let lo = ax
+            .iter()
+            .chain(&ay)
+            .map(|p| p.1)
+            .fold(f64::INFINITY, f64::min);
+        let hi = ax
+            .iter()
+            .chain(&ay)
+            .map(|p| p.1)
+            .fold(f64::NEG_INFINITY, f64::max);
         let mut chart = ChartBuilder::on(&root)
             .caption(&title, ("sans-serif", 22))
             .margin(16)
@@ -309,7 +413,10 @@ pub fn orbit_plots(dir: &Path, orbit: &Orbit) -> Result<()> {
         for (i, (name, a)) in [("x", &ax), ("y", &ay)].into_iter().enumerate() {
             let col = colour(i);
             chart
-                .draw_series(a.iter().map(|&(k, v)| Circle::new((k + 0.1 * i as f64, v), 4, col.filled())))
+                .draw_series(
+                    a.iter()
+                        .map(|&(k, v)| Circle::new((k + 0.1 * i as f64, v), 4, col.filled())),
+                )
                 .map_err(|e| anyhow!("plot: {e:?}"))?
                 .label(name)
                 .legend(move |(x, y)| Circle::new((x + 10, y), 4, col.filled()));

@@ -8,7 +8,13 @@ use crate::wire::{nums, ComplexJson, ErrorJson, FloquetJson, Num, PointJson, Ser
 
 /// Complex multipliers to JSON.
 pub fn complexes(values: &[nalgebra::Complex<f64>]) -> Vec<ComplexJson> {
-    values.iter().map(|c| ComplexJson { re: Num(c.re), im: Num(c.im) }).collect()
+    values
+        .iter()
+        .map(|c| ComplexJson {
+            re: Num(c.re),
+            im: Num(c.im),
+        })
+        .collect()
 }
 
 /// The wire form of one solved, analysed orbit.
@@ -26,7 +32,11 @@ pub fn point_json<S: System>(
     let mut orbit = orbit.clone();
     orbit.canonical_phase();
     let orbit = &orbit;
-    let series = |d: usize| Series { mean: Num(orbit.mean(d)), cos: nums(&orbit.cos(d)), sin: nums(&orbit.sin(d)) };
+    let series = |d: usize| Series {
+        mean: Num(orbit.mean(d)),
+        cos: nums(&orbit.cos(d)),
+        sin: nums(&orbit.sin(d)),
+    };
     PointJson {
         period: None,
         harmonics: None,
@@ -36,7 +46,8 @@ pub fn point_json<S: System>(
         y: series(1),
         peak_x: Num(orbit.peak(0)),
         multipliers: complexes(&stab.multipliers.values),
-        multipliers_cage: cage.then(|| complexes(&cage_multipliers(system, orbit, &stab.multipliers).values)),
+        multipliers_cage: cage
+            .then(|| complexes(&cage_multipliers(system, orbit, &stab.multipliers).values)),
         leading_modulus: Num(stab.multipliers.leading().norm()),
         stable: stab.stable(),
         floquet: FloquetJson {

@@ -221,7 +221,10 @@ pub fn validate(schema: &Value, value: &Value, root: &Value, path: &str, errors:
             return;
         }
     }
-    if let (Some(m), Some(v)) = (schema.get("minimum").and_then(Value::as_f64), value.as_f64()) {
+    if let (Some(m), Some(v)) = (
+        schema.get("minimum").and_then(Value::as_f64),
+        value.as_f64(),
+    ) {
         if v < m {
             errors.push(format!("{path}: {v} < minimum {m}"));
         }
@@ -258,7 +261,8 @@ pub fn validate(schema: &Value, value: &Value, root: &Value, path: &str, errors:
 /// Unreadable files, or the list of schema violations.
 pub fn validate_outputs(dir: &Path) -> Result<usize> {
     let read = |p: PathBuf| -> Result<Value> {
-        let text = std::fs::read_to_string(&p).with_context(|| format!("cannot read `{}`", p.display()))?;
+        let text = std::fs::read_to_string(&p)
+            .with_context(|| format!("cannot read `{}`", p.display()))?;
         serde_json::from_str(&text).with_context(|| format!("`{}` is not JSON", p.display()))
     };
     let diagram = read(dir.join("diagram.json"))?;
@@ -280,7 +284,10 @@ pub fn validate_outputs(dir: &Path) -> Result<usize> {
 
 /// Runs `schema`.
 pub fn run(args: &SchemaArgs) -> Result<()> {
-    let files = [("diagram.schema.json", diagram_schema()), ("branch.schema.json", branch_schema())];
+    let files = [
+        ("diagram.schema.json", diagram_schema()),
+        ("branch.schema.json", branch_schema()),
+    ];
     if let Some(dir) = &args.validate {
         let n = validate_outputs(dir)?;
         println!("{n} files in `{}` valid", dir.display());
@@ -289,21 +296,30 @@ pub fn run(args: &SchemaArgs) -> Result<()> {
     if args.check {
         for (name, schema) in &files {
             let path = args.dir.join(name);
-            let on_disk = std::fs::read(&path).with_context(|| format!("cannot read `{}`", path.display()))?;
+            let on_disk = std::fs::read(&path)
+                .with_context(|| format!("cannot read `{}`", path.display()))?;
             if on_disk != to_json(schema)? {
-                bail!("`{}` is out of date: run `cargo xtask schema`", path.display());
+                bail!(
+                    "`{}` is out of date: run `cargo xtask schema`",
+                    path.display()
+                );
             }
         }
         println!("schema files up to date");
         return Ok(());
     }
-    std::fs::create_dir_all(&args.dir).with_context(|| format!("cannot create `{}`", args.dir.display()))?;
+    std::fs::create_dir_all(&args.dir)
+        .with_context(|| format!("cannot create `{}`", args.dir.display()))?;
     let mut staging = Staging::default();
     for (name, schema) in &files {
         staging.write(&args.dir.join(name), &to_json(schema)?)?;
     }
     staging.commit()?;
-    println!("wrote {} and {}", args.dir.join(files[0].0).display(), args.dir.join(files[1].0).display());
+    println!(
+        "wrote {} and {}",
+        args.dir.join(files[0].0).display(),
+        args.dir.join(files[1].0).display()
+    );
     Ok(())
 }
 
@@ -315,9 +331,16 @@ mod tests {
     #[test]
     fn committed_schemas_are_current() {
         let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../docs/schema");
-        for (name, schema) in [("diagram.schema.json", diagram_schema()), ("branch.schema.json", branch_schema())] {
+        for (name, schema) in [
+            ("diagram.schema.json", diagram_schema()),
+            ("branch.schema.json", branch_schema()),
+        ] {
             let on_disk = std::fs::read(dir.join(name)).expect("schema file committed");
-            assert_eq!(on_disk, to_json(&schema).unwrap(), "{name} out of date: run `cargo xtask schema`");
+            assert_eq!(
+                on_disk,
+                to_json(&schema).unwrap(),
+                "{name} out of date: run `cargo xtask schema`"
+            );
         }
     }
 
@@ -327,7 +350,10 @@ mod tests {
         let s = branch_schema();
         let mut e = Vec::new();
         validate(&s, &json!({"schema": "hbcont.branch"}), &s, "$", &mut e);
-        assert!(e.iter().any(|m| m.contains("missing required `points`")), "{e:?}");
+        assert!(
+            e.iter().any(|m| m.contains("missing required `points`")),
+            "{e:?}"
+        );
         let mut e = Vec::new();
         let p = json!({"schema": "hbcont.branch", "schema_version": 2, "id": "p1", "period": 0, "harmonics": 1,
             "samples": 3, "fundamental": "", "termination": "", "points": [], "extra": 1});

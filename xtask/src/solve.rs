@@ -47,7 +47,10 @@ pub struct SolveArgs {
 /// Runs `solve`.
 pub fn run(args: &SolveArgs) -> Result<()> {
     if !(args.omega.is_finite() && args.omega > 0.0) {
-        bail!("invalid --omega {}: must be a finite number > 0 (rad/s)", args.omega);
+        bail!(
+            "invalid --omega {}: must be a finite number > 0 (rad/s)",
+            args.omega
+        );
     }
     if !(1..=2).contains(&args.period) {
         bail!("invalid --period {}: must be 1 or 2", args.period);
@@ -61,7 +64,10 @@ pub fn run(args: &SolveArgs) -> Result<()> {
     disc1.samples = args.samples.unwrap_or(disc1.samples);
     let custom = args.harmonics.is_some() || args.samples.is_some();
     let disc2 = if custom {
-        hb_core::Discretisation { harmonics: 2 * disc1.harmonics, samples: 2 * disc1.samples }
+        hb_core::Discretisation {
+            harmonics: 2 * disc1.harmonics,
+            samples: 2 * disc1.samples,
+        }
     } else {
         preset.discretisation(2)
     };
@@ -89,9 +95,20 @@ pub fn run(args: &SolveArgs) -> Result<()> {
     let err = error_estimate(&hb, &p, args.omega)?;
     log::info!(
         "Omega = {} rad/s: {} Newton iterations, residual {:.3e} N, error estimate {:?}",
-        args.omega, rep.iterations, rep.residual_norm, err
+        args.omega,
+        rep.iterations,
+        rep.residual_norm,
+        err
     );
-    let mut point = point_json(hb.system(), &orbit, &stab, rep.iterations, rep.residual_norm, Some(&err), args.cage_multipliers);
+    let mut point = point_json(
+        hb.system(),
+        &orbit,
+        &stab,
+        rep.iterations,
+        rep.residual_norm,
+        Some(&err),
+        args.cage_multipliers,
+    );
     let disc = hb.discretisation();
     point.period = Some(hb.period());
     point.harmonics = Some(disc.harmonics);
@@ -108,19 +125,43 @@ pub fn run(args: &SolveArgs) -> Result<()> {
         "Period-{} orbit at Omega = {} rad/s ({} preset: {} harmonics of omega_f = {:.6} rad/s, {} samples)",
         hb.period(), args.omega, preset.name(), disc.harmonics, orbit.omega_f(), disc.samples
     );
-    println!("Newton: {} iterations, residual {:.3e} N", rep.iterations, rep.residual_norm);
+    println!(
+        "Newton: {} iterations, residual {:.3e} N",
+        rep.iterations, rep.residual_norm
+    );
     println!(
         "Error estimate (doubled H and N): mean {:.2e}, first harmonic {:.2e} relative; {:.2e} m absolute",
         err.mean, err.first_harmonic, err.absolute
     );
-    println!("{:>3} {:>17} {:>17} {:>17} {:>17}", "k", "x cos", "x sin", "y cos", "y sin");
-    println!("{:>3} {:>17.10e} {:>17} {:>17.10e} {:>17}", 0, orbit.mean(0), "", orbit.mean(1), "");
+    println!(
+        "{:>3} {:>17} {:>17} {:>17} {:>17}",
+        "k", "x cos", "x sin", "y cos", "y sin"
+    );
+    println!(
+        "{:>3} {:>17.10e} {:>17} {:>17.10e} {:>17}",
+        0,
+        orbit.mean(0),
+        "",
+        orbit.mean(1),
+        ""
+    );
     let (xc, xs, yc, ys) = (orbit.cos(0), orbit.sin(0), orbit.cos(1), orbit.sin(1));
     for k in 0..disc.harmonics {
-        println!("{:>3} {:>17.10e} {:>17.10e} {:>17.10e} {:>17.10e}", k + 1, xc[k], xs[k], yc[k], ys[k]);
+        println!(
+            "{:>3} {:>17.10e} {:>17.10e} {:>17.10e} {:>17.10e}",
+            k + 1,
+            xc[k],
+            xs[k],
+            yc[k],
+            ys[k]
+        );
     }
     println!("peak x = {:.10e} m", orbit.peak(0));
-    println!("Floquet multipliers over {} ball passage(s) ({}):", hb.period(), point.floquet.method);
+    println!(
+        "Floquet multipliers over {} ball passage(s) ({}):",
+        hb.period(),
+        point.floquet.method
+    );
     for m in &stab.multipliers.values {
         println!("  {:+.10} {:+.10}i   |mu| = {:.10}", m.re, m.im, m.norm());
     }

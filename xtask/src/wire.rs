@@ -16,7 +16,10 @@ impl Serialize for Num {
         if self.0.is_finite() {
             s.serialize_f64(self.0)
         } else {
-            Err(serde::ser::Error::custom(format!("refusing to write the non-finite number {}", self.0)))
+            Err(serde::ser::Error::custom(format!(
+                "refusing to write the non-finite number {}",
+                self.0
+            )))
         }
     }
 }
@@ -256,7 +259,11 @@ mod tests {
     #[test]
     fn non_finite_numbers_are_refused_at_write_time() {
         for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
-            let s = Series { mean: Num(1.0), cos: nums(&[0.5, bad]), sin: vec![] };
+            let s = Series {
+                mean: Num(1.0),
+                cos: nums(&[0.5, bad]),
+                sin: vec![],
+            };
             let err = serde_json::to_string(&s).unwrap_err().to_string();
             assert!(err.contains("non-finite"), "{err}");
             assert!(crate::io::to_json(&s).is_err());

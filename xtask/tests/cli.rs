@@ -33,7 +33,9 @@ fn config(dir: &Path, name: &str, text: &str) -> PathBuf {
 
 fn files_in(dir: &Path) -> Vec<String> {
     match std::fs::read_dir(dir) {
-        Ok(rd) => rd.map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect(),
+        Ok(rd) => rd
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .collect(),
         Err(_) => vec![],
     }
 }
@@ -42,7 +44,8 @@ fn files_in(dir: &Path) -> Vec<String> {
 fn solve_json_is_one_point_object() {
     let o = xtask(&["solve", "--omega", "500", "--json"]);
     assert!(o.status.success(), "{}", stderr(&o));
-    let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("stdout is exactly one JSON object");
+    let v: serde_json::Value =
+        serde_json::from_slice(&o.stdout).expect("stdout is exactly one JSON object");
     assert_eq!(v["period"], 1);
     assert_eq!(v["harmonics"], 16);
     assert_eq!(v["samples"], 1024);
@@ -51,13 +54,32 @@ fn solve_json_is_one_point_object() {
     let mean = v["x"]["mean"].as_f64().unwrap();
     assert!((mean / 2.1025072313e-5 - 1.0).abs() < 1e-6, "{mean}");
     assert!(v["floquet"]["method_difference"].as_f64().unwrap() < 1e-3);
-    assert!(v["error_estimate"]["first_harmonic_relative"].as_f64().unwrap() < 1e-6);
+    assert!(
+        v["error_estimate"]["first_harmonic_relative"]
+            .as_f64()
+            .unwrap()
+            < 1e-6
+    );
     // The cage-period option adds the literature's multipliers.
-    let o = xtask(&["solve", "--omega", "500", "--json", "--cage-multipliers", "--preset", "paper"]);
+    let o = xtask(&[
+        "solve",
+        "--omega",
+        "500",
+        "--json",
+        "--cage-multipliers",
+        "--preset",
+        "paper",
+    ]);
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     assert_eq!(v["floquet"]["method"], "hsu");
-    let m = v["multipliers"][0]["re"].as_f64().unwrap().hypot(v["multipliers"][0]["im"].as_f64().unwrap());
-    let mc = v["multipliers_cage"][0]["re"].as_f64().unwrap().hypot(v["multipliers_cage"][0]["im"].as_f64().unwrap());
+    let m = v["multipliers"][0]["re"]
+        .as_f64()
+        .unwrap()
+        .hypot(v["multipliers"][0]["im"].as_f64().unwrap());
+    let mc = v["multipliers_cage"][0]["re"]
+        .as_f64()
+        .unwrap()
+        .hypot(v["multipliers_cage"][0]["im"].as_f64().unwrap());
     assert!((m.powi(9) / mc - 1.0).abs() < 1e-9);
 }
 
@@ -65,30 +87,74 @@ fn solve_json_is_one_point_object() {
 fn bad_configs_name_the_field_and_exit_non_zero() {
     let tmp = tempfile::tempdir().unwrap();
     let cases: [(&str, String, &str); 8] = [
-        ("missing", GOOD.replace("  \"mass\": 0.6,\n", ""), "missing field `mass`"),
-        ("unknown", GOOD.replace("\"load\"", "\"speed\": 1,\n  \"load\""), "unknown field `speed`"),
-        ("negative", GOOD.replace("200.0", "-200.0"), "`damping` = -200: must be a finite number > 0"),
-        ("zero", GOOD.replace("6.0", "0"), "`load` = 0: must be a finite number > 0"),
+        (
+            "missing",
+            GOOD.replace("  \"mass\": 0.6,\n", ""),
+            "missing field `mass`",
+        ),
+        (
+            "unknown",
+            GOOD.replace("\"load\"", "\"speed\": 1,\n  \"load\""),
+            "unknown field `speed`",
+        ),
+        (
+            "negative",
+            GOOD.replace("200.0", "-200.0"),
+            "`damping` = -200: must be a finite number > 0",
+        ),
+        (
+            "zero",
+            GOOD.replace("6.0", "0"),
+            "`load` = 0: must be a finite number > 0",
+        ),
         ("nonfinite", GOOD.replace("0.6", "NaN"), "field `mass`"),
         ("huge", GOOD.replace("0.6", "1e999"), "field `mass`"),
-        ("balls", GOOD.replace("\"balls\": 9", "\"balls\": 0"), "`balls` = 0: must be an integer from 1 to 1000"),
-        ("malformed", GOOD.replace("\"load\": 6.0,", "\"load\" 6.0,"), "line 6 column"),
+        (
+            "balls",
+            GOOD.replace("\"balls\": 9", "\"balls\": 0"),
+            "`balls` = 0: must be an integer from 1 to 1000",
+        ),
+        (
+            "malformed",
+            GOOD.replace("\"load\": 6.0,", "\"load\" 6.0,"),
+            "line 6 column",
+        ),
     ];
     for (name, text, expect) in cases {
         let c = config(tmp.path(), &format!("{name}.json"), &text);
         let out = tmp.path().join(format!("out-{name}"));
         for args in [
             vec!["solve", "--omega", "500", "--config", c.to_str().unwrap()],
-            vec!["branches", "--config", c.to_str().unwrap(), "--out", out.to_str().unwrap()],
+            vec![
+                "branches",
+                "--config",
+                c.to_str().unwrap(),
+                "--out",
+                out.to_str().unwrap(),
+            ],
         ] {
             let o = xtask(&args);
             assert!(!o.status.success(), "{name}: must fail");
-            assert!(stderr(&o).contains(expect), "{name}: stderr {:?} lacks {expect:?}", stderr(&o));
+            assert!(
+                stderr(&o).contains(expect),
+                "{name}: stderr {:?} lacks {expect:?}",
+                stderr(&o)
+            );
             assert!(files_in(&out).is_empty(), "{name}: no output files");
         }
     }
-    let o = xtask(&["solve", "--omega", "500", "--config", "/nonexistent/bearing.json"]);
-    assert!(!o.status.success() && stderr(&o).contains("cannot read config"), "{}", stderr(&o));
+    let o = xtask(&[
+        "solve",
+        "--omega",
+        "500",
+        "--config",
+        "/nonexistent/bearing.json",
+    ]);
+    assert!(
+        !o.status.success() && stderr(&o).contains("cannot read config"),
+        "{}",
+        stderr(&o)
+    );
 }
 
 #[test]
@@ -97,15 +163,55 @@ fn bad_options_are_refused() {
     let out = tmp.path().join("out");
     let o_ = out.to_str().unwrap();
     for (args, expect) in [
-        (vec!["solve", "--omega", "0"], "--omega 0: must be a finite number > 0"),
+        (
+            vec!["solve", "--omega", "0"],
+            "--omega 0: must be a finite number > 0",
+        ),
         (vec!["solve", "--omega=-5"], "--omega -5"),
-        (vec!["solve", "--omega", "500", "--harmonics", "0"], "`harmonics` = 0: must be an integer >= 1"),
-        (vec!["solve", "--omega", "500", "--harmonics", "8", "--samples", "16"], "`samples` = 16: must be an integer > 2 * harmonics = 16"),
-        (vec!["solve", "--omega", "500", "--period", "3"], "--period 3: must be 1 or 2"),
-        (vec!["solve", "--omega", "500", "--preset", "fast"], "`preset` = fast"),
-        (vec!["branches", "--omega-min", "700", "--omega-max", "600", "--out", o_], "--omega-min 700 must be less than --omega-max 600"),
-        (vec!["branches", "--omega-min", "0", "--out", o_], "--omega-min 0"),
-        (vec!["branches", "--max-period", "3", "--out", o_], "--max-period 3"),
+        (
+            vec!["solve", "--omega", "500", "--harmonics", "0"],
+            "`harmonics` = 0: must be an integer >= 1",
+        ),
+        (
+            vec![
+                "solve",
+                "--omega",
+                "500",
+                "--harmonics",
+                "8",
+                "--samples",
+                "16",
+            ],
+            "`samples` = 16: must be an integer > 2 * harmonics = 16",
+        ),
+        (
+            vec!["solve", "--omega", "500", "--period", "3"],
+            "--period 3: must be 1 or 2",
+        ),
+        (
+            vec!["solve", "--omega", "500", "--preset", "fast"],
+            "`preset` = fast",
+        ),
+        (
+            vec![
+                "branches",
+                "--omega-min",
+                "700",
+                "--omega-max",
+                "600",
+                "--out",
+                o_,
+            ],
+            "--omega-min 700 must be less than --omega-max 600",
+        ),
+        (
+            vec!["branches", "--omega-min", "0", "--out", o_],
+            "--omega-min 0",
+        ),
+        (
+            vec!["branches", "--max-period", "3", "--out", o_],
+            "--max-period 3",
+        ),
     ] {
         let o = xtask(&args);
         assert!(!o.status.success(), "{args:?} must fail");
@@ -116,9 +222,23 @@ fn bad_options_are_refused() {
     let blocker = tmp.path().join("file");
     std::fs::write(&blocker, "x").unwrap();
     let bad = blocker.join("sub");
-    let o = xtask(&["branches", "--omega-min", "690", "--omega-max", "700", "--max-period", "1", "--out", bad.to_str().unwrap()]);
+    let o = xtask(&[
+        "branches",
+        "--omega-min",
+        "690",
+        "--omega-max",
+        "700",
+        "--max-period",
+        "1",
+        "--out",
+        bad.to_str().unwrap(),
+    ]);
     assert!(!o.status.success());
-    assert!(stderr(&o).contains("cannot create output folder"), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("cannot create output folder"),
+        "{}",
+        stderr(&o)
+    );
     assert_eq!(files_in(tmp.path()), vec!["file".to_string()]);
 }
 
@@ -127,16 +247,42 @@ fn branches_twice_gives_identical_valid_files() {
     let tmp = tempfile::tempdir().unwrap();
     let (a, b) = (tmp.path().join("a"), tmp.path().join("b"));
     for d in [&a, &b] {
-        let o = xtask(&["branches", "--omega-min", "650", "--omega-max", "750", "--out", d.to_str().unwrap()]);
+        let o = xtask(&[
+            "branches",
+            "--omega-min",
+            "650",
+            "--omega-max",
+            "750",
+            "--out",
+            d.to_str().unwrap(),
+        ]);
         assert!(o.status.success(), "{}", stderr(&o));
         let table = String::from_utf8_lossy(&o.stdout);
-        assert!(table.contains("pd-1") && table.contains("697.50343"), "{table}");
+        assert!(
+            table.contains("pd-1") && table.contains("697.50343"),
+            "{table}"
+        );
     }
     let mut names = files_in(&a);
     names.sort();
-    assert_eq!(names, ["diagram.json", "multipliers.png", "multipliers.svg", "p1.json", "p2-a.json", "peaks.png", "peaks.svg"]);
+    assert_eq!(
+        names,
+        [
+            "diagram.json",
+            "multipliers.png",
+            "multipliers.svg",
+            "p1.json",
+            "p2-a.json",
+            "peaks.png",
+            "peaks.svg"
+        ]
+    );
     for n in &names {
-        assert_eq!(std::fs::read(a.join(n)).unwrap(), std::fs::read(b.join(n)).unwrap(), "{n} differs between runs");
+        assert_eq!(
+            std::fs::read(a.join(n)).unwrap(),
+            std::fs::read(b.join(n)).unwrap(),
+            "{n} differs between runs"
+        );
     }
     let o = xtask(&["schema", "--validate", a.to_str().unwrap()]);
     assert!(o.status.success(), "{}", stderr(&o));

@@ -15,10 +15,21 @@ fn bench(c: &mut Criterion) {
     p[0] = x0;
     newton::solve(&mut hb, &mut p, 500.0, &Default::default()).unwrap();
     let orbit = newton::orbit(&hb, &p, 500.0);
-    let acc = StabilitySettings { cross_check: false, ..StabilitySettings::accurate() };
-    c.bench_function("stability/converged-orbit/magnus4", |bch| bch.iter(|| orbit_stability(&b, &orbit, &acc).unwrap()));
-    let hsu = StabilitySettings { method: Method::Hsu, cross_check: false, ..StabilitySettings::paper() };
-    c.bench_function("stability/converged-orbit/hsu-published", |bch| bch.iter(|| orbit_stability(&b, &orbit, &hsu).unwrap()));
+    let acc = StabilitySettings {
+        cross_check: false,
+        ..StabilitySettings::accurate()
+    };
+    c.bench_function("stability/converged-orbit/magnus4", |bch| {
+        bch.iter(|| orbit_stability(&b, &orbit, &acc).unwrap())
+    });
+    let hsu = StabilitySettings {
+        method: Method::Hsu,
+        cross_check: false,
+        ..StabilitySettings::paper()
+    };
+    c.bench_function("stability/converged-orbit/hsu-published", |bch| {
+        bch.iter(|| orbit_stability(&b, &orbit, &hsu).unwrap())
+    });
 
     let mut u0 = vec![0.0; hb.layout().len()];
     u0[0] = x0;

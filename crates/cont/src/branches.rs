@@ -39,7 +39,9 @@ pub fn odd_indices(lay: Layout) -> Vec<usize> {
 /// Max-norm of the odd harmonics relative to the max-norm of the whole vector.
 pub fn odd_fraction(p: &[f64], lay: Layout) -> f64 {
     let all = p.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
-    let odd = odd_indices(lay).iter().fold(0.0_f64, |m, &i| m.max(p[i].abs()));
+    let odd = odd_indices(lay)
+        .iter()
+        .fold(0.0_f64, |m, &i| m.max(p[i].abs()));
     if all > 0.0 {
         odd / all
     } else {
@@ -52,7 +54,11 @@ pub fn odd_fraction(p: &[f64], lay: Layout) -> f64 {
 /// value, scattered into the full vector (unit max-norm). At a period-doubling point this
 /// block is singular and the vector is the Floquet eigenvector of `-1` in the doubled
 /// harmonics. Returns the vector and the block's smallest singular value relative to its largest.
-pub fn odd_null_direction<S: System>(hb: &mut HarmonicBalance<S>, p2: &[f64], omega: f64) -> (Vec<f64>, f64) {
+pub fn odd_null_direction<S: System>(
+    hb: &mut HarmonicBalance<S>,
+    p2: &[f64],
+    omega: f64,
+) -> (Vec<f64>, f64) {
     let lay = hb.layout();
     let n = lay.len();
     let (mut r, mut dw, mut jac) = (vec![0.0; n], vec![0.0; n], DMatrix::zeros(n, n));
@@ -96,10 +102,19 @@ pub fn period_doubled_orbit<S: System + Clone>(
         .map(|k| p1[l1.cos(0, k)].hypot(p1[l1.sin(0, k)]))
         .fold(0.0_f64, f64::max)
         .max(1e-3 * p1[l1.mean(0)].abs());
-    let mut last = HbError::NewtonDiverged { omega, iterations: 0, residual_norm: f64::NAN, step_norm: f64::NAN };
+    let mut last = HbError::NewtonDiverged {
+        omega,
+        iterations: 0,
+        residual_norm: f64::NAN,
+        step_norm: f64::NAN,
+    };
     for amp in [0.05, 0.2, 0.5, 1.0, 2.0] {
         for sign in [1.0, -1.0] {
-            let mut p: Vec<f64> = base.iter().zip(&dir).map(|(b, d)| b + sign * amp * scale * d).collect();
+            let mut p: Vec<f64> = base
+                .iter()
+                .zip(&dir)
+                .map(|(b, d)| b + sign * amp * scale * d)
+                .collect();
             match newton::solve(&mut hb2, &mut p, omega, settings) {
                 Ok(rep) if odd_fraction(&p, l2) > 1e-6 => {
                     hb_core::orbit::flip_odd_if_positive(l2, &mut p);
@@ -145,7 +160,14 @@ impl<S: System> engine::Problem for HbProblem<S> {
     fn residual(&mut self, u: &[f64], lambda: f64, r: &mut [f64]) {
         self.hb.residual(u, lambda, r);
     }
-    fn jacobian(&mut self, u: &[f64], lambda: f64, r: &mut [f64], ju: &mut DMatrix<f64>, jl: &mut [f64]) {
+    fn jacobian(
+        &mut self,
+        u: &[f64],
+        lambda: f64,
+        r: &mut [f64],
+        ju: &mut DMatrix<f64>,
+        jl: &mut [f64],
+    ) {
         self.hb.residual_and_jacobian(u, lambda, r, ju, jl);
     }
 }
@@ -324,7 +346,11 @@ struct Tests {
 
 fn multiplier_tests(m: &Multipliers) -> (f64, f64) {
     // det(M + I) = prod (mu + 1): changes sign when a real multiplier crosses -1.
-    let pd = m.values.iter().fold(Complex::new(1.0, 0.0), |p, mu| p * (mu + 1.0)).re;
+    let pd = m
+        .values
+        .iter()
+        .fold(Complex::new(1.0, 0.0), |p, mu| p * (mu + 1.0))
+        .re;
     // Bialternate product prod_{i<j} (mu_i mu_j - 1): vanishes when a pair has unit product,
     // in particular when a complex pair crosses the unit circle.
     let mut ns = Complex::new(1.0, 0.0);
@@ -338,7 +364,12 @@ fn multiplier_tests(m: &Multipliers) -> (f64, f64) {
 
 fn tests_of(p: &BranchPoint) -> Tests {
     let (pd, ns) = multiplier_tests(&p.stability.multipliers);
-    Tests { fold: p.point.tangent_lambda(), bp: p.point.det_sign, pd, ns }
+    Tests {
+        fold: p.point.tangent_lambda(),
+        bp: p.point.det_sign,
+        pd,
+        ns,
+    }
 }
 
 /// The critical multiplier of a special point.
@@ -355,7 +386,10 @@ fn critical(kind: SpecialKind, m: &Multipliers) -> Complex<f64> {
                 .unwrap_or(&m.values[0]);
         }
     };
-    *m.values.iter().min_by(|a, b| (*a - target).norm().total_cmp(&(*b - target).norm())).expect("multipliers")
+    *m.values
+        .iter()
+        .min_by(|a, b| (*a - target).norm().total_cmp(&(*b - target).norm()))
+        .expect("multipliers")
 }
 
 /// Continues one branch of period `hb.period()` from the converged `start` point, analysing
@@ -378,11 +412,18 @@ impl<S: System + Clone> Follower<'_, S> {
     fn analyse_with(&mut self, point: Point, cross_check: bool) -> Result<BranchPoint, ContError> {
         let hb = &self.cont.problem().hb;
         let orbit = hb_core::newton::orbit(hb, &point.u, point.lambda);
-        let settings = StabilitySettings { cross_check: cross_check && self.settings.stability.cross_check, ..self.settings.stability };
+        let settings = StabilitySettings {
+            cross_check: cross_check && self.settings.stability.cross_check,
+            ..self.settings.stability
+        };
         let t0 = std::time::Instant::now();
         let stability = orbit_stability(hb.system(), &orbit, &settings)?;
         self.timings.floquet += t0.elapsed();
-        Ok(BranchPoint { point, orbit, stability })
+        Ok(BranchPoint {
+            point,
+            orbit,
+            stability,
+        })
     }
 
     fn analyse(&mut self, point: Point) -> Result<BranchPoint, ContError> {
@@ -408,10 +449,19 @@ impl<S: System + Clone> Follower<'_, S> {
     }
 
     fn odd_dot(&self, a: &[f64], b: &[f64]) -> f64 {
-        odd_indices(self.cont.problem().hb.layout()).iter().map(|&i| a[i] * b[i]).sum()
+        odd_indices(self.cont.problem().hb.layout())
+            .iter()
+            .map(|&i| a[i] * b[i])
+            .sum()
     }
 
-    fn locate(&mut self, kind: SpecialKind, a: &BranchPoint, b: &BranchPoint, after: usize) -> Result<SpecialPoint, ContError> {
+    fn locate(
+        &mut self,
+        kind: SpecialKind,
+        a: &BranchPoint,
+        b: &BranchPoint,
+        after: usize,
+    ) -> Result<SpecialPoint, ContError> {
         let (ta, tb) = (tests_of(a), tests_of(b));
         let pick = |t: &Tests| match kind {
             SpecialKind::Fold => t.fold,
@@ -421,23 +471,32 @@ impl<S: System + Clone> Follower<'_, S> {
         };
         let stab = self.settings.stability;
         let tol = self.settings.omega_tolerance;
-        let (p, value, located) = self.cont.locate(&a.point, &b.point, pick(&ta), pick(&tb), tol, |c, p| {
-            Ok::<f64, ContError>(match kind {
-                SpecialKind::Fold => p.tangent_lambda(),
-                SpecialKind::BranchPoint => p.det_sign,
-                _ => {
-                    let hb = &c.problem().hb;
-                    let orbit = hb_core::newton::orbit(hb, &p.u, p.lambda);
-                    let s = orbit_stability(hb.system(), &orbit, &StabilitySettings { cross_check: false, ..stab })?;
-                    let (pd, ns) = multiplier_tests(&s.multipliers);
-                    if kind == SpecialKind::PeriodDoubling {
-                        pd
-                    } else {
-                        ns
-                    }
-                }
-            })
-        })?;
+        let (p, value, located) =
+            self.cont
+                .locate(&a.point, &b.point, pick(&ta), pick(&tb), tol, |c, p| {
+                    Ok::<f64, ContError>(match kind {
+                        SpecialKind::Fold => p.tangent_lambda(),
+                        SpecialKind::BranchPoint => p.det_sign,
+                        _ => {
+                            let hb = &c.problem().hb;
+                            let orbit = hb_core::newton::orbit(hb, &p.u, p.lambda);
+                            let s = orbit_stability(
+                                hb.system(),
+                                &orbit,
+                                &StabilitySettings {
+                                    cross_check: false,
+                                    ..stab
+                                },
+                            )?;
+                            let (pd, ns) = multiplier_tests(&s.multipliers);
+                            if kind == SpecialKind::PeriodDoubling {
+                                pd
+                            } else {
+                                ns
+                            }
+                        }
+                    })
+                })?;
         let at = self.analyse_with(p, true)?;
         let multiplier = critical(kind, &at.stability.multipliers);
         Ok(SpecialPoint {
@@ -454,7 +513,12 @@ impl<S: System + Clone> Follower<'_, S> {
     }
 
     /// Special points between two consecutive analysed points.
-    fn detect(&mut self, a: &BranchPoint, b: &BranchPoint, after: usize) -> Result<Vec<SpecialPoint>, ContError> {
+    fn detect(
+        &mut self,
+        a: &BranchPoint,
+        b: &BranchPoint,
+        after: usize,
+    ) -> Result<Vec<SpecialPoint>, ContError> {
         let t0 = std::time::Instant::now();
         let floquet_before = self.timings.floquet;
         let found = self.detect_untimed(a, b, after);
@@ -465,7 +529,12 @@ impl<S: System + Clone> Follower<'_, S> {
         found
     }
 
-    fn detect_untimed(&mut self, a: &BranchPoint, b: &BranchPoint, after: usize) -> Result<Vec<SpecialPoint>, ContError> {
+    fn detect_untimed(
+        &mut self,
+        a: &BranchPoint,
+        b: &BranchPoint,
+        after: usize,
+    ) -> Result<Vec<SpecialPoint>, ContError> {
         let (ta, tb) = (tests_of(a), tests_of(b));
         let mut found = Vec::new();
         if ta.fold * tb.fold < 0.0 {
@@ -527,17 +596,30 @@ impl<S: System + Clone> Follower<'_, S> {
                         // Odd harmonics passed through zero: back on the parent branch, at one of
                         // its period-doubling points (a branch point of this system, where the
                         // corrector is singular). End exactly on the nearest parent PD point.
-                        let (oa, ob) = (self.odd_dot(&a.point.u, &a.point.u), self.odd_dot(&a.point.u, &b.point.u));
+                        let (oa, ob) = (
+                            self.odd_dot(&a.point.u, &a.point.u),
+                            self.odd_dot(&a.point.u, &b.point.u),
+                        );
                         let omega_c = a.omega() + (b.omega() - a.omega()) * oa / (oa - ob);
                         let near = self
                             .junctions
                             .iter()
                             .min_by(|x, y| (x.0 - omega_c).abs().total_cmp(&(y.0 - omega_c).abs()))
-                            .filter(|j| (j.0 - omega_c).abs() <= (b.omega() - a.omega()).abs().max(1e-3))
+                            .filter(|j| {
+                                (j.0 - omega_c).abs() <= (b.omega() - a.omega()).abs().max(1e-3)
+                            })
                             .cloned();
                         if let Some((w, u)) = near {
                             let mut end = self.junction_point(&u, w, &a.point);
-                            end.arclength = a.point.arclength + (self.cont.w(&end).iter().zip(self.cont.w(&a.point)).map(|(x, y)| (x - y) * (x - y)).sum::<f64>()).sqrt();
+                            end.arclength = a.point.arclength
+                                + (self
+                                    .cont
+                                    .w(&end)
+                                    .iter()
+                                    .zip(self.cont.w(&a.point))
+                                    .map(|(x, y)| (x - y) * (x - y))
+                                    .sum::<f64>())
+                                .sqrt();
                             points.push(self.analyse(end)?);
                             break BranchEnd::Returned(w);
                         }
@@ -558,7 +640,14 @@ impl<S: System + Clone> Follower<'_, S> {
                 Err(e) => break BranchEnd::Failed(e),
             }
         };
-        Ok(Branch { timings: self.timings, period, discretisation, points, specials, end })
+        Ok(Branch {
+            timings: self.timings,
+            period,
+            discretisation,
+            points,
+            specials,
+            end,
+        })
     }
 }
 
@@ -578,7 +667,15 @@ pub fn follow<S: System + Clone>(
 ) -> Result<Branch, ContError> {
     let cont = Continuation::new(HbProblem { hb }, u0, omega0, direction, settings.cont)?;
     let first = cont.current().clone();
-    Follower { settings, cont, switched: false, junctions: vec![], progress, timings: Timings::default() }.run(None, first)
+    Follower {
+        settings,
+        cont,
+        switched: false,
+        junctions: vec![],
+        progress,
+        timings: Timings::default(),
+    }
+    .run(None, first)
 }
 
 /// Switches at the period-doubling point `pd` of a period-`nu` branch onto the period-`2 nu`
@@ -607,14 +704,29 @@ pub fn switch_period_doubling<S: System + Clone>(
     let base = doubled_solution(parent, &mut hb2, &pd.at.point.u, omega)?;
     let mut junctions = Vec::new();
     for other in parent_pds {
-        junctions.push((other.omega, doubled_solution(parent, &mut hb2, &other.at.point.u, other.omega)?));
+        junctions.push((
+            other.omega,
+            doubled_solution(parent, &mut hb2, &other.at.point.u, other.omega)?,
+        ));
     }
     let (dir, _) = odd_null_direction(&mut hb2, &base, omega);
     let eps = settings.switch_amplitude;
-    let careful = engine::Settings { max_lambda_step: 5.0 * eps, max_corrector_iterations: 60, ..settings.cont };
+    let careful = engine::Settings {
+        max_lambda_step: 5.0 * eps,
+        max_corrector_iterations: 60,
+        ..settings.cont
+    };
     let mut cont = Continuation::from_point(
         HbProblem { hb: hb2 },
-        Point { u: base.clone(), lambda: omega, tangent: vec![], iterations: 0, residual_norm: 0.0, det_sign: 1.0, arclength: 0.0 },
+        Point {
+            u: base.clone(),
+            lambda: omega,
+            tangent: vec![],
+            iterations: 0,
+            residual_norm: 0.0,
+            det_sign: 1.0,
+            arclength: 0.0,
+        },
         careful,
     )?;
     let wb = cont.scaled(&base, omega);
@@ -624,10 +736,32 @@ pub fn switch_period_doubling<S: System + Clone>(
     let guess: Vec<f64> = wb.iter().zip(&normal).map(|(w, v)| w + eps * v).collect();
     let c: f64 = normal.iter().zip(&guess).map(|(v, w)| v * w).sum();
     let mut first = cont.correct(&guess, &normal, c)?;
-    first.arclength = cont.w(&first).iter().zip(&wb).map(|(a, b)| (a - b) * (a - b)).sum::<f64>().sqrt();
-    let cont = Continuation::from_point(HbProblem { hb: cont.problem().hb.clone() }, first.clone(), settings.cont)?;
-    let timings = Timings { switching: t_switch.elapsed(), ..Timings::default() };
-    let mut follower = Follower { settings, cont, switched: true, junctions, progress, timings };
+    first.arclength = cont
+        .w(&first)
+        .iter()
+        .zip(&wb)
+        .map(|(a, b)| (a - b) * (a - b))
+        .sum::<f64>()
+        .sqrt();
+    let cont = Continuation::from_point(
+        HbProblem {
+            hb: cont.problem().hb.clone(),
+        },
+        first.clone(),
+        settings.cont,
+    )?;
+    let timings = Timings {
+        switching: t_switch.elapsed(),
+        ..Timings::default()
+    };
+    let mut follower = Follower {
+        settings,
+        cont,
+        switched: true,
+        junctions,
+        progress,
+        timings,
+    };
     let birth = follower.junction_point(&base, omega, &first);
     follower.run(Some(birth), first)
 }
@@ -706,7 +840,11 @@ pub fn diagram<S: System + Clone>(
     let omega0 = settings.cont.lambda_min;
     let mut hbs = vec![hb1.clone()];
     let p1 = follow(hb1, u0, omega0, 1.0, settings, &mut |w| progress("p1", w))?;
-    let mut out = Diagram { timings: p1.timings, branches: vec![], specials: vec![] };
+    let mut out = Diagram {
+        timings: p1.timings,
+        branches: vec![],
+        specials: vec![],
+    };
     let mut counters: std::collections::BTreeMap<&'static str, usize> = Default::default();
     let mut letters: std::collections::BTreeMap<usize, u8> = Default::default();
     let mut label = |out: &mut Diagram, branch_id: &str, b: &Branch| {
@@ -722,7 +860,11 @@ pub fn diagram<S: System + Clone>(
         }
     };
     label(&mut out, "p1", &p1);
-    out.branches.push(DiagramBranch { id: "p1".into(), parent: None, branch: p1 });
+    out.branches.push(DiagramBranch {
+        id: "p1".into(),
+        parent: None,
+        branch: p1,
+    });
     let mut next = 0;
     while next < out.specials.len() {
         let idx = next;
@@ -731,12 +873,20 @@ pub fn diagram<S: System + Clone>(
         if sp.special.kind != SpecialKind::PeriodDoubling || sp.child.is_some() {
             continue;
         }
-        let bi = out.branches.iter().position(|b| b.id == sp.branch).expect("branch of a special point");
+        let bi = out
+            .branches
+            .iter()
+            .position(|b| b.id == sp.branch)
+            .expect("branch of a special point");
         let period = out.branches[bi].branch.period;
         if 2 * period > max_period {
             continue;
         }
-        let parent_hb = hbs.iter().find(|h| h.period() == period).expect("parent system").clone();
+        let parent_hb = hbs
+            .iter()
+            .find(|h| h.period() == period)
+            .expect("parent system")
+            .clone();
         let letter = letters.entry(2 * period).or_insert(b'a');
         let id = format!("p{}-{}", 2 * period, *letter as char);
         *letter += 1;
@@ -746,10 +896,21 @@ pub fn diagram<S: System + Clone>(
             .filter(|s| s.branch == sp.branch && s.special.kind == SpecialKind::PeriodDoubling)
             .map(|s| &s.special)
             .collect();
-        let branch = match switch_period_doubling(&parent_hb, &sp.special, &parent_pds, disc(2 * period), settings, &mut |w| progress(&id, w)) {
+        let branch = match switch_period_doubling(
+            &parent_hb,
+            &sp.special,
+            &parent_pds,
+            disc(2 * period),
+            settings,
+            &mut |w| progress(&id, w),
+        ) {
             Ok(b) => b,
             Err(e) => {
-                log::warn!("switching at {} (Omega = {}) failed: {e}", sp.id, sp.special.omega);
+                log::warn!(
+                    "switching at {} (Omega = {}) failed: {e}",
+                    sp.id,
+                    sp.special.omega
+                );
                 continue;
             }
         };
@@ -763,8 +924,17 @@ pub fn diagram<S: System + Clone>(
                 .specials
                 .iter()
                 .enumerate()
-                .filter(|(j, s)| *j != idx && s.branch == sp.branch && s.special.kind == SpecialKind::PeriodDoubling && s.child.is_none())
-                .min_by(|a, b| (a.1.special.omega - w).abs().total_cmp(&(b.1.special.omega - w).abs()))
+                .filter(|(j, s)| {
+                    *j != idx
+                        && s.branch == sp.branch
+                        && s.special.kind == SpecialKind::PeriodDoubling
+                        && s.child.is_none()
+                })
+                .min_by(|a, b| {
+                    (a.1.special.omega - w)
+                        .abs()
+                        .total_cmp(&(b.1.special.omega - w).abs())
+                })
                 .map(|(j, s)| (j, (s.special.omega - w).abs()));
             match target {
                 Some((j, d)) if d < 1e-2 => out.specials[j].child = Some(id.clone()),
@@ -773,7 +943,11 @@ pub fn diagram<S: System + Clone>(
         }
         label(&mut out, &id, &branch);
         out.timings += branch.timings;
-        out.branches.push(DiagramBranch { id, parent: Some(sp.id.clone()), branch });
+        out.branches.push(DiagramBranch {
+            id,
+            parent: Some(sp.id.clone()),
+            branch,
+        });
     }
     Ok(out)
 }

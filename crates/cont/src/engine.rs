@@ -29,7 +29,14 @@ pub trait Problem {
     /// The residual `R(u, lambda)`.
     fn residual(&mut self, u: &[f64], lambda: f64, r: &mut [f64]);
     /// The residual, `R_u` (overwritten) and `R_lambda`.
-    fn jacobian(&mut self, u: &[f64], lambda: f64, r: &mut [f64], ju: &mut DMatrix<f64>, jl: &mut [f64]);
+    fn jacobian(
+        &mut self,
+        u: &[f64],
+        lambda: f64,
+        r: &mut [f64],
+        ju: &mut DMatrix<f64>,
+        jl: &mut [f64],
+    );
 }
 
 /// Continuation settings (scaled arclength units unless stated).
@@ -92,7 +99,11 @@ impl Settings {
             if v.is_finite() && v > 0.0 {
                 Ok(())
             } else {
-                Err(ContError::InvalidSetting { field, value: v.to_string(), allowed: "a finite number > 0".into() })
+                Err(ContError::InvalidSetting {
+                    field,
+                    value: v.to_string(),
+                    allowed: "a finite number > 0".into(),
+                })
             }
         };
         pos("ds", self.ds)?;
@@ -106,10 +117,16 @@ impl Settings {
             return Err(ContError::InvalidSetting {
                 field: "ds",
                 value: self.ds.to_string(),
-                allowed: format!("between ds_min = {} and ds_max = {}", self.ds_min, self.ds_max),
+                allowed: format!(
+                    "between ds_min = {} and ds_max = {}",
+                    self.ds_min, self.ds_max
+                ),
             });
         }
-        if self.lambda_min.is_nan() || self.lambda_max.is_nan() || self.lambda_min >= self.lambda_max {
+        if self.lambda_min.is_nan()
+            || self.lambda_max.is_nan()
+            || self.lambda_min >= self.lambda_max
+        {
             return Err(ContError::InvalidSetting {
                 field: "lambda_min",
                 value: self.lambda_min.to_string(),
@@ -117,7 +134,11 @@ impl Settings {
             });
         }
         if self.max_corrector_iterations == 0 {
-            return Err(ContError::InvalidSetting { field: "max_corrector_iterations", value: "0".into(), allowed: ">= 1".into() });
+            return Err(ContError::InvalidSetting {
+                field: "max_corrector_iterations",
+                value: "0".into(),
+                allowed: ">= 1".into(),
+            });
         }
         Ok(())
     }
@@ -196,7 +217,13 @@ impl<P: Problem> Continuation<P> {
     /// # Errors
     /// [`ContError::InvalidSetting`]; [`ContError::CorrectorFailed`] when the start does not
     /// converge.
-    pub fn new(problem: P, u0: &[f64], lambda0: f64, direction: f64, settings: Settings) -> Result<Self, ContError> {
+    pub fn new(
+        problem: P,
+        u0: &[f64],
+        lambda0: f64,
+        direction: f64,
+        settings: Settings,
+    ) -> Result<Self, ContError> {
         settings.validate()?;
         let mut c = Self::bare(problem, settings);
         let n = c.problem.dim();
@@ -228,7 +255,15 @@ impl<P: Problem> Continuation<P> {
 
     fn bare(problem: P, settings: Settings) -> Self {
         let n = problem.dim();
-        let empty = Point { u: vec![], lambda: 0.0, tangent: vec![], iterations: 0, residual_norm: 0.0, det_sign: 1.0, arclength: 0.0 };
+        let empty = Point {
+            u: vec![],
+            lambda: 0.0,
+            tangent: vec![],
+            iterations: 0,
+            residual_norm: 0.0,
+            det_sign: 1.0,
+            arclength: 0.0,
+        };
         Self {
             problem,
             settings,
@@ -300,13 +335,18 @@ impl<P: Problem> Continuation<P> {
         let mut w = w0.to_vec();
         let mut u = vec![0.0; n];
         let mut b = DMatrix::zeros(n + 1, n + 1);
-        let fail = |lambda: f64, it: usize, res: f64| ContError::CorrectorFailed { lambda, iterations: it, residual_norm: res };
+        let fail = |lambda: f64, it: usize, res: f64| ContError::CorrectorFailed {
+            lambda,
+            iterations: it,
+            residual_norm: res,
+        };
         for it in 1..=self.settings.max_corrector_iterations {
             for i in 0..n {
                 u[i] = w[i] * su;
             }
             let lambda = w[n] * sl;
-            self.problem.jacobian(&u, lambda, &mut self.r, &mut self.ju, &mut self.jl);
+            self.problem
+                .jacobian(&u, lambda, &mut self.r, &mut self.ju, &mut self.jl);
             let res = self.r.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
             if !res.is_finite() {
                 return Err(fail(lambda, it, res));
@@ -355,7 +395,15 @@ impl<P: Problem> Continuation<P> {
                 let lambda = w[n] * sl;
                 self.problem.residual(&u, lambda, &mut self.r);
                 let residual_norm = self.r.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
-                return Ok(Point { u, lambda, tangent, iterations: it, residual_norm, det_sign, arclength: 0.0 });
+                return Ok(Point {
+                    u,
+                    lambda,
+                    tangent,
+                    iterations: it,
+                    residual_norm,
+                    det_sign,
+                    arclength: 0.0,
+                });
             }
         }
         let lambda = w[n] * sl;
@@ -374,7 +422,11 @@ impl<P: Problem> Continuation<P> {
     /// As [`correct`](Self::correct).
     pub fn point_at(&mut self, from: &Point, s: f64) -> Result<Point, ContError> {
         let w0 = self.w(from);
-        let pred: Vec<f64> = w0.iter().zip(&from.tangent).map(|(w, t)| w + s * t).collect();
+        let pred: Vec<f64> = w0
+            .iter()
+            .zip(&from.tangent)
+            .map(|(w, t)| w + s * t)
+            .collect();
         let c: f64 = from.tangent.iter().zip(&pred).map(|(t, w)| t * w).sum();
         let tangent = from.tangent.clone();
         let mut p = self.correct(&pred, &tangent, c)?;
@@ -397,7 +449,12 @@ impl<P: Problem> Continuation<P> {
         let point = loop {
             match self.point_at(&last, self.ds) {
                 Ok(mut p) => {
-                    let dot: f64 = p.tangent.iter().zip(&last.tangent).map(|(a, b)| a * b).sum();
+                    let dot: f64 = p
+                        .tangent
+                        .iter()
+                        .zip(&last.tangent)
+                        .map(|(a, b)| a * b)
+                        .sum();
                     if dot >= cos_max || self.ds <= s.ds_min {
                         if dot < 0.0 {
                             p.tangent.iter_mut().for_each(|t| *t = -*t);
@@ -433,7 +490,8 @@ impl<P: Problem> Continuation<P> {
         self.steps += 1;
         // Leaving the parameter range: put the last point exactly on the bound.
         for bound in [s.lambda_min, s.lambda_max] {
-            let crossed = (last.lambda - bound) * (point.lambda - bound) < 0.0 || point.lambda == bound;
+            let crossed =
+                (last.lambda - bound) * (point.lambda - bound) < 0.0 || point.lambda == bound;
             if crossed && bound.is_finite() {
                 let t = (bound - last.lambda) / (point.lambda - last.lambda);
                 let (wl, wp) = (self.w(&last), self.w(&point));
@@ -441,10 +499,17 @@ impl<P: Problem> Continuation<P> {
                 let n = self.problem.dim();
                 let mut normal = vec![0.0; n + 1];
                 normal[n] = 1.0;
-                let mut end = self.correct(&guess, &normal, bound / s.lambda_scale).unwrap_or_else(|_| point.clone());
+                let mut end = self
+                    .correct(&guess, &normal, bound / s.lambda_scale)
+                    .unwrap_or_else(|_| point.clone());
                 end.lambda = bound;
                 // Keep the orientation of the curve.
-                let dot: f64 = end.tangent.iter().zip(&point.tangent).map(|(a, b)| a * b).sum();
+                let dot: f64 = end
+                    .tangent
+                    .iter()
+                    .zip(&point.tangent)
+                    .map(|(a, b)| a * b)
+                    .sum();
                 if dot < 0.0 {
                     end.tangent.iter_mut().for_each(|x| *x = -*x);
                     end.det_sign = -end.det_sign;
@@ -459,7 +524,14 @@ impl<P: Problem> Continuation<P> {
         // crossed close to it.
         if self.steps > 3 {
             let (w0, wl, wp) = (self.w(&self.first), self.w(&last), self.w(&point));
-            let side = |w: &[f64]| -> f64 { self.first.tangent.iter().zip(w.iter().zip(&w0)).map(|(t, (a, b))| t * (a - b)).sum() };
+            let side = |w: &[f64]| -> f64 {
+                self.first
+                    .tangent
+                    .iter()
+                    .zip(w.iter().zip(&w0))
+                    .map(|(t, (a, b))| t * (a - b))
+                    .sum()
+            };
             if side(&wl) < 0.0 && side(&wp) >= 0.0 && chord(&w0, &wp) <= 2.0 * chord(&wl, &wp) {
                 self.done = Some(TerminationReason::ClosedLoop);
             }
@@ -491,7 +563,12 @@ impl<P: Problem> Continuation<P> {
         E: From<ContError>,
     {
         let (wa, wb) = (self.w(a), self.w(b));
-        let s_b: f64 = a.tangent.iter().zip(wb.iter().zip(&wa)).map(|(t, (x, y))| t * (x - y)).sum();
+        let s_b: f64 = a
+            .tangent
+            .iter()
+            .zip(wb.iter().zip(&wa))
+            .map(|(t, (x, y))| t * (x - y))
+            .sum();
         let (mut s_lo, mut g_lo, mut s_hi, mut g_hi) = (0.0, ga, s_b, gb);
         let (mut p_lo, mut p_hi) = (a.clone(), b.clone());
         let mut side = 0;
@@ -500,7 +577,11 @@ impl<P: Problem> Continuation<P> {
                 break;
             }
             let s = (s_lo * g_hi - s_hi * g_lo) / (g_hi - g_lo);
-            let s = if s.is_finite() && s > s_lo.min(s_hi) && s < s_lo.max(s_hi) { s } else { 0.5 * (s_lo + s_hi) };
+            let s = if s.is_finite() && s > s_lo.min(s_hi) && s < s_lo.max(s_hi) {
+                s
+            } else {
+                0.5 * (s_lo + s_hi)
+            };
             // Exactly at a branch point the bordered system is singular: nudge off it.
             let p = match self.point_at(a, s) {
                 Err(ContError::Singular { .. }) => {
@@ -551,7 +632,8 @@ impl<P: Problem> Continuation<P> {
     pub fn branch_direction(&mut self, p: &Point) -> Vec<f64> {
         let n = self.problem.dim();
         let (su, sl) = (self.settings.u_scale, self.settings.lambda_scale);
-        self.problem.jacobian(&p.u, p.lambda, &mut self.r, &mut self.ju, &mut self.jl);
+        self.problem
+            .jacobian(&p.u, p.lambda, &mut self.r, &mut self.ju, &mut self.jl);
         let mut a = DMatrix::zeros(n + 1, n + 1);
         for i in 0..n {
             for j in 0..n {
@@ -579,7 +661,11 @@ impl<P: Problem> Continuation<P> {
 }
 
 fn chord(a: &[f64], b: &[f64]) -> f64 {
-    a.iter().zip(b).map(|(x, y)| (x - y) * (x - y)).sum::<f64>().sqrt()
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y) * (x - y))
+        .sum::<f64>()
+        .sqrt()
 }
 
 impl<P: Problem> Iterator for Continuation<P> {

@@ -47,7 +47,10 @@ pub struct StabilitySettings {
 impl StabilitySettings {
     /// The published setting: Hsu, `n_j = 5`, `Nbar = 20000` per cage period, cross-checked.
     pub fn paper() -> Self {
-        Self { method: Method::Hsu, ..Self::accurate() }
+        Self {
+            method: Method::Hsu,
+            ..Self::accurate()
+        }
     }
     /// The default: adaptive Magnus-4 (estimated error 1e-9), cross-checked against Hsu.
     pub fn accurate() -> Self {
@@ -56,7 +59,11 @@ impl StabilitySettings {
             cross_check: true,
             hsu_terms: 5,
             hsu_steps_per_cage_period: 20000,
-            magnus: Magnus { tolerance: 1e-9, initial_steps: 8, max_steps: 1 << 18 },
+            magnus: Magnus {
+                tolerance: 1e-9,
+                initial_steps: 8,
+                max_steps: 1 << 18,
+            },
         }
     }
 }
@@ -103,7 +110,10 @@ impl StabilityReport {
 pub fn cage_multipliers<S: System>(system: &S, orbit: &Orbit, m: &Multipliers) -> Multipliers {
     let ratio = std::f64::consts::TAU / (orbit.period as f64 * system.phase_period());
     let p = ratio.round();
-    assert!((ratio - p).abs() < 1e-9, "cage period is not a multiple of the orbit period");
+    assert!(
+        (ratio - p).abs() < 1e-9,
+        "cage period is not a multiple of the orbit period"
+    );
     m.powi(p as i32)
 }
 
@@ -124,7 +134,12 @@ impl<'a, S: System> Linearised<'a, S> {
             value: "singular".into(),
             allowed: "an invertible mass matrix".into(),
         })?;
-        Ok(Self { system, orbit, minv, damping: DMatrix::from_row_slice(n, n, system.damping()) })
+        Ok(Self {
+            system,
+            orbit,
+            minv,
+            damping: DMatrix::from_row_slice(n, n, system.damping()),
+        })
     }
 
     fn a_matrix<const D: usize>(&self) -> impl FnMut(f64) -> SMatrix<f64, D, D> + '_ {
@@ -138,7 +153,8 @@ impl<'a, S: System> Linearised<'a, S> {
         let omega = self.orbit.omega;
         move |t| {
             self.orbit.eval(t, &mut q, &mut qd);
-            self.system.force_and_tangents(omega * t, &q, &qd, &mut f, &mut kq, &mut kqd);
+            self.system
+                .force_and_tangents(omega * t, &q, &qd, &mut f, &mut kq, &mut kqd);
             let mut a = SMatrix::<f64, D, D>::zeros();
             for d in 0..n {
                 a[(2 * d, 2 * d + 1)] = 1.0;
@@ -211,7 +227,9 @@ impl<'a, S: System> Linearised<'a, S> {
                             }
                             side = 1;
                         }
-                        if (hi - lo).abs() <= 1e-13 * period || f.abs() <= 1e-16 * self.orbit.coeffs[0].abs() {
+                        if (hi - lo).abs() <= 1e-13 * period
+                            || f.abs() <= 1e-16 * self.orbit.coeffs[0].abs()
+                        {
                             break;
                         }
                     }
@@ -228,7 +246,10 @@ impl<'a, S: System> Linearised<'a, S> {
         ((settings.hsu_steps_per_cage_period as f64 * cages).round() as usize).max(1)
     }
 
-    fn run<const D: usize>(&self, settings: &StabilitySettings) -> Result<StabilityReport, ContError> {
+    fn run<const D: usize>(
+        &self,
+        settings: &StabilitySettings,
+    ) -> Result<StabilityReport, ContError> {
         let omega = self.orbit.omega;
         let period = self.orbit.duration();
         let fl = |source| ContError::Floquet { omega, source };
@@ -236,8 +257,15 @@ impl<'a, S: System> Linearised<'a, S> {
         let want_acc = settings.method == Method::Accurate || settings.cross_check;
         let hsu_steps = self.hsu_steps(settings);
         let hsu = if want_hsu {
-            let m = floquet::hsu(self.a_matrix::<D>(), period, &Hsu { terms: settings.hsu_terms, steps: hsu_steps })
-                .map_err(fl)?;
+            let m = floquet::hsu(
+                self.a_matrix::<D>(),
+                period,
+                &Hsu {
+                    terms: settings.hsu_terms,
+                    steps: hsu_steps,
+                },
+            )
+            .map_err(fl)?;
             Some((m, Multipliers::of(&m).map_err(fl)?))
         } else {
             None
@@ -245,7 +273,10 @@ impl<'a, S: System> Linearised<'a, S> {
         let acc = if want_acc {
             let bps = self.breakpoints();
             log::debug!("breakpoints {:?} of period {}", bps, period);
-            Some(floquet::magnus4(self.a_matrix::<D>(), period, &bps, &settings.magnus).map_err(fl)?)
+            Some(
+                floquet::magnus4(self.a_matrix::<D>(), period, &bps, &settings.magnus)
+                    .map_err(fl)?,
+            )
         } else {
             None
         };

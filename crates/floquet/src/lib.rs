@@ -194,7 +194,11 @@ pub struct Magnus {
 
 impl Default for Magnus {
     fn default() -> Self {
-        Self { tolerance: 1e-10, initial_steps: 8, max_steps: 1 << 17 }
+        Self {
+            tolerance: 1e-10,
+            initial_steps: 8,
+            max_steps: 1 << 17,
+        }
     }
 }
 
@@ -291,7 +295,9 @@ pub fn magnus4<const N: usize>(
 ) -> Result<Accurate<N>, FloquetError> {
     check_period(period)?;
     if settings.initial_steps == 0 {
-        return Err(FloquetError::ZeroSteps { field: "initial_steps" });
+        return Err(FloquetError::ZeroSteps {
+            field: "initial_steps",
+        });
     }
     let mut knots = vec![0.0];
     let mut inner: Vec<f64> = breakpoints
@@ -313,7 +319,8 @@ pub fn magnus4<const N: usize>(
         let m = a(t);
         SMatrix::<f64, N, N>::from_fn(|i, j| m[(i, j)] * d[j] / d[i])
     };
-    let unbalance = |m: SMatrix<f64, N, N>| SMatrix::<f64, N, N>::from_fn(|i, j| m[(i, j)] * d[i] / d[j]);
+    let unbalance =
+        |m: SMatrix<f64, N, N>| SMatrix::<f64, N, N>::from_fn(|i, j| m[(i, j)] * d[i] / d[j]);
     // Step doubling with Richardson extrapolation: the symmetric (Gauss) Magnus-4 error expands
     // in h^4, h^6, ..., so E_k = M_k + (M_k - M_{k-1}) / 15 is 6th order. The error estimate of
     // E_k is |E_k - E_{k-1}| (about the error of E_{k-1}: conservative).
@@ -332,7 +339,11 @@ pub fn magnus4<const N: usize>(
             // |E_k - E_{k-1}| is about the error of E_{k-1}. Once successive changes fall by 32
             // or more (observed order >= 5; 6th order gives 64), E_k's own error is about
             // change / 63; before that, keep the conservative estimate.
-            let factor = if prev_change.is_finite() && prev_change >= 32.0 * change { 1.0 / 63.0 } else { 1.0 };
+            let factor = if prev_change.is_finite() && prev_change >= 32.0 * change {
+                1.0 / 63.0
+            } else {
+                1.0
+            };
             prev_change = change;
             let error = change * factor;
             let multiplier_error = mult.distance(pm) * factor;
@@ -342,10 +353,20 @@ pub fn magnus4<const N: usize>(
             if error <= settings.tolerance {
                 let monodromy = unbalance(extrapolated);
                 let multipliers = Multipliers::of(&monodromy)?;
-                return Ok(Accurate { monodromy, steps: n * intervals, error, multipliers, multiplier_error });
+                return Ok(Accurate {
+                    monodromy,
+                    steps: n * intervals,
+                    error,
+                    multipliers,
+                    multiplier_error,
+                });
             }
             if 2 * n * intervals > settings.max_steps {
-                return Err(FloquetError::NotConverged { steps: n * intervals, error, tolerance: settings.tolerance });
+                return Err(FloquetError::NotConverged {
+                    steps: n * intervals,
+                    error,
+                    tolerance: settings.tolerance,
+                });
             }
         }
         prev = next;
@@ -495,7 +516,9 @@ fn sort(values: &mut [Complex<f64>]) {
     // to 14 digits so that a conjugate pair ties), then real part, then imaginary part.
     values.sort_by(|a, b| {
         let (na, nb) = (round14(a.norm()), round14(b.norm()));
-        nb.total_cmp(&na).then(b.re.total_cmp(&a.re)).then(b.im.total_cmp(&a.im))
+        nb.total_cmp(&na)
+            .then(b.re.total_cmp(&a.re))
+            .then(b.im.total_cmp(&a.im))
     });
 }
 
@@ -519,11 +542,14 @@ pub fn real_eigenvector(m: &DMatrix<f64>, mu: f64) -> Vec<f64> {
     let d = m - DMatrix::identity(n, n) * mu;
     let svd = d.svd(false, true);
     let v_t = svd.v_t.expect("requested V^T");
-    let (imin, _) = svd
-        .singular_values
-        .iter()
-        .enumerate()
-        .fold((0, f64::INFINITY), |acc, (i, s)| if *s < acc.1 { (i, *s) } else { acc });
+    let (imin, _) =
+        svd.singular_values
+            .iter()
+            .enumerate()
+            .fold(
+                (0, f64::INFINITY),
+                |acc, (i, s)| if *s < acc.1 { (i, *s) } else { acc },
+            );
     let mut v: Vec<f64> = v_t.row(imin).iter().copied().collect();
     let imax = (0..n).fold(0, |b, i| if v[i].abs() > v[b].abs() { i } else { b });
     if v[imax] < 0.0 {

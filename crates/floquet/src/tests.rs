@@ -23,7 +23,15 @@ fn constant_a_gives_exponentials_of_eigenvalues() {
     }
     // For a constant A, Hsu's product is exp(A dt)^Nbar up to the truncation (|A| dt)^6 / 6!
     // per step: about 1e-13 here.
-    let h = hsu(|_| a, t, &Hsu { terms: 5, steps: 200 }).unwrap();
+    let h = hsu(
+        |_| a,
+        t,
+        &Hsu {
+            terms: 5,
+            steps: 200,
+        },
+    )
+    .unwrap();
     assert!(Multipliers::of(&h).unwrap().distance(&acc.multipliers) < 1e-11);
 }
 
@@ -36,20 +44,47 @@ fn mathieu_transition_curves() {
     let q: f64 = 0.1;
     let curves: [(&str, f64, f64); 5] = [
         ("a0", -q * q / 2.0 + 7.0 * q.powi(4) / 128.0, 2.0),
-        ("a1", 1.0 + q - q * q / 8.0 - q.powi(3) / 64.0 - q.powi(4) / 1536.0 + 11.0 * q.powi(5) / 36864.0, -2.0),
-        ("b1", 1.0 - q - q * q / 8.0 + q.powi(3) / 64.0 - q.powi(4) / 1536.0 - 11.0 * q.powi(5) / 36864.0, -2.0),
+        (
+            "a1",
+            1.0 + q - q * q / 8.0 - q.powi(3) / 64.0 - q.powi(4) / 1536.0
+                + 11.0 * q.powi(5) / 36864.0,
+            -2.0,
+        ),
+        (
+            "b1",
+            1.0 - q - q * q / 8.0 + q.powi(3) / 64.0
+                - q.powi(4) / 1536.0
+                - 11.0 * q.powi(5) / 36864.0,
+            -2.0,
+        ),
         ("b2", 4.0 - q * q / 12.0 + 5.0 * q.powi(4) / 13824.0, 2.0),
-        ("a2", 4.0 + 5.0 * q * q / 12.0 - 763.0 * q.powi(4) / 13824.0, 2.0),
+        (
+            "a2",
+            4.0 + 5.0 * q * q / 12.0 - 763.0 * q.powi(4) / 13824.0,
+            2.0,
+        ),
     ];
     for (name, a_series, target) in curves {
         let trace = |a: f64| {
-            let acc = magnus4(mathieu(a, q, 0.0), PI, &[], &Magnus { tolerance: 1e-13, ..Default::default() }).unwrap();
+            let acc = magnus4(
+                mathieu(a, q, 0.0),
+                PI,
+                &[],
+                &Magnus {
+                    tolerance: 1e-13,
+                    ..Default::default()
+                },
+            )
+            .unwrap();
             acc.monodromy.trace() - target
         };
         let (mut lo, mut hi) = (a_series - 2e-3, a_series + 2e-3);
         let (flo, fhi) = (trace(lo), trace(hi));
         // a0 and b2/a2 touch +2 from below on one side only: use the extremum side.
-        assert!(flo * fhi < 0.0 || name == "a0", "{name}: no sign change ({flo}, {fhi})");
+        assert!(
+            flo * fhi < 0.0 || name == "a0",
+            "{name}: no sign change ({flo}, {fhi})"
+        );
         if flo * fhi < 0.0 {
             for _ in 0..50 {
                 let mid = 0.5 * (lo + hi);
@@ -59,13 +94,20 @@ fn mathieu_transition_curves() {
                     hi = mid;
                 }
             }
-            assert!((0.5 * (lo + hi) - a_series).abs() < 1e-6, "{name}: {} vs {a_series}", 0.5 * (lo + hi));
+            assert!(
+                (0.5 * (lo + hi) - a_series).abs() < 1e-6,
+                "{name}: {} vs {a_series}",
+                0.5 * (lo + hi)
+            );
         }
         // Inside the first tongue (between b1 and a1) the motion is unstable, outside stable.
     }
     let inside = magnus4(mathieu(1.0, q, 0.0), PI, &[], &Magnus::default()).unwrap();
     assert!(inside.multipliers.leading().norm() > 1.0);
-    assert_eq!(inside.multipliers.stability(), Stability::Unstable(Exit::PeriodDoubling));
+    assert_eq!(
+        inside.multipliers.stability(),
+        Stability::Unstable(Exit::PeriodDoubling)
+    );
     let outside = magnus4(mathieu(1.2, q, 0.01), PI, &[], &Magnus::default()).unwrap();
     assert_eq!(outside.multipliers.stability(), Stability::Stable);
 }
@@ -89,7 +131,17 @@ fn slope(points: &[(f64, f64)]) -> f64 {
 #[test]
 fn convergence_orders() {
     let f = mathieu(2.0, 0.8, 0.05);
-    let reference = magnus4(&f, PI, &[], &Magnus { tolerance: 1e-12, ..Default::default() }).unwrap().monodromy;
+    let reference = magnus4(
+        &f,
+        PI,
+        &[],
+        &Magnus {
+            tolerance: 1e-12,
+            ..Default::default()
+        },
+    )
+    .unwrap()
+    .monodromy;
     let hsu_pts: Vec<(f64, f64)> = [400, 800, 1600, 3200]
         .iter()
         .map(|&n| {
@@ -121,15 +173,28 @@ fn graded_steps_restore_order_at_square_root_onsets() {
     let reference = magnus_product(&mut &f, &knots, true, 4096).unwrap();
     let pts: Vec<(f64, f64)> = [8, 16, 32, 64]
         .iter()
-        .map(|&n| (n as f64, (magnus_product(&mut &f, &knots, true, n).unwrap() - reference).amax()))
+        .map(|&n| {
+            (
+                n as f64,
+                (magnus_product(&mut &f, &knots, true, n).unwrap() - reference).amax(),
+            )
+        })
         .collect();
     let p = slope(&pts);
     assert!(p < -3.5, "graded order {p}: {pts:?}");
     let plain: Vec<(f64, f64)> = [16, 32, 64, 128]
         .iter()
-        .map(|&n| (n as f64, (magnus_product(&mut &f, &[0.0, 1.0], false, n).unwrap() - reference).amax()))
+        .map(|&n| {
+            (
+                n as f64,
+                (magnus_product(&mut &f, &[0.0, 1.0], false, n).unwrap() - reference).amax(),
+            )
+        })
         .collect();
-    assert!(slope(&plain) > -3.0, "without the breakpoint the order drops: {plain:?}");
+    assert!(
+        slope(&plain) > -3.0,
+        "without the breakpoint the order drops: {plain:?}"
+    );
 }
 
 /// Liouville: `det M = exp(trace(A) T)` for a constant trace.
@@ -144,21 +209,90 @@ fn determinant_follows_liouville() {
 #[test]
 fn bad_input_gives_typed_errors() {
     let f = mathieu(1.0, 0.1, 0.0);
-    assert!(matches!(hsu(&f, 0.0, &Hsu { terms: 5, steps: 10 }), Err(FloquetError::InvalidPeriod { .. })));
-    assert!(matches!(hsu(&f, -1.0, &Hsu { terms: 5, steps: 10 }), Err(FloquetError::InvalidPeriod { .. })));
-    assert!(matches!(hsu(&f, f64::NAN, &Hsu { terms: 5, steps: 10 }), Err(FloquetError::InvalidPeriod { .. })));
-    assert!(matches!(hsu(&f, 1.0, &Hsu { terms: 5, steps: 0 }), Err(FloquetError::ZeroSteps { .. })));
-    assert!(matches!(hsu(&f, 1.0, &Hsu { terms: 0, steps: 3 }), Err(FloquetError::ZeroSteps { .. })));
-    let bad = |t: f64| Matrix2::new(0.0, 1.0, if t > 0.5 { f64::NAN } else { 1.0 }, 0.0);
-    assert!(matches!(hsu(bad, 1.0, &Hsu { terms: 5, steps: 10 }), Err(FloquetError::NonFinite { .. })));
-    assert!(matches!(magnus4(bad, 1.0, &[], &Magnus::default()), Err(FloquetError::NonFinite { .. })));
     assert!(matches!(
-        magnus4(&f, 1.0, &[], &Magnus { initial_steps: 0, ..Default::default() }),
+        hsu(
+            &f,
+            0.0,
+            &Hsu {
+                terms: 5,
+                steps: 10
+            }
+        ),
+        Err(FloquetError::InvalidPeriod { .. })
+    ));
+    assert!(matches!(
+        hsu(
+            &f,
+            -1.0,
+            &Hsu {
+                terms: 5,
+                steps: 10
+            }
+        ),
+        Err(FloquetError::InvalidPeriod { .. })
+    ));
+    assert!(matches!(
+        hsu(
+            &f,
+            f64::NAN,
+            &Hsu {
+                terms: 5,
+                steps: 10
+            }
+        ),
+        Err(FloquetError::InvalidPeriod { .. })
+    ));
+    assert!(matches!(
+        hsu(&f, 1.0, &Hsu { terms: 5, steps: 0 }),
         Err(FloquetError::ZeroSteps { .. })
     ));
-    assert!(matches!(magnus4(&f, -2.0, &[], &Magnus::default()), Err(FloquetError::InvalidPeriod { .. })));
     assert!(matches!(
-        magnus4(&f, 1.0, &[], &Magnus { tolerance: 0.0, max_steps: 64, ..Default::default() }),
+        hsu(&f, 1.0, &Hsu { terms: 0, steps: 3 }),
+        Err(FloquetError::ZeroSteps { .. })
+    ));
+    let bad = |t: f64| Matrix2::new(0.0, 1.0, if t > 0.5 { f64::NAN } else { 1.0 }, 0.0);
+    assert!(matches!(
+        hsu(
+            bad,
+            1.0,
+            &Hsu {
+                terms: 5,
+                steps: 10
+            }
+        ),
+        Err(FloquetError::NonFinite { .. })
+    ));
+    assert!(matches!(
+        magnus4(bad, 1.0, &[], &Magnus::default()),
+        Err(FloquetError::NonFinite { .. })
+    ));
+    assert!(matches!(
+        magnus4(
+            &f,
+            1.0,
+            &[],
+            &Magnus {
+                initial_steps: 0,
+                ..Default::default()
+            }
+        ),
+        Err(FloquetError::ZeroSteps { .. })
+    ));
+    assert!(matches!(
+        magnus4(&f, -2.0, &[], &Magnus::default()),
+        Err(FloquetError::InvalidPeriod { .. })
+    ));
+    assert!(matches!(
+        magnus4(
+            &f,
+            1.0,
+            &[],
+            &Magnus {
+                tolerance: 0.0,
+                max_steps: 64,
+                ..Default::default()
+            }
+        ),
         Err(FloquetError::NotConverged { .. })
     ));
     assert!(hsu_sampled::<2>(&[], 0.1, 5).is_err());
@@ -169,7 +303,10 @@ fn eigenvector_of_a_real_multiplier() {
     let m = Matrix2::new(-1.5, 0.3, 0.2, 0.4);
     let mult = Multipliers::of(&m).unwrap();
     let mu = mult.leading().re;
-    let v = nalgebra::Vector2::from_column_slice(&real_eigenvector(&DMatrix::from_column_slice(2, 2, m.as_slice()), mu));
+    let v = nalgebra::Vector2::from_column_slice(&real_eigenvector(
+        &DMatrix::from_column_slice(2, 2, m.as_slice()),
+        mu,
+    ));
     assert!((m * v - v * mu).amax() < 1e-12);
     assert!((v.norm() - 1.0).abs() < 1e-12);
 }

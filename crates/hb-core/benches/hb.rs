@@ -24,7 +24,9 @@ fn bench(c: &mut Criterion) {
         c.bench_function(&format!("residual+jacobian/{}", preset.name()), |b| {
             b.iter(|| hb.residual_and_jacobian(black_box(&p), 500.0, &mut r, &mut j, &mut dw))
         });
-        c.bench_function(&format!("residual/{}", preset.name()), |b| b.iter(|| hb.residual(black_box(&p), 500.0, &mut r)));
+        c.bench_function(&format!("residual/{}", preset.name()), |b| {
+            b.iter(|| hb.residual(black_box(&p), 500.0, &mut r))
+        });
         // Newton at Omega = 501 from the solution at 500 (a continuation-sized step).
         c.bench_function(&format!("newton-from-neighbour/{}", preset.name()), |b| {
             b.iter(|| {

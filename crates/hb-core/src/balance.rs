@@ -142,7 +142,8 @@ impl<S: System> HarmonicBalance<S> {
                     self.block[2 * k - 1] = w * coeffs[2 * k];
                     self.block[2 * k] = -w * coeffs[2 * k - 1];
                 }
-                self.plan.to_time(&self.block, &mut self.qd[d * ns..(d + 1) * ns]);
+                self.plan
+                    .to_time(&self.block, &mut self.qd[d * ns..(d + 1) * ns]);
             }
         }
         let l = &mut self.local;
@@ -350,7 +351,8 @@ mod tests {
         }
         fn force(&self, phi: f64, q: &[f64], qd: &[f64], f: &mut [f64]) {
             let (x, y, u, v) = (q[0], q[1], qd[0], qd[1]);
-            f[0] = 3.0 * (1.0 + 0.4 * phi.cos()) * x + 0.7 * u * u.abs() + 0.5 * x * y * y + 0.1 * v;
+            f[0] =
+                3.0 * (1.0 + 0.4 * phi.cos()) * x + 0.7 * u * u.abs() + 0.5 * x * y * y + 0.1 * v;
             f[1] = 2.0 * y + 0.3 * u * u * y + 0.5 * x * x * y;
         }
         fn excitation(&self, phi: f64, f: &mut [f64]) {
@@ -379,7 +381,12 @@ mod tests {
     }
 
     /// Central-difference Jacobian and dR/dOmega of `hb` at `(p, omega)`.
-    fn fd_jacobian<S: System>(hb: &mut HarmonicBalance<S>, p: &[f64], omega: f64, h: f64) -> (DMatrix<f64>, Vec<f64>) {
+    fn fd_jacobian<S: System>(
+        hb: &mut HarmonicBalance<S>,
+        p: &[f64],
+        omega: f64,
+        h: f64,
+    ) -> (DMatrix<f64>, Vec<f64>) {
         let n = p.len();
         let mut jac = DMatrix::zeros(n, n);
         let (mut rp, mut rm) = (vec![0.0; n], vec![0.0; n]);
@@ -396,11 +403,19 @@ mod tests {
         let hw = 1e-6 * omega;
         hb.residual(p, omega + hw, &mut rp);
         hb.residual(p, omega - hw, &mut rm);
-        let dw = rp.iter().zip(&rm).map(|(a, b)| (a - b) / (2.0 * hw)).collect();
+        let dw = rp
+            .iter()
+            .zip(&rm)
+            .map(|(a, b)| (a - b) / (2.0 * hw))
+            .collect();
         (jac, dw)
     }
 
-    fn analytic<S: System>(hb: &mut HarmonicBalance<S>, p: &[f64], omega: f64) -> (DMatrix<f64>, Vec<f64>) {
+    fn analytic<S: System>(
+        hb: &mut HarmonicBalance<S>,
+        p: &[f64],
+        omega: f64,
+    ) -> (DMatrix<f64>, Vec<f64>) {
         let n = p.len();
         let (mut r, mut dw, mut jac) = (vec![0.0; n], vec![0.0; n], DMatrix::zeros(n, n));
         hb.residual_and_jacobian(p, omega, &mut r, &mut jac, &mut dw);
@@ -416,13 +431,20 @@ mod tests {
         for j in 0..a.ncols() {
             for i in 0..a.nrows() {
                 let d = (a[(i, j)] - b[(i, j)]).abs();
-                assert!(d <= rtol * scale + atol, "J[{i},{j}] analytic {} fd {} (scale {scale})", a[(i, j)], b[(i, j)]);
+                assert!(
+                    d <= rtol * scale + atol,
+                    "J[{i},{j}] analytic {} fd {} (scale {scale})",
+                    a[(i, j)],
+                    b[(i, j)]
+                );
             }
         }
     }
 
     fn lcg(seed: &mut u64) -> f64 {
-        *seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        *seed = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
         ((*seed >> 11) as f64 / (1u64 << 53) as f64) - 0.5
     }
 
@@ -430,13 +452,24 @@ mod tests {
     fn velocity_dependent_jacobian_matches_central_differences() {
         let mut seed = 11;
         for &(period, h, n) in &[(1, 1, 3), (1, 2, 5), (2, 3, 8), (1, 5, 16)] {
-            let mut hb = HarmonicBalance::new(Coupled, period, Discretisation { harmonics: h, samples: n }).unwrap();
+            let mut hb = HarmonicBalance::new(
+                Coupled,
+                period,
+                Discretisation {
+                    harmonics: h,
+                    samples: n,
+                },
+            )
+            .unwrap();
             let p: Vec<f64> = (0..hb.layout().len()).map(|_| lcg(&mut seed)).collect();
             let (ja, dwa) = analytic(&mut hb, &p, 1.3);
             let (jf, dwf) = fd_jacobian(&mut hb, &p, 1.3, 1e-6);
             assert_close(&ja, &jf, 1e-7, 1e-7);
             for (a, f) in dwa.iter().zip(&dwf) {
-                assert!((a - f).abs() < 1e-6 * (1.0 + a.abs()), "dR/dOmega {a} vs {f}");
+                assert!(
+                    (a - f).abs() < 1e-6 * (1.0 + a.abs()),
+                    "dR/dOmega {a} vs {f}"
+                );
             }
         }
     }
@@ -482,10 +515,24 @@ mod tests {
     /// harmonic balance is exact and matches the closed form `X = F / (k - m W^2 + i c W)`.
     #[test]
     fn linear_oscillator_matches_closed_form() {
-        let p = DuffingParams { mass: 2.0, damping: 0.3, stiffness: 5.0, cubic: 0.0, force: 0.7 };
+        let p = DuffingParams {
+            mass: 2.0,
+            damping: 0.3,
+            stiffness: 5.0,
+            cubic: 0.0,
+            force: 0.7,
+        };
         let sys = Duffing::new(p).unwrap();
         for &omega in &[0.5, 1.58, 3.0] {
-            let mut hb = HarmonicBalance::new(sys.clone(), 1, Discretisation { harmonics: 3, samples: 8 }).unwrap();
+            let mut hb = HarmonicBalance::new(
+                sys.clone(),
+                1,
+                Discretisation {
+                    harmonics: 3,
+                    samples: 8,
+                },
+            )
+            .unwrap();
             let mut x = vec![0.0; hb.layout().len()];
             let rep = crate::newton::solve(&mut hb, &mut x, omega, &Default::default()).unwrap();
             assert!(rep.iterations <= 2);
@@ -494,7 +541,11 @@ mod tests {
             // x = Re(X e^{i W t}) = Re X cos - Im X sin.
             let (xr, xi) = (p.force * re / den, -p.force * im / den);
             let lay = hb.layout();
-            assert!((x[lay.cos(0, 1)] - xr).abs() < 1e-14, "{} vs {xr}", x[lay.cos(0, 1)]);
+            assert!(
+                (x[lay.cos(0, 1)] - xr).abs() < 1e-14,
+                "{} vs {xr}",
+                x[lay.cos(0, 1)]
+            );
             assert!((x[lay.sin(0, 1)] + xi).abs() < 1e-14);
             for k in 2..=3 {
                 assert!(x[lay.cos(0, k)].abs() < 1e-15 && x[lay.sin(0, k)].abs() < 1e-15);

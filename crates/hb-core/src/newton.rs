@@ -27,7 +27,12 @@ pub struct NewtonSettings {
 
 impl Default for NewtonSettings {
     fn default() -> Self {
-        Self { max_iterations: 60, step_tolerance: 1e-11, scale_floor: 1e-300, min_damping: 1e-6 }
+        Self {
+            max_iterations: 60,
+            step_tolerance: 1e-11,
+            scale_floor: 1e-300,
+            min_damping: 1e-6,
+        }
     }
 }
 
@@ -73,7 +78,10 @@ pub fn solve<S: System>(
         let lu = jac.clone().lu();
         let dp = lu
             .solve(&DVector::from_column_slice(&r))
-            .ok_or(HbError::SingularJacobian { omega, iteration: it })?;
+            .ok_or(HbError::SingularJacobian {
+                omega,
+                iteration: it,
+            })?;
         let dp: Vec<f64> = dp.iter().map(|v| -v).collect();
         let scale = inf_norm(p).max(settings.scale_floor);
         let dp_norm = inf_norm(&dp);
@@ -86,7 +94,11 @@ pub fn solve<S: System>(
                 *pi += d;
             }
             hb.residual(p, omega, &mut r);
-            return Ok(NewtonReport { iterations: it, residual_norm: inf_norm(&r), step_norm: last_step });
+            return Ok(NewtonReport {
+                iterations: it,
+                residual_norm: inf_norm(&r),
+                step_norm: last_step,
+            });
         }
         lambda = (2.0 * lambda).min(1.0);
         loop {
@@ -160,7 +172,10 @@ pub fn error_estimate<S: System + Clone>(
     omega: f64,
 ) -> Result<ErrorEstimate, HbError> {
     let disc = hb.discretisation();
-    let fine_disc = crate::Discretisation { harmonics: 2 * disc.harmonics, samples: 2 * disc.samples };
+    let fine_disc = crate::Discretisation {
+        harmonics: 2 * disc.harmonics,
+        samples: 2 * disc.samples,
+    };
     let mut fine = hb.with(hb.period(), fine_disc)?;
     let (lay, flay) = (hb.layout(), fine.layout());
     let mut pf = vec![0.0; flay.len()];
@@ -174,10 +189,13 @@ pub fn error_estimate<S: System + Clone>(
     let n = flay.len();
     let (mut r, mut drw, mut jac) = (vec![0.0; n], vec![0.0; n], DMatrix::zeros(n, n));
     fine.residual_and_jacobian(&pf, omega, &mut r, &mut jac, &mut drw);
-    let delta = jac
-        .lu()
-        .solve(&DVector::from_column_slice(&r))
-        .ok_or(HbError::SingularJacobian { omega, iteration: 0 })?;
+    let delta =
+        jac.lu()
+            .solve(&DVector::from_column_slice(&r))
+            .ok_or(HbError::SingularJacobian {
+                omega,
+                iteration: 0,
+            })?;
     let (mut mean, mut first) = (0.0_f64, 0.0_f64);
     for d in 0..lay.ndof {
         let m = pf[flay.mean(d)].abs();
@@ -190,10 +208,20 @@ pub fn error_estimate<S: System + Clone>(
             first = first.max(delta[flay.cos(d, 1)].hypot(delta[flay.sin(d, 1)]) / a);
         }
     }
-    Ok(ErrorEstimate { mean, first_harmonic: first, absolute: delta.amax() })
+    Ok(ErrorEstimate {
+        mean,
+        first_harmonic: first,
+        absolute: delta.amax(),
+    })
 }
 
 /// The orbit of a solution vector.
 pub fn orbit<S: System>(hb: &HarmonicBalance<S>, p: &[f64], omega: f64) -> Orbit {
-    Orbit { omega, period: hb.period(), layout: hb.layout(), coeffs: p.to_vec(), rho: hb.rho() }
+    Orbit {
+        omega,
+        period: hb.period(),
+        layout: hb.layout(),
+        coeffs: p.to_vec(),
+        rho: hb.rho(),
+    }
 }

@@ -32,11 +32,15 @@ impl Orbit {
     }
     /// Cosine coefficients of `dof`, harmonics `1..=H`.
     pub fn cos(&self, dof: usize) -> Vec<f64> {
-        (1..=self.layout.harmonics).map(|k| self.coeffs[self.layout.cos(dof, k)]).collect()
+        (1..=self.layout.harmonics)
+            .map(|k| self.coeffs[self.layout.cos(dof, k)])
+            .collect()
     }
     /// Sine coefficients of `dof`, harmonics `1..=H`.
     pub fn sin(&self, dof: usize) -> Vec<f64> {
-        (1..=self.layout.harmonics).map(|k| self.coeffs[self.layout.sin(dof, k)]).collect()
+        (1..=self.layout.harmonics)
+            .map(|k| self.coeffs[self.layout.sin(dof, k)])
+            .collect()
     }
 
     /// Position `q(t)` and velocity `q'(t)` at time `t` (s).
@@ -136,7 +140,10 @@ impl Orbit {
     /// If `r == 0`.
     pub fn repeated(&self, r: usize) -> Orbit {
         assert!(r >= 1, "repetition factor");
-        let lay = Layout { ndof: self.layout.ndof, harmonics: r * self.layout.harmonics };
+        let lay = Layout {
+            ndof: self.layout.ndof,
+            harmonics: r * self.layout.harmonics,
+        };
         let mut coeffs = vec![0.0; lay.len()];
         for d in 0..lay.ndof {
             coeffs[lay.mean(d)] = self.coeffs[self.layout.mean(d)];
@@ -145,7 +152,13 @@ impl Orbit {
                 coeffs[lay.sin(d, r * k)] = self.coeffs[self.layout.sin(d, k)];
             }
         }
-        Orbit { omega: self.omega, period: r * self.period, layout: lay, coeffs, rho: self.rho / r as f64 }
+        Orbit {
+            omega: self.omega,
+            period: r * self.period,
+            layout: lay,
+            coeffs,
+            rho: self.rho / r as f64,
+        }
     }
 
     /// For an orbit of even period: chooses, of the two copies shifted by half the period, the
@@ -177,9 +190,20 @@ mod tests {
     #[test]
     fn eval_matches_direct_sums() {
         for h in [1usize, 2, 3, 16, 33, 300] {
-            let layout = Layout { ndof: 2, harmonics: h };
-            let coeffs: Vec<f64> = (0..layout.len()).map(|i| ((i * 7919) % 13) as f64 / 13.0 - 0.5).collect();
-            let o = Orbit { omega: 3.0, period: 1, layout, coeffs, rho: 1.7 };
+            let layout = Layout {
+                ndof: 2,
+                harmonics: h,
+            };
+            let coeffs: Vec<f64> = (0..layout.len())
+                .map(|i| ((i * 7919) % 13) as f64 / 13.0 - 0.5)
+                .collect();
+            let o = Orbit {
+                omega: 3.0,
+                period: 1,
+                layout,
+                coeffs,
+                rho: 1.7,
+            };
             for &t in &[0.0, 0.31, 2.9, 11.0] {
                 let (mut q, mut qd) = ([0.0; 2], [0.0; 2]);
                 o.eval(t, &mut q, &mut qd);
@@ -192,8 +216,16 @@ mod tests {
                         x += a * ph.cos() + b * ph.sin();
                         v += k as f64 * wf * (b * ph.cos() - a * ph.sin());
                     }
-                    assert!((q[d] - x).abs() < 1e-11 * (h as f64), "h={h} t={t}: {} vs {x}", q[d]);
-                    assert!((qd[d] - v).abs() < 1e-11 * (h * h) as f64 * wf, "h={h} t={t}: {} vs {v}", qd[d]);
+                    assert!(
+                        (q[d] - x).abs() < 1e-11 * (h as f64),
+                        "h={h} t={t}: {} vs {x}",
+                        q[d]
+                    );
+                    assert!(
+                        (qd[d] - v).abs() < 1e-11 * (h * h) as f64 * wf,
+                        "h={h} t={t}: {} vs {v}",
+                        qd[d]
+                    );
                 }
             }
         }

@@ -34,7 +34,10 @@ impl Preset {
     /// The discretisation for orbits of period `nu` (in ball passages).
     pub fn discretisation(self, period: usize) -> Discretisation {
         match self {
-            Preset::Paper => Discretisation { harmonics: 4, samples: 16 },
+            Preset::Paper => Discretisation {
+                harmonics: 4,
+                samples: 16,
+            },
             Preset::Converged => Discretisation {
                 harmonics: CONVERGED_HARMONICS * period,
                 samples: CONVERGED_SAMPLES * period,

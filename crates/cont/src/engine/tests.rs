@@ -10,7 +10,14 @@ impl<F: Fn(f64, f64) -> (f64, f64, f64)> Problem for Scalar<F> {
     fn residual(&mut self, u: &[f64], lambda: f64, r: &mut [f64]) {
         r[0] = (self.0)(u[0], lambda).0;
     }
-    fn jacobian(&mut self, u: &[f64], lambda: f64, r: &mut [f64], ju: &mut DMatrix<f64>, jl: &mut [f64]) {
+    fn jacobian(
+        &mut self,
+        u: &[f64],
+        lambda: f64,
+        r: &mut [f64],
+        ju: &mut DMatrix<f64>,
+        jl: &mut [f64],
+    ) {
         let (f, fu, fl) = (self.0)(u[0], lambda);
         r[0] = f;
         ju[(0, 0)] = fu;
@@ -19,7 +26,13 @@ impl<F: Fn(f64, f64) -> (f64, f64, f64)> Problem for Scalar<F> {
 }
 
 fn settings() -> Settings {
-    Settings { ds: 0.05, ds_max: 0.2, lambda_min: -2.0, lambda_max: 2.0, ..Default::default() }
+    Settings {
+        ds: 0.05,
+        ds_max: 0.2,
+        lambda_min: -2.0,
+        lambda_max: 2.0,
+        ..Default::default()
+    }
 }
 
 /// `u^2 + lambda = 0`: passes the fold at (0, 0), locates it from the tangent's lambda
@@ -32,16 +45,38 @@ fn passes_and_locates_a_fold() {
     while let StepOutcome::Point(p) = c.step().unwrap() {
         pts.push(p);
     }
-    assert_eq!(c.termination(), Some(TerminationReason::LambdaBound { lambda: -2.0 }));
+    assert_eq!(
+        c.termination(),
+        Some(TerminationReason::LambdaBound { lambda: -2.0 })
+    );
     let last = pts.last().unwrap();
-    assert!((last.u[0] + 2f64.sqrt()).abs() < 1e-10, "ended on the other side: {}", last.u[0]);
-    let i = pts.windows(2).position(|w| w[0].tangent_lambda() * w[1].tangent_lambda() < 0.0).expect("fold seen");
+    assert!(
+        (last.u[0] + 2f64.sqrt()).abs() < 1e-10,
+        "ended on the other side: {}",
+        last.u[0]
+    );
+    let i = pts
+        .windows(2)
+        .position(|w| w[0].tangent_lambda() * w[1].tangent_lambda() < 0.0)
+        .expect("fold seen");
     let (a, b) = (pts[i].clone(), pts[i + 1].clone());
     let (fold, _, located) = c
-        .locate::<ContError>(&a, &b, a.tangent_lambda(), b.tangent_lambda(), 1e-9, |_, p| Ok(p.tangent_lambda()))
+        .locate::<ContError>(
+            &a,
+            &b,
+            a.tangent_lambda(),
+            b.tangent_lambda(),
+            1e-9,
+            |_, p| Ok(p.tangent_lambda()),
+        )
         .unwrap();
     assert!(located);
-    assert!(fold.lambda.abs() < 1e-9 && fold.u[0].abs() < 1e-4, "fold at {} {}", fold.lambda, fold.u[0]);
+    assert!(
+        fold.lambda.abs() < 1e-9 && fold.u[0].abs() < 1e-4,
+        "fold at {} {}",
+        fold.lambda,
+        fold.u[0]
+    );
 }
 
 /// `u^3 - lambda u = 0` along `u = 0`: the bordered determinant changes sign at the pitchfork
@@ -54,18 +89,27 @@ fn detects_a_pitchfork_and_switches() {
     while let StepOutcome::Point(p) = c.step().unwrap() {
         pts.push(p);
     }
-    let i = pts.windows(2).position(|w| w[0].det_sign != w[1].det_sign).expect("branch point seen");
+    let i = pts
+        .windows(2)
+        .position(|w| w[0].det_sign != w[1].det_sign)
+        .expect("branch point seen");
     let (a, b) = (pts[i].clone(), pts[i + 1].clone());
     assert!(a.lambda < 0.0 && b.lambda > 0.0);
     // Locate on lambda itself (the determinant's value is lambda along u = 0).
-    let (bp, _, _) = c.locate::<ContError>(&a, &b, a.lambda, b.lambda, 1e-10, |_, p| Ok(p.lambda)).unwrap();
+    let (bp, _, _) = c
+        .locate::<ContError>(&a, &b, a.lambda, b.lambda, 1e-10, |_, p| Ok(p.lambda))
+        .unwrap();
     assert!(bp.lambda.abs() < 1e-9);
     let d = c.branch_direction(&bp);
     assert!(d[0].abs() > 0.999, "new branch leaves along u: {d:?}");
     let mut w = c.w(&bp);
     w[0] += 0.1 * d[0].signum();
     let start = c.correct(&w, &[1.0, 0.0], 0.1).unwrap();
-    assert!((start.lambda - 0.01).abs() < 1e-10, "on lambda = u^2: {}", start.lambda);
+    assert!(
+        (start.lambda - 0.01).abs() < 1e-10,
+        "on lambda = u^2: {}",
+        start.lambda
+    );
     let mut c2 = Continuation::from_point(Scalar(f), start, settings()).unwrap();
     for _ in 0..5 {
         if let StepOutcome::Point(p) = c2.step().unwrap() {
@@ -78,7 +122,12 @@ fn detects_a_pitchfork_and_switches() {
 #[test]
 fn goes_round_a_circle_and_stops() {
     let prob = Scalar(|u: f64, l: f64| (u * u + l * l - 1.0, 2.0 * u, 2.0 * l));
-    let s = Settings { lambda_min: -5.0, lambda_max: 5.0, max_steps: 1000, ..settings() };
+    let s = Settings {
+        lambda_min: -5.0,
+        lambda_max: 5.0,
+        max_steps: 1000,
+        ..settings()
+    };
     let mut c = Continuation::new(prob, &[1.0], 0.0, 1.0, s).unwrap();
     let mut n = 0;
     let mut length = 0.0;
@@ -89,16 +138,29 @@ fn goes_round_a_circle_and_stops() {
     }
     assert_eq!(c.termination(), Some(TerminationReason::ClosedLoop));
     assert!(n > 20 && n < 200, "{n} steps");
-    assert!((length - 2.0 * std::f64::consts::PI).abs() < 0.3, "length {length}");
+    assert!(
+        (length - 2.0 * std::f64::consts::PI).abs() < 0.3,
+        "length {length}"
+    );
 }
 
 #[test]
 fn settings_are_validated() {
     let prob = Scalar(|u: f64, l: f64| (u + l, 1.0, 1.0));
-    let bad = Settings { ds: 0.0, ..settings() };
-    assert!(matches!(Continuation::new(prob, &[0.0], 0.0, 1.0, bad), Err(ContError::InvalidSetting { field: "ds", .. })));
+    let bad = Settings {
+        ds: 0.0,
+        ..settings()
+    };
+    assert!(matches!(
+        Continuation::new(prob, &[0.0], 0.0, 1.0, bad),
+        Err(ContError::InvalidSetting { field: "ds", .. })
+    ));
     let prob = Scalar(|u: f64, l: f64| (u + l, 1.0, 1.0));
-    let bad = Settings { lambda_min: 3.0, lambda_max: 1.0, ..settings() };
+    let bad = Settings {
+        lambda_min: 3.0,
+        lambda_max: 1.0,
+        ..settings()
+    };
     assert!(Continuation::new(prob, &[0.0], 0.0, 1.0, bad).is_err());
 }
 
@@ -108,7 +170,12 @@ fn failure_at_the_minimum_step_is_a_typed_error() {
     // R = u - sqrt(0.5 - lambda) has no solution past the wall lambda = 0.5 (NaN there), and
     // its curve turns vertical at the wall, so every step beyond fails.
     let prob = Scalar(|u: f64, l: f64| (u - (0.5 - l).sqrt(), 1.0, 0.5 / (0.5 - l).sqrt()));
-    let s = Settings { ds: 0.1, ds_min: 1e-6, max_angle: 3.0, ..settings() };
+    let s = Settings {
+        ds: 0.1,
+        ds_min: 1e-6,
+        max_angle: 3.0,
+        ..settings()
+    };
     let mut c = Continuation::new(prob, &[0.5f64.sqrt()], 0.0, 1.0, s).unwrap();
     let err = loop {
         match c.step() {
@@ -118,5 +185,9 @@ fn failure_at_the_minimum_step_is_a_typed_error() {
         }
     };
     assert!(matches!(err, ContError::StepTooSmall { .. }), "{err}");
-    assert!(c.current().lambda < 0.5 && c.current().lambda > 0.3, "last good point kept: {}", c.current().lambda);
+    assert!(
+        c.current().lambda < 0.5 && c.current().lambda > 0.3,
+        "last good point kept: {}",
+        c.current().lambda
+    );
 }

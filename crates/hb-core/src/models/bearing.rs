@@ -142,7 +142,10 @@ impl Bearing {
             (f, df)
         };
         // Bracket: below the clearance there is no force; above, the force grows without bound.
-        let (mut lo, mut hi) = (p.clearance, p.clearance + (p.load / p.contact_stiffness).powf(2.0 / 3.0));
+        let (mut lo, mut hi) = (
+            p.clearance,
+            p.clearance + (p.load / p.contact_stiffness).powf(2.0 / 3.0),
+        );
         while net(hi).0 < 0.0 {
             hi = p.clearance + 2.0 * (hi - p.clearance);
         }
@@ -155,7 +158,11 @@ impl Bearing {
                 lo = x;
             }
             let newton = x - f / df;
-            x = if df > 0.0 && newton > lo && newton < hi { newton } else { 0.5 * (lo + hi) };
+            x = if df > 0.0 && newton > lo && newton < hi {
+                newton
+            } else {
+                0.5 * (lo + hi)
+            };
             if (hi - lo) <= 1e-15 * hi || f == 0.0 {
                 break;
             }
@@ -301,13 +308,55 @@ mod tests {
     #[test]
     fn validation_names_the_field() {
         for (field, p) in [
-            ("balls", BearingParams { balls: 0.0, ..Default::default() }),
-            ("balls", BearingParams { balls: 2.5, ..Default::default() }),
-            ("clearance", BearingParams { clearance: -1.0, ..Default::default() }),
-            ("contact_stiffness", BearingParams { contact_stiffness: f64::NAN, ..Default::default() }),
-            ("mass", BearingParams { mass: 0.0, ..Default::default() }),
-            ("load", BearingParams { load: f64::INFINITY, ..Default::default() }),
-            ("damping", BearingParams { damping: -200.0, ..Default::default() }),
+            (
+                "balls",
+                BearingParams {
+                    balls: 0.0,
+                    ..Default::default()
+                },
+            ),
+            (
+                "balls",
+                BearingParams {
+                    balls: 2.5,
+                    ..Default::default()
+                },
+            ),
+            (
+                "clearance",
+                BearingParams {
+                    clearance: -1.0,
+                    ..Default::default()
+                },
+            ),
+            (
+                "contact_stiffness",
+                BearingParams {
+                    contact_stiffness: f64::NAN,
+                    ..Default::default()
+                },
+            ),
+            (
+                "mass",
+                BearingParams {
+                    mass: 0.0,
+                    ..Default::default()
+                },
+            ),
+            (
+                "load",
+                BearingParams {
+                    load: f64::INFINITY,
+                    ..Default::default()
+                },
+            ),
+            (
+                "damping",
+                BearingParams {
+                    damping: -200.0,
+                    ..Default::default()
+                },
+            ),
         ] {
             match Bearing::new(p) {
                 Err(HbError::InvalidParameter { field: f, .. }) => assert_eq!(f, field),

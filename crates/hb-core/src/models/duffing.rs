@@ -30,7 +30,13 @@ pub struct DuffingParams {
 
 impl Default for DuffingParams {
     fn default() -> Self {
-        Self { mass: 1.0, damping: 0.05, stiffness: 1.0, cubic: 0.1, force: 0.1 }
+        Self {
+            mass: 1.0,
+            damping: 0.05,
+            stiffness: 1.0,
+            cubic: 0.1,
+            force: 0.1,
+        }
     }
 }
 
@@ -51,7 +57,11 @@ impl Duffing {
     pub fn new(p: DuffingParams) -> Result<Self, HbError> {
         check_positive("mass", p.mass)?;
         check_positive("damping", p.damping)?;
-        for (name, v) in [("stiffness", p.stiffness), ("cubic", p.cubic), ("force", p.force)] {
+        for (name, v) in [
+            ("stiffness", p.stiffness),
+            ("cubic", p.cubic),
+            ("force", p.force),
+        ] {
             if !v.is_finite() {
                 return Err(HbError::InvalidParameter {
                     field: name.into(),
@@ -60,7 +70,11 @@ impl Duffing {
                 });
             }
         }
-        Ok(Self { p, m: [p.mass], c: [p.damping] })
+        Ok(Self {
+            p,
+            m: [p.mass],
+            c: [p.damping],
+        })
     }
     /// The parameters.
     pub fn params(&self) -> &DuffingParams {

@@ -1,0 +1,67 @@
+//! `cargo xtask bench`: end-to-end timing of the default `branches` job (computation and
+//! writing of every file, plots included), repeated, in this process.
+
+use std::time::Instant;
+
+use anyhow::Result;
+
+use crate::branches::{compute, write_outputs, BranchesArgs};
+
+/// Options of `bench`.
+#[derive(Debug, clap::Args)]
+pub struct BenchArgs {
+    /// Repetitions.
+    #[arg(long, default_value_t = 5)]
+    pub runs: usize,
+    /// Scratch output folder.
+    #[arg(long, default_value = "out/bench")]
+    pub out: std::path::PathBuf,
+}
+
+/// Runs the benchmark and prints a Markdown table row per run and a summary.
+pub fn run(args: &BenchArgs) -> Result<()> {
+    let mut total = Vec::new();
+    println!("| run | total (s) | continuation (s) | Floquet (s) | location (s) | switching (s) | writing (s) |");
+    println!("|---|---|---|---|---|---|---|");
+    for i in 0..args.runs.max(1) {
+        let b = BranchesArgs {
+            config: crate::io::DEFAULT_CONFIG.into(),
+            out: args.out.clone(),
+            omega_min: 480.0,
+            omega_max: 1000.0,
+            preset: "converged".into(),
+            max_period: 2,
+            cage_multipliers: false,
+            no_plots: false,
+        };
+        let t0 = Instant::now();
+        let c = compute(&b, &mut |_, _| {})?;
+        let tc = t0.elapsed();
+        let t1 = Instant::now();
+        write_outputs(&b, &c)?;
+        let tw = t1.elapsed();
+        let t = c.diagram.timings;
+        let all = t0.elapsed().as_secs_f64();
+        total.push(all);
+        println!(
+            "| {} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} |",
+            i + 1,
+            all,
+            t.continuation.as_secs_f64(),
+            t.floquet.as_secs_f64(),
+            t.location.as_secs_f64(),
+            t.switching.as_secs_f64()
+                + (tc - t.continuation - t.floquet - t.location - t.switching).as_secs_f64(),
+            tw.as_secs_f64()
+        );
+    }
+    total.sort_by(f64::total_cmp);
+    println!(
+        "\nmin {:.3} s, median {:.3} s, max {:.3} s over {} runs",
+        total[0],
+        total[total.len() / 2],
+        total[total.len() - 1],
+        total.len()
+    );
+    Ok(())
+}
