@@ -44,6 +44,66 @@ pub struct SolveArgs {
     pub samples: Option<usize>,
 }
 
+/// A period-2 orbit at `omega` taken from the period-2 branches born at the period-1 PD points
+/// (continued over a range containing `omega`), corrected at `omega`. Of several coexisting
+/// orbits the first stable one is reported (the others are logged).
+fn from_branches(
+    hb1: &HarmonicBalance<hb_core::models::Bearing>,
+    omega: f64,
+    disc2: hb_core::Discretisation,
+    preset: Preset,
+) -> Result<(HarmonicBalance<hb_core::models::Bearing>, Vec<f64>, newton::NewtonReport)> {
+    let (w0, w1) = ((0.9 * omega).min(480.0), (1.1 * omega).max(1000.0));
+    let mut hb = hb1.clone();
+    let mut u0 = vec![0.0; hb.layout().len()];
+    u0[0] = hb.system().static_deflection();
+    newton::solve(&mut hb, &mut u0, w0, &Default::default())?;
+    let mut bs = cont::branches::BranchSettings::new(w0, w1);
+    if preset == Preset::Paper {
+        bs.stability = StabilitySettings::paper();
+    }
+    let d = cont::branches::diagram(hb, &u0, |p| if p == 1 { hb1.discretisation() } else { disc2 }, 2, &bs, &mut |_, _| {})?;
+    let mut hb2 = hb1.with(2, disc2)?;
+    let mut found: Vec<(Vec<f64>, newton::NewtonReport, bool)> = Vec::new();
+    for b in d.branches.iter().filter(|b| b.branch.period == 2) {
+        for w in b.branch.points.windows(2) {
+            let (wa, wb) = (w[0].omega(), w[1].omega());
+            if (wa - omega) * (wb - omega) > 0.0 || wa == wb {
+                continue;
+            }
+            let t = (omega - wa) / (wb - wa);
+            let mut u: Vec<f64> = w[0].point.u.iter().zip(&w[1].point.u).map(|(a, b)| a + t * (b - a)).collect();
+            if let Ok(rep) = newton::solve(&mut hb2, &mut u, omega, &Default::default()) {
+                if cont::branches::odd_fraction(&u, hb2.layout()) < 1e-8 {
+                    continue;
+                }
+                hb_core::orbit::flip_odd_if_positive(hb2.layout(), &mut u);
+                let dup = found.iter().any(|(v, _, _)| v.iter().zip(&u).all(|(a, b)| (a - b).abs() <= 1e-9 * u[0].abs()));
+                if !dup {
+                    let orbit = newton::orbit(&hb2, &u, omega);
+                    let st = orbit_stability(hb2.system(), &orbit, &StabilitySettings { cross_check: false, ..bs.stability })?;
+                    found.push((u, rep, st.stable()));
+                }
+            }
+        }
+    }
+    log::info!("{} period-2 orbits at Omega = {omega} rad/s on the branches ({} stable)", found.len(), found.iter().filter(|f| f.2).count());
+    let pick = found.iter().position(|f| f.2).or(if found.is_empty() { None } else { Some(0) });
+    match pick {
+        Some(i) => {
+            if found.len() > 1 {
+                eprintln!("note: {} period-2 orbits coexist at Omega = {omega} rad/s; reporting {} one", found.len(), if found[i].2 { "the stable" } else { "the first" });
+            }
+            let (u, rep, _) = found.swap_remove(i);
+            Ok((hb2, u, rep))
+        }
+        None => anyhow::bail!(
+            "no period-2 orbit at Omega = {omega} rad/s: none near the doubled period-1 orbit, and no period-2 branch \
+             born at a period-doubling point of period 1 passes through this speed"
+        ),
+    }
+}
+
 /// Runs `solve`.
 pub fn run(args: &SolveArgs) -> Result<()> {
     if !(args.omega.is_finite() && args.omega > 0.0) {
@@ -78,13 +138,13 @@ pub fn run(args: &SolveArgs) -> Result<()> {
     let (hb, p, rep) = if args.period == 1 {
         (hb1, p1, rep1)
     } else {
-        period_doubled_orbit(&hb1, &p1, args.omega, disc2, &settings).with_context(|| {
-            format!(
-                "no period-2 orbit found near the doubled period-1 orbit at Omega = {} rad/s \
-                 (period-2 orbits exist only past a period-doubling point; `cargo xtask branches` lists them)",
-                args.omega
-            )
-        })?
+        match period_doubled_orbit(&hb1, &p1, args.omega, disc2, &settings) {
+            Ok(found) => found,
+            Err(e) => {
+                log::info!("no period-2 orbit next to the doubled period-1 orbit ({e}); following the period-2 branches");
+                from_branches(&hb1, args.omega, disc2, preset)?
+            }
+        }
     };
     let orbit = newton::orbit(&hb, &p, args.omega);
     let stab_settings = match preset {

@@ -83,6 +83,21 @@ fn solve_json_is_one_point_object() {
     assert!((m.powi(9) / mc - 1.0).abs() < 1e-9);
 }
 
+/// A period-2 orbit away from the period-doubling points, found on the period-2 branch: at 750
+/// rad/s it is the stable one between ns-2 and pd-3.
+#[test]
+fn solve_period_two_from_the_branch() {
+    let o = xtask(&["solve", "--omega", "750", "--period", "2", "--json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["period"], 2);
+    assert_eq!(v["harmonics"], 32);
+    assert_eq!(v["samples"], 2048);
+    assert_eq!(v["stable"], true);
+    let c1 = v["x"]["cos"][0].as_f64().unwrap();
+    assert!(c1 <= 0.0 && c1.abs() > 1e-9, "reported copy has xc_1 <= 0 and a real half harmonic: {c1}");
+}
+
 #[test]
 fn bad_configs_name_the_field_and_exit_non_zero() {
     let tmp = tempfile::tempdir().unwrap();
