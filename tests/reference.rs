@@ -6,13 +6,8 @@ use hb_core::newton::{self, error_estimate};
 use hb_core::{HarmonicBalance, Preset};
 
 fn solve(preset: Preset, omega: f64) -> (HarmonicBalance<Bearing>, Vec<f64>) {
-    let bearing = Bearing::new(BearingParams::default()).unwrap();
-    let x0 = bearing.static_deflection();
-    let mut hb = HarmonicBalance::new(bearing, 1, preset.discretisation(1)).unwrap();
-    let mut p = vec![0.0; hb.layout().len()];
-    p[hb.layout().mean(0)] = x0;
-    newton::solve(&mut hb, &mut p, omega, &Default::default()).unwrap();
-    (hb, p)
+    let (hb, orbit) = hbcont_tests::bearing_p1(preset, omega);
+    (hb, orbit.coeffs)
 }
 
 /// The published values are printed to 11 significant digits; our paper-preset solution must

@@ -226,31 +226,21 @@ where
     }
     for (i, (id, pts)) in series.iter().enumerate() {
         let col = colour(i);
-        let mut labelled = false;
-        for (stable, run) in runs(pts) {
+        for (j, (stable, run)) in runs(pts).into_iter().enumerate() {
             let style = col.stroke_width(2);
-            if stable {
-                let s = chart
-                    .draw_series(LineSeries::new(run.clone(), style))
-                    .map_err(e)?;
-                if !labelled {
-                    s.label(format!("{id} (solid: stable, dashed: unstable)"))
-                        .legend(move |(x, y)| {
-                            PathElement::new([(x, y), (x + 20, y)], col.stroke_width(2))
-                        });
-                    labelled = true;
-                }
+            let drawn = if stable {
+                chart.draw_series(LineSeries::new(run, style)).map_err(e)?
             } else {
-                let s = chart
-                    .draw_series(DashedLineSeries::new(run.clone(), 8, 5, style))
-                    .map_err(e)?;
-                if !labelled {
-                    s.label(format!("{id} (solid: stable, dashed: unstable)"))
-                        .legend(move |(x, y)| {
-                            PathElement::new([(x, y), (x + 20, y)], col.stroke_width(2))
-                        });
-                    labelled = true;
-                }
+                chart
+                    .draw_series(DashedLineSeries::new(run, 8, 5, style))
+                    .map_err(e)?
+            };
+            if j == 0 {
+                drawn
+                    .label(format!("{id} (solid: stable, dashed: unstable)"))
+                    .legend(move |(x, y)| {
+                        PathElement::new([(x, y), (x + 20, y)], col.stroke_width(2))
+                    });
             }
         }
     }

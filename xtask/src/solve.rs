@@ -52,7 +52,11 @@ fn from_branches(
     omega: f64,
     disc2: hb_core::Discretisation,
     preset: Preset,
-) -> Result<(HarmonicBalance<hb_core::models::Bearing>, Vec<f64>, newton::NewtonReport)> {
+) -> Result<(
+    HarmonicBalance<hb_core::models::Bearing>,
+    Vec<f64>,
+    newton::NewtonReport,
+)> {
     let (w0, w1) = ((0.9 * omega).min(480.0), (1.1 * omega).max(1000.0));
     let mut hb = hb1.clone();
     let mut u0 = vec![0.0; hb.layout().len()];
@@ -62,7 +66,14 @@ fn from_branches(
     if preset == Preset::Paper {
         bs.stability = StabilitySettings::paper();
     }
-    let d = cont::branches::diagram(hb, &u0, |p| if p == 1 { hb1.discretisation() } else { disc2 }, 2, &bs, &mut |_, _| {})?;
+    let d = cont::branches::diagram(
+        hb,
+        &u0,
+        |p| if p == 1 { hb1.discretisation() } else { disc2 },
+        2,
+        &bs,
+        &mut |_, _| {},
+    )?;
     let mut hb2 = hb1.with(2, disc2)?;
     let mut found: Vec<(Vec<f64>, newton::NewtonReport, bool)> = Vec::new();
     for b in d.branches.iter().filter(|b| b.branch.period == 2) {
@@ -72,23 +83,47 @@ fn from_branches(
                 continue;
             }
             let t = (omega - wa) / (wb - wa);
-            let mut u: Vec<f64> = w[0].point.u.iter().zip(&w[1].point.u).map(|(a, b)| a + t * (b - a)).collect();
+            let mut u: Vec<f64> = w[0]
+                .point
+                .u
+                .iter()
+                .zip(&w[1].point.u)
+                .map(|(a, b)| a + t * (b - a))
+                .collect();
             if let Ok(rep) = newton::solve(&mut hb2, &mut u, omega, &Default::default()) {
                 if cont::branches::odd_fraction(&u, hb2.layout()) < 1e-8 {
                     continue;
                 }
                 hb_core::orbit::flip_odd_if_positive(hb2.layout(), &mut u);
-                let dup = found.iter().any(|(v, _, _)| v.iter().zip(&u).all(|(a, b)| (a - b).abs() <= 1e-9 * u[0].abs()));
+                let dup = found.iter().any(|(v, _, _)| {
+                    v.iter()
+                        .zip(&u)
+                        .all(|(a, b)| (a - b).abs() <= 1e-9 * u[0].abs())
+                });
                 if !dup {
                     let orbit = newton::orbit(&hb2, &u, omega);
-                    let st = orbit_stability(hb2.system(), &orbit, &StabilitySettings { cross_check: false, ..bs.stability })?;
+                    let st = orbit_stability(
+                        hb2.system(),
+                        &orbit,
+                        &StabilitySettings {
+                            cross_check: false,
+                            ..bs.stability
+                        },
+                    )?;
                     found.push((u, rep, st.stable()));
                 }
             }
         }
     }
-    log::info!("{} period-2 orbits at Omega = {omega} rad/s on the branches ({} stable)", found.len(), found.iter().filter(|f| f.2).count());
-    let pick = found.iter().position(|f| f.2).or(if found.is_empty() { None } else { Some(0) });
+    log::info!(
+        "{} period-2 orbits at Omega = {omega} rad/s on the branches ({} stable)",
+        found.len(),
+        found.iter().filter(|f| f.2).count()
+    );
+    let pick = found
+        .iter()
+        .position(|f| f.2)
+        .or(if found.is_empty() { None } else { Some(0) });
     match pick {
         Some(i) => {
             if found.len() > 1 {

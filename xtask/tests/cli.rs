@@ -95,7 +95,10 @@ fn solve_period_two_from_the_branch() {
     assert_eq!(v["samples"], 2048);
     assert_eq!(v["stable"], true);
     let c1 = v["x"]["cos"][0].as_f64().unwrap();
-    assert!(c1 <= 0.0 && c1.abs() > 1e-9, "reported copy has xc_1 <= 0 and a real half harmonic: {c1}");
+    assert!(
+        c1 <= 0.0 && c1.abs() > 1e-9,
+        "reported copy has xc_1 <= 0 and a real half harmonic: {c1}"
+    );
 }
 
 #[test]
