@@ -1,0 +1,82 @@
+//! Time-domain cross-check of the HB orbits of the bearing.
+
+use hb_core::{Orbit, Preset};
+use hbcont_tests::bearing_p1;
+use sim::{classify, Motion, Simulator};
+
+/// The state `(x, y, x', y')` of an orbit at `t`.
+fn state(orbit: &Orbit, t: f64) -> Vec<f64> {
+    let (mut q, mut qd) = ([0.0; 2], [0.0; 2]);
+    orbit.eval(t, &mut q, &mut qd);
+    vec![q[0], q[1], qd[0], qd[1]]
+}
+
+/// First-harmonic (cos, sin) of dof `d` over one period sampled at `n` steps.
+fn first_harmonic(x: &[f64]) -> (f64, f64) {
+    let n = x.len() as f64;
+    let (mut c, mut s) = (0.0, 0.0);
+    for (i, v) in x.iter().enumerate() {
+        let ph = std::f64::consts::TAU * (i as f64 + 1.0) / n;
+        c += 2.0 * v * ph.cos() / n;
+        s += 2.0 * v * ph.sin() / n;
+    }
+    (c, s)
+}
+
+/// At 500 rad/s the integration, started from the static deflection, settles on the converged
+/// HB orbit: first harmonic of x to 1e-6 relative, and the motion is period 1.
+#[test]
+fn settles_on_the_hb_orbit_at_500() {
+    let (hb, orbit) = bearing_p1(Preset::Converged, 500.0);
+    let sys = hb.system();
+    let mut sim = Simulator::new(sys, 500.0).unwrap();
+    let steps = 1024;
+    let start = vec![sys.static_deflection(), 0.0, 0.0, 0.0];
+    let p = sim.poincare(0.0, &start, steps, 300, 40).unwrap();
+    assert_eq!(
+        classify(&p.points, p.lyapunov * sim.period(), 1e-7),
+        Motion::Periodic(1)
+    );
+    assert!(p.lyapunov < 0.0);
+    // The last sampled period's x(t) (samples at t_k = k h, k = 1..steps).
+    let last = &p.samples[p.samples.len() - steps..];
+    let (c, s) = first_harmonic(last);
+    let (hc, hs) = (orbit.cos(0)[0], orbit.sin(0)[0]);
+    let rel = (c - hc).hypot(s - hs) / hc.hypot(hs);
+    assert!(
+        rel < 1e-6,
+        "first harmonic {c:e} {s:e} vs HB {hc:e} {hs:e}: {rel:e}"
+    );
+    // The Poincare point is the HB orbit's state at t = 0.
+    let hb0 = state(&orbit, 0.0);
+    let pt = p.points.last().unwrap();
+    assert!(
+        (pt[0] - hb0[0]).abs() < 1e-6 * hb0[0].abs(),
+        "{} vs {}",
+        pt[0],
+        hb0[0]
+    );
+}
+
+/// Where the HB orbit is unstable (period 1 at 800 rad/s, leading multiplier -1.37) the
+/// integration started on it leaves it; where it is stable (500) it stays.
+#[test]
+fn leaves_the_unstable_orbit_and_keeps_the_stable_one() {
+    for (omega, stable) in [(500.0, true), (800.0, false)] {
+        let (hb, orbit) = bearing_p1(Preset::Converged, omega);
+        let mut sim = Simulator::new(hb.system(), omega).unwrap();
+        let start = state(&orbit, 0.0);
+        let p = sim.poincare(0.0, &start, 512, 0, 120).unwrap();
+        // Positions only (the HB velocities carry the truncated harmonics' k-weighted tail).
+        let last = p.points.last().unwrap();
+        let rel = (last[0] - start[0]).hypot(last[1] - start[1]) / start[0].hypot(start[1]);
+        if stable {
+            assert!(rel < 1e-6, "Omega {omega}: drifted {rel:e}");
+        } else {
+            assert!(
+                rel > 1e-3,
+                "Omega {omega}: stayed on the unstable orbit ({rel:e})"
+            );
+        }
+    }
+}
