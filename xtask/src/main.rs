@@ -7,6 +7,7 @@ mod io;
 mod plot;
 mod point;
 mod schema;
+mod simulate;
 mod solve;
 mod wire;
 
@@ -30,6 +31,10 @@ enum Command {
     Solve(solve::SolveArgs),
     /// Write (or check) the JSON Schema files of the outputs, or validate an output folder.
     Schema(schema::SchemaArgs),
+    /// Time-domain integration at one speed: Poincare points, kind of motion, largest Lyapunov exponent.
+    Simulate(simulate::SimulateArgs),
+    /// Brute-force bifurcation diagram and Lyapunov curve, swept up and down (in parallel).
+    Sweep(simulate::SweepArgs),
     /// The discretisation convergence study (Markdown table on stdout).
     Convergence(convergence::ConvergenceArgs),
 }
@@ -43,6 +48,8 @@ fn main() {
         Command::Solve(a) => solve::run(a),
         Command::Convergence(a) => convergence::run(a),
         Command::Schema(a) => schema::run(a),
+        Command::Simulate(a) => simulate::run(a),
+        Command::Sweep(a) => simulate::run_sweep(a),
     };
     if let Err(e) = result {
         eprintln!("error: {e:#}");

@@ -422,3 +422,266 @@ pub fn orbit_plots(dir: &Path, orbit: &Orbit) -> Result<()> {
     })?;
     staging.commit()
 }
+
+/// Scatter and line helpers shared by the time-domain plots.
+fn range_of(v: impl Iterator<Item = f64>) -> (f64, f64) {
+    let (lo, hi) = v.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| {
+        (a.min(x), b.max(x))
+    });
+    let pad = 0.05 * (hi - lo).max(1e-12 * hi.abs().max(1e-30));
+    (lo - pad, hi + pad)
+}
+
+/// Plots of one time-domain run: `orbit`, `poincare`, `spectrum` (SVG and PNG).
+pub fn simulation_plots(
+    dir: &Path,
+    omega: f64,
+    p: &sim::Poincare,
+    spectrum: &[(f64, f64)],
+    motion: &str,
+) -> Result<()> {
+    std::fs::create_dir_all(dir)
+        .with_context(|| format!("cannot create plot folder `{}`", dir.display()))?;
+    let mut staging = Staging::default();
+    let n = p.points.first().map(|v| v.len() / 2).unwrap_or(2);
+    let trace: Vec<(f64, f64)> = p
+        .trace
+        .chunks_exact(n)
+        .map(|q| (q[0] * 1e6, q[1] * 1e6))
+        .collect();
+    let pts: Vec<(f64, f64)> = p.points.iter().map(|v| (v[0] * 1e6, v[1] * 1e6)).collect();
+    for (stem, title, data, line) in [
+        (
+            "orbit",
+            format!("Time-domain orbit at Ω = {omega} rad/s ({motion})"),
+            &trace,
+            true,
+        ),
+        (
+            "poincare",
+            format!("Poincaré points once per ball passage, Ω = {omega} rad/s ({motion})"),
+            &pts,
+            false,
+        ),
+    ] {
+        both!(&mut staging, dir, stem, |root| {
+            root.fill(&WHITE).map_err(|e| anyhow!("plot: {e:?}"))?;
+            let xr = range_of(data.iter().map(|p| p.0));
+            let yr = range_of(data.iter().map(|p| p.1));
+            let mut chart = ChartBuilder::on(&root)
+                .caption(&title, ("sans-serif", 22))
+                .margin(16)
+                .x_label_area_size(50)
+                .y_label_area_size(80)
+                .build_cartesian_2d(xr.0..xr.1, yr.0..yr.1)
+                .map_err(|e| anyhow!("plot: {e:?}"))?;
+            chart
+                .configure_mesh()
+                .x_desc("x (µm)")
+                .y_desc("y (µm)")
+                .label_style(("sans-serif", 16))
+                .axis_desc_style(("sans-serif", 18))
+                .draw()
+                .map_err(|e| anyhow!("plot: {e:?}"))?;
+            if line {
+                chart
+                    .draw_series(LineSeries::new(data.clone(), colour(0).stroke_width(1)))
+                    .map_err(|e| anyhow!("plot: {e:?}"))?;
+            } else {
+                chart
+                    .draw_series(data.iter().map(|&q| Circle::new(q, 3, colour(1).filled())))
+                    .map_err(|e| anyhow!("plot: {e:?}"))?;
+            }
+            Ok(())
+        })?;
+    }
+    let spec: Vec<(f64, f64)> = spectrum
+        .iter()
+        .skip(1)
+        .map(|&(w, a)| (w / omega, a.max(1e-18)))
+        .collect();
+    both!(&mut staging, dir, "spectrum", |root| {
+        root.fill(&WHITE).map_err(|e| anyhow!("plot: {e:?}"))?;
+        let hi = spec.iter().map(|p| p.1).fold(1e-18, f64::max);
+        let xmax = spec.last().map(|p| p.0).unwrap_or(1.0);
+        let mut chart = ChartBuilder::on(&root)
+            .caption(
+                format!("Amplitude spectrum of x, Ω = {omega} rad/s"),
+                ("sans-serif", 22),
+            )
+            .margin(16)
+            .x_label_area_size(50)
+            .y_label_area_size(90)
+            .build_cartesian_2d(0.0..xmax, (hi * 1e-9..hi * 2.0).log_scale())
+            .map_err(|e| anyhow!("plot: {e:?}"))?;
+        chart
+            .configure_mesh()
+            .x_desc("frequency / Ω (N_b = ball-passage frequency)")
+            .y_desc("amplitude (m)")
+            .y_label_formatter(&|v| format!("{v:.0e}"))
+            .label_style(("sans-serif", 16))
+            .axis_desc_style(("sans-serif", 18))
+            .draw()
+            .map_err(|e| anyhow!("plot: {e:?}"))?;
+        chart
+            .draw_series(LineSeries::new(
+                spec.iter().map(|&(w, a)| (w, a.max(hi * 1e-9))),
+                colour(0).stroke_width(1),
+            ))
+            .map_err(|e| anyhow!("plot: {e:?}"))?;
+        Ok(())
+    })?;
+    staging.commit()
+}
+
+/// Plots of a sweep: `bifurcation` (Poincaré x against Ω, up and down), `lyapunov`, and
+/// `overlay` (the sweep with the HB branches' stroboscopic x, stable solid dots, unstable hollow).
+pub fn sweep_plots(
+    staging: &mut Staging,
+    dir: &Path,
+    up: &crate::simulate::Sweep,
+    down: &crate::simulate::Sweep,
+    hb: Option<&Computed>,
+) -> Result<()> {
+    let cloud = |r: &crate::simulate::Sweep| -> Vec<(f64, f64)> {
+        r.iter()
+            .flat_map(|(w, x, _, _)| x.iter().map(move |v| (*w, v * 1e6)))
+            .collect()
+    };
+    let (cu, cd) = (cloud(up), cloud(down));
+    let xr = range_of(up.iter().map(|r| r.0));
+    let mut hb_pts: Vec<(f64, f64, bool)> = Vec::new();
+    if let Some(c) = hb {
+        for b in &c.diagram.branches {
+            for p in &b.branch.points {
+                let tv = p.orbit.duration() / p.orbit.period as f64;
+                let (mut q, mut qd) = (vec![0.0; 2], vec![0.0; 2]);
+                for k in 0..p.orbit.period {
+                    p.orbit.eval(k as f64 * tv, &mut q, &mut qd);
+                    hb_pts.push((p.omega(), q[0] * 1e6, p.stability.stable()));
+                }
+            }
+        }
+    }
+    for (stem, with_hb) in [("bifurcation", false), ("overlay", true)] {
+        if with_hb && hb.is_none() {
+            continue;
+        }
+        both!(staging, dir, stem, |root| {
+            root.fill(&WHITE).map_err(|e| anyhow!("plot: {e:?}"))?;
+            let yr = range_of(
+                cu.iter()
+                    .chain(&cd)
+                    .map(|p| p.1)
+                    .chain(hb_pts.iter().filter(|_| with_hb).map(|p| p.1)),
+            );
+            let mut chart = ChartBuilder::on(&root)
+                .caption(
+                    if with_hb {
+                        "Poincaré sections and HB branches"
+                    } else {
+                        "Brute-force bifurcation diagram (Poincaré x once per ball passage)"
+                    },
+                    ("sans-serif", 22),
+                )
+                .margin(16)
+                .x_label_area_size(50)
+                .y_label_area_size(80)
+                .build_cartesian_2d(xr.0..xr.1, yr.0..yr.1)
+                .map_err(|e| anyhow!("plot: {e:?}"))?;
+            chart
+                .configure_mesh()
+                .x_desc("cage speed Ω (rad/s)")
+                .y_desc("x at ball-passage instants (µm)")
+                .label_style(("sans-serif", 16))
+                .axis_desc_style(("sans-serif", 18))
+                .draw()
+                .map_err(|e| anyhow!("plot: {e:?}"))?;
+            let (c0, c1) = (colour(0), colour(1));
+            chart
+                .draw_series(cu.iter().map(|&p| Circle::new(p, 1, c0.filled())))
+                .map_err(|e| anyhow!("plot: {e:?}"))?
+                .label("sweep up")
+                .legend(move |(x, y)| Circle::new((x + 10, y), 3, c0.filled()));
+            chart
+                .draw_series(cd.iter().map(|&p| Circle::new(p, 1, c1.filled())))
+                .map_err(|e| anyhow!("plot: {e:?}"))?
+                .label("sweep down")
+                .legend(move |(x, y)| Circle::new((x + 10, y), 3, c1.filled()));
+            if with_hb {
+                chart
+                    .draw_series(
+                        hb_pts
+                            .iter()
+                            .filter(|p| p.2)
+                            .map(|p| Circle::new((p.0, p.1), 3, BLACK.filled())),
+                    )
+                    .map_err(|e| anyhow!("plot: {e:?}"))?
+                    .label("HB, stable")
+                    .legend(|(x, y)| Circle::new((x + 10, y), 3, BLACK.filled()));
+                chart
+                    .draw_series(
+                        hb_pts
+                            .iter()
+                            .filter(|p| !p.2)
+                            .map(|p| Circle::new((p.0, p.1), 3, BLACK.stroke_width(1))),
+                    )
+                    .map_err(|e| anyhow!("plot: {e:?}"))?
+                    .label("HB, unstable")
+                    .legend(|(x, y)| Circle::new((x + 10, y), 3, BLACK.stroke_width(1)));
+            }
+            chart
+                .configure_series_labels()
+                .background_style(WHITE.mix(0.85))
+                .border_style(BLACK)
+                .label_font(("sans-serif", 15))
+                .draw()
+                .map_err(|e| anyhow!("plot: {e:?}"))?;
+            Ok(())
+        })?;
+    }
+    let lu: Vec<(f64, f64)> = up.iter().map(|r| (r.0, r.2)).collect();
+    let ld: Vec<(f64, f64)> = down.iter().map(|r| (r.0, r.2)).collect();
+    both!(staging, dir, "lyapunov", |root| {
+        root.fill(&WHITE).map_err(|e| anyhow!("plot: {e:?}"))?;
+        let yr = range_of(lu.iter().chain(&ld).map(|p| p.1).chain([0.0]));
+        let mut chart = ChartBuilder::on(&root)
+            .caption("Largest Lyapunov exponent", ("sans-serif", 22))
+            .margin(16)
+            .x_label_area_size(50)
+            .y_label_area_size(80)
+            .build_cartesian_2d(xr.0..xr.1, yr.0..yr.1)
+            .map_err(|e| anyhow!("plot: {e:?}"))?;
+        chart
+            .configure_mesh()
+            .x_desc("cage speed Ω (rad/s)")
+            .y_desc("λ_max (1/s)")
+            .label_style(("sans-serif", 16))
+            .axis_desc_style(("sans-serif", 18))
+            .draw()
+            .map_err(|e| anyhow!("plot: {e:?}"))?;
+        chart
+            .draw_series(LineSeries::new([(xr.0, 0.0), (xr.1, 0.0)], BLACK.mix(0.5)))
+            .map_err(|e| anyhow!("plot: {e:?}"))?;
+        let (c0, c1) = (colour(0), colour(1));
+        chart
+            .draw_series(LineSeries::new(lu.clone(), c0.stroke_width(2)))
+            .map_err(|e| anyhow!("plot: {e:?}"))?
+            .label("sweep up")
+            .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], c0.stroke_width(2)));
+        chart
+            .draw_series(LineSeries::new(ld.clone(), c1.stroke_width(2)))
+            .map_err(|e| anyhow!("plot: {e:?}"))?
+            .label("sweep down")
+            .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], c1.stroke_width(2)));
+        chart
+            .configure_series_labels()
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK)
+            .label_font(("sans-serif", 15))
+            .draw()
+            .map_err(|e| anyhow!("plot: {e:?}"))?;
+        Ok(())
+    })?;
+    Ok(())
+}

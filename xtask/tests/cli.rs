@@ -307,3 +307,55 @@ fn branches_twice_gives_identical_valid_files() {
     let o = xtask(&["schema", "--check"]);
     assert!(o.status.success(), "{}", stderr(&o));
 }
+
+#[test]
+fn simulate_and_sweep() {
+    let o = xtask(&["simulate", "--omega", "500", "--json", "--periods", "40"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["schema"], "hbcont.simulation");
+    assert_eq!(v["motion"], "period-1");
+    assert!(v["lyapunov"].as_f64().unwrap() < 0.0);
+    assert_eq!(v["poincare"].as_array().unwrap().len(), 40);
+    for (args, expect) in [
+        (vec!["simulate", "--omega", "0"], "--omega 0"),
+        (
+            vec!["simulate", "--omega", "500", "--periods", "0"],
+            "--periods 0",
+        ),
+        (
+            vec!["simulate", "--omega", "500", "--steps-per-period", "0"],
+            "--steps-per-period 0",
+        ),
+        (vec!["sweep", "--step", "0"], "--step 0"),
+        (vec!["sweep", "--step=-1"], "--step -1"),
+    ] {
+        let o = xtask(&args);
+        assert!(!o.status.success(), "{args:?}");
+        assert!(stderr(&o).contains(expect), "{args:?}: {}", stderr(&o));
+    }
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("sweep");
+    let o = xtask(&[
+        "sweep",
+        "--omega-min",
+        "500",
+        "--omega-max",
+        "502",
+        "--step",
+        "1",
+        "--transient",
+        "50",
+        "--periods",
+        "20",
+        "--no-hb",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("sweep.json")).unwrap()).unwrap();
+    assert_eq!(v["up"].as_array().unwrap().len(), 3);
+    assert_eq!(v["down"][0]["omega"], 502.0);
+    assert!(out.join("bifurcation.png").exists() && out.join("lyapunov.svg").exists());
+}

@@ -93,6 +93,8 @@ pub struct Poincare {
     pub lyapunov: f64,
     /// dof-0 displacement at every step of the sampled periods (for spectra).
     pub samples: Vec<f64>,
+    /// All displacements at every step of the sampled periods, `ndof` per step.
+    pub trace: Vec<f64>,
     /// The final state.
     pub state: Vec<f64>,
     /// Time at the end (s).
@@ -475,13 +477,15 @@ impl<'a, S: System> Simulator<'a, S> {
         let period = self.period();
         let h = period / steps_per_period as f64;
         let mut t = t0;
-        let (mut log_sum, mut points, mut samples) = (0.0, Vec::with_capacity(sampled), Vec::new());
+        let (mut log_sum, mut points, mut samples, mut trace) =
+            (0.0, Vec::with_capacity(sampled), Vec::new(), Vec::new());
         for p in 0..transient + sampled {
             for _ in 0..steps_per_period {
                 self.rk4_step(t, &mut y, h, true);
                 t += h;
                 if p >= transient {
                     samples.push(y[0]);
+                    trace.extend_from_slice(&y[..self.n]);
                 }
             }
             if !y.iter().all(|v| v.is_finite()) {
@@ -507,6 +511,7 @@ impl<'a, S: System> Simulator<'a, S> {
             points,
             lyapunov: log_sum / (sampled as f64 * period),
             samples,
+            trace,
             state: y[..n2].to_vec(),
             t,
         })

@@ -1,0 +1,342 @@
+//! `cargo xtask simulate` (one speed in the time domain) and `cargo xtask sweep` (the
+//! brute-force bifurcation diagram and the largest-Lyapunov curve, swept up and down).
+
+use std::path::PathBuf;
+
+use anyhow::{bail, Context, Result};
+use hb_core::models::Bearing;
+use indicatif::{ProgressBar, ProgressStyle};
+use serde::Serialize;
+use sim::{amplitude_spectrum, classify, Simulator};
+
+use crate::io::{read_bearing, to_json, Staging};
+use crate::wire::{nums, Num, SCHEMA_VERSION};
+
+/// Options of `simulate`.
+#[derive(Debug, clap::Args)]
+pub struct SimulateArgs {
+    /// Cage speed Omega (rad/s), > 0.
+    #[arg(long)]
+    pub omega: f64,
+    /// Sampled ball-passage periods (Poincare points), >= 1.
+    #[arg(long, default_value_t = 100)]
+    pub periods: usize,
+    /// Transient ball-passage periods before sampling.
+    #[arg(long, default_value_t = 300)]
+    pub transient: usize,
+    /// RK4 steps per ball-passage period, >= 1.
+    #[arg(long, default_value_t = 256)]
+    pub steps_per_period: usize,
+    /// Model file.
+    #[arg(long, default_value = crate::io::DEFAULT_CONFIG)]
+    pub config: PathBuf,
+    /// Print the result as JSON on stdout.
+    #[arg(long)]
+    pub json: bool,
+    /// Write plots (orbit, Poincare map, spectrum) to this folder.
+    #[arg(long)]
+    pub plot: Option<PathBuf>,
+}
+
+/// One Poincare point.
+#[derive(Debug, Clone, Serialize)]
+pub struct PoincareJson {
+    /// x (m).
+    pub x: Num,
+    /// y (m).
+    pub y: Num,
+    /// x' (m/s).
+    pub xd: Num,
+    /// y' (m/s).
+    pub yd: Num,
+}
+
+/// The output of `simulate --json`.
+#[derive(Debug, Clone, Serialize)]
+pub struct SimulationJson {
+    /// `"hbcont.simulation"`.
+    pub schema: &'static str,
+    /// Schema version.
+    pub schema_version: u32,
+    /// Cage speed (rad/s).
+    pub omega: Num,
+    /// Transient periods.
+    pub transient_periods: usize,
+    /// Sampled periods.
+    pub sampled_periods: usize,
+    /// RK4 steps per period.
+    pub steps_per_period: usize,
+    /// `period-1`, `period-2`, ..., `quasi-periodic` or `chaotic`.
+    pub motion: String,
+    /// Largest Lyapunov exponent (1/s).
+    pub lyapunov: Num,
+    /// Largest Lyapunov exponent per ball-passage period (dimensionless).
+    pub lyapunov_per_period: Num,
+    /// Poincare points, once per ball passage.
+    pub poincare: Vec<PoincareJson>,
+    /// Amplitude spectrum of x over the sampled periods: angular frequencies (rad/s) up to
+    /// 4 Omega_vc, and one-sided amplitudes (m).
+    pub spectrum_frequency: Vec<Num>,
+    /// Amplitudes matching `spectrum_frequency` (m).
+    pub spectrum_amplitude: Vec<Num>,
+}
+
+fn check(omega: f64, periods: usize, steps: usize) -> Result<()> {
+    if !(omega.is_finite() && omega > 0.0) {
+        bail!("invalid --omega {omega}: must be a finite number > 0 (rad/s)");
+    }
+    if periods == 0 {
+        bail!("invalid --periods 0: must be an integer >= 1");
+    }
+    if steps == 0 {
+        bail!("invalid --steps-per-period 0: must be an integer >= 1");
+    }
+    Ok(())
+}
+
+/// Runs `simulate`.
+pub fn run(args: &SimulateArgs) -> Result<()> {
+    check(args.omega, args.periods, args.steps_per_period)?;
+    let bearing = read_bearing(&args.config)?;
+    let start = vec![bearing.static_deflection(), 0.0, 0.0, 0.0];
+    let mut s = Simulator::new(&bearing, args.omega)?;
+    let p = s.poincare(
+        0.0,
+        &start,
+        args.steps_per_period,
+        args.transient,
+        args.periods,
+    )?;
+    let period = s.period();
+    let motion = classify(&p.points, p.lyapunov * period, 1e-6);
+    let dt = period / args.steps_per_period as f64;
+    let spectrum: Vec<(f64, f64)> = amplitude_spectrum(&p.samples, dt)
+        .into_iter()
+        .filter(|(w, _)| *w <= 4.0 * bearing.balls() as f64 * args.omega)
+        .collect();
+    let out = SimulationJson {
+        schema: "hbcont.simulation",
+        schema_version: SCHEMA_VERSION,
+        omega: Num(args.omega),
+        transient_periods: args.transient,
+        sampled_periods: args.periods,
+        steps_per_period: args.steps_per_period,
+        motion: motion.label(),
+        lyapunov: Num(p.lyapunov),
+        lyapunov_per_period: Num(p.lyapunov * period),
+        poincare: p
+            .points
+            .iter()
+            .map(|v| PoincareJson {
+                x: Num(v[0]),
+                y: Num(v[1]),
+                xd: Num(v[2]),
+                yd: Num(v[3]),
+            })
+            .collect(),
+        spectrum_frequency: nums(&spectrum.iter().map(|s| s.0).collect::<Vec<_>>()),
+        spectrum_amplitude: nums(&spectrum.iter().map(|s| s.1).collect::<Vec<_>>()),
+    };
+    if let Some(dir) = &args.plot {
+        crate::plot::simulation_plots(dir, args.omega, &p, &spectrum, &motion.label())?;
+    }
+    if args.json {
+        let bytes = to_json(&out)?;
+        print!("{}", String::from_utf8_lossy(&bytes));
+        return Ok(());
+    }
+    println!(
+        "Omega = {} rad/s: {} (largest Lyapunov exponent {:.4e} 1/s, {:.4e} per ball passage)",
+        args.omega,
+        motion.label(),
+        p.lyapunov,
+        p.lyapunov * period
+    );
+    println!(
+        "Poincare points (last 8 of {}), x and y in m:",
+        p.points.len()
+    );
+    for v in p.points.iter().rev().take(8).rev() {
+        println!("  {:+.10e} {:+.10e}", v[0], v[1]);
+    }
+    Ok(())
+}
+
+/// Options of `sweep`.
+#[derive(Debug, clap::Args)]
+pub struct SweepArgs {
+    /// Lower end (rad/s).
+    #[arg(long, default_value_t = 480.0)]
+    pub omega_min: f64,
+    /// Upper end (rad/s).
+    #[arg(long, default_value_t = 1000.0)]
+    pub omega_max: f64,
+    /// Speed step (rad/s), > 0.
+    #[arg(long, default_value_t = 1.0)]
+    pub step: f64,
+    /// Transient ball-passage periods at each speed.
+    #[arg(long, default_value_t = 300)]
+    pub transient: usize,
+    /// Sampled ball-passage periods at each speed, >= 1.
+    #[arg(long, default_value_t = 100)]
+    pub periods: usize,
+    /// RK4 steps per ball-passage period, >= 1.
+    #[arg(long, default_value_t = 128)]
+    pub steps_per_period: usize,
+    /// Model file.
+    #[arg(long, default_value = crate::io::DEFAULT_CONFIG)]
+    pub config: PathBuf,
+    /// Output folder.
+    #[arg(long, default_value = "out/sweep")]
+    pub out: PathBuf,
+    /// Do not overlay the HB branches (saves computing them).
+    #[arg(long)]
+    pub no_hb: bool,
+}
+
+/// One speed of a sweep.
+#[derive(Debug, Clone, Serialize)]
+pub struct SweepPoint {
+    /// Cage speed (rad/s).
+    pub omega: Num,
+    /// Poincare samples of x (m).
+    pub x: Vec<Num>,
+    /// Largest Lyapunov exponent (1/s).
+    pub lyapunov: Num,
+    /// Kind of motion.
+    pub motion: String,
+}
+
+/// The output `sweep.json`.
+#[derive(Debug, Clone, Serialize)]
+pub struct SweepJson {
+    /// `"hbcont.sweep"`.
+    pub schema: &'static str,
+    /// Schema version.
+    pub schema_version: u32,
+    /// Transient periods per speed.
+    pub transient_periods: usize,
+    /// Sampled periods per speed.
+    pub sampled_periods: usize,
+    /// RK4 steps per period.
+    pub steps_per_period: usize,
+    /// Increasing speed, each starting from the last state of the previous one.
+    pub up: Vec<SweepPoint>,
+    /// Decreasing speed, likewise.
+    pub down: Vec<SweepPoint>,
+}
+
+/// The result of one direction: `(omega, x samples, lyapunov, motion)` per speed.
+pub type Sweep = Vec<(f64, Vec<f64>, f64, String)>;
+
+fn sweep_one(bearing: &Bearing, speeds: &[f64], a: &SweepArgs, bar: &ProgressBar) -> Result<Sweep> {
+    let mut state = vec![bearing.static_deflection(), 0.0, 0.0, 0.0];
+    let mut out = Vec::with_capacity(speeds.len());
+    for &w in speeds {
+        let mut s = Simulator::new(bearing, w)?;
+        let p = s
+            .poincare(0.0, &state, a.steps_per_period, a.transient, a.periods)
+            .with_context(|| format!("sweep at Omega = {w} rad/s"))?;
+        state = p.state.clone();
+        let motion = classify(&p.points, p.lyapunov * s.period(), 1e-6).label();
+        out.push((
+            w,
+            p.points.iter().map(|v| v[0]).collect(),
+            p.lyapunov,
+            motion,
+        ));
+        bar.inc(1);
+    }
+    Ok(out)
+}
+
+/// Runs `sweep`: the two directions in parallel (rayon), with a progress bar.
+pub fn run_sweep(a: &SweepArgs) -> Result<()> {
+    if !(a.step.is_finite() && a.step > 0.0) {
+        bail!(
+            "invalid --step {}: must be a finite number > 0 (rad/s)",
+            a.step
+        );
+    }
+    check(a.omega_min, a.periods, a.steps_per_period)?;
+    if !(a.omega_max.is_finite() && a.omega_max > a.omega_min) {
+        bail!(
+            "invalid range: --omega-min {} must be less than --omega-max {}",
+            a.omega_min,
+            a.omega_max
+        );
+    }
+    let bearing = read_bearing(&a.config)?;
+    let n = ((a.omega_max - a.omega_min) / a.step + 1e-9).floor() as usize + 1;
+    let up: Vec<f64> = (0..n).map(|i| a.omega_min + i as f64 * a.step).collect();
+    let down: Vec<f64> = up.iter().rev().copied().collect();
+    let bar = ProgressBar::new(2 * n as u64);
+    bar.set_style(
+        ProgressStyle::with_template("{bar:40} {pos}/{len} speeds [{elapsed_precise}, eta {eta}]")
+            .expect("template"),
+    );
+    let t0 = std::time::Instant::now();
+    let (ru, rd) = rayon::join(
+        || sweep_one(&bearing, &up, a, &bar),
+        || sweep_one(&bearing, &down, a, &bar),
+    );
+    bar.finish_and_clear();
+    let (ru, rd) = (ru?, rd?);
+    log::info!(
+        "sweep of {} speeds x 2 directions in {:.2} s",
+        n,
+        t0.elapsed().as_secs_f64()
+    );
+    let to_json_points = |r: &Sweep| -> Vec<SweepPoint> {
+        r.iter()
+            .map(|(w, x, l, m)| SweepPoint {
+                omega: Num(*w),
+                x: nums(x),
+                lyapunov: Num(*l),
+                motion: m.clone(),
+            })
+            .collect()
+    };
+    let doc = SweepJson {
+        schema: "hbcont.sweep",
+        schema_version: SCHEMA_VERSION,
+        transient_periods: a.transient,
+        sampled_periods: a.periods,
+        steps_per_period: a.steps_per_period,
+        up: to_json_points(&ru),
+        down: to_json_points(&rd),
+    };
+    let bytes = to_json(&doc)?;
+    // HB branches for the overlay: stroboscopic x of every orbit at the ball-passage instants.
+    let hb = if a.no_hb {
+        None
+    } else {
+        let args = crate::branches::BranchesArgs {
+            config: a.config.clone(),
+            out: a.out.clone(),
+            omega_min: a.omega_min,
+            omega_max: a.omega_max,
+            preset: "converged".into(),
+            max_period: 2,
+            cage_multipliers: false,
+            no_plots: true,
+        };
+        Some(crate::branches::compute(&args, &mut |_, _| {})?)
+    };
+    std::fs::create_dir_all(&a.out)
+        .with_context(|| format!("cannot create output folder `{}`", a.out.display()))?;
+    let mut staging = Staging::default();
+    staging.write(&a.out.join("sweep.json"), &bytes)?;
+    crate::plot::sweep_plots(&mut staging, &a.out, &ru, &rd, hb.as_ref())?;
+    staging.commit()?;
+    let chaotic = ru.iter().chain(&rd).filter(|r| r.3 == "chaotic").count();
+    println!(
+        "{} speeds swept up and down in {:.1} s; {} of {} runs chaotic; files in {}",
+        n,
+        t0.elapsed().as_secs_f64(),
+        chaotic,
+        2 * n,
+        a.out.display()
+    );
+    Ok(())
+}
