@@ -63,6 +63,9 @@ macro_rules! both {
     }};
 }
 
+/// Points `(Omega, value, stable)` of one branch.
+type Track = Vec<(f64, f64, bool)>;
+
 fn colour(i: usize) -> RGBColor {
     const C: [RGBColor; 6] = [
         RGBColor(31, 119, 180),
@@ -93,7 +96,7 @@ fn runs(points: &[(f64, f64, bool)]) -> Vec<(bool, Vec<(f64, f64)>)> {
 
 /// Plots of the diagram.
 pub fn diagram_plots(staging: &mut Staging, dir: &Path, c: &Computed) -> Result<()> {
-    let series: Vec<(String, Vec<(f64, f64, bool)>, Vec<(f64, f64, bool)>)> = c
+    let series: Vec<(String, Track, Track)> = c
         .diagram
         .branches
         .iter()
@@ -190,7 +193,7 @@ fn draw_branches<DB: DrawingBackend>(
     ylabel: &str,
     xr: (f64, f64),
     yr: (f64, f64),
-    series: &[(String, Vec<(f64, f64, bool)>)],
+    series: &[(String, Track)],
     specials: &[(String, f64, f64, &'static str)],
     level: Option<f64>,
 ) -> Result<()>
