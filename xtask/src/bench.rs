@@ -21,8 +21,8 @@ pub struct BenchArgs {
 /// Runs the benchmark and prints a Markdown table row per run and a summary.
 pub fn run(args: &BenchArgs) -> Result<()> {
     let mut total = Vec::new();
-    println!("| run | total (s) | continuation (s) | Floquet (s) | location (s) | switching (s) | writing (s) |");
-    println!("|---|---|---|---|---|---|---|");
+    println!("| run | total (s) | continuation (s) | Floquet (s) | location (s) | switching (s) | error estimates (s) | writing (s) |");
+    println!("|---|---|---|---|---|---|---|---|");
     for i in 0..args.runs.max(1) {
         let b = BranchesArgs {
             config: crate::io::DEFAULT_CONFIG.into(),
@@ -44,14 +44,16 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         let all = t0.elapsed().as_secs_f64();
         total.push(all);
         println!(
-            "| {} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} |",
+            "| {} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} |",
             i + 1,
             all,
             t.continuation.as_secs_f64(),
             t.floquet.as_secs_f64(),
             t.location.as_secs_f64(),
             t.switching.as_secs_f64()
-                + (tc - t.continuation - t.floquet - t.location - t.switching).as_secs_f64(),
+                + (tc - t.continuation - t.floquet - t.location - t.switching - t.estimates)
+                    .as_secs_f64(),
+            t.estimates.as_secs_f64(),
             tw.as_secs_f64()
         );
     }

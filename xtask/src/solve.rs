@@ -225,7 +225,7 @@ pub fn run(args: &SolveArgs) -> Result<()> {
         rep.iterations, rep.residual_norm
     );
     println!(
-        "Error estimate (doubled H and N): mean {:.2e}, first harmonic {:.2e} relative; {:.2e} m absolute",
+        "Error estimate (samples doubled): mean {:.2e}, first harmonic {:.2e} relative; {:.2e} m absolute",
         err.mean, err.first_harmonic, err.absolute
     );
     println!(

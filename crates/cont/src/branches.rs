@@ -206,6 +206,8 @@ pub struct BranchPoint {
     pub orbit: Orbit,
     /// Its Floquet multipliers and error bars.
     pub stability: StabilityReport,
+    /// A-posteriori discretisation error (when the settings ask for it).
+    pub error: Option<hb_core::newton::ErrorEstimate>,
 }
 
 impl BranchPoint {
@@ -265,6 +267,8 @@ pub struct Timings {
     pub location: std::time::Duration,
     /// Branch switching (doubled systems, null vectors, first corrector).
     pub switching: std::time::Duration,
+    /// A-posteriori error estimates of the points.
+    pub estimates: std::time::Duration,
 }
 
 impl std::ops::AddAssign for Timings {
@@ -273,6 +277,7 @@ impl std::ops::AddAssign for Timings {
         self.floquet += o.floquet;
         self.location += o.location;
         self.switching += o.switching;
+        self.estimates += o.estimates;
     }
 }
 
@@ -307,6 +312,9 @@ pub struct BranchSettings {
     /// Cross-check the multipliers with the other Floquet method at every point (by default
     /// only at special points; every point carries the accurate method's own error estimate).
     pub cross_check_every_point: bool,
+    /// Give every point an a-posteriori discretisation error (one Newton correction on the
+    /// grid with twice the samples).
+    pub error_estimates: bool,
 }
 
 impl BranchSettings {
@@ -331,6 +339,7 @@ impl BranchSettings {
             omega_tolerance: 1e-6,
             switch_amplitude: 0.02,
             cross_check_every_point: false,
+            error_estimates: true,
         }
     }
 }
@@ -405,6 +414,8 @@ struct Follower<'a, S: System + Clone> {
     junctions: Vec<(f64, Vec<f64>)>,
     progress: &'a mut dyn FnMut(f64),
     timings: Timings,
+    /// The refined system of the error estimates, built on first use.
+    fine: Option<HarmonicBalance<S>>,
 }
 
 impl<S: System + Clone> Follower<'_, S> {
@@ -419,10 +430,24 @@ impl<S: System + Clone> Follower<'_, S> {
         let t0 = std::time::Instant::now();
         let stability = orbit_stability(hb.system(), &orbit, &settings)?;
         self.timings.floquet += t0.elapsed();
+        let error = if self.settings.error_estimates {
+            let t1 = std::time::Instant::now();
+            let lay = hb.layout();
+            if self.fine.is_none() {
+                self.fine = Some(hb_core::newton::refined(hb)?);
+            }
+            let fine = self.fine.as_mut().expect("built above");
+            let e = hb_core::newton::error_estimate_on(fine, lay, &point.u, point.lambda)?;
+            self.timings.estimates += t1.elapsed();
+            Some(e)
+        } else {
+            None
+        };
         Ok(BranchPoint {
             point,
             orbit,
             stability,
+            error,
         })
     }
 
@@ -520,11 +545,12 @@ impl<S: System + Clone> Follower<'_, S> {
         after: usize,
     ) -> Result<Vec<SpecialPoint>, ContError> {
         let t0 = std::time::Instant::now();
-        let floquet_before = self.timings.floquet;
+        let (floquet_before, estimates_before) = (self.timings.floquet, self.timings.estimates);
         let found = self.detect_untimed(a, b, after);
-        // Multipliers computed while locating count as location time.
+        // Multipliers and estimates computed while locating count as location time.
         let spent = t0.elapsed();
         self.timings.floquet = floquet_before;
+        self.timings.estimates = estimates_before;
         self.timings.location += spent;
         found
     }
@@ -674,6 +700,7 @@ pub fn follow<S: System + Clone>(
         junctions: vec![],
         progress,
         timings: Timings::default(),
+        fine: None,
     }
     .run(None, first)
 }
@@ -761,6 +788,7 @@ pub fn switch_period_doubling<S: System + Clone>(
         junctions,
         progress,
         timings,
+        fine: None,
     };
     let birth = follower.junction_point(&base, omega, &first);
     follower.run(Some(birth), first)

@@ -149,7 +149,8 @@ pub fn solve<S: System>(
 }
 
 /// A-posteriori discretisation error of a solution, from one Newton correction on a grid with
-/// twice the samples and twice the harmonics (the coarse solution padded with zeros).
+/// twice the samples (the sampled AFT error dominates; harmonics beyond the preset's change
+/// nothing at the same samples, see `docs/convergence.md`).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ErrorEstimate {
     /// Largest change of a mean, relative to that mean's magnitude (max over dofs).
@@ -162,7 +163,7 @@ pub struct ErrorEstimate {
 }
 
 /// Estimates the discretisation error of the solution `p` of `hb` at `omega` by one Newton
-/// correction on the refined discretisation `(2H, 2N)`.
+/// correction on the refined discretisation `(H, 2N)`.
 ///
 /// # Errors
 /// [`HbError::SingularJacobian`] when the refined Jacobian cannot be factorised.
@@ -171,13 +172,38 @@ pub fn error_estimate<S: System + Clone>(
     p: &[f64],
     omega: f64,
 ) -> Result<ErrorEstimate, HbError> {
+    let mut fine = refined(hb)?;
+    error_estimate_on(&mut fine, hb.layout(), p, omega)
+}
+
+/// The refined harmonic balance `(H, 2N)` used by [`error_estimate_on`] (build it once for
+/// many estimates).
+///
+/// # Errors
+/// As [`HarmonicBalance::new`].
+pub fn refined<S: System + Clone>(hb: &HarmonicBalance<S>) -> Result<HarmonicBalance<S>, HbError> {
     let disc = hb.discretisation();
-    let fine_disc = crate::Discretisation {
-        harmonics: 2 * disc.harmonics,
-        samples: 2 * disc.samples,
-    };
-    let mut fine = hb.with(hb.period(), fine_disc)?;
-    let (lay, flay) = (hb.layout(), fine.layout());
+    hb.with(
+        hb.period(),
+        crate::Discretisation {
+            harmonics: disc.harmonics,
+            samples: 2 * disc.samples,
+        },
+    )
+}
+
+/// [`error_estimate`] with a prepared refined system `fine` (see [`refined`]); `lay` is the
+/// coarse layout of `p`.
+///
+/// # Errors
+/// [`HbError::SingularJacobian`] when the refined Jacobian cannot be factorised.
+pub fn error_estimate_on<S: System>(
+    fine: &mut HarmonicBalance<S>,
+    lay: crate::Layout,
+    p: &[f64],
+    omega: f64,
+) -> Result<ErrorEstimate, HbError> {
+    let flay = fine.layout();
     let mut pf = vec![0.0; flay.len()];
     for d in 0..lay.ndof {
         pf[flay.mean(d)] = p[lay.mean(d)];
