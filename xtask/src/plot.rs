@@ -63,6 +63,45 @@ macro_rules! both {
     }};
 }
 
+/// Axis descriptions, tick labels and grid in the house style.
+macro_rules! mesh {
+    ($chart:ident, $x:expr, $y:expr) => {
+        $chart
+            .configure_mesh()
+            .x_desc($x)
+            .y_desc($y)
+            .label_style(("sans-serif", 16))
+            .axis_desc_style(("sans-serif", 18))
+            .draw()
+            .map_err(|e| anyhow!("plot: {e:?}"))?
+    };
+    ($chart:ident, $x:expr, $y:expr, $fmt:expr) => {
+        $chart
+            .configure_mesh()
+            .x_desc($x)
+            .y_desc($y)
+            .y_label_formatter($fmt)
+            .label_style(("sans-serif", 16))
+            .axis_desc_style(("sans-serif", 18))
+            .draw()
+            .map_err(|e| anyhow!("plot: {e:?}"))?
+    };
+}
+
+/// The legend box in the house style.
+macro_rules! legend {
+    ($chart:ident) => {
+        $chart
+            .configure_series_labels()
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK)
+            .label_font(("sans-serif", 15))
+            .position(SeriesLabelPosition::UpperRight)
+            .draw()
+            .map_err(|e| anyhow!("plot: {e:?}"))?
+    };
+}
+
 /// Points `(Omega, value, stable)` of one branch.
 type Track = Vec<(f64, f64, bool)>;
 
@@ -209,14 +248,7 @@ where
         .y_label_area_size(80)
         .build_cartesian_2d(xr.0..xr.1, yr.0..yr.1)
         .map_err(e)?;
-    chart
-        .configure_mesh()
-        .x_desc("cage speed Ω (rad/s)")
-        .y_desc(ylabel)
-        .label_style(("sans-serif", 16))
-        .axis_desc_style(("sans-serif", 18))
-        .draw()
-        .map_err(e)?;
+    mesh!(chart, "cage speed Ω (rad/s)", ylabel);
     if let Some(l) = level {
         chart
             .draw_series(LineSeries::new(
@@ -298,14 +330,7 @@ where
                 });
         }
     }
-    chart
-        .configure_series_labels()
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .label_font(("sans-serif", 15))
-        .position(SeriesLabelPosition::UpperRight)
-        .draw()
-        .map_err(e)?;
+    legend!(chart);
     Ok(())
 }
 
@@ -343,14 +368,7 @@ pub fn orbit_plots(dir: &Path, orbit: &Orbit) -> Result<()> {
             .y_label_area_size(80)
             .build_cartesian_2d(x0 - px..x1 + px, y0 - py..y1 + py)
             .map_err(|e| anyhow!("plot: {e:?}"))?;
-        chart
-            .configure_mesh()
-            .x_desc("x (µm)")
-            .y_desc("y (µm)")
-            .label_style(("sans-serif", 16))
-            .axis_desc_style(("sans-serif", 18))
-            .draw()
-            .map_err(|e| anyhow!("plot: {e:?}"))?;
+        mesh!(chart, "x (µm)", "y (µm)");
         chart
             .draw_series(LineSeries::new(pts.clone(), colour(0).stroke_width(2)))
             .map_err(|e| anyhow!("plot: {e:?}"))?;
@@ -394,15 +412,9 @@ pub fn orbit_plots(dir: &Path, orbit: &Orbit) -> Result<()> {
             .y_label_area_size(90)
             .build_cartesian_2d(0.0..(h as f64 + 1.0), (lo * 0.5..hi * 2.0).log_scale())
             .map_err(|e| anyhow!("plot: {e:?}"))?;
-        chart
-            .configure_mesh()
-            .x_desc("harmonic k of ω_f")
-            .y_desc("amplitude (m)")
-            .y_label_formatter(&|v| format!("{v:.0e}"))
-            .label_style(("sans-serif", 16))
-            .axis_desc_style(("sans-serif", 18))
-            .draw()
-            .map_err(|e| anyhow!("plot: {e:?}"))?;
+        mesh!(chart, "harmonic k of ω_f", "amplitude (m)", &|v| format!(
+            "{v:.0e}"
+        ));
         for (i, (name, a)) in [("x", &ax), ("y", &ay)].into_iter().enumerate() {
             let col = colour(i);
             chart
@@ -414,13 +426,7 @@ pub fn orbit_plots(dir: &Path, orbit: &Orbit) -> Result<()> {
                 .label(name)
                 .legend(move |(x, y)| Circle::new((x + 10, y), 4, col.filled()));
         }
-        chart
-            .configure_series_labels()
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .label_font(("sans-serif", 15))
-            .draw()
-            .map_err(|e| anyhow!("plot: {e:?}"))?;
+        legend!(chart);
         Ok(())
     })?;
     staging.commit()
@@ -478,14 +484,7 @@ pub fn simulation_plots(
                 .y_label_area_size(80)
                 .build_cartesian_2d(xr.0..xr.1, yr.0..yr.1)
                 .map_err(|e| anyhow!("plot: {e:?}"))?;
-            chart
-                .configure_mesh()
-                .x_desc("x (µm)")
-                .y_desc("y (µm)")
-                .label_style(("sans-serif", 16))
-                .axis_desc_style(("sans-serif", 18))
-                .draw()
-                .map_err(|e| anyhow!("plot: {e:?}"))?;
+            mesh!(chart, "x (µm)", "y (µm)");
             if line {
                 chart
                     .draw_series(LineSeries::new(data.clone(), colour(0).stroke_width(1)))
@@ -517,15 +516,12 @@ pub fn simulation_plots(
             .y_label_area_size(90)
             .build_cartesian_2d(0.0..xmax, (hi * 1e-9..hi * 2.0).log_scale())
             .map_err(|e| anyhow!("plot: {e:?}"))?;
-        chart
-            .configure_mesh()
-            .x_desc("frequency / Ω (N_b = ball-passage frequency)")
-            .y_desc("amplitude (m)")
-            .y_label_formatter(&|v| format!("{v:.0e}"))
-            .label_style(("sans-serif", 16))
-            .axis_desc_style(("sans-serif", 18))
-            .draw()
-            .map_err(|e| anyhow!("plot: {e:?}"))?;
+        mesh!(
+            chart,
+            "frequency / Ω (N_b = ball-passage frequency)",
+            "amplitude (m)",
+            &|v| format!("{v:.0e}")
+        );
         chart
             .draw_series(LineSeries::new(
                 spec.iter().map(|&(w, a)| (w, a.max(hi * 1e-9))),
@@ -592,14 +588,11 @@ pub fn sweep_plots(
                 .y_label_area_size(80)
                 .build_cartesian_2d(xr.0..xr.1, yr.0..yr.1)
                 .map_err(|e| anyhow!("plot: {e:?}"))?;
-            chart
-                .configure_mesh()
-                .x_desc("cage speed Ω (rad/s)")
-                .y_desc("x at ball-passage instants (µm)")
-                .label_style(("sans-serif", 16))
-                .axis_desc_style(("sans-serif", 18))
-                .draw()
-                .map_err(|e| anyhow!("plot: {e:?}"))?;
+            mesh!(
+                chart,
+                "cage speed Ω (rad/s)",
+                "x at ball-passage instants (µm)"
+            );
             let (c0, c1) = (colour(0), colour(1));
             chart
                 .draw_series(cu.iter().map(|&p| Circle::new(p, 1, c0.filled())))
@@ -633,13 +626,7 @@ pub fn sweep_plots(
                     .label("HB, unstable")
                     .legend(|(x, y)| Circle::new((x + 10, y), 3, BLACK.stroke_width(1)));
             }
-            chart
-                .configure_series_labels()
-                .background_style(WHITE.mix(0.85))
-                .border_style(BLACK)
-                .label_font(("sans-serif", 15))
-                .draw()
-                .map_err(|e| anyhow!("plot: {e:?}"))?;
+            legend!(chart);
             Ok(())
         })?;
     }
@@ -655,14 +642,7 @@ pub fn sweep_plots(
             .y_label_area_size(80)
             .build_cartesian_2d(xr.0..xr.1, yr.0..yr.1)
             .map_err(|e| anyhow!("plot: {e:?}"))?;
-        chart
-            .configure_mesh()
-            .x_desc("cage speed Ω (rad/s)")
-            .y_desc("λ_max (1/s)")
-            .label_style(("sans-serif", 16))
-            .axis_desc_style(("sans-serif", 18))
-            .draw()
-            .map_err(|e| anyhow!("plot: {e:?}"))?;
+        mesh!(chart, "cage speed Ω (rad/s)", "λ_max (1/s)");
         chart
             .draw_series(LineSeries::new([(xr.0, 0.0), (xr.1, 0.0)], BLACK.mix(0.5)))
             .map_err(|e| anyhow!("plot: {e:?}"))?;
@@ -677,13 +657,7 @@ pub fn sweep_plots(
             .map_err(|e| anyhow!("plot: {e:?}"))?
             .label("sweep down")
             .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], c1.stroke_width(2)));
-        chart
-            .configure_series_labels()
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .label_font(("sans-serif", 15))
-            .draw()
-            .map_err(|e| anyhow!("plot: {e:?}"))?;
+        legend!(chart);
         Ok(())
     })?;
     Ok(())
