@@ -92,3 +92,78 @@ fn default_bearing_diagram() {
     assert_eq!(kinds.iter().filter(|k| k.0 == "pd").count(), 2, "{kinds:?}");
     assert_eq!(kinds.iter().filter(|k| k.0 == "ns").count(), 4, "{kinds:?}");
 }
+
+/// `max_period = 4` also follows the period-4 branch born on period 2: it joins pd-3 and pd-4
+/// of the period-2 branch and passes the branch checker.
+#[test]
+fn period_four_branch_joins_two_period_two_pd_points() {
+    let bearing = Bearing::new(BearingParams::default()).unwrap();
+    let preset = Preset::Converged;
+    let mut hb1 = HarmonicBalance::new(bearing.clone(), 1, preset.discretisation(1)).unwrap();
+    let mut u0 = vec![0.0; hb1.layout().len()];
+    u0[0] = bearing.static_deflection();
+    newton::solve(&mut hb1, &mut u0, 480.0, &Default::default()).unwrap();
+    let d = diagram(
+        hb1,
+        &u0,
+        |p| preset.discretisation(p),
+        4,
+        &BranchSettings::new(480.0, 1000.0),
+        &mut |_, _| {},
+    )
+    .unwrap();
+    let p4: Vec<_> = d.branches.iter().filter(|b| b.branch.period == 4).collect();
+    assert_eq!(p4.len(), 1);
+    check_branch(&p4[0].id, &p4[0].branch, (480.0, 1000.0));
+    let parent = d
+        .specials
+        .iter()
+        .find(|s| Some(&s.id) == p4[0].parent.as_ref())
+        .unwrap();
+    assert_eq!(parent.branch, "p2-a");
+    let BranchEnd::Returned(w) = p4[0].branch.end else {
+        panic!("{:?}", p4[0].branch.end)
+    };
+    let arrival = d
+        .specials
+        .iter()
+        .find(|s| s.branch == "p2-a" && (s.special.omega - w).abs() < 1e-9)
+        .unwrap();
+    assert_eq!(arrival.child.as_deref(), Some(p4[0].id.as_str()));
+    assert!(
+        (parent.special.omega - 785.3886).abs() < 1e-3 && (w - 864.6178).abs() < 1e-3,
+        "{} {w}",
+        parent.special.omega
+    );
+}
+
+/// A corrector that cannot converge ends the branch with a typed error that carries Omega and
+/// the last good point; the points computed so far are kept.
+#[test]
+fn failure_keeps_the_branch_and_reports_numbers() {
+    let bearing = Bearing::new(BearingParams::default()).unwrap();
+    let mut hb =
+        HarmonicBalance::new(bearing.clone(), 1, Preset::Converged.discretisation(1)).unwrap();
+    let mut u0 = vec![0.0; hb.layout().len()];
+    u0[0] = bearing.static_deflection();
+    newton::solve(&mut hb, &mut u0, 480.0, &Default::default()).unwrap();
+    let mut s = BranchSettings::new(480.0, 1000.0);
+    // One corrector iteration can never reach the tolerance from a predictor.
+    s.cont.max_corrector_iterations = 1;
+    s.cont.ds_min = 1e-3;
+    let b = cont::branches::follow(hb, &u0, 480.0, 1.0, &s, &mut |_| {}).unwrap();
+    match &b.end {
+        BranchEnd::Failed(cont::ContError::StepTooSmall {
+            ds,
+            ds_min,
+            last_lambda,
+            ..
+        }) => {
+            assert!(ds < ds_min);
+            assert_eq!(*last_lambda, 480.0);
+        }
+        other => panic!("{other:?}"),
+    }
+    assert_eq!(b.points.len(), 1, "the first point is kept");
+    assert!(b.points[0].stability.stable());
+}

@@ -234,10 +234,7 @@ pub fn write_outputs(args: &BranchesArgs, c: &Computed) -> Result<()> {
             max_period: args.max_period,
             harmonics_p1: disc1.harmonics,
             samples_p1: disc1.samples,
-            floquet_method: match c.settings.stability.method {
-                cont::stability::Method::Hsu => "hsu",
-                cont::stability::Method::Accurate => "magnus4",
-            },
+            floquet_method: c.settings.stability.label(),
             omega_tolerance: Num(c.settings.omega_tolerance),
         },
         branches: c

@@ -1,6 +1,6 @@
 //! Building the wire form of one orbit.
 
-use cont::stability::{cage_multipliers, Method, StabilityReport};
+use cont::stability::{cage_multipliers, StabilityReport};
 use hb_core::newton::ErrorEstimate;
 use hb_core::{Orbit, System};
 
@@ -51,10 +51,7 @@ pub fn point_json<S: System>(
         leading_modulus: Num(stab.multipliers.leading().norm()),
         stable: stab.stable(),
         floquet: FloquetJson {
-            method: match stab.method {
-                Method::Hsu => "hsu",
-                Method::Accurate => "magnus4",
-            },
+            method: stab.label,
             method_difference: stab.method_difference.map(Num),
             accurate_error: stab.accurate_error.map(Num),
             accurate_steps: stab.accurate_steps,

@@ -64,7 +64,7 @@ fn defs() -> Value {
                 "floquet": {
                     "type": "object", "additionalProperties": false, "required": ["method"],
                     "properties": {
-                        "method": { "enum": ["hsu", "magnus4"] },
+                        "method": { "enum": ["hsu", "magnus4", "magnus6"] },
                         "method_difference": num(),
                         "accurate_error": num(),
                         "accurate_steps": { "type": "integer", "minimum": 1 },
@@ -140,7 +140,7 @@ pub fn diagram_schema() -> Value {
                     "max_period": { "type": "integer", "minimum": 1 },
                     "harmonics_p1": { "type": "integer", "minimum": 1 },
                     "samples_p1": { "type": "integer", "minimum": 3 },
-                    "floquet_method": { "enum": ["hsu", "magnus4"] },
+                    "floquet_method": { "enum": ["hsu", "magnus4", "magnus6"] },
                     "omega_tolerance": num()
                 }
             },

@@ -267,7 +267,7 @@ pub fn run(args: &SolveArgs) -> Result<()> {
         }
     }
     println!(
-        "{}; Hsu vs Magnus-4 difference {:.2e}, Magnus-4 error estimate {:.2e}",
+        "{}; Hsu vs Magnus-6 difference {:.2e}, Magnus-6 error estimate {:.2e}",
         if stab.stable() { "stable" } else { "unstable" },
         stab.method_difference.unwrap_or(f64::NAN),
         stab.accurate_error.unwrap_or(f64::NAN)

@@ -63,15 +63,15 @@ pub struct ErrorJson {
 /// How the multipliers were computed, and their error bars.
 #[derive(Debug, Clone, Serialize)]
 pub struct FloquetJson {
-    /// `"hsu"` or `"magnus4"`: the method of `multipliers`.
+    /// `"hsu"`, `"magnus4"` or `"magnus6"`: the method of `multipliers`.
     pub method: &'static str,
-    /// Largest distance between the Hsu and Magnus-4 multipliers (the stability error bar).
+    /// Largest distance between the Hsu and Magnus multipliers (the stability error bar).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub method_difference: Option<Num>,
-    /// The Magnus-4 multipliers' own error estimate (step doubling).
+    /// The Magnus multipliers' own error estimate (Richardson step doubling).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub accurate_error: Option<Num>,
-    /// Magnus-4 steps over the orbit's period.
+    /// Magnus steps over the orbit's period.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub accurate_steps: Option<usize>,
     /// Hsu steps over the orbit's period.

@@ -19,7 +19,7 @@ fn bench(c: &mut Criterion) {
         cross_check: false,
         ..StabilitySettings::accurate()
     };
-    c.bench_function("stability/converged-orbit/magnus4", |bch| {
+    c.bench_function("stability/converged-orbit/magnus6", |bch| {
         bch.iter(|| orbit_stability(&b, &orbit, &acc).unwrap())
     });
     let hsu = StabilitySettings {

@@ -11,7 +11,7 @@
 //! taken over the orbit's minimal period `nu * phase_period / Omega` (`nu T_vc` for the
 //! bearing); multipliers over the cage period are their `N_b`-th powers
 //! ([`cage_multipliers`]). For the accurate method the switching functions of the model (ball
-//! compressions) are scanned along the orbit and their roots passed to `floquet::magnus4` as
+//! compressions) are scanned along the orbit and their roots passed to `floquet::magnus` as
 //! breakpoints.
 
 use floquet::{Exit, Hsu, Magnus, Multipliers, Stability};
@@ -25,7 +25,7 @@ use crate::ContError;
 pub enum Method {
     /// Hsu's products (the published method).
     Hsu,
-    /// Adaptive 4th-order Magnus with breakpoints (the accurate reference).
+    /// Adaptive Magnus (order 6 by default) with breakpoints (the accurate reference).
     Accurate,
 }
 
@@ -52,7 +52,7 @@ impl StabilitySettings {
             ..Self::accurate()
         }
     }
-    /// The default: adaptive Magnus-4 (estimated error 1e-9), cross-checked against Hsu.
+    /// The default: adaptive Magnus-6 (estimated error 1e-9), cross-checked against Hsu.
     pub fn accurate() -> Self {
         Self {
             method: Method::Accurate,
@@ -60,8 +60,9 @@ impl StabilitySettings {
             hsu_terms: 5,
             hsu_steps_per_cage_period: 20000,
             magnus: Magnus {
+                order: floquet::MagnusOrder::Six,
                 tolerance: 1e-9,
-                initial_steps: 8,
+                initial_steps: 4,
                 max_steps: 1 << 18,
             },
         }
@@ -83,6 +84,8 @@ pub struct StabilityReport {
     pub stability: Stability,
     /// The primary method.
     pub method: Method,
+    /// Its label (`hsu`, `magnus4`, `magnus6`).
+    pub label: &'static str,
     /// The monodromy matrix of the primary method.
     pub monodromy: DMatrix<f64>,
     /// Largest difference between the Hsu and accurate multipliers (when cross-checked).
@@ -93,6 +96,17 @@ pub struct StabilityReport {
     pub accurate_steps: Option<usize>,
     /// Steps of Hsu's method, when computed.
     pub hsu_steps: Option<usize>,
+}
+
+impl StabilitySettings {
+    /// The label of the primary method in output files: `hsu`, `magnus4` or `magnus6`.
+    pub fn label(&self) -> &'static str {
+        match (self.method, self.magnus.order) {
+            (Method::Hsu, _) => "hsu",
+            (Method::Accurate, floquet::MagnusOrder::Four) => "magnus4",
+            (Method::Accurate, floquet::MagnusOrder::Six) => "magnus6",
+        }
+    }
 }
 
 impl StabilityReport {
@@ -274,7 +288,7 @@ impl<'a, S: System> Linearised<'a, S> {
             let bps = self.breakpoints();
             log::debug!("breakpoints {:?} of period {}", bps, period);
             Some(
-                floquet::magnus4(self.a_matrix::<D>(), period, &bps, &settings.magnus)
+                floquet::magnus(self.a_matrix::<D>(), period, &bps, &settings.magnus)
                     .map_err(fl)?,
             )
         } else {
@@ -298,6 +312,7 @@ impl<'a, S: System> Linearised<'a, S> {
             stability: multipliers.stability(),
             multipliers,
             method: settings.method,
+            label: settings.label(),
             monodromy: DMatrix::from_column_slice(D, D, monodromy.as_slice()),
             method_difference,
             accurate_error: acc.as_ref().map(|a| a.multiplier_error),

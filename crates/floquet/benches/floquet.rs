@@ -1,7 +1,7 @@
 //! Monodromy of the damped Mathieu equation over one period by both methods.
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use floquet::{hsu, magnus4, Hsu, Magnus};
+use floquet::{hsu, magnus, Hsu, Magnus};
 use nalgebra::Matrix4;
 use std::hint::black_box;
 
@@ -41,9 +41,9 @@ fn bench(c: &mut Criterion) {
             .unwrap()
         })
     });
-    c.bench_function("mathieu4/magnus4-1e-9", |b| {
+    c.bench_function("mathieu4/magnus6-1e-9", |b| {
         b.iter(|| {
-            magnus4(
+            magnus(
                 a,
                 black_box(std::f64::consts::PI),
                 &[],

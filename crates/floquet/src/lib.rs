@@ -7,8 +7,9 @@
 //!   of `Nbar` equal steps: `M = prod_{n=Nbar..1} (I + sum_{j=1..n_j} (A_n dt)^j / j!)`
 //!   (first order in `dt`). Reference: C. S. Hsu, "Impulsive parametric excitation: theory",
 //!   J. Appl. Mech. 39 (1972); Hsu & Cheng, J. Appl. Mech. 40 (1973).
-//! * [`magnus4`]: the 4th-order Magnus integrator with two Gauss points,
-//!   `Omega_n = h/2 (A_1 + A_2) + sqrt(3)/12 h^2 [A_2, A_1]`, `M = prod exp(Omega_n)`, with the
+//! * [`magnus`]: Magnus integrators of order 4 (two Gauss points,
+//!   `Omega_n = h/2 (A_1 + A_2) + sqrt(3)/12 h^2 [A_2, A_1]`) or 6 (three Gauss points, the
+//!   default), `M = prod exp(Omega_n)`, with the
 //!   step count doubled, each pair of attempts Richardson-extrapolated (6th order), until two
 //!   successive extrapolations agree to a tolerance. Optional
 //!   breakpoints (times where `A` is not smooth) start sub-intervals whose steps are graded
@@ -181,9 +182,30 @@ pub fn expm<const N: usize>(x: &SMatrix<f64, N, N>) -> SMatrix<f64, N, N> {
     e
 }
 
-/// Adaptive 4th-order Magnus settings.
+/// Order of the Magnus integrator.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum MagnusOrder {
+    /// Two Gauss points, one commutator.
+    Four,
+    /// Three Gauss points, three commutators.
+    Six,
+}
+
+impl MagnusOrder {
+    /// The order `p`.
+    pub fn order(self) -> i32 {
+        match self {
+            MagnusOrder::Four => 4,
+            MagnusOrder::Six => 6,
+        }
+    }
+}
+
+/// Adaptive Magnus settings.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Magnus {
+    /// Order of the underlying integrator.
+    pub order: MagnusOrder,
     /// Target for the estimated error of the monodromy, relative to `max(1, |M|_max)`.
     pub tolerance: f64,
     /// Steps per sub-interval of the first attempt.
@@ -195,8 +217,9 @@ pub struct Magnus {
 impl Default for Magnus {
     fn default() -> Self {
         Self {
+            order: MagnusOrder::Six,
             tolerance: 1e-10,
-            initial_steps: 8,
+            initial_steps: 4,
             max_steps: 1 << 17,
         }
     }
@@ -210,8 +233,8 @@ pub struct Accurate<const N: usize> {
     /// Steps of the finest attempt.
     pub steps: usize,
     /// Estimated error of `monodromy`, relative to `max(1, |M|_max)`: the change of the
-    /// Richardson-extrapolated monodromy between the last two doublings, divided by 63 once the
-    /// observed convergence confirms 6th order (taken whole before).
+    /// Richardson-extrapolated monodromy between the last two doublings, divided by
+    /// `2^(p+2) - 1` once the observed convergence confirms order `p + 2` (taken whole before).
     pub error: f64,
     /// Multipliers of `monodromy`.
     pub multipliers: Multipliers,
@@ -219,16 +242,22 @@ pub struct Accurate<const N: usize> {
     pub multiplier_error: f64,
 }
 
-/// One Magnus-4 product over `[0, period]` with the given sub-intervals, `n` steps each.
+/// One Magnus product over `[0, period]` with the given sub-intervals, `n` steps each.
+///
+/// Order 4 (Gauss points `1/2 -+ sqrt(3)/6`):
+/// `Omega = h/2 (A1 + A2) + sqrt(3)/12 h^2 [A2, A1]`.
+/// Order 6 (Gauss points `1/2 - sqrt(15)/10, 1/2, 1/2 + sqrt(15)/10`), with
+/// `a1 = h A2`, `a2 = sqrt(15) h / 3 (A3 - A1)`, `a3 = 10 h / 3 (A3 - 2 A2 + A1)`,
+/// `C1 = [a1, a2]`, `C2 = -1/60 [a1, 2 a3 + C1]`:
+/// `Omega = a1 + a3 / 12 + 1/240 [-20 a1 - a3 + C1, a2 + C2]`
+/// (Blanes, Casas, Oteo & Ros 2009, eq. 253).
 fn magnus_product<const N: usize>(
     a: &mut impl FnMut(f64) -> SMatrix<f64, N, N>,
     knots: &[f64],
     graded: bool,
     n: usize,
+    order: MagnusOrder,
 ) -> Result<SMatrix<f64, N, N>, FloquetError> {
-    let g1 = 0.5 - 3f64.sqrt() / 6.0;
-    let g2 = 0.5 + 3f64.sqrt() / 6.0;
-    let c = 3f64.sqrt() / 12.0;
     let map = |s: f64| -> f64 {
         if graded {
             let (p, q) = (s * s, (1.0 - s) * (1.0 - s));
@@ -237,24 +266,44 @@ fn magnus_product<const N: usize>(
             s
         }
     };
+    let comm = |x: &SMatrix<f64, N, N>, y: &SMatrix<f64, N, N>| x * y - y * x;
     let mut m = SMatrix::<f64, N, N>::identity();
     for w in knots.windows(2) {
         let (t0, len) = (w[0], w[1] - w[0]);
         if len <= 0.0 {
             continue;
         }
-        // Gauss points in s, mapped through the grading; the step in t is the mapped width and
-        // the Gauss weights carry the map's derivative (quadrature in s of A(t(s)) t'(s)).
+        // Gauss points in s, mapped through the grading; the integrand in s is A(t(s)) t'(s).
         let ds = 1.0 / n as f64;
+        let mut at = |s: f64| -> Result<SMatrix<f64, N, N>, FloquetError> {
+            let t = t0 + len * map(s);
+            let v = a(t) * (len * dmap(s, graded));
+            check_finite(&v, t)?;
+            Ok(v)
+        };
         for i in 0..n {
             let s0 = i as f64 * ds;
-            let (sa, sb) = (s0 + g1 * ds, s0 + g2 * ds);
-            let (ta, tb) = (t0 + len * map(sa), t0 + len * map(sb));
-            let (da, db) = (len * dmap(sa, graded), len * dmap(sb, graded));
-            let (a1, a2) = (a(ta) * da, a(tb) * db);
-            check_finite(&a1, ta)?;
-            check_finite(&a2, tb)?;
-            let omega = (a1 + a2) * (0.5 * ds) + (a2 * a1 - a1 * a2) * (c * ds * ds);
+            let omega = match order {
+                MagnusOrder::Four => {
+                    let g = 3f64.sqrt() / 6.0;
+                    let (a1, a2) = (at(s0 + (0.5 - g) * ds)?, at(s0 + (0.5 + g) * ds)?);
+                    (a1 + a2) * (0.5 * ds) + comm(&a2, &a1) * (3f64.sqrt() / 12.0 * ds * ds)
+                }
+                MagnusOrder::Six => {
+                    let g = 15f64.sqrt() / 10.0;
+                    let (b1, b2, b3) = (
+                        at(s0 + (0.5 - g) * ds)?,
+                        at(s0 + 0.5 * ds)?,
+                        at(s0 + (0.5 + g) * ds)?,
+                    );
+                    let a1 = b2 * ds;
+                    let a2 = (b3 - b1) * (15f64.sqrt() * ds / 3.0);
+                    let a3 = (b3 - b2 * 2.0 + b1) * (10.0 * ds / 3.0);
+                    let c1 = comm(&a1, &a2);
+                    let c2 = comm(&a1, &(a3 * 2.0 + c1)) * (-1.0 / 60.0);
+                    a1 + a3 / 12.0 + comm(&(a1 * -20.0 - a3 + c1), &(a2 + c2)) / 240.0
+                }
+            };
             m = expm(&omega) * m;
         }
     }
@@ -270,7 +319,7 @@ fn dmap(s: f64, graded: bool) -> f64 {
     (dp * (p + q) - p * (dp + dq)) / ((p + q) * (p + q))
 }
 
-/// Monodromy matrix by the adaptive 4th-order Magnus method.
+/// Monodromy matrix by the adaptive Magnus method (order 4 or 6, Richardson-extrapolated).
 ///
 /// `breakpoints` are times in `(0, period)` where `A` is not smooth (may be empty; sorted or
 /// not). Without breakpoints the steps are uniform; with them, each sub-interval is graded
@@ -283,11 +332,11 @@ fn dmap(s: f64, graded: bool) -> f64 {
 /// # Examples
 /// ```
 /// use nalgebra::Matrix2;
-/// let acc = floquet::magnus4(|_t| Matrix2::new(0.0, 1.0, -1.0, 0.0), std::f64::consts::TAU,
+/// let acc = floquet::magnus(|_t| Matrix2::new(0.0, 1.0, -1.0, 0.0), std::f64::consts::TAU,
 ///     &[], &floquet::Magnus::default()).unwrap();
 /// assert!((acc.monodromy - Matrix2::identity()).amax() < 1e-9);
 /// ```
-pub fn magnus4<const N: usize>(
+pub fn magnus<const N: usize>(
     mut a: impl FnMut(f64) -> SMatrix<f64, N, N>,
     period: f64,
     breakpoints: &[f64],
@@ -321,26 +370,29 @@ pub fn magnus4<const N: usize>(
     };
     let unbalance =
         |m: SMatrix<f64, N, N>| SMatrix::<f64, N, N>::from_fn(|i, j| m[(i, j)] * d[i] / d[j]);
-    // Step doubling with Richardson extrapolation: the symmetric (Gauss) Magnus-4 error expands
-    // in h^4, h^6, ..., so E_k = M_k + (M_k - M_{k-1}) / 15 is 6th order. The error estimate of
-    // E_k is |E_k - E_{k-1}| (about the error of E_{k-1}: conservative).
+    // Step doubling with Richardson extrapolation: the symmetric (Gauss) Magnus-p error expands
+    // in h^p, h^(p+2), ..., so E_k = M_k + (M_k - M_{k-1}) / (2^p - 1) is of order p + 2. The
+    // error estimate of E_k is |E_k - E_{k-1}| (about the error of E_{k-1}: conservative).
+    let p = settings.order.order();
+    let richardson = 2f64.powi(p) - 1.0;
+    let (confirm, next_order) = (2f64.powi(p + 1), 2f64.powi(p + 2) - 1.0);
     let mut n = settings.initial_steps;
-    let mut prev = magnus_product(&mut a, &knots, graded, n)?;
+    let mut prev = magnus_product(&mut a, &knots, graded, n, settings.order)?;
     let mut prev_extrapolated: Option<(SMatrix<f64, N, N>, Multipliers)> = None;
     let mut prev_change = f64::NAN;
     loop {
         n *= 2;
-        let next = magnus_product(&mut a, &knots, graded, n)?;
-        let extrapolated = next + (next - prev) / 15.0;
+        let next = magnus_product(&mut a, &knots, graded, n, settings.order)?;
+        let extrapolated = next + (next - prev) / richardson;
         let mult = Multipliers::of(&extrapolated)?;
         if let Some((pe, pm)) = &prev_extrapolated {
             let scale = extrapolated.amax().max(1.0);
             let change = (extrapolated - pe).amax() / scale;
-            // |E_k - E_{k-1}| is about the error of E_{k-1}. Once successive changes fall by 32
-            // or more (observed order >= 5; 6th order gives 64), E_k's own error is about
-            // change / 63; before that, keep the conservative estimate.
-            let factor = if prev_change.is_finite() && prev_change >= 32.0 * change {
-                1.0 / 63.0
+            // |E_k - E_{k-1}| is about the error of E_{k-1}. Once successive changes fall by
+            // 2^(p+1) or more (observed order >= p + 1), E_k's own error is about
+            // change / (2^(p+2) - 1); before that, keep the conservative estimate.
+            let factor = if prev_change.is_finite() && prev_change >= confirm * change {
+                1.0 / next_order
             } else {
                 1.0
             };

@@ -17,7 +17,7 @@ fn constant_a_gives_exponentials_of_eigenvalues() {
     let l1 = (Complex::new(-c, 0.0) + disc) / 2.0;
     let mut expect: [Complex<f64>; 2] = [(l1 * t).exp(), (l1.conj() * t).exp()];
     expect.sort_by(|a, b| b.im.total_cmp(&a.im));
-    let acc = magnus4(|_| a, t, &[], &Magnus::default()).unwrap();
+    let acc = magnus(|_| a, t, &[], &Magnus::default()).unwrap();
     for (m, e) in acc.multipliers.values.iter().zip(&expect) {
         assert!((m - e).norm() < 1e-12, "{m} vs {e}");
     }
@@ -66,7 +66,7 @@ fn mathieu_transition_curves() {
     ];
     for (name, a_series, target) in curves {
         let trace = |a: f64| {
-            let acc = magnus4(
+            let acc = magnus(
                 mathieu(a, q, 0.0),
                 PI,
                 &[],
@@ -102,13 +102,13 @@ fn mathieu_transition_curves() {
         }
         // Inside the first tongue (between b1 and a1) the motion is unstable, outside stable.
     }
-    let inside = magnus4(mathieu(1.0, q, 0.0), PI, &[], &Magnus::default()).unwrap();
+    let inside = magnus(mathieu(1.0, q, 0.0), PI, &[], &Magnus::default()).unwrap();
     assert!(inside.multipliers.leading().norm() > 1.0);
     assert_eq!(
         inside.multipliers.stability(),
         Stability::Unstable(Exit::PeriodDoubling)
     );
-    let outside = magnus4(mathieu(1.2, q, 0.01), PI, &[], &Magnus::default()).unwrap();
+    let outside = magnus(mathieu(1.2, q, 0.01), PI, &[], &Magnus::default()).unwrap();
     assert_eq!(outside.multipliers.stability(), Stability::Stable);
 }
 
@@ -127,11 +127,11 @@ fn slope(points: &[(f64, f64)]) -> f64 {
 }
 
 /// Measured convergence orders on the damped Mathieu equation: Hsu's right-end products are
-/// first order, Magnus-4 is fourth order.
+/// first order, Magnus-4 is fourth order, Magnus-6 sixth.
 #[test]
 fn convergence_orders() {
     let f = mathieu(2.0, 0.8, 0.05);
-    let reference = magnus4(
+    let reference = magnus(
         &f,
         PI,
         &[],
@@ -155,12 +155,21 @@ fn convergence_orders() {
     let mag_pts: Vec<(f64, f64)> = [8, 16, 32, 64]
         .iter()
         .map(|&n| {
-            let m = magnus_product(&mut &f, &g, false, n).unwrap();
+            let m = magnus_product(&mut &f, &g, false, n, MagnusOrder::Four).unwrap();
             (n as f64, (m - reference).amax())
         })
         .collect();
     let p = slope(&mag_pts);
     assert!(p < -3.8, "Magnus order {p}, points {mag_pts:?}");
+    let six: Vec<(f64, f64)> = [4, 8, 16, 32]
+        .iter()
+        .map(|&n| {
+            let m = magnus_product(&mut &f, &g, false, n, MagnusOrder::Six).unwrap();
+            (n as f64, (m - reference).amax())
+        })
+        .collect();
+    let p6 = slope(&six);
+    assert!(p6 < -5.7, "Magnus-6 order {p6}, points {six:?}");
 }
 
 /// A square-root onset `A = [0 1; -k sqrt(max(t - t0, 0)) 0]`: with the breakpoint `t0` given,
@@ -170,13 +179,14 @@ fn graded_steps_restore_order_at_square_root_onsets() {
     let t0 = 0.37;
     let f = |t: f64| Matrix2::new(0.0, 1.0, -20.0 * (t - t0).max(0.0).sqrt() - 1.0, -0.1);
     let knots = [0.0, t0, 1.0];
-    let reference = magnus_product(&mut &f, &knots, true, 4096).unwrap();
+    let reference = magnus_product(&mut &f, &knots, true, 4096, MagnusOrder::Six).unwrap();
     let pts: Vec<(f64, f64)> = [8, 16, 32, 64]
         .iter()
         .map(|&n| {
             (
                 n as f64,
-                (magnus_product(&mut &f, &knots, true, n).unwrap() - reference).amax(),
+                (magnus_product(&mut &f, &knots, true, n, MagnusOrder::Four).unwrap() - reference)
+                    .amax(),
             )
         })
         .collect();
@@ -187,7 +197,9 @@ fn graded_steps_restore_order_at_square_root_onsets() {
         .map(|&n| {
             (
                 n as f64,
-                (magnus_product(&mut &f, &[0.0, 1.0], false, n).unwrap() - reference).amax(),
+                (magnus_product(&mut &f, &[0.0, 1.0], false, n, MagnusOrder::Four).unwrap()
+                    - reference)
+                    .amax(),
             )
         })
         .collect();
@@ -201,7 +213,7 @@ fn graded_steps_restore_order_at_square_root_onsets() {
 #[test]
 fn determinant_follows_liouville() {
     let z = 0.07;
-    let acc = magnus4(mathieu(2.3, 1.1, z), PI, &[], &Magnus::default()).unwrap();
+    let acc = magnus(mathieu(2.3, 1.1, z), PI, &[], &Magnus::default()).unwrap();
     let expect = (-2.0 * z * PI).exp();
     assert!((acc.monodromy.determinant() / expect - 1.0).abs() < 1e-12);
 }
@@ -263,11 +275,11 @@ fn bad_input_gives_typed_errors() {
         Err(FloquetError::NonFinite { .. })
     ));
     assert!(matches!(
-        magnus4(bad, 1.0, &[], &Magnus::default()),
+        magnus(bad, 1.0, &[], &Magnus::default()),
         Err(FloquetError::NonFinite { .. })
     ));
     assert!(matches!(
-        magnus4(
+        magnus(
             &f,
             1.0,
             &[],
@@ -279,11 +291,11 @@ fn bad_input_gives_typed_errors() {
         Err(FloquetError::ZeroSteps { .. })
     ));
     assert!(matches!(
-        magnus4(&f, -2.0, &[], &Magnus::default()),
+        magnus(&f, -2.0, &[], &Magnus::default()),
         Err(FloquetError::InvalidPeriod { .. })
     ));
     assert!(matches!(
-        magnus4(
+        magnus(
             &f,
             1.0,
             &[],
