@@ -195,7 +195,7 @@ impl<'a, S: System> Linearised<'a, S> {
         }
         let n = self.system.ndof();
         let period = self.orbit.duration();
-        let scan = 8 * self.orbit.layout.harmonics.max(8);
+        let scan = 4 * self.orbit.layout.harmonics.max(8);
         let dt = period / scan as f64;
         let omega = self.orbit.omega;
         let (mut q, mut qd) = (vec![0.0; n], vec![0.0; n]);
