@@ -399,9 +399,6 @@ pub fn magnus<const N: usize>(
             prev_change = change;
             let error = change * factor;
             let multiplier_error = mult.distance(pm) * factor;
-            if std::env::var_os("FLOQUET_TRACE").is_some() {
-                eprintln!("magnus n={n} intervals={intervals} error={error:.3e} multiplier_error={multiplier_error:.3e}");
-            }
             if error <= settings.tolerance {
                 let monodromy = unbalance(extrapolated);
                 let multipliers = Multipliers::of(&monodromy)?;
