@@ -62,7 +62,7 @@ impl StabilitySettings {
             magnus: Magnus {
                 order: floquet::MagnusOrder::Six,
                 tolerance: 1e-9,
-                initial_steps: 4,
+                initial_steps: 3,
                 max_steps: 1 << 18,
             },
         }
