@@ -134,3 +134,28 @@ fn newton_failure_reports_its_numbers() {
         Err(hb_core::HbError::SingularJacobian { .. })
     ));
 }
+
+/// Next to a resonance the cold start can fail (8 balls, 1.5e-5 m clearance, 10 N at 480
+/// rad/s); the fallback then starts at a nearby speed and continues to the requested one.
+#[test]
+fn cold_start_failure_falls_back_to_continuation() {
+    let params = BearingParams {
+        balls: 8.0,
+        clearance: 1.5e-5,
+        load: 10.0,
+        ..Default::default()
+    };
+    let bearing = Bearing::new(params).unwrap();
+    let mut hb =
+        HarmonicBalance::new(bearing.clone(), 1, Preset::Converged.discretisation(1)).unwrap();
+    let mut cold = vec![0.0; hb.layout().len()];
+    cold[0] = bearing.static_deflection();
+    let mut direct = cold.clone();
+    assert!(
+        newton::solve(&mut hb, &mut direct, 480.0, &Default::default()).is_err(),
+        "the cold start fails here"
+    );
+    let settings = cont::branches::BranchSettings::new(240.0, 960.0);
+    let u = cont::branches::solve_with_fallback(&mut hb, &cold, 480.0, &settings).unwrap();
+    assert!(hb.residual_norm(&u, 480.0) < 1e-10);
+}

@@ -7,7 +7,6 @@ use anyhow::{bail, Context, Result};
 use cont::branches::{diagram, BranchEnd, BranchSettings, Diagram};
 use cont::stability::StabilitySettings;
 use hb_core::models::Bearing;
-use hb_core::newton;
 use hb_core::{HarmonicBalance, Preset};
 use indicatif::{ProgressBar, ProgressStyle};
 
@@ -90,10 +89,15 @@ pub fn compute(args: &BranchesArgs, progress: &mut dyn FnMut(&str, f64)) -> Resu
     let preset = validate(args)?;
     let bearing = read_bearing(&args.config)?;
     let mut hb1 = HarmonicBalance::new(bearing.clone(), 1, preset.discretisation(1))?;
-    let mut u0 = vec![0.0; hb1.layout().len()];
-    u0[hb1.layout().mean(0)] = bearing.static_deflection();
-    newton::solve(&mut hb1, &mut u0, args.omega_min, &Default::default())
-        .with_context(|| format!("period-1 orbit at the start Omega = {}", args.omega_min))?;
+    let mut cold = vec![0.0; hb1.layout().len()];
+    cold[hb1.layout().mean(0)] = bearing.static_deflection();
+    let u0 = cont::branches::solve_with_fallback(
+        &mut hb1,
+        &cold,
+        args.omega_min,
+        &BranchSettings::new(args.omega_min, args.omega_max),
+    )
+    .with_context(|| format!("period-1 orbit at the start Omega = {}", args.omega_min))?;
     let mut settings = BranchSettings::new(args.omega_min, args.omega_max);
     if preset == Preset::Paper {
         settings.stability = StabilitySettings::paper();

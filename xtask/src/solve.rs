@@ -167,8 +167,15 @@ pub fn run(args: &SolveArgs) -> Result<()> {
         preset.discretisation(2)
     };
     let mut hb1 = HarmonicBalance::new(bearing, 1, disc1)?;
-    let mut p1 = vec![0.0; hb1.layout().len()];
-    p1[hb1.layout().mean(0)] = x0;
+    let mut cold = vec![0.0; hb1.layout().len()];
+    cold[hb1.layout().mean(0)] = x0;
+    let mut p1 = cont::branches::solve_with_fallback(
+        &mut hb1,
+        &cold,
+        args.omega,
+        &cont::branches::BranchSettings::new(args.omega / 2.0, args.omega * 2.0),
+    )
+    .context("period-1 orbit")?;
     let rep1 = newton::solve(&mut hb1, &mut p1, args.omega, &settings).context("period-1 orbit")?;
     let (hb, p, rep) = if args.period == 1 {
         (hb1, p1, rep1)

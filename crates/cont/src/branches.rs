@@ -979,3 +979,64 @@ pub fn diagram<S: System + Clone>(
     }
     Ok(out)
 }
+
+/// A converged period-`nu` solution at `omega` from a cold start `cold`. When Newton fails
+/// there (for example next to a resonance, far from the cold start), cold starts are tried at
+/// speeds stepping away from `omega` (by 2% of `omega`, alternately above and below, within
+/// `[omega / 2, 2 omega]`), and the first one that converges is continued to `omega` by
+/// pseudo-arclength (through any folds on the way).
+///
+/// # Errors
+/// The Newton error at `omega` when no start converges or no continuation reaches `omega`.
+pub fn solve_with_fallback<S: System + Clone>(
+    hb: &mut HarmonicBalance<S>,
+    cold: &[f64],
+    omega: f64,
+    settings: &BranchSettings,
+) -> Result<Vec<f64>, ContError> {
+    let mut u = cold.to_vec();
+    let first = match newton::solve(hb, &mut u, omega, &NewtonSettings::default()) {
+        Ok(_) => return Ok(u),
+        Err(e) => e,
+    };
+    log::info!("cold start failed at Omega = {omega} rad/s ({first}); trying nearby speeds");
+    for k in 1..=25 {
+        for sign in [1.0, -1.0] {
+            let w = omega * (1.0 + sign * 0.02 * k as f64);
+            if w <= 0.5 * omega || w >= 2.0 * omega {
+                continue;
+            }
+            let mut v = cold.to_vec();
+            if newton::solve(hb, &mut v, w, &NewtonSettings::default()).is_err() {
+                continue;
+            }
+            let mut s = settings.cont;
+            s.lambda_min = w.min(omega);
+            s.lambda_max = w.max(omega);
+            // Start strictly inside the range so that the bound at `omega` ends the run.
+            let direction = if omega > w { 1.0 } else { -1.0 };
+            let Ok(mut c) = Continuation::new(HbProblem { hb: hb.clone() }, &v, w, direction, s)
+            else {
+                continue;
+            };
+            loop {
+                match c.step() {
+                    Ok(StepOutcome::Point(p)) => {
+                        if c.termination() == Some(TerminationReason::LambdaBound { lambda: omega })
+                        {
+                            log::info!(
+                                "reached Omega = {omega} rad/s by continuation from {w} rad/s"
+                            );
+                            // Polish at exactly `omega`.
+                            let mut u = p.u;
+                            newton::solve(hb, &mut u, omega, &NewtonSettings::default())?;
+                            return Ok(u);
+                        }
+                    }
+                    _ => break,
+                }
+            }
+        }
+    }
+    Err(first.into())
+}
