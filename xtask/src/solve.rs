@@ -6,7 +6,7 @@ use anyhow::{bail, Context, Result};
 use cont::branches::period_doubled_orbit;
 use cont::stability::{orbit_stability, StabilitySettings};
 use hb_core::newton::{self, error_estimate};
-use hb_core::{HarmonicBalance, Preset, System};
+use hb_core::{HarmonicBalance, Preset};
 
 use crate::io::read_bearing;
 use crate::point::point_json;
@@ -279,6 +279,5 @@ pub fn run(args: &SolveArgs) -> Result<()> {
         stab.method_difference.unwrap_or(f64::NAN),
         stab.accurate_error.unwrap_or(f64::NAN)
     );
-    let _ = hb.system().ndof();
     Ok(())
 }
