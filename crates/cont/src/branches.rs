@@ -401,9 +401,9 @@ fn critical(kind: SpecialKind, m: &Multipliers) -> Complex<f64> {
         .expect("multipliers")
 }
 
-/// Continues one branch of period `hb.period()` from the converged `start` point, analysing
-/// every point, detecting and locating special points. `returns_to` gives, for switched
-/// branches, the layout in which vanishing odd harmonics mean a return to the parent period.
+/// Continues one branch from a converged point, analysing every point (multipliers, error
+/// estimate) and detecting and locating special points. A switched branch ends where its odd
+/// harmonics vanish, at the nearest of `junctions` (the parent's PD points).
 struct Follower<'a, S: System + Clone> {
     settings: &'a BranchSettings,
     cont: Continuation<HbProblem<S>>,
@@ -607,7 +607,7 @@ impl<S: System + Clone> Follower<'_, S> {
                     let b = self.analyse(p)?;
                     let a = points.last().expect("first point").clone();
                     log::debug!(
-                        "period {period}: tau_lambda {:.3e} -> {:.3e} Omega {:.6} odd dot {:.3e} iterations {} ds {:.3e} odd fraction {:.3e} leading |mu| {:.6}",
+                        "period {period}: tau_lambda {:.3e} -> {:.3e}, Omega {:.6}, odd-harmonic product {:.3e}, {} corrector iterations, ds {:.3e}, odd fraction {:.3e}, leading |mu| {:.6}",
                         a.point.tangent_lambda(),
                         b.point.tangent_lambda(),
                         b.omega(),
