@@ -80,3 +80,22 @@ fn leaves_the_unstable_orbit_and_keeps_the_stable_one() {
         }
     }
 }
+
+/// Two independent routes to the same number: on a stable period-1 orbit the largest Lyapunov
+/// exponent of the time integration equals ln|mu_1| / T_vc from the Floquet multipliers of the
+/// HB orbit (600 rad/s, leading |mu| = 0.8237).
+#[test]
+fn lyapunov_exponent_matches_the_floquet_multiplier() {
+    let (hb, orbit) = bearing_p1(Preset::Converged, 600.0);
+    let st = cont::stability::orbit_stability(hb.system(), &orbit, &Default::default()).unwrap();
+    let expect = st.multipliers.leading().norm().ln() / orbit.duration();
+    let mut sim = Simulator::new(hb.system(), 600.0).unwrap();
+    let p = sim
+        .poincare(0.0, &state(&orbit, 0.0), 256, 50, 400)
+        .unwrap();
+    assert!(
+        ((p.lyapunov - expect) / expect).abs() < 0.03,
+        "LLE {} vs Floquet {expect}",
+        p.lyapunov
+    );
+}

@@ -494,7 +494,17 @@ impl<'a, S: System> Simulator<'a, S> {
                     t,
                 });
             }
-            let norm = y[n2..].iter().map(|v| v * v).sum::<f64>().sqrt();
+            // Norm with the displacements weighted by w_ref = 2 pi / T so that metres and
+            // metres per second count alike (any norm gives the same exponent in the limit;
+            // a balanced one fluctuates less over a finite run).
+            let n = self.n;
+            let w_ref = std::f64::consts::TAU / period;
+            let norm = (y[n2..n2 + n]
+                .iter()
+                .map(|v| (w_ref * v).powi(2))
+                .sum::<f64>()
+                + y[n2 + n..].iter().map(|v| v * v).sum::<f64>())
+            .sqrt();
             if norm == 0.0 || !norm.is_finite() {
                 return Err(SimError::Diverged {
                     omega: self.omega,
