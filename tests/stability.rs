@@ -79,3 +79,46 @@ fn stable_at_500_flip_unstable_at_800() {
     let rep = orbit_stability(hb.system(), &orbit, &StabilitySettings::paper()).unwrap();
     assert_eq!(rep.stability, Stability::Unstable(Exit::PeriodDoubling));
 }
+
+/// The branch-switching direction (the odd-harmonic null vector of the doubled HB Jacobian at a
+/// period-doubling point) is the Floquet eigenvector of -1: its state at t = 0 is parallel to
+/// the monodromy's eigenvector for the multiplier closest to -1 (velocities scaled by
+/// 1/omega_f so that both units count).
+#[test]
+fn switching_direction_is_the_floquet_eigenvector_of_minus_one() {
+    let omega = 697.50343;
+    let (hb, orbit) = bearing_p1(Preset::Converged, omega);
+    let mut hb2 = hb.with(2, Preset::Converged.discretisation(2)).unwrap();
+    let base = cont::branches::rebase(&orbit.coeffs, hb.layout(), hb2.layout(), 2);
+    let (dir, sigma) = cont::branches::odd_null_direction(&mut hb2, &base, omega);
+    assert!(
+        sigma < 1e-6,
+        "odd block nearly singular at the PD: {sigma:e}"
+    );
+    let phi = hb_core::Orbit {
+        coeffs: dir,
+        layout: hb2.layout(),
+        period: 2,
+        rho: hb2.rho(),
+        omega,
+    };
+    let (mut q, mut qd) = ([0.0; 2], [0.0; 2]);
+    phi.eval(0.0, &mut q, &mut qd);
+    let wf = orbit.omega_f();
+    let v_hb = [q[0], qd[0] / wf, q[1], qd[1] / wf];
+    let st = orbit_stability(hb.system(), &orbit, &StabilitySettings::accurate()).unwrap();
+    let mu = st
+        .multipliers
+        .values
+        .iter()
+        .min_by(|a, b| (*a + 1.0).norm().total_cmp(&(*b + 1.0).norm()))
+        .unwrap();
+    assert!((mu + 1.0).norm() < 1e-6 && mu.im == 0.0, "{mu}");
+    let v = floquet::real_eigenvector(&st.monodromy, mu.re);
+    let v_fl = [v[0], v[1] / wf, v[2], v[3] / wf];
+    let dot: f64 = v_hb.iter().zip(&v_fl).map(|(a, b)| a * b).sum();
+    let norm = |x: &[f64; 4]| x.iter().map(|a| a * a).sum::<f64>().sqrt();
+    let cos = dot.abs() / (norm(&v_hb) * norm(&v_fl));
+    eprintln!("cosine of the angle: {cos}");
+    assert!(cos > 0.9999, "angle cosine {cos}");
+}
