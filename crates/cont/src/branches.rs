@@ -1019,21 +1019,13 @@ pub fn solve_with_fallback<S: System + Clone>(
             else {
                 continue;
             };
-            loop {
-                match c.step() {
-                    Ok(StepOutcome::Point(p)) => {
-                        if c.termination() == Some(TerminationReason::LambdaBound { lambda: omega })
-                        {
-                            log::info!(
-                                "reached Omega = {omega} rad/s by continuation from {w} rad/s"
-                            );
-                            // Polish at exactly `omega`.
-                            let mut u = p.u;
-                            newton::solve(hb, &mut u, omega, &NewtonSettings::default())?;
-                            return Ok(u);
-                        }
-                    }
-                    _ => break,
+            while let Ok(StepOutcome::Point(p)) = c.step() {
+                if c.termination() == Some(TerminationReason::LambdaBound { lambda: omega }) {
+                    log::info!("reached Omega = {omega} rad/s by continuation from {w} rad/s");
+                    // Polish at exactly `omega`.
+                    let mut u = p.u;
+                    newton::solve(hb, &mut u, omega, &NewtonSettings::default())?;
+                    return Ok(u);
                 }
             }
         }
