@@ -2,22 +2,18 @@
 //! period 1 and on every branch switched from it, and the special points stated in the README.
 
 use cont::branches::{diagram, BranchEnd, BranchSettings, SpecialKind};
-use hb_core::models::{Bearing, BearingParams};
-use hb_core::{newton, HarmonicBalance, Preset};
-use hbcont_tests::check_branch;
+use hb_core::Preset;
+use hbcont_tests::{bearing_p1, check_branch};
 
-fn default_diagram() -> cont::branches::Diagram {
-    let bearing = Bearing::new(BearingParams::default()).unwrap();
+/// The default bearing's diagram over 480..1000 rad/s up to `max_period`.
+fn default_diagram(max_period: usize) -> cont::branches::Diagram {
     let preset = Preset::Converged;
-    let mut hb1 = HarmonicBalance::new(bearing.clone(), 1, preset.discretisation(1)).unwrap();
-    let mut u0 = vec![0.0; hb1.layout().len()];
-    u0[0] = bearing.static_deflection();
-    newton::solve(&mut hb1, &mut u0, 480.0, &Default::default()).unwrap();
+    let (hb1, orbit) = bearing_p1(preset, 480.0);
     diagram(
         hb1,
-        &u0,
+        &orbit.coeffs,
         |p| preset.discretisation(p),
-        2,
+        max_period,
         &BranchSettings::new(480.0, 1000.0),
         &mut |_, _| {},
     )
@@ -26,7 +22,7 @@ fn default_diagram() -> cont::branches::Diagram {
 
 #[test]
 fn default_bearing_diagram() {
-    let d = default_diagram();
+    let d = default_diagram(2);
     for b in &d.branches {
         check_branch(&b.id, &b.branch, (480.0, 1000.0));
     }
@@ -97,21 +93,7 @@ fn default_bearing_diagram() {
 /// of the period-2 branch and passes the branch checker.
 #[test]
 fn period_four_branch_joins_two_period_two_pd_points() {
-    let bearing = Bearing::new(BearingParams::default()).unwrap();
-    let preset = Preset::Converged;
-    let mut hb1 = HarmonicBalance::new(bearing.clone(), 1, preset.discretisation(1)).unwrap();
-    let mut u0 = vec![0.0; hb1.layout().len()];
-    u0[0] = bearing.static_deflection();
-    newton::solve(&mut hb1, &mut u0, 480.0, &Default::default()).unwrap();
-    let d = diagram(
-        hb1,
-        &u0,
-        |p| preset.discretisation(p),
-        4,
-        &BranchSettings::new(480.0, 1000.0),
-        &mut |_, _| {},
-    )
-    .unwrap();
+    let d = default_diagram(4);
     let p4: Vec<_> = d.branches.iter().filter(|b| b.branch.period == 4).collect();
     assert_eq!(p4.len(), 1);
     check_branch(&p4[0].id, &p4[0].branch, (480.0, 1000.0));
@@ -141,12 +123,8 @@ fn period_four_branch_joins_two_period_two_pd_points() {
 /// the last good point; the points computed so far are kept.
 #[test]
 fn failure_keeps_the_branch_and_reports_numbers() {
-    let bearing = Bearing::new(BearingParams::default()).unwrap();
-    let mut hb =
-        HarmonicBalance::new(bearing.clone(), 1, Preset::Converged.discretisation(1)).unwrap();
-    let mut u0 = vec![0.0; hb.layout().len()];
-    u0[0] = bearing.static_deflection();
-    newton::solve(&mut hb, &mut u0, 480.0, &Default::default()).unwrap();
+    let (hb, orbit) = bearing_p1(Preset::Converged, 480.0);
+    let u0 = orbit.coeffs;
     let mut s = BranchSettings::new(480.0, 1000.0);
     // One corrector iteration can never reach the tolerance from a predictor.
     s.cont.max_corrector_iterations = 1;

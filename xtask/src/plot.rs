@@ -65,22 +65,12 @@ macro_rules! both {
 
 /// Axis descriptions, tick labels and grid in the house style.
 macro_rules! mesh {
-    ($chart:ident, $x:expr, $y:expr) => {
+    ($chart:ident, $x:expr, $y:expr $(, $fmt:expr)?) => {
         $chart
             .configure_mesh()
             .x_desc($x)
             .y_desc($y)
-            .label_style(("sans-serif", 16))
-            .axis_desc_style(("sans-serif", 18))
-            .draw()
-            .map_err(|e| anyhow!("plot: {e:?}"))?
-    };
-    ($chart:ident, $x:expr, $y:expr, $fmt:expr) => {
-        $chart
-            .configure_mesh()
-            .x_desc($x)
-            .y_desc($y)
-            .y_label_formatter($fmt)
+            $(.y_label_formatter($fmt))?
             .label_style(("sans-serif", 16))
             .axis_desc_style(("sans-serif", 18))
             .draw()
