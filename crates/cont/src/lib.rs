@@ -71,7 +71,7 @@ pub enum ContError {
         allowed: String,
     },
     /// The model has a dimension this layer does not support.
-    #[error("unsupported number of degrees of freedom {ndof} (supported: 1 to 4)")]
+    #[error("unsupported number of degrees of freedom {ndof} (supported: 1 to 8)")]
     UnsupportedDimension {
         /// Degrees of freedom.
         ndof: usize,

@@ -1,13 +1,13 @@
 //! Floquet stability of HB orbits.
 //!
-//! State `U = (q_1, q_1', q_2, q_2', ...)` (for the bearing `(x, x', y, y')`), linearised along
-//! the orbit `q*(t)` given by its Fourier series:
+//! State `U = (q, q')`, linearised along the orbit `q*(t)` given by its Fourier series, in the
+//! shared first-order form of [`hb_core::first_order`]:
 //!
 //! ```text
-//! U' = A(t) U,   A = [ 0  I ; -M^-1 K(t)   -M^-1 (C + K_v(t)) ]   (interleaved per dof)
+//! U' = A(t) U,   A = [ 0  I ; -M^-1 (K + K_q(t))   -M^-1 (C + Omega G + K_v(t)) ]
 //! ```
 //!
-//! with `K = df/dq`, `K_v = df/dq'` from the model at `phi = Omega t`. The monodromy matrix is
+//! with `K_q = df/dq`, `K_v = df/dq'` from the model at `phi = Omega t`. The monodromy matrix is
 //! taken over the orbit's minimal period `nu * phase_period / Omega` (`nu T_vc` for the
 //! bearing); multipliers over the cage period are their `N_b`-th powers
 //! ([`cage_multipliers`]). For the accurate method the switching functions of the model (ball
@@ -15,6 +15,7 @@
 //! breakpoints.
 
 use floquet::{Exit, Hsu, Magnus, Multipliers, Stability};
+use hb_core::first_order::FirstOrder;
 use hb_core::{Orbit, System};
 use nalgebra::{DMatrix, SMatrix};
 
@@ -131,56 +132,38 @@ pub fn cage_multipliers<S: System>(system: &S, orbit: &Orbit, m: &Multipliers) -
     m.powi(p as i32)
 }
 
-/// The orbit's period in seconds and `A(t)` builder pieces.
-struct Linearised<'a, S> {
+/// The orbit and the pieces of its `A(t)`.
+struct Linearised<'a, S: System> {
     system: &'a S,
     orbit: &'a Orbit,
-    minv: DMatrix<f64>,
-    damping: DMatrix<f64>,
 }
 
 impl<'a, S: System> Linearised<'a, S> {
     fn new(system: &'a S, orbit: &'a Orbit) -> Result<Self, ContError> {
-        let n = system.ndof();
-        let m = DMatrix::from_row_slice(n, n, system.mass());
-        let minv = m.try_inverse().ok_or(ContError::InvalidSetting {
-            field: "mass",
-            value: "singular".into(),
-            allowed: "an invertible mass matrix".into(),
-        })?;
-        Ok(Self {
-            system,
-            orbit,
-            minv,
-            damping: DMatrix::from_row_slice(n, n, system.damping()),
-        })
+        // Checks the mass matrix once, before any integration.
+        FirstOrder::new(system, orbit.omega)?;
+        Ok(Self { system, orbit })
     }
 
+    /// `A(t)` of the shared first-order form (state `(q, q')`) along the orbit.
     fn a_matrix<const D: usize>(&self) -> impl FnMut(f64) -> SMatrix<f64, D, D> + '_ {
         let n = self.system.ndof();
         let mut q = vec![0.0; n];
         let mut qd = vec![0.0; n];
-        let mut f = vec![0.0; n];
-        let mut kq = vec![0.0; n * n];
-        let mut kqd = vec![0.0; n * n];
-        let vel = self.system.velocity_dependent();
+        let mut acc = vec![0.0; n];
+        let (mut a21, mut a22) = (vec![0.0; n * n], vec![0.0; n * n]);
         let omega = self.orbit.omega;
+        let mut form = FirstOrder::new(self.system, omega).expect("checked in new");
         move |t| {
             self.orbit.eval(t, &mut q, &mut qd);
-            self.system
-                .force_and_tangents(omega * t, &q, &qd, &mut f, &mut kq, &mut kqd);
+            form.acceleration(omega * t, &q, &qd, &mut acc, true);
+            form.a_blocks(&mut a21, &mut a22);
             let mut a = SMatrix::<f64, D, D>::zeros();
             for d in 0..n {
-                a[(2 * d, 2 * d + 1)] = 1.0;
+                a[(d, n + d)] = 1.0;
                 for e in 0..n {
-                    let (mut sk, mut sc) = (0.0, 0.0);
-                    for l in 0..n {
-                        sk += self.minv[(d, l)] * kq[l * n + e];
-                        let cv = self.damping[(l, e)] + if vel { kqd[l * n + e] } else { 0.0 };
-                        sc += self.minv[(d, l)] * cv;
-                    }
-                    a[(2 * d + 1, 2 * e)] = -sk;
-                    a[(2 * d + 1, 2 * e + 1)] = -sc;
+                    a[(n + d, e)] = a21[d * n + e];
+                    a[(n + d, n + e)] = a22[d * n + e];
                 }
             }
             a
@@ -338,6 +321,10 @@ pub fn orbit_stability<S: System>(
         2 => lin.run::<4>(settings),
         3 => lin.run::<6>(settings),
         4 => lin.run::<8>(settings),
+        5 => lin.run::<10>(settings),
+        6 => lin.run::<12>(settings),
+        7 => lin.run::<14>(settings),
+        8 => lin.run::<16>(settings),
         ndof => Err(ContError::UnsupportedDimension { ndof }),
     }
 }

@@ -102,6 +102,15 @@ impl<S: System> HarmonicBalance<S> {
     pub fn system(&self) -> &S {
         &self.system
     }
+    /// Replaces the model by another with the same number of dofs and the same phase period
+    /// (continuation in a model parameter).
+    ///
+    /// # Panics
+    /// If the number of dofs differs.
+    pub fn set_system(&mut self, system: S) {
+        assert_eq!(system.ndof(), self.system.ndof(), "same number of dofs");
+        self.system = system;
+    }
     /// The orbit period `nu` in units of the equations' period.
     pub fn period(&self) -> usize {
         self.period
@@ -168,6 +177,12 @@ impl<S: System> HarmonicBalance<S> {
             for d in 0..n {
                 self.f[d * ns + i] = l.f[d] - l.fex[d];
             }
+            if self.system.has_omega_squared_excitation() {
+                self.system.excitation_omega_squared(phi, &mut l.fex);
+                for d in 0..n {
+                    self.f[d * ns + i] -= omega * omega * l.fex[d];
+                }
+            }
         }
     }
 
@@ -181,6 +196,13 @@ impl<S: System> HarmonicBalance<S> {
         }
         let wf = self.omega_f(omega);
         let (m, c) = (self.system.mass(), self.system.damping());
+        let (kl, g) = (self.system.stiffness(), self.system.gyroscopic());
+        if let Some(kl) = kl {
+            for d in 0..n {
+                let s: f64 = (0..n).map(|e| kl[d * n + e] * p[lay.mean(e)]).sum();
+                r[lay.mean(d)] += s;
+            }
+        }
         for k in 1..=lay.harmonics {
             let w = k as f64 * wf;
             for d in 0..n {
@@ -190,6 +212,20 @@ impl<S: System> HarmonicBalance<S> {
                     let (mde, cde) = (m[d * n + e], c[d * n + e]);
                     rc += -w * w * mde * qc + w * cde * qs;
                     rs += -w * cde * qc - w * w * mde * qs;
+                }
+                if let Some(kl) = kl {
+                    for e in 0..n {
+                        let kde = kl[d * n + e];
+                        rc += kde * p[lay.cos(e, k)];
+                        rs += kde * p[lay.sin(e, k)];
+                    }
+                }
+                if let Some(g) = g {
+                    for e in 0..n {
+                        let gde = omega * g[d * n + e];
+                        rc += w * gde * p[lay.sin(e, k)];
+                        rs += -w * gde * p[lay.cos(e, k)];
+                    }
                 }
                 r[lay.cos(d, k)] += rc;
                 r[lay.sin(d, k)] += rs;
@@ -283,6 +319,45 @@ impl<S: System> HarmonicBalance<S> {
                     let (qc, qs) = (p[cc], p[cs]);
                     dr_domega[rc] += -2.0 * w * dw * mde * qc + dw * cde * qs;
                     dr_domega[rs] += -dw * cde * qc - 2.0 * w * dw * mde * qs;
+                }
+                if let Some(kl) = self.system.stiffness() {
+                    for e in 0..n {
+                        let kde = kl[d * n + e];
+                        jac[(rc, lay.cos(e, k))] += kde;
+                        jac[(rs, lay.sin(e, k))] += kde;
+                    }
+                }
+                if let Some(g) = self.system.gyroscopic() {
+                    // w Omega G with w = k rho Omega: d/dOmega = 2 w G.
+                    for e in 0..n {
+                        let (cc, cs) = (lay.cos(e, k), lay.sin(e, k));
+                        let gde = g[d * n + e];
+                        jac[(rc, cs)] += w * omega * gde;
+                        jac[(rs, cc)] += -w * omega * gde;
+                        dr_domega[rc] += 2.0 * w * gde * p[cs];
+                        dr_domega[rs] += -2.0 * w * gde * p[cc];
+                    }
+                }
+            }
+        }
+        if let Some(kl) = self.system.stiffness() {
+            for d in 0..n {
+                for e in 0..n {
+                    jac[(lay.mean(d), lay.mean(e))] += kl[d * n + e];
+                }
+            }
+        }
+        if self.system.has_omega_squared_excitation() {
+            // d(-Omega^2 F_2)/dOmega = -2 Omega F_2.
+            for d in 0..n {
+                for (i, &phi) in self.phases.iter().enumerate() {
+                    self.system
+                        .excitation_omega_squared(phi, &mut self.local.fex);
+                    self.block2[i] = -2.0 * omega * self.local.fex[d];
+                }
+                self.plan.to_freq(&self.block2, &mut self.block);
+                for (i, v) in self.block.iter().enumerate() {
+                    dr_domega[d * bl + i] += v;
                 }
             }
         }
@@ -464,6 +539,80 @@ mod tests {
             let p: Vec<f64> = (0..hb.layout().len()).map(|_| lcg(&mut seed)).collect();
             let (ja, dwa) = analytic(&mut hb, &p, 1.3);
             let (jf, dwf) = fd_jacobian(&mut hb, &p, 1.3, 1e-6);
+            assert_close(&ja, &jf, 1e-7, 1e-7);
+            for (a, f) in dwa.iter().zip(&dwf) {
+                assert!(
+                    (a - f).abs() < 1e-6 * (1.0 + a.abs()),
+                    "dR/dOmega {a} vs {f}"
+                );
+            }
+        }
+    }
+
+    /// A general model with every linear term (`K`, gyroscopic `Omega G`, `Omega^2`-scaled
+    /// unbalance) and smooth elements (cubic, modulated linear, friction): analytic Jacobian
+    /// and `dR/dOmega` against central differences.
+    #[test]
+    fn general_model_jacobian_and_domega_match_central_differences() {
+        use crate::models::general::{Element, Harmonic, Law, Model, ModelParts};
+        let model = Model::new(ModelParts {
+            dofs: vec!["x".into(), "y".into(), "z".into()],
+            mass: vec![2.0, 0.1, 0.0, 0.1, 1.0, 0.0, 0.0, 0.0, 1.5],
+            damping: vec![0.05, 0.0, 0.0, 0.0, 0.08, 0.01, 0.0, 0.01, 0.03],
+            stiffness: Some(vec![3.0, -1.0, 0.0, -1.0, 2.0, -0.5, 0.0, -0.5, 1.0]),
+            gyroscopic: Some(vec![0.0, 0.4, 0.0, -0.4, 0.0, 0.0, 0.0, 0.0, 0.0]),
+            constant: vec![0.1, 0.0, -0.2],
+            harmonics: vec![
+                Harmonic {
+                    k: 1,
+                    cos: vec![0.3, 0.0, 0.0],
+                    sin: vec![0.0, 0.2, 0.0],
+                    omega_squared: true,
+                },
+                Harmonic {
+                    k: 2,
+                    cos: vec![0.0, 0.0, 0.5],
+                    sin: vec![0.1, 0.0, 0.0],
+                    omega_squared: false,
+                },
+            ],
+            elements: vec![
+                Element::Directional {
+                    direction: vec![(0, 1.0), (2, -1.0)],
+                    law: Law::Cubic { stiffness: 0.8 },
+                    modulation: vec![],
+                },
+                Element::Directional {
+                    direction: vec![(1, 1.0)],
+                    law: Law::Linear { stiffness: 0.6 },
+                    modulation: vec![(2.0, 0.3, 0.1)],
+                },
+                Element::Directional {
+                    direction: vec![(2, 1.0)],
+                    law: Law::TanhFriction {
+                        limit: 0.2,
+                        velocity_scale: 0.5,
+                    },
+                    modulation: vec![],
+                },
+            ],
+            ..Default::default()
+        })
+        .unwrap();
+        let mut seed = 5;
+        for &(period, h, n) in &[(1, 1, 3), (1, 3, 9), (2, 4, 16)] {
+            let mut hb = HarmonicBalance::new(
+                model.clone(),
+                period,
+                Discretisation {
+                    harmonics: h,
+                    samples: n,
+                },
+            )
+            .unwrap();
+            let p: Vec<f64> = (0..hb.layout().len()).map(|_| lcg(&mut seed)).collect();
+            let (ja, dwa) = analytic(&mut hb, &p, 1.7);
+            let (jf, dwf) = fd_jacobian(&mut hb, &p, 1.7, 1e-6);
             assert_close(&ja, &jf, 1e-7, 1e-7);
             for (a, f) in dwa.iter().zip(&dwf) {
                 assert!(

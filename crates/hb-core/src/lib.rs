@@ -18,6 +18,7 @@
 
 pub mod aft;
 pub mod balance;
+pub mod first_order;
 pub mod models;
 pub mod newton;
 pub mod orbit;
@@ -29,10 +30,17 @@ pub use newton::{NewtonReport, NewtonSettings};
 pub use orbit::Orbit;
 pub use preset::{Discretisation, Preset};
 
-/// An `n`-dof mechanical model `M q'' + C q' + f(q, q', phi) = f_ex(phi)`, `phi = Omega t`.
+/// An `n`-dof mechanical model, `phi = Omega t`:
 ///
-/// Matrices are row-major `ndof x ndof` slices. The force and its tangent matrices are filled
-/// in place at one time sample; the harmonic balance never knows which model it runs.
+/// ```text
+/// M q'' + (C + Omega G) q' + K q + f(q, q', phi) = f_ex(phi) + Omega^2 f_2(phi)
+/// ```
+///
+/// Matrices are row-major `ndof x ndof` slices; `K` and `G` are optional (zero when absent,
+/// and then they cost nothing). The force and its tangent matrices are filled in place at one
+/// time sample; the harmonic balance never knows which model it runs. `f_2` is the part of the
+/// excitation that scales with `Omega^2` (unbalance); `G` is the gyroscopic matrix, multiplied
+/// by `Omega` (rotordynamics). Both enter `dR/dOmega` exactly.
 pub trait System {
     /// Number of degrees of freedom `n`.
     fn ndof(&self) -> usize;
@@ -40,6 +48,23 @@ pub trait System {
     fn mass(&self) -> &[f64];
     /// Viscous damping matrix `C`, row-major `n x n` (N s/m).
     fn damping(&self) -> &[f64];
+    /// Linear stiffness matrix `K`, row-major `n x n`; `None` when zero.
+    fn stiffness(&self) -> Option<&[f64]> {
+        None
+    }
+    /// Gyroscopic matrix `G` (multiplied by `Omega`), row-major `n x n`; `None` when zero.
+    fn gyroscopic(&self) -> Option<&[f64]> {
+        None
+    }
+    /// Whether the excitation has a part scaled by `Omega^2` ([`System::excitation_omega_squared`]).
+    fn has_omega_squared_excitation(&self) -> bool {
+        false
+    }
+    /// The excitation's part `f_2(phi)` that is multiplied by `Omega^2`, written into `f`
+    /// (length `n`). Only called when [`System::has_omega_squared_excitation`].
+    fn excitation_omega_squared(&self, _phi: f64, f: &mut [f64]) {
+        f.fill(0.0);
+    }
     /// Smallest period of the equations in the excitation angle `phi = Omega t` (rad).
     fn phase_period(&self) -> f64;
     /// Whether `f` depends on the velocities `q'`. When `false`, the velocity tangent is
@@ -85,6 +110,14 @@ pub enum HbError {
         value: String,
         /// The allowed range, in words.
         allowed: String,
+    },
+    /// A model file field is invalid.
+    #[error("model file `{pointer}`: {message}")]
+    ModelFile {
+        /// JSON pointer (RFC 6901) of the field (`""`: the whole file).
+        pointer: String,
+        /// What is wrong and what is allowed.
+        message: String,
     },
     /// Newton's method did not converge.
     #[error(

@@ -1,6 +1,7 @@
 //! Time-domain integration of any [`hb_core::System`]
-//! `M q'' + C q' + f(q, q', phi) = f_ex(phi)`, `phi = Omega t`, as the first-order system
-//! `y = (q, q')`, `y' = (q', M^-1 (f_ex - C q' - f))`:
+//! `M q'' + (C + Omega G) q' + K q + f(q, q', phi) = f_ex(phi) + Omega^2 f_2(phi)`,
+//! `phi = Omega t`, in the shared first-order form of [`hb_core::first_order`]
+//! (`y = (q, q')`, the same `A(t)` as the stability layer):
 //!
 //! * fixed-step classical RK4 ([`Simulator::rk4`]) and the adaptive Dormand-Prince 5(4) pair
 //!   with the standard error control ([`Simulator::dopri`]);
@@ -14,8 +15,8 @@
 //! References: E. Hairer, S. P. Norsett, G. Wanner, *Solving Ordinary Differential Equations I*,
 //! Springer 1993, II.4-II.5 (Dormand-Prince); G. Benettin et al., Meccanica 15 (1980).
 
+use hb_core::first_order::FirstOrder;
 use hb_core::System;
-use nalgebra::DMatrix;
 
 /// Errors of the time integration.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -186,11 +187,9 @@ pub struct Simulator<'a, S: System> {
     system: &'a S,
     omega: f64,
     n: usize,
-    minv: Vec<f64>,
-    f: Vec<f64>,
-    fex: Vec<f64>,
-    kq: Vec<f64>,
-    kqd: Vec<f64>,
+    form: FirstOrder<'a, S>,
+    a21: Vec<f64>,
+    a22: Vec<f64>,
     k: [Vec<f64>; 7],
     tmp: Vec<f64>,
 }
@@ -204,23 +203,19 @@ impl<'a, S: System> Simulator<'a, S> {
     pub fn new(system: &'a S, omega: f64) -> Result<Self, SimError> {
         positive("omega", omega)?;
         let n = system.ndof();
-        let m = DMatrix::from_row_slice(n, n, system.mass());
-        let minv = m.try_inverse().ok_or(SimError::InvalidParameter {
+        let form = FirstOrder::new(system, omega).map_err(|_| SimError::InvalidParameter {
             field: "mass",
             value: "singular".into(),
             allowed: "an invertible mass matrix",
         })?;
-        let minv = (0..n * n).map(|i| minv[(i / n, i % n)]).collect();
         let w = || vec![0.0; 4 * n];
         Ok(Self {
             system,
             omega,
             n,
-            minv,
-            f: vec![0.0; n],
-            fex: vec![0.0; n],
-            kq: vec![0.0; n * n],
-            kqd: vec![0.0; n * n],
+            form,
+            a21: vec![0.0; n * n],
+            a22: vec![0.0; n * n],
             k: [w(), w(), w(), w(), w(), w(), w()],
             tmp: w(),
         })
@@ -236,46 +231,23 @@ impl<'a, S: System> Simulator<'a, S> {
         2 * self.n
     }
 
-    /// `y' = F(t, y)`; with `variational`, `y` carries `2n` more entries `d` and `d' = A d`.
+    /// `y' = F(t, y)` of the shared first-order form ([`hb_core::first_order`]); with
+    /// `variational`, `y` carries `2n` more entries `d` and `d' = A d`.
     fn rhs(&mut self, t: f64, y: &[f64], dy: &mut [f64], variational: bool) {
         let n = self.n;
         let (q, qd) = (&y[..n], &y[n..2 * n]);
         let phi = self.omega * t;
+        dy[..n].copy_from_slice(qd);
+        self.form
+            .acceleration(phi, q, qd, &mut dy[n..2 * n], variational);
         if variational {
-            self.system
-                .force_and_tangents(phi, q, qd, &mut self.f, &mut self.kq, &mut self.kqd);
-        } else {
-            self.system.force(phi, q, qd, &mut self.f);
-        }
-        self.system.excitation(phi, &mut self.fex);
-        let c = self.system.damping();
-        for i in 0..n {
-            dy[i] = qd[i];
-            let mut acc = 0.0;
-            for j in 0..n {
-                let mut r = self.fex[j] - self.f[j];
-                for l in 0..n {
-                    r -= c[j * n + l] * qd[l];
-                }
-                acc += self.minv[i * n + j] * r;
-            }
-            dy[n + i] = acc;
-        }
-        if variational {
-            let vel = self.system.velocity_dependent();
+            self.form.a_blocks(&mut self.a21, &mut self.a22);
             let (dq, dv) = (&y[2 * n..3 * n], &y[3 * n..4 * n]);
             for i in 0..n {
                 dy[2 * n + i] = dv[i];
                 let mut acc = 0.0;
-                for j in 0..n {
-                    let mut r = 0.0;
-                    for l in 0..n {
-                        r -= self.kq[j * n + l] * dq[l] + c[j * n + l] * dv[l];
-                        if vel {
-                            r -= self.kqd[j * n + l] * dv[l];
-                        }
-                    }
-                    acc += self.minv[i * n + j] * r;
+                for l in 0..n {
+                    acc += self.a21[i * n + l] * dq[l] + self.a22[i * n + l] * dv[l];
                 }
                 dy[3 * n + i] = acc;
             }

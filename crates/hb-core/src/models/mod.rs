@@ -1,8 +1,12 @@
-//! Models implementing [`System`](crate::System): the ball-bearing rotor and a forced Duffing
-//! oscillator. They use only the public trait, as downstream code would.
+//! Models implementing [`System`](crate::System): the ball-bearing rotor, a forced Duffing
+//! oscillator, and the general model of a model file (linear matrices plus an element
+//! library). They use only the public trait, as downstream code would.
 
 pub mod bearing;
 pub mod duffing;
+pub mod file;
+pub mod general;
 
 pub use bearing::{Bearing, BearingParams};
 pub use duffing::{Duffing, DuffingParams};
+pub use general::{Element, Law, Model, ModelParts};

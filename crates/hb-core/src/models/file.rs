@@ -1,0 +1,1009 @@
+//! The model file (`hbcont.model`, schema version 1) and the six-field bearing file, read into
+//! a [`Model`]. Every error names the JSON pointer (RFC 6901) of the offending field and what
+//! is allowed ([`HbError::ModelFile`]).
+//!
+//! The reader never touches the file system: Matrix Market files are read through a callback
+//! given by the caller (their paths are relative to the model file).
+
+use std::collections::BTreeMap;
+
+use serde::{Deserialize, Serialize};
+use serde_json::Value;
+
+use super::general::{Element, Harmonic, Law, Model, ModelParts};
+use super::BearingParams;
+use crate::HbError;
+
+/// A matrix in one of the file's forms.
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(rename_all = "snake_case", deny_unknown_fields)]
+pub enum MatrixSpec {
+    /// `n` rows of `n` values.
+    Dense(Vec<Vec<f64>>),
+    /// `n` diagonal values.
+    Diagonal(Vec<f64>),
+    /// `[i, j, value]`, 0-based, duplicates summed.
+    Triplets(Vec<(f64, f64, f64)>),
+    /// A Matrix Market file (coordinate real general or symmetric), relative to the model file.
+    MatrixMarket(String),
+}
+
+/// How a harmonic's amplitude scales with Omega.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Scale {
+    /// Independent of Omega.
+    #[default]
+    Constant,
+    /// Multiplied by `Omega^2` (unbalance).
+    OmegaSquared,
+}
+
+/// One harmonic of the excitation.
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct HarmonicSpec {
+    /// Order `k >= 1` (of `phi`).
+    pub k: f64,
+    /// Cosine amplitude per dof name.
+    #[serde(default)]
+    pub cos: BTreeMap<String, f64>,
+    /// Sine amplitude per dof name.
+    #[serde(default)]
+    pub sin: BTreeMap<String, f64>,
+    /// Scaling with Omega.
+    #[serde(default)]
+    pub scale: Scale,
+}
+
+/// The excitation.
+#[derive(Debug, Clone, PartialEq, Default, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct ExcitationSpec {
+    /// Static force per dof name.
+    #[serde(default)]
+    pub constant: BTreeMap<String, f64>,
+    /// Harmonic terms.
+    #[serde(default)]
+    pub harmonics: Vec<HarmonicSpec>,
+}
+
+/// One stiffness-modulation term.
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct ModulationSpec {
+    /// Order `k >= 1`.
+    pub k: f64,
+    /// Relative cosine amplitude.
+    #[serde(default)]
+    pub cos: f64,
+    /// Relative sine amplitude.
+    #[serde(default)]
+    pub sin: f64,
+}
+
+fn default_exponent() -> f64 {
+    1.5
+}
+
+/// An element of the library (version 1).
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
+pub enum ElementSpec {
+    /// Rotor-bearing force on two dofs.
+    BallBearing {
+        /// `[x, y]` dof names.
+        dofs: Vec<String>,
+        /// Number of balls.
+        balls: f64,
+        /// Radial clearance.
+        clearance: f64,
+        /// Contact stiffness.
+        contact_stiffness: f64,
+        /// Contact exponent.
+        #[serde(default = "default_exponent")]
+        exponent: f64,
+    },
+    /// `k(phi) u`.
+    LinearSpring {
+        /// Direction.
+        direction: BTreeMap<String, f64>,
+        /// Stiffness.
+        stiffness: f64,
+        /// Modulation.
+        #[serde(default)]
+        modulation: Vec<ModulationSpec>,
+    },
+    /// `k(phi) max(u - gap, 0)`.
+    UnilateralSpring {
+        /// Direction.
+        direction: BTreeMap<String, f64>,
+        /// Gap.
+        gap: f64,
+        /// Stiffness.
+        stiffness: f64,
+        /// Modulation.
+        #[serde(default)]
+        modulation: Vec<ModulationSpec>,
+    },
+    /// `k max(u - gap, 0)^exponent`.
+    HertzContact {
+        /// Direction.
+        direction: BTreeMap<String, f64>,
+        /// Gap.
+        gap: f64,
+        /// Stiffness.
+        stiffness: f64,
+        /// Exponent.
+        exponent: f64,
+    },
+    /// Backlash.
+    DeadZoneSpring {
+        /// Direction.
+        direction: BTreeMap<String, f64>,
+        /// Half-width.
+        gap: f64,
+        /// Stiffness.
+        stiffness: f64,
+        /// Modulation.
+        #[serde(default)]
+        modulation: Vec<ModulationSpec>,
+    },
+    /// `k u^3`.
+    CubicSpring {
+        /// Direction.
+        direction: BTreeMap<String, f64>,
+        /// Stiffness.
+        stiffness: f64,
+    },
+    /// `limit tanh(u' / velocity_scale)`.
+    TanhFriction {
+        /// Direction.
+        direction: BTreeMap<String, f64>,
+        /// Friction force limit.
+        limit: f64,
+        /// Velocity scale.
+        velocity_scale: f64,
+    },
+}
+
+/// The default Omega range.
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct OmegaSpec {
+    /// Lower end.
+    pub min: f64,
+    /// Upper end.
+    pub max: f64,
+    /// Unit label (free text, default `rad/s`).
+    #[serde(default)]
+    pub unit: Option<String>,
+}
+
+/// The model file, version 1.
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct ModelSpec {
+    /// `"hbcont.model"`.
+    pub schema: String,
+    /// `1`.
+    pub schema_version: u32,
+    /// Free text.
+    #[serde(default)]
+    pub name: Option<String>,
+    /// Dof names.
+    pub dofs: Vec<String>,
+    /// `M` (required).
+    pub mass: MatrixSpec,
+    /// `C`.
+    #[serde(default)]
+    pub damping: Option<MatrixSpec>,
+    /// `K`.
+    #[serde(default)]
+    pub stiffness: Option<MatrixSpec>,
+    /// `G` (multiplied by Omega).
+    #[serde(default)]
+    pub gyroscopic: Option<MatrixSpec>,
+    /// Excitation.
+    #[serde(default)]
+    pub excitation: ExcitationSpec,
+    /// Nonlinear elements.
+    #[serde(default)]
+    pub elements: Vec<ElementSpec>,
+    /// Default Omega range.
+    #[serde(default)]
+    pub omega: Option<OmegaSpec>,
+}
+
+fn err(pointer: impl Into<String>, message: impl Into<String>) -> HbError {
+    HbError::ModelFile {
+        pointer: pointer.into(),
+        message: message.into(),
+    }
+}
+
+/// Escapes one pointer token (RFC 6901).
+fn token(s: &str) -> String {
+    s.replace('~', "~0").replace('/', "~1")
+}
+
+fn pointer_of(path: &serde_path_to_error::Path) -> String {
+    use serde_path_to_error::Segment;
+    let mut out = String::new();
+    for seg in path.iter() {
+        match seg {
+            Segment::Seq { index } => out.push_str(&format!("/{index}")),
+            Segment::Map { key } => out.push_str(&format!("/{}", token(key))),
+            Segment::Enum { variant } => out.push_str(&format!("/{}", token(variant))),
+            Segment::Unknown => {}
+        }
+    }
+    out
+}
+
+/// Reads a model from its JSON text: a model file (`"schema": "hbcont.model"`) or the
+/// six-field bearing file. `read` returns the text of a file named in the model (Matrix
+/// Market), relative to the model file.
+///
+/// # Errors
+/// [`HbError::ModelFile`] naming the JSON pointer of the first offending field.
+pub fn model_from_str(
+    text: &str,
+    read: &dyn Fn(&str) -> Result<String, String>,
+) -> Result<Model, HbError> {
+    let value: Value = serde_json::from_str(text).map_err(|e| {
+        let pointer = pointer_at(text, e.line(), e.column()).unwrap_or_default();
+        let what = if e.to_string().starts_with("number out of range") {
+            "a non-finite number (must be finite)".to_string()
+        } else {
+            "malformed JSON".to_string()
+        };
+        err(
+            pointer,
+            format!("{what} at line {} column {}: {e}", e.line(), e.column()),
+        )
+    })?;
+    model_from_value(&value, read)
+}
+
+/// The JSON pointer of the value being read at `line`, `column` (1-based) of a text whose
+/// parse failed there: a small scanner that tracks the open objects and arrays.
+fn pointer_at(text: &str, line: usize, column: usize) -> Option<String> {
+    enum Frame {
+        Object(Option<String>),
+        Array(usize),
+    }
+    let (mut stack, mut l, mut c) = (Vec::<Frame>::new(), 1, 0);
+    let mut chars = text.chars().peekable();
+    let mut last_string: Option<String> = None;
+    while let Some(ch) = chars.next() {
+        if ch == '\n' {
+            l += 1;
+            c = 0;
+        } else {
+            c += 1;
+        }
+        if l > line || (l == line && c >= column) {
+            break;
+        }
+        match ch {
+            '"' => {
+                let mut s = String::new();
+                while let Some(x) = chars.next() {
+                    c += 1;
+                    match x {
+                        '\\' => {
+                            if let Some(y) = chars.next() {
+                                c += 1;
+                                s.push(y);
+                            }
+                        }
+                        '"' => break,
+                        _ => s.push(x),
+                    }
+                }
+                last_string = Some(s);
+            }
+            ':' => {
+                if let Some(Frame::Object(k)) = stack.last_mut() {
+                    *k = last_string.take();
+                }
+            }
+            ',' => match stack.last_mut() {
+                Some(Frame::Array(i)) => *i += 1,
+                Some(Frame::Object(k)) => *k = None,
+                None => {}
+            },
+            '{' => stack.push(Frame::Object(None)),
+            '[' => stack.push(Frame::Array(0)),
+            '}' | ']' => {
+                stack.pop();
+            }
+            _ => {}
+        }
+    }
+    let mut out = String::new();
+    for f in &stack {
+        match f {
+            Frame::Object(Some(k)) => out.push_str(&format!("/{}", token(k))),
+            Frame::Object(None) => {}
+            Frame::Array(i) => out.push_str(&format!("/{i}")),
+        }
+    }
+    Some(out)
+}
+
+/// Whether a JSON value is a six-field bearing file (no `schema` field).
+pub fn is_bearing_file(value: &Value) -> bool {
+    value.get("schema").is_none()
+}
+
+/// As [`model_from_str`], from a parsed value.
+///
+/// # Errors
+/// As [`model_from_str`].
+pub fn model_from_value(
+    value: &Value,
+    read: &dyn Fn(&str) -> Result<String, String>,
+) -> Result<Model, HbError> {
+    if !value.is_object() {
+        return Err(err(
+            "",
+            "must be a JSON object (a model file or a bearing file)",
+        ));
+    }
+    if is_bearing_file(value) {
+        let params: BearingParams = deserialize(value)?;
+        params.validate().map_err(|e| match e {
+            HbError::InvalidParameter {
+                field,
+                value,
+                allowed,
+            } => err(format!("/{field}"), format!("{value}: must be {allowed}")),
+            other => other,
+        })?;
+        return Ok(Model::from_bearing(&params));
+    }
+    let spec: ModelSpec = deserialize(value)?;
+    build(&spec, read)
+}
+
+fn deserialize<T: serde::de::DeserializeOwned>(value: &Value) -> Result<T, HbError> {
+    serde_path_to_error::deserialize(value).map_err(|e| {
+        let pointer = pointer_of(e.path());
+        err(pointer, e.into_inner().to_string())
+    })
+}
+
+fn finite(pointer: &str, v: f64) -> Result<f64, HbError> {
+    if v.is_finite() {
+        Ok(v)
+    } else {
+        Err(err(pointer, format!("{v}: must be a finite number")))
+    }
+}
+
+fn positive(pointer: &str, v: f64) -> Result<f64, HbError> {
+    if v.is_finite() && v > 0.0 {
+        Ok(v)
+    } else {
+        Err(err(pointer, format!("{v}: must be a finite number > 0")))
+    }
+}
+
+fn order(pointer: &str, k: f64) -> Result<usize, HbError> {
+    if k.is_finite() && k.fract() == 0.0 && (1.0..=100_000.0).contains(&k) {
+        Ok(k as usize)
+    } else {
+        Err(err(
+            pointer,
+            format!("{k}: must be an integer from 1 to 100000"),
+        ))
+    }
+}
+
+/// Replaces every `{"matrix_market": path}` of a model value by the equivalent
+/// `{"triplets": ...}` read through `read`, so that the value can be rebuilt without files
+/// (continuation in a parameter).
+///
+/// # Errors
+/// [`HbError::ModelFile`] for an unreadable or malformed Matrix Market file.
+pub fn inline_files(
+    value: &mut Value,
+    read: &dyn Fn(&str) -> Result<String, String>,
+) -> Result<(), HbError> {
+    if is_bearing_file(value) {
+        return Ok(());
+    }
+    for name in ["mass", "damping", "stiffness", "gyroscopic"] {
+        let Some(Value::Object(m)) = value.get_mut(name) else {
+            continue;
+        };
+        let Some(Value::String(path)) = m.get("matrix_market").cloned() else {
+            continue;
+        };
+        let pointer = format!("/{name}/matrix_market");
+        let coo = matrix_market(&pointer, &path, read)?;
+        let triplets: Vec<Value> = coo
+            .triplet_iter()
+            .map(|(i, j, v)| serde_json::json!([i, j, v]))
+            .collect();
+        m.clear();
+        m.insert("triplets".into(), Value::Array(triplets));
+    }
+    Ok(())
+}
+
+fn matrix_market(
+    pointer: &str,
+    path: &str,
+    read: &dyn Fn(&str) -> Result<String, String>,
+) -> Result<nalgebra_sparse::CooMatrix<f64>, HbError> {
+    let text = read(path).map_err(|e| err(pointer, format!("cannot read `{path}`: {e}")))?;
+    nalgebra_sparse::io::load_coo_from_matrix_market_str(&text).map_err(|e| {
+        err(
+            pointer,
+            format!("`{path}` is not a real coordinate Matrix Market file: {e}"),
+        )
+    })
+}
+
+fn matrix(
+    pointer: &str,
+    spec: &MatrixSpec,
+    n: usize,
+    read: &dyn Fn(&str) -> Result<String, String>,
+) -> Result<Vec<f64>, HbError> {
+    let mut out = vec![0.0; n * n];
+    match spec {
+        MatrixSpec::Dense(rows) => {
+            if rows.len() != n {
+                return Err(err(
+                    format!("{pointer}/dense"),
+                    format!("{} rows: must have n = {n} rows of {n} values", rows.len()),
+                ));
+            }
+            for (i, row) in rows.iter().enumerate() {
+                if row.len() != n {
+                    return Err(err(
+                        format!("{pointer}/dense/{i}"),
+                        format!("{} values: must have n = {n}", row.len()),
+                    ));
+                }
+                for (j, &v) in row.iter().enumerate() {
+                    out[i * n + j] = finite(&format!("{pointer}/dense/{i}/{j}"), v)?;
+                }
+            }
+        }
+        MatrixSpec::Diagonal(d) => {
+            if d.len() != n {
+                return Err(err(
+                    format!("{pointer}/diagonal"),
+                    format!("{} values: must have n = {n}", d.len()),
+                ));
+            }
+            for (i, &v) in d.iter().enumerate() {
+                out[i * n + i] = finite(&format!("{pointer}/diagonal/{i}"), v)?;
+            }
+        }
+        MatrixSpec::Triplets(t) => {
+            for (r, &(i, j, v)) in t.iter().enumerate() {
+                let p = format!("{pointer}/triplets/{r}");
+                let idx = |x: f64, c: usize| -> Result<usize, HbError> {
+                    if x.fract() == 0.0 && x >= 0.0 && x < n as f64 {
+                        Ok(x as usize)
+                    } else {
+                        Err(err(
+                            format!("{p}/{c}"),
+                            format!("{x}: must be an integer index from 0 to {}", n - 1),
+                        ))
+                    }
+                };
+                let (i, j) = (idx(i, 0)?, idx(j, 1)?);
+                out[i * n + j] += finite(&format!("{p}/2"), v)?;
+            }
+        }
+        MatrixSpec::MatrixMarket(path) => {
+            let p = format!("{pointer}/matrix_market");
+            let coo = matrix_market(&p, path, read)?;
+            if coo.nrows() != n || coo.ncols() != n {
+                return Err(err(
+                    p,
+                    format!(
+                        "`{path}` is {} x {}: must be n x n = {n} x {n}",
+                        coo.nrows(),
+                        coo.ncols()
+                    ),
+                ));
+            }
+            for (i, j, &v) in coo.triplet_iter() {
+                out[i * n + j] += finite(&p, v)?;
+            }
+        }
+    }
+    Ok(out)
+}
+
+fn dof_map(
+    pointer: &str,
+    map: &BTreeMap<String, f64>,
+    index: &BTreeMap<&str, usize>,
+    n: usize,
+) -> Result<Vec<f64>, HbError> {
+    let mut out = vec![0.0; n];
+    for (name, &v) in map {
+        let p = format!("{pointer}/{}", token(name));
+        let &i = index.get(name.as_str()).ok_or_else(|| {
+            err(
+                &p,
+                format!(
+                    "unknown dof `{name}`: must be one of {}",
+                    index.keys().copied().collect::<Vec<_>>().join(", ")
+                ),
+            )
+        })?;
+        out[i] = finite(&p, v)?;
+    }
+    Ok(out)
+}
+
+fn direction(
+    pointer: &str,
+    map: &BTreeMap<String, f64>,
+    index: &BTreeMap<&str, usize>,
+    n: usize,
+) -> Result<Vec<(usize, f64)>, HbError> {
+    let w = dof_map(pointer, map, index, n)?;
+    let sparse: Vec<(usize, f64)> = w
+        .iter()
+        .enumerate()
+        .filter(|(_, v)| **v != 0.0)
+        .map(|(i, v)| (i, *v))
+        .collect();
+    if sparse.is_empty() {
+        return Err(err(pointer, "must have at least one non-zero weight"));
+    }
+    Ok(sparse)
+}
+
+fn modulation(pointer: &str, m: &[ModulationSpec]) -> Result<Vec<(f64, f64, f64)>, HbError> {
+    m.iter()
+        .enumerate()
+        .map(|(i, t)| {
+            let p = format!("{pointer}/{i}");
+            Ok((
+                order(&format!("{p}/k"), t.k)? as f64,
+                finite(&format!("{p}/cos"), t.cos)?,
+                finite(&format!("{p}/sin"), t.sin)?,
+            ))
+        })
+        .collect()
+}
+
+fn build(
+    spec: &ModelSpec,
+    read: &dyn Fn(&str) -> Result<String, String>,
+) -> Result<Model, HbError> {
+    if spec.schema != "hbcont.model" {
+        return Err(err(
+            "/schema",
+            format!("`{}`: must be \"hbcont.model\"", spec.schema),
+        ));
+    }
+    if spec.schema_version != 1 {
+        return Err(err(
+            "/schema_version",
+            format!("{}: must be 1", spec.schema_version),
+        ));
+    }
+    let n = spec.dofs.len();
+    if n == 0 {
+        return Err(err("/dofs", "empty: must name at least one dof"));
+    }
+    let mut index = BTreeMap::new();
+    for (i, d) in spec.dofs.iter().enumerate() {
+        if d.is_empty() || index.insert(d.as_str(), i).is_some() {
+            return Err(err(
+                format!("/dofs/{i}"),
+                format!("`{d}`: dof names must be non-empty and unique"),
+            ));
+        }
+    }
+    let mass = matrix("/mass", &spec.mass, n, read)?;
+    let m = nalgebra::DMatrix::from_row_slice(n, n, &mass);
+    let svd = m.clone().svd(false, false);
+    let (smax, smin) = (svd.singular_values.max(), svd.singular_values.min());
+    if !(smin > 1e-13 * smax) {
+        return Err(err(
+            "/mass",
+            format!("singular (smallest singular value {smin:e} of largest {smax:e}): must be invertible"),
+        ));
+    }
+    let opt = |name: &str, s: &Option<MatrixSpec>| -> Result<Option<Vec<f64>>, HbError> {
+        s.as_ref()
+            .map(|s| matrix(&format!("/{name}"), s, n, read))
+            .transpose()
+    };
+    let damping = opt("damping", &spec.damping)?.unwrap_or_else(|| vec![0.0; n * n]);
+    let stiffness = opt("stiffness", &spec.stiffness)?;
+    let gyroscopic = opt("gyroscopic", &spec.gyroscopic)?;
+    let constant = dof_map("/excitation/constant", &spec.excitation.constant, &index, n)?;
+    let mut harmonics = Vec::new();
+    for (i, h) in spec.excitation.harmonics.iter().enumerate() {
+        let p = format!("/excitation/harmonics/{i}");
+        harmonics.push(Harmonic {
+            k: order(&format!("{p}/k"), h.k)?,
+            cos: dof_map(&format!("{p}/cos"), &h.cos, &index, n)?,
+            sin: dof_map(&format!("{p}/sin"), &h.sin, &index, n)?,
+            omega_squared: h.scale == Scale::OmegaSquared,
+        });
+    }
+    let mut elements = Vec::new();
+    for (i, e) in spec.elements.iter().enumerate() {
+        let p = format!("/elements/{i}");
+        let f = |name: &str| format!("{p}/{name}");
+        let el = match e {
+            ElementSpec::BallBearing {
+                dofs,
+                balls,
+                clearance,
+                contact_stiffness,
+                exponent,
+            } => {
+                if dofs.len() != 2 || dofs[0] == dofs[1] {
+                    return Err(err(f("dofs"), "must name two different dofs [x, y]"));
+                }
+                let mut xy = [0; 2];
+                for (j, d) in dofs.iter().enumerate() {
+                    xy[j] = *index.get(d.as_str()).ok_or_else(|| {
+                        err(format!("{p}/dofs/{j}"), format!("unknown dof `{d}`"))
+                    })?;
+                }
+                let b = *balls;
+                if !(b.is_finite() && b.fract() == 0.0 && (1.0..=1000.0).contains(&b)) {
+                    return Err(err(
+                        f("balls"),
+                        format!("{b}: must be an integer from 1 to 1000"),
+                    ));
+                }
+                if !(exponent.is_finite() && *exponent >= 1.0) {
+                    return Err(err(
+                        f("exponent"),
+                        format!("{exponent}: must be a finite number >= 1"),
+                    ));
+                }
+                Element::ball_bearing(
+                    xy[0],
+                    xy[1],
+                    b as usize,
+                    finite(&f("clearance"), *clearance)?,
+                    positive(&f("contact_stiffness"), *contact_stiffness)?,
+                    *exponent,
+                )
+            }
+            ElementSpec::LinearSpring {
+                direction: d,
+                stiffness,
+                modulation: m,
+            } => Element::Directional {
+                direction: direction(&f("direction"), d, &index, n)?,
+                law: Law::Linear {
+                    stiffness: finite(&f("stiffness"), *stiffness)?,
+                },
+                modulation: modulation(&f("modulation"), m)?,
+            },
+            ElementSpec::UnilateralSpring {
+                direction: d,
+                gap,
+                stiffness,
+                modulation: m,
+            } => Element::Directional {
+                direction: direction(&f("direction"), d, &index, n)?,
+                law: Law::Unilateral {
+                    gap: finite(&f("gap"), *gap)?,
+                    stiffness: positive(&f("stiffness"), *stiffness)?,
+                },
+                modulation: modulation(&f("modulation"), m)?,
+            },
+            ElementSpec::HertzContact {
+                direction: d,
+                gap,
+                stiffness,
+                exponent,
+            } => {
+                if !(exponent.is_finite() && *exponent >= 1.0) {
+                    return Err(err(
+                        f("exponent"),
+                        format!("{exponent}: must be a finite number >= 1"),
+                    ));
+                }
+                Element::Directional {
+                    direction: direction(&f("direction"), d, &index, n)?,
+                    law: Law::Hertz {
+                        gap: finite(&f("gap"), *gap)?,
+                        stiffness: positive(&f("stiffness"), *stiffness)?,
+                        exponent: *exponent,
+                    },
+                    modulation: vec![],
+                }
+            }
+            ElementSpec::DeadZoneSpring {
+                direction: d,
+                gap,
+                stiffness,
+                modulation: m,
+            } => {
+                if !(gap.is_finite() && *gap >= 0.0) {
+                    return Err(err(
+                        f("gap"),
+                        format!("{gap}: must be a finite number >= 0"),
+                    ));
+                }
+                Element::Directional {
+                    direction: direction(&f("direction"), d, &index, n)?,
+                    law: Law::DeadZone {
+                        gap: *gap,
+                        stiffness: positive(&f("stiffness"), *stiffness)?,
+                    },
+                    modulation: modulation(&f("modulation"), m)?,
+                }
+            }
+            ElementSpec::CubicSpring {
+                direction: d,
+                stiffness,
+            } => Element::Directional {
+                direction: direction(&f("direction"), d, &index, n)?,
+                law: Law::Cubic {
+                    stiffness: finite(&f("stiffness"), *stiffness)?,
+                },
+                modulation: vec![],
+            },
+            ElementSpec::TanhFriction {
+                direction: d,
+                limit,
+                velocity_scale,
+            } => {
+                if !(limit.is_finite() && *limit >= 0.0) {
+                    return Err(err(
+                        f("limit"),
+                        format!("{limit}: must be a finite number >= 0"),
+                    ));
+                }
+                Element::Directional {
+                    direction: direction(&f("direction"), d, &index, n)?,
+                    law: Law::TanhFriction {
+                        limit: *limit,
+                        velocity_scale: positive(&f("velocity_scale"), *velocity_scale)?,
+                    },
+                    modulation: vec![],
+                }
+            }
+        };
+        elements.push(el);
+    }
+    let omega_range = match &spec.omega {
+        Some(o) => {
+            let min = positive("/omega/min", o.min)?;
+            let max = positive("/omega/max", o.max)?;
+            if max <= min {
+                return Err(err(
+                    "/omega/max",
+                    format!("{max}: must be greater than /omega/min = {min}"),
+                ));
+            }
+            Some((min, max))
+        }
+        None => None,
+    };
+    Model::new(ModelParts {
+        name: spec.name.clone().unwrap_or_default(),
+        dofs: spec.dofs.clone(),
+        mass,
+        damping,
+        stiffness,
+        gyroscopic,
+        constant,
+        harmonics,
+        elements,
+        omega_range,
+    })
+    .ok_or_else(|| {
+        err(
+            "",
+            "nothing in the model is periodic in phi: it needs a harmonic excitation, a \
+             stiffness modulation or a ball bearing",
+        )
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const TWO_MASS: &str = r#"{
+      "schema": "hbcont.model", "schema_version": 1,
+      "name": "two-mass chain with a unilateral spring",
+      "dofs": ["q1", "q2"],
+      "mass":      { "dense": [[1, 0], [0, 1]] },
+      "damping":   { "dense": [[0.03, -0.03], [-0.03, 0.06]] },
+      "stiffness": { "dense": [[1, -1], [-1, 2]] },
+      "excitation": {
+        "constant": { "q2": 0.0 },
+        "harmonics": [ { "k": 1, "cos": { "q2": 0.1 }, "sin": {} } ]
+      },
+      "elements": [
+        { "type": "unilateral_spring", "direction": { "q1": 1.0 }, "gap": 1.0, "stiffness": 100.0 }
+      ],
+      "omega": { "min": 0.5, "max": 0.8, "unit": "rad/s" }
+    }"#;
+
+    fn no_files(p: &str) -> Result<String, String> {
+        Err(format!("no file `{p}` in this test"))
+    }
+
+    fn error_of(text: &str) -> (String, String) {
+        match model_from_str(text, &no_files) {
+            Err(HbError::ModelFile { pointer, message }) => (pointer, message),
+            other => panic!("expected a model-file error, got {other:?}"),
+        }
+    }
+
+    /// Replaces the first `from` of the example by `to`.
+    fn edit(from: &str, to: &str) -> String {
+        assert!(TWO_MASS.contains(from), "{from}");
+        TWO_MASS.replacen(from, to, 1)
+    }
+
+    #[test]
+    fn reads_the_example_of_the_contract() {
+        use crate::System;
+        let m = model_from_str(TWO_MASS, &no_files).unwrap();
+        assert_eq!(m.ndof(), 2);
+        assert_eq!(m.stiffness().unwrap(), &[1.0, -1.0, -1.0, 2.0]);
+        assert_eq!(m.omega_range, Some((0.5, 0.8)));
+        assert_eq!(m.phase_period(), std::f64::consts::TAU);
+        let mut f = [0.0; 2];
+        m.excitation(0.0, &mut f);
+        assert_eq!(f, [0.0, 0.1]);
+    }
+
+    #[test]
+    fn every_matrix_form_gives_the_same_matrix() {
+        use crate::System;
+        let forms = [
+            r#"{ "dense": [[2, 0], [0, 3]] }"#,
+            r#"{ "diagonal": [2, 3] }"#,
+            r#"{ "triplets": [[0, 0, 1.5], [1, 1, 3], [0, 0, 0.5]] }"#,
+            r#"{ "matrix_market": "m.mtx" }"#,
+        ];
+        let read = |p: &str| -> Result<String, String> {
+            assert_eq!(p, "m.mtx");
+            Ok("%%MatrixMarket matrix coordinate real symmetric\n2 2 2\n1 1 2.0\n2 2 3.0\n".into())
+        };
+        for form in forms {
+            let text = edit(r#"{ "dense": [[1, 0], [0, 1]] }"#, form);
+            let m = model_from_str(&text, &read).unwrap();
+            assert_eq!(m.mass(), &[2.0, 0.0, 0.0, 3.0], "{form}");
+        }
+    }
+
+    #[test]
+    fn six_field_bearing_file_is_the_general_bearing() {
+        let text = r#"{"balls": 9, "clearance": 2e-5, "contact_stiffness": 7.055e9,
+                       "mass": 0.6, "load": 6.0, "damping": 200.0}"#;
+        let m = model_from_str(text, &no_files).unwrap();
+        assert_eq!(m, Model::from_bearing(&BearingParams::default()));
+        let (p, msg) = error_of(&text.replace("\"balls\": 9", "\"balls\": 0"));
+        assert_eq!(p, "/balls", "{msg}");
+        let (p, _) = error_of(&text.replace("\"load\": 6.0,", ""));
+        assert_eq!(p, "", "missing field");
+    }
+
+    /// Every error of the contract names the JSON pointer of the field.
+    #[test]
+    fn errors_name_the_pointer() {
+        let cases: Vec<(String, &str, &str)> = vec![
+            (edit(r#""name""#, r#""nmae""#), "", "unknown field"),
+            (
+                edit(r#""mass":      { "dense": [[1, 0], [0, 1]] },"#, ""),
+                "",
+                "missing field `mass`",
+            ),
+            (
+                edit(r#""cos": { "q2": 0.1 }"#, r#""cos": { "q3": 0.1 }"#),
+                "/excitation/harmonics/0/cos/q3",
+                "unknown dof",
+            ),
+            (
+                edit(r#"{ "q1": 1.0 }"#, r#"{ "qq": 1.0 }"#),
+                "/elements/0/direction/qq",
+                "unknown dof",
+            ),
+            (
+                edit("[[1, 0], [0, 1]]", "[[1, 0, 0], [0, 1, 0]]"),
+                "/mass/dense/0",
+                "must have n = 2",
+            ),
+            (
+                edit("[[1, -1], [-1, 2]]", "[[1, -1]]"),
+                "/stiffness/dense",
+                "rows",
+            ),
+            (
+                edit(r#""gap": 1.0"#, r#""gap": 1e999"#),
+                "/elements/0/gap",
+                "",
+            ),
+            (
+                edit("[[1, 0], [0, 1]]", "[[1, 1], [1, 1]]"),
+                "/mass",
+                "singular",
+            ),
+            (
+                edit(r#""unilateral_spring""#, r#""magic_spring""#),
+                "/elements/0/type",
+                "unilateral_spring",
+            ),
+            (
+                edit(r#""stiffness": 100.0"#, r#""stiffness": -100.0"#),
+                "/elements/0/stiffness",
+                "> 0",
+            ),
+            (
+                edit(r#""k": 1"#, r#""k": 0"#),
+                "/excitation/harmonics/0/k",
+                "integer",
+            ),
+            (
+                edit(r#""max": 0.8"#, r#""max": 0.4"#),
+                "/omega/max",
+                "greater",
+            ),
+            (
+                edit(r#""schema_version": 1"#, r#""schema_version": 2"#),
+                "/schema_version",
+                "must be 1",
+            ),
+            (
+                edit(r#"["q1", "q2"]"#, r#"["q1", "q1"]"#),
+                "/dofs/1",
+                "unique",
+            ),
+            (
+                edit(r#""mass":      { "dense""#, r#""mass":      { "sparse""#),
+                "/mass",
+                "unknown variant",
+            ),
+            (
+                edit("{ \"k\": 1, \"cos\": { \"q2\": 0.1 }, \"sin\": {} }", ""),
+                "",
+                "periodic",
+            ),
+            (edit("\"dofs\"", "\"dofs\": 3, \"x\""), "", ""),
+            (
+                edit(
+                    "{ \"dense\": [[0.03",
+                    "{ \"matrix_market\": \"c.mtx\"} , \"zz\": { \"dense\": [[0.03",
+                ),
+                "",
+                "",
+            ),
+        ];
+        for (text, pointer, words) in cases {
+            let (p, msg) = error_of(&text);
+            eprintln!("{p:?}: {msg}");
+            if !pointer.is_empty() {
+                assert_eq!(p, pointer, "{msg}");
+            }
+            assert!(msg.contains(words), "`{msg}` should say `{words}`");
+        }
+        let (p, msg) = error_of(&edit(
+            r#"{ "dense": [[0.03, -0.03], [-0.03, 0.06]] }"#,
+            r#"{ "matrix_market": "c.mtx" }"#,
+        ));
+        assert_eq!(p, "/damping/matrix_market", "{msg}");
+        assert!(msg.contains("cannot read `c.mtx`"));
+        let (p, msg) = error_of("{ \"schema\": ");
+        assert!(p == "/schema" && msg.contains("line 1"), "{p}: {msg}");
+    }
+}

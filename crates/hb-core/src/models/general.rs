@@ -1,0 +1,807 @@
+//! A general model assembled from linear matrices and a library of nonlinear elements: the
+//! system of a model file (`hbcont.model`, see [`super::file`]).
+//!
+//! ```text
+//! M q'' + (C + Omega G) q' + K q + sum_e w_e g_e(w_e . q, w_e . q', phi)
+//!     = f_0 + sum_k s_k(Omega) (c_k cos(k phi) + d_k sin(k phi)),    s_k = 1 or Omega^2
+//! ```
+//!
+//! Elements ([`Element`]) act along a direction `w` (the scalar `u = w . q`) with a force law
+//! `g(u, u', phi)` and its analytic tangents `dg/du`, `dg/du'`, or are ball bearings on two
+//! dofs (the rotor-bearing force of the flagship model, with any contact exponent). Stiffness
+//! modulation `k(phi) = k (1 + sum_j (a_j cos(j phi) + b_j sin(j phi)))` makes springs
+//! parametric (gear mesh stiffness). Units are the file's: the code assumes none.
+//!
+//! The smallest period in `phi` is `2 pi / p`, `p` the greatest common divisor of every
+//! harmonic order of the excitation, every modulation order and every bearing's ball count.
+
+use crate::System;
+
+/// A force law along one direction, `g(u, u', phi)`.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Law {
+    /// `k(phi) u`.
+    Linear {
+        /// Stiffness `k`.
+        stiffness: f64,
+    },
+    /// `k(phi) max(u - gap, 0)`.
+    Unilateral {
+        /// Gap.
+        gap: f64,
+        /// Stiffness.
+        stiffness: f64,
+    },
+    /// `k max(u - gap, 0)^exponent`.
+    Hertz {
+        /// Gap.
+        gap: f64,
+        /// Stiffness.
+        stiffness: f64,
+        /// Exponent (`>= 1`).
+        exponent: f64,
+    },
+    /// `k(phi) (u - gap)` for `u > gap`, `k(phi) (u + gap)` for `u < -gap`, zero between.
+    DeadZone {
+        /// Half-width of the dead zone (`>= 0`).
+        gap: f64,
+        /// Stiffness.
+        stiffness: f64,
+    },
+    /// `k u^3`.
+    Cubic {
+        /// Stiffness.
+        stiffness: f64,
+    },
+    /// `limit tanh(u' / velocity_scale)` (regularised Coulomb friction).
+    TanhFriction {
+        /// Friction force limit.
+        limit: f64,
+        /// Velocity scale of the regularisation (`> 0`).
+        velocity_scale: f64,
+    },
+}
+
+impl Law {
+    /// `(g, dg/du, dg/du')` at `(u, v)` with the modulation factor `m` (1 when unmodulated).
+    fn eval(&self, u: f64, v: f64, m: f64) -> (f64, f64, f64) {
+        match *self {
+            Law::Linear { stiffness } => (stiffness * m * u, stiffness * m, 0.0),
+            Law::Unilateral { gap, stiffness } => {
+                let d = u - gap;
+                if d > 0.0 {
+                    (stiffness * m * d, stiffness * m, 0.0)
+                } else {
+                    (0.0, 0.0, 0.0)
+                }
+            }
+            Law::Hertz {
+                gap,
+                stiffness,
+                exponent,
+            } => {
+                let d = u - gap;
+                if d > 0.0 {
+                    let p = d.powf(exponent - 1.0);
+                    (stiffness * p * d, stiffness * exponent * p, 0.0)
+                } else {
+                    (0.0, 0.0, 0.0)
+                }
+            }
+            Law::DeadZone { gap, stiffness } => {
+                let k = stiffness * m;
+                if u > gap {
+                    (k * (u - gap), k, 0.0)
+                } else if u < -gap {
+                    (k * (u + gap), k, 0.0)
+                } else {
+                    (0.0, 0.0, 0.0)
+                }
+            }
+            Law::Cubic { stiffness } => (stiffness * u * u * u, 3.0 * stiffness * u * u, 0.0),
+            Law::TanhFriction {
+                limit,
+                velocity_scale,
+            } => {
+                let t = (v / velocity_scale).tanh();
+                (limit * t, 0.0, limit * (1.0 - t * t) / velocity_scale)
+            }
+        }
+    }
+
+    /// Switching functions of the law at `u` (where the force is not smooth).
+    fn switching(&self, u: f64, out: &mut [f64]) {
+        match *self {
+            Law::Unilateral { gap, .. } | Law::Hertz { gap, .. } => out[0] = u - gap,
+            Law::DeadZone { gap, .. } => {
+                out[0] = u - gap;
+                out[1] = u + gap;
+            }
+            _ => {}
+        }
+    }
+
+    fn switching_count(&self) -> usize {
+        match self {
+            Law::Unilateral { .. } | Law::Hertz { .. } => 1,
+            Law::DeadZone { .. } => 2,
+            _ => 0,
+        }
+    }
+}
+
+/// One nonlinear element of a [`Model`].
+#[derive(Debug, Clone, PartialEq)]
+pub enum Element {
+    /// A ball bearing on the dofs `(x, y)`: ball `i` at `theta_i = 2 pi (i-1)/balls + phi`,
+    /// `d_i = x cos theta_i + y sin theta_i - clearance`, force
+    /// `contact_stiffness max(d_i, 0)^exponent` along `(cos theta_i, sin theta_i)`.
+    BallBearing {
+        /// Index of the `x` dof.
+        x: usize,
+        /// Index of the `y` dof.
+        y: usize,
+        /// Number of balls.
+        balls: usize,
+        /// cos and sin of the ball offsets `2 pi (i-1) / balls`.
+        offsets: Vec<(f64, f64)>,
+        /// Radial clearance.
+        clearance: f64,
+        /// Contact stiffness.
+        contact_stiffness: f64,
+        /// Contact exponent (1.5 for Hertz point contact).
+        exponent: f64,
+    },
+    /// A force law along the direction `w` (sparse: `(dof, weight)`), optionally modulated.
+    Directional {
+        /// The direction `w`.
+        direction: Vec<(usize, f64)>,
+        /// The force law.
+        law: Law,
+        /// Stiffness modulation terms `(order, cos, sin)` (empty: none).
+        modulation: Vec<(f64, f64, f64)>,
+    },
+}
+
+impl Element {
+    /// A ball bearing element.
+    pub fn ball_bearing(
+        x: usize,
+        y: usize,
+        balls: usize,
+        clearance: f64,
+        contact_stiffness: f64,
+        exponent: f64,
+    ) -> Self {
+        let offsets = (0..balls)
+            .map(|i| {
+                let a = 2.0 * std::f64::consts::PI * i as f64 / balls as f64;
+                (a.cos(), a.sin())
+            })
+            .collect();
+        Element::BallBearing {
+            x,
+            y,
+            balls,
+            offsets,
+            clearance,
+            contact_stiffness,
+            exponent,
+        }
+    }
+
+    fn switching_count(&self) -> usize {
+        match self {
+            Element::BallBearing { balls, .. } => *balls,
+            Element::Directional { law, .. } => law.switching_count(),
+        }
+    }
+}
+
+/// A harmonic excitation term `(c cos(k phi) + d sin(k phi))`, per dof.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Harmonic {
+    /// Order `k >= 1`.
+    pub k: usize,
+    /// Cosine amplitudes per dof.
+    pub cos: Vec<f64>,
+    /// Sine amplitudes per dof.
+    pub sin: Vec<f64>,
+    /// Multiplied by `Omega^2` (unbalance) when true.
+    pub omega_squared: bool,
+}
+
+/// A general model: named dofs, linear matrices, excitation, nonlinear elements.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Model {
+    /// Name (free text).
+    pub name: String,
+    /// Names of the dofs.
+    pub dofs: Vec<String>,
+    mass: Vec<f64>,
+    damping: Vec<f64>,
+    stiffness: Option<Vec<f64>>,
+    gyroscopic: Option<Vec<f64>>,
+    constant: Vec<f64>,
+    harmonics: Vec<Harmonic>,
+    elements: Vec<Element>,
+    /// The default range of Omega, when the file gives one.
+    pub omega_range: Option<(f64, f64)>,
+    period_order: usize,
+    velocity_dependent: bool,
+    switching: usize,
+    omega_squared: bool,
+}
+
+fn gcd(a: usize, b: usize) -> usize {
+    if b == 0 {
+        a
+    } else {
+        gcd(b, a % b)
+    }
+}
+
+/// Parts of a [`Model`], assembled and checked by [`Model::new`].
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct ModelParts {
+    /// Name.
+    pub name: String,
+    /// Dof names.
+    pub dofs: Vec<String>,
+    /// `M`, row-major.
+    pub mass: Vec<f64>,
+    /// `C`, row-major.
+    pub damping: Vec<f64>,
+    /// `K`, row-major (`None`: zero).
+    pub stiffness: Option<Vec<f64>>,
+    /// `G`, row-major (`None`: zero).
+    pub gyroscopic: Option<Vec<f64>>,
+    /// Static force per dof.
+    pub constant: Vec<f64>,
+    /// Harmonic excitation.
+    pub harmonics: Vec<Harmonic>,
+    /// Nonlinear elements.
+    pub elements: Vec<Element>,
+    /// Default Omega range.
+    pub omega_range: Option<(f64, f64)>,
+}
+
+impl Model {
+    /// Assembles a model. Sizes are assumed consistent (the file reader checks them with
+    /// pointers); returns `None` when nothing in the model is periodic in `phi`.
+    pub fn new(parts: ModelParts) -> Option<Self> {
+        let mut p = 0;
+        for h in &parts.harmonics {
+            p = gcd(p, h.k);
+        }
+        for e in &parts.elements {
+            match e {
+                Element::BallBearing { balls, .. } => p = gcd(p, *balls),
+                Element::Directional { modulation, .. } => {
+                    for &(k, _, _) in modulation {
+                        p = gcd(p, k as usize);
+                    }
+                }
+            }
+        }
+        if p == 0 {
+            return None;
+        }
+        let velocity_dependent = parts.elements.iter().any(|e| {
+            matches!(
+                e,
+                Element::Directional {
+                    law: Law::TanhFriction { .. },
+                    ..
+                }
+            )
+        });
+        let switching = parts.elements.iter().map(Element::switching_count).sum();
+        let omega_squared = parts.harmonics.iter().any(|h| h.omega_squared);
+        Some(Self {
+            name: parts.name,
+            dofs: parts.dofs,
+            mass: parts.mass,
+            damping: parts.damping,
+            stiffness: parts.stiffness,
+            gyroscopic: parts.gyroscopic,
+            constant: parts.constant,
+            harmonics: parts.harmonics,
+            elements: parts.elements,
+            omega_range: parts.omega_range,
+            period_order: p,
+            velocity_dependent,
+            switching,
+            omega_squared,
+        })
+    }
+
+    /// The bearing benchmark of [`crate::models::Bearing`] as a general model: dofs `x`, `y`,
+    /// diagonal mass and damping, one ball bearing (exponent 1.5), the load as the constant
+    /// force on `x`.
+    pub fn from_bearing(p: &crate::models::BearingParams) -> Self {
+        let (m, c) = (p.mass, p.damping);
+        Self::new(ModelParts {
+            name: "rigid rotor in a ball bearing".into(),
+            dofs: vec!["x".into(), "y".into()],
+            mass: vec![m, 0.0, 0.0, m],
+            damping: vec![c, 0.0, 0.0, c],
+            stiffness: None,
+            gyroscopic: None,
+            constant: vec![p.load, 0.0],
+            harmonics: vec![],
+            elements: vec![Element::ball_bearing(
+                0,
+                1,
+                p.balls as usize,
+                p.clearance,
+                p.contact_stiffness,
+                1.5,
+            )],
+            omega_range: None,
+        })
+        .expect("a bearing is periodic")
+    }
+
+    /// The elements.
+    pub fn elements(&self) -> &[Element] {
+        &self.elements
+    }
+    /// `p`: the phase period is `2 pi / p`.
+    pub fn period_order(&self) -> usize {
+        self.period_order
+    }
+    /// The static force `f_0`.
+    pub fn constant_force(&self) -> &[f64] {
+        &self.constant
+    }
+
+    /// A static equilibrium estimate `q` (the cold-start mean of the harmonic balance): damped
+    /// Newton (pseudo-inverse steps, backtracking on the residual) on
+    /// `K q + f(q, 0, 0) = f_0`, started with every ball bearing pressed into contact along the
+    /// static force on its dofs. An estimate only: the harmonic balance's own Newton follows.
+    pub fn static_guess(&self) -> Vec<f64> {
+        let n = self.dofs.len();
+        let mut q = vec![0.0; n];
+        for e in &self.elements {
+            if let Element::BallBearing {
+                x,
+                y,
+                clearance,
+                contact_stiffness,
+                exponent,
+                ..
+            } = e
+            {
+                let (fx, fy) = (self.constant[*x], self.constant[*y]);
+                let f = fx.hypot(fy);
+                if f > 0.0 {
+                    let r = clearance + (f / contact_stiffness).powf(1.0 / exponent);
+                    q[*x] = r * fx / f;
+                    q[*y] = r * fy / f;
+                }
+            }
+        }
+        let zero = vec![0.0; n];
+        let (mut f, mut kq, mut kqd) = (vec![0.0; n], vec![0.0; n * n], vec![0.0; n * n]);
+        let residual = |q: &[f64], f: &mut [f64], kq: &mut [f64], kqd: &mut [f64]| {
+            self.force_and_tangents(0.0, q, &zero, f, kq, kqd);
+            if let Some(k) = &self.stiffness {
+                for i in 0..n {
+                    for j in 0..n {
+                        f[i] += k[i * n + j] * q[j];
+                        kq[i * n + j] += k[i * n + j];
+                    }
+                }
+            }
+            for i in 0..n {
+                f[i] -= self.constant[i];
+            }
+            f.iter().fold(0.0_f64, |m, v| m.max(v.abs()))
+        };
+        let mut norm = residual(&q, &mut f, &mut kq, &mut kqd);
+        for _ in 0..100 {
+            let jac = nalgebra::DMatrix::from_row_slice(n, n, &kq);
+            let rhs = nalgebra::DVector::from_column_slice(&f);
+            let svd = jac.svd(true, true);
+            let smax = svd.singular_values.max();
+            let Ok(step) = svd.solve(&rhs, 1e-12 * smax.max(f64::MIN_POSITIVE)) else {
+                break;
+            };
+            let mut lambda = 1.0;
+            let mut accepted = false;
+            while lambda > 1e-8 {
+                let trial: Vec<f64> = q
+                    .iter()
+                    .zip(step.iter())
+                    .map(|(a, d)| a - lambda * d)
+                    .collect();
+                let (mut ft, mut kt, mut kdt) = (vec![0.0; n], vec![0.0; n * n], vec![0.0; n * n]);
+                let nt = residual(&trial, &mut ft, &mut kt, &mut kdt);
+                if nt < norm {
+                    q = trial;
+                    norm = nt;
+                    f = ft;
+                    kq = kt;
+                    accepted = true;
+                    break;
+                }
+                lambda *= 0.5;
+            }
+            if !accepted
+                || norm <= 1e-13 * self.constant.iter().fold(1e-300_f64, |m, v| m.max(v.abs()))
+            {
+                break;
+            }
+        }
+        q
+    }
+}
+
+impl System for Model {
+    fn ndof(&self) -> usize {
+        self.dofs.len()
+    }
+    fn mass(&self) -> &[f64] {
+        &self.mass
+    }
+    fn damping(&self) -> &[f64] {
+        &self.damping
+    }
+    fn stiffness(&self) -> Option<&[f64]> {
+        self.stiffness.as_deref()
+    }
+    fn gyroscopic(&self) -> Option<&[f64]> {
+        self.gyroscopic.as_deref()
+    }
+    fn phase_period(&self) -> f64 {
+        2.0 * std::f64::consts::PI / self.period_order as f64
+    }
+    fn velocity_dependent(&self) -> bool {
+        self.velocity_dependent
+    }
+    fn switching_count(&self) -> usize {
+        self.switching
+    }
+    fn switching(&self, phi: f64, q: &[f64], out: &mut [f64]) {
+        let mut at = 0;
+        for e in &self.elements {
+            match e {
+                Element::BallBearing {
+                    x,
+                    y,
+                    offsets,
+                    clearance,
+                    ..
+                } => {
+                    let (s0, c0) = phi.sin_cos();
+                    for &(ca, sa) in offsets {
+                        let (c, s) = (c0 * ca - s0 * sa, s0 * ca + c0 * sa);
+                        out[at] = q[*x] * c + q[*y] * s - clearance;
+                        at += 1;
+                    }
+                }
+                Element::Directional { direction, law, .. } => {
+                    let m = law.switching_count();
+                    if m > 0 {
+                        let u: f64 = direction.iter().map(|&(i, w)| w * q[i]).sum();
+                        law.switching(u, &mut out[at..at + m]);
+                        at += m;
+                    }
+                }
+            }
+        }
+    }
+    fn force(&self, phi: f64, q: &[f64], qd: &[f64], f: &mut [f64]) {
+        f.fill(0.0);
+        for e in &self.elements {
+            match e {
+                Element::BallBearing {
+                    x,
+                    y,
+                    offsets,
+                    clearance,
+                    contact_stiffness,
+                    exponent,
+                    ..
+                } => {
+                    let (xv, yv) = (q[*x], q[*y]);
+                    let (s0, c0) = phi.sin_cos();
+                    let (kb, d0) = (*contact_stiffness, *clearance);
+                    let hertz = *exponent == 1.5;
+                    let (mut fx, mut fy) = (0.0, 0.0);
+                    for &(ca, sa) in offsets {
+                        let (c, s) = (c0 * ca - s0 * sa, s0 * ca + c0 * sa);
+                        let d = xv * c + yv * s - d0;
+                        if d > 0.0 {
+                            let fi = if hertz {
+                                kb * d * d.sqrt()
+                            } else {
+                                kb * d.powf(exponent - 1.0) * d
+                            };
+                            fx += fi * c;
+                            fy += fi * s;
+                        }
+                    }
+                    f[*x] += fx;
+                    f[*y] += fy;
+                }
+                Element::Directional {
+                    direction,
+                    law,
+                    modulation,
+                } => {
+                    let (u, v) = directional(direction, q, qd);
+                    let (g, _, _) = law.eval(u, v, modulation_factor(modulation, phi));
+                    for &(i, w) in direction {
+                        f[i] += w * g;
+                    }
+                }
+            }
+        }
+    }
+    fn excitation(&self, phi: f64, f: &mut [f64]) {
+        f.copy_from_slice(&self.constant);
+        for h in self.harmonics.iter().filter(|h| !h.omega_squared) {
+            add_harmonic(h, phi, f);
+        }
+    }
+    fn has_omega_squared_excitation(&self) -> bool {
+        self.omega_squared
+    }
+    fn excitation_omega_squared(&self, phi: f64, f: &mut [f64]) {
+        f.fill(0.0);
+        for h in self.harmonics.iter().filter(|h| h.omega_squared) {
+            add_harmonic(h, phi, f);
+        }
+    }
+    fn force_and_tangents(
+        &self,
+        phi: f64,
+        q: &[f64],
+        qd: &[f64],
+        f: &mut [f64],
+        kq: &mut [f64],
+        kqd: &mut [f64],
+    ) {
+        let n = self.dofs.len();
+        f.fill(0.0);
+        kq.fill(0.0);
+        if self.velocity_dependent {
+            kqd.fill(0.0);
+        }
+        for e in &self.elements {
+            match e {
+                Element::BallBearing {
+                    x,
+                    y,
+                    offsets,
+                    clearance,
+                    contact_stiffness,
+                    exponent,
+                    ..
+                } => {
+                    let (xv, yv) = (q[*x], q[*y]);
+                    let (s0, c0) = phi.sin_cos();
+                    let (kb, d0) = (*contact_stiffness, *clearance);
+                    let hertz = *exponent == 1.5;
+                    let (mut fx, mut fy, mut kxx, mut kxy, mut kyy) = (0.0, 0.0, 0.0, 0.0, 0.0);
+                    for &(ca, sa) in offsets {
+                        let (c, s) = (c0 * ca - s0 * sa, s0 * ca + c0 * sa);
+                        let d = xv * c + yv * s - d0;
+                        if d > 0.0 {
+                            let (fi, si) = if hertz {
+                                let g = d.sqrt();
+                                (kb * d * g, 1.5 * kb * g)
+                            } else {
+                                let p = d.powf(exponent - 1.0);
+                                (kb * p * d, exponent * kb * p)
+                            };
+                            fx += fi * c;
+                            fy += fi * s;
+                            kxx += si * c * c;
+                            kxy += si * s * c;
+                            kyy += si * s * s;
+                        }
+                    }
+                    f[*x] += fx;
+                    f[*y] += fy;
+                    kq[x * n + x] += kxx;
+                    kq[x * n + y] += kxy;
+                    kq[y * n + x] += kxy;
+                    kq[y * n + y] += kyy;
+                }
+                Element::Directional {
+                    direction,
+                    law,
+                    modulation,
+                } => {
+                    let (u, v) = directional(direction, q, qd);
+                    let (g, gu, gv) = law.eval(u, v, modulation_factor(modulation, phi));
+                    for &(i, wi) in direction {
+                        f[i] += wi * g;
+                        for &(j, wj) in direction {
+                            kq[i * n + j] += wi * wj * gu;
+                            if self.velocity_dependent {
+                                kqd[i * n + j] += wi * wj * gv;
+                            }
+                        }
+                    }
+                }
+            }
+        }
+    }
+}
+
+fn directional(direction: &[(usize, f64)], q: &[f64], qd: &[f64]) -> (f64, f64) {
+    let (mut u, mut v) = (0.0, 0.0);
+    for &(i, w) in direction {
+        u += w * q[i];
+        v += w * qd[i];
+    }
+    (u, v)
+}
+
+fn modulation_factor(modulation: &[(f64, f64, f64)], phi: f64) -> f64 {
+    let mut m = 1.0;
+    for &(k, c, s) in modulation {
+        let (sn, cs) = (k * phi).sin_cos();
+        m += c * cs + s * sn;
+    }
+    m
+}
+
+fn add_harmonic(h: &Harmonic, phi: f64, f: &mut [f64]) {
+    let (s, c) = (h.k as f64 * phi).sin_cos();
+    for (i, fi) in f.iter_mut().enumerate() {
+        *fi += h.cos[i] * c + h.sin[i] * s;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::models::{Bearing, BearingParams};
+
+    /// A model with every element law, modulation and friction: tangents against central
+    /// differences (positions and velocities), at states on both sides of every gap.
+    #[test]
+    fn element_tangents_match_central_differences() {
+        let n = 3;
+        let dir = |a: f64, b: f64, c: f64| vec![(0, a), (1, b), (2, c)];
+        let laws = [
+            Law::Linear { stiffness: 2.0 },
+            Law::Unilateral {
+                gap: 0.1,
+                stiffness: 30.0,
+            },
+            Law::Hertz {
+                gap: -0.05,
+                stiffness: 40.0,
+                exponent: 1.5,
+            },
+            Law::DeadZone {
+                gap: 0.2,
+                stiffness: 15.0,
+            },
+            Law::Cubic { stiffness: 5.0 },
+            Law::TanhFriction {
+                limit: 0.7,
+                velocity_scale: 0.3,
+            },
+        ];
+        let elements: Vec<Element> = laws
+            .iter()
+            .enumerate()
+            .map(|(i, l)| Element::Directional {
+                direction: dir(1.0, -0.5 * i as f64, 0.3),
+                law: l.clone(),
+                modulation: if i % 2 == 0 {
+                    vec![(1.0, 0.2, -0.1), (3.0, 0.05, 0.0)]
+                } else {
+                    vec![]
+                },
+            })
+            .chain([Element::ball_bearing(0, 2, 7, 0.01, 100.0, 1.7)])
+            .collect();
+        let model = Model::new(ModelParts {
+            dofs: vec!["a".into(), "b".into(), "c".into()],
+            mass: vec![1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0],
+            damping: vec![0.0; 9],
+            constant: vec![0.0; 3],
+            elements,
+            ..Default::default()
+        })
+        .unwrap();
+        assert_eq!(model.period_order(), 1);
+        assert!(model.velocity_dependent());
+        let mut seed = 7u64;
+        let mut rnd = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((seed >> 11) as f64 / (1u64 << 53) as f64) - 0.5
+        };
+        for _ in 0..200 {
+            let phi = 6.0 * rnd();
+            let q: Vec<f64> = (0..n).map(|_| rnd()).collect();
+            let qd: Vec<f64> = (0..n).map(|_| rnd()).collect();
+            let (mut f, mut kq, mut kqd) = (vec![0.0; n], vec![0.0; n * n], vec![0.0; n * n]);
+            model.force_and_tangents(phi, &q, &qd, &mut f, &mut kq, &mut kqd);
+            let mut f2 = vec![0.0; n];
+            model.force(phi, &q, &qd, &mut f2);
+            assert_eq!(f, f2);
+            let h = 1e-7;
+            for j in 0..n {
+                for (vel, k) in [(false, &kq), (true, &kqd)] {
+                    let (mut ap, mut am) = (q.clone(), q.clone());
+                    let (mut vp, mut vm) = (qd.clone(), qd.clone());
+                    if vel {
+                        vp[j] += h;
+                        vm[j] -= h;
+                    } else {
+                        ap[j] += h;
+                        am[j] -= h;
+                    }
+                    let (mut fp, mut fm) = (vec![0.0; n], vec![0.0; n]);
+                    model.force(phi, &ap, &vp, &mut fp);
+                    model.force(phi, &am, &vm, &mut fm);
+                    for i in 0..n {
+                        let fd = (fp[i] - fm[i]) / (2.0 * h);
+                        // A kink within h of the state (unilateral, dead zone) makes the
+                        // central difference a mean of the two sides: allow the jump there.
+                        let tol = 1e-5 * (1.0 + k[i * n + j].abs());
+                        let near_kink = (fd - k[i * n + j]).abs() > tol;
+                        if near_kink {
+                            let mut sw = vec![0.0; model.switching_count()];
+                            model.switching(phi, &q, &mut sw);
+                            let close = sw.iter().any(|s| s.abs() < 4.0 * h);
+                            assert!(
+                                close,
+                                "dF{i}/d{}{j}: {} vs fd {fd}",
+                                if vel { "v" } else { "q" },
+                                k[i * n + j]
+                            );
+                        }
+                    }
+                }
+            }
+        }
+    }
+
+    /// The general form of the bearing gives the same force, tangents, switching functions and
+    /// excitation as the dedicated model, bit for bit.
+    #[test]
+    fn bearing_in_general_form_is_identical() {
+        let p = BearingParams::default();
+        let (b, g) = (Bearing::new(p).unwrap(), Model::from_bearing(&p));
+        assert_eq!(b.phase_period(), g.phase_period());
+        let mut seed = 3u64;
+        for _ in 0..500 {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            let r = |s: u64, k: u32| ((s >> k) & 0xffff) as f64 / 65536.0;
+            let (phi, x, y) = (
+                7.0 * r(seed, 0),
+                2.6e-5 * r(seed, 16),
+                2e-5 * (r(seed, 32) - 0.5),
+            );
+            let (mut f1, mut k1, mut d1) = ([0.0; 2], [0.0; 4], [0.0; 4]);
+            let (mut f2, mut k2, mut d2) = ([0.0; 2], [0.0; 4], [0.0; 4]);
+            b.force_and_tangents(phi, &[x, y], &[0.0; 2], &mut f1, &mut k1, &mut d1);
+            g.force_and_tangents(phi, &[x, y], &[0.0; 2], &mut f2, &mut k2, &mut d2);
+            assert_eq!((f1, k1), (f2, k2));
+            let (mut s1, mut s2) = (vec![0.0; 9], vec![0.0; 9]);
+            b.switching(phi, &[x, y], &mut s1);
+            g.switching(phi, &[x, y], &mut s2);
+            assert_eq!(s1, s2);
+            let (mut e1, mut e2) = ([0.0; 2], [0.0; 2]);
+            b.excitation(phi, &mut e1);
+            g.excitation(phi, &mut e2);
+            assert_eq!(e1, e2);
+        }
+        let q = g.static_guess();
+        assert!((q[0] / b.static_deflection() - 1.0).abs() < 1e-12, "{q:?}");
+    }
+}
