@@ -10,7 +10,7 @@ fn default_diagram(max_period: usize) -> cont::branches::Diagram {
     let preset = Preset::Converged;
     let (hb1, orbit) = bearing_p1(preset, 480.0);
     diagram(
-        hb1,
+        cont::branches::HbProblem::in_omega(hb1),
         &orbit.coeffs,
         |p| preset.discretisation(p),
         max_period,
@@ -129,7 +129,7 @@ fn failure_keeps_the_branch_and_reports_numbers() {
     // One corrector iteration can never reach the tolerance from a predictor.
     s.cont.max_corrector_iterations = 1;
     s.cont.ds_min = 1e-3;
-    let b = cont::branches::follow(hb, &u0, 480.0, 1.0, &s, &mut |_| {}).unwrap();
+    let b = cont::branches::follow(cont::branches::HbProblem::in_omega(hb), &u0, 480.0, 1.0, &s, &mut |_| {}).unwrap();
     match &b.end {
         BranchEnd::Failed(cont::ContError::StepTooSmall {
             ds,

@@ -156,6 +156,7 @@ fn cold_start_failure_falls_back_to_continuation() {
         "the cold start fails here"
     );
     let settings = cont::branches::BranchSettings::new(240.0, 960.0);
-    let u = cont::branches::solve_with_fallback(&mut hb, &cold, 480.0, &settings).unwrap();
+    let mut problem = cont::branches::HbProblem::in_omega(hb.clone());
+    let u = cont::branches::solve_with_fallback(&mut problem, &cold, 480.0, &settings).unwrap();
     assert!(hb.residual_norm(&u, 480.0) < 1e-10);
 }

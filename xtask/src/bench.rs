@@ -25,14 +25,8 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     println!("|---|---|---|---|---|---|---|---|");
     for i in 0..args.runs.max(1) {
         let b = BranchesArgs {
-            config: crate::io::DEFAULT_CONFIG.into(),
             out: args.out.clone(),
-            omega_min: 480.0,
-            omega_max: 1000.0,
-            preset: "converged".into(),
-            max_period: 2,
-            cage_multipliers: false,
-            no_plots: false,
+            ..BranchesArgs::defaults(crate::io::DEFAULT_CONFIG.into())
         };
         let t0 = Instant::now();
         let c = compute(&b, &mut |_, _| {})?;

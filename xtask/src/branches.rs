@@ -4,31 +4,47 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use anyhow::{bail, Context, Result};
-use cont::branches::{diagram, BranchEnd, BranchSettings, Diagram};
+use cont::branches::{diagram, BranchEnd, BranchSettings, Diagram, HbProblem, Parameter};
 use cont::stability::StabilitySettings;
-use hb_core::models::Bearing;
+use hb_core::models::Model;
 use hb_core::{HarmonicBalance, Preset};
 use indicatif::{ProgressBar, ProgressStyle};
 
-use crate::io::{read_bearing, to_json, Staging};
-use crate::point::{complexes, point_json};
+use crate::io::{read_model, to_json, Loaded, Staging};
+use crate::point::{complexes, peaks, point_json};
 use crate::wire::*;
 
 /// Options of `branches`.
 #[derive(Debug, Clone, clap::Args)]
 pub struct BranchesArgs {
-    /// Model file.
-    #[arg(long, default_value = crate::io::DEFAULT_CONFIG)]
+    /// Model file (`hbcont.model` or the six-field bearing file; `--config` is the old name).
+    #[arg(long = "model", alias = "config", default_value = crate::io::DEFAULT_CONFIG)]
     pub config: PathBuf,
     /// Output folder (created if missing).
     #[arg(long, default_value = "out/branches")]
     pub out: PathBuf,
-    /// Lower end of the cage-speed range (rad/s).
-    #[arg(long, default_value_t = 480.0)]
-    pub omega_min: f64,
-    /// Upper end of the cage-speed range (rad/s).
-    #[arg(long, default_value_t = 1000.0)]
-    pub omega_max: f64,
+    /// Lower end of the Omega range (default: the model file's `omega.min`, else 480).
+    #[arg(long, allow_negative_numbers = true)]
+    pub omega_min: Option<f64>,
+    /// Upper end of the Omega range (default: the model file's `omega.max`, else 1000).
+    #[arg(long, allow_negative_numbers = true)]
+    pub omega_max: Option<f64>,
+    /// Continue in the model number at this JSON pointer (for example `/elements/0/clearance`
+    /// or `/load`) at the fixed `--omega`, instead of continuing in Omega.
+    #[arg(long)]
+    pub param: Option<String>,
+    /// Start of the parameter range (with `--param`).
+    #[arg(long, allow_negative_numbers = true)]
+    pub param_min: Option<f64>,
+    /// End of the parameter range (with `--param`).
+    #[arg(long, allow_negative_numbers = true)]
+    pub param_max: Option<f64>,
+    /// The fixed Omega (with `--param`).
+    #[arg(long, allow_negative_numbers = true)]
+    pub omega: Option<f64>,
+    /// The dof drawn in the plots (default: the first).
+    #[arg(long)]
+    pub plot_dof: Option<String>,
     /// Discretisation preset: paper or converged.
     #[arg(long, default_value = "converged")]
     pub preset: String,
@@ -43,23 +59,72 @@ pub struct BranchesArgs {
     pub no_plots: bool,
 }
 
-/// Checks the options before any work.
-fn validate(args: &BranchesArgs) -> Result<Preset> {
-    for (name, v) in [
-        ("--omega-min", args.omega_min),
-        ("--omega-max", args.omega_max),
-    ] {
+impl BranchesArgs {
+    /// The defaults of the command line for the model file `config`.
+    pub fn defaults(config: PathBuf) -> Self {
+        Self {
+            config,
+            out: "out/branches".into(),
+            omega_min: None,
+            omega_max: None,
+            param: None,
+            param_min: None,
+            param_max: None,
+            omega: None,
+            plot_dof: None,
+            preset: "converged".into(),
+            max_period: 2,
+            cage_multipliers: false,
+            no_plots: false,
+        }
+    }
+}
+
+/// The continuation range: `(lambda_min, lambda_max, fixed Omega)`.
+#[derive(Debug, Clone, Copy)]
+pub struct Range {
+    /// Start of the parameter range.
+    pub min: f64,
+    /// End of the parameter range.
+    pub max: f64,
+    /// The fixed Omega (continuation in a model parameter), or `None` (in Omega).
+    pub omega: Option<f64>,
+}
+
+/// The range of the run from the options and the model file.
+fn range(args: &BranchesArgs, model: &Model) -> Result<Range> {
+    if args.param.is_some() {
+        let (Some(a), Some(b), Some(w)) = (args.param_min, args.param_max, args.omega) else {
+            bail!("--param needs --param-min, --param-max and --omega");
+        };
+        for (name, v) in [("--param-min", a), ("--param-max", b)] {
+            if !v.is_finite() {
+                bail!("invalid {name} {v}: must be a finite number");
+            }
+        }
+        if !(w.is_finite() && w > 0.0) {
+            bail!("invalid --omega {w}: must be a finite number > 0");
+        }
+        if a == b {
+            bail!("invalid range: --param-min {a} must differ from --param-max {b}");
+        }
+        return Ok(Range { min: a, max: b, omega: Some(w) });
+    }
+    let (dmin, dmax) = model.omega_range.unwrap_or((480.0, 1000.0));
+    let (lo, hi) = (args.omega_min.unwrap_or(dmin), args.omega_max.unwrap_or(dmax));
+    for (name, v) in [("--omega-min", lo), ("--omega-max", hi)] {
         if !(v.is_finite() && v > 0.0) {
             bail!("invalid {name} {v}: must be a finite number > 0 (rad/s)");
         }
     }
-    if args.omega_min >= args.omega_max {
-        bail!(
-            "invalid range: --omega-min {} must be less than --omega-max {}",
-            args.omega_min,
-            args.omega_max
-        );
+    if lo >= hi {
+        bail!("invalid range: --omega-min {lo} must be less than --omega-max {hi}");
     }
+    Ok(Range { min: lo, max: hi, omega: None })
+}
+
+/// Checks the options before any work.
+fn validate(args: &BranchesArgs) -> Result<Preset> {
     if !(args.max_period >= 1 && args.max_period.is_power_of_two() && args.max_period <= 16) {
         bail!(
             "invalid --max-period {}: must be 1, 2, 4, 8 or 16",
@@ -72,7 +137,9 @@ fn validate(args: &BranchesArgs) -> Result<Preset> {
 /// The computed diagram and what it took.
 pub struct Computed {
     /// The model.
-    pub bearing: Bearing,
+    pub loaded: Loaded,
+    /// The range.
+    pub range: Range,
     /// The preset.
     pub preset: Preset,
     /// The diagram.
@@ -87,23 +154,48 @@ pub struct Computed {
 /// Invalid options, an unreadable config, a failed start.
 pub fn compute(args: &BranchesArgs, progress: &mut dyn FnMut(&str, f64)) -> Result<Computed> {
     let preset = validate(args)?;
-    let bearing = read_bearing(&args.config)?;
-    let mut hb1 = HarmonicBalance::new(bearing.clone(), 1, preset.discretisation(1))?;
-    let mut cold = vec![0.0; hb1.layout().len()];
-    cold[hb1.layout().mean(0)] = bearing.static_deflection();
+    let loaded = read_model(&args.config)?;
+    if let Some(d) = &args.plot_dof {
+        if !loaded.model.dofs.contains(d) {
+            bail!("invalid --plot-dof `{d}`: must be one of {}", loaded.model.dofs.join(", "));
+        }
+    }
+    let range = range(args, &loaded.model)?;
+    let mut model = loaded.model.clone();
+    let param = match (&args.param, range.omega) {
+        (Some(ptr), Some(omega)) => {
+            let (value, build) = loaded.parameter(ptr)?;
+            model = build(range.min).with_context(|| format!("the model with {ptr} = {}", range.min))?;
+            Parameter::Model {
+                name: ptr.clone(),
+                omega,
+                scale: value.abs().max((range.max - range.min).abs()),
+                build,
+            }
+        }
+        _ => Parameter::Omega,
+    };
+    let (lo, hi) = (range.min.min(range.max), range.min.max(range.max));
+    let mut cold = vec![0.0; HarmonicBalance::new(model.clone(), 1, preset.discretisation(1))?.layout().len()];
+    let block = 2 * preset.discretisation(1).harmonics + 1;
+    for (d, q) in model.static_guess().iter().enumerate() {
+        cold[d * block] = *q;
+    }
+    let hb1 = HarmonicBalance::new(model, 1, preset.discretisation(1))?;
+    let mut problem = HbProblem::new(hb1, param);
     let u0 = cont::branches::solve_with_fallback(
-        &mut hb1,
+        &mut problem,
         &cold,
-        args.omega_min,
-        &BranchSettings::new(args.omega_min, args.omega_max),
+        range.min,
+        &BranchSettings::new(lo, hi),
     )
-    .with_context(|| format!("period-1 orbit at the start Omega = {}", args.omega_min))?;
-    let mut settings = BranchSettings::new(args.omega_min, args.omega_max);
+    .with_context(|| format!("period-1 orbit at the start, parameter = {}", range.min))?;
+    let mut settings = BranchSettings::new(lo, hi).scales_for(&u0);
     if preset == Preset::Paper {
         settings.stability = StabilitySettings::paper();
     }
     let d = diagram(
-        hb1,
+        problem,
         &u0,
         |p| preset.discretisation(p),
         args.max_period,
@@ -111,7 +203,8 @@ pub fn compute(args: &BranchesArgs, progress: &mut dyn FnMut(&str, f64)) -> Resu
         progress,
     )?;
     Ok(Computed {
-        bearing,
+        loaded,
+        range,
         preset,
         diagram: d,
         settings,
@@ -121,10 +214,10 @@ pub fn compute(args: &BranchesArgs, progress: &mut dyn FnMut(&str, f64)) -> Resu
 /// Runs `branches`.
 pub fn run(args: &BranchesArgs) -> Result<()> {
     let t0 = Instant::now();
-    let bar = ProgressBar::new(((args.omega_max - args.omega_min) * 10.0) as u64);
+    let bar = ProgressBar::new_spinner();
     bar.set_style(
         ProgressStyle::with_template(
-            "{spinner} [{elapsed_precise}] {msg:>12} Omega {prefix} rad/s",
+            "{spinner} [{elapsed_precise}] {msg:>12} at {prefix}",
         )
         .expect("progress template"),
     );
@@ -201,40 +294,40 @@ pub fn end_label(e: &BranchEnd) -> String {
     match e {
         BranchEnd::Range(w) => format!("left the range at Omega = {w}"),
         BranchEnd::MaxSteps => "step limit".into(),
+        BranchEnd::Stopped => "stopped".into(),
         BranchEnd::ClosedLoop => "closed loop".into(),
         BranchEnd::Returned(w) => format!("returned to the parent period at Omega = {w}"),
         BranchEnd::Failed(e) => format!("failed: {e}"),
     }
 }
 
-fn param(value: f64, unit: &'static str) -> Param {
-    Param {
-        value: Num(value),
-        unit,
-    }
-}
-
 /// Writes diagram.json, the branch files and the plots, each atomically. Everything is
 /// serialised before the first file is written, so a non-finite number leaves no file.
 pub fn write_outputs(args: &BranchesArgs, c: &Computed) -> Result<()> {
-    let p = c.bearing.params();
+    let model = &c.loaded.model;
+    let dofs = &model.dofs;
     let disc1 = c.preset.discretisation(1);
+    let (omega_min, omega_max) = match c.range.omega {
+        None => (c.range.min, c.range.max),
+        Some(w) => (w, w),
+    };
     let diagram = DiagramJson {
         schema: "hbcont.diagram",
         schema_version: SCHEMA_VERSION,
         model: ModelJson {
-            name: "ball-bearing rotor",
-            balls: param(p.balls, "-"),
-            clearance: param(p.clearance, "m"),
-            contact_stiffness: param(p.contact_stiffness, "N/m^1.5"),
-            mass: param(p.mass, "kg"),
-            load: param(p.load, "N"),
-            damping: param(p.damping, "N s/m"),
+            name: model.name.clone(),
+            file: args.config.display().to_string(),
+            definition: c.loaded.value.clone(),
         },
+        dofs: dofs.clone(),
         settings: SettingsJson {
             preset: c.preset.name(),
-            omega_min: Num(args.omega_min),
-            omega_max: Num(args.omega_max),
+            omega_min: Num(omega_min),
+            omega_max: Num(omega_max),
+            parameter: args.param.clone().unwrap_or_else(|| "omega".into()),
+            omega: c.range.omega.map(Num),
+            parameter_min: Num(c.range.min),
+            parameter_max: Num(c.range.max),
             max_period: args.max_period,
             harmonics_p1: disc1.harmonics,
             samples_p1: disc1.samples,
@@ -261,11 +354,12 @@ pub fn write_outputs(args: &BranchesArgs, c: &Computed) -> Result<()> {
                 kind: s.special.kind.label(),
                 branch: s.branch.clone(),
                 omega: Num(s.special.omega),
+                parameter: Num(s.special.parameter),
                 multiplier: complexes(&[s.special.multiplier])[0],
                 angle: s.special.angle.map(Num),
                 located: s.special.located,
                 omega_tolerance: Num(s.special.tolerance),
-                peak_x: Num(s.special.at.orbit.peak(0)),
+                peak: peaks(dofs, &s.special.at.orbit),
                 child: s.child.clone(),
             })
             .collect(),
@@ -279,7 +373,9 @@ pub fn write_outputs(args: &BranchesArgs, c: &Computed) -> Result<()> {
             .iter()
             .map(|bp| {
                 let mut pj = point_json(
-                    &c.bearing,
+                    model,
+                    dofs,
+                    bp.parameter(),
                     &bp.orbit,
                     &bp.stability,
                     bp.point.iterations,
@@ -298,7 +394,10 @@ pub fn write_outputs(args: &BranchesArgs, c: &Computed) -> Result<()> {
             period: b.branch.period,
             harmonics: b.branch.discretisation.harmonics,
             samples: b.branch.discretisation.samples,
-            fundamental: "omega_f = N_b * Omega / period",
+            fundamental: format!(
+                "omega_f = {} * Omega / period (rad/s)",
+                model.period_order()
+            ),
             termination: end_label(&b.branch.end),
             points,
         };

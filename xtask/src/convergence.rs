@@ -10,7 +10,7 @@ use anyhow::Result;
 use hb_core::newton;
 use hb_core::{Discretisation, HarmonicBalance};
 
-use crate::io::read_bearing;
+use crate::io::read_model;
 
 /// Options of `convergence`.
 #[derive(Debug, clap::Args)]
@@ -18,19 +18,21 @@ pub struct ConvergenceArgs {
     /// Cage speed Omega (rad/s).
     #[arg(long, default_value_t = 500.0)]
     pub omega: f64,
-    /// Model file.
-    #[arg(long, default_value = crate::io::DEFAULT_CONFIG)]
+    /// Model file (`--config` is the old name).
+    #[arg(long = "model", alias = "config", default_value = crate::io::DEFAULT_CONFIG)]
     pub config: PathBuf,
 }
 
 /// `(x mean, |x_1|, y mean, |y_1|)` of the period-1 solution with `disc`.
 fn key_values(args: &ConvergenceArgs, disc: Discretisation) -> Result<[f64; 4]> {
-    let bearing = read_bearing(&args.config)?;
-    let x0 = bearing.static_deflection();
+    let bearing = read_model(&args.config)?.model;
+    let x0 = bearing.static_guess();
     let mut hb = HarmonicBalance::new(bearing, 1, disc)?;
     let lay = hb.layout();
     let mut p = vec![0.0; lay.len()];
-    p[lay.mean(0)] = x0;
+    for (d, q) in x0.iter().enumerate() {
+        p[lay.mean(d)] = *q;
+    }
     newton::solve(&mut hb, &mut p, args.omega, &Default::default())?;
     Ok([
         p[lay.mean(0)],

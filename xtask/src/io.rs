@@ -1,59 +1,76 @@
-//! Files: configuration reading (with line and column on errors) and atomic writes.
+//! Files: model reading (JSON pointers on errors) and atomic writes.
 
 use std::path::Path;
 
 use anyhow::{Context, Result};
-use hb_core::models::{Bearing, BearingParams};
-
-/// The bearing configuration's fields and their allowed ranges.
-const FIELDS: [(&str, &str); 6] = [
-    ("balls", "an integer from 1 to 1000"),
-    ("clearance", "a finite number > 0 (m)"),
-    ("contact_stiffness", "a finite number > 0 (N/m^1.5)"),
-    ("mass", "a finite number > 0 (kg)"),
-    ("load", "a finite number > 0 (N)"),
-    ("damping", "a finite number > 0 (N s/m)"),
-];
+use cont::branches::Rebuild;
+use hb_core::models::file::{inline_files, model_from_value};
+use hb_core::models::Model;
+use serde_json::Value;
 
 /// The default model file, relative to the workspace root.
 pub const DEFAULT_CONFIG: &str = "data/bearing.json";
 
-/// Reads and validates a bearing configuration.
+/// A model read from its file, with the parsed file (Matrix Market inlined) for rebuilding it
+/// at other parameter values.
+#[derive(Debug, Clone)]
+pub struct Loaded {
+    /// The model.
+    pub model: Model,
+    /// The file's JSON, Matrix Market files inlined as triplets.
+    pub value: Value,
+}
+
+/// Reads and validates a model file (`hbcont.model`) or a six-field bearing file.
 ///
 /// # Errors
-/// Unreadable file, malformed JSON (with line and column), a missing or unknown field, or a
-/// value out of range (naming the field and the range).
-pub fn read_bearing(path: &Path) -> Result<Bearing> {
+/// Unreadable file, malformed JSON (with line and column), or any model error, naming the
+/// JSON pointer of the field and what is allowed.
+pub fn read_model(path: &Path) -> Result<Loaded> {
     let text = std::fs::read_to_string(path)
         .with_context(|| format!("cannot read config `{}`", path.display()))?;
-    let params: BearingParams = serde_json::from_str(&text).map_err(|e| {
-        // serde names missing and unknown fields itself; for a bad value (NaN, Infinity, 1e999,
-        // a string) it gives only line and column, so name the field found on that line.
-        let line = text
-            .lines()
-            .nth(e.line().saturating_sub(1))
-            .unwrap_or("")
-            .trim();
-        let field = line
-            .strip_prefix('"')
-            .and_then(|l| l.split('"').next())
-            .filter(|f| FIELDS.iter().any(|(n, _)| n == f));
-        match field {
-            Some(f) => {
-                let allowed = FIELDS
-                    .iter()
-                    .find(|(n, _)| *n == f)
-                    .map(|(_, a)| *a)
-                    .unwrap_or("");
-                anyhow::anyhow!(
-                    "config `{}`: invalid value of field `{f}` ({e}; `{line}`): must be {allowed}",
-                    path.display()
-                )
+    let base = path.parent().map(Path::to_path_buf).unwrap_or_default();
+    let read = |rel: &str| -> std::result::Result<String, String> {
+        std::fs::read_to_string(base.join(rel)).map_err(|e| e.to_string())
+    };
+    let wrap = |e: hb_core::HbError| anyhow::anyhow!("model `{}`: {e}", path.display());
+    let mut value: Value = serde_json::from_str(&text)
+        .map_err(|_| wrap(hb_core::models::file::model_from_str(&text, &read).unwrap_err()))?;
+    inline_files(&mut value, &read).map_err(wrap)?;
+    let model = model_from_value(&value, &read).map_err(wrap)?;
+    Ok(Loaded { model, value })
+}
+
+impl Loaded {
+    /// The number at the JSON pointer `pointer` and a rebuild of the model with another value
+    /// there.
+    ///
+    /// # Errors
+    /// When the pointer does not resolve to a number.
+    pub fn parameter(&self, pointer: &str) -> Result<(f64, Rebuild<Model>)> {
+        let v = self
+            .value
+            .pointer(pointer)
+            .and_then(Value::as_f64)
+            .with_context(|| {
+                format!("--param `{pointer}` does not point to a number of the model file (an RFC 6901 JSON pointer such as /elements/0/gap or /load)")
+            })?;
+        let base = self.value.clone();
+        let ptr = pointer.to_string();
+        let no_files = |_: &str| -> std::result::Result<String, String> {
+            Err("files are inlined".into())
+        };
+        let build: Rebuild<Model> = std::sync::Arc::new(move |x: f64| {
+            let mut v = base.clone();
+            if let Some(slot) = v.pointer_mut(&ptr) {
+                *slot = serde_json::Number::from_f64(x)
+                    .map(Value::Number)
+                    .unwrap_or(Value::Null);
             }
-            None => anyhow::anyhow!("config `{}`: {e}", path.display()),
-        }
-    })?;
-    Bearing::new(params).with_context(|| format!("config `{}`", path.display()))
+            model_from_value(&v, &no_files)
+        });
+        Ok((v, build))
+    }
 }
 
 /// Serialises `value` as pretty JSON with a trailing newline; fails on a non-finite number.

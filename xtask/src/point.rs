@@ -4,7 +4,17 @@ use cont::stability::{cage_multipliers, StabilityReport};
 use hb_core::newton::ErrorEstimate;
 use hb_core::{Orbit, System};
 
-use crate::wire::{nums, ComplexJson, ErrorJson, FloquetJson, Num, PointJson, Series};
+use crate::wire::{nums, ComplexJson, ErrorJson, FloquetJson, Named, Num, PointJson, Series};
+
+/// Peak per dof of an orbit.
+pub fn peaks(dofs: &[String], orbit: &Orbit) -> Named<Num> {
+    Named(
+        dofs.iter()
+            .enumerate()
+            .map(|(d, n)| (n.clone(), Num(orbit.peak(d))))
+            .collect(),
+    )
+}
 
 /// Complex multipliers to JSON.
 pub fn complexes(values: &[nalgebra::Complex<f64>]) -> Vec<ComplexJson> {
@@ -18,8 +28,11 @@ pub fn complexes(values: &[nalgebra::Complex<f64>]) -> Vec<ComplexJson> {
 }
 
 /// The wire form of one solved, analysed orbit.
+#[allow(clippy::too_many_arguments)]
 pub fn point_json<S: System>(
     system: &S,
+    dofs: &[String],
+    parameter: f64,
     orbit: &Orbit,
     stab: &StabilityReport,
     newton_iterations: usize,
@@ -28,10 +41,11 @@ pub fn point_json<S: System>(
     cage: bool,
 ) -> PointJson {
     // Of the two copies of an even-period orbit shifted by half its period, report the one with
-    // xc_1 <= 0 (model contract, section 2); the multipliers are the same for both.
+    // first-dof c_1 <= 0 (model contract, section 2); the multipliers are the same for both.
     let mut orbit = orbit.clone();
     orbit.canonical_phase();
     let orbit = &orbit;
+    let extremes = orbit.extremes();
     let series = |d: usize| Series {
         mean: Num(orbit.mean(d)),
         cos: nums(&orbit.cos(d)),
@@ -42,12 +56,30 @@ pub fn point_json<S: System>(
         harmonics: None,
         samples: None,
         omega: Num(orbit.omega),
-        x: series(0),
-        y: series(1),
-        peak_x: Num(orbit.peak(0)),
+        parameter: Num(parameter),
+        dofs: Named(
+            dofs.iter()
+                .enumerate()
+                .map(|(d, n)| (n.clone(), series(d)))
+                .collect(),
+        ),
+        peak: Named(
+            dofs.iter()
+                .zip(&extremes)
+                .map(|(n, (_, hi))| (n.clone(), Num(*hi)))
+                .collect(),
+        ),
+        amplitude: Named(
+            dofs.iter()
+                .zip(&extremes)
+                .map(|(n, (lo, hi))| (n.clone(), Num(0.5 * (hi - lo))))
+                .collect(),
+        ),
         multipliers: complexes(&stab.multipliers.values),
         multipliers_cage: cage
-            .then(|| complexes(&cage_multipliers(system, orbit, &stab.multipliers).values)),
+            .then(|| cage_multipliers(system, orbit, &stab.multipliers))
+            .flatten()
+            .map(|m| complexes(&m.values)),
         leading_modulus: Num(stab.multipliers.leading().norm()),
         stable: stab.stable(),
         floquet: FloquetJson {

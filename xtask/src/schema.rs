@@ -48,15 +48,16 @@ fn defs() -> Value {
         },
         "point": {
             "type": "object", "additionalProperties": false,
-            "required": ["omega", "x", "y", "peak_x", "multipliers", "leading_modulus", "stable", "floquet", "newton_iterations", "residual_norm"],
+            "required": ["omega", "parameter", "dofs", "peak", "amplitude", "multipliers", "leading_modulus", "stable", "floquet", "newton_iterations", "residual_norm"],
             "properties": {
                 "period": { "type": "integer", "minimum": 1, "description": "solve --json only" },
                 "harmonics": { "type": "integer", "minimum": 1, "description": "solve --json only" },
                 "samples": { "type": "integer", "minimum": 3, "description": "solve --json only" },
-                "omega": { "type": "number", "description": "cage speed (rad/s)" },
-                "x": { "$ref": "#/$defs/series" },
-                "y": { "$ref": "#/$defs/series" },
-                "peak_x": { "type": "number", "description": "max of x(t) over one period (m)" },
+                "omega": { "type": "number", "description": "excitation frequency Omega" },
+                "parameter": { "type": "number", "description": "continuation parameter (= omega when continuing in Omega)" },
+                "dofs": { "type": "object", "additionalProperties": { "$ref": "#/$defs/series" }, "description": "series per dof name" },
+                "peak": { "type": "object", "additionalProperties": num(), "description": "max over one period per dof" },
+                "amplitude": { "type": "object", "additionalProperties": num(), "description": "(max - min)/2 over one period per dof" },
                 "multipliers": { "type": "array", "items": complex(), "description": "over period * T_vc, modulus descending" },
                 "multipliers_cage": { "type": "array", "items": complex(), "description": "over the cage period 2 pi/Omega (option)" },
                 "leading_modulus": num(),
@@ -89,12 +90,12 @@ pub fn branch_schema() -> Value {
     json!({
         "$schema": "https://json-schema.org/draft/2020-12/schema",
         "$id": "hbcont.branch.schema.json",
-        "title": "hbcont.branch, schema_version 1",
+        "title": "hbcont.branch, schema_version 2",
         "type": "object", "additionalProperties": false,
         "required": ["schema", "schema_version", "id", "period", "harmonics", "samples", "fundamental", "termination", "points"],
         "properties": {
             "schema": { "const": "hbcont.branch" },
-            "schema_version": { "const": 1 },
+            "schema_version": { "const": 2 },
             "id": { "type": "string" },
             "period": { "type": "integer", "minimum": 1 },
             "harmonics": { "type": "integer", "minimum": 1 },
@@ -109,31 +110,28 @@ pub fn branch_schema() -> Value {
 
 /// The schema of `diagram.json`.
 pub fn diagram_schema() -> Value {
-    let param = json!({
-        "type": "object", "additionalProperties": false, "required": ["value", "unit"],
-        "properties": { "value": num(), "unit": { "type": "string" } }
-    });
     json!({
         "$schema": "https://json-schema.org/draft/2020-12/schema",
         "$id": "hbcont.diagram.schema.json",
-        "title": "hbcont.diagram, schema_version 1",
+        "title": "hbcont.diagram, schema_version 2",
         "type": "object", "additionalProperties": false,
-        "required": ["schema", "schema_version", "model", "settings", "branches", "special_points"],
+        "required": ["schema", "schema_version", "model", "dofs", "settings", "branches", "special_points"],
         "properties": {
             "schema": { "const": "hbcont.diagram" },
-            "schema_version": { "const": 1 },
+            "schema_version": { "const": 2 },
             "model": {
                 "type": "object", "additionalProperties": false,
-                "required": ["name", "balls", "clearance", "contact_stiffness", "mass", "load", "damping"],
+                "required": ["name", "file", "definition"],
                 "properties": {
                     "name": { "type": "string" },
-                    "balls": param, "clearance": param, "contact_stiffness": param,
-                    "mass": param, "load": param, "damping": param
+                    "file": { "type": "string" },
+                    "definition": { "type": "object", "description": "the model file's content (hbcont.model or the six-field bearing file)" }
                 }
             },
+            "dofs": { "type": "array", "items": { "type": "string" } },
             "settings": {
                 "type": "object", "additionalProperties": false,
-                "required": ["preset", "omega_min", "omega_max", "max_period", "harmonics_p1", "samples_p1", "floquet_method", "omega_tolerance"],
+                "required": ["preset", "omega_min", "omega_max", "max_period", "harmonics_p1", "samples_p1", "floquet_method", "omega_tolerance", "parameter", "parameter_min", "parameter_max"],
                 "properties": {
                     "preset": { "enum": ["paper", "converged"] },
                     "omega_min": num(), "omega_max": num(),
@@ -141,7 +139,10 @@ pub fn diagram_schema() -> Value {
                     "harmonics_p1": { "type": "integer", "minimum": 1 },
                     "samples_p1": { "type": "integer", "minimum": 3 },
                     "floquet_method": { "enum": ["hsu", "magnus4", "magnus6"] },
-                    "omega_tolerance": num()
+                    "omega_tolerance": num(),
+                    "parameter": { "type": "string", "description": "\"omega\" or the JSON pointer of the continuation parameter" },
+                    "omega": { "type": "number", "description": "the fixed Omega when continuing in another parameter" },
+                    "parameter_min": num(), "parameter_max": num()
                 }
             },
             "branches": {
@@ -160,17 +161,18 @@ pub fn diagram_schema() -> Value {
                 "type": "array",
                 "items": {
                     "type": "object", "additionalProperties": false,
-                    "required": ["id", "kind", "branch", "omega", "multiplier", "located", "omega_tolerance", "peak_x"],
+                    "required": ["id", "kind", "branch", "omega", "parameter", "multiplier", "located", "omega_tolerance", "peak"],
                     "properties": {
                         "id": { "type": "string" },
                         "kind": { "enum": ["fold", "bp", "pd", "ns"] },
                         "branch": { "type": "string" },
                         "omega": num(),
+                        "parameter": num(),
                         "multiplier": complex(),
                         "angle": num(),
                         "located": { "type": "boolean" },
                         "omega_tolerance": num(),
-                        "peak_x": num(),
+                        "peak": { "type": "object", "additionalProperties": num() },
                         "child": { "type": "string" }
                     }
                 }
@@ -241,10 +243,15 @@ pub fn validate(schema: &Value, value: &Value, root: &Value, path: &str, errors:
         for (k, v) in obj {
             match props.and_then(|p| p.get(k)) {
                 Some(s) => validate(s, v, root, &format!("{path}.{k}"), errors),
-                None if schema.get("additionalProperties") == Some(&Value::Bool(false)) => {
-                    errors.push(format!("{path}: unexpected field `{k}`"))
-                }
-                None => {}
+                None => match schema.get("additionalProperties") {
+                    Some(Value::Bool(false)) => {
+                        errors.push(format!("{path}: unexpected field `{k}`"))
+                    }
+                    Some(s @ Value::Object(_)) => {
+                        validate(s, v, root, &format!("{path}.{k}"), errors)
+                    }
+                    _ => {}
+                },
             }
         }
     }

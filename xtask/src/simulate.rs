@@ -4,13 +4,14 @@
 use std::path::PathBuf;
 
 use anyhow::{bail, Context, Result};
-use hb_core::models::Bearing;
+use hb_core::models::Model;
+use hb_core::System;
 use indicatif::{ProgressBar, ProgressStyle};
 use serde::Serialize;
 use sim::{amplitude_spectrum, classify, Simulator};
 
-use crate::io::{read_bearing, to_json, Staging};
-use crate::wire::{nums, Num, SCHEMA_VERSION};
+use crate::io::{read_model, to_json, Staging};
+use crate::wire::{nums, Named, Num, SCHEMA_VERSION};
 
 /// Options of `simulate`.
 #[derive(Debug, clap::Args)]
@@ -27,8 +28,8 @@ pub struct SimulateArgs {
     /// RK4 steps per ball-passage period, >= 1.
     #[arg(long, default_value_t = 256)]
     pub steps_per_period: usize,
-    /// Model file.
-    #[arg(long, default_value = crate::io::DEFAULT_CONFIG)]
+    /// Model file (`--config` is the old name).
+    #[arg(long = "model", alias = "config", default_value = crate::io::DEFAULT_CONFIG)]
     pub config: PathBuf,
     /// Print the result as JSON on stdout.
     #[arg(long)]
@@ -38,17 +39,20 @@ pub struct SimulateArgs {
     pub plot: Option<PathBuf>,
 }
 
-/// One Poincare point.
+/// One Poincare point: positions and velocities per dof.
 #[derive(Debug, Clone, Serialize)]
 pub struct PoincareJson {
-    /// x (m).
-    pub x: Num,
-    /// y (m).
-    pub y: Num,
-    /// x' (m/s).
-    pub xd: Num,
-    /// y' (m/s).
-    pub yd: Num,
+    /// Positions.
+    pub q: Named<Num>,
+    /// Velocities.
+    pub qd: Named<Num>,
+}
+
+/// The start of a time integration: the static estimate, at rest.
+fn start_state(model: &Model) -> Vec<f64> {
+    let mut y = model.static_guess();
+    y.resize(2 * model.ndof(), 0.0);
+    y
 }
 
 /// The output of `simulate --json`.
@@ -97,8 +101,8 @@ fn check(omega: f64, periods: usize, steps: usize) -> Result<()> {
 /// Runs `simulate`.
 pub fn run(args: &SimulateArgs) -> Result<()> {
     check(args.omega, args.periods, args.steps_per_period)?;
-    let bearing = read_bearing(&args.config)?;
-    let start = vec![bearing.static_deflection(), 0.0, 0.0, 0.0];
+    let bearing = read_model(&args.config)?.model;
+    let start = start_state(&bearing);
     let mut s = Simulator::new(&bearing, args.omega)?;
     let p = s.poincare(
         0.0,
@@ -112,7 +116,7 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
     let dt = period / args.steps_per_period as f64;
     let spectrum: Vec<(f64, f64)> = amplitude_spectrum(&p.samples, dt)
         .into_iter()
-        .filter(|(w, _)| *w <= 4.0 * bearing.balls() as f64 * args.omega)
+        .filter(|(w, _)| *w <= 4.0 * bearing.period_order() as f64 * args.omega)
         .collect();
     let out = SimulationJson {
         schema: "hbcont.simulation",
@@ -127,11 +131,22 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
         poincare: p
             .points
             .iter()
-            .map(|v| PoincareJson {
-                x: Num(v[0]),
-                y: Num(v[1]),
-                xd: Num(v[2]),
-                yd: Num(v[3]),
+            .map(|v| {
+                let n = bearing.ndof();
+                let named = |off: usize| {
+                    Named(
+                        bearing
+                            .dofs
+                            .iter()
+                            .enumerate()
+                            .map(|(i, d)| (d.clone(), Num(v[off + i])))
+                            .collect(),
+                    )
+                };
+                PoincareJson {
+                    q: named(0),
+                    qd: named(n),
+                }
             })
             .collect(),
         spectrum_frequency: nums(&spectrum.iter().map(|s| s.0).collect::<Vec<_>>()),
@@ -183,8 +198,8 @@ pub struct SweepArgs {
     /// RK4 steps per ball-passage period, >= 1.
     #[arg(long, default_value_t = 128)]
     pub steps_per_period: usize,
-    /// Model file.
-    #[arg(long, default_value = crate::io::DEFAULT_CONFIG)]
+    /// Model file (`--config` is the old name).
+    #[arg(long = "model", alias = "config", default_value = crate::io::DEFAULT_CONFIG)]
     pub config: PathBuf,
     /// Output folder.
     #[arg(long, default_value = "out/sweep")]
@@ -229,8 +244,8 @@ pub struct SweepJson {
 /// The result of one direction: `(omega, x samples, lyapunov, motion)` per speed.
 pub type Sweep = Vec<(f64, Vec<f64>, f64, String)>;
 
-fn sweep_one(bearing: &Bearing, speeds: &[f64], a: &SweepArgs, bar: &ProgressBar) -> Result<Sweep> {
-    let mut state = vec![bearing.static_deflection(), 0.0, 0.0, 0.0];
+fn sweep_one(bearing: &Model, speeds: &[f64], a: &SweepArgs, bar: &ProgressBar) -> Result<Sweep> {
+    let mut state = start_state(bearing);
     let mut out = Vec::with_capacity(speeds.len());
     for &w in speeds {
         let mut s = Simulator::new(bearing, w)?;
@@ -266,7 +281,7 @@ pub fn run_sweep(a: &SweepArgs) -> Result<()> {
             a.omega_max
         );
     }
-    let bearing = read_bearing(&a.config)?;
+    let bearing = read_model(&a.config)?.model;
     let n = ((a.omega_max - a.omega_min) / a.step + 1e-9).floor() as usize + 1;
     let up: Vec<f64> = (0..n).map(|i| a.omega_min + i as f64 * a.step).collect();
     let down: Vec<f64> = up.iter().rev().copied().collect();
@@ -312,14 +327,11 @@ pub fn run_sweep(a: &SweepArgs) -> Result<()> {
         None
     } else {
         let args = crate::branches::BranchesArgs {
-            config: a.config.clone(),
             out: a.out.clone(),
-            omega_min: a.omega_min,
-            omega_max: a.omega_max,
-            preset: "converged".into(),
-            max_period: 2,
-            cage_multipliers: false,
+            omega_min: Some(a.omega_min),
+            omega_max: Some(a.omega_max),
             no_plots: true,
+            ..crate::branches::BranchesArgs::defaults(a.config.clone())
         };
         Some(crate::branches::compute(&args, &mut |_, _| {})?)
     };

@@ -8,7 +8,9 @@ use cont::stability::{orbit_stability, StabilitySettings};
 use hb_core::newton::{self, error_estimate};
 use hb_core::{HarmonicBalance, Preset};
 
-use crate::io::read_bearing;
+use crate::io::read_model;
+use hb_core::models::Model;
+use cont::branches::HbProblem;
 use crate::point::point_json;
 
 /// Options of `solve`.
@@ -23,8 +25,8 @@ pub struct SolveArgs {
     /// Discretisation preset: paper or converged.
     #[arg(long, default_value = "converged")]
     pub preset: String,
-    /// Model file.
-    #[arg(long, default_value = crate::io::DEFAULT_CONFIG)]
+    /// Model file (`--config` is the old name).
+    #[arg(long = "model", alias = "config", default_value = crate::io::DEFAULT_CONFIG)]
     pub config: PathBuf,
     /// Print one JSON point object on stdout instead of the table.
     #[arg(long)]
@@ -48,26 +50,22 @@ pub struct SolveArgs {
 /// (continued over a range containing `omega`), corrected at `omega`. Of several coexisting
 /// orbits the first stable one is reported (the others are logged).
 fn from_branches(
-    hb1: &HarmonicBalance<hb_core::models::Bearing>,
+    hb1: &HarmonicBalance<Model>,
     omega: f64,
     disc2: hb_core::Discretisation,
     preset: Preset,
-) -> Result<(
-    HarmonicBalance<hb_core::models::Bearing>,
-    Vec<f64>,
-    newton::NewtonReport,
-)> {
-    let (w0, w1) = ((0.9 * omega).min(480.0), (1.1 * omega).max(1000.0));
+) -> Result<(HarmonicBalance<Model>, Vec<f64>, newton::NewtonReport)> {
+    let (d0, d1) = hb1.system().omega_range.unwrap_or((480.0, 1000.0));
+    let (w0, w1) = ((0.9 * omega).min(d0), (1.1 * omega).max(d1));
     let mut hb = hb1.clone();
-    let mut u0 = vec![0.0; hb.layout().len()];
-    u0[0] = hb.system().static_deflection();
+    let mut u0 = cold_start(&hb);
     newton::solve(&mut hb, &mut u0, w0, &Default::default())?;
-    let mut bs = cont::branches::BranchSettings::new(w0, w1);
+    let mut bs = cont::branches::BranchSettings::new(w0, w1).scales_for(&u0);
     if preset == Preset::Paper {
         bs.stability = StabilitySettings::paper();
     }
     let d = cont::branches::diagram(
-        hb,
+        HbProblem::in_omega(hb),
         &u0,
         |p| if p == 1 { hb1.discretisation() } else { disc2 },
         2,
@@ -139,6 +137,16 @@ fn from_branches(
     }
 }
 
+/// The cold start: the static estimate as the means, harmonics zero.
+pub fn cold_start(hb: &HarmonicBalance<Model>) -> Vec<f64> {
+    let lay = hb.layout();
+    let mut u = vec![0.0; lay.len()];
+    for (d, q) in hb.system().static_guess().iter().enumerate() {
+        u[lay.mean(d)] = *q;
+    }
+    u
+}
+
 /// Runs `solve`.
 pub fn run(args: &SolveArgs) -> Result<()> {
     if !(args.omega.is_finite() && args.omega > 0.0) {
@@ -151,8 +159,7 @@ pub fn run(args: &SolveArgs) -> Result<()> {
         bail!("invalid --period {}: must be 1 or 2", args.period);
     }
     let preset: Preset = args.preset.parse()?;
-    let bearing = read_bearing(&args.config)?;
-    let x0 = bearing.static_deflection();
+    let bearing = read_model(&args.config)?.model;
     let settings = newton::NewtonSettings::default();
     let mut disc1 = preset.discretisation(1);
     disc1.harmonics = args.harmonics.unwrap_or(disc1.harmonics);
@@ -166,16 +173,17 @@ pub fn run(args: &SolveArgs) -> Result<()> {
     } else {
         preset.discretisation(2)
     };
-    let mut hb1 = HarmonicBalance::new(bearing, 1, disc1)?;
-    let mut cold = vec![0.0; hb1.layout().len()];
-    cold[hb1.layout().mean(0)] = x0;
+    let hb1 = HarmonicBalance::new(bearing, 1, disc1)?;
+    let cold = cold_start(&hb1);
+    let mut problem = HbProblem::in_omega(hb1);
     let mut p1 = cont::branches::solve_with_fallback(
-        &mut hb1,
+        &mut problem,
         &cold,
         args.omega,
         &cont::branches::BranchSettings::new(args.omega / 2.0, args.omega * 2.0),
     )
     .context("period-1 orbit")?;
+    let mut hb1 = problem.hb;
     let rep1 = newton::solve(&mut hb1, &mut p1, args.omega, &settings).context("period-1 orbit")?;
     let (hb, p, rep) = if args.period == 1 {
         (hb1, p1, rep1)
@@ -204,6 +212,8 @@ pub fn run(args: &SolveArgs) -> Result<()> {
     );
     let mut point = point_json(
         hb.system(),
+        &hb.system().dofs,
+        args.omega,
         &orbit,
         &stab,
         rep.iterations,
@@ -235,30 +245,16 @@ pub fn run(args: &SolveArgs) -> Result<()> {
         "Error estimate (samples doubled): mean {:.2e}, first harmonic {:.2e} relative; {:.2e} m absolute",
         err.mean, err.first_harmonic, err.absolute
     );
-    println!(
-        "{:>3} {:>17} {:>17} {:>17} {:>17}",
-        "k", "x cos", "x sin", "y cos", "y sin"
-    );
-    println!(
-        "{:>3} {:>17.10e} {:>17} {:>17.10e} {:>17}",
-        0,
-        orbit.mean(0),
-        "",
-        orbit.mean(1),
-        ""
-    );
-    let (xc, xs, yc, ys) = (orbit.cos(0), orbit.sin(0), orbit.cos(1), orbit.sin(1));
-    for k in 0..disc.harmonics {
-        println!(
-            "{:>3} {:>17.10e} {:>17.10e} {:>17.10e} {:>17.10e}",
-            k + 1,
-            xc[k],
-            xs[k],
-            yc[k],
-            ys[k]
-        );
+    let names = &hb.system().dofs;
+    for (d, name) in names.iter().enumerate() {
+        println!("{:>3} {:>17} {:>17}   dof {name}", "k", "cos", "sin");
+        println!("{:>3} {:>17.10e}", 0, orbit.mean(d));
+        let (c, s) = (orbit.cos(d), orbit.sin(d));
+        for k in 0..disc.harmonics {
+            println!("{:>3} {:>17.10e} {:>17.10e}", k + 1, c[k], s[k]);
+        }
+        println!("peak {name} = {:.10e}", orbit.peak(d));
     }
-    println!("peak x = {:.10e} m", orbit.peak(0));
     println!(
         "Floquet multipliers over {} ball passage(s) ({}):",
         hb.period(),
@@ -269,8 +265,13 @@ pub fn run(args: &SolveArgs) -> Result<()> {
     }
     if args.cage_multipliers {
         println!("over the cage period 2 pi / Omega:");
-        for m in &cont::stability::cage_multipliers(hb.system(), &orbit, &stab.multipliers).values {
-            println!("  {:+.10e} {:+.10e}i", m.re, m.im);
+        match cont::stability::cage_multipliers(hb.system(), &orbit, &stab.multipliers) {
+            Some(c) => {
+                for m in &c.values {
+                    println!("  {:+.10e} {:+.10e}i", m.re, m.im);
+                }
+            }
+            None => println!("  (the cage period is not a whole number of orbit periods)"),
         }
     }
     println!(

@@ -4,8 +4,24 @@
 
 use serde::{Serialize, Serializer};
 
-/// Version of both schemas.
-pub const SCHEMA_VERSION: u32 = 1;
+/// Version of the diagram and branch schemas (and of `solve --json`): 2 carries the dofs by
+/// name (`dofs`, `peak`, `amplitude`) and the continuation `parameter`.
+pub const SCHEMA_VERSION: u32 = 2;
+
+/// Values per dof name, serialised as a JSON object in the model's dof order.
+#[derive(Debug, Clone)]
+pub struct Named<T>(pub Vec<(String, T)>);
+
+impl<T: Serialize> Serialize for Named<T> {
+    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        use serde::ser::SerializeMap;
+        let mut m = s.serialize_map(Some(self.0.len()))?;
+        for (k, v) in &self.0 {
+            m.serialize_entry(k, v)?;
+        }
+        m.end()
+    }
+}
 
 /// A finite `f64`; serialising a NaN or an infinity is an error.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -92,14 +108,16 @@ pub struct PointJson {
     /// Samples per orbit period (`solve --json` only).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub samples: Option<usize>,
-    /// Cage speed Omega (rad/s).
+    /// The excitation frequency Omega.
     pub omega: Num,
-    /// x coefficients (m).
-    pub x: Series,
-    /// y coefficients (m).
-    pub y: Series,
-    /// Maximum of x(t) over one period (m).
-    pub peak_x: Num,
+    /// The continuation parameter's value (equal to `omega` when continuing in Omega).
+    pub parameter: Num,
+    /// Fourier coefficients per dof.
+    pub dofs: Named<Series>,
+    /// Maximum over one period per dof.
+    pub peak: Named<Num>,
+    /// `(max - min) / 2` over one period per dof.
+    pub amplitude: Named<Num>,
     /// All four multipliers over the orbit's minimal period, modulus descending.
     pub multipliers: Vec<ComplexJson>,
     /// Multipliers over the cage period 2 pi / Omega (only with `--cage-multipliers`).
@@ -139,39 +157,22 @@ pub struct BranchJson {
     /// Samples per orbit period.
     pub samples: usize,
     /// The fundamental's definition.
-    pub fundamental: &'static str,
+    pub fundamental: String,
     /// Why the continuation stopped.
     pub termination: String,
     /// Points in continuation order.
     pub points: Vec<PointJson>,
 }
 
-/// A model parameter with its unit.
-#[derive(Debug, Clone, Serialize)]
-pub struct Param {
-    /// Value.
-    pub value: Num,
-    /// Unit.
-    pub unit: &'static str,
-}
-
-/// The bearing model's parameters, with units.
+/// The model: its name, file and definition (the file's JSON, Matrix Market inlined).
 #[derive(Debug, Clone, Serialize)]
 pub struct ModelJson {
-    /// `"ball-bearing rotor"`.
-    pub name: &'static str,
-    /// Number of balls.
-    pub balls: Param,
-    /// Radial clearance.
-    pub clearance: Param,
-    /// Hertz contact stiffness.
-    pub contact_stiffness: Param,
-    /// Mass.
-    pub mass: Param,
-    /// Radial load.
-    pub load: Param,
-    /// Viscous damping.
-    pub damping: Param,
+    /// The model's name.
+    pub name: String,
+    /// The model file as given on the command line.
+    pub file: String,
+    /// The file's content.
+    pub definition: serde_json::Value,
 }
 
 /// Settings recorded in the diagram.
@@ -191,8 +192,17 @@ pub struct SettingsJson {
     pub samples_p1: usize,
     /// Floquet method of the reported multipliers.
     pub floquet_method: &'static str,
-    /// Location tolerance of special points in Omega (rad/s).
+    /// Location tolerance of special points in the continuation parameter.
     pub omega_tolerance: Num,
+    /// `"omega"` or the JSON pointer of the continuation parameter.
+    pub parameter: String,
+    /// The fixed Omega when continuing in another parameter.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub omega: Option<Num>,
+    /// Range of the continuation parameter.
+    pub parameter_min: Num,
+    /// Range of the continuation parameter.
+    pub parameter_max: Num,
 }
 
 /// One branch in the diagram index.
@@ -217,8 +227,10 @@ pub struct SpecialJson {
     pub kind: &'static str,
     /// Branch it lies on.
     pub branch: String,
-    /// Cage speed (rad/s).
+    /// The excitation frequency Omega.
     pub omega: Num,
+    /// The continuation parameter's value.
+    pub parameter: Num,
     /// The critical multiplier.
     pub multiplier: ComplexJson,
     /// Argument of the critical multiplier (rad), NS points only.
@@ -228,8 +240,8 @@ pub struct SpecialJson {
     pub located: bool,
     /// Location tolerance in Omega (rad/s).
     pub omega_tolerance: Num,
-    /// Peak of x at the point (m).
-    pub peak_x: Num,
+    /// Peak per dof at the point.
+    pub peak: Named<Num>,
     /// Branch switched onto from this point, if any.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub child: Option<String>,
@@ -242,8 +254,10 @@ pub struct DiagramJson {
     pub schema: &'static str,
     /// Schema version.
     pub schema_version: u32,
-    /// Model parameters with units.
+    /// The model.
     pub model: ModelJson,
+    /// The dof names.
+    pub dofs: Vec<String>,
     /// Settings.
     pub settings: SettingsJson,
     /// Branches.

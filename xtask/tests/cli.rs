@@ -51,7 +51,11 @@ fn solve_json_is_one_point_object() {
     assert_eq!(v["samples"], 1024);
     assert_eq!(v["stable"], true);
     assert_eq!(v["multipliers"].as_array().unwrap().len(), 4);
-    let mean = v["x"]["mean"].as_f64().unwrap();
+    assert_eq!(v["schema_version"].as_u64(), None, "a point object carries no schema header");
+    let mean = v["dofs"]["x"]["mean"].as_f64().unwrap();
+    assert_eq!(v["parameter"], v["omega"]);
+    let (peak, amp) = (v["peak"]["x"].as_f64().unwrap(), v["amplitude"]["x"].as_f64().unwrap());
+    assert!(peak > mean && amp > 0.0 && peak - 2.0 * amp < mean, "peak {peak}, amplitude {amp}, mean {mean}");
     assert!((mean / 2.1025072313e-5 - 1.0).abs() < 1e-6, "{mean}");
     assert!(v["floquet"]["method_difference"].as_f64().unwrap() < 1e-3);
     assert!(
@@ -94,7 +98,7 @@ fn solve_period_two_from_the_branch() {
     assert_eq!(v["harmonics"], 32);
     assert_eq!(v["samples"], 2048);
     assert_eq!(v["stable"], true);
-    let c1 = v["x"]["cos"][0].as_f64().unwrap();
+    let c1 = v["dofs"]["x"]["cos"][0].as_f64().unwrap();
     assert!(
         c1 <= 0.0 && c1.abs() > 1e-9,
         "reported copy has xc_1 <= 0 and a real half harmonic: {c1}"
@@ -118,19 +122,19 @@ fn bad_configs_name_the_field_and_exit_non_zero() {
         (
             "negative",
             GOOD.replace("200.0", "-200.0"),
-            "`damping` = -200: must be a finite number > 0",
+            "`/damping`: -200: must be a finite number > 0",
         ),
         (
             "zero",
             GOOD.replace("6.0", "0"),
-            "`load` = 0: must be a finite number > 0",
+            "`/load`: 0: must be a finite number > 0",
         ),
-        ("nonfinite", GOOD.replace("0.6", "NaN"), "field `mass`"),
-        ("huge", GOOD.replace("0.6", "1e999"), "field `mass`"),
+        ("nonfinite", GOOD.replace("0.6", "NaN"), "`/mass`"),
+        ("huge", GOOD.replace("0.6", "1e999"), "`/mass`: a non-finite number"),
         (
             "balls",
             GOOD.replace("\"balls\": 9", "\"balls\": 0"),
-            "`balls` = 0: must be an integer from 1 to 1000",
+            "`/balls`: 0: must be an integer from 1 to 1000",
         ),
         (
             "malformed",

@@ -146,19 +146,138 @@ use crate::stability::{orbit_stability, StabilityReport, StabilitySettings};
 use crate::ContError;
 use hb_core::Orbit;
 
-/// The HB equations of one period as a continuation [`engine::Problem`] in `Omega`.
-#[derive(Debug, Clone)]
-pub struct HbProblem<S> {
-    /// The harmonic balance.
-    pub hb: HarmonicBalance<S>,
+/// A model rebuilt at a value of its parameter (continuation in a model parameter).
+pub type Rebuild<S> = std::sync::Arc<dyn Fn(f64) -> Result<S, HbError> + Send + Sync>;
+
+/// The continuation parameter `lambda` (a lens onto one number of the problem): the
+/// excitation frequency `Omega`, or a number of the model at a fixed `Omega`.
+#[derive(Clone)]
+pub enum Parameter<S> {
+    /// `lambda = Omega`; `dR/dOmega` is analytic.
+    Omega,
+    /// `lambda` is a model number (for example a JSON pointer into the model file), `Omega`
+    /// fixed. `dR/dlambda` is a central difference with step `eps^(1/3) max(|lambda|, scale)`
+    /// (balances the `h^2` truncation error against the `eps / h` rounding error; relative
+    /// error about `1e-10` for a smooth residual), or exact where the residual is linear in it.
+    Model {
+        /// Its name in outputs (the JSON pointer).
+        name: String,
+        /// The fixed `Omega`.
+        omega: f64,
+        /// Scale of the parameter (its magnitude at the start, or the range).
+        scale: f64,
+        /// The model at a value of the parameter.
+        build: Rebuild<S>,
+    },
 }
 
-impl<S: System> engine::Problem for HbProblem<S> {
+impl<S> std::fmt::Debug for Parameter<S> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Parameter::Omega => write!(f, "Omega"),
+            Parameter::Model { name, omega, .. } => write!(f, "{name} at Omega = {omega}"),
+        }
+    }
+}
+
+/// The HB equations of one period as a continuation [`engine::Problem`] in a [`Parameter`].
+#[derive(Debug, Clone)]
+pub struct HbProblem<S> {
+    /// The harmonic balance (its model is the one at the last prepared parameter).
+    pub hb: HarmonicBalance<S>,
+    /// The continuation parameter.
+    pub param: Parameter<S>,
+    at: f64,
+    scratch: Vec<f64>,
+}
+
+impl<S: System + Clone> HbProblem<S> {
+    /// Continuation in `Omega`.
+    pub fn in_omega(hb: HarmonicBalance<S>) -> Self {
+        Self::new(hb, Parameter::Omega)
+    }
+    /// Continuation in `param`.
+    pub fn new(hb: HarmonicBalance<S>, param: Parameter<S>) -> Self {
+        let n = hb.layout().len();
+        Self {
+            hb,
+            param,
+            at: f64::NAN,
+            scratch: vec![0.0; 2 * n],
+        }
+    }
+    /// `Omega` at the parameter value `lambda`.
+    pub fn omega(&self, lambda: f64) -> f64 {
+        match &self.param {
+            Parameter::Omega => lambda,
+            Parameter::Model { omega, .. } => *omega,
+        }
+    }
+    /// Puts the model at `lambda` (a rebuild when continuing in a model parameter).
+    ///
+    /// # Errors
+    /// The rebuild's error, or [`HbError::InvalidParameter`] when the value changes the
+    /// model's period or size.
+    pub fn prepare(&mut self, lambda: f64) -> Result<(), HbError> {
+        let Parameter::Model { build, name, .. } = &self.param else {
+            return Ok(());
+        };
+        if self.at == lambda {
+            return Ok(());
+        }
+        let m = build(lambda)?;
+        if m.ndof() != self.hb.system().ndof()
+            || m.phase_period() != self.hb.system().phase_period()
+        {
+            return Err(HbError::InvalidParameter {
+                field: name.clone(),
+                value: lambda.to_string(),
+                allowed: "a value that keeps the model's dofs and period (ball count, harmonic orders)".into(),
+            });
+        }
+        self.hb.set_system(m);
+        self.at = lambda;
+        Ok(())
+    }
+    /// The orbit of `u` at `lambda` (the model is prepared there).
+    ///
+    /// # Errors
+    /// As [`HbProblem::prepare`].
+    pub fn orbit(&mut self, u: &[f64], lambda: f64) -> Result<Orbit, HbError> {
+        self.prepare(lambda)?;
+        Ok(hb_core::newton::orbit(&self.hb, u, self.omega(lambda)))
+    }
+    /// The same problem for another period and discretisation.
+    ///
+    /// # Errors
+    /// As [`HarmonicBalance::new`].
+    pub fn with(&self, period: usize, disc: Discretisation) -> Result<Self, HbError> {
+        let mut p = Self::new(self.hb.with(period, disc)?, self.param.clone());
+        p.at = self.at;
+        Ok(p)
+    }
+    /// Newton at fixed `lambda`.
+    ///
+    /// # Errors
+    /// As [`newton::solve`].
+    pub fn solve(&mut self, u: &mut [f64], lambda: f64, settings: &NewtonSettings) -> Result<NewtonReport, HbError> {
+        self.prepare(lambda)?;
+        let omega = self.omega(lambda);
+        newton::solve(&mut self.hb, u, omega, settings)
+    }
+}
+
+impl<S: System + Clone> engine::Problem for HbProblem<S> {
     fn dim(&self) -> usize {
         self.hb.layout().len()
     }
     fn residual(&mut self, u: &[f64], lambda: f64, r: &mut [f64]) {
-        self.hb.residual(u, lambda, r);
+        if self.prepare(lambda).is_err() {
+            r.fill(f64::NAN);
+            return;
+        }
+        let omega = self.omega(lambda);
+        self.hb.residual(u, omega, r);
     }
     fn jacobian(
         &mut self,
@@ -168,7 +287,33 @@ impl<S: System> engine::Problem for HbProblem<S> {
         ju: &mut DMatrix<f64>,
         jl: &mut [f64],
     ) {
-        self.hb.residual_and_jacobian(u, lambda, r, ju, jl);
+        if let Parameter::Model { scale, omega, .. } = &self.param {
+            let (scale, omega) = (*scale, *omega);
+            let h = f64::EPSILON.cbrt() * lambda.abs().max(scale);
+            let n = u.len();
+            let mut s = std::mem::take(&mut self.scratch);
+            let (rp, rm) = s.split_at_mut(n);
+            let ok = self.prepare(lambda + h).is_ok() && {
+                self.hb.residual(u, omega, rp);
+                self.prepare(lambda - h).is_ok()
+            };
+            if ok {
+                self.hb.residual(u, omega, rm);
+            }
+            for i in 0..n {
+                jl[i] = if ok { (rp[i] - rm[i]) / (2.0 * h) } else { f64::NAN };
+            }
+            self.scratch = s;
+            if self.prepare(lambda).is_err() {
+                r.fill(f64::NAN);
+                return;
+            }
+            let mut dw = std::mem::take(&mut self.scratch);
+            self.hb.residual_and_jacobian(u, omega, r, ju, &mut dw[..n]);
+            self.scratch = dw;
+        } else {
+            self.hb.residual_and_jacobian(u, lambda, r, ju, jl);
+        }
     }
 }
 
@@ -211,8 +356,12 @@ pub struct BranchPoint {
 }
 
 impl BranchPoint {
-    /// Cage speed (rad/s).
+    /// The excitation frequency `Omega` of the orbit.
     pub fn omega(&self) -> f64 {
+        self.orbit.omega
+    }
+    /// The continuation parameter's value (`Omega` when continuing in `Omega`).
+    pub fn parameter(&self) -> f64 {
         self.point.lambda
     }
 }
@@ -222,15 +371,17 @@ impl BranchPoint {
 pub struct SpecialPoint {
     /// Kind.
     pub kind: SpecialKind,
-    /// Cage speed (rad/s).
+    /// The excitation frequency `Omega`.
     pub omega: f64,
+    /// The continuation parameter's value (`Omega` when continuing in `Omega`).
+    pub parameter: f64,
     /// The critical multiplier.
     pub multiplier: Complex<f64>,
     /// Argument of the critical multiplier (NS only, rad).
     pub angle: Option<f64>,
     /// Whether the location met the tolerance.
     pub located: bool,
-    /// Location tolerance in `Omega` (rad/s).
+    /// Location tolerance in the continuation parameter.
     pub tolerance: f64,
     /// The special point lies between `points[after]` and `points[after + 1]` of its branch.
     pub after: usize,
@@ -243,10 +394,12 @@ pub struct SpecialPoint {
 /// How a branch ended.
 #[derive(Debug, Clone, PartialEq)]
 pub enum BranchEnd {
-    /// Left `[omega_min, omega_max]` at this bound.
+    /// Left the parameter range at this bound.
     Range(f64),
     /// Reached the step limit.
     MaxSteps,
+    /// Stopped by the caller.
+    Stopped,
     /// Closed on itself.
     ClosedLoop,
     /// Returned to the parent period (odd harmonics vanish) at this `Omega`: a PD point of the
@@ -305,7 +458,8 @@ pub struct BranchSettings {
     pub cont: engine::Settings,
     /// Stability settings at every point.
     pub stability: StabilitySettings,
-    /// Location tolerance in `Omega` (rad/s).
+    /// Location tolerance in the continuation parameter (`1e-7 lambda_scale` by default:
+    /// `1e-6` rad/s for the bearing).
     pub omega_tolerance: f64,
     /// Odd-harmonic amplitude of the first point of a switched branch (scaled units).
     pub switch_amplitude: f64,
@@ -318,8 +472,18 @@ pub struct BranchSettings {
 }
 
 impl BranchSettings {
-    /// Defaults for the bearing-like scale (`u` in metres, about 1e-5; `Omega` in rad/s).
+    /// Defaults for continuation over `[lambda_min, lambda_max]`, with the scales derived from
+    /// the range (see [`BranchSettings::scales_for`] for the unknowns' scale):
+    /// `lambda_scale = 10^round(log10((lambda_max - lambda_min) / 50))` (10 rad/s for the
+    /// bearing's 480..1000) and the location tolerance `1e-7 lambda_scale`. Powers of ten keep
+    /// the path, and so every located point, unchanged under small changes of the inputs.
     pub fn new(omega_min: f64, omega_max: f64) -> Self {
+        let width = (omega_max - omega_min).abs();
+        let lambda_scale = if width.is_finite() && width > 0.0 {
+            10f64.powf((width / 50.0).log10().round())
+        } else {
+            1.0
+        };
         Self {
             cont: engine::Settings {
                 ds: 0.2,
@@ -333,14 +497,26 @@ impl BranchSettings {
                 max_angle: 0.3,
                 max_lambda_step: f64::INFINITY,
                 u_scale: 1e-7,
-                lambda_scale: 10.0,
+                lambda_scale,
             },
             stability: StabilitySettings::accurate(),
-            omega_tolerance: 1e-6,
+            omega_tolerance: 1e-7 * lambda_scale,
             switch_amplitude: 0.02,
             cross_check_every_point: false,
             error_estimates: true,
         }
+    }
+
+    /// Sets the unknowns' scale from a solution `u0`: `u_scale = 10^floor(log10(0.01 |u0|_inf))`
+    /// (1e-7 m for the bearing, whose mean deflection is 2.1e-5 m); 1 when `u0` is zero.
+    pub fn scales_for(mut self, u0: &[f64]) -> Self {
+        let m = u0.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
+        self.cont.u_scale = if m > 0.0 && m.is_finite() {
+            10f64.powf((0.01 * m).log10().floor())
+        } else {
+            1.0
+        };
+        self
     }
 }
 
@@ -421,8 +597,8 @@ struct Follower<'a, S: System + Clone> {
 impl<S: System + Clone> Follower<'_, S> {
     /// Orbit and multipliers of a point; the Hsu cross-check only where `cross_check`.
     fn analyse_with(&mut self, point: Point, cross_check: bool) -> Result<BranchPoint, ContError> {
+        let orbit = self.cont.problem_mut().orbit(&point.u, point.lambda)?;
         let hb = &self.cont.problem().hb;
-        let orbit = hb_core::newton::orbit(hb, &point.u, point.lambda);
         let settings = StabilitySettings {
             cross_check: cross_check && self.settings.stability.cross_check,
             ..self.settings.stability
@@ -437,7 +613,10 @@ impl<S: System + Clone> Follower<'_, S> {
                 self.fine = Some(hb_core::newton::refined(hb)?);
             }
             let fine = self.fine.as_mut().expect("built above");
-            let e = hb_core::newton::error_estimate_on(fine, lay, &point.u, point.lambda)?;
+            if let Parameter::Model { .. } = self.cont.problem().param {
+                fine.set_system(hb.system().clone());
+            }
+            let e = hb_core::newton::error_estimate_on(fine, lay, &point.u, orbit.omega)?;
             self.timings.estimates += t1.elapsed();
             Some(e)
         } else {
@@ -503,8 +682,8 @@ impl<S: System + Clone> Follower<'_, S> {
                         SpecialKind::Fold => p.tangent_lambda(),
                         SpecialKind::BranchPoint => p.det_sign,
                         _ => {
+                            let orbit = c.problem_mut().orbit(&p.u, p.lambda)?;
                             let hb = &c.problem().hb;
-                            let orbit = hb_core::newton::orbit(hb, &p.u, p.lambda);
                             let s = orbit_stability(
                                 hb.system(),
                                 &orbit,
@@ -527,6 +706,7 @@ impl<S: System + Clone> Follower<'_, S> {
         Ok(SpecialPoint {
             kind,
             omega: at.omega(),
+            parameter: at.parameter(),
             multiplier,
             angle: (kind == SpecialKind::NeimarkSacker).then(|| multiplier.arg()),
             located,
@@ -581,8 +761,8 @@ impl<S: System + Clone> Follower<'_, S> {
             }
         }
         found.sort_by(|x, y| {
-            let sx = (x.omega - a.omega()).abs();
-            let sy = (y.omega - a.omega()).abs();
+            let sx = (x.parameter - a.parameter()).abs();
+            let sy = (y.parameter - a.parameter()).abs();
             sx.total_cmp(&sy)
         });
         Ok(found)
@@ -597,7 +777,7 @@ impl<S: System + Clone> Follower<'_, S> {
         }
         points.push(self.analyse(first)?);
         let mut specials = Vec::new();
-        (self.progress)(points[0].omega());
+        (self.progress)(points[0].parameter());
         let end = loop {
             let t0 = std::time::Instant::now();
             let stepped = self.cont.step();
@@ -617,7 +797,7 @@ impl<S: System + Clone> Follower<'_, S> {
                         odd_fraction(&b.point.u, self.cont.problem().hb.layout()),
                         b.stability.multipliers.leading().norm()
                     );
-                    (self.progress)(b.omega());
+                    (self.progress)(b.parameter());
                     if self.switched && self.odd_dot(&a.point.u, &b.point.u) < 0.0 {
                         // Odd harmonics passed through zero: back on the parent branch, at one of
                         // its period-doubling points (a branch point of this system, where the
@@ -626,13 +806,15 @@ impl<S: System + Clone> Follower<'_, S> {
                             self.odd_dot(&a.point.u, &a.point.u),
                             self.odd_dot(&a.point.u, &b.point.u),
                         );
-                        let omega_c = a.omega() + (b.omega() - a.omega()) * oa / (oa - ob);
+                        let omega_c =
+                            a.parameter() + (b.parameter() - a.parameter()) * oa / (oa - ob);
+                        let close = 1e-4 * self.cont.settings().lambda_scale;
                         let near = self
                             .junctions
                             .iter()
                             .min_by(|x, y| (x.0 - omega_c).abs().total_cmp(&(y.0 - omega_c).abs()))
                             .filter(|j| {
-                                (j.0 - omega_c).abs() <= (b.omega() - a.omega()).abs().max(1e-3)
+                                (j.0 - omega_c).abs() <= (b.parameter() - a.parameter()).abs().max(close)
                             })
                             .cloned();
                         if let Some((w, u)) = near {
@@ -660,7 +842,8 @@ impl<S: System + Clone> Follower<'_, S> {
                         TerminationReason::LambdaBound { lambda } => BranchEnd::Range(lambda),
                         TerminationReason::MaxSteps => BranchEnd::MaxSteps,
                         TerminationReason::ClosedLoop => BranchEnd::ClosedLoop,
-                        TerminationReason::Stopped => BranchEnd::MaxSteps,
+                        TerminationReason::Stopped => BranchEnd::Stopped,
+                        TerminationReason::Failed => BranchEnd::Stopped,
                     }
                 }
                 Err(e) => break BranchEnd::Failed(e),
@@ -684,14 +867,14 @@ impl<S: System + Clone> Follower<'_, S> {
 /// When the start does not converge or the first point's stability fails; later failures end
 /// the branch with [`BranchEnd::Failed`] and keep its points.
 pub fn follow<S: System + Clone>(
-    hb: HarmonicBalance<S>,
+    problem: HbProblem<S>,
     u0: &[f64],
     omega0: f64,
     direction: f64,
     settings: &BranchSettings,
     progress: &mut dyn FnMut(f64),
 ) -> Result<Branch, ContError> {
-    let cont = Continuation::new(HbProblem { hb }, u0, omega0, direction, settings.cont)?;
+    let cont = Continuation::new(problem, u0, omega0, direction, settings.cont)?;
     let first = cont.current().clone();
     Follower {
         settings,
@@ -718,7 +901,7 @@ pub fn follow<S: System + Clone>(
 /// # Errors
 /// When the corrector fails at the first point.
 pub fn switch_period_doubling<S: System + Clone>(
-    parent: &HarmonicBalance<S>,
+    parent: &HbProblem<S>,
     pd: &SpecialPoint,
     parent_pds: &[&SpecialPoint],
     disc2: Discretisation,
@@ -726,17 +909,19 @@ pub fn switch_period_doubling<S: System + Clone>(
     progress: &mut dyn FnMut(f64),
 ) -> Result<Branch, ContError> {
     let t_switch = std::time::Instant::now();
-    let mut hb2 = parent.with(2 * parent.period(), disc2)?;
-    let omega = pd.omega;
-    let base = doubled_solution(parent, &mut hb2, &pd.at.point.u, omega)?;
+    let mut p2 = parent.with(2 * parent.hb.period(), disc2)?;
+    let lambda = pd.parameter;
+    let base = doubled_solution(parent, &mut p2, &pd.at.point.u, lambda)?;
     let mut junctions = Vec::new();
     for other in parent_pds {
         junctions.push((
-            other.omega,
-            doubled_solution(parent, &mut hb2, &other.at.point.u, other.omega)?,
+            other.parameter,
+            doubled_solution(parent, &mut p2, &other.at.point.u, other.parameter)?,
         ));
     }
-    let (dir, _) = odd_null_direction(&mut hb2, &base, omega);
+    p2.prepare(lambda)?;
+    let (dir, _) = odd_null_direction(&mut p2.hb, &base, pd.omega);
+    let omega = lambda;
     let eps = settings.switch_amplitude;
     let careful = engine::Settings {
         max_lambda_step: 5.0 * eps,
@@ -744,7 +929,7 @@ pub fn switch_period_doubling<S: System + Clone>(
         ..settings.cont
     };
     let mut cont = Continuation::from_point(
-        HbProblem { hb: hb2 },
+        p2,
         Point {
             u: base.clone(),
             lambda: omega,
@@ -771,9 +956,7 @@ pub fn switch_period_doubling<S: System + Clone>(
         .sum::<f64>()
         .sqrt();
     let cont = Continuation::from_point(
-        HbProblem {
-            hb: cont.problem().hb.clone(),
-        },
+        cont.problem().clone(),
         first.clone(),
         settings.cont,
     )?;
@@ -798,16 +981,16 @@ pub fn switch_period_doubling<S: System + Clone>(
 /// system `hb2`. Where the doubled discretisation embeds the parent (converged preset) this is
 /// exact; otherwise (paper preset) the doubled system is first solved on its odd-free subspace,
 /// which the half-period shift leaves invariant.
-fn doubled_solution<S: System>(
-    parent: &HarmonicBalance<S>,
-    hb2: &mut HarmonicBalance<S>,
+fn doubled_solution<S: System + Clone>(
+    parent: &HbProblem<S>,
+    p2: &mut HbProblem<S>,
     u: &[f64],
-    omega: f64,
+    lambda: f64,
 ) -> Result<Vec<f64>, ContError> {
-    let mut base = rebase(u, parent.layout(), hb2.layout(), 2);
-    let (d1, d2) = (parent.discretisation(), hb2.discretisation());
+    let mut base = rebase(u, parent.hb.layout(), p2.hb.layout(), 2);
+    let (d1, d2) = (parent.hb.discretisation(), p2.hb.discretisation());
     if d2.harmonics < 2 * d1.harmonics || d2.samples != 2 * d1.samples {
-        newton::solve(hb2, &mut base, omega, &NewtonSettings::default())?;
+        p2.solve(&mut base, lambda, &NewtonSettings::default())?;
     }
     Ok(base)
 }
@@ -858,7 +1041,7 @@ pub struct Diagram {
 /// When the period-1 branch cannot start. Failures later end the affected branch (kept, with
 /// [`BranchEnd::Failed`]).
 pub fn diagram<S: System + Clone>(
-    hb1: HarmonicBalance<S>,
+    hb1: HbProblem<S>,
     u0: &[f64],
     disc: impl Fn(usize) -> Discretisation,
     max_period: usize,
@@ -912,7 +1095,7 @@ pub fn diagram<S: System + Clone>(
         }
         let parent_hb = hbs
             .iter()
-            .find(|h| h.period() == period)
+            .find(|h| h.hb.period() == period)
             .expect("parent system")
             .clone();
         let letter = letters.entry(2 * period).or_insert(b'a');
@@ -937,12 +1120,12 @@ pub fn diagram<S: System + Clone>(
                 log::warn!(
                     "switching at {} (Omega = {}) failed: {e}",
                     sp.id,
-                    sp.special.omega
+                    sp.special.parameter
                 );
                 continue;
             }
         };
-        if !hbs.iter().any(|h| h.period() == 2 * period) {
+        if !hbs.iter().any(|h| h.hb.period() == 2 * period) {
             hbs.push(parent_hb.with(2 * period, disc(2 * period))?);
         }
         out.specials[idx].child = Some(id.clone());
@@ -959,13 +1142,13 @@ pub fn diagram<S: System + Clone>(
                         && s.child.is_none()
                 })
                 .min_by(|a, b| {
-                    (a.1.special.omega - w)
+                    (a.1.special.parameter - w)
                         .abs()
-                        .total_cmp(&(b.1.special.omega - w).abs())
+                        .total_cmp(&(b.1.special.parameter - w).abs())
                 })
-                .map(|(j, s)| (j, (s.special.omega - w).abs()));
+                .map(|(j, s)| (j, (s.special.parameter - w).abs()));
             match target {
-                Some((j, d)) if d < 1e-2 => out.specials[j].child = Some(id.clone()),
+                Some((j, d)) if d < 1e-3 * settings.cont.lambda_scale => out.specials[j].child = Some(id.clone()),
                 _ => log::warn!("{id} returned to period {period} at Omega = {w} away from any located PD point"),
             }
         }
@@ -989,13 +1172,13 @@ pub fn diagram<S: System + Clone>(
 /// # Errors
 /// The Newton error at `omega` when no start converges or no continuation reaches `omega`.
 pub fn solve_with_fallback<S: System + Clone>(
-    hb: &mut HarmonicBalance<S>,
+    hb: &mut HbProblem<S>,
     cold: &[f64],
     omega: f64,
     settings: &BranchSettings,
 ) -> Result<Vec<f64>, ContError> {
     let mut u = cold.to_vec();
-    let first = match newton::solve(hb, &mut u, omega, &NewtonSettings::default()) {
+    let first = match hb.solve(&mut u, omega, &NewtonSettings::default()) {
         Ok(_) => return Ok(u),
         Err(e) => e,
     };
@@ -1007,7 +1190,7 @@ pub fn solve_with_fallback<S: System + Clone>(
                 continue;
             }
             let mut v = cold.to_vec();
-            if newton::solve(hb, &mut v, w, &NewtonSettings::default()).is_err() {
+            if hb.solve(&mut v, w, &NewtonSettings::default()).is_err() {
                 continue;
             }
             let mut s = settings.cont;
@@ -1015,7 +1198,7 @@ pub fn solve_with_fallback<S: System + Clone>(
             s.lambda_max = w.max(omega);
             // Start strictly inside the range so that the bound at `omega` ends the run.
             let direction = if omega > w { 1.0 } else { -1.0 };
-            let Ok(mut c) = Continuation::new(HbProblem { hb: hb.clone() }, &v, w, direction, s)
+            let Ok(mut c) = Continuation::new(hb.clone(), &v, w, direction, s)
             else {
                 continue;
             };
@@ -1024,7 +1207,7 @@ pub fn solve_with_fallback<S: System + Clone>(
                     log::info!("reached Omega = {omega} rad/s by continuation from {w} rad/s");
                     // Polish at exactly `omega`.
                     let mut u = p.u;
-                    newton::solve(hb, &mut u, omega, &NewtonSettings::default())?;
+                    hb.solve(&mut u, omega, &NewtonSettings::default())?;
                     return Ok(u);
                 }
             }

@@ -184,6 +184,8 @@ pub enum TerminationReason {
     ClosedLoop,
     /// Stopped by the caller (for example, the branch returned to its parent).
     Stopped,
+    /// A step failed with an error (the iterator returned it); the points so far are valid.
+    Failed,
 }
 
 /// The result of one [`Continuation::step`].
@@ -499,10 +501,15 @@ impl<P: Problem> Continuation<P> {
                 let n = self.problem.dim();
                 let mut normal = vec![0.0; n + 1];
                 normal[n] = 1.0;
-                let mut end = self
-                    .correct(&guess, &normal, bound / s.lambda_scale)
-                    .unwrap_or_else(|_| point.clone());
-                end.lambda = bound;
+                // When the correction onto the bound fails, end on the converged point just
+                // beyond it (never on an unconverged point labelled with the bound).
+                let mut end = match self.correct(&guess, &normal, bound / s.lambda_scale) {
+                    Ok(mut e) => {
+                        e.lambda = bound;
+                        e
+                    }
+                    Err(_) => point.clone(),
+                };
                 // Keep the orientation of the curve.
                 let dot: f64 = end
                     .tangent
@@ -675,7 +682,7 @@ impl<P: Problem> Iterator for Continuation<P> {
             Ok(StepOutcome::Point(p)) => Some(Ok(p)),
             Ok(StepOutcome::Done(_)) => None,
             Err(e) => {
-                self.done = Some(TerminationReason::Stopped);
+                self.done = Some(TerminationReason::Failed);
                 Some(Err(e))
             }
         }

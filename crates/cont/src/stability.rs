@@ -119,17 +119,12 @@ impl StabilityReport {
 
 /// Multipliers over the cage period `2 pi / Omega` (the literature's habit): the
 /// `(2 pi / (nu phase_period))`-th powers of the minimal-period ones (`N_b / nu` for the bearing).
-///
-/// # Panics
-/// If the ratio is not an integer.
-pub fn cage_multipliers<S: System>(system: &S, orbit: &Orbit, m: &Multipliers) -> Multipliers {
+/// `None` when the cage period is not a whole number of orbit periods (for example a
+/// period-2 orbit of a bearing with an odd number of balls).
+pub fn cage_multipliers<S: System>(system: &S, orbit: &Orbit, m: &Multipliers) -> Option<Multipliers> {
     let ratio = std::f64::consts::TAU / (orbit.period as f64 * system.phase_period());
     let p = ratio.round();
-    assert!(
-        (ratio - p).abs() < 1e-9,
-        "cage period is not a multiple of the orbit period"
-    );
-    m.powi(p as i32)
+    ((ratio - p).abs() < 1e-9 && p >= 1.0).then(|| m.powi(p as i32))
 }
 
 /// The orbit and the pieces of its `A(t)`.

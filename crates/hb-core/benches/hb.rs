@@ -37,5 +37,19 @@ fn bench(c: &mut Criterion) {
     }
 }
 
-criterion_group!(benches, bench);
+/// The bearing through the general model (the path every command takes) against the
+/// dedicated implementation: the generalisation's cost.
+fn bench_general(c: &mut Criterion) {
+    use hb_core::models::Model;
+    let (_, p) = solved(Preset::Converged, 500.0);
+    let n = p.len();
+    let model = Model::from_bearing(&BearingParams::default());
+    let mut hb = HarmonicBalance::new(model, 1, Preset::Converged.discretisation(1)).unwrap();
+    let (mut r, mut dw, mut j) = (vec![0.0; n], vec![0.0; n], DMatrix::zeros(n, n));
+    c.bench_function("residual+jacobian/converged-general-model", |b| {
+        b.iter(|| hb.residual_and_jacobian(black_box(&p), 500.0, &mut r, &mut j, &mut dw))
+    });
+}
+
+criterion_group!(benches, bench, bench_general);
 criterion_main!(benches);

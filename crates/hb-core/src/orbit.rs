@@ -88,13 +88,53 @@ impl Orbit {
 
     /// The maximum of `q_dof(t)` over one period: a fine grid, then parabolic refinement.
     pub fn peak(&self, dof: usize) -> f64 {
+        self.extreme(dof, 1.0)
+    }
+
+    /// `(min, max)` of every dof over one period: one scan of the series at `64 max(H, 8)`
+    /// times for all dofs together, then a golden-section refinement per dof and side (the
+    /// same values as [`Orbit::peak`] and [`Orbit::trough`], at a fraction of the cost).
+    pub fn extremes(&self) -> Vec<(f64, f64)> {
+        let nd = self.layout.ndof;
+        let n = 64 * self.layout.harmonics.max(8);
+        let dt = self.duration() / n as f64;
+        let (mut q, mut qd) = (vec![0.0; nd], vec![0.0; nd]);
+        let mut best = vec![(f64::INFINITY, 0usize, f64::NEG_INFINITY, 0usize); nd];
+        for i in 0..n {
+            self.eval(i as f64 * dt, &mut q, &mut qd);
+            for (d, b) in best.iter_mut().enumerate() {
+                if q[d] < b.0 {
+                    (b.0, b.1) = (q[d], i);
+                }
+                if q[d] > b.2 {
+                    (b.2, b.3) = (q[d], i);
+                }
+            }
+        }
+        (0..nd)
+            .map(|d| {
+                let (lo, ilo, hi, ihi) = best[d];
+                (
+                    -self.refine(d, -1.0, -lo, ilo, dt),
+                    self.refine(d, 1.0, hi, ihi, dt),
+                )
+            })
+            .collect()
+    }
+
+    /// Minimum of `q_dof(t)` over one period (as [`Orbit::peak`] of `-q`).
+    pub fn trough(&self, dof: usize) -> f64 {
+        -self.extreme(dof, -1.0)
+    }
+
+    fn extreme(&self, dof: usize, sign: f64) -> f64 {
         let n = 64 * self.layout.harmonics.max(8);
         let dt = self.duration() / n as f64;
         let mut q = vec![0.0; self.layout.ndof];
         let mut qd = vec![0.0; self.layout.ndof];
         let mut at = |t: f64| {
             self.eval(t, &mut q, &mut qd);
-            q[dof]
+            sign * q[dof]
         };
         let (mut best, mut ibest) = (f64::NEG_INFINITY, 0);
         for i in 0..n {
@@ -104,6 +144,17 @@ impl Orbit {
                 ibest = i;
             }
         }
+        self.refine(dof, sign, best, ibest, dt)
+    }
+
+    /// Golden-section refinement of `max sign q_dof` around the sample `ibest` of value `best`.
+    fn refine(&self, dof: usize, sign: f64, best: f64, ibest: usize, dt: f64) -> f64 {
+        let mut q = vec![0.0; self.layout.ndof];
+        let mut qd = vec![0.0; self.layout.ndof];
+        let mut at = |t: f64| {
+            self.eval(t, &mut q, &mut qd);
+            sign * q[dof]
+        };
         // Golden-section search on the bracket around the best sample.
         let (mut a, mut b) = ((ibest as f64 - 1.0) * dt, (ibest as f64 + 1.0) * dt);
         let g = 0.5 * (5f64.sqrt() - 1.0);

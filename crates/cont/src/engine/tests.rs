@@ -191,3 +191,52 @@ fn failure_at_the_minimum_step_is_a_typed_error() {
         c.current().lambda
     );
 }
+
+/// `u = lambda`, with a residual that cannot be evaluated at exactly `lambda = 1.5` (the range
+/// bound): the correction onto the bound fails, and the branch ends on the converged point
+/// beyond it, not on an unconverged point labelled 1.5.
+#[test]
+fn failed_correction_onto_the_bound_keeps_a_converged_end() {
+    let prob = Scalar(|u: f64, l: f64| {
+        let f = if l == 1.5 { f64::NAN } else { u - l };
+        (f, 1.0, -1.0)
+    });
+    let s = Settings {
+        lambda_max: 1.5,
+        ..settings()
+    };
+    let mut c = Continuation::new(prob, &[0.0], 0.0, 1.0, s).unwrap();
+    let mut last = c.current().clone();
+    while let StepOutcome::Point(p) = c.step().unwrap() {
+        last = p;
+    }
+    assert_eq!(
+        c.termination(),
+        Some(TerminationReason::LambdaBound { lambda: 1.5 })
+    );
+    assert!(last.lambda > 1.5, "the end is the converged point beyond the bound");
+    assert!(
+        (last.u[0] - last.lambda).abs() < 1e-12,
+        "end point converged: u {} at lambda {}",
+        last.u[0],
+        last.lambda
+    );
+}
+
+/// An error during iteration ends the iterator with `Failed`, not `Stopped`; `stop()` gives
+/// `Stopped`.
+#[test]
+fn iterator_error_is_failed_not_stopped() {
+    let prob = Scalar(|u: f64, l: f64| {
+        let f = if l > 0.5 { f64::NAN } else { u - l };
+        (f, 1.0, -1.0)
+    });
+    let mut c = Continuation::new(prob, &[0.0], 0.0, 1.0, settings()).unwrap();
+    let results: Vec<_> = (&mut c).collect();
+    assert!(results.last().unwrap().is_err());
+    assert_eq!(c.termination(), Some(TerminationReason::Failed));
+    let prob = Scalar(|u: f64, l: f64| (u - l, 1.0, -1.0));
+    let mut c = Continuation::new(prob, &[0.0], 0.0, 1.0, settings()).unwrap();
+    c.stop();
+    assert_eq!(c.step().unwrap(), StepOutcome::Done(TerminationReason::Stopped));
+}

@@ -492,6 +492,7 @@ impl System for Model {
             }
         }
     }
+    #[inline]
     fn force(&self, phi: f64, q: &[f64], qd: &[f64], f: &mut [f64]) {
         f.fill(0.0);
         for e in &self.elements {
@@ -540,10 +541,13 @@ impl System for Model {
             }
         }
     }
+    #[inline]
     fn excitation(&self, phi: f64, f: &mut [f64]) {
         f.copy_from_slice(&self.constant);
-        for h in self.harmonics.iter().filter(|h| !h.omega_squared) {
-            add_harmonic(h, phi, f);
+        if !self.harmonics.is_empty() {
+            for h in self.harmonics.iter().filter(|h| !h.omega_squared) {
+                add_harmonic(h, phi, f);
+            }
         }
     }
     fn has_omega_squared_excitation(&self) -> bool {
@@ -555,6 +559,7 @@ impl System for Model {
             add_harmonic(h, phi, f);
         }
     }
+    #[inline]
     fn force_and_tangents(
         &self,
         phi: f64,
@@ -581,29 +586,11 @@ impl System for Model {
                     exponent,
                     ..
                 } => {
-                    let (xv, yv) = (q[*x], q[*y]);
-                    let (s0, c0) = phi.sin_cos();
-                    let (kb, d0) = (*contact_stiffness, *clearance);
-                    let hertz = *exponent == 1.5;
-                    let (mut fx, mut fy, mut kxx, mut kxy, mut kyy) = (0.0, 0.0, 0.0, 0.0, 0.0);
-                    for &(ca, sa) in offsets {
-                        let (c, s) = (c0 * ca - s0 * sa, s0 * ca + c0 * sa);
-                        let d = xv * c + yv * s - d0;
-                        if d > 0.0 {
-                            let (fi, si) = if hertz {
-                                let g = d.sqrt();
-                                (kb * d * g, 1.5 * kb * g)
-                            } else {
-                                let p = d.powf(exponent - 1.0);
-                                (kb * p * d, exponent * kb * p)
-                            };
-                            fx += fi * c;
-                            fy += fi * s;
-                            kxx += si * c * c;
-                            kxy += si * s * c;
-                            kyy += si * s * s;
-                        }
-                    }
+                    let (fx, fy, kxx, kxy, kyy) = if *exponent == 1.5 {
+                        bearing_tangents::<true>(phi, q[*x], q[*y], offsets, *clearance, *contact_stiffness, 1.5)
+                    } else {
+                        bearing_tangents::<false>(phi, q[*x], q[*y], offsets, *clearance, *contact_stiffness, *exponent)
+                    };
                     f[*x] += fx;
                     f[*y] += fy;
                     kq[x * n + x] += kxx;
@@ -631,6 +618,41 @@ impl System for Model {
             }
         }
     }
+}
+
+/// The ball-bearing force and tangent sums `(fx, fy, kxx, kxy, kyy)` at `phi` (the kernel of
+/// [`Element::BallBearing`]; `HERTZ` selects the exponent-1.5 path `d sqrt(d)`).
+#[inline(always)]
+fn bearing_tangents<const HERTZ: bool>(
+    phi: f64,
+    x: f64,
+    y: f64,
+    offsets: &[(f64, f64)],
+    d0: f64,
+    kb: f64,
+    exponent: f64,
+) -> (f64, f64, f64, f64, f64) {
+    let (s0, c0) = phi.sin_cos();
+    let (mut fx, mut fy, mut kxx, mut kxy, mut kyy) = (0.0, 0.0, 0.0, 0.0, 0.0);
+    for &(ca, sa) in offsets {
+        let (c, s) = (c0 * ca - s0 * sa, s0 * ca + c0 * sa);
+        let d = x * c + y * s - d0;
+        if d > 0.0 {
+            let (fi, si) = if HERTZ {
+                let g = d.sqrt();
+                (kb * d * g, 1.5 * kb * g)
+            } else {
+                let p = d.powf(exponent - 1.0);
+                (kb * p * d, exponent * kb * p)
+            };
+            fx += fi * c;
+            fy += fi * s;
+            kxx += si * c * c;
+            kxy += si * s * c;
+            kyy += si * s * s;
+        }
+    }
+    (fx, fy, kxx, kxy, kyy)
 }
 
 fn directional(direction: &[(usize, f64)], q: &[f64], qd: &[f64]) -> (f64, f64) {
