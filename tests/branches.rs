@@ -129,7 +129,15 @@ fn failure_keeps_the_branch_and_reports_numbers() {
     // One corrector iteration can never reach the tolerance from a predictor.
     s.cont.max_corrector_iterations = 1;
     s.cont.ds_min = 1e-3;
-    let b = cont::branches::follow(cont::branches::HbProblem::in_omega(hb), &u0, 480.0, 1.0, &s, &mut |_| {}).unwrap();
+    let b = cont::branches::follow(
+        cont::branches::HbProblem::in_omega(hb),
+        &u0,
+        480.0,
+        1.0,
+        &s,
+        &mut |_| {},
+    )
+    .unwrap();
     match &b.end {
         BranchEnd::Failed(cont::ContError::StepTooSmall {
             ds,

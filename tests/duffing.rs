@@ -108,7 +108,15 @@ fn duffing_response_passes_both_folds() {
         ds_max: 0.5,
         ..settings.cont
     };
-    let branch = follow(cont::branches::HbProblem::in_omega(hb), &u, w0, 1.0, &settings, &mut |_| {}).unwrap();
+    let branch = follow(
+        cont::branches::HbProblem::in_omega(hb),
+        &u,
+        w0,
+        1.0,
+        &settings,
+        &mut |_| {},
+    )
+    .unwrap();
     assert!(
         matches!(branch.end, BranchEnd::Range(w) if w == w1),
         "{:?}",

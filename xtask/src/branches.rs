@@ -108,10 +108,17 @@ fn range(args: &BranchesArgs, model: &Model) -> Result<Range> {
         if a == b {
             bail!("invalid range: --param-min {a} must differ from --param-max {b}");
         }
-        return Ok(Range { min: a, max: b, omega: Some(w) });
+        return Ok(Range {
+            min: a,
+            max: b,
+            omega: Some(w),
+        });
     }
     let (dmin, dmax) = model.omega_range.unwrap_or((480.0, 1000.0));
-    let (lo, hi) = (args.omega_min.unwrap_or(dmin), args.omega_max.unwrap_or(dmax));
+    let (lo, hi) = (
+        args.omega_min.unwrap_or(dmin),
+        args.omega_max.unwrap_or(dmax),
+    );
     for (name, v) in [("--omega-min", lo), ("--omega-max", hi)] {
         if !(v.is_finite() && v > 0.0) {
             bail!("invalid {name} {v}: must be a finite number > 0 (rad/s)");
@@ -120,7 +127,11 @@ fn range(args: &BranchesArgs, model: &Model) -> Result<Range> {
     if lo >= hi {
         bail!("invalid range: --omega-min {lo} must be less than --omega-max {hi}");
     }
-    Ok(Range { min: lo, max: hi, omega: None })
+    Ok(Range {
+        min: lo,
+        max: hi,
+        omega: None,
+    })
 }
 
 /// Checks the options before any work.
@@ -157,7 +168,10 @@ pub fn compute(args: &BranchesArgs, progress: &mut dyn FnMut(&str, f64)) -> Resu
     let loaded = read_model(&args.config)?;
     if let Some(d) = &args.plot_dof {
         if !loaded.model.dofs.contains(d) {
-            bail!("invalid --plot-dof `{d}`: must be one of {}", loaded.model.dofs.join(", "));
+            bail!(
+                "invalid --plot-dof `{d}`: must be one of {}",
+                loaded.model.dofs.join(", ")
+            );
         }
     }
     let range = range(args, &loaded.model)?;
@@ -165,7 +179,8 @@ pub fn compute(args: &BranchesArgs, progress: &mut dyn FnMut(&str, f64)) -> Resu
     let param = match (&args.param, range.omega) {
         (Some(ptr), Some(omega)) => {
             let (value, build) = loaded.parameter(ptr)?;
-            model = build(range.min).with_context(|| format!("the model with {ptr} = {}", range.min))?;
+            model = build(range.min)
+                .with_context(|| format!("the model with {ptr} = {}", range.min))?;
             Parameter::Model {
                 name: ptr.clone(),
                 omega,
@@ -176,12 +191,18 @@ pub fn compute(args: &BranchesArgs, progress: &mut dyn FnMut(&str, f64)) -> Resu
         _ => Parameter::Omega,
     };
     let (lo, hi) = (range.min.min(range.max), range.min.max(range.max));
-    let mut cold = vec![0.0; HarmonicBalance::new(model.clone(), 1, preset.discretisation(1))?.layout().len()];
+    let mut cold = vec![
+        0.0;
+        HarmonicBalance::new(model.clone(), 1, preset.discretisation(1))?
+            .layout()
+            .len()
+    ];
     let block = 2 * preset.discretisation(1).harmonics + 1;
     for (d, q) in model.static_guess().iter().enumerate() {
         cold[d * block] = *q;
     }
     let hb1 = HarmonicBalance::new(model, 1, preset.discretisation(1))?;
+    let problem_layout = hb1.layout();
     let mut problem = HbProblem::new(hb1, param);
     let u0 = cont::branches::solve_with_fallback(
         &mut problem,
@@ -190,7 +211,7 @@ pub fn compute(args: &BranchesArgs, progress: &mut dyn FnMut(&str, f64)) -> Resu
         &BranchSettings::new(lo, hi),
     )
     .with_context(|| format!("period-1 orbit at the start, parameter = {}", range.min))?;
-    let mut settings = BranchSettings::new(lo, hi).scales_for(&u0);
+    let mut settings = BranchSettings::new(lo, hi).scales_for(&u0, problem_layout);
     if preset == Preset::Paper {
         settings.stability = StabilitySettings::paper();
     }
@@ -216,10 +237,8 @@ pub fn run(args: &BranchesArgs) -> Result<()> {
     let t0 = Instant::now();
     let bar = ProgressBar::new_spinner();
     bar.set_style(
-        ProgressStyle::with_template(
-            "{spinner} [{elapsed_precise}] {msg:>12} at {prefix}",
-        )
-        .expect("progress template"),
+        ProgressStyle::with_template("{spinner} [{elapsed_precise}] {msg:>12} at {prefix}")
+            .expect("progress template"),
     );
     let computed = compute(args, &mut |id, w| {
         bar.set_message(id.to_string());

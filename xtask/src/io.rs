@@ -57,9 +57,8 @@ impl Loaded {
             })?;
         let base = self.value.clone();
         let ptr = pointer.to_string();
-        let no_files = |_: &str| -> std::result::Result<String, String> {
-            Err("files are inlined".into())
-        };
+        let no_files =
+            |_: &str| -> std::result::Result<String, String> { Err("files are inlined".into()) };
         let build: Rebuild<Model> = std::sync::Arc::new(move |x: f64| {
             let mut v = base.clone();
             if let Some(slot) = v.pointer_mut(&ptr) {

@@ -362,7 +362,7 @@ mod tests {
             "{e:?}"
         );
         let mut e = Vec::new();
-        let p = json!({"schema": "hbcont.branch", "schema_version": 2, "id": "p1", "period": 0, "harmonics": 1,
+        let p = json!({"schema": "hbcont.branch", "schema_version": 3, "id": "p1", "period": 0, "harmonics": 1,
             "samples": 3, "fundamental": "", "termination": "", "points": [], "extra": 1});
         validate(&s, &p, &s, "$", &mut e);
         assert_eq!(e.len(), 3, "{e:?}");

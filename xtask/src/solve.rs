@@ -9,9 +9,9 @@ use hb_core::newton::{self, error_estimate};
 use hb_core::{HarmonicBalance, Preset};
 
 use crate::io::read_model;
-use hb_core::models::Model;
-use cont::branches::HbProblem;
 use crate::point::point_json;
+use cont::branches::HbProblem;
+use hb_core::models::Model;
 
 /// Options of `solve`.
 #[derive(Debug, clap::Args)]
@@ -60,7 +60,7 @@ fn from_branches(
     let mut hb = hb1.clone();
     let mut u0 = cold_start(&hb);
     newton::solve(&mut hb, &mut u0, w0, &Default::default())?;
-    let mut bs = cont::branches::BranchSettings::new(w0, w1).scales_for(&u0);
+    let mut bs = cont::branches::BranchSettings::new(w0, w1).scales_for(&u0, hb.layout());
     if preset == Preset::Paper {
         bs.stability = StabilitySettings::paper();
     }

@@ -51,11 +51,21 @@ fn solve_json_is_one_point_object() {
     assert_eq!(v["samples"], 1024);
     assert_eq!(v["stable"], true);
     assert_eq!(v["multipliers"].as_array().unwrap().len(), 4);
-    assert_eq!(v["schema_version"].as_u64(), None, "a point object carries no schema header");
+    assert_eq!(
+        v["schema_version"].as_u64(),
+        None,
+        "a point object carries no schema header"
+    );
     let mean = v["dofs"]["x"]["mean"].as_f64().unwrap();
     assert_eq!(v["parameter"], v["omega"]);
-    let (peak, amp) = (v["peak"]["x"].as_f64().unwrap(), v["amplitude"]["x"].as_f64().unwrap());
-    assert!(peak > mean && amp > 0.0 && peak - 2.0 * amp < mean, "peak {peak}, amplitude {amp}, mean {mean}");
+    let (peak, amp) = (
+        v["peak"]["x"].as_f64().unwrap(),
+        v["amplitude"]["x"].as_f64().unwrap(),
+    );
+    assert!(
+        peak > mean && amp > 0.0 && peak - 2.0 * amp < mean,
+        "peak {peak}, amplitude {amp}, mean {mean}"
+    );
     assert!((mean / 2.1025072313e-5 - 1.0).abs() < 1e-6, "{mean}");
     assert!(v["floquet"]["method_difference"].as_f64().unwrap() < 1e-3);
     assert!(
@@ -130,7 +140,11 @@ fn bad_configs_name_the_field_and_exit_non_zero() {
             "`/load`: 0: must be a finite number > 0",
         ),
         ("nonfinite", GOOD.replace("0.6", "NaN"), "`/mass`"),
-        ("huge", GOOD.replace("0.6", "1e999"), "`/mass`: a non-finite number"),
+        (
+            "huge",
+            GOOD.replace("0.6", "1e999"),
+            "`/mass`: a non-finite number",
+        ),
         (
             "balls",
             GOOD.replace("\"balls\": 9", "\"balls\": 0"),

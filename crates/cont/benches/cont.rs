@@ -38,7 +38,17 @@ fn bench(c: &mut Criterion) {
     let mut g = c.benchmark_group("branch");
     g.sample_size(10);
     g.bench_function("p1-480-1000-converged", |bch| {
-        bch.iter(|| follow(cont::branches::HbProblem::in_omega(hb.clone()), &u0, 480.0, 1.0, &settings, &mut |_| {}).unwrap())
+        bch.iter(|| {
+            follow(
+                cont::branches::HbProblem::in_omega(hb.clone()),
+                &u0,
+                480.0,
+                1.0,
+                &settings,
+                &mut |_| {},
+            )
+            .unwrap()
+        })
     });
     g.finish();
 }

@@ -232,7 +232,9 @@ impl<S: System + Clone> HbProblem<S> {
             return Err(HbError::InvalidParameter {
                 field: name.clone(),
                 value: lambda.to_string(),
-                allowed: "a value that keeps the model's dofs and period (ball count, harmonic orders)".into(),
+                allowed:
+                    "a value that keeps the model's dofs and period (ball count, harmonic orders)"
+                        .into(),
             });
         }
         self.hb.set_system(m);
@@ -260,7 +262,12 @@ impl<S: System + Clone> HbProblem<S> {
     ///
     /// # Errors
     /// As [`newton::solve`].
-    pub fn solve(&mut self, u: &mut [f64], lambda: f64, settings: &NewtonSettings) -> Result<NewtonReport, HbError> {
+    pub fn solve(
+        &mut self,
+        u: &mut [f64],
+        lambda: f64,
+        settings: &NewtonSettings,
+    ) -> Result<NewtonReport, HbError> {
         self.prepare(lambda)?;
         let omega = self.omega(lambda);
         newton::solve(&mut self.hb, u, omega, settings)
@@ -301,7 +308,11 @@ impl<S: System + Clone> engine::Problem for HbProblem<S> {
                 self.hb.residual(u, omega, rm);
             }
             for i in 0..n {
-                jl[i] = if ok { (rp[i] - rm[i]) / (2.0 * h) } else { f64::NAN };
+                jl[i] = if ok {
+                    (rp[i] - rm[i]) / (2.0 * h)
+                } else {
+                    f64::NAN
+                };
             }
             self.scratch = s;
             if self.prepare(lambda).is_err() {
@@ -507,12 +518,24 @@ impl BranchSettings {
         }
     }
 
-    /// Sets the unknowns' scale from a solution `u0`: `u_scale = 10^floor(log10(0.01 |u0|_inf))`
-    /// (1e-7 m for the bearing, whose mean deflection is 2.1e-5 m); 1 when `u0` is zero.
-    pub fn scales_for(mut self, u0: &[f64]) -> Self {
-        let m = u0.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
+    /// Sets the unknowns' scale from a solution `u0` of layout `lay`:
+    /// `u_scale = 10^floor(log10(max(0.01 |means|_inf, |harmonics|_inf)))`. Along a branch the
+    /// harmonics move and a static mean barely does, so the scale is that of the harmonics,
+    /// but not below 1% of the mean (1e-7 m for the bearing, whose mean deflection is
+    /// 2.1e-5 m); 1 when `u0` is zero. Powers of ten keep the path unchanged under small
+    /// changes of the model.
+    pub fn scales_for(mut self, u0: &[f64], lay: hb_core::Layout) -> Self {
+        let (mut mean, mut harm) = (0.0_f64, 0.0_f64);
+        for (i, v) in u0.iter().enumerate() {
+            if i % lay.block() == 0 {
+                mean = mean.max(v.abs());
+            } else {
+                harm = harm.max(v.abs());
+            }
+        }
+        let m = (0.01 * mean).max(harm);
         self.cont.u_scale = if m > 0.0 && m.is_finite() {
-            10f64.powf((0.01 * m).log10().floor())
+            10f64.powf(m.log10().floor())
         } else {
             1.0
         };
@@ -814,7 +837,8 @@ impl<S: System + Clone> Follower<'_, S> {
                             .iter()
                             .min_by(|x, y| (x.0 - omega_c).abs().total_cmp(&(y.0 - omega_c).abs()))
                             .filter(|j| {
-                                (j.0 - omega_c).abs() <= (b.parameter() - a.parameter()).abs().max(close)
+                                (j.0 - omega_c).abs()
+                                    <= (b.parameter() - a.parameter()).abs().max(close)
                             })
                             .cloned();
                         if let Some((w, u)) = near {
@@ -955,11 +979,7 @@ pub fn switch_period_doubling<S: System + Clone>(
         .map(|(a, b)| (a - b) * (a - b))
         .sum::<f64>()
         .sqrt();
-    let cont = Continuation::from_point(
-        cont.problem().clone(),
-        first.clone(),
-        settings.cont,
-    )?;
+    let cont = Continuation::from_point(cont.problem().clone(), first.clone(), settings.cont)?;
     let timings = Timings {
         switching: t_switch.elapsed(),
         ..Timings::default()
@@ -1198,8 +1218,7 @@ pub fn solve_with_fallback<S: System + Clone>(
             s.lambda_max = w.max(omega);
             // Start strictly inside the range so that the bound at `omega` ends the run.
             let direction = if omega > w { 1.0 } else { -1.0 };
-            let Ok(mut c) = Continuation::new(hb.clone(), &v, w, direction, s)
-            else {
+            let Ok(mut c) = Continuation::new(hb.clone(), &v, w, direction, s) else {
                 continue;
             };
             while let Ok(StepOutcome::Point(p)) = c.step() {

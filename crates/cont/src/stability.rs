@@ -121,7 +121,11 @@ impl StabilityReport {
 /// `(2 pi / (nu phase_period))`-th powers of the minimal-period ones (`N_b / nu` for the bearing).
 /// `None` when the cage period is not a whole number of orbit periods (for example a
 /// period-2 orbit of a bearing with an odd number of balls).
-pub fn cage_multipliers<S: System>(system: &S, orbit: &Orbit, m: &Multipliers) -> Option<Multipliers> {
+pub fn cage_multipliers<S: System>(
+    system: &S,
+    orbit: &Orbit,
+    m: &Multipliers,
+) -> Option<Multipliers> {
     let ratio = std::f64::consts::TAU / (orbit.period as f64 * system.phase_period());
     let p = ratio.round();
     ((ratio - p).abs() < 1e-9 && p >= 1.0).then(|| m.powi(p as i32))

@@ -214,7 +214,10 @@ fn failed_correction_onto_the_bound_keeps_a_converged_end() {
         c.termination(),
         Some(TerminationReason::LambdaBound { lambda: 1.5 })
     );
-    assert!(last.lambda > 1.5, "the end is the converged point beyond the bound");
+    assert!(
+        last.lambda > 1.5,
+        "the end is the converged point beyond the bound"
+    );
     assert!(
         (last.u[0] - last.lambda).abs() < 1e-12,
         "end point converged: u {} at lambda {}",
@@ -238,5 +241,8 @@ fn iterator_error_is_failed_not_stopped() {
     let prob = Scalar(|u: f64, l: f64| (u - l, 1.0, -1.0));
     let mut c = Continuation::new(prob, &[0.0], 0.0, 1.0, settings()).unwrap();
     c.stop();
-    assert_eq!(c.step().unwrap(), StepOutcome::Done(TerminationReason::Stopped));
+    assert_eq!(
+        c.step().unwrap(),
+        StepOutcome::Done(TerminationReason::Stopped)
+    );
 }

@@ -382,6 +382,26 @@ impl Model {
                 }
             }
         }
+        if self.stiffness.is_none() {
+            // Without a linear stiffness a gap element carries the static force alone: start
+            // just beyond its gap on the side the static force pushes to (else the tangent is
+            // zero at the start and Newton cannot move).
+            for e in &self.elements {
+                if let Element::Directional { direction, law, .. } = e {
+                    let push: f64 = direction.iter().map(|&(i, w)| w * self.constant[i]).sum();
+                    let gap = match *law {
+                        Law::Unilateral { gap, .. } | Law::Hertz { gap, .. } if push > 0.0 => gap,
+                        Law::DeadZone { gap, .. } if push != 0.0 => gap * push.signum(),
+                        _ => continue,
+                    };
+                    let w2: f64 = direction.iter().map(|&(_, w)| w * w).sum();
+                    let u = gap * (1.0 + 1e-3) + 1e-3 * push.signum() * gap.abs().max(1e-12);
+                    for &(i, w) in direction {
+                        q[i] += w / w2 * u;
+                    }
+                }
+            }
+        }
         let zero = vec![0.0; n];
         let (mut f, mut kq, mut kqd) = (vec![0.0; n], vec![0.0; n * n], vec![0.0; n * n]);
         let residual = |q: &[f64], f: &mut [f64], kq: &mut [f64], kqd: &mut [f64]| {
@@ -587,9 +607,25 @@ impl System for Model {
                     ..
                 } => {
                     let (fx, fy, kxx, kxy, kyy) = if *exponent == 1.5 {
-                        bearing_tangents::<true>(phi, q[*x], q[*y], offsets, *clearance, *contact_stiffness, 1.5)
+                        bearing_tangents::<true>(
+                            phi,
+                            q[*x],
+                            q[*y],
+                            offsets,
+                            *clearance,
+                            *contact_stiffness,
+                            1.5,
+                        )
                     } else {
-                        bearing_tangents::<false>(phi, q[*x], q[*y], offsets, *clearance, *contact_stiffness, *exponent)
+                        bearing_tangents::<false>(
+                            phi,
+                            q[*x],
+                            q[*y],
+                            offsets,
+                            *clearance,
+                            *contact_stiffness,
+                            *exponent,
+                        )
                     };
                     f[*x] += fx;
                     f[*y] += fy;

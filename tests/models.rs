@@ -1,0 +1,157 @@
+//! The example model files of `data/models/`, each against something independent.
+
+use cont::stability::{orbit_stability, StabilitySettings};
+use hb_core::models::file::model_from_str;
+use hb_core::models::{Bearing, BearingParams, Duffing, DuffingParams, Model};
+use hb_core::{newton, Discretisation, HarmonicBalance, Preset, System};
+use nalgebra::{Complex, DMatrix, DVector};
+
+fn load(name: &str) -> Model {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../data/models");
+    let text = std::fs::read_to_string(dir.join(name)).unwrap();
+    let read = |p: &str| std::fs::read_to_string(dir.join(p)).map_err(|e| e.to_string());
+    model_from_str(&text, &read).unwrap()
+}
+
+fn solve<S: System>(
+    sys: S,
+    disc: Discretisation,
+    omega: f64,
+    start: &[f64],
+) -> (HarmonicBalance<S>, Vec<f64>) {
+    let mut hb = HarmonicBalance::new(sys, 1, disc).unwrap();
+    let lay = hb.layout();
+    let mut u = vec![0.0; lay.len()];
+    for (d, q) in start.iter().enumerate() {
+        u[lay.mean(d)] = *q;
+    }
+    newton::solve(&mut hb, &mut u, omega, &Default::default()).unwrap();
+    (hb, u)
+}
+
+/// The general-form bearing file, the six-field file and the dedicated model give the same
+/// period-1 orbit (to round-off) at three speeds.
+#[test]
+fn bearing_file_in_general_form_equals_the_dedicated_model() {
+    let general = load("bearing.json");
+    let bearing = Bearing::new(BearingParams::default()).unwrap();
+    let disc = Preset::Converged.discretisation(1);
+    for omega in [500.0, 700.0, 950.0] {
+        let x0 = bearing.static_deflection();
+        let (_, a) = solve(general.clone(), disc, omega, &[x0, 0.0]);
+        let (_, b) = solve(bearing.clone(), disc, omega, &[x0, 0.0]);
+        let d = a
+            .iter()
+            .zip(&b)
+            .fold(0.0_f64, |m, (x, y)| m.max((x - y).abs()));
+        assert!(d <= 1e-16, "Omega {omega}: max difference {d:e} m");
+    }
+}
+
+/// The linear chain (Matrix Market stiffness, triplet damping, cos and sin forcing): the
+/// harmonic balance is exact and equals `X = (K - W^2 M + i W C)^-1 (F_c - i F_s)`.
+#[test]
+fn linear_chain_matches_the_closed_form() {
+    let m = load("linear-chain.json");
+    let n = m.ndof();
+    let (fc, fs) = ([0.0, 0.0, 0.2], [0.05, 0.0, 0.0]);
+    for omega in [0.3, 0.9, 1.7] {
+        let (hb, u) = solve(
+            m.clone(),
+            Discretisation {
+                harmonics: 3,
+                samples: 16,
+            },
+            omega,
+            &[0.0; 3],
+        );
+        let lay = hb.layout();
+        let a = DMatrix::from_fn(n, n, |i, j| {
+            Complex::new(
+                m.stiffness().unwrap()[i * n + j] - omega * omega * m.mass()[i * n + j],
+                omega * m.damping()[i * n + j],
+            )
+        });
+        let f = DVector::from_fn(n, |i, _| Complex::new(fc[i], -fs[i]));
+        let x = a.lu().solve(&f).unwrap();
+        for d in 0..n {
+            // q = Re(X e^{i W t}) = Re X cos - Im X sin.
+            let (c, s) = (u[lay.cos(d, 1)], u[lay.sin(d, 1)]);
+            assert!(
+                (c - x[d].re).abs() < 1e-13 && (s + x[d].im).abs() < 1e-13,
+                "dof {d} at {omega}: {c} {s} vs {}",
+                x[d]
+            );
+            assert!(u[lay.mean(d)].abs() < 1e-15 && u[lay.cos(d, 2)].abs() < 1e-15);
+        }
+    }
+}
+
+/// The Duffing file is the dedicated Duffing model (whose folds match the closed-form
+/// amplitude equation in `duffing.rs`): the same orbit at three frequencies.
+#[test]
+fn duffing_file_equals_the_dedicated_model() {
+    let m = load("duffing.json");
+    let d = Duffing::new(DuffingParams {
+        mass: 1.0,
+        damping: 0.05,
+        stiffness: 1.0,
+        cubic: 0.5,
+        force: 0.1,
+    })
+    .unwrap();
+    let disc = Discretisation {
+        harmonics: 9,
+        samples: 64,
+    };
+    for omega in [0.8, 1.0, 1.5] {
+        let (_, a) = solve(m.clone(), disc, omega, &[0.0]);
+        let (_, b) = solve(d.clone(), disc, omega, &[0.0]);
+        let diff = a
+            .iter()
+            .zip(&b)
+            .fold(0.0_f64, |m, (x, y)| m.max((x - y).abs()));
+        assert!(diff < 1e-12, "Omega {omega}: {diff:e}");
+    }
+}
+
+/// Non-smooth examples against the time domain at stable points: the integration settles on
+/// the HB orbit (first harmonic to 1e-5 relative), and its Lyapunov exponent equals
+/// `ln|mu_1| / T` from the HB orbit's Floquet multipliers (within 3%).
+#[test]
+fn non_smooth_examples_agree_with_the_time_domain() {
+    for (file, omega) in [("two-mass-unilateral.json", 0.55)] {
+        let m = load(file);
+        let n = m.ndof();
+        let disc = Preset::Converged.discretisation(1);
+        let (hb, u) = solve(m.clone(), disc, omega, &m.static_guess());
+        eprintln!("{file}: {:?}", &u[..5]);
+        let orbit = newton::orbit(&hb, &u, omega);
+        let st = orbit_stability(&m, &orbit, &StabilitySettings::accurate()).unwrap();
+        assert!(st.stable(), "{file}: the HB orbit at {omega} is stable");
+        let mut s = sim::Simulator::new(&m, omega).unwrap();
+        let mut y = m.static_guess();
+        y.resize(2 * n, 0.0);
+        let steps = 1024;
+        let p = s.poincare(0.0, &y, steps, 600, 200).unwrap();
+        let pt = p.points.last().unwrap();
+        let (mut q, mut qd) = (vec![0.0; n], vec![0.0; n]);
+        orbit.eval(0.0, &mut q, &mut qd);
+        let amp = orbit.cos(0)[0].hypot(orbit.sin(0)[0]);
+        for d in 0..n {
+            assert!(
+                (pt[d] - q[d]).abs() < 1e-5 * amp.max(q[d].abs()),
+                "{file}: dof {d} {} vs HB {}",
+                pt[d],
+                q[d]
+            );
+        }
+        let floquet = st.multipliers.leading().norm().ln() / orbit.duration();
+        let rel = (p.lyapunov - floquet).abs() / floquet.abs();
+        assert!(
+            rel < 0.03,
+            "{file}: Lyapunov {} vs ln|mu_1|/T {floquet}",
+            p.lyapunov
+        );
+    }
+}
