@@ -187,3 +187,51 @@ fn duffing_response_passes_both_folds() {
         assert!(s.located);
     }
 }
+
+/// A failure of the stability analysis part-way (here the Magnus step limit, reached once the
+/// response grows near resonance) ends the branch as `Failed` with the error's numbers and keeps
+/// the points before it; it does not abort the computation.
+#[test]
+fn floquet_failure_mid_branch_ends_the_branch() {
+    let p = DuffingParams {
+        mass: 1.0,
+        damping: 0.05,
+        stiffness: 1.0,
+        cubic: 0.1,
+        force: 0.1,
+    };
+    let sys = Duffing::new(p).unwrap();
+    let disc = Discretisation {
+        harmonics: 5,
+        samples: 32,
+    };
+    let mut hb = HarmonicBalance::new(sys, 1, disc).unwrap();
+    let (w0, w1) = (0.5, 2.0);
+    let mut u = vec![0.0; hb.layout().len()];
+    newton::solve(&mut hb, &mut u, w1, &Default::default()).unwrap();
+    let mut settings = BranchSettings::new(w0, w1).scales_for(&u, hb.layout());
+    // Downwards from 2: the period 2 pi / Omega grows, and with it the Magnus steps needed;
+    // a step limit that the start meets is exceeded part-way.
+    settings.stability.magnus.max_steps = 48;
+    settings.stability.magnus.tolerance = 1e-12;
+    let branch = follow(
+        cont::branches::HbProblem::in_omega(hb),
+        &u,
+        w1,
+        -1.0,
+        &settings,
+        &mut |_| {},
+    )
+    .unwrap();
+    match &branch.end {
+        BranchEnd::Failed(cont::ContError::Floquet { omega, source }) => {
+            assert!(*omega > w0 && *omega < w1, "{omega}");
+            assert!(source.to_string().contains("not converged"), "{source}");
+        }
+        other => panic!("expected a Floquet failure, got {other:?}"),
+    }
+    assert!(
+        branch.points.len() >= 2,
+        "points before the failure are kept"
+    );
+}

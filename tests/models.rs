@@ -120,12 +120,15 @@ fn duffing_file_equals_the_dedicated_model() {
 /// `ln|mu_1| / T` from the HB orbit's Floquet multipliers (within 3%).
 #[test]
 fn non_smooth_examples_agree_with_the_time_domain() {
-    for (file, omega) in [("two-mass-unilateral.json", 0.55)] {
+    for (file, omega) in [
+        ("gear-pair.json", 0.9),
+        ("gear-pair.json", 1.5),
+        ("two-mass-unilateral.json", 0.55),
+    ] {
         let m = load(file);
         let n = m.ndof();
         let disc = Preset::Converged.discretisation(1);
         let (hb, u) = solve(m.clone(), disc, omega, &m.static_guess());
-        eprintln!("{file}: {:?}", &u[..5]);
         let orbit = newton::orbit(&hb, &u, omega);
         let st = orbit_stability(&m, &orbit, &StabilitySettings::accurate()).unwrap();
         assert!(st.stable(), "{file}: the HB orbit at {omega} is stable");

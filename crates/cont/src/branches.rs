@@ -491,7 +491,7 @@ impl BranchSettings {
     pub fn new(omega_min: f64, omega_max: f64) -> Self {
         let width = (omega_max - omega_min).abs();
         let lambda_scale = if width.is_finite() && width > 0.0 {
-            10f64.powf((width / 50.0).log10().round())
+            power_of_ten((width / 50.0).log10().round())
         } else {
             1.0
         };
@@ -535,12 +535,20 @@ impl BranchSettings {
         }
         let m = (0.01 * mean).max(harm);
         self.cont.u_scale = if m > 0.0 && m.is_finite() {
-            10f64.powf(m.log10().floor())
+            power_of_ten(m.log10().floor())
         } else {
             1.0
         };
         self
     }
+}
+
+/// `10^e` for an integer-valued `e`, as the nearest double (`1e-7` exactly, which
+/// `10f64.powf(-7.0)` is not).
+fn power_of_ten(e: f64) -> f64 {
+    format!("1e{}", e as i32)
+        .parse()
+        .expect("a decimal power of ten")
 }
 
 /// Test functions of one point: fold, branch point (sign), PD, NS.
@@ -807,7 +815,12 @@ impl<S: System + Clone> Follower<'_, S> {
             self.timings.continuation += t0.elapsed();
             match stepped {
                 Ok(StepOutcome::Point(p)) => {
-                    let b = self.analyse(p)?;
+                    // A point whose analysis fails (multipliers not converged, ...) ends the
+                    // branch with the error; the points so far are kept.
+                    let b = match self.analyse(p) {
+                        Ok(b) => b,
+                        Err(e) => break BranchEnd::Failed(e),
+                    };
                     let a = points.last().expect("first point").clone();
                     log::debug!(
                         "period {period}: tau_lambda {:.3e} -> {:.3e}, Omega {:.6}, odd-harmonic product {:.3e}, {} corrector iterations, ds {:.3e}, odd fraction {:.3e}, leading |mu| {:.6}",
@@ -852,12 +865,18 @@ impl<S: System + Clone> Follower<'_, S> {
                                     .map(|(x, y)| (x - y) * (x - y))
                                     .sum::<f64>())
                                 .sqrt();
-                            points.push(self.analyse(end)?);
+                            match self.analyse(end) {
+                                Ok(e) => points.push(e),
+                                Err(e) => break BranchEnd::Failed(e),
+                            }
                             break BranchEnd::Returned(w);
                         }
                         break BranchEnd::Returned(omega_c);
                     }
-                    let found = self.detect(&a, &b, points.len() - 1)?;
+                    let found = match self.detect(&a, &b, points.len() - 1) {
+                        Ok(f) => f,
+                        Err(e) => break BranchEnd::Failed(e),
+                    };
                     specials.extend(found);
                     points.push(b);
                 }

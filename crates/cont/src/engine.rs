@@ -20,6 +20,7 @@
 
 use nalgebra::{DMatrix, DVector};
 
+use crate::roots::{illinois, End, Located};
 use crate::ContError;
 
 /// A parametrised nonlinear system `R(u, lambda) = 0`.
@@ -472,6 +473,13 @@ impl<P: Problem> Continuation<P> {
                 Err(e) => return Err(e),
             }
             self.ds *= 0.5;
+            if self.ds < s.ds_min && 2.0 * self.ds > s.ds_min {
+                // One last attempt at exactly ds_min, where a turn of the tangent beyond
+                // max_angle is accepted (a kink of a non-smooth problem, such as a contact
+                // that starts, turns the tangent at any step size).
+                self.ds = s.ds_min;
+                continue;
+            }
             if self.ds < s.ds_min {
                 return Err(ContError::StepTooSmall {
                     ds: self.ds,
@@ -576,59 +584,50 @@ impl<P: Problem> Continuation<P> {
             .zip(wb.iter().zip(&wa))
             .map(|(t, (x, y))| t * (x - y))
             .sum();
-        let (mut s_lo, mut g_lo, mut s_hi, mut g_hi) = (0.0, ga, s_b, gb);
-        let (mut p_lo, mut p_hi) = (a.clone(), b.clone());
-        let mut side = 0;
-        for _ in 0..60 {
-            if (p_hi.lambda - p_lo.lambda).abs() < lambda_tol {
-                break;
-            }
-            let s = (s_lo * g_hi - s_hi * g_lo) / (g_hi - g_lo);
-            let s = if s.is_finite() && s > s_lo.min(s_hi) && s < s_lo.max(s_hi) {
-                s
-            } else {
-                0.5 * (s_lo + s_hi)
-            };
-            // Exactly at a branch point the bordered system is singular: nudge off it.
-            let p = match self.point_at(a, s) {
-                Err(ContError::Singular { .. }) => {
-                    let nudge = (1e-6 * (s_hi - s_lo).abs()).max(1e-9 * s_b.abs());
-                    match self.point_at(a, s + nudge) {
-                        Ok(p) => p,
-                        Err(ContError::Singular { .. }) => break,
-                        Err(e) => return Err(e.into()),
+        let lo = End {
+            s: 0.0,
+            g: ga,
+            at: a.clone(),
+        };
+        let hi = End {
+            s: s_b,
+            g: gb,
+            at: b.clone(),
+        };
+        let found = illinois(
+            lo,
+            hi,
+            60,
+            |lo, hi| (hi.at.lambda - lo.at.lambda).abs() < lambda_tol,
+            |s, lo, hi| -> Result<Option<(f64, Point)>, E> {
+                // Exactly at a branch point the bordered system is singular: nudge off it.
+                let p = match self.point_at(a, s) {
+                    Err(ContError::Singular { .. }) => {
+                        let nudge = (1e-6 * (hi.s - lo.s).abs()).max(1e-9 * s_b.abs());
+                        match self.point_at(a, s + nudge) {
+                            Ok(p) => p,
+                            Err(ContError::Singular { .. }) => return Ok(None),
+                            Err(e) => return Err(e.into()),
+                        }
                     }
+                    other => other?,
+                };
+                let gp = g(self, &p)?;
+                Ok(Some((gp, p)))
+            },
+        )?;
+        match found {
+            Located::Exact(e) => Ok((e.at, e.g, true)),
+            Located::Bracket { lo, hi } => {
+                let located = (hi.at.lambda - lo.at.lambda).abs() < lambda_tol;
+                // Report the bracket end with the smaller test value (both are within the
+                // tolerance).
+                if lo.g.abs() <= hi.g.abs() {
+                    Ok((lo.at, lo.g, located))
+                } else {
+                    Ok((hi.at, hi.g, located))
                 }
-                other => other?,
-            };
-            let gp = g(self, &p)?;
-            if gp == 0.0 {
-                return Ok((p, gp, true));
             }
-            if gp * g_lo > 0.0 {
-                s_lo = s;
-                g_lo = gp;
-                p_lo = p;
-                if side == -1 {
-                    g_hi *= 0.5;
-                }
-                side = -1;
-            } else {
-                s_hi = s;
-                g_hi = gp;
-                p_hi = p;
-                if side == 1 {
-                    g_lo *= 0.5;
-                }
-                side = 1;
-            }
-        }
-        let located = (p_hi.lambda - p_lo.lambda).abs() < lambda_tol;
-        // Report the bracket end with the smaller test value (both are within the tolerance).
-        if g_lo.abs() <= g_hi.abs() {
-            Ok((p_lo, g_lo, located))
-        } else {
-            Ok((p_hi, g_hi, located))
         }
     }
 }

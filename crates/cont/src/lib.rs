@@ -12,6 +12,7 @@
 
 pub mod branches;
 pub mod engine;
+pub mod roots;
 pub mod stability;
 
 /// Errors of continuation and stability.

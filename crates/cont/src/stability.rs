@@ -19,6 +19,7 @@ use hb_core::first_order::FirstOrder;
 use hb_core::{Orbit, System};
 use nalgebra::{DMatrix, SMatrix};
 
+use crate::roots::End;
 use crate::ContError;
 
 /// Which monodromy method is primary.
@@ -159,17 +160,22 @@ impl<'a, S: System> Linearised<'a, S> {
             form.a_blocks(&mut a21, &mut a22);
             let mut a = SMatrix::<f64, D, D>::zeros();
             for d in 0..n {
-                a[(d, n + d)] = 1.0;
+                a[(2 * d, 2 * d + 1)] = 1.0;
                 for e in 0..n {
-                    a[(n + d, e)] = a21[d * n + e];
-                    a[(n + d, n + e)] = a22[d * n + e];
+                    a[(2 * d + 1, 2 * e)] = a21[d * n + e];
+                    a[(2 * d + 1, 2 * e + 1)] = a22[d * n + e];
                 }
             }
             a
         }
     }
 
-    /// Roots in `(0, T)` of the model's switching functions along the orbit.
+    /// Roots in `(0, T)` of the model's switching functions along the orbit: a scan at
+    /// `4 max(H, 8)` times, a root bracketed wherever a function changes sign between two scan
+    /// times, and also where it comes back without changing sign at the scan times (a short
+    /// contact or a short separation between two of them: the extremum between is found by
+    /// golden section and, if of the other sign, splits the interval into two brackets). Each
+    /// root by [`crate::roots::illinois`] to `1e-13 T`.
     fn breakpoints(&self) -> Vec<f64> {
         let ns = self.system.switching_count();
         if ns == 0 {
@@ -180,59 +186,108 @@ impl<'a, S: System> Linearised<'a, S> {
         let scan = 4 * self.orbit.layout.harmonics.max(8);
         let dt = period / scan as f64;
         let omega = self.orbit.omega;
+        let scale = self
+            .orbit
+            .coeffs
+            .iter()
+            .fold(0.0_f64, |m, c| m.max(c.abs()));
         let (mut q, mut qd) = (vec![0.0; n], vec![0.0; n]);
-        let mut values = |t: f64, out: &mut [f64]| {
+        // Scan: g[i][j] at t_i = i dt, i = 0..=scan.
+        let mut g = vec![vec![0.0; ns]; scan + 1];
+        for (i, row) in g.iter_mut().enumerate() {
+            let t = i as f64 * dt;
             self.orbit.eval(t, &mut q, &mut qd);
-            self.system.switching(omega * t, &q, out);
-        };
-        let (mut prev, mut cur) = (vec![0.0; ns], vec![0.0; ns]);
+            self.system.switching(omega * t, &q, row);
+        }
         let mut tmp = vec![0.0; ns];
-        values(0.0, &mut prev);
+        let mut value = |t: f64, j: usize| -> f64 {
+            self.orbit.eval(t, &mut q, &mut qd);
+            self.system.switching(omega * t, &q, &mut tmp);
+            tmp[j]
+        };
+        // The last evaluation is the root: the bracket is below 1e-13 T or the value below
+        // round-off of the orbit's largest coefficient.
+        let root = |value: &mut dyn FnMut(f64, usize) -> f64,
+                    lo: f64,
+                    hi: f64,
+                    flo: f64,
+                    fhi: f64,
+                    j: usize|
+         -> f64 {
+            let last = std::cell::Cell::new((0.5 * (lo + hi), f64::NAN));
+            let _ = crate::roots::illinois::<(), std::convert::Infallible>(
+                End {
+                    s: lo,
+                    g: flo,
+                    at: (),
+                },
+                End {
+                    s: hi,
+                    g: fhi,
+                    at: (),
+                },
+                60,
+                |a, b| (b.s - a.s).abs() <= 1e-13 * period || last.get().1.abs() <= 1e-16 * scale,
+                |t, _, _| {
+                    let f = value(t, j);
+                    last.set((t, f));
+                    Ok(Some((f, ())))
+                },
+            );
+            last.get().0
+        };
         let mut roots = Vec::new();
         for i in 1..=scan {
             let t1 = i as f64 * dt;
-            values(t1, &mut cur);
+            let t0 = t1 - dt;
             for j in 0..ns {
-                if (prev[j] > 0.0) != (cur[j] > 0.0) {
-                    // Illinois regula falsi on the bracket (the functions are smooth series).
-                    let (mut lo, mut hi, mut flo, mut fhi) = (t1 - dt, t1, prev[j], cur[j]);
-                    let mut side = 0;
-                    let mut root = 0.5 * (lo + hi);
-                    for _ in 0..60 {
-                        root = (lo * fhi - hi * flo) / (fhi - flo);
-                        if !(root > lo && root < hi) {
-                            root = 0.5 * (lo + hi);
-                        }
-                        values(root, &mut tmp);
-                        let f = tmp[j];
-                        if f == 0.0 || hi - lo <= 1e-14 * period {
-                            break;
-                        }
-                        if (f > 0.0) == (flo > 0.0) {
-                            lo = root;
-                            flo = f;
-                            if side == -1 {
-                                fhi *= 0.5;
-                            }
-                            side = -1;
-                        } else {
-                            hi = root;
-                            fhi = f;
-                            if side == 1 {
-                                flo *= 0.5;
-                            }
-                            side = 1;
-                        }
-                        if (hi - lo).abs() <= 1e-13 * period
-                            || f.abs() <= 1e-16 * self.orbit.coeffs[0].abs()
-                        {
-                            break;
-                        }
-                    }
-                    roots.push(root);
+                let (a, b) = (g[i - 1][j], g[i][j]);
+                if (a > 0.0) != (b > 0.0) {
+                    roots.push(root(&mut value, t0, t1, a, b, j));
                 }
             }
-            std::mem::swap(&mut prev, &mut cur);
+        }
+        // Short excursions between scan times: at an interior scan time whose value is a
+        // local extremum towards zero, look for the other sign between its neighbours.
+        for i in 1..scan {
+            for j in 0..ns {
+                let (a, b, c) = (g[i - 1][j], g[i][j], g[i + 1][j]);
+                let towards = if b < 0.0 {
+                    b >= a && b >= c
+                } else {
+                    b <= a && b <= c
+                };
+                if !towards || (a > 0.0) != (b > 0.0) || (b > 0.0) != (c > 0.0) {
+                    continue;
+                }
+                let sign = if b < 0.0 { 1.0 } else { -1.0 };
+                let (mut lo, mut hi) = ((i - 1) as f64 * dt, (i + 1) as f64 * dt);
+                let r = 0.5 * (5f64.sqrt() - 1.0);
+                let (mut x1, mut x2) = (hi - r * (hi - lo), lo + r * (hi - lo));
+                let (mut f1, mut f2) = (sign * value(x1, j), sign * value(x2, j));
+                for _ in 0..80 {
+                    if f1 > f2 {
+                        hi = x2;
+                        (x2, f2) = (x1, f1);
+                        x1 = hi - r * (hi - lo);
+                        f1 = sign * value(x1, j);
+                    } else {
+                        lo = x1;
+                        (x1, f1) = (x2, f2);
+                        x2 = lo + r * (hi - lo);
+                        f2 = sign * value(x2, j);
+                    }
+                    if f1.max(f2) > 0.0 || hi - lo <= 1e-13 * period {
+                        break;
+                    }
+                }
+                let (tm, fm) = if f1 > f2 { (x1, f1) } else { (x2, f2) };
+                if fm > 0.0 {
+                    let gm = sign * fm;
+                    roots.push(root(&mut value, (i - 1) as f64 * dt, tm, a, gm, j));
+                    roots.push(root(&mut value, tm, (i + 1) as f64 * dt, gm, c, j));
+                }
+            }
         }
         roots
     }
@@ -335,5 +390,65 @@ pub fn stability_label(s: Stability) -> &'static str {
         Stability::Unstable(Exit::PeriodDoubling) => "pd",
         Stability::Unstable(Exit::Fold) => "fold",
         Stability::Unstable(Exit::NeimarkSacker) => "ns",
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use hb_core::models::{Element, Law, Model, ModelParts};
+    use hb_core::Layout;
+
+    /// A contact shorter than the scan spacing, between two scan times, is found: its two
+    /// switching times are the closed-form roots of `cos(tau - 0.1) = gap`.
+    #[test]
+    fn a_short_contact_between_scan_times_gives_two_breakpoints() {
+        let gap = 0.999;
+        let model = Model::new(ModelParts {
+            dofs: vec!["q".into()],
+            mass: vec![1.0],
+            damping: vec![0.1],
+            constant: vec![0.0],
+            harmonics: vec![hb_core::models::general::Harmonic {
+                k: 1,
+                cos: vec![1.0],
+                sin: vec![0.0],
+                omega_squared: false,
+            }],
+            elements: vec![Element::Directional {
+                direction: vec![(0, 1.0)],
+                law: Law::Unilateral {
+                    gap,
+                    stiffness: 10.0,
+                },
+                modulation: vec![],
+            }],
+            ..Default::default()
+        })
+        .unwrap();
+        let layout = Layout {
+            ndof: 1,
+            harmonics: 8,
+        };
+        let mut coeffs = vec![0.0; layout.len()];
+        coeffs[layout.cos(0, 1)] = 0.1f64.cos();
+        coeffs[layout.sin(0, 1)] = 0.1f64.sin();
+        let orbit = Orbit {
+            omega: 2.0,
+            period: 1,
+            layout,
+            coeffs,
+            rho: 1.0,
+        };
+        let lin = Linearised::new(&model, &orbit).unwrap();
+        let mut bps = lin.breakpoints();
+        bps.sort_by(f64::total_cmp);
+        // Scan spacing T / 32 = 0.196 rad of tau; the contact lasts 2 acos(0.999) = 0.089 rad.
+        let half = gap.acos();
+        let expect = [(0.1 - half) / 2.0, (0.1 + half) / 2.0];
+        assert_eq!(bps.len(), 2, "{bps:?}");
+        for (b, e) in bps.iter().zip(expect) {
+            assert!((b - e).abs() < 1e-12, "{b} vs {e}");
+        }
     }
 }

@@ -246,3 +246,33 @@ fn iterator_error_is_failed_not_stopped() {
         StepOutcome::Done(TerminationReason::Stopped)
     );
 }
+
+/// A kink (the curve `u = 10 max(lambda, 0)` turns by 84 degrees at `lambda = 0`, as a contact
+/// that starts does): every step across it turns the tangent beyond `max_angle`, so the step
+/// is accepted at `ds_min` and the continuation goes on to the bound.
+#[test]
+fn passes_a_kink_at_the_minimum_step() {
+    let prob = Scalar(|u: f64, l: f64| {
+        let (f, d) = if l > 0.0 {
+            (10.0 * l, 10.0)
+        } else {
+            (0.0, 0.0)
+        };
+        (u - f, 1.0, -d)
+    });
+    let s = Settings {
+        lambda_min: -1.0,
+        lambda_max: 1.0,
+        ..settings()
+    };
+    let mut c = Continuation::new(prob, &[0.0], -0.5, 1.0, s).unwrap();
+    let mut last = c.current().clone();
+    while let StepOutcome::Point(p) = c.step().unwrap() {
+        last = p;
+    }
+    assert_eq!(
+        c.termination(),
+        Some(TerminationReason::LambdaBound { lambda: 1.0 })
+    );
+    assert!((last.u[0] - 10.0).abs() < 1e-9, "{}", last.u[0]);
+}

@@ -129,46 +129,73 @@ impl Bearing {
     /// the cold-start mean of the harmonic balance.
     pub fn static_deflection(&self) -> f64 {
         let p = &self.params;
-        let net = |x: f64| -> (f64, f64) {
-            let (mut f, mut df) = (-p.load, 0.0);
-            for &(c, _) in &self.offsets {
-                let d = x * c - p.clearance;
-                if d > 0.0 {
+        let cosines: Vec<f64> = self.offsets.iter().map(|o| o.0).collect();
+        static_deflection_along(&cosines, p.clearance, p.contact_stiffness, 1.5, p.load)
+    }
+}
+
+/// The deflection `r > clearance` along a load direction at which balls whose directions make
+/// the cosines `cosines` with it carry the load `load` (N):
+/// `sum_i k_b max(r c_i - clearance, 0)^exponent c_i = load`, by Newton safeguarded with
+/// bisection on a bracket that grows until it holds the root.
+pub fn static_deflection_along(
+    cosines: &[f64],
+    clearance: f64,
+    contact_stiffness: f64,
+    exponent: f64,
+    load: f64,
+) -> f64 {
+    let net = |x: f64| -> (f64, f64) {
+        let (mut f, mut df) = (-load, 0.0);
+        for &c in cosines {
+            let d = x * c - clearance;
+            if d > 0.0 {
+                if exponent == 1.5 {
                     let g = d.sqrt();
-                    f += p.contact_stiffness * d * g * c;
-                    df += 1.5 * p.contact_stiffness * g * c * c;
+                    f += contact_stiffness * d * g * c;
+                    df += 1.5 * contact_stiffness * g * c * c;
+                } else {
+                    let g = d.powf(exponent - 1.0);
+                    f += contact_stiffness * d * g * c;
+                    df += exponent * contact_stiffness * g * c * c;
                 }
             }
-            (f, df)
-        };
-        // Bracket: below the clearance there is no force; above, the force grows without bound.
-        let (mut lo, mut hi) = (
-            p.clearance,
-            p.clearance + (p.load / p.contact_stiffness).powf(2.0 / 3.0),
-        );
-        while net(hi).0 < 0.0 {
-            hi = p.clearance + 2.0 * (hi - p.clearance);
         }
-        let mut x = hi;
-        for _ in 0..200 {
-            let (f, df) = net(x);
-            if f > 0.0 {
-                hi = x;
-            } else {
-                lo = x;
-            }
-            let newton = x - f / df;
-            x = if df > 0.0 && newton > lo && newton < hi {
-                newton
-            } else {
-                0.5 * (lo + hi)
-            };
-            if (hi - lo) <= 1e-15 * hi || f == 0.0 {
-                break;
-            }
-        }
-        x
+        (f, df)
+    };
+    if !cosines.iter().any(|c| *c > 0.0) || !(load > 0.0) {
+        return clearance;
     }
+    // Bracket: below the clearance there is no force; above, the force grows without bound.
+    let (mut lo, mut hi) = (
+        clearance,
+        clearance + (load / contact_stiffness).powf(1.0 / exponent),
+    );
+    for _ in 0..2000 {
+        if net(hi).0 >= 0.0 {
+            break;
+        }
+        hi = clearance + 2.0 * (hi - clearance);
+    }
+    let mut x = hi;
+    for _ in 0..200 {
+        let (f, df) = net(x);
+        if f > 0.0 {
+            hi = x;
+        } else {
+            lo = x;
+        }
+        let newton = x - f / df;
+        x = if df > 0.0 && newton > lo && newton < hi {
+            newton
+        } else {
+            0.5 * (lo + hi)
+        };
+        if (hi - lo) <= 1e-15 * hi || f == 0.0 {
+            break;
+        }
+    }
+    x
 }
 
 impl System for Bearing {

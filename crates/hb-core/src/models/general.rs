@@ -367,18 +367,31 @@ impl Model {
             if let Element::BallBearing {
                 x,
                 y,
+                offsets,
                 clearance,
                 contact_stiffness,
                 exponent,
                 ..
             } = e
             {
+                // The bearing alone carrying the static force on its dofs: a 1-D solve along
+                // the force (the dedicated bearing model's static deflection when the force
+                // is along x).
                 let (fx, fy) = (self.constant[*x], self.constant[*y]);
                 let f = fx.hypot(fy);
                 if f > 0.0 {
-                    let r = clearance + (f / contact_stiffness).powf(1.0 / exponent);
-                    q[*x] = r * fx / f;
-                    q[*y] = r * fy / f;
+                    let (c, s) = (fx / f, fy / f);
+                    let cosines: Vec<f64> =
+                        offsets.iter().map(|&(ca, sa)| ca * c + sa * s).collect();
+                    let r = super::bearing::static_deflection_along(
+                        &cosines,
+                        *clearance,
+                        *contact_stiffness,
+                        *exponent,
+                        f,
+                    );
+                    q[*x] = r * c;
+                    q[*y] = r * s;
                 }
             }
         }
@@ -420,7 +433,11 @@ impl Model {
             f.iter().fold(0.0_f64, |m, v| m.max(v.abs()))
         };
         let mut norm = residual(&q, &mut f, &mut kq, &mut kqd);
+        let f0 = self.constant.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
         for _ in 0..100 {
+            if norm <= 1e-10 * f0 {
+                break;
+            }
             let jac = nalgebra::DMatrix::from_row_slice(n, n, &kq);
             let rhs = nalgebra::DVector::from_column_slice(&f);
             let svd = jac.svd(true, true);
@@ -860,6 +877,6 @@ mod tests {
             assert_eq!(e1, e2);
         }
         let q = g.static_guess();
-        assert!((q[0] / b.static_deflection() - 1.0).abs() < 1e-12, "{q:?}");
+        assert_eq!(q, vec![b.static_deflection(), 0.0]);
     }
 }
