@@ -115,8 +115,8 @@ fn switching_direction_is_the_floquet_eigenvector_of_minus_one() {
         .unwrap();
     assert!((mu + 1.0).norm() < 1e-6 && mu.im == 0.0, "{mu}");
     let v = floquet::real_eigenvector(&st.monodromy, mu.re);
-    // Monodromy state order (x, y, x', y').
-    let v_fl = [v[0], v[2] / wf, v[1], v[3] / wf];
+    // Monodromy state order (x, x', y, y').
+    let v_fl = [v[0], v[1] / wf, v[2], v[3] / wf];
     let dot: f64 = v_hb.iter().zip(&v_fl).map(|(a, b)| a * b).sum();
     let norm = |x: &[f64; 4]| x.iter().map(|a| a * a).sum::<f64>().sqrt();
     let cos = dot.abs() / (norm(&v_hb) * norm(&v_fl));
