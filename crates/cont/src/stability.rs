@@ -1,11 +1,15 @@
 //! Floquet stability of HB orbits.
 //!
-//! State `U = (q, q')`, linearised along the orbit `q*(t)` given by its Fourier series, in the
-//! shared first-order form of [`hb_core::first_order`]:
+//! Linearised along the orbit `q*(t)` given by its Fourier series, with the blocks of `A(t)`
+//! from the shared first-order form of [`hb_core::first_order`]:
 //!
 //! ```text
 //! U' = A(t) U,   A = [ 0  I ; -M^-1 (K + K_q(t))   -M^-1 (C + Omega G + K_v(t)) ]
 //! ```
+//!
+//! The Floquet state is ordered per dof, `U = (q_1, q_1', q_2, q_2', ...)` (a permutation of
+//! the time domain's `(q, q')`; the multipliers are the same, and this order keeps the
+//! bearing's monodromy matrices bit-identical to those of the first release).
 //!
 //! with `K_q = df/dq`, `K_v = df/dq'` from the model at `phi = Omega t`. The monodromy matrix is
 //! taken over the orbit's minimal period `nu * phase_period / Omega` (`nu T_vc` for the
@@ -150,22 +154,19 @@ impl<'a, S: System> Linearised<'a, S> {
         let n = self.system.ndof();
         let mut q = vec![0.0; n];
         let mut qd = vec![0.0; n];
-        let mut acc = vec![0.0; n];
-        let (mut a21, mut a22) = (vec![0.0; n * n], vec![0.0; n * n]);
         let omega = self.orbit.omega;
         let mut form = FirstOrder::new(self.system, omega).expect("checked in new");
         move |t| {
             self.orbit.eval(t, &mut q, &mut qd);
-            form.acceleration(omega * t, &q, &qd, &mut acc, true);
-            form.a_blocks(&mut a21, &mut a22);
+            form.tangents(omega * t, &q, &qd);
             let mut a = SMatrix::<f64, D, D>::zeros();
             for d in 0..n {
                 a[(2 * d, 2 * d + 1)] = 1.0;
-                for e in 0..n {
-                    a[(2 * d + 1, 2 * e)] = a21[d * n + e];
-                    a[(2 * d + 1, 2 * e + 1)] = a22[d * n + e];
-                }
             }
+            form.for_each_a(|d, e, k, c| {
+                a[(2 * d + 1, 2 * e)] = k;
+                a[(2 * d + 1, 2 * e + 1)] = c;
+            });
             a
         }
     }

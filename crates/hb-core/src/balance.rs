@@ -40,6 +40,11 @@ pub struct HarmonicBalance<S> {
     b: Vec<f64>,
     galerkin: Vec<f64>,
     local: Local,
+    /// The excitation at the samples, `f_ex(phi_i)` per sample then dof (it does not depend on
+    /// the unknowns or on Omega: computed once per model).
+    excitation: Vec<f64>,
+    /// The `Omega^2`-scaled excitation `f_2(phi_i)` at the samples (empty when there is none).
+    excitation2: Vec<f64>,
 }
 
 #[derive(Debug, Clone)]
@@ -47,7 +52,6 @@ struct Local {
     q: Vec<f64>,
     qd: Vec<f64>,
     f: Vec<f64>,
-    fex: Vec<f64>,
     kq: Vec<f64>,
     kqd: Vec<f64>,
 }
@@ -72,7 +76,7 @@ impl<S: System> HarmonicBalance<S> {
         let ns = disc.samples;
         let phi_step = system.phase_period() * period as f64 / ns as f64;
         let h = disc.harmonics;
-        Ok(Self {
+        let mut hb = Self {
             period,
             phases: (0..ns).map(|i| i as f64 * phi_step).collect(),
             q: vec![0.0; n * ns],
@@ -89,13 +93,36 @@ impl<S: System> HarmonicBalance<S> {
                 q: vec![0.0; n],
                 qd: vec![0.0; n],
                 f: vec![0.0; n],
-                fex: vec![0.0; n],
                 kq: vec![0.0; n * n],
                 kqd: vec![0.0; n * n],
             },
             plan,
+            excitation: Vec::new(),
+            excitation2: Vec::new(),
             system,
-        })
+        };
+        hb.tabulate_excitation();
+        Ok(hb)
+    }
+
+    /// Tabulates the excitation at the sample phases.
+    fn tabulate_excitation(&mut self) {
+        let n = self.system.ndof();
+        self.excitation = vec![0.0; n * self.phases.len()];
+        for (i, &phi) in self.phases.iter().enumerate() {
+            self.system
+                .excitation(phi, &mut self.excitation[i * n..(i + 1) * n]);
+        }
+        self.excitation2 = if self.system.has_omega_squared_excitation() {
+            let mut t = vec![0.0; n * self.phases.len()];
+            for (i, &phi) in self.phases.iter().enumerate() {
+                self.system
+                    .excitation_omega_squared(phi, &mut t[i * n..(i + 1) * n]);
+            }
+            t
+        } else {
+            Vec::new()
+        };
     }
 
     /// The model.
@@ -110,6 +137,7 @@ impl<S: System> HarmonicBalance<S> {
     pub fn set_system(&mut self, system: S) {
         assert_eq!(system.ndof(), self.system.ndof(), "same number of dofs");
         self.system = system;
+        self.tabulate_excitation();
     }
     /// The orbit period `nu` in units of the equations' period.
     pub fn period(&self) -> usize {
@@ -173,14 +201,14 @@ impl<S: System> HarmonicBalance<S> {
             } else {
                 self.system.force(phi, &l.q, &l.qd, &mut l.f);
             }
-            self.system.excitation(phi, &mut l.fex);
+            let fex = &self.excitation[i * n..(i + 1) * n];
             for d in 0..n {
-                self.f[d * ns + i] = l.f[d] - l.fex[d];
+                self.f[d * ns + i] = l.f[d] - fex[d];
             }
-            if self.system.has_omega_squared_excitation() {
-                self.system.excitation_omega_squared(phi, &mut l.fex);
+            if !self.excitation2.is_empty() {
+                let f2 = &self.excitation2[i * n..(i + 1) * n];
                 for d in 0..n {
-                    self.f[d * ns + i] -= omega * omega * l.fex[d];
+                    self.f[d * ns + i] -= omega * omega * f2[d];
                 }
             }
         }
@@ -347,13 +375,11 @@ impl<S: System> HarmonicBalance<S> {
                 }
             }
         }
-        if self.system.has_omega_squared_excitation() {
+        if !self.excitation2.is_empty() {
             // d(-Omega^2 F_2)/dOmega = -2 Omega F_2.
             for d in 0..n {
-                for (i, &phi) in self.phases.iter().enumerate() {
-                    self.system
-                        .excitation_omega_squared(phi, &mut self.local.fex);
-                    self.block2[i] = -2.0 * omega * self.local.fex[d];
+                for i in 0..ns {
+                    self.block2[i] = -2.0 * omega * self.excitation2[i * n + d];
                 }
                 self.plan.to_freq(&self.block2, &mut self.block);
                 for (i, v) in self.block.iter().enumerate() {

@@ -138,10 +138,28 @@ impl<'a, S: System> FirstOrder<'a, S> {
         }
     }
 
-    /// The lower blocks of `A(t)` at the state of the last [`FirstOrder::acceleration`] call
-    /// with `tangents`: `a21 = -M^-1 (K + df/dq)` and `a22 = -M^-1 (C + Omega G + df/dq')`,
+    /// Evaluates only the tangent matrices at `(phi, q, q')`, for [`FirstOrder::a_blocks`]
+    /// (the linearisation needs no acceleration).
+    pub fn tangents(&mut self, phi: f64, q: &[f64], qd: &[f64]) {
+        self.system
+            .force_and_tangents(phi, q, qd, &mut self.f, &mut self.kq, &mut self.kqd);
+    }
+
+    /// The lower blocks of `A(t)` at the state of the last [`FirstOrder::tangents`] call (or
+    /// [`FirstOrder::acceleration`] with `tangents`): `a21 = -M^-1 (K + df/dq)` and `a22 = -M^-1 (C + Omega G + df/dq')`,
     /// row-major `n x n`.
     pub fn a_blocks(&self, a21: &mut [f64], a22: &mut [f64]) {
+        let n = self.n;
+        self.for_each_a(|i, e, k, c| {
+            a21[i * n + e] = k;
+            a22[i * n + e] = c;
+        });
+    }
+
+    /// As [`FirstOrder::a_blocks`], handing each entry pair `(i, e, a21_ie, a22_ie)` to `set`
+    /// (to fill another matrix layout without a copy).
+    #[inline]
+    pub fn for_each_a(&self, mut set: impl FnMut(usize, usize, f64, f64)) {
         let n = self.n;
         let vel = self.system.velocity_dependent();
         let kl = self.system.stiffness();
@@ -161,13 +179,12 @@ impl<'a, S: System> FirstOrder<'a, S> {
                     }
                     sc += m * c;
                 }
-                a21[i * n + e] = -sk;
-                a22[i * n + e] = -sc;
+                set(i, e, -sk, -sc);
             }
         }
     }
 
-    /// `trace A` at the state of the last call with `tangents` (Liouville's identity).
+    /// `trace A` at the state of the last evaluation of the tangents (Liouville's identity).
     pub fn trace(&self) -> f64 {
         let n = self.n;
         let vel = self.system.velocity_dependent();

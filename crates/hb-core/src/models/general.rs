@@ -231,6 +231,8 @@ pub struct Model {
     velocity_dependent: bool,
     switching: usize,
     omega_squared: bool,
+    /// The first element writes every entry of the force and its tangent.
+    first_covers: bool,
 }
 
 fn gcd(a: usize, b: usize) -> usize {
@@ -298,6 +300,16 @@ impl Model {
         });
         let switching = parts.elements.iter().map(Element::switching_count).sum();
         let omega_squared = parts.harmonics.iter().any(|h| h.omega_squared);
+        let n = parts.dofs.len();
+        let first_covers = match parts.elements.first() {
+            Some(Element::BallBearing { x, y, .. }) => n == 2 && x != y,
+            Some(Element::Directional { direction, .. }) => {
+                let mut seen = vec![false; n];
+                direction.iter().for_each(|&(i, _)| seen[i] = true);
+                seen.iter().all(|s| *s) && direction.len() == n
+            }
+            None => false,
+        };
         Some(Self {
             name: parts.name,
             dofs: parts.dofs,
@@ -313,6 +325,7 @@ impl Model {
             velocity_dependent,
             switching,
             omega_squared,
+            first_covers,
         })
     }
 
@@ -475,31 +488,160 @@ impl Model {
     }
 }
 
+impl Model {
+    /// The force (and with `TANGENTS` its tangents) of every element. The first element writes
+    /// its entries when it covers the whole force and tangent (a bearing on a 2-dof model, a
+    /// direction over every dof), so the buffers are not cleared first; the others add.
+    #[inline(always)]
+    fn evaluate<const TANGENTS: bool>(
+        &self,
+        phi: f64,
+        q: &[f64],
+        qd: &[f64],
+        f: &mut [f64],
+        kq: &mut [f64],
+        kqd: &mut [f64],
+    ) {
+        let mut rest = &self.elements[..];
+        if let (true, Some((first, tail))) = (self.first_covers, self.elements.split_first()) {
+            if TANGENTS && self.velocity_dependent {
+                kqd.iter_mut().for_each(|v| *v = 0.0);
+            }
+            self.apply::<TANGENTS, true>(first, phi, q, qd, f, kq, kqd);
+            rest = tail;
+        } else {
+            f.iter_mut().for_each(|v| *v = 0.0);
+            if TANGENTS {
+                kq.iter_mut().for_each(|v| *v = 0.0);
+                if self.velocity_dependent {
+                    kqd.iter_mut().for_each(|v| *v = 0.0);
+                }
+            }
+        }
+        for e in rest {
+            self.apply::<TANGENTS, false>(e, phi, q, qd, f, kq, kqd);
+        }
+    }
+
+    /// One element's contribution, written (`ASSIGN`) or added.
+    #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
+    fn apply<const TANGENTS: bool, const ASSIGN: bool>(
+        &self,
+        e: &Element,
+        phi: f64,
+        q: &[f64],
+        qd: &[f64],
+        f: &mut [f64],
+        kq: &mut [f64],
+        kqd: &mut [f64],
+    ) {
+        let put = |a: &mut [f64], i: usize, v: f64| {
+            if ASSIGN {
+                a[i] = v;
+            } else {
+                a[i] += v;
+            }
+        };
+        let n = self.dofs.len();
+        match e {
+            Element::BallBearing {
+                x,
+                y,
+                offsets,
+                clearance,
+                contact_stiffness,
+                exponent,
+                ..
+            } => {
+                let (x, y) = (*x, *y);
+                let (fx, fy, kxx, kxy, kyy) = if *exponent == 1.5 {
+                    bearing_sums::<true, TANGENTS>(
+                        phi,
+                        q[x],
+                        q[y],
+                        offsets,
+                        *clearance,
+                        *contact_stiffness,
+                        1.5,
+                    )
+                } else {
+                    bearing_sums::<false, TANGENTS>(
+                        phi,
+                        q[x],
+                        q[y],
+                        offsets,
+                        *clearance,
+                        *contact_stiffness,
+                        *exponent,
+                    )
+                };
+                put(f, x, fx);
+                put(f, y, fy);
+                if TANGENTS {
+                    put(kq, x * n + x, kxx);
+                    put(kq, x * n + y, kxy);
+                    put(kq, y * n + x, kxy);
+                    put(kq, y * n + y, kyy);
+                }
+            }
+            Element::Directional {
+                direction,
+                law,
+                modulation,
+            } => {
+                let (u, v) = directional(direction, q, qd);
+                let (g, gu, gv) = law.eval(u, v, modulation_factor(modulation, phi));
+                for &(i, wi) in direction {
+                    put(f, i, wi * g);
+                    if TANGENTS {
+                        for &(j, wj) in direction {
+                            put(kq, i * n + j, wi * wj * gu);
+                            if self.velocity_dependent {
+                                kqd[i * n + j] += wi * wj * gv;
+                            }
+                        }
+                    }
+                }
+            }
+        }
+    }
+}
+
 impl System for Model {
+    #[inline]
     fn ndof(&self) -> usize {
         self.dofs.len()
     }
+    #[inline]
     fn mass(&self) -> &[f64] {
         &self.mass
     }
+    #[inline]
     fn damping(&self) -> &[f64] {
         &self.damping
     }
+    #[inline]
     fn stiffness(&self) -> Option<&[f64]> {
         self.stiffness.as_deref()
     }
+    #[inline]
     fn gyroscopic(&self) -> Option<&[f64]> {
         self.gyroscopic.as_deref()
     }
+    #[inline]
     fn phase_period(&self) -> f64 {
         2.0 * std::f64::consts::PI / self.period_order as f64
     }
+    #[inline]
     fn velocity_dependent(&self) -> bool {
         self.velocity_dependent
     }
+    #[inline]
     fn switching_count(&self) -> usize {
         self.switching
     }
+    #[inline]
     fn switching(&self, phi: f64, q: &[f64], out: &mut [f64]) {
         let mut at = 0;
         for e in &self.elements {
@@ -529,74 +671,33 @@ impl System for Model {
             }
         }
     }
-    #[inline]
+    #[inline(always)]
     fn force(&self, phi: f64, q: &[f64], qd: &[f64], f: &mut [f64]) {
-        f.fill(0.0);
-        for e in &self.elements {
-            match e {
-                Element::BallBearing {
-                    x,
-                    y,
-                    offsets,
-                    clearance,
-                    contact_stiffness,
-                    exponent,
-                    ..
-                } => {
-                    let (xv, yv) = (q[*x], q[*y]);
-                    let (s0, c0) = phi.sin_cos();
-                    let (kb, d0) = (*contact_stiffness, *clearance);
-                    let hertz = *exponent == 1.5;
-                    let (mut fx, mut fy) = (0.0, 0.0);
-                    for &(ca, sa) in offsets {
-                        let (c, s) = (c0 * ca - s0 * sa, s0 * ca + c0 * sa);
-                        let d = xv * c + yv * s - d0;
-                        if d > 0.0 {
-                            let fi = if hertz {
-                                kb * d * d.sqrt()
-                            } else {
-                                kb * d.powf(exponent - 1.0) * d
-                            };
-                            fx += fi * c;
-                            fy += fi * s;
-                        }
-                    }
-                    f[*x] += fx;
-                    f[*y] += fy;
-                }
-                Element::Directional {
-                    direction,
-                    law,
-                    modulation,
-                } => {
-                    let (u, v) = directional(direction, q, qd);
-                    let (g, _, _) = law.eval(u, v, modulation_factor(modulation, phi));
-                    for &(i, w) in direction {
-                        f[i] += w * g;
-                    }
-                }
-            }
-        }
+        self.evaluate::<false>(phi, q, qd, f, &mut [], &mut []);
     }
     #[inline]
     fn excitation(&self, phi: f64, f: &mut [f64]) {
-        f.copy_from_slice(&self.constant);
+        for (fi, c) in f.iter_mut().zip(&self.constant) {
+            *fi = *c;
+        }
         if !self.harmonics.is_empty() {
             for h in self.harmonics.iter().filter(|h| !h.omega_squared) {
                 add_harmonic(h, phi, f);
             }
         }
     }
+    #[inline]
     fn has_omega_squared_excitation(&self) -> bool {
         self.omega_squared
     }
+    #[inline]
     fn excitation_omega_squared(&self, phi: f64, f: &mut [f64]) {
         f.fill(0.0);
         for h in self.harmonics.iter().filter(|h| h.omega_squared) {
             add_harmonic(h, phi, f);
         }
     }
-    #[inline]
+    #[inline(always)]
     fn force_and_tangents(
         &self,
         phi: f64,
@@ -606,77 +707,15 @@ impl System for Model {
         kq: &mut [f64],
         kqd: &mut [f64],
     ) {
-        let n = self.dofs.len();
-        f.fill(0.0);
-        kq.fill(0.0);
-        if self.velocity_dependent {
-            kqd.fill(0.0);
-        }
-        for e in &self.elements {
-            match e {
-                Element::BallBearing {
-                    x,
-                    y,
-                    offsets,
-                    clearance,
-                    contact_stiffness,
-                    exponent,
-                    ..
-                } => {
-                    let (fx, fy, kxx, kxy, kyy) = if *exponent == 1.5 {
-                        bearing_tangents::<true>(
-                            phi,
-                            q[*x],
-                            q[*y],
-                            offsets,
-                            *clearance,
-                            *contact_stiffness,
-                            1.5,
-                        )
-                    } else {
-                        bearing_tangents::<false>(
-                            phi,
-                            q[*x],
-                            q[*y],
-                            offsets,
-                            *clearance,
-                            *contact_stiffness,
-                            *exponent,
-                        )
-                    };
-                    f[*x] += fx;
-                    f[*y] += fy;
-                    kq[x * n + x] += kxx;
-                    kq[x * n + y] += kxy;
-                    kq[y * n + x] += kxy;
-                    kq[y * n + y] += kyy;
-                }
-                Element::Directional {
-                    direction,
-                    law,
-                    modulation,
-                } => {
-                    let (u, v) = directional(direction, q, qd);
-                    let (g, gu, gv) = law.eval(u, v, modulation_factor(modulation, phi));
-                    for &(i, wi) in direction {
-                        f[i] += wi * g;
-                        for &(j, wj) in direction {
-                            kq[i * n + j] += wi * wj * gu;
-                            if self.velocity_dependent {
-                                kqd[i * n + j] += wi * wj * gv;
-                            }
-                        }
-                    }
-                }
-            }
-        }
+        self.evaluate::<true>(phi, q, qd, f, kq, kqd);
     }
 }
 
 /// The ball-bearing force and tangent sums `(fx, fy, kxx, kxy, kyy)` at `phi` (the kernel of
-/// [`Element::BallBearing`]; `HERTZ` selects the exponent-1.5 path `d sqrt(d)`).
+/// [`Element::BallBearing`]; `HERTZ` selects the exponent-1.5 path `d sqrt(d)`, and without
+/// `TANGENTS` the tangent sums are zero).
 #[inline(always)]
-fn bearing_tangents<const HERTZ: bool>(
+fn bearing_sums<const HERTZ: bool, const TANGENTS: bool>(
     phi: f64,
     x: f64,
     y: f64,
@@ -700,9 +739,11 @@ fn bearing_tangents<const HERTZ: bool>(
             };
             fx += fi * c;
             fy += fi * s;
-            kxx += si * c * c;
-            kxy += si * s * c;
-            kyy += si * s * s;
+            if TANGENTS {
+                kxx += si * c * c;
+                kxy += si * s * c;
+                kyy += si * s * s;
+            }
         }
     }
     (fx, fy, kxx, kxy, kyy)
