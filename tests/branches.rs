@@ -5,6 +5,10 @@ use cont::branches::{diagram, BranchEnd, BranchSettings, SpecialKind};
 use hb_core::Preset;
 use hbcont_tests::{bearing_p1, check_branch};
 
+fn bearing() -> hb_core::models::Bearing {
+    hb_core::models::Bearing::new(hb_core::models::BearingParams::default()).unwrap()
+}
+
 /// The default bearing's diagram over 480..1000 rad/s up to `max_period`.
 fn default_diagram(max_period: usize) -> cont::branches::Diagram {
     let preset = Preset::Converged;
@@ -24,7 +28,7 @@ fn default_diagram(max_period: usize) -> cont::branches::Diagram {
 fn default_bearing_diagram() {
     let d = default_diagram(2);
     for b in &d.branches {
-        check_branch(&b.id, &b.branch, (480.0, 1000.0));
+        check_branch(&b.id, &bearing(), &b.branch, (480.0, 1000.0));
     }
     // Period 1: stable, then unstable through -1 between two PD points, then stable again.
     let p1 = &d.branches[0].branch;
@@ -96,7 +100,7 @@ fn period_four_branch_joins_two_period_two_pd_points() {
     let d = default_diagram(4);
     let p4: Vec<_> = d.branches.iter().filter(|b| b.branch.period == 4).collect();
     assert_eq!(p4.len(), 1);
-    check_branch(&p4[0].id, &p4[0].branch, (480.0, 1000.0));
+    check_branch(&p4[0].id, &bearing(), &p4[0].branch, (480.0, 1000.0));
     let parent = d
         .specials
         .iter()
@@ -152,4 +156,77 @@ fn failure_keeps_the_branch_and_reports_numbers() {
     }
     assert_eq!(b.points.len(), 1, "the first point is kept");
     assert!(b.points[0].stability.stable());
+}
+
+/// Continuation in a model parameter finds the same special points as continuation in Omega:
+/// at the fixed Omega of pd-1 (located in Omega at load 6 N), continuing in the load from 5.5
+/// to 6.5 N meets a period-doubling point at 6 N (to the location tolerances of both runs),
+/// and switches onto its period-2 branch, whose orbits carry odd harmonics.
+#[test]
+fn period_doubling_in_the_load_matches_the_one_in_omega() {
+    use cont::branches::{HbProblem, Parameter};
+    use hb_core::models::{BearingParams, Model};
+    let omega_pd = default_diagram(1)
+        .specials
+        .iter()
+        .find(|s| s.id == "pd-1")
+        .unwrap()
+        .special
+        .omega;
+    let preset = Preset::Converged;
+    let build = |load: f64| {
+        Model::from_bearing(&BearingParams {
+            load,
+            ..Default::default()
+        })
+    };
+    let model = build(5.5);
+    let mut hb = hb_core::HarmonicBalance::new(model.clone(), 1, preset.discretisation(1)).unwrap();
+    let lay = hb.layout();
+    let mut u = vec![0.0; lay.len()];
+    for (d, q) in model.static_guess().iter().enumerate() {
+        u[lay.mean(d)] = *q;
+    }
+    hb_core::newton::solve(&mut hb, &mut u, omega_pd, &Default::default()).unwrap();
+    let param = Parameter::Model {
+        name: "/load".into(),
+        omega: omega_pd,
+        scale: 6.0,
+        build: std::sync::Arc::new(move |l| Ok(build(l))),
+    };
+    let settings = BranchSettings::new(5.5, 6.5).scales_for(&u, lay);
+    let d = diagram(
+        HbProblem::new(hb, param),
+        &u,
+        |p| preset.discretisation(p),
+        2,
+        &settings,
+        &mut |_, _| {},
+    )
+    .unwrap();
+    let pds: Vec<_> = d
+        .specials
+        .iter()
+        .filter(|s| s.branch == "p1" && s.special.kind == SpecialKind::PeriodDoubling)
+        .collect();
+    assert_eq!(pds.len(), 1, "one PD in 5.5..6.5 N at this speed");
+    let pd = &pds[0].special;
+    assert_eq!(pd.omega, omega_pd);
+    // Omega was located to 1e-6 rad/s and the load is located to 1e-9 N; measured: the PD
+    // lies at 6 - 1.1e-11 N.
+    assert!(
+        (pd.parameter - 6.0).abs() < 1e-6,
+        "PD at load {}",
+        pd.parameter
+    );
+    assert!((pd.multiplier.re + 1.0).abs() < 1e-6);
+    let p2 = d
+        .branches
+        .iter()
+        .find(|b| b.branch.period == 2)
+        .expect("switched onto period 2");
+    assert_eq!(p2.parent.as_deref(), Some(pds[0].id.as_str()));
+    let inner = &p2.branch.points[p2.branch.points.len() / 2];
+    assert!(cont::branches::odd_fraction(&inner.point.u, inner.orbit.layout) > 1e-3);
+    assert!(inner.parameter() != pd.parameter && inner.omega() == omega_pd);
 }

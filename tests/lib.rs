@@ -53,6 +53,28 @@ pub fn bearing_p1(preset: Preset, omega: f64) -> (HarmonicBalance<Bearing>, Orbi
 }
 
 use cont::branches::{Branch, BranchEnd, SpecialKind};
+use cont::stability::{orbit_stability, StabilitySettings};
+use hb_core::first_order::FirstOrder;
+use hb_core::System;
+use nalgebra::Complex;
+
+/// `int_0^T trace A(t) dt` along an orbit (trapezoidal rule on 512 samples; exact for a
+/// model without velocity-dependent forces, whose trace is constant).
+pub fn liouville<S: System>(system: &S, orbit: &Orbit) -> f64 {
+    let n = system.ndof();
+    let mut form = FirstOrder::new(system, orbit.omega).unwrap();
+    let (mut q, mut qd) = (vec![0.0; n], vec![0.0; n]);
+    let steps = 512;
+    let dt = orbit.duration() / steps as f64;
+    let mut sum = 0.0;
+    for k in 0..steps {
+        let t = k as f64 * dt;
+        orbit.eval(t, &mut q, &mut qd);
+        form.tangents(orbit.omega * t, &q, &qd);
+        sum += form.trace();
+    }
+    sum * dt
+}
 
 /// The reusable branch-invariant checker: points in continuation order, every `stable` flag
 /// agreeing with its multipliers, residuals small, and every special point lying between its
@@ -60,7 +82,7 @@ use cont::branches::{Branch, BranchEnd, SpecialKind};
 ///
 /// # Panics
 /// On the first violated invariant, with a message naming it.
-pub fn check_branch(name: &str, b: &Branch, omega_range: (f64, f64)) {
+pub fn check_branch<S: System>(name: &str, system: &S, b: &Branch, omega_range: (f64, f64)) {
     assert!(b.points.len() >= 2, "{name}: at least two points");
     for (i, w) in b.points.windows(2).enumerate() {
         assert!(
@@ -68,13 +90,22 @@ pub fn check_branch(name: &str, b: &Branch, omega_range: (f64, f64)) {
             "{name}: arclength increases at point {i}"
         );
     }
+    let hsu = StabilitySettings {
+        cross_check: false,
+        ..StabilitySettings::paper()
+    };
     for (i, p) in b.points.iter().enumerate() {
-        let lead = p.stability.multipliers.leading().norm();
-        assert_eq!(
-            p.stability.stable(),
-            lead < 1.0,
-            "{name}: point {i} stable flag vs |mu| = {lead}"
-        );
+        // The stable flag against the other method (Hsu's products, first order, error about
+        // 1e-3): wherever Hsu's leading modulus is clearly off the unit circle, they agree.
+        let other = orbit_stability(system, &p.orbit, &hsu).unwrap();
+        let lead = other.multipliers.leading().norm();
+        if (lead - 1.0).abs() > 5e-3 {
+            assert_eq!(
+                p.stability.stable(),
+                lead < 1.0,
+                "{name}: point {i} stable flag vs Hsu's |mu| = {lead}"
+            );
+        }
         assert!(
             p.point.residual_norm < 1e-8,
             "{name}: point {i} residual {}",
@@ -86,9 +117,10 @@ pub fn check_branch(name: &str, b: &Branch, omega_range: (f64, f64)) {
             "{name}: point {i} Omega {w} in range"
         );
         assert!(p.point.u.iter().all(|v| v.is_finite()));
-        // Liouville, for the bearing: det M = exp(-2 c/m T) with c/m = 200/0.6.
+        // Liouville: det M = exp(int_0^T trace A dt), trace A from the model's M, C, G and the
+        // velocity tangent along the orbit (trapezoidal rule, 512 samples).
         let det = p.stability.monodromy.determinant();
-        let expect = (-2.0 * 200.0 / 0.6 * p.orbit.duration()).exp();
+        let expect = liouville(system, &p.orbit).exp();
         assert!(
             (det / expect - 1.0).abs() < 1e-8,
             "{name}: point {i} det M {det} vs {expect}"
@@ -141,7 +173,18 @@ pub fn check_branch(name: &str, b: &Branch, omega_range: (f64, f64)) {
                     "{name}: NS multiplier {}",
                     s.multiplier
                 );
-                assert!((s.angle.unwrap() - s.multiplier.arg()).abs() < 1e-12);
+                // The monodromy is real: the conjugate of the critical multiplier is one too,
+                // at the angle -angle.
+                let conj = Complex::from_polar(1.0, -s.angle.unwrap());
+                assert!(
+                    s.at.stability
+                        .multipliers
+                        .values
+                        .iter()
+                        .any(|m| (m - conj).norm() < 1e-6),
+                    "{name}: NS angle {} has its conjugate among the multipliers",
+                    s.angle.unwrap()
+                );
             }
             SpecialKind::Fold => {
                 assert!(

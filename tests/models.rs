@@ -158,3 +158,47 @@ fn non_smooth_examples_agree_with_the_time_domain() {
         );
     }
 }
+
+/// The general examples' Omega branches pass the model-agnostic branch checker (stability
+/// against Hsu, Liouville from the model's matrices, special points on their test functions):
+/// the Duffing file's two folds and the gear pair's softening folds from contact loss.
+#[test]
+fn example_branches_pass_the_checker() {
+    use cont::branches::{diagram, BranchSettings, HbProblem, SpecialKind};
+    for (file, folds) in [("duffing.json", 2), ("gear-pair.json", 2)] {
+        let m = load(file);
+        let (lo, hi) = m.omega_range.unwrap();
+        let preset = Preset::Converged;
+        let (hb, u) = solve(m.clone(), preset.discretisation(1), lo, &m.static_guess());
+        let settings = BranchSettings::new(lo, hi).scales_for(&u, hb.layout());
+        let d = diagram(
+            HbProblem::in_omega(hb),
+            &u,
+            |p| preset.discretisation(p),
+            1,
+            &settings,
+            &mut |_, _| {},
+        )
+        .unwrap();
+        let b = &d.branches[0].branch;
+        hbcont_tests::check_branch(file, &m, b, (lo, hi));
+        let found: Vec<_> = b
+            .specials
+            .iter()
+            .filter(|s| s.kind == SpecialKind::Fold)
+            .collect();
+        assert_eq!(
+            found.len(),
+            folds,
+            "{file}: folds {:?}",
+            found.iter().map(|s| s.omega).collect::<Vec<_>>()
+        );
+        for f in found {
+            assert!(
+                (f.multiplier - 1.0).norm() < 1e-2,
+                "{file}: fold multiplier {}",
+                f.multiplier
+            );
+        }
+    }
+}
