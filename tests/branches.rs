@@ -183,10 +183,7 @@ fn period_doubling_in_the_load_matches_the_one_in_omega() {
     let model = build(5.5);
     let mut hb = hb_core::HarmonicBalance::new(model.clone(), 1, preset.discretisation(1)).unwrap();
     let lay = hb.layout();
-    let mut u = vec![0.0; lay.len()];
-    for (d, q) in model.static_guess().iter().enumerate() {
-        u[lay.mean(d)] = *q;
-    }
+    let mut u = model.cold_start(lay);
     hb_core::newton::solve(&mut hb, &mut u, omega_pd, &Default::default()).unwrap();
     let param = Parameter::Model {
         name: "/load".into(),

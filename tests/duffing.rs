@@ -77,15 +77,20 @@ fn closed_form_folds(p: &DuffingParams) -> Vec<f64> {
     folds
 }
 
-#[test]
-fn duffing_response_passes_both_folds() {
-    let p = DuffingParams {
+/// The hardening oscillator of these tests.
+fn hardening() -> DuffingParams {
+    DuffingParams {
         mass: 1.0,
         damping: 0.05,
         stiffness: 1.0,
         cubic: 0.1,
         force: 0.1,
-    };
+    }
+}
+
+#[test]
+fn duffing_response_passes_both_folds() {
+    let p = hardening();
     let sys = Duffing::new(p).unwrap();
     // One harmonic; 8 samples project the cubic exactly (no aliasing of harmonic 3 onto 1).
     let mut hb = HarmonicBalance::new(
@@ -188,18 +193,12 @@ fn duffing_response_passes_both_folds() {
     }
 }
 
-/// A failure of the stability analysis part-way (here the Magnus step limit, reached once the
-/// response grows near resonance) ends the branch as `Failed` with the error's numbers and keeps
+/// A failure of the stability analysis part-way (here the Magnus step limit, reached going down
+/// in Omega as the period and with it the steps needed grow) ends the branch as `Failed` with the error's numbers and keeps
 /// the points before it; it does not abort the computation.
 #[test]
 fn floquet_failure_mid_branch_ends_the_branch() {
-    let p = DuffingParams {
-        mass: 1.0,
-        damping: 0.05,
-        stiffness: 1.0,
-        cubic: 0.1,
-        force: 0.1,
-    };
+    let p = hardening();
     let sys = Duffing::new(p).unwrap();
     let disc = Discretisation {
         harmonics: 5,

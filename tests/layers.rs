@@ -33,7 +33,10 @@ fn sources(dir: &Path, out: &mut Vec<(String, String)>) {
         if p.is_dir() {
             sources(&p, out);
         } else if p.extension().is_some_and(|x| x == "rs") {
-            out.push((p.display().to_string(), std::fs::read_to_string(&p).unwrap()));
+            out.push((
+                p.display().to_string(),
+                std::fs::read_to_string(&p).unwrap(),
+            ));
         }
     }
 }
@@ -59,11 +62,22 @@ fn crates_depend_only_downwards() {
 
 #[test]
 fn library_crates_do_no_io() {
-    for krate in ["crates/hb-core/src", "crates/floquet/src", "crates/cont/src", "crates/sim/src"] {
+    for krate in [
+        "crates/hb-core/src",
+        "crates/floquet/src",
+        "crates/cont/src",
+        "crates/sim/src",
+    ] {
         let mut files = Vec::new();
         sources(&root().join(krate), &mut files);
         for (path, text) in files {
-            for bad in ["std::fs", "File::", "println!", "eprintln!", "process::exit"] {
+            for bad in [
+                "std::fs",
+                "File::",
+                "println!",
+                "eprintln!",
+                "process::exit",
+            ] {
                 // Test modules may print; the check is on the library code above them.
                 let code = text.split("#[cfg(test)]").next().unwrap();
                 assert!(!code.contains(bad), "{path} uses `{bad}`");

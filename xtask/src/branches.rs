@@ -191,17 +191,8 @@ pub fn compute(args: &BranchesArgs, progress: &mut dyn FnMut(&str, f64)) -> Resu
         _ => Parameter::Omega,
     };
     let (lo, hi) = (range.min.min(range.max), range.min.max(range.max));
-    let mut cold = vec![
-        0.0;
-        HarmonicBalance::new(model.clone(), 1, preset.discretisation(1))?
-            .layout()
-            .len()
-    ];
-    let block = 2 * preset.discretisation(1).harmonics + 1;
-    for (d, q) in model.static_guess().iter().enumerate() {
-        cold[d * block] = *q;
-    }
     let hb1 = HarmonicBalance::new(model, 1, preset.discretisation(1))?;
+    let cold = hb1.system().cold_start(hb1.layout());
     let problem_layout = hb1.layout();
     let mut problem = HbProblem::new(hb1, param);
     let u0 = cont::branches::solve_with_fallback(

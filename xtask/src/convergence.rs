@@ -26,13 +26,9 @@ pub struct ConvergenceArgs {
 /// `(x mean, |x_1|, y mean, |y_1|)` of the period-1 solution with `disc`.
 fn key_values(args: &ConvergenceArgs, disc: Discretisation) -> Result<[f64; 4]> {
     let bearing = read_model(&args.config)?.model;
-    let x0 = bearing.static_guess();
     let mut hb = HarmonicBalance::new(bearing, 1, disc)?;
     let lay = hb.layout();
-    let mut p = vec![0.0; lay.len()];
-    for (d, q) in x0.iter().enumerate() {
-        p[lay.mean(d)] = *q;
-    }
+    let mut p = hb.system().cold_start(lay);
     newton::solve(&mut hb, &mut p, args.omega, &Default::default())?;
     Ok([
         p[lay.mean(0)],

@@ -58,7 +58,7 @@ fn from_branches(
     let (d0, d1) = hb1.system().omega_range.unwrap_or((480.0, 1000.0));
     let (w0, w1) = ((0.9 * omega).min(d0), (1.1 * omega).max(d1));
     let mut hb = hb1.clone();
-    let mut u0 = cold_start(&hb);
+    let mut u0 = hb.system().cold_start(hb.layout());
     newton::solve(&mut hb, &mut u0, w0, &Default::default())?;
     let mut bs = cont::branches::BranchSettings::new(w0, w1).scales_for(&u0, hb.layout());
     if preset == Preset::Paper {
@@ -137,16 +137,6 @@ fn from_branches(
     }
 }
 
-/// The cold start: the static estimate as the means, harmonics zero.
-pub fn cold_start(hb: &HarmonicBalance<Model>) -> Vec<f64> {
-    let lay = hb.layout();
-    let mut u = vec![0.0; lay.len()];
-    for (d, q) in hb.system().static_guess().iter().enumerate() {
-        u[lay.mean(d)] = *q;
-    }
-    u
-}
-
 /// Runs `solve`.
 pub fn run(args: &SolveArgs) -> Result<()> {
     if !(args.omega.is_finite() && args.omega > 0.0) {
@@ -174,7 +164,7 @@ pub fn run(args: &SolveArgs) -> Result<()> {
         preset.discretisation(2)
     };
     let hb1 = HarmonicBalance::new(bearing, 1, disc1)?;
-    let cold = cold_start(&hb1);
+    let cold = hb1.system().cold_start(hb1.layout());
     let mut problem = HbProblem::in_omega(hb1);
     let mut p1 = cont::branches::solve_with_fallback(
         &mut problem,

@@ -549,22 +549,23 @@ mod tests {
         ((*seed >> 11) as f64 / (1u64 << 53) as f64) - 0.5
     }
 
-    #[test]
-    fn velocity_dependent_jacobian_matches_central_differences() {
-        let mut seed = 11;
-        for &(period, h, n) in &[(1, 1, 3), (1, 2, 5), (2, 3, 8), (1, 5, 16)] {
-            let mut hb = HarmonicBalance::new(
-                Coupled,
-                period,
-                Discretisation {
-                    harmonics: h,
-                    samples: n,
-                },
-            )
-            .unwrap();
+    /// The analytic Jacobian and `dR/dOmega` of `system` against central differences at random
+    /// states, for each `(period, harmonics, samples)`.
+    fn jacobian_matches_fd<S: System + Clone>(
+        system: &S,
+        cases: &[(usize, usize, usize)],
+        omega: f64,
+        mut seed: u64,
+    ) {
+        for &(period, h, n) in cases {
+            let disc = Discretisation {
+                harmonics: h,
+                samples: n,
+            };
+            let mut hb = HarmonicBalance::new(system.clone(), period, disc).unwrap();
             let p: Vec<f64> = (0..hb.layout().len()).map(|_| lcg(&mut seed)).collect();
-            let (ja, dwa) = analytic(&mut hb, &p, 1.3);
-            let (jf, dwf) = fd_jacobian(&mut hb, &p, 1.3, 1e-6);
+            let (ja, dwa) = analytic(&mut hb, &p, omega);
+            let (jf, dwf) = fd_jacobian(&mut hb, &p, omega, 1e-6);
             assert_close(&ja, &jf, 1e-7, 1e-7);
             for (a, f) in dwa.iter().zip(&dwf) {
                 assert!(
@@ -573,6 +574,16 @@ mod tests {
                 );
             }
         }
+    }
+
+    #[test]
+    fn velocity_dependent_jacobian_matches_central_differences() {
+        jacobian_matches_fd(
+            &Coupled,
+            &[(1, 1, 3), (1, 2, 5), (2, 3, 8), (1, 5, 16)],
+            1.3,
+            11,
+        );
     }
 
     /// A general model with every linear term (`K`, gyroscopic `Omega G`, `Omega^2`-scaled
@@ -625,28 +636,7 @@ mod tests {
             ..Default::default()
         })
         .unwrap();
-        let mut seed = 5;
-        for &(period, h, n) in &[(1, 1, 3), (1, 3, 9), (2, 4, 16)] {
-            let mut hb = HarmonicBalance::new(
-                model.clone(),
-                period,
-                Discretisation {
-                    harmonics: h,
-                    samples: n,
-                },
-            )
-            .unwrap();
-            let p: Vec<f64> = (0..hb.layout().len()).map(|_| lcg(&mut seed)).collect();
-            let (ja, dwa) = analytic(&mut hb, &p, 1.7);
-            let (jf, dwf) = fd_jacobian(&mut hb, &p, 1.7, 1e-6);
-            assert_close(&ja, &jf, 1e-7, 1e-7);
-            for (a, f) in dwa.iter().zip(&dwf) {
-                assert!(
-                    (a - f).abs() < 1e-6 * (1.0 + a.abs()),
-                    "dR/dOmega {a} vs {f}"
-                );
-            }
-        }
+        jacobian_matches_fd(&model, &[(1, 1, 3), (1, 3, 9), (2, 4, 16)], 1.7, 5);
     }
 
     proptest! {

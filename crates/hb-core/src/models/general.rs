@@ -369,6 +369,16 @@ impl Model {
         &self.constant
     }
 
+    /// The cold start of a harmonic balance with layout `layout`: the means at
+    /// [`Model::static_guess`], every harmonic zero.
+    pub fn cold_start(&self, layout: crate::Layout) -> Vec<f64> {
+        let mut u = vec![0.0; layout.len()];
+        for (d, q) in self.static_guess().iter().enumerate() {
+            u[layout.mean(d)] = *q;
+        }
+        u
+    }
+
     /// A static equilibrium estimate `q` (the cold-start mean of the harmonic balance): damped
     /// Newton (pseudo-inverse steps, backtracking on the residual) on
     /// `K q + f(q, 0, 0) = f_0`, started with every ball bearing pressed into contact along the
