@@ -157,6 +157,10 @@ pub struct Computed {
     pub diagram: Diagram,
     /// Branch settings used.
     pub settings: BranchSettings,
+    /// The dof drawn in the plots.
+    pub plot_dof: usize,
+    /// The continuation parameter's pointer (`None`: Omega).
+    pub param: Option<String>,
 }
 
 /// Computes the diagram (no files).
@@ -214,12 +218,19 @@ pub fn compute(args: &BranchesArgs, progress: &mut dyn FnMut(&str, f64)) -> Resu
         &settings,
         progress,
     )?;
+    let plot_dof = args
+        .plot_dof
+        .as_ref()
+        .and_then(|d| loaded.model.dofs.iter().position(|n| n == d))
+        .unwrap_or(0);
     Ok(Computed {
         loaded,
         range,
         preset,
         diagram: d,
         settings,
+        plot_dof,
+        param: args.param.clone(),
     })
 }
 
@@ -256,10 +267,21 @@ pub fn run(args: &BranchesArgs) -> Result<()> {
     Ok(())
 }
 
+impl Computed {
+    /// The continuation parameter's name in tables and reasons: `Omega` or the pointer.
+    pub fn parameter_name(&self) -> &str {
+        self.param.as_deref().unwrap_or("Omega")
+    }
+}
+
 fn print_summary(c: &Computed) {
+    let head = match &c.param {
+        None => "Omega (rad/s)".to_string(),
+        Some(p) => p.clone(),
+    };
     println!(
         "{:<8} {:<5} {:<7} {:>16} {:>14} {:>14} {:>10}",
-        "id", "kind", "branch", "Omega (rad/s)", "mu re", "mu im", "|mu|"
+        "id", "kind", "branch", head, "mu re", "mu im", "|mu|"
     );
     for s in &c.diagram.specials {
         let m = s.special.multiplier;
@@ -268,7 +290,7 @@ fn print_summary(c: &Computed) {
             s.id,
             s.special.kind.label(),
             s.branch,
-            s.special.omega,
+            s.special.parameter,
             m.re,
             m.im,
             m.norm()
@@ -279,34 +301,37 @@ fn print_summary(c: &Computed) {
             .branch
             .points
             .first()
-            .map(|p| p.omega())
+            .map(|p| p.parameter())
             .unwrap_or(f64::NAN);
         let last = b
             .branch
             .points
             .last()
-            .map(|p| p.omega())
+            .map(|p| p.parameter())
             .unwrap_or(f64::NAN);
         println!(
-            "branch {:<6} period {} points {:>4} Omega {:.4} -> {:.4} ({})",
+            "branch {:<6} period {} points {:>4} {} {:.4} -> {:.4} ({})",
             b.id,
             b.branch.period,
             b.branch.points.len(),
+            c.parameter_name(),
             first,
             last,
-            end_label(&b.branch.end)
+            end_label(&b.branch.end, c.parameter_name())
         );
     }
 }
 
 /// A readable termination reason.
-pub fn end_label(e: &BranchEnd) -> String {
+pub fn end_label(e: &BranchEnd, parameter: &str) -> String {
     match e {
-        BranchEnd::Range(w) => format!("left the range at Omega = {w}"),
+        BranchEnd::Range(w) => format!("left the range at {parameter} = {w}"),
         BranchEnd::MaxSteps => "step limit".into(),
         BranchEnd::Stopped => "stopped".into(),
         BranchEnd::ClosedLoop => "closed loop".into(),
-        BranchEnd::Returned(w) => format!("returned to the parent period at Omega = {w}"),
+        BranchEnd::Returned(w) => {
+            format!("returned to the parent period at {parameter} = {w}")
+        }
         BranchEnd::Failed(e) => format!("failed: {e}"),
     }
 }
@@ -408,7 +433,7 @@ pub fn write_outputs(args: &BranchesArgs, c: &Computed) -> Result<()> {
                 "omega_f = {} * Omega / period (rad/s)",
                 model.period_order()
             ),
-            termination: end_label(&b.branch.end),
+            termination: end_label(&b.branch.end, c.parameter_name()),
             points,
         };
         files.push((args.out.join(format!("{}.json", b.id)), to_json(&json)?));

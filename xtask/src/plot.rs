@@ -124,7 +124,52 @@ fn runs(points: &[(f64, f64, bool)]) -> Vec<(bool, Vec<(f64, f64)>)> {
 }
 
 /// Plots of the diagram.
+/// How a model's dof is drawn: a scale and a unit label. The six-field bearing file is in SI
+/// units (metres, drawn in µm); a model file states no units, so its values are drawn scaled
+/// by a power of 1000 that brings them between 0.1 and 1000, which the label states.
+fn dof_axis(c: &Computed, values: impl Iterator<Item = f64>) -> (f64, String) {
+    if hb_core::models::file::is_bearing_file(&c.loaded.value) {
+        return (1e6, "µm".into());
+    }
+    let m = values.fold(0.0_f64, |m, v| m.max(v.abs()));
+    if !(m > 0.0 && m.is_finite()) {
+        return (1.0, String::new());
+    }
+    let k = (m.log10() / 3.0).floor() as i32;
+    if k == 0 {
+        (1.0, String::new())
+    } else {
+        (10f64.powi(-3 * k), format!("× 1e{}", 3 * k))
+    }
+}
+
+/// The label of the continuation parameter's axis.
+fn parameter_label(c: &Computed) -> String {
+    let unit = c
+        .loaded
+        .value
+        .pointer("/omega/unit")
+        .and_then(|u| u.as_str())
+        .unwrap_or("rad/s");
+    match (&c.param, c.range.omega) {
+        (Some(p), Some(w)) => format!("{p} (at Ω = {w} {unit})"),
+        _ if hb_core::models::file::is_bearing_file(&c.loaded.value) => {
+            "cage speed Ω (rad/s)".into()
+        }
+        _ => format!("excitation frequency Ω ({unit})"),
+    }
+}
+
 pub fn diagram_plots(staging: &mut Staging, dir: &Path, c: &Computed) -> Result<()> {
+    let dof = c.plot_dof;
+    let dof_name = &c.loaded.model.dofs[dof];
+    let (scale, unit) = dof_axis(
+        c,
+        c.diagram
+            .branches
+            .iter()
+            .flat_map(|b| b.branch.points.iter().map(|p| p.orbit.peak(dof))),
+    );
     let series: Vec<(String, Track, Track)> = c
         .diagram
         .branches
@@ -142,13 +187,19 @@ pub fn diagram_plots(staging: &mut Staging, dir: &Path, c: &Computed) -> Result<
             }
             let peaks = pts
                 .iter()
-                .map(|p| (p.omega(), p.orbit.peak(0) * 1e6, p.stability.stable()))
+                .map(|p| {
+                    (
+                        p.parameter(),
+                        p.orbit.peak(dof) * scale,
+                        p.stability.stable(),
+                    )
+                })
                 .collect();
             let lead = pts
                 .iter()
                 .map(|p| {
                     (
-                        p.omega(),
+                        p.parameter(),
                         p.stability.multipliers.leading().norm(),
                         p.stability.stable(),
                     )
@@ -164,14 +215,25 @@ pub fn diagram_plots(staging: &mut Staging, dir: &Path, c: &Computed) -> Result<
         .map(|s| {
             (
                 s.id.clone(),
-                s.special.omega,
-                s.special.at.orbit.peak(0) * 1e6,
+                s.special.parameter,
+                s.special.at.orbit.peak(dof) * scale,
                 s.special.kind.label(),
             )
         })
         .collect();
     let (wmin, wmax) = (c.settings.cont.lambda_min, c.settings.cont.lambda_max);
-    let title = format!("Ball-bearing rotor, {} preset", c.preset.name());
+    let name = if c.loaded.model.name.is_empty() {
+        "model"
+    } else {
+        c.loaded.model.name.as_str()
+    };
+    let title = format!("{name}, {} preset", c.preset.name());
+    let xlabel = parameter_label(c);
+    let ylabel = if unit.is_empty() {
+        format!("peak of {dof_name}")
+    } else {
+        format!("peak of {dof_name} ({unit})")
+    };
     both!(staging, dir, "peaks", |root| {
         let (lo, hi) = series
             .iter()
@@ -183,7 +245,8 @@ pub fn diagram_plots(staging: &mut Staging, dir: &Path, c: &Computed) -> Result<
         draw_branches(
             &root,
             &title,
-            "peak of x (µm)",
+            &xlabel,
+            &ylabel,
             (wmin, wmax),
             (lo - pad, hi + pad),
             &series
@@ -202,6 +265,7 @@ pub fn diagram_plots(staging: &mut Staging, dir: &Path, c: &Computed) -> Result<
         draw_branches(
             &root,
             &title,
+            &xlabel,
             "|leading Floquet multiplier| over the orbit's period",
             (wmin, wmax),
             (0.0, hi * 1.05),
@@ -219,6 +283,7 @@ pub fn diagram_plots(staging: &mut Staging, dir: &Path, c: &Computed) -> Result<
 fn draw_branches<DB: DrawingBackend>(
     root: &DrawingArea<DB, Shift>,
     title: &str,
+    xlabel: &str,
     ylabel: &str,
     xr: (f64, f64),
     yr: (f64, f64),
@@ -238,7 +303,7 @@ where
         .y_label_area_size(80)
         .build_cartesian_2d(xr.0..xr.1, yr.0..yr.1)
         .map_err(e)?;
-    mesh!(chart, "cage speed Ω (rad/s)", ylabel);
+    mesh!(chart, xlabel, ylabel);
     if let Some(l) = level {
         chart
             .draw_series(LineSeries::new(

@@ -377,3 +377,154 @@ fn simulate_and_sweep() {
     assert_eq!(v["down"][0]["omega"], 502.0);
     assert!(out.join("bifurcation.png").exists() && out.join("lyapunov.svg").exists());
 }
+
+/// Model files on every command: `solve`, `simulate` and `branches` (with `--plot-dof` and in a
+/// model parameter) on the examples, their outputs in schema_version 2 with the dofs by name.
+#[test]
+fn model_files_on_every_command() {
+    let m = "data/models/two-mass-unilateral.json";
+    let o = xtask(&["solve", "--model", m, "--omega", "0.55", "--json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert!(v["dofs"]["q1"]["cos"].is_array() && v["dofs"]["q2"]["mean"].is_number());
+    assert_eq!(v["stable"], true);
+    let o = xtask(&[
+        "simulate",
+        "--model",
+        m,
+        "--omega",
+        "0.55",
+        "--json",
+        "--periods",
+        "20",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert!(v["poincare"][0]["q"]["q2"].is_number() && v["poincare"][0]["qd"]["q1"].is_number());
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("gear");
+    let o = xtask(&[
+        "branches",
+        "--model",
+        "data/models/gear-pair.json",
+        "--plot-dof",
+        "e",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let d: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("diagram.json")).unwrap()).unwrap();
+    assert_eq!(d["schema_version"], 2);
+    assert_eq!(d["dofs"], serde_json::json!(["e"]));
+    assert_eq!(d["settings"]["parameter"], "omega");
+    assert_eq!(d["settings"]["omega_min"], 0.5);
+    let o = xtask(&["schema", "--validate", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    // In a model parameter: the load of the six-field bearing file at the Omega of pd-1.
+    let out = tmp.path().join("load");
+    let o = xtask(&[
+        "branches",
+        "--param",
+        "/load",
+        "--param-min",
+        "5",
+        "--param-max",
+        "7",
+        "--omega",
+        "697.5034303771329",
+        "--max-period",
+        "1",
+        "--no-plots",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let d: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("diagram.json")).unwrap()).unwrap();
+    assert_eq!(d["settings"]["parameter"], "/load");
+    assert_eq!(d["settings"]["omega"], 697.5034303771329);
+    let pd = &d["special_points"][0];
+    assert_eq!(pd["kind"], "pd");
+    assert!(
+        (pd["parameter"].as_f64().unwrap() - 6.0).abs() < 1e-6,
+        "{pd}"
+    );
+    let p1: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("p1.json")).unwrap()).unwrap();
+    let pts = p1["points"].as_array().unwrap();
+    assert!(pts.iter().all(|p| p["omega"] == 697.5034303771329));
+    assert!(p1["termination"].as_str().unwrap().contains("/load = 7"));
+}
+
+/// Bad model-file input and bad model flags: the JSON pointer or the flag named, non-zero
+/// exit, no output file.
+#[test]
+fn bad_model_input_names_the_pointer() {
+    let tmp = tempfile::tempdir().unwrap();
+    let good = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../data/models/two-mass-unilateral.json"),
+    )
+    .unwrap();
+    let cases: Vec<(String, Vec<&str>, &str)> = vec![
+        (
+            good.replace("\"gap\": 1.0", "\"gap\": \"one\""),
+            vec![],
+            "`/elements/0/gap`",
+        ),
+        (
+            good.replace("\"q1\": 1.0", "\"q9\": 1.0"),
+            vec![],
+            "`/elements/0/direction/q9`: unknown dof",
+        ),
+        (
+            good.replace("unilateral_spring", "magic"),
+            vec![],
+            "`/elements/0/type`",
+        ),
+        (
+            good.clone(),
+            vec![
+                "--param",
+                "/elements/0/type",
+                "--param-min",
+                "1",
+                "--param-max",
+                "2",
+                "--omega",
+                "0.6",
+            ],
+            "does not point to a number",
+        ),
+        (
+            good.clone(),
+            vec!["--plot-dof", "q7"],
+            "invalid --plot-dof `q7`: must be one of q1, q2",
+        ),
+        (
+            good.clone(),
+            vec!["--param", "/elements/0/gap", "--param-min", "1"],
+            "--param needs --param-min, --param-max and --omega",
+        ),
+    ];
+    for (i, (text, extra, expect)) in cases.into_iter().enumerate() {
+        let model = config(tmp.path(), &format!("m{i}.json"), &text);
+        let out = tmp.path().join(format!("out{i}"));
+        let mut args = vec![
+            "branches",
+            "--model",
+            model.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ];
+        args.extend(extra);
+        let o = xtask(&args);
+        assert!(!o.status.success(), "case {i} must fail");
+        assert!(
+            stderr(&o).contains(expect),
+            "case {i}: {:?} lacks {expect:?}",
+            stderr(&o)
+        );
+        assert!(files_in(&out).is_empty(), "case {i}: no output files");
+    }
+}

@@ -86,85 +86,120 @@ fn default_exponent() -> f64 {
     1.5
 }
 
-/// An element of the library (version 1).
+/// An element of the library (version 1), tagged by `type`.
 #[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
-#[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
+#[serde(tag = "type", rename_all = "snake_case")]
 pub enum ElementSpec {
     /// Rotor-bearing force on two dofs.
-    BallBearing {
-        /// `[x, y]` dof names.
-        dofs: Vec<String>,
-        /// Number of balls.
-        balls: f64,
-        /// Radial clearance.
-        clearance: f64,
-        /// Contact stiffness.
-        contact_stiffness: f64,
-        /// Contact exponent.
-        #[serde(default = "default_exponent")]
-        exponent: f64,
-    },
+    BallBearing(BallBearingSpec),
     /// `k(phi) u`.
-    LinearSpring {
-        /// Direction.
-        direction: BTreeMap<String, f64>,
-        /// Stiffness.
-        stiffness: f64,
-        /// Modulation.
-        #[serde(default)]
-        modulation: Vec<ModulationSpec>,
-    },
+    LinearSpring(LinearSpringSpec),
     /// `k(phi) max(u - gap, 0)`.
-    UnilateralSpring {
-        /// Direction.
-        direction: BTreeMap<String, f64>,
-        /// Gap.
-        gap: f64,
-        /// Stiffness.
-        stiffness: f64,
-        /// Modulation.
-        #[serde(default)]
-        modulation: Vec<ModulationSpec>,
-    },
+    UnilateralSpring(UnilateralSpringSpec),
     /// `k max(u - gap, 0)^exponent`.
-    HertzContact {
-        /// Direction.
-        direction: BTreeMap<String, f64>,
-        /// Gap.
-        gap: f64,
-        /// Stiffness.
-        stiffness: f64,
-        /// Exponent.
-        exponent: f64,
-    },
+    HertzContact(HertzContactSpec),
     /// Backlash.
-    DeadZoneSpring {
-        /// Direction.
-        direction: BTreeMap<String, f64>,
-        /// Half-width.
-        gap: f64,
-        /// Stiffness.
-        stiffness: f64,
-        /// Modulation.
-        #[serde(default)]
-        modulation: Vec<ModulationSpec>,
-    },
+    DeadZoneSpring(DeadZoneSpringSpec),
     /// `k u^3`.
-    CubicSpring {
-        /// Direction.
-        direction: BTreeMap<String, f64>,
-        /// Stiffness.
-        stiffness: f64,
-    },
+    CubicSpring(CubicSpringSpec),
     /// `limit tanh(u' / velocity_scale)`.
-    TanhFriction {
-        /// Direction.
-        direction: BTreeMap<String, f64>,
-        /// Friction force limit.
-        limit: f64,
-        /// Velocity scale.
-        velocity_scale: f64,
-    },
+    TanhFriction(TanhFrictionSpec),
+}
+
+/// Rotor-bearing force on two dofs.
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct BallBearingSpec {
+    /// `[x, y]` dof names.
+    dofs: Vec<String>,
+    /// Number of balls.
+    balls: f64,
+    /// Radial clearance.
+    clearance: f64,
+    /// Contact stiffness.
+    contact_stiffness: f64,
+    /// Contact exponent.
+    #[serde(default = "default_exponent")]
+    exponent: f64,
+}
+
+/// `k(phi) u`.
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct LinearSpringSpec {
+    /// Direction.
+    direction: BTreeMap<String, f64>,
+    /// Stiffness.
+    stiffness: f64,
+    /// Modulation.
+    #[serde(default)]
+    modulation: Vec<ModulationSpec>,
+}
+
+/// `k(phi) max(u - gap, 0)`.
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct UnilateralSpringSpec {
+    /// Direction.
+    direction: BTreeMap<String, f64>,
+    /// Gap.
+    gap: f64,
+    /// Stiffness.
+    stiffness: f64,
+    /// Modulation.
+    #[serde(default)]
+    modulation: Vec<ModulationSpec>,
+}
+
+/// `k max(u - gap, 0)^exponent`.
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct HertzContactSpec {
+    /// Direction.
+    direction: BTreeMap<String, f64>,
+    /// Gap.
+    gap: f64,
+    /// Stiffness.
+    stiffness: f64,
+    /// Exponent.
+    exponent: f64,
+}
+
+/// Backlash.
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct DeadZoneSpringSpec {
+    /// Direction.
+    direction: BTreeMap<String, f64>,
+    /// Half-width.
+    gap: f64,
+    /// Stiffness.
+    stiffness: f64,
+    /// Modulation.
+    #[serde(default)]
+    modulation: Vec<ModulationSpec>,
+}
+
+/// `k u^3`.
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct CubicSpringSpec {
+    /// Direction.
+    direction: BTreeMap<String, f64>,
+    /// Stiffness.
+    stiffness: f64,
+}
+
+/// `limit tanh(u' / velocity_scale)`.
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct TanhFrictionSpec {
+    /// Direction.
+    direction: BTreeMap<String, f64>,
+    /// Friction force limit.
+    limit: f64,
+    /// Velocity scale.
+    velocity_scale: f64,
 }
 
 /// The default Omega range.
@@ -364,15 +399,73 @@ pub fn model_from_value(
         })?;
         return Ok(Model::from_bearing(&params));
     }
+    check_elements(value)?;
     let spec: ModelSpec = deserialize(value)?;
     build(&spec, read)
 }
 
 fn deserialize<T: serde::de::DeserializeOwned>(value: &Value) -> Result<T, HbError> {
+    deserialize_at(value, "")
+}
+
+/// Deserialises `value`, the value at the pointer `prefix`; errors name the full pointer.
+fn deserialize_at<T: serde::de::DeserializeOwned>(
+    value: &Value,
+    prefix: &str,
+) -> Result<T, HbError> {
     serde_path_to_error::deserialize(value).map_err(|e| {
-        let pointer = pointer_of(e.path());
+        let pointer = format!("{prefix}{}", pointer_of(e.path()));
         err(pointer, e.into_inner().to_string())
     })
+}
+
+/// The element types of version 1.
+const ELEMENT_TYPES: [&str; 7] = [
+    "ball_bearing",
+    "linear_spring",
+    "unilateral_spring",
+    "hertz_contact",
+    "dead_zone_spring",
+    "cubic_spring",
+    "tanh_friction",
+];
+
+/// Each element checked against the fields of its own `type` first, so that an error inside
+/// an element names the pointer of its field (serde's tagged enums lose the path there).
+fn check_elements(value: &Value) -> Result<(), HbError> {
+    let Some(Value::Array(elements)) = value.get("elements") else {
+        return Ok(());
+    };
+    for (i, e) in elements.iter().enumerate() {
+        let p = format!("/elements/{i}");
+        let Some(obj) = e.as_object() else {
+            return Err(err(p, "must be an object with a `type`"));
+        };
+        let known = ELEMENT_TYPES.join("`, `");
+        let Some(ty) = obj.get("type").and_then(Value::as_str) else {
+            return Err(err(
+                p,
+                format!("missing field `type`: must be one of `{known}`"),
+            ));
+        };
+        let mut fields = obj.clone();
+        fields.remove("type");
+        let fields = Value::Object(fields);
+        match ty {
+            "ball_bearing" => deserialize_at::<BallBearingSpec>(&fields, &p).map(drop),
+            "linear_spring" => deserialize_at::<LinearSpringSpec>(&fields, &p).map(drop),
+            "unilateral_spring" => deserialize_at::<UnilateralSpringSpec>(&fields, &p).map(drop),
+            "hertz_contact" => deserialize_at::<HertzContactSpec>(&fields, &p).map(drop),
+            "dead_zone_spring" => deserialize_at::<DeadZoneSpringSpec>(&fields, &p).map(drop),
+            "cubic_spring" => deserialize_at::<CubicSpringSpec>(&fields, &p).map(drop),
+            "tanh_friction" => deserialize_at::<TanhFrictionSpec>(&fields, &p).map(drop),
+            other => Err(err(
+                format!("{p}/type"),
+                format!("unknown element type `{other}`: must be one of `{known}`"),
+            )),
+        }?;
+    }
+    Ok(())
 }
 
 fn finite(pointer: &str, v: f64) -> Result<f64, HbError> {
@@ -643,13 +736,13 @@ fn build(
         let p = format!("/elements/{i}");
         let f = |name: &str| format!("{p}/{name}");
         let el = match e {
-            ElementSpec::BallBearing {
+            ElementSpec::BallBearing(BallBearingSpec {
                 dofs,
                 balls,
                 clearance,
                 contact_stiffness,
                 exponent,
-            } => {
+            }) => {
                 if dofs.len() != 2 || dofs[0] == dofs[1] {
                     return Err(err(f("dofs"), "must name two different dofs [x, y]"));
                 }
@@ -681,23 +774,23 @@ fn build(
                     *exponent,
                 )
             }
-            ElementSpec::LinearSpring {
+            ElementSpec::LinearSpring(LinearSpringSpec {
                 direction: d,
                 stiffness,
                 modulation: m,
-            } => Element::Directional {
+            }) => Element::Directional {
                 direction: direction(&f("direction"), d, &index, n)?,
                 law: Law::Linear {
                     stiffness: finite(&f("stiffness"), *stiffness)?,
                 },
                 modulation: modulation(&f("modulation"), m)?,
             },
-            ElementSpec::UnilateralSpring {
+            ElementSpec::UnilateralSpring(UnilateralSpringSpec {
                 direction: d,
                 gap,
                 stiffness,
                 modulation: m,
-            } => Element::Directional {
+            }) => Element::Directional {
                 direction: direction(&f("direction"), d, &index, n)?,
                 law: Law::Unilateral {
                     gap: finite(&f("gap"), *gap)?,
@@ -705,12 +798,12 @@ fn build(
                 },
                 modulation: modulation(&f("modulation"), m)?,
             },
-            ElementSpec::HertzContact {
+            ElementSpec::HertzContact(HertzContactSpec {
                 direction: d,
                 gap,
                 stiffness,
                 exponent,
-            } => {
+            }) => {
                 if !(exponent.is_finite() && *exponent >= 1.0) {
                     return Err(err(
                         f("exponent"),
@@ -727,12 +820,12 @@ fn build(
                     modulation: vec![],
                 }
             }
-            ElementSpec::DeadZoneSpring {
+            ElementSpec::DeadZoneSpring(DeadZoneSpringSpec {
                 direction: d,
                 gap,
                 stiffness,
                 modulation: m,
-            } => {
+            }) => {
                 if !(gap.is_finite() && *gap >= 0.0) {
                     return Err(err(
                         f("gap"),
@@ -748,21 +841,21 @@ fn build(
                     modulation: modulation(&f("modulation"), m)?,
                 }
             }
-            ElementSpec::CubicSpring {
+            ElementSpec::CubicSpring(CubicSpringSpec {
                 direction: d,
                 stiffness,
-            } => Element::Directional {
+            }) => Element::Directional {
                 direction: direction(&f("direction"), d, &index, n)?,
                 law: Law::Cubic {
                     stiffness: finite(&f("stiffness"), *stiffness)?,
                 },
                 modulation: vec![],
             },
-            ElementSpec::TanhFriction {
+            ElementSpec::TanhFriction(TanhFrictionSpec {
                 direction: d,
                 limit,
                 velocity_scale,
-            } => {
+            }) => {
                 if !(limit.is_finite() && *limit >= 0.0) {
                     return Err(err(
                         f("limit"),

@@ -335,7 +335,7 @@ impl Model {
     pub fn from_bearing(p: &crate::models::BearingParams) -> Self {
         let (m, c) = (p.mass, p.damping);
         Self::new(ModelParts {
-            name: "rigid rotor in a ball bearing".into(),
+            name: "Rigid rotor in a ball bearing".into(),
             dofs: vec!["x".into(), "y".into()],
             mass: vec![m, 0.0, 0.0, m],
             damping: vec![c, 0.0, 0.0, c],
