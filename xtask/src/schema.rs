@@ -1,13 +1,17 @@
-//! `cargo xtask schema`: JSON Schema (draft 2020-12) documents of the two output files, written to
-//! `docs/schema/`, and a small validator for the subset they use (`type`, `required`,
-//! `properties`, `additionalProperties`, `items`, `enum`, `const`, `minimum`, `$ref` to `$defs`).
+//! `cargo xtask schema`: the JSON Schema documents of the files, derived from the serde types
+//! themselves (schemars): the model file (`hbcont.model` or the six-field bearing file), the
+//! diagram, a branch file and a `solve --json` point, written to `docs/schema/`; `--check`
+//! fails when they are stale; `--validate DIR` checks a `branches` output folder with a
+//! maintained validator (the `jsonschema` crate).
 
 use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context, Result};
-use serde_json::{json, Value};
+use schemars::{generate::SchemaSettings, JsonSchema};
+use serde_json::Value;
 
 use crate::io::{to_json, Staging};
+use crate::wire::{BranchJson, DiagramJson, PointJson};
 
 /// Options of `schema`.
 #[derive(Debug, clap::Args)]
@@ -23,243 +27,61 @@ pub struct SchemaArgs {
     pub validate: Option<PathBuf>,
 }
 
-fn num() -> Value {
-    json!({ "type": "number" })
+/// A model file: the general form or the six-field bearing file (the schema only).
+#[derive(JsonSchema)]
+#[serde(untagged)]
+#[allow(dead_code)]
+enum ModelFile {
+    /// `hbcont.model`, schema version 1.
+    Model(hb_core::models::file::ModelSpec),
+    /// The six-field bearing file.
+    Bearing(hb_core::models::BearingParams),
 }
 
-fn complex() -> Value {
-    json!({ "$ref": "#/$defs/complex" })
+/// The schema of `T` (draft 2020-12) with its title.
+fn schema_of<T: JsonSchema>(title: &str) -> Value {
+    let generator = SchemaSettings::draft2020_12().into_generator();
+    let mut schema =
+        serde_json::to_value(generator.into_root_schema_for::<T>()).expect("a schema is JSON");
+    schema["title"] = Value::String(title.into());
+    schema
 }
 
-fn defs() -> Value {
-    json!({
-        "complex": {
-            "type": "object", "additionalProperties": false, "required": ["re", "im"],
-            "properties": { "re": num(), "im": num() }
-        },
-        "series": {
-            "type": "object", "additionalProperties": false, "required": ["mean", "cos", "sin"],
-            "description": "q = mean + sum_k cos[k-1] cos(k omega_f t) + sin[k-1] sin(k omega_f t), metres",
-            "properties": {
-                "mean": num(),
-                "cos": { "type": "array", "items": num() },
-                "sin": { "type": "array", "items": num() }
-            }
-        },
-        "point": {
-            "type": "object", "additionalProperties": false,
-            "required": ["omega", "parameter", "dofs", "peak", "amplitude", "multipliers", "leading_modulus", "stable", "floquet", "newton_iterations", "residual_norm"],
-            "properties": {
-                "period": { "type": "integer", "minimum": 1, "description": "solve --json only" },
-                "harmonics": { "type": "integer", "minimum": 1, "description": "solve --json only" },
-                "samples": { "type": "integer", "minimum": 3, "description": "solve --json only" },
-                "omega": { "type": "number", "description": "excitation frequency Omega" },
-                "parameter": { "type": "number", "description": "continuation parameter (= omega when continuing in Omega)" },
-                "dofs": { "type": "object", "additionalProperties": { "$ref": "#/$defs/series" }, "description": "series per dof name" },
-                "peak": { "type": "object", "additionalProperties": num(), "description": "max over one period per dof" },
-                "amplitude": { "type": "object", "additionalProperties": num(), "description": "(max - min)/2 over one period per dof" },
-                "multipliers": { "type": "array", "items": complex(), "description": "over period * T_vc, modulus descending" },
-                "multipliers_cage": { "type": "array", "items": complex(), "description": "over the cage period 2 pi/Omega (option)" },
-                "leading_modulus": num(),
-                "stable": { "type": "boolean" },
-                "floquet": {
-                    "type": "object", "additionalProperties": false, "required": ["method"],
-                    "properties": {
-                        "method": { "enum": ["hsu", "magnus4", "magnus6"] },
-                        "method_difference": num(),
-                        "accurate_error": num(),
-                        "accurate_steps": { "type": "integer", "minimum": 1 },
-                        "hsu_steps": { "type": "integer", "minimum": 1 }
-                    }
-                },
-                "newton_iterations": { "type": "integer", "minimum": 0 },
-                "residual_norm": num(),
-                "error_estimate": {
-                    "type": "object", "additionalProperties": false,
-                    "required": ["mean_relative", "first_harmonic_relative", "absolute"],
-                    "properties": { "mean_relative": num(), "first_harmonic_relative": num(), "absolute": num() }
-                },
-                "arclength": num()
-            }
-        }
-    })
+/// The schema files: name and document.
+pub fn schemas() -> Vec<(&'static str, Value)> {
+    vec![
+        (
+            "model.schema.json",
+            schema_of::<ModelFile>(
+                "hbcont.model, schema_version 1 (or the six-field bearing file)",
+            ),
+        ),
+        (
+            "diagram.schema.json",
+            schema_of::<DiagramJson>("hbcont.diagram, schema_version 2"),
+        ),
+        (
+            "branch.schema.json",
+            schema_of::<BranchJson>("hbcont.branch, schema_version 2"),
+        ),
+        (
+            "point.schema.json",
+            schema_of::<PointJson>("a point of a branch file, and solve --json"),
+        ),
+    ]
 }
 
-/// The schema of `<branch>.json` (and, through `$defs/point`, of `solve --json`).
-pub fn branch_schema() -> Value {
-    json!({
-        "$schema": "https://json-schema.org/draft/2020-12/schema",
-        "$id": "hbcont.branch.schema.json",
-        "title": "hbcont.branch, schema_version 2",
-        "type": "object", "additionalProperties": false,
-        "required": ["schema", "schema_version", "id", "period", "harmonics", "samples", "fundamental", "termination", "points"],
-        "properties": {
-            "schema": { "const": "hbcont.branch" },
-            "schema_version": { "const": 2 },
-            "id": { "type": "string" },
-            "period": { "type": "integer", "minimum": 1 },
-            "harmonics": { "type": "integer", "minimum": 1 },
-            "samples": { "type": "integer", "minimum": 3 },
-            "fundamental": { "type": "string" },
-            "termination": { "type": "string" },
-            "points": { "type": "array", "items": { "$ref": "#/$defs/point" } }
-        },
-        "$defs": defs()
-    })
-}
-
-/// The schema of `diagram.json`.
-pub fn diagram_schema() -> Value {
-    json!({
-        "$schema": "https://json-schema.org/draft/2020-12/schema",
-        "$id": "hbcont.diagram.schema.json",
-        "title": "hbcont.diagram, schema_version 2",
-        "type": "object", "additionalProperties": false,
-        "required": ["schema", "schema_version", "model", "dofs", "settings", "branches", "special_points"],
-        "properties": {
-            "schema": { "const": "hbcont.diagram" },
-            "schema_version": { "const": 2 },
-            "model": {
-                "type": "object", "additionalProperties": false,
-                "required": ["name", "file", "definition"],
-                "properties": {
-                    "name": { "type": "string" },
-                    "file": { "type": "string" },
-                    "definition": { "type": "object", "description": "the model file's content (hbcont.model or the six-field bearing file)" }
-                }
-            },
-            "dofs": { "type": "array", "items": { "type": "string" } },
-            "settings": {
-                "type": "object", "additionalProperties": false,
-                "required": ["preset", "omega_min", "omega_max", "max_period", "harmonics_p1", "samples_p1", "floquet_method", "omega_tolerance", "parameter", "parameter_min", "parameter_max"],
-                "properties": {
-                    "preset": { "enum": ["paper", "converged"] },
-                    "omega_min": num(), "omega_max": num(),
-                    "max_period": { "type": "integer", "minimum": 1 },
-                    "harmonics_p1": { "type": "integer", "minimum": 1 },
-                    "samples_p1": { "type": "integer", "minimum": 3 },
-                    "floquet_method": { "enum": ["hsu", "magnus4", "magnus6"] },
-                    "omega_tolerance": num(),
-                    "parameter": { "type": "string", "description": "\"omega\" or the JSON pointer of the continuation parameter" },
-                    "omega": { "type": "number", "description": "the fixed Omega when continuing in another parameter" },
-                    "parameter_min": num(), "parameter_max": num()
-                }
-            },
-            "branches": {
-                "type": "array",
-                "items": {
-                    "type": "object", "additionalProperties": false, "required": ["id", "period", "file", "parent"],
-                    "properties": {
-                        "id": { "type": "string" },
-                        "period": { "type": "integer", "minimum": 1 },
-                        "file": { "type": "string" },
-                        "parent": { "type": ["string", "null"] }
-                    }
-                }
-            },
-            "special_points": {
-                "type": "array",
-                "items": {
-                    "type": "object", "additionalProperties": false,
-                    "required": ["id", "kind", "branch", "omega", "parameter", "multiplier", "located", "omega_tolerance", "peak"],
-                    "properties": {
-                        "id": { "type": "string" },
-                        "kind": { "enum": ["fold", "bp", "pd", "ns"] },
-                        "branch": { "type": "string" },
-                        "omega": num(),
-                        "parameter": num(),
-                        "multiplier": complex(),
-                        "angle": num(),
-                        "located": { "type": "boolean" },
-                        "omega_tolerance": num(),
-                        "peak": { "type": "object", "additionalProperties": num() },
-                        "child": { "type": "string" }
-                    }
-                }
-            }
-        },
-        "$defs": defs()
-    })
-}
-
-/// Errors of `value` against `schema` (empty when valid); `root` resolves `$ref`s.
-pub fn validate(schema: &Value, value: &Value, root: &Value, path: &str, errors: &mut Vec<String>) {
-    if let Some(r) = schema.get("$ref").and_then(Value::as_str) {
-        let name = r.trim_start_matches("#/$defs/");
-        match root.get("$defs").and_then(|d| d.get(name)) {
-            Some(s) => validate(s, value, root, path, errors),
-            None => errors.push(format!("{path}: unresolved $ref {r}")),
-        }
-        return;
-    }
-    if let Some(c) = schema.get("const") {
-        if c != value {
-            errors.push(format!("{path}: expected {c}, found {value}"));
-        }
-    }
-    if let Some(e) = schema.get("enum").and_then(Value::as_array) {
-        if !e.contains(value) {
-            errors.push(format!("{path}: {value} not one of {e:?}"));
-        }
-    }
-    if let Some(t) = schema.get("type") {
-        let types: Vec<&str> = match t {
-            Value::String(s) => vec![s.as_str()],
-            Value::Array(a) => a.iter().filter_map(Value::as_str).collect(),
-            _ => vec![],
-        };
-        let ok = types.iter().any(|t| match *t {
-            "object" => value.is_object(),
-            "array" => value.is_array(),
-            "string" => value.is_string(),
-            "number" => value.is_number(),
-            "integer" => value.is_u64() || value.is_i64(),
-            "boolean" => value.is_boolean(),
-            "null" => value.is_null(),
-            _ => false,
-        });
-        if !ok {
-            errors.push(format!("{path}: expected {types:?}, found {value}"));
-            return;
-        }
-    }
-    if let (Some(m), Some(v)) = (
-        schema.get("minimum").and_then(Value::as_f64),
-        value.as_f64(),
-    ) {
-        if v < m {
-            errors.push(format!("{path}: {v} < minimum {m}"));
-        }
-    }
-    if let Some(obj) = value.as_object() {
-        let props = schema.get("properties").and_then(Value::as_object);
-        if let Some(req) = schema.get("required").and_then(Value::as_array) {
-            for r in req.iter().filter_map(Value::as_str) {
-                if !obj.contains_key(r) {
-                    errors.push(format!("{path}: missing required `{r}`"));
-                }
-            }
-        }
-        for (k, v) in obj {
-            match props.and_then(|p| p.get(k)) {
-                Some(s) => validate(s, v, root, &format!("{path}.{k}"), errors),
-                None => match schema.get("additionalProperties") {
-                    Some(Value::Bool(false)) => {
-                        errors.push(format!("{path}: unexpected field `{k}`"))
-                    }
-                    Some(s @ Value::Object(_)) => {
-                        validate(s, v, root, &format!("{path}.{k}"), errors)
-                    }
-                    _ => {}
-                },
-            }
-        }
-    }
-    if let (Some(items), Some(arr)) = (schema.get("items"), value.as_array()) {
-        for (i, v) in arr.iter().enumerate() {
-            validate(items, v, root, &format!("{path}[{i}]"), errors);
-        }
-    }
+/// The violations of `value` against `schema`, each with its instance path.
+///
+/// # Errors
+/// When the schema itself is invalid.
+pub fn violations(schema: &Value, value: &Value, file: &str) -> Result<Vec<String>> {
+    let validator =
+        jsonschema::validator_for(schema).map_err(|e| anyhow::anyhow!("invalid schema: {e}"))?;
+    Ok(validator
+        .iter_errors(value)
+        .map(|e| format!("{file}{}: {e}", e.instance_path()))
+        .collect())
 }
 
 /// Validates the `branches` output folder `dir`.
@@ -272,15 +94,15 @@ pub fn validate_outputs(dir: &Path) -> Result<usize> {
             .with_context(|| format!("cannot read `{}`", p.display()))?;
         serde_json::from_str(&text).with_context(|| format!("`{}` is not JSON", p.display()))
     };
+    let all = schemas();
+    let get = |name: &str| &all.iter().find(|s| s.0 == name).expect("schema").1;
     let diagram = read(dir.join("diagram.json"))?;
-    let (ds, bs) = (diagram_schema(), branch_schema());
-    let mut errors = Vec::new();
-    validate(&ds, &diagram, &ds, "diagram.json", &mut errors);
+    let mut errors = violations(get("diagram.schema.json"), &diagram, "diagram.json")?;
     let mut n = 1;
     for b in diagram["branches"].as_array().into_iter().flatten() {
         let file = b["file"].as_str().unwrap_or_default();
         let v = read(dir.join(file))?;
-        validate(&bs, &v, &bs, file, &mut errors);
+        errors.extend(violations(get("branch.schema.json"), &v, file)?);
         n += 1;
     }
     if !errors.is_empty() {
@@ -291,15 +113,12 @@ pub fn validate_outputs(dir: &Path) -> Result<usize> {
 
 /// Runs `schema`.
 pub fn run(args: &SchemaArgs) -> Result<()> {
-    let files = [
-        ("diagram.schema.json", diagram_schema()),
-        ("branch.schema.json", branch_schema()),
-    ];
     if let Some(dir) = &args.validate {
         let n = validate_outputs(dir)?;
         println!("{n} files in `{}` valid", dir.display());
         return Ok(());
     }
+    let files = schemas();
     if args.check {
         for (name, schema) in &files {
             let path = args.dir.join(name);
@@ -322,26 +141,22 @@ pub fn run(args: &SchemaArgs) -> Result<()> {
         staging.write(&args.dir.join(name), &to_json(schema)?)?;
     }
     staging.commit()?;
-    println!(
-        "wrote {} and {}",
-        args.dir.join(files[0].0).display(),
-        args.dir.join(files[1].0).display()
-    );
+    for (name, _) in &files {
+        println!("wrote {}", args.dir.join(name).display());
+    }
     Ok(())
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use serde_json::json;
 
     /// The committed schema files are what this version generates.
     #[test]
     fn committed_schemas_are_current() {
         let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../docs/schema");
-        for (name, schema) in [
-            ("diagram.schema.json", diagram_schema()),
-            ("branch.schema.json", branch_schema()),
-        ] {
+        for (name, schema) in schemas() {
             let on_disk = std::fs::read(dir.join(name)).expect("schema file committed");
             assert_eq!(
                 on_disk,
@@ -351,20 +166,39 @@ mod tests {
         }
     }
 
-    /// The validator rejects what it should.
+    /// The derived schemas reject what they should and accept the committed models.
     #[test]
-    fn validator_catches_violations() {
-        let s = branch_schema();
-        let mut e = Vec::new();
-        validate(&s, &json!({"schema": "hbcont.branch"}), &s, "$", &mut e);
+    fn schemas_reject_violations_and_accept_the_examples() {
+        let all = schemas();
+        let get = |name: &str| all.iter().find(|s| s.0 == name).unwrap().1.clone();
+        let branch = get("branch.schema.json");
+        let e = violations(&branch, &json!({"schema": "hbcont.branch"}), "$").unwrap();
         assert!(
-            e.iter().any(|m| m.contains("missing required `points`")),
+            e.iter()
+                .any(|m| m.contains("\"points\" is a required property")),
             "{e:?}"
         );
-        let mut e = Vec::new();
-        let p = json!({"schema": "hbcont.branch", "schema_version": 3, "id": "p1", "period": 0, "harmonics": 1,
-            "samples": 3, "fundamental": "", "termination": "", "points": [], "extra": 1});
-        validate(&s, &p, &s, "$", &mut e);
-        assert_eq!(e.len(), 3, "{e:?}");
+        let p = json!({"schema": "hbcont.branch", "schema_version": 3, "id": "p1", "period": 1, "harmonics": 1,
+            "samples": 3, "fundamental": "", "termination": "", "points": [{"omega": "fast"}]});
+        let e = violations(&branch, &p, "$").unwrap();
+        assert!(e.iter().any(|m| m.contains("/schema_version")), "{e:?}");
+        assert!(e.iter().any(|m| m.contains("/points/0")), "{e:?}");
+        let model = get("model.schema.json");
+        let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+        let mut files = vec![root.join("data/bearing.json")];
+        for e in std::fs::read_dir(root.join("data/models")).unwrap() {
+            let p = e.unwrap().path();
+            if p.extension().is_some_and(|x| x == "json") {
+                files.push(p);
+            }
+        }
+        assert!(files.len() >= 6);
+        for f in files {
+            let v: Value = serde_json::from_str(&std::fs::read_to_string(&f).unwrap()).unwrap();
+            let e = violations(&model, &v, &f.display().to_string()).unwrap();
+            assert!(e.is_empty(), "{e:?}");
+        }
+        let bad = json!({"schema": "hbcont.model", "schema_version": 1, "dofs": ["a"], "mass": {"sparse": []}});
+        assert!(!violations(&model, &bad, "$").unwrap().is_empty());
     }
 }

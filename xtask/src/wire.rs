@@ -2,6 +2,9 @@
 //! `solve --json`. Library structs never leak here; every number goes through [`Num`], which
 //! refuses to serialise a non-finite value.
 
+use std::borrow::Cow;
+
+use schemars::{json_schema, JsonSchema, Schema, SchemaGenerator};
 use serde::{Serialize, Serializer};
 
 /// Version of the diagram and branch schemas (and of `solve --json`): 2 carries the dofs by
@@ -40,13 +43,42 @@ impl Serialize for Num {
     }
 }
 
+impl JsonSchema for Num {
+    fn schema_name() -> Cow<'static, str> {
+        "Num".into()
+    }
+    fn inline_schema() -> bool {
+        true
+    }
+    fn json_schema(_: &mut SchemaGenerator) -> Schema {
+        json_schema!({ "type": "number", "description": "a finite number (never NaN or infinite)" })
+    }
+}
+
+impl<T: JsonSchema> JsonSchema for Named<T> {
+    fn schema_name() -> Cow<'static, str> {
+        format!("Named_{}", T::schema_name()).into()
+    }
+    fn inline_schema() -> bool {
+        true
+    }
+    fn json_schema(generator: &mut SchemaGenerator) -> Schema {
+        json_schema!({
+            "type": "object",
+            "description": "one value per dof name, in the model's dof order",
+            "additionalProperties": generator.subschema_for::<T>()
+        })
+    }
+}
+
 /// Wraps a slice of numbers.
 pub fn nums(v: &[f64]) -> Vec<Num> {
     v.iter().copied().map(Num).collect()
 }
 
 /// One dof's Fourier coefficients (m): `q = mean + sum cos[k-1] cos(k w t) + sin[k-1] sin(k w t)`.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
 pub struct Series {
     /// Mean (m).
     pub mean: Num,
@@ -57,7 +89,8 @@ pub struct Series {
 }
 
 /// A complex number.
-#[derive(Debug, Clone, Copy, Serialize)]
+#[derive(Debug, Clone, Copy, Serialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
 pub struct ComplexJson {
     /// Real part.
     pub re: Num,
@@ -66,7 +99,8 @@ pub struct ComplexJson {
 }
 
 /// A-posteriori discretisation error of the HB solution.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
 pub struct ErrorJson {
     /// Largest relative change of a mean when harmonics and samples are doubled.
     pub mean_relative: Num,
@@ -77,9 +111,11 @@ pub struct ErrorJson {
 }
 
 /// How the multipliers were computed, and their error bars.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
 pub struct FloquetJson {
     /// `"hsu"`, `"magnus4"` or `"magnus6"`: the method of `multipliers`.
+    #[schemars(extend("enum" = ["hsu", "magnus4", "magnus6"]))]
     pub method: &'static str,
     /// Largest distance between the Hsu and Magnus multipliers (the stability error bar).
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -97,7 +133,8 @@ pub struct FloquetJson {
 
 /// One point of a branch (and the output of `solve --json`, with `period`, `harmonics`,
 /// `samples` added).
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
 pub struct PointJson {
     /// Orbit period in ball passages (`solve --json` only).
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -142,11 +179,14 @@ pub struct PointJson {
 }
 
 /// A branch file.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
 pub struct BranchJson {
     /// `"hbcont.branch"`.
+    #[schemars(extend("const" = "hbcont.branch"))]
     pub schema: &'static str,
     /// Schema version.
+    #[schemars(extend("const" = 2))]
     pub schema_version: u32,
     /// Branch id.
     pub id: String,
@@ -165,7 +205,8 @@ pub struct BranchJson {
 }
 
 /// The model: its name, file and definition (the file's JSON, Matrix Market inlined).
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
 pub struct ModelJson {
     /// The model's name.
     pub name: String,
@@ -176,9 +217,11 @@ pub struct ModelJson {
 }
 
 /// Settings recorded in the diagram.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
 pub struct SettingsJson {
     /// Discretisation preset.
+    #[schemars(extend("enum" = ["paper", "converged"]))]
     pub preset: &'static str,
     /// Lower end of the Omega range (rad/s).
     pub omega_min: Num,
@@ -191,6 +234,7 @@ pub struct SettingsJson {
     /// Period-1 samples per ball passage.
     pub samples_p1: usize,
     /// Floquet method of the reported multipliers.
+    #[schemars(extend("enum" = ["hsu", "magnus4", "magnus6"]))]
     pub floquet_method: &'static str,
     /// Location tolerance of special points in the continuation parameter.
     pub omega_tolerance: Num,
@@ -206,7 +250,8 @@ pub struct SettingsJson {
 }
 
 /// One branch in the diagram index.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
 pub struct BranchRef {
     /// Branch id.
     pub id: String,
@@ -219,11 +264,13 @@ pub struct BranchRef {
 }
 
 /// A special point.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
 pub struct SpecialJson {
     /// Id, for example `pd-1`.
     pub id: String,
     /// `"fold"`, `"bp"`, `"pd"` or `"ns"`.
+    #[schemars(extend("enum" = ["fold", "bp", "pd", "ns"]))]
     pub kind: &'static str,
     /// Branch it lies on.
     pub branch: String,
@@ -248,11 +295,14 @@ pub struct SpecialJson {
 }
 
 /// The diagram index.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
 pub struct DiagramJson {
     /// `"hbcont.diagram"`.
+    #[schemars(extend("const" = "hbcont.diagram"))]
     pub schema: &'static str,
     /// Schema version.
+    #[schemars(extend("const" = 2))]
     pub schema_version: u32,
     /// The model.
     pub model: ModelJson,

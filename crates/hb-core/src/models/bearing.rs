@@ -21,7 +21,8 @@ use serde::Deserialize;
 use crate::{check_positive, HbError, System};
 
 /// Bearing parameters (SI units), as read from a JSON configuration.
-#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize, serde::Serialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(deny_unknown_fields)]
 pub struct BearingParams {
     /// Number of balls `N_b` (an integer >= 1).

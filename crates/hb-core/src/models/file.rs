@@ -16,6 +16,7 @@ use crate::HbError;
 
 /// A matrix in one of the file's forms.
 #[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(rename_all = "snake_case", deny_unknown_fields)]
 pub enum MatrixSpec {
     /// `n` rows of `n` values.
@@ -30,6 +31,7 @@ pub enum MatrixSpec {
 
 /// How a harmonic's amplitude scales with Omega.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize, Serialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(rename_all = "snake_case")]
 pub enum Scale {
     /// Independent of Omega.
@@ -41,6 +43,7 @@ pub enum Scale {
 
 /// One harmonic of the excitation.
 #[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(deny_unknown_fields)]
 pub struct HarmonicSpec {
     /// Order `k >= 1` (of `phi`).
@@ -58,6 +61,7 @@ pub struct HarmonicSpec {
 
 /// The excitation.
 #[derive(Debug, Clone, PartialEq, Default, Deserialize, Serialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(deny_unknown_fields)]
 pub struct ExcitationSpec {
     /// Static force per dof name.
@@ -70,6 +74,7 @@ pub struct ExcitationSpec {
 
 /// One stiffness-modulation term.
 #[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(deny_unknown_fields)]
 pub struct ModulationSpec {
     /// Order `k >= 1`.
@@ -88,6 +93,7 @@ fn default_exponent() -> f64 {
 
 /// An element of the library (version 1), tagged by `type`.
 #[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(tag = "type", rename_all = "snake_case")]
 pub enum ElementSpec {
     /// Rotor-bearing force on two dofs.
@@ -108,6 +114,7 @@ pub enum ElementSpec {
 
 /// Rotor-bearing force on two dofs.
 #[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(deny_unknown_fields)]
 pub struct BallBearingSpec {
     /// `[x, y]` dof names.
@@ -125,6 +132,7 @@ pub struct BallBearingSpec {
 
 /// `k(phi) u`.
 #[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(deny_unknown_fields)]
 pub struct LinearSpringSpec {
     /// Direction.
@@ -138,6 +146,7 @@ pub struct LinearSpringSpec {
 
 /// `k(phi) max(u - gap, 0)`.
 #[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(deny_unknown_fields)]
 pub struct UnilateralSpringSpec {
     /// Direction.
@@ -153,6 +162,7 @@ pub struct UnilateralSpringSpec {
 
 /// `k max(u - gap, 0)^exponent`.
 #[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(deny_unknown_fields)]
 pub struct HertzContactSpec {
     /// Direction.
@@ -167,6 +177,7 @@ pub struct HertzContactSpec {
 
 /// Backlash.
 #[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(deny_unknown_fields)]
 pub struct DeadZoneSpringSpec {
     /// Direction.
@@ -182,6 +193,7 @@ pub struct DeadZoneSpringSpec {
 
 /// `k u^3`.
 #[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(deny_unknown_fields)]
 pub struct CubicSpringSpec {
     /// Direction.
@@ -192,6 +204,7 @@ pub struct CubicSpringSpec {
 
 /// `limit tanh(u' / velocity_scale)`.
 #[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(deny_unknown_fields)]
 pub struct TanhFrictionSpec {
     /// Direction.
@@ -204,6 +217,7 @@ pub struct TanhFrictionSpec {
 
 /// The default Omega range.
 #[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(deny_unknown_fields)]
 pub struct OmegaSpec {
     /// Lower end.
@@ -217,6 +231,7 @@ pub struct OmegaSpec {
 
 /// The model file, version 1.
 #[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(deny_unknown_fields)]
 pub struct ModelSpec {
     /// `"hbcont.model"`.
