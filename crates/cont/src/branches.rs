@@ -909,6 +909,23 @@ impl<S: System + Clone> Follower<'_, S> {
 /// # Errors
 /// When the start does not converge or the first point's stability fails; later failures end
 /// the branch with [`BranchEnd::Failed`] and keep its points.
+///
+/// # Examples
+/// The hardening Duffing oscillator's response through its two folds:
+/// ```
+/// use cont::branches::{follow, BranchSettings, HbProblem, SpecialKind};
+/// use hb_core::models::{Duffing, DuffingParams};
+/// use hb_core::{newton, Discretisation, HarmonicBalance};
+/// let p = DuffingParams { mass: 1.0, damping: 0.05, stiffness: 1.0, cubic: 0.1, force: 0.1 };
+/// let disc = Discretisation { harmonics: 3, samples: 16 };
+/// let mut hb = HarmonicBalance::new(Duffing::new(p).unwrap(), 1, disc).unwrap();
+/// let mut u = vec![0.0; hb.layout().len()];
+/// newton::solve(&mut hb, &mut u, 0.5, &Default::default()).unwrap();
+/// let settings = BranchSettings::new(0.5, 2.0).scales_for(&u, hb.layout());
+/// let b = follow(HbProblem::in_omega(hb), &u, 0.5, 1.0, &settings, &mut |_| {}).unwrap();
+/// let folds = b.specials.iter().filter(|s| s.kind == SpecialKind::Fold).count();
+/// assert_eq!(folds, 2);
+/// ```
 pub fn follow<S: System + Clone>(
     problem: HbProblem<S>,
     u0: &[f64],

@@ -63,6 +63,22 @@ impl<S: System> HarmonicBalance<S> {
     /// # Errors
     /// [`HbError::InvalidParameter`] when `period == 0`, `harmonics == 0` or
     /// `samples <= 2 harmonics`.
+    ///
+    /// # Examples
+    /// The linear oscillator `x'' + 0.1 x' + x = cos(2 t)` (a Duffing model without the cubic
+    /// term): one Newton step gives the closed form `X = 1 / (1 - 4 + 0.2 i)`.
+    /// ```
+    /// use hb_core::models::{Duffing, DuffingParams};
+    /// use hb_core::{newton, Discretisation, HarmonicBalance};
+    /// let p = DuffingParams { mass: 1.0, damping: 0.1, stiffness: 1.0, cubic: 0.0, force: 1.0 };
+    /// let disc = Discretisation { harmonics: 3, samples: 16 };
+    /// let mut hb = HarmonicBalance::new(Duffing::new(p).unwrap(), 1, disc).unwrap();
+    /// let mut u = vec![0.0; hb.layout().len()];
+    /// newton::solve(&mut hb, &mut u, 2.0, &Default::default()).unwrap();
+    /// let (re, im) = (-3.0, 0.2);
+    /// let lay = hb.layout();
+    /// assert!((u[lay.cos(0, 1)] - re / (re * re + im * im)).abs() < 1e-14);
+    /// ```
     pub fn new(system: S, period: usize, disc: Discretisation) -> Result<Self, HbError> {
         if period == 0 {
             return Err(HbError::InvalidParameter {

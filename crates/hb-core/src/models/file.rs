@@ -297,6 +297,22 @@ fn pointer_of(path: &serde_path_to_error::Path) -> String {
 ///
 /// # Errors
 /// [`HbError::ModelFile`] naming the JSON pointer of the first offending field.
+///
+/// # Examples
+/// ```
+/// use hb_core::models::file::model_from_str;
+/// use hb_core::System;
+/// let no_files = |_: &str| Err("no files".to_string());
+/// let text = r#"{ "schema": "hbcont.model", "schema_version": 1, "dofs": ["x"],
+///   "mass": { "diagonal": [2.0] }, "stiffness": { "diagonal": [8.0] },
+///   "excitation": { "harmonics": [ { "k": 1, "cos": { "x": 1.0 } } ] },
+///   "elements": [ { "type": "cubic_spring", "direction": { "x": 1.0 }, "stiffness": 0.5 } ] }"#;
+/// let model = model_from_str(text, &no_files).unwrap();
+/// assert_eq!((model.ndof(), model.mass()), (1, &[2.0][..]));
+/// let bad = text.replace("0.5 }", "\"stiff\" }");
+/// let err = model_from_str(&bad, &no_files).unwrap_err().to_string();
+/// assert!(err.contains("`/elements/0/stiffness`"), "{err}");
+/// ```
 pub fn model_from_str(
     text: &str,
     read: &dyn Fn(&str) -> Result<String, String>,

@@ -1,0 +1,1 @@
+//! Library target of the examples package (the programs are in `[[example]]` targets).
