@@ -161,6 +161,8 @@ pub struct Computed {
     pub plot_dof: usize,
     /// The continuation parameter's pointer (`None`: Omega).
     pub param: Option<String>,
+    /// How the discretisation was chosen.
+    pub choice: crate::io::DiscretisationChoice,
 }
 
 /// Computes the diagram (no files).
@@ -195,29 +197,54 @@ pub fn compute(args: &BranchesArgs, progress: &mut dyn FnMut(&str, f64)) -> Resu
         _ => Parameter::Omega,
     };
     let (lo, hi) = (range.min.min(range.max), range.min.max(range.max));
-    let hb1 = HarmonicBalance::new(model, 1, preset.discretisation(1))?;
-    let cold = hb1.system().cold_start(hb1.layout());
-    let problem_layout = hb1.layout();
-    let mut problem = HbProblem::new(hb1, param);
-    let u0 = cont::branches::solve_with_fallback(
-        &mut problem,
-        &cold,
-        range.min,
-        &BranchSettings::new(lo, hi),
-    )
-    .with_context(|| format!("period-1 orbit at the start, parameter = {}", range.min))?;
-    let mut settings = BranchSettings::new(lo, hi).scales_for(&u0, problem_layout);
-    if preset == Preset::Paper {
-        settings.stability = StabilitySettings::paper();
-    }
-    let d = diagram(
-        problem,
-        &u0,
-        |p| preset.discretisation(p),
-        args.max_period,
-        &settings,
-        progress,
-    )?;
+    let omega_start = range.omega.unwrap_or(range.min);
+    let mut choice = crate::io::discretisation_for(&model, preset, omega_start)?;
+    // With a chosen discretisation, the diagram is computed again with a finer one wherever
+    // along its branches the error estimate grows beyond the target (a contact that starts
+    // part-way), up to the limits.
+    let (d, settings) = loop {
+        let hb1 = HarmonicBalance::new(model.clone(), 1, choice.period1())?;
+        let cold = hb1.system().cold_start(hb1.layout());
+        let problem_layout = hb1.layout();
+        let mut problem = HbProblem::new(hb1, param.clone());
+        let u0 = cont::branches::solve_with_fallback(
+            &mut problem,
+            &cold,
+            range.min,
+            &BranchSettings::new(lo, hi),
+        )
+        .with_context(|| format!("period-1 orbit at the start, parameter = {}", range.min))?;
+        let mut settings = BranchSettings::new(lo, hi).scales_for(&u0, problem_layout);
+        if preset == Preset::Paper {
+            settings.stability = StabilitySettings::paper();
+        }
+        let d = diagram(
+            problem,
+            &u0,
+            |p| choice.period(p, preset),
+            args.max_period,
+            &settings,
+            progress,
+        )?;
+        let omega_mode = matches!(param, Parameter::Omega);
+        match choice.refined(&d, omega_mode.then_some(&model)) {
+            Some(finer) if finer.period1() == choice.period1() => {
+                choice = finer;
+                break (d, settings);
+            }
+            Some(finer) => {
+                log::info!(
+                    "error estimate above the target along the branches: H = {}, N = {} -> H = {}, N = {}",
+                    choice.period1().harmonics,
+                    choice.period1().samples,
+                    finer.period1().harmonics,
+                    finer.period1().samples
+                );
+                choice = finer;
+            }
+            None => break (d, settings),
+        }
+    };
     let plot_dof = args
         .plot_dof
         .as_ref()
@@ -231,6 +258,7 @@ pub fn compute(args: &BranchesArgs, progress: &mut dyn FnMut(&str, f64)) -> Resu
         settings,
         plot_dof,
         param: args.param.clone(),
+        choice,
     })
 }
 
@@ -341,7 +369,14 @@ pub fn end_label(e: &BranchEnd, parameter: &str) -> String {
 pub fn write_outputs(args: &BranchesArgs, c: &Computed) -> Result<()> {
     let model = &c.loaded.model;
     let dofs = &model.dofs;
-    let disc1 = c.preset.discretisation(1);
+    let disc1 = c.choice.period1();
+    let (discretisation, discretisation_target) = match c.choice {
+        crate::io::DiscretisationChoice::Preset(_) => ("preset", None),
+        crate::io::DiscretisationChoice::Auto { target, met, .. } => (
+            if met { "auto" } else { "auto-target-not-met" },
+            Some(Num(target)),
+        ),
+    };
     let (omega_min, omega_max) = match c.range.omega {
         None => (c.range.min, c.range.max),
         Some(w) => (w, w),
@@ -361,6 +396,8 @@ pub fn write_outputs(args: &BranchesArgs, c: &Computed) -> Result<()> {
             omega_max: Num(omega_max),
             parameter: args.param.clone().unwrap_or_else(|| "omega".into()),
             omega: c.range.omega.map(Num),
+            discretisation,
+            discretisation_target,
             parameter_min: Num(c.range.min),
             parameter_max: Num(c.range.max),
             max_period: args.max_period,

@@ -151,7 +151,8 @@ pub fn run(args: &SolveArgs) -> Result<()> {
     let preset: Preset = args.preset.parse()?;
     let bearing = read_model(&args.config)?.model;
     let settings = newton::NewtonSettings::default();
-    let mut disc1 = preset.discretisation(1);
+    let choice = crate::io::discretisation_for(&bearing, preset, args.omega)?;
+    let mut disc1 = choice.period1();
     disc1.harmonics = args.harmonics.unwrap_or(disc1.harmonics);
     disc1.samples = args.samples.unwrap_or(disc1.samples);
     let custom = args.harmonics.is_some() || args.samples.is_some();
@@ -161,7 +162,7 @@ pub fn run(args: &SolveArgs) -> Result<()> {
             samples: 2 * disc1.samples,
         }
     } else {
-        preset.discretisation(2)
+        choice.period(2, preset)
     };
     let hb1 = HarmonicBalance::new(bearing, 1, disc1)?;
     let cold = hb1.system().cold_start(hb1.layout());

@@ -243,6 +243,13 @@ pub struct SettingsJson {
     /// The fixed Omega when continuing in another parameter.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub omega: Option<Num>,
+    /// How the period-1 discretisation was chosen: `preset` (the preset's values),
+    /// `auto` (from the error estimate, target met) or `auto-target-not-met`.
+    #[schemars(extend("enum" = ["preset", "auto", "auto-target-not-met"]))]
+    pub discretisation: &'static str,
+    /// The target of the relative discretisation error (`auto` only).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub discretisation_target: Option<Num>,
     /// Range of the continuation parameter.
     pub parameter_min: Num,
     /// Range of the continuation parameter.

@@ -528,3 +528,58 @@ fn bad_model_input_names_the_pointer() {
         assert!(files_in(&out).is_empty(), "case {i}: no output files");
     }
 }
+
+/// A model nobody has studied gets its discretisation from the error estimate: the Duffing
+/// file's small orbit at 0.5 needs 4 harmonics (what `solve` uses there), the resonance along
+/// the branch needs more, and the branch files carry the raised values.
+#[test]
+fn discretisation_is_chosen_and_raised_along_the_branch() {
+    let m = "data/models/duffing.json";
+    let o = xtask(&["solve", "--model", m, "--omega", "0.5", "--json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["harmonics"], 4);
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("d");
+    let o = xtask(&[
+        "branches",
+        "--model",
+        m,
+        "--no-plots",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let d: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("diagram.json")).unwrap()).unwrap();
+    assert_eq!(d["settings"]["discretisation"], "auto");
+    assert_eq!(d["settings"]["discretisation_target"], 1e-5);
+    let h = d["settings"]["harmonics_p1"].as_u64().unwrap();
+    assert!(h > 4, "raised along the branch: {h}");
+    let p1: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("p1.json")).unwrap()).unwrap();
+    assert_eq!(p1["harmonics"].as_u64(), Some(h));
+    // The bearing keeps its committed study's values.
+    let out = tmp.path().join("b");
+    let o = xtask(&[
+        "branches",
+        "--model",
+        "data/models/bearing.json",
+        "--max-period",
+        "1",
+        "--no-plots",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let d: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("diagram.json")).unwrap()).unwrap();
+    assert_eq!(
+        (
+            d["settings"]["discretisation"].as_str(),
+            d["settings"]["harmonics_p1"].as_u64(),
+            d["settings"]["samples_p1"].as_u64()
+        ),
+        (Some("preset"), Some(16), Some(1024))
+    );
+}

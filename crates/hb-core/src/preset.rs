@@ -67,3 +67,229 @@ impl std::str::FromStr for Preset {
         }
     }
 }
+
+/// The discretisation of a model nobody has studied, chosen from a-posteriori estimates of the
+/// error of the quantities the study of the bearing judged (the means and the first harmonics),
+/// as NLvib's PEACE add-on does by hand: starting from `H = 4`, `N = 8 H`, the period-1 orbit at
+/// `omega` is solved, and
+///
+/// * the samples are doubled while the one-step error estimate with `2 N` samples
+///   ([`crate::newton::error_estimate`]: the largest change of a coefficient, relative to the
+///   largest coefficient) exceeds `target` (the sampled force, with its kinks, is resolved too
+///   coarsely);
+/// * then the harmonics are doubled while solving with `2 H` harmonics changes a mean or a
+///   first-harmonic coefficient by more than `target` (relative to the largest coefficient):
+///   the series is truncated too early for the coefficients that matter (higher harmonics of a
+///   contact force decay only algebraically and would never meet a tail criterion);
+///
+/// up to `max_harmonics` and `max_samples`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AutoDiscretisation {
+    /// Target of the relative discretisation error.
+    pub target: f64,
+    /// Largest harmonics tried.
+    pub max_harmonics: usize,
+    /// Largest samples tried.
+    pub max_samples: usize,
+}
+
+impl Default for AutoDiscretisation {
+    fn default() -> Self {
+        Self {
+            target: 1e-5,
+            max_harmonics: 32,
+            max_samples: 4096,
+        }
+    }
+}
+
+/// What [`AutoDiscretisation::choose`] found.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Chosen {
+    /// The period-1 discretisation.
+    pub discretisation: Discretisation,
+    /// The solution at the chosen discretisation.
+    pub solution: Vec<f64>,
+    /// Its sampling error estimate.
+    pub estimate: crate::newton::ErrorEstimate,
+    /// Relative change of the means and first harmonics when the harmonics are doubled.
+    pub truncation: f64,
+    /// Whether the target was met within the limits.
+    pub met: bool,
+}
+
+/// Solves at `disc` from `start` (layout `from`, copied harmonic by harmonic).
+fn solve_at<S: crate::System + Clone>(
+    system: &S,
+    disc: Discretisation,
+    omega: f64,
+    start: &[f64],
+    from: crate::Layout,
+) -> Result<(crate::HarmonicBalance<S>, Vec<f64>), crate::HbError> {
+    let mut hb = crate::HarmonicBalance::new(system.clone(), 1, disc)?;
+    let lay = hb.layout();
+    let mut u = vec![0.0; lay.len()];
+    for d in 0..lay.ndof {
+        u[lay.mean(d)] = start[from.mean(d)];
+        for k in 1..=from.harmonics.min(lay.harmonics) {
+            u[lay.cos(d, k)] = start[from.cos(d, k)];
+            u[lay.sin(d, k)] = start[from.sin(d, k)];
+        }
+    }
+    crate::newton::solve(&mut hb, &mut u, omega, &Default::default())?;
+    Ok((hb, u))
+}
+
+impl AutoDiscretisation {
+    /// The relative change of the means and first harmonics of the period-1 solution `u`
+    /// (layout `lay`, discretisation `disc`) of `system` at `omega` when the harmonics are
+    /// doubled, with the solution at the doubled discretisation.
+    ///
+    /// # Errors
+    /// Newton's error at the doubled discretisation.
+    pub fn truncation<S: crate::System + Clone>(
+        system: &S,
+        disc: Discretisation,
+        omega: f64,
+        u: &[f64],
+    ) -> Result<(f64, Discretisation), crate::HbError> {
+        let lay = crate::Layout {
+            ndof: system.ndof(),
+            harmonics: disc.harmonics,
+        };
+        let wide = Discretisation {
+            harmonics: 2 * disc.harmonics,
+            samples: disc.samples.max(16 * disc.harmonics),
+        };
+        let (hw, uw) = solve_at(system, wide, omega, u, lay)?;
+        let lw = hw.layout();
+        let scale = u.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
+        let mut change = 0.0_f64;
+        for d in 0..lay.ndof {
+            change = change
+                .max((uw[lw.mean(d)] - u[lay.mean(d)]).abs())
+                .max((uw[lw.cos(d, 1)] - u[lay.cos(d, 1)]).abs())
+                .max((uw[lw.sin(d, 1)] - u[lay.sin(d, 1)]).abs());
+        }
+        Ok((if scale > 0.0 { change / scale } else { 0.0 }, wide))
+    }
+
+    /// Chooses the period-1 discretisation of `system` at `omega` from the static estimate
+    /// `means` (one per dof).
+    ///
+    /// # Errors
+    /// Newton's error at a discretisation tried.
+    pub fn choose<S: crate::System + Clone>(
+        &self,
+        system: &S,
+        omega: f64,
+        means: &[f64],
+    ) -> Result<Chosen, crate::HbError> {
+        let mut disc = Discretisation {
+            harmonics: 4,
+            samples: 32,
+        };
+        let start_layout = crate::Layout {
+            ndof: means.len(),
+            harmonics: 0,
+        };
+        let (mut hb, mut u) = solve_at(system, disc, omega, means, start_layout)?;
+        loop {
+            let lay = hb.layout();
+            let scale = u.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
+            let relative = |x: f64| if scale > 0.0 { x / scale } else { 0.0 };
+            let estimate = crate::newton::error_estimate(&hb, &u, omega)?;
+            if relative(estimate.absolute) > self.target && 2 * disc.samples <= self.max_samples {
+                disc.samples *= 2;
+                (hb, u) = solve_at(system, disc, omega, &u, lay)?;
+                continue;
+            }
+            // Harmonics doubled: the change of the means and first harmonics.
+            let mut truncation = 0.0;
+            if 2 * disc.harmonics <= self.max_harmonics {
+                let (t, wide) = Self::truncation(system, disc, omega, &u)?;
+                truncation = t;
+                if truncation > self.target {
+                    disc = wide;
+                    (hb, u) = solve_at(system, disc, omega, &u, lay)?;
+                    continue;
+                }
+            }
+            let met = relative(estimate.absolute) <= self.target && truncation <= self.target;
+            return Ok(Chosen {
+                discretisation: disc,
+                solution: u,
+                estimate,
+                truncation,
+                met,
+            });
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::models::{Duffing, DuffingParams};
+
+    /// A linear oscillator needs one harmonic: the smallest discretisation is kept. A strongly
+    /// nonlinear Duffing oscillator needs more harmonics than that; the chosen one meets the
+    /// target, and its solution agrees with one at twice the harmonics and samples to the
+    /// target.
+    #[test]
+    fn chooses_by_the_error_estimate() {
+        let auto = AutoDiscretisation::default();
+        let linear = Duffing::new(DuffingParams {
+            mass: 1.0,
+            damping: 0.1,
+            stiffness: 1.0,
+            cubic: 0.0,
+            force: 1.0,
+        })
+        .unwrap();
+        let c = auto.choose(&linear, 1.3, &[0.0]).unwrap();
+        assert_eq!(
+            c.discretisation,
+            Discretisation {
+                harmonics: 4,
+                samples: 32
+            }
+        );
+        assert!(c.met);
+        let hard = Duffing::new(DuffingParams {
+            mass: 1.0,
+            damping: 0.05,
+            stiffness: 1.0,
+            cubic: 5.0,
+            force: 2.0,
+        })
+        .unwrap();
+        let c = auto.choose(&hard, 1.0, &[0.0]).unwrap();
+        assert!(
+            c.met && c.discretisation.harmonics > 4,
+            "{:?}",
+            c.discretisation
+        );
+        let fine = Discretisation {
+            harmonics: 2 * c.discretisation.harmonics,
+            samples: 2 * c.discretisation.samples,
+        };
+        let mut hb = crate::HarmonicBalance::new(hard, 1, fine).unwrap();
+        let (lay, cl) = (
+            hb.layout(),
+            crate::Layout {
+                ndof: 1,
+                harmonics: c.discretisation.harmonics,
+            },
+        );
+        let mut u = vec![0.0; lay.len()];
+        for k in 1..=cl.harmonics {
+            u[lay.cos(0, k)] = c.solution[cl.cos(0, k)];
+            u[lay.sin(0, k)] = c.solution[cl.sin(0, k)];
+        }
+        crate::newton::solve(&mut hb, &mut u, 1.0, &Default::default()).unwrap();
+        let a1 = u[lay.cos(0, 1)].hypot(u[lay.sin(0, 1)]);
+        let c1 = c.solution[cl.cos(0, 1)].hypot(c.solution[cl.sin(0, 1)]);
+        assert!((a1 - c1).abs() <= auto.target * a1, "{a1} vs {c1}");
+    }
+}
