@@ -30,7 +30,7 @@ pub struct SchemaArgs {
 /// A model file: the general form or the six-field bearing file (the schema only).
 #[derive(JsonSchema)]
 #[serde(untagged)]
-#[allow(dead_code)]
+#[allow(dead_code, clippy::large_enum_variant)]
 enum ModelFile {
     /// `hbcont.model`, schema version 1.
     Model(hb_core::models::file::ModelSpec),

@@ -177,6 +177,7 @@ impl<'a, S: System> Linearised<'a, S> {
     /// contact or a short separation between two of them: the extremum between is found by
     /// golden section and, if of the other sign, splits the interval into two brackets). Each
     /// root by [`crate::roots::illinois`] to `1e-13 T`.
+    #[allow(clippy::needless_range_loop)] // parallel arrays indexed by dof
     fn breakpoints(&self) -> Vec<f64> {
         let ns = self.system.switching_count();
         if ns == 0 {

@@ -180,6 +180,7 @@ impl<S: System> HarmonicBalance<S> {
     }
 
     /// Evaluates the series `p` and its velocity at the samples, and the force (and tangents).
+    #[allow(clippy::needless_range_loop)] // parallel arrays indexed by dof
     fn sample(&mut self, p: &[f64], omega: f64, tangents: bool) {
         let lay = self.plan.layout();
         let (n, ns, bl) = (lay.ndof, self.plan.samples(), lay.block());

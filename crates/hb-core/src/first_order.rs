@@ -94,6 +94,7 @@ impl<'a, S: System> FirstOrder<'a, S> {
     ///
     /// # Panics
     /// If a slice is shorter than `n`.
+    #[allow(clippy::needless_range_loop)] // parallel arrays indexed by dof
     pub fn acceleration(
         &mut self,
         phi: f64,

@@ -164,7 +164,7 @@ pub fn static_deflection_along(
         }
         (f, df)
     };
-    if !cosines.iter().any(|c| *c > 0.0) || !(load > 0.0) {
+    if !cosines.iter().any(|c| *c > 0.0) || load.is_nan() || load <= 0.0 {
         return clearance;
     }
     // Bracket: below the clearance there is no force; above, the force grows without bound.

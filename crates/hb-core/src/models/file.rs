@@ -737,7 +737,7 @@ fn build(
     let m = nalgebra::DMatrix::from_row_slice(n, n, &mass);
     let svd = m.clone().svd(false, false);
     let (smax, smin) = (svd.singular_values.max(), svd.singular_values.min());
-    if !(smin > 1e-13 * smax) {
+    if smin.is_nan() || smin <= 1e-13 * smax {
         return Err(err(
             "/mass",
             format!("singular (smallest singular value {smin:e} of largest {smax:e}): must be invertible"),

@@ -383,6 +383,7 @@ impl Model {
     /// Newton (pseudo-inverse steps, backtracking on the residual) on
     /// `K q + f(q, 0, 0) = f_0`, started with every ball bearing pressed into contact along the
     /// static force on its dofs. An estimate only: the harmonic balance's own Newton follows.
+    #[allow(clippy::needless_range_loop)] // parallel arrays indexed by dof
     pub fn static_guess(&self) -> Vec<f64> {
         let n = self.dofs.len();
         let mut q = vec![0.0; n];
