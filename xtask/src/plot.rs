@@ -390,16 +390,49 @@ where
 }
 
 /// Orbit and spectrum plots of one solution.
-pub fn orbit_plots(dir: &Path, orbit: &Orbit) -> Result<()> {
+/// The two coordinates drawn for a state `(q, q')` of a model with the dof names `names`:
+/// the first two dofs, or for a single dof its displacement and velocity; with their labels.
+fn plane(names: &[String], si: bool) -> (String, String, f64) {
+    let (scale, unit) = if si { (1e6, " (µm)") } else { (1.0, "") };
+    if names.len() >= 2 {
+        (
+            format!("{}{unit}", names[0]),
+            format!("{}{unit}", names[1]),
+            scale,
+        )
+    } else {
+        let v = if si { " (µm/s)" } else { "" };
+        (
+            format!("{}{unit}", names[0]),
+            format!("{}'{v}", names[0]),
+            scale,
+        )
+    }
+}
+
+/// The point drawn for a state: `(q_0, q_1)`, or `(q_0, q_0')` for one dof.
+fn plane_point(q: &[f64], qd: &[f64], scale: f64) -> (f64, f64) {
+    if q.len() >= 2 {
+        (q[0] * scale, q[1] * scale)
+    } else {
+        (q[0] * scale, qd[0] * scale)
+    }
+}
+
+/// The orbit in the plane of its first two dofs (or phase plane of one) and its spectrum;
+/// `si` draws metres as µm (the bearing file).
+pub fn orbit_plots(dir: &Path, orbit: &Orbit, names: &[String], si: bool) -> Result<()> {
     std::fs::create_dir_all(dir)
         .with_context(|| format!("cannot create plot folder `{}`", dir.display()))?;
     let mut staging = Staging::default();
     let n = 2000;
-    let (mut q, mut qd) = (vec![0.0; 2], vec![0.0; 2]);
+    let nd = orbit.layout.ndof;
+    let (xlabel, ylabel, scale) = plane(names, si);
+    let (mut q, mut qd) = (vec![0.0; nd], vec![0.0; nd]);
     let pts: Vec<(f64, f64)> = (0..=n)
         .map(|i| {
             orbit.eval(orbit.duration() * i as f64 / n as f64, &mut q, &mut qd);
-            (q[0] * 1e6, q[1] * 1e6)
+            plane_point(&q, &qd, scale)
         })
         .collect();
     let title = format!("Period-{} orbit at Ω = {} rad/s", orbit.period, orbit.omega);
@@ -423,7 +456,7 @@ pub fn orbit_plots(dir: &Path, orbit: &Orbit) -> Result<()> {
             .y_label_area_size(80)
             .build_cartesian_2d(x0 - px..x1 + px, y0 - py..y1 + py)
             .map_err(|e| anyhow!("plot: {e:?}"))?;
-        mesh!(chart, "x (µm)", "y (µm)");
+        mesh!(chart, xlabel.as_str(), ylabel.as_str());
         chart
             .draw_series(LineSeries::new(pts.clone(), colour(0).stroke_width(2)))
             .map_err(|e| anyhow!("plot: {e:?}"))?;
@@ -441,7 +474,13 @@ pub fn orbit_plots(dir: &Path, orbit: &Orbit) -> Result<()> {
             })
             .collect()
     };
-    let (ax, ay) = (amp(0), amp(1));
+    // Every dof's amplitudes (the first eight dofs: a legend stays readable).
+    let amps: Vec<(String, Vec<(f64, f64)>)> = names
+        .iter()
+        .take(8)
+        .enumerate()
+        .map(|(d, name)| (name.clone(), amp(d)))
+        .collect();
     let title = format!(
         "Harmonic amplitudes, period {} at Ω = {} rad/s (ω_f = {:.1} rad/s)",
         orbit.period,
@@ -450,16 +489,9 @@ pub fn orbit_plots(dir: &Path, orbit: &Orbit) -> Result<()> {
     );
     both!(&mut staging, dir, "spectrum", |root| {
         root.fill(&WHITE).map_err(|e| anyhow!("plot: {e:?}"))?;
-        let lo = ax
-            .iter()
-            .chain(&ay)
-            .map(|p| p.1)
-            .fold(f64::INFINITY, f64::min);
-        let hi = ax
-            .iter()
-            .chain(&ay)
-            .map(|p| p.1)
-            .fold(f64::NEG_INFINITY, f64::max);
+        let all = || amps.iter().flat_map(|a| a.1.iter().map(|p| p.1));
+        let lo = all().fold(f64::INFINITY, f64::min);
+        let hi = all().fold(f64::NEG_INFINITY, f64::max);
         let mut chart = ChartBuilder::on(&root)
             .caption(&title, ("sans-serif", 22))
             .margin(16)
@@ -467,10 +499,9 @@ pub fn orbit_plots(dir: &Path, orbit: &Orbit) -> Result<()> {
             .y_label_area_size(90)
             .build_cartesian_2d(0.0..(h as f64 + 1.0), (lo * 0.5..hi * 2.0).log_scale())
             .map_err(|e| anyhow!("plot: {e:?}"))?;
-        mesh!(chart, "harmonic k of ω_f", "amplitude (m)", &|v| format!(
-            "{v:.0e}"
-        ));
-        for (i, (name, a)) in [("x", &ax), ("y", &ay)].into_iter().enumerate() {
+        let unit = if si { "amplitude (m)" } else { "amplitude" };
+        mesh!(chart, "harmonic k of ω_f", unit, &|v| format!("{v:.0e}"));
+        for (i, (name, a)) in amps.iter().enumerate() {
             let col = colour(i);
             chart
                 .draw_series(
@@ -478,7 +509,7 @@ pub fn orbit_plots(dir: &Path, orbit: &Orbit) -> Result<()> {
                         .map(|&(k, v)| Circle::new((k + 0.1 * i as f64, v), 4, col.filled())),
                 )
                 .map_err(|e| anyhow!("plot: {e:?}"))?
-                .label(name)
+                .label(name.as_str())
                 .legend(move |(x, y)| Circle::new((x + 10, y), 4, col.filled()));
         }
         legend!(chart);
@@ -503,29 +534,60 @@ pub fn simulation_plots(
     p: &sim::Poincare,
     spectrum: &[(f64, f64)],
     motion: &str,
+    names: &[String],
+    si: bool,
 ) -> Result<()> {
     std::fs::create_dir_all(dir)
         .with_context(|| format!("cannot create plot folder `{}`", dir.display()))?;
     let mut staging = Staging::default();
-    let n = p.points.first().map(|v| v.len() / 2).unwrap_or(2);
+    let n = names.len();
+    let (xlabel, ylabel, scale) = plane(names, si);
+    // The trace holds positions only: for one dof it is drawn against the sample index's time
+    // in periods, otherwise in the plane of the first two dofs.
+    let ylabel_trace = if n >= 2 {
+        ylabel.clone()
+    } else {
+        xlabel.clone()
+    };
+    let xlabel_trace = if n >= 2 {
+        xlabel.clone()
+    } else {
+        "time (periods)".into()
+    };
+    let per_period = (p.trace.len() / n.max(1)).max(1) as f64 / p.points.len().max(1) as f64;
     let trace: Vec<(f64, f64)> = p
         .trace
-        .chunks_exact(n)
-        .map(|q| (q[0] * 1e6, q[1] * 1e6))
+        .chunks_exact(n.max(1))
+        .enumerate()
+        .map(|(i, q)| {
+            if n >= 2 {
+                (q[0] * scale, q[1] * scale)
+            } else {
+                (i as f64 / per_period, q[0] * scale)
+            }
+        })
         .collect();
-    let pts: Vec<(f64, f64)> = p.points.iter().map(|v| (v[0] * 1e6, v[1] * 1e6)).collect();
-    for (stem, title, data, line) in [
+    let pts: Vec<(f64, f64)> = p
+        .points
+        .iter()
+        .map(|v| plane_point(&v[..n], &v[n..], scale))
+        .collect();
+    for (stem, title, data, line, (xl, yl)) in [
         (
             "orbit",
             format!("Time-domain orbit at Ω = {omega} rad/s ({motion})"),
             &trace,
             true,
+            (xlabel_trace.as_str(), ylabel_trace.as_str()),
         ),
         (
             "poincare",
-            format!("Poincaré points once per ball passage, Ω = {omega} rad/s ({motion})"),
+            format!(
+                "Poincaré points once per period of the equations, Ω = {omega} rad/s ({motion})"
+            ),
             &pts,
             false,
+            (xlabel.as_str(), ylabel.as_str()),
         ),
     ] {
         both!(&mut staging, dir, stem, |root| {
@@ -539,7 +601,7 @@ pub fn simulation_plots(
                 .y_label_area_size(80)
                 .build_cartesian_2d(xr.0..xr.1, yr.0..yr.1)
                 .map_err(|e| anyhow!("plot: {e:?}"))?;
-            mesh!(chart, "x (µm)", "y (µm)");
+            mesh!(chart, xl, yl);
             if line {
                 chart
                     .draw_series(LineSeries::new(data.clone(), colour(0).stroke_width(1)))

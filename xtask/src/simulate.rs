@@ -101,7 +101,8 @@ fn check(omega: f64, periods: usize, steps: usize) -> Result<()> {
 /// Runs `simulate`.
 pub fn run(args: &SimulateArgs) -> Result<()> {
     check(args.omega, args.periods, args.steps_per_period)?;
-    let bearing = read_model(&args.config)?.model;
+    let loaded = read_model(&args.config)?;
+    let (bearing, loaded_value) = (loaded.model, loaded.value);
     let start = start_state(&bearing);
     let mut s = Simulator::new(&bearing, args.omega)?;
     let p = s.poincare(
@@ -153,7 +154,15 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
         spectrum_amplitude: nums(&spectrum.iter().map(|s| s.1).collect::<Vec<_>>()),
     };
     if let Some(dir) = &args.plot {
-        crate::plot::simulation_plots(dir, args.omega, &p, &spectrum, &motion.label())?;
+        crate::plot::simulation_plots(
+            dir,
+            args.omega,
+            &p,
+            &spectrum,
+            &motion.label(),
+            &bearing.dofs,
+            hb_core::models::file::is_bearing_file(&loaded_value),
+        )?;
     }
     if args.json {
         let bytes = to_json(&out)?;

@@ -149,7 +149,9 @@ pub fn run(args: &SolveArgs) -> Result<()> {
         bail!("invalid --period {}: must be 1 or 2", args.period);
     }
     let preset: Preset = args.preset.parse()?;
-    let bearing = read_model(&args.config)?.model;
+    let loaded = read_model(&args.config)?;
+    let si = hb_core::models::file::is_bearing_file(&loaded.value);
+    let bearing = loaded.model;
     let settings = newton::NewtonSettings::default();
     let choice = crate::io::discretisation_for(&bearing, preset, args.omega)?;
     let mut disc1 = choice.period1();
@@ -217,7 +219,7 @@ pub fn run(args: &SolveArgs) -> Result<()> {
     point.harmonics = Some(disc.harmonics);
     point.samples = Some(disc.samples);
     if let Some(dir) = &args.plot {
-        crate::plot::orbit_plots(dir, &orbit)?;
+        crate::plot::orbit_plots(dir, &orbit, &hb.system().dofs, si)?;
     }
     if args.json {
         let text = serde_json::to_string_pretty(&point)?;

@@ -583,3 +583,40 @@ fn discretisation_is_chosen_and_raised_along_the_branch() {
         (Some("preset"), Some(16), Some(1024))
     );
 }
+
+/// Orbit and simulation plots for models of one and three dofs (the first two dofs, or the
+/// phase plane of one), without panics.
+#[test]
+fn plots_for_any_number_of_dofs() {
+    let tmp = tempfile::tempdir().unwrap();
+    for m in ["data/models/duffing.json", "data/models/linear-chain.json"] {
+        let dir = tmp.path().join("solve");
+        let o = xtask(&[
+            "solve",
+            "--model",
+            m,
+            "--omega",
+            "0.7",
+            "--plot",
+            dir.to_str().unwrap(),
+        ]);
+        assert!(o.status.success(), "{m}: {}", stderr(&o));
+        assert!(dir.join("orbit.png").exists() && dir.join("spectrum.svg").exists());
+        let dir = tmp.path().join("sim");
+        let o = xtask(&[
+            "simulate",
+            "--model",
+            m,
+            "--omega",
+            "0.7",
+            "--periods",
+            "10",
+            "--transient",
+            "10",
+            "--plot",
+            dir.to_str().unwrap(),
+        ]);
+        assert!(o.status.success(), "{m}: {}", stderr(&o));
+        assert!(dir.join("poincare.png").exists());
+    }
+}
