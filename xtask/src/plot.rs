@@ -671,7 +671,8 @@ pub fn sweep_plots(
         for b in &c.diagram.branches {
             for p in &b.branch.points {
                 let tv = p.orbit.duration() / p.orbit.period as f64;
-                let (mut q, mut qd) = (vec![0.0; 2], vec![0.0; 2]);
+                let nd = p.orbit.layout.ndof;
+                let (mut q, mut qd) = (vec![0.0; nd], vec![0.0; nd]);
                 for k in 0..p.orbit.period {
                     p.orbit.eval(k as f64 * tv, &mut q, &mut qd);
                     hb_pts.push((p.omega(), q[0] * 1e6, p.stability.stable()));

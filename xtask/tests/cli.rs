@@ -619,4 +619,24 @@ fn plots_for_any_number_of_dofs() {
         assert!(o.status.success(), "{m}: {}", stderr(&o));
         assert!(dir.join("poincare.png").exists());
     }
+    let dir = tmp.path().join("sweep");
+    let o = xtask(&[
+        "sweep",
+        "--model",
+        "data/models/linear-chain.json",
+        "--omega-min",
+        "0.5",
+        "--omega-max",
+        "0.6",
+        "--step",
+        "0.05",
+        "--transient",
+        "5",
+        "--periods",
+        "5",
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(dir.join("overlay.png").exists());
 }
