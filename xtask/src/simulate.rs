@@ -7,11 +7,12 @@ use anyhow::{bail, Context, Result};
 use hb_core::models::Model;
 use hb_core::System;
 use indicatif::{ProgressBar, ProgressStyle};
-use serde::Serialize;
 use sim::{amplitude_spectrum, classify, Simulator};
 
 use crate::io::{read_model, to_json, Staging};
-use crate::wire::{nums, Named, Num, SCHEMA_VERSION};
+use crate::wire::{
+    nums, Named, Num, PoincareJson, SimulationJson, SweepJson, SweepPoint, SCHEMA_VERSION,
+};
 
 /// Options of `simulate`.
 #[derive(Debug, clap::Args)]
@@ -39,50 +40,11 @@ pub struct SimulateArgs {
     pub plot: Option<PathBuf>,
 }
 
-/// One Poincare point: positions and velocities per dof.
-#[derive(Debug, Clone, Serialize)]
-pub struct PoincareJson {
-    /// Positions.
-    pub q: Named<Num>,
-    /// Velocities.
-    pub qd: Named<Num>,
-}
-
 /// The start of a time integration: the static estimate, at rest.
 fn start_state(model: &Model) -> Vec<f64> {
     let mut y = model.static_guess();
     y.resize(2 * model.ndof(), 0.0);
     y
-}
-
-/// The output of `simulate --json`.
-#[derive(Debug, Clone, Serialize)]
-pub struct SimulationJson {
-    /// `"hbcont.simulation"`.
-    pub schema: &'static str,
-    /// Schema version.
-    pub schema_version: u32,
-    /// Cage speed (rad/s).
-    pub omega: Num,
-    /// Transient periods.
-    pub transient_periods: usize,
-    /// Sampled periods.
-    pub sampled_periods: usize,
-    /// RK4 steps per period.
-    pub steps_per_period: usize,
-    /// `period-1`, `period-2`, ..., `quasi-periodic` or `chaotic`.
-    pub motion: String,
-    /// Largest Lyapunov exponent (1/s).
-    pub lyapunov: Num,
-    /// Largest Lyapunov exponent per ball-passage period (dimensionless).
-    pub lyapunov_per_period: Num,
-    /// Poincare points, once per ball passage.
-    pub poincare: Vec<PoincareJson>,
-    /// Amplitude spectrum of x over the sampled periods: angular frequencies (rad/s) up to
-    /// 4 Omega_vc, and one-sided amplitudes (m).
-    pub spectrum_frequency: Vec<Num>,
-    /// Amplitudes matching `spectrum_frequency` (m).
-    pub spectrum_amplitude: Vec<Num>,
 }
 
 fn check(omega: f64, periods: usize, steps: usize) -> Result<()> {
@@ -216,38 +178,6 @@ pub struct SweepArgs {
     /// Do not overlay the HB branches (saves computing them).
     #[arg(long)]
     pub no_hb: bool,
-}
-
-/// One speed of a sweep.
-#[derive(Debug, Clone, Serialize)]
-pub struct SweepPoint {
-    /// Cage speed (rad/s).
-    pub omega: Num,
-    /// Poincare samples of x (m).
-    pub x: Vec<Num>,
-    /// Largest Lyapunov exponent (1/s).
-    pub lyapunov: Num,
-    /// Kind of motion.
-    pub motion: String,
-}
-
-/// The output `sweep.json`.
-#[derive(Debug, Clone, Serialize)]
-pub struct SweepJson {
-    /// `"hbcont.sweep"`.
-    pub schema: &'static str,
-    /// Schema version.
-    pub schema_version: u32,
-    /// Transient periods per speed.
-    pub transient_periods: usize,
-    /// Sampled periods per speed.
-    pub sampled_periods: usize,
-    /// RK4 steps per period.
-    pub steps_per_period: usize,
-    /// Increasing speed, each starting from the last state of the previous one.
-    pub up: Vec<SweepPoint>,
-    /// Decreasing speed, likewise.
-    pub down: Vec<SweepPoint>,
 }
 
 /// The result of one direction: `(omega, x samples, lyapunov, motion)` per speed.

@@ -323,6 +323,84 @@ pub struct DiagramJson {
     pub special_points: Vec<SpecialJson>,
 }
 
+// ---------------------------------------------------------------------------------------------
+// The time domain: `simulate --json` (`hbcont.simulation`) and `sweep.json` (`hbcont.sweep`).
+
+/// One Poincare point: positions and velocities per dof.
+#[derive(Debug, Clone, Serialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct PoincareJson {
+    /// Positions.
+    pub q: Named<Num>,
+    /// Velocities.
+    pub qd: Named<Num>,
+}
+
+/// The output of `simulate --json`.
+#[derive(Debug, Clone, Serialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct SimulationJson {
+    /// `"hbcont.simulation"`.
+    pub schema: &'static str,
+    /// Schema version.
+    pub schema_version: u32,
+    /// Cage speed (rad/s).
+    pub omega: Num,
+    /// Transient periods.
+    pub transient_periods: usize,
+    /// Sampled periods.
+    pub sampled_periods: usize,
+    /// RK4 steps per period.
+    pub steps_per_period: usize,
+    /// `period-1`, `period-2`, ..., `quasi-periodic` or `chaotic`.
+    pub motion: String,
+    /// Largest Lyapunov exponent (1/s).
+    pub lyapunov: Num,
+    /// Largest Lyapunov exponent per ball-passage period (dimensionless).
+    pub lyapunov_per_period: Num,
+    /// Poincare points, once per ball passage.
+    pub poincare: Vec<PoincareJson>,
+    /// Amplitude spectrum of x over the sampled periods: angular frequencies (rad/s) up to
+    /// 4 Omega_vc, and one-sided amplitudes (m).
+    pub spectrum_frequency: Vec<Num>,
+    /// Amplitudes matching `spectrum_frequency` (m).
+    pub spectrum_amplitude: Vec<Num>,
+}
+
+/// One speed of a sweep.
+#[derive(Debug, Clone, Serialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct SweepPoint {
+    /// Cage speed (rad/s).
+    pub omega: Num,
+    /// Poincare samples of x (m).
+    pub x: Vec<Num>,
+    /// Largest Lyapunov exponent (1/s).
+    pub lyapunov: Num,
+    /// Kind of motion.
+    pub motion: String,
+}
+
+/// The output `sweep.json`.
+#[derive(Debug, Clone, Serialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct SweepJson {
+    /// `"hbcont.sweep"`.
+    pub schema: &'static str,
+    /// Schema version.
+    pub schema_version: u32,
+    /// Transient periods per speed.
+    pub transient_periods: usize,
+    /// Sampled periods per speed.
+    pub sampled_periods: usize,
+    /// RK4 steps per period.
+    pub steps_per_period: usize,
+    /// Increasing speed, each starting from the last state of the previous one.
+    pub up: Vec<SweepPoint>,
+    /// Decreasing speed, likewise.
+    pub down: Vec<SweepPoint>,
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
