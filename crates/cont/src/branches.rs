@@ -1,53 +1,11 @@
 //! Periodic-orbit branches of an HB system along `Omega`: stability at every point, special
 //! points, and switching onto the period-doubled branches.
 
-use hb_core::aft::Layout;
 use hb_core::newton::{self, NewtonReport, NewtonSettings};
 use hb_core::{Discretisation, HarmonicBalance, HbError, System};
 use nalgebra::DMatrix;
 
-/// Copies the coefficients of `p` (layout `from`) into a vector of layout `to`, harmonic by
-/// harmonic scaled by `factor` (`factor = 2` writes harmonic `k` of a period-`nu` series as
-/// harmonic `2k` of the doubled base); harmonics that do not fit are dropped.
-pub fn rebase(p: &[f64], from: Layout, to: Layout, factor: usize) -> Vec<f64> {
-    let mut out = vec![0.0; to.len()];
-    for d in 0..from.ndof.min(to.ndof) {
-        out[to.mean(d)] = p[from.mean(d)];
-        for k in 1..=from.harmonics {
-            let j = factor * k;
-            if j <= to.harmonics {
-                out[to.cos(d, j)] = p[from.cos(d, k)];
-                out[to.sin(d, j)] = p[from.sin(d, k)];
-            }
-        }
-    }
-    out
-}
-
-/// Indices of the odd harmonics (cos and sin, every dof) of a layout.
-pub fn odd_indices(lay: Layout) -> Vec<usize> {
-    let mut idx = Vec::new();
-    for d in 0..lay.ndof {
-        for k in (1..=lay.harmonics).step_by(2) {
-            idx.push(lay.cos(d, k));
-            idx.push(lay.sin(d, k));
-        }
-    }
-    idx
-}
-
-/// Max-norm of the odd harmonics relative to the max-norm of the whole vector.
-pub fn odd_fraction(p: &[f64], lay: Layout) -> f64 {
-    let all = p.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
-    let odd = odd_indices(lay)
-        .iter()
-        .fold(0.0_f64, |m, &i| m.max(p[i].abs()));
-    if all > 0.0 {
-        odd / all
-    } else {
-        0.0
-    }
-}
+pub use hb_core::layout::{odd_fraction, odd_indices, rebase};
 
 /// The direction of the period-doubled branch at a doubled orbit `p2` (odd harmonics zero):
 /// the right singular vector of the odd-harmonic block of `dR/dP` with the smallest singular

@@ -20,41 +20,7 @@ use realfft::{ComplexToReal, RealFftPlanner, RealToComplex};
 
 use crate::HbError;
 
-/// Index map of the harmonic coefficients of an `ndof`-dof series with `harmonics` harmonics.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct Layout {
-    /// Degrees of freedom.
-    pub ndof: usize,
-    /// Harmonics `H` (not counting the mean).
-    pub harmonics: usize,
-}
-
-impl Layout {
-    /// Coefficients per degree of freedom, `2H + 1`.
-    pub fn block(&self) -> usize {
-        2 * self.harmonics + 1
-    }
-    /// Total number of unknowns, `ndof (2H + 1)`.
-    pub fn len(&self) -> usize {
-        self.ndof * self.block()
-    }
-    /// Never true for a valid layout (there is always a mean).
-    pub fn is_empty(&self) -> bool {
-        self.len() == 0
-    }
-    /// Index of the mean of `dof`.
-    pub fn mean(&self, dof: usize) -> usize {
-        dof * self.block()
-    }
-    /// Index of the cosine coefficient of harmonic `k >= 1` of `dof`.
-    pub fn cos(&self, dof: usize, k: usize) -> usize {
-        dof * self.block() + 2 * k - 1
-    }
-    /// Index of the sine coefficient of harmonic `k >= 1` of `dof`.
-    pub fn sin(&self, dof: usize, k: usize) -> usize {
-        dof * self.block() + 2 * k
-    }
-}
+pub use crate::layout::Layout;
 
 /// A planned real FFT pair of length `N` for `ndof` signals with `H` harmonics, with scratch.
 pub struct AftPlan {

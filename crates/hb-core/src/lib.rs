@@ -19,13 +19,15 @@
 pub mod aft;
 pub mod balance;
 pub mod first_order;
+pub mod layout;
 pub mod models;
 pub mod newton;
 pub mod orbit;
 pub mod preset;
 
-pub use aft::{AftPlan, Layout};
+pub use aft::AftPlan;
 pub use balance::HarmonicBalance;
+pub use layout::Layout;
 pub use newton::{NewtonReport, NewtonSettings};
 pub use orbit::Orbit;
 pub use preset::{Discretisation, Preset};

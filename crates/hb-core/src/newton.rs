@@ -204,14 +204,7 @@ pub fn error_estimate_on<S: System>(
     omega: f64,
 ) -> Result<ErrorEstimate, HbError> {
     let flay = fine.layout();
-    let mut pf = vec![0.0; flay.len()];
-    for d in 0..lay.ndof {
-        pf[flay.mean(d)] = p[lay.mean(d)];
-        for k in 1..=lay.harmonics {
-            pf[flay.cos(d, k)] = p[lay.cos(d, k)];
-            pf[flay.sin(d, k)] = p[lay.sin(d, k)];
-        }
-    }
+    let pf = crate::layout::rebase(p, lay, flay, 1);
     let n = flay.len();
     let (mut r, mut drw, mut jac) = (vec![0.0; n], vec![0.0; n], DMatrix::zeros(n, n));
     fine.residual_and_jacobian(&pf, omega, &mut r, &mut jac, &mut drw);

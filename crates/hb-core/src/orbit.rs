@@ -221,17 +221,7 @@ impl Orbit {
     }
 }
 
-/// Flips the odd harmonics of `p` when its first cosine coefficient of dof 0 is positive.
-pub fn flip_odd_if_positive(layout: Layout, p: &mut [f64]) {
-    if p[layout.cos(0, 1)] > 0.0 {
-        for d in 0..layout.ndof {
-            for k in (1..=layout.harmonics).step_by(2) {
-                p[layout.cos(d, k)] = -p[layout.cos(d, k)];
-                p[layout.sin(d, k)] = -p[layout.sin(d, k)];
-            }
-        }
-    }
-}
+pub use crate::layout::flip_odd_if_positive;
 
 #[cfg(test)]
 mod tests {

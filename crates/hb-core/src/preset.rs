@@ -127,15 +127,7 @@ fn solve_at<S: crate::System + Clone>(
     from: crate::Layout,
 ) -> Result<(crate::HarmonicBalance<S>, Vec<f64>), crate::HbError> {
     let mut hb = crate::HarmonicBalance::new(system.clone(), 1, disc)?;
-    let lay = hb.layout();
-    let mut u = vec![0.0; lay.len()];
-    for d in 0..lay.ndof {
-        u[lay.mean(d)] = start[from.mean(d)];
-        for k in 1..=from.harmonics.min(lay.harmonics) {
-            u[lay.cos(d, k)] = start[from.cos(d, k)];
-            u[lay.sin(d, k)] = start[from.sin(d, k)];
-        }
-    }
+    let mut u = crate::layout::rebase(start, from, hb.layout(), 1);
     crate::newton::solve(&mut hb, &mut u, omega, &Default::default())?;
     Ok((hb, u))
 }
