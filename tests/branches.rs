@@ -72,7 +72,7 @@ fn default_bearing_diagram() {
     // Its ends are the doubled period-1 orbits at the PD points (odd harmonics zero).
     let lay = p2.branch.points[0].orbit.layout;
     for end in [&p2.branch.points[0], p2.branch.points.last().unwrap()] {
-        assert!(cont::branches::odd_fraction(&end.point.u, lay) == 0.0);
+        assert!(hb_core::layout::odd_fraction(&end.point.u, lay) == 0.0);
     }
     // The PD is subcritical-looking: the branch first folds back just above pd-1, then runs down
     // to a fold near 492.8 rad/s before climbing to pd-2.
@@ -224,6 +224,6 @@ fn period_doubling_in_the_load_matches_the_one_in_omega() {
         .expect("switched onto period 2");
     assert_eq!(p2.parent.as_deref(), Some(pds[0].id.as_str()));
     let inner = &p2.branch.points[p2.branch.points.len() / 2];
-    assert!(cont::branches::odd_fraction(&inner.point.u, inner.orbit.layout) > 1e-3);
+    assert!(hb_core::layout::odd_fraction(&inner.point.u, inner.orbit.layout) > 1e-3);
     assert!(inner.parameter() != pd.parameter && inner.omega() == omega_pd);
 }

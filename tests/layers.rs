@@ -85,3 +85,60 @@ fn library_crates_do_no_io() {
         }
     }
 }
+
+/// The modules of `xtask` a module's code (tests aside) refers to through `crate::`.
+fn xtask_imports(text: &str) -> Vec<String> {
+    let code = text.split("#[cfg(test)]").next().unwrap();
+    let mut out = Vec::new();
+    for (i, _) in code.match_indices("crate::") {
+        let name: String = code[i + 7..]
+            .chars()
+            .take_while(|c| c.is_ascii_alphanumeric() || *c == '_')
+            .collect();
+        if !out.contains(&name) {
+            out.push(name);
+        }
+    }
+    out
+}
+
+/// The command line is layered commands -> jobs -> wire and plot: jobs compute typed results
+/// and touch neither files nor the terminal; wire (JSON documents) and plot read the jobs'
+/// results; nothing below the commands imports a command, so there is no import cycle.
+#[test]
+fn xtask_is_layered() {
+    let src = root().join("xtask/src");
+    let allowed: [(&str, &[&str]); 4] = [
+        ("jobs", &["jobs"]),
+        ("wire", &["wire", "jobs"]),
+        ("plot.rs", &["jobs", "io"]),
+        ("io.rs", &["jobs"]),
+    ];
+    for (module, may) in allowed {
+        let path = src.join(module);
+        let mut files = Vec::new();
+        if path.is_dir() {
+            sources(&path, &mut files);
+        } else {
+            files.push((
+                path.display().to_string(),
+                std::fs::read_to_string(&path).unwrap(),
+            ));
+        }
+        assert!(!files.is_empty(), "{module} has no sources");
+        for (file, text) in &files {
+            for m in xtask_imports(text) {
+                assert!(
+                    may.contains(&m.as_str()),
+                    "{file} must not import crate::{m}"
+                );
+            }
+            if module == "jobs" {
+                let code = text.split("#[cfg(test)]").next().unwrap();
+                for bad in ["std::fs", "println!", "eprintln!", "indicatif", "Staging"] {
+                    assert!(!code.contains(bad), "{file} (a job) uses `{bad}`");
+                }
+            }
+        }
+    }
+}

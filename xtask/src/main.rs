@@ -1,17 +1,13 @@
 //! `cargo xtask`: the command line of the workspace (see the README).
 
-mod bench;
-mod branches;
-mod convergence;
+mod cmd;
 mod io;
+mod jobs;
 mod plot;
-mod point;
-mod schema;
-mod simulate;
-mod solve;
 mod wire;
 
 use clap::{Parser, Subcommand};
+use cmd::{bench, branches, convergence, schema, simulate, solve};
 
 /// Harmonic balance, continuation and Floquet stability of the ball-bearing rotor.
 #[derive(Debug, Parser)]

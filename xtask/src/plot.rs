@@ -16,8 +16,9 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 use plotters::style::FontStyle;
 
-use crate::branches::Computed;
 use crate::io::Staging;
+use crate::jobs::branches::Computed;
+use crate::jobs::simulate::Sweep;
 
 static FONT: Once = Once::new();
 
@@ -160,8 +161,7 @@ fn parameter_label(c: &Computed) -> String {
     }
 }
 
-pub fn diagram_plots(staging: &mut Staging, dir: &Path, c: &Computed) -> Result<()> {
-    let dof = c.plot_dof;
+pub fn diagram_plots(staging: &mut Staging, dir: &Path, c: &Computed, dof: usize) -> Result<()> {
     let dof_name = &c.loaded.model.dofs[dof];
     let (scale, unit) = dof_axis(
         c,
@@ -655,11 +655,11 @@ pub fn simulation_plots(
 pub fn sweep_plots(
     staging: &mut Staging,
     dir: &Path,
-    up: &crate::simulate::Sweep,
-    down: &crate::simulate::Sweep,
+    up: &Sweep,
+    down: &Sweep,
     hb: Option<&Computed>,
 ) -> Result<()> {
-    let cloud = |r: &crate::simulate::Sweep| -> Vec<(f64, f64)> {
+    let cloud = |r: &Sweep| -> Vec<(f64, f64)> {
         r.iter()
             .flat_map(|(w, x, _, _)| x.iter().map(move |v| (*w, v * 1e6)))
             .collect()

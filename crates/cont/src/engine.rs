@@ -42,6 +42,7 @@ pub trait Problem {
 
 /// Continuation settings (scaled arclength units unless stated).
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct Settings {
     /// First step length.
     pub ds: f64,
@@ -50,8 +51,10 @@ pub struct Settings {
     /// Largest step length.
     pub ds_max: f64,
     /// Lower bound of `lambda` (unscaled).
+    #[cfg_attr(feature = "serde", serde(with = "unbounded"))]
     pub lambda_min: f64,
     /// Upper bound of `lambda` (unscaled).
+    #[cfg_attr(feature = "serde", serde(with = "unbounded"))]
     pub lambda_max: f64,
     /// Largest number of steps.
     pub max_steps: usize,
@@ -64,11 +67,45 @@ pub struct Settings {
     /// Largest change of the scaled `lambda` in one corrector iteration (the whole Newton step
     /// is shortened to respect it); infinite by default. Useful next to a branch point, where
     /// the first bordered system is nearly singular in the `lambda` direction.
+    #[cfg_attr(feature = "serde", serde(with = "unbounded"))]
     pub max_lambda_step: f64,
     /// Scale of `u` in the arclength.
     pub u_scale: f64,
     /// Scale of `lambda` in the arclength.
     pub lambda_scale: f64,
+}
+
+/// A bound that may be infinite, in JSON: a number, or `"inf"` / `"-inf"` (JSON has no
+/// infinity).
+#[cfg(feature = "serde")]
+mod unbounded {
+    use serde::{Deserialize, Deserializer, Serializer};
+
+    pub fn serialize<S: Serializer>(v: &f64, s: S) -> Result<S::Ok, S::Error> {
+        match *v {
+            f64::INFINITY => s.serialize_str("inf"),
+            f64::NEG_INFINITY => s.serialize_str("-inf"),
+            x => s.serialize_f64(x),
+        }
+    }
+
+    #[derive(Deserialize)]
+    #[serde(untagged)]
+    enum Bound {
+        Number(f64),
+        Text(String),
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+        match Bound::deserialize(d)? {
+            Bound::Number(x) => Ok(x),
+            Bound::Text(t) if t == "inf" => Ok(f64::INFINITY),
+            Bound::Text(t) if t == "-inf" => Ok(f64::NEG_INFINITY),
+            Bound::Text(t) => Err(serde::de::Error::custom(format!(
+                "invalid bound `{t}`: must be a number, \"inf\" or \"-inf\""
+            ))),
+        }
+    }
 }
 
 impl Default for Settings {
@@ -147,6 +184,7 @@ impl Settings {
 
 /// A converged point of the curve.
 #[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct Point {
     /// Unknowns `u` (unscaled).
     pub u: Vec<f64>,
@@ -173,6 +211,7 @@ impl Point {
 
 /// Why a continuation ended.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub enum TerminationReason {
     /// The curve left `[lambda_min, lambda_max]`; the last point lies on the bound.
     LambdaBound {

@@ -9,8 +9,11 @@
 //! * [`branches`]: periodic-orbit continuation in `Omega` with stability at every point,
 //!   detection and location of folds, branch points, period doubling and Neimark-Sacker points,
 //!   and switching onto the period-doubled branches.
+//! * [`discretisation`]: a preset's discretisation, or one chosen for a new model from the
+//!   error estimate and refined where the diagram's branches need it.
 
 pub mod branches;
+pub mod discretisation;
 pub mod engine;
 pub mod roots;
 pub mod stability;

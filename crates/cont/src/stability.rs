@@ -28,6 +28,7 @@ use crate::ContError;
 
 /// Which monodromy method is primary.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub enum Method {
     /// Hsu's products (the published method).
     Hsu,
@@ -37,6 +38,7 @@ pub enum Method {
 
 /// Stability settings.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct StabilitySettings {
     /// The method whose multipliers are reported.
     pub method: Method,
@@ -83,6 +85,7 @@ impl Default for StabilitySettings {
 
 /// Multipliers of one orbit, with their error estimates.
 #[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
 pub struct StabilityReport {
     /// Multipliers of the primary method over the orbit's minimal period, modulus descending.
     pub multipliers: Multipliers,

@@ -61,6 +61,7 @@ pub enum FloquetError {
 
 /// Hsu's method settings: `n_j` Taylor terms, `Nbar` steps per period.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct Hsu {
     /// Terms of the truncated exponential, `n_j >= 1`.
     pub terms: usize,
@@ -184,6 +185,7 @@ pub fn expm<const N: usize>(x: &SMatrix<f64, N, N>) -> SMatrix<f64, N, N> {
 
 /// Order of the Magnus integrator.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub enum MagnusOrder {
     /// Two Gauss points, one commutator.
     Four,
@@ -203,6 +205,7 @@ impl MagnusOrder {
 
 /// Adaptive Magnus settings.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct Magnus {
     /// Order of the underlying integrator.
     pub order: MagnusOrder,
@@ -469,6 +472,7 @@ fn balance<const N: usize>(a: &mut impl FnMut(f64) -> SMatrix<f64, N, N>, period
 
 /// Which way a multiplier leaves the unit circle.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub enum Exit {
     /// A real multiplier beyond -1 (period doubling).
     PeriodDoubling,
@@ -480,6 +484,7 @@ pub enum Exit {
 
 /// Stability classification from the leading multiplier.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub enum Stability {
     /// All multipliers strictly inside the unit circle.
     Stable,
@@ -490,6 +495,7 @@ pub enum Stability {
 /// Floquet multipliers sorted by modulus, largest first (ties: larger real part, then larger
 /// imaginary part first).
 #[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct Multipliers {
     /// The multipliers.
     pub values: Vec<Complex<f64>>,

@@ -5,6 +5,7 @@
 
 /// Index map of the harmonic coefficients of an `ndof`-dof series with `harmonics` harmonics.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct Layout {
     /// Degrees of freedom.
     pub ndof: usize,

@@ -14,6 +14,7 @@ use crate::{HarmonicBalance, HbError, Orbit, System};
 
 /// Newton settings.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct NewtonSettings {
     /// Maximum Jacobian evaluations.
     pub max_iterations: usize,
@@ -38,6 +39,7 @@ impl Default for NewtonSettings {
 
 /// What a converged Newton solve did.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct NewtonReport {
     /// Jacobian evaluations.
     pub iterations: usize,
@@ -152,6 +154,7 @@ pub fn solve<S: System>(
 /// twice the samples (the sampled AFT error dominates; harmonics beyond the preset's change
 /// nothing at the same samples, see `docs/convergence.md`).
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct ErrorEstimate {
     /// Largest change of a mean, relative to that mean's magnitude (max over dofs).
     pub mean: f64,

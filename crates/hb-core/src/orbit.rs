@@ -4,6 +4,7 @@ use crate::aft::Layout;
 
 /// A period-`nu` orbit: harmonic coefficients in the [`Layout`] convention at cage speed `omega`.
 #[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct Orbit {
     /// Cage speed `Omega` (rad/s).
     pub omega: f64,

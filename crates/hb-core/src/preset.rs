@@ -9,6 +9,7 @@
 
 /// Harmonics and samples per orbit period.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct Discretisation {
     /// Harmonics `H` of the orbit's fundamental.
     pub harmonics: usize,
@@ -18,6 +19,7 @@ pub struct Discretisation {
 
 /// A named discretisation preset.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub enum Preset {
     /// The published discretisation (not converged).
     Paper,
@@ -84,6 +86,7 @@ impl std::str::FromStr for Preset {
 ///
 /// up to `max_harmonics` and `max_samples`.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct AutoDiscretisation {
     /// Target of the relative discretisation error.
     pub target: f64,
@@ -105,6 +108,7 @@ impl Default for AutoDiscretisation {
 
 /// What [`AutoDiscretisation::choose`] found.
 #[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct Chosen {
     /// The period-1 discretisation.
     pub discretisation: Discretisation,

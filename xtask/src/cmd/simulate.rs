@@ -4,12 +4,11 @@
 use std::path::PathBuf;
 
 use anyhow::{bail, Context, Result};
-use hb_core::models::Model;
 use hb_core::System;
 use indicatif::{ProgressBar, ProgressStyle};
-use sim::{amplitude_spectrum, classify, Simulator};
 
 use crate::io::{read_model, to_json, Staging};
+use crate::jobs::simulate::{simulate, sweep, Settings, Simulation, Sweep};
 use crate::wire::{
     nums, Named, Num, PoincareJson, SimulationJson, SweepJson, SweepPoint, SCHEMA_VERSION,
 };
@@ -40,13 +39,6 @@ pub struct SimulateArgs {
     pub plot: Option<PathBuf>,
 }
 
-/// The start of a time integration: the static estimate, at rest.
-fn start_state(model: &Model) -> Vec<f64> {
-    let mut y = model.static_guess();
-    y.resize(2 * model.ndof(), 0.0);
-    y
-}
-
 fn check(omega: f64, periods: usize, steps: usize) -> Result<()> {
     if !(omega.is_finite() && omega > 0.0) {
         bail!("invalid --omega {omega}: must be a finite number > 0 (rad/s)");
@@ -65,22 +57,20 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
     check(args.omega, args.periods, args.steps_per_period)?;
     let loaded = read_model(&args.config)?;
     let (bearing, loaded_value) = (loaded.model, loaded.value);
-    let start = start_state(&bearing);
-    let mut s = Simulator::new(&bearing, args.omega)?;
-    let p = s.poincare(
-        0.0,
-        &start,
-        args.steps_per_period,
-        args.transient,
-        args.periods,
+    let Simulation {
+        poincare: p,
+        period,
+        motion,
+        spectrum,
+    } = simulate(
+        &bearing,
+        args.omega,
+        Settings {
+            steps_per_period: args.steps_per_period,
+            transient: args.transient,
+            periods: args.periods,
+        },
     )?;
-    let period = s.period();
-    let motion = classify(&p.points, p.lyapunov * period, 1e-6);
-    let dt = period / args.steps_per_period as f64;
-    let spectrum: Vec<(f64, f64)> = amplitude_spectrum(&p.samples, dt)
-        .into_iter()
-        .filter(|(w, _)| *w <= 4.0 * bearing.period_order() as f64 * args.omega)
-        .collect();
     let out = SimulationJson {
         schema: "hbcont.simulation",
         schema_version: SCHEMA_VERSION,
@@ -88,7 +78,7 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
         transient_periods: args.transient,
         sampled_periods: args.periods,
         steps_per_period: args.steps_per_period,
-        motion: motion.label(),
+        motion: motion.clone(),
         lyapunov: Num(p.lyapunov),
         lyapunov_per_period: Num(p.lyapunov * period),
         poincare: p
@@ -121,7 +111,7 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
             args.omega,
             &p,
             &spectrum,
-            &motion.label(),
+            &motion.clone(),
             &bearing.dofs,
             hb_core::models::file::is_bearing_file(&loaded_value),
         )?;
@@ -134,7 +124,7 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
     println!(
         "Omega = {} rad/s: {} (largest Lyapunov exponent {:.4e} 1/s, {:.4e} per ball passage)",
         args.omega,
-        motion.label(),
+        motion.clone(),
         p.lyapunov,
         p.lyapunov * period
     );
@@ -180,30 +170,6 @@ pub struct SweepArgs {
     pub no_hb: bool,
 }
 
-/// The result of one direction: `(omega, x samples, lyapunov, motion)` per speed.
-pub type Sweep = Vec<(f64, Vec<f64>, f64, String)>;
-
-fn sweep_one(bearing: &Model, speeds: &[f64], a: &SweepArgs, bar: &ProgressBar) -> Result<Sweep> {
-    let mut state = start_state(bearing);
-    let mut out = Vec::with_capacity(speeds.len());
-    for &w in speeds {
-        let mut s = Simulator::new(bearing, w)?;
-        let p = s
-            .poincare(0.0, &state, a.steps_per_period, a.transient, a.periods)
-            .with_context(|| format!("sweep at Omega = {w} rad/s"))?;
-        state = p.state.clone();
-        let motion = classify(&p.points, p.lyapunov * s.period(), 1e-6).label();
-        out.push((
-            w,
-            p.points.iter().map(|v| v[0]).collect(),
-            p.lyapunov,
-            motion,
-        ));
-        bar.inc(1);
-    }
-    Ok(out)
-}
-
 /// Runs `sweep`: the two directions in parallel (rayon), with a progress bar.
 pub fn run_sweep(a: &SweepArgs) -> Result<()> {
     if !(a.step.is_finite() && a.step > 0.0) {
@@ -230,9 +196,15 @@ pub fn run_sweep(a: &SweepArgs) -> Result<()> {
             .expect("template"),
     );
     let t0 = std::time::Instant::now();
+    let settings = Settings {
+        steps_per_period: a.steps_per_period,
+        transient: a.transient,
+        periods: a.periods,
+    };
+    let step = || bar.inc(1);
     let (ru, rd) = rayon::join(
-        || sweep_one(&bearing, &up, a, &bar),
-        || sweep_one(&bearing, &down, a, &bar),
+        || sweep(&bearing, &up, settings, &step),
+        || sweep(&bearing, &down, settings, &step),
     );
     bar.finish_and_clear();
     let (ru, rd) = (ru?, rd?);
@@ -265,14 +237,14 @@ pub fn run_sweep(a: &SweepArgs) -> Result<()> {
     let hb = if a.no_hb {
         None
     } else {
-        let args = crate::branches::BranchesArgs {
+        let args = super::branches::BranchesArgs {
             out: a.out.clone(),
             omega_min: Some(a.omega_min),
             omega_max: Some(a.omega_max),
             no_plots: true,
-            ..crate::branches::BranchesArgs::defaults(a.config.clone())
+            ..super::branches::BranchesArgs::defaults(a.config.clone())
         };
-        Some(crate::branches::compute(&args, &mut |_, _| {})?)
+        Some(super::branches::computed(&args, &mut |_, _| {})?.0)
     };
     std::fs::create_dir_all(&a.out)
         .with_context(|| format!("cannot create output folder `{}`", a.out.display()))?;

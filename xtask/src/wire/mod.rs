@@ -7,6 +7,9 @@ use std::borrow::Cow;
 use schemars::{json_schema, JsonSchema, Schema, SchemaGenerator};
 use serde::{Serialize, Serializer};
 
+mod point;
+pub use point::{complexes, peaks, point_json};
+
 /// Version of the diagram and branch schemas (and of `solve --json`): 2 carries the dofs by
 /// name (`dofs`, `peak`, `amplitude`) and the continuation `parameter`.
 pub const SCHEMA_VERSION: u32 = 2;

@@ -4,7 +4,7 @@ use cont::stability::{cage_multipliers, StabilityReport};
 use hb_core::newton::ErrorEstimate;
 use hb_core::{Orbit, System};
 
-use crate::wire::{nums, ComplexJson, ErrorJson, FloquetJson, Named, Num, PointJson, Series};
+use super::{nums, ComplexJson, ErrorJson, FloquetJson, Named, Num, PointJson, Series};
 
 /// Peak per dof of an orbit.
 pub fn peaks(dofs: &[String], orbit: &Orbit) -> Named<Num> {

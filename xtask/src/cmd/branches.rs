@@ -4,14 +4,14 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use anyhow::{bail, Context, Result};
-use cont::branches::{diagram, BranchEnd, BranchSettings, Diagram, HbProblem, Parameter};
-use cont::stability::StabilitySettings;
+use cont::discretisation::DiscretisationChoice;
 use hb_core::models::Model;
-use hb_core::{HarmonicBalance, Preset};
+use hb_core::Preset;
 use indicatif::{ProgressBar, ProgressStyle};
 
-use crate::io::{read_model, to_json, Loaded, Staging};
-use crate::point::{complexes, peaks, point_json};
+use crate::io::{read_model, to_json, Staging};
+use crate::jobs::branches::{compute, Request};
+pub use crate::jobs::branches::{end_label, Computed, Range};
 use crate::wire::*;
 
 /// Options of `branches`.
@@ -80,17 +80,6 @@ impl BranchesArgs {
     }
 }
 
-/// The continuation range: `(lambda_min, lambda_max, fixed Omega)`.
-#[derive(Debug, Clone, Copy)]
-pub struct Range {
-    /// Start of the parameter range.
-    pub min: f64,
-    /// End of the parameter range.
-    pub max: f64,
-    /// The fixed Omega (continuation in a model parameter), or `None` (in Omega).
-    pub omega: Option<f64>,
-}
-
 /// The range of the run from the options and the model file.
 fn range(args: &BranchesArgs, model: &Model) -> Result<Range> {
     if args.param.is_some() {
@@ -145,121 +134,40 @@ fn validate(args: &BranchesArgs) -> Result<Preset> {
     Ok(args.preset.parse()?)
 }
 
-/// The computed diagram and what it took.
-pub struct Computed {
-    /// The model.
-    pub loaded: Loaded,
-    /// The range.
-    pub range: Range,
-    /// The preset.
-    pub preset: Preset,
-    /// The diagram.
-    pub diagram: Diagram,
-    /// Branch settings used.
-    pub settings: BranchSettings,
-    /// The dof drawn in the plots.
-    pub plot_dof: usize,
-    /// The continuation parameter's pointer (`None`: Omega).
-    pub param: Option<String>,
-    /// How the discretisation was chosen.
-    pub choice: crate::io::DiscretisationChoice,
-}
-
-/// Computes the diagram (no files).
+/// Reads the model, checks the options and computes the diagram; also returns the index of
+/// the dof drawn in the plots.
 ///
 /// # Errors
-/// Invalid options, an unreadable config, a failed start.
-pub fn compute(args: &BranchesArgs, progress: &mut dyn FnMut(&str, f64)) -> Result<Computed> {
+/// Invalid options, an unreadable model file, a failed start.
+pub fn computed(
+    args: &BranchesArgs,
+    progress: &mut dyn FnMut(&str, f64),
+) -> Result<(Computed, usize)> {
     let preset = validate(args)?;
     let loaded = read_model(&args.config)?;
-    if let Some(d) = &args.plot_dof {
-        if !loaded.model.dofs.contains(d) {
-            bail!(
-                "invalid --plot-dof `{d}`: must be one of {}",
-                loaded.model.dofs.join(", ")
-            );
-        }
-    }
+    let plot_dof = match &args.plot_dof {
+        None => 0,
+        Some(d) => loaded
+            .model
+            .dofs
+            .iter()
+            .position(|n| n == d)
+            .with_context(|| {
+                format!(
+                    "invalid --plot-dof `{d}`: must be one of {}",
+                    loaded.model.dofs.join(", ")
+                )
+            })?,
+    };
     let range = range(args, &loaded.model)?;
-    let mut model = loaded.model.clone();
-    let param = match (&args.param, range.omega) {
-        (Some(ptr), Some(omega)) => {
-            let (value, build) = loaded.parameter(ptr)?;
-            model = build(range.min)
-                .with_context(|| format!("the model with {ptr} = {}", range.min))?;
-            Parameter::Model {
-                name: ptr.clone(),
-                omega,
-                scale: value.abs().max((range.max - range.min).abs()),
-                build,
-            }
-        }
-        _ => Parameter::Omega,
-    };
-    let (lo, hi) = (range.min.min(range.max), range.min.max(range.max));
-    let omega_start = range.omega.unwrap_or(range.min);
-    let mut choice = crate::io::discretisation_for(&model, preset, omega_start)?;
-    // With a chosen discretisation, the diagram is computed again with a finer one wherever
-    // along its branches the error estimate grows beyond the target (a contact that starts
-    // part-way), up to the limits.
-    let (d, settings) = loop {
-        let hb1 = HarmonicBalance::new(model.clone(), 1, choice.period1())?;
-        let cold = hb1.system().cold_start(hb1.layout());
-        let problem_layout = hb1.layout();
-        let mut problem = HbProblem::new(hb1, param.clone());
-        let u0 = cont::branches::solve_with_fallback(
-            &mut problem,
-            &cold,
-            range.min,
-            &BranchSettings::new(lo, hi),
-        )
-        .with_context(|| format!("period-1 orbit at the start, parameter = {}", range.min))?;
-        let mut settings = BranchSettings::new(lo, hi).scales_for(&u0, problem_layout);
-        if preset == Preset::Paper {
-            settings.stability = StabilitySettings::paper();
-        }
-        let d = diagram(
-            problem,
-            &u0,
-            |p| choice.period(p, preset),
-            args.max_period,
-            &settings,
-            progress,
-        )?;
-        let omega_mode = matches!(param, Parameter::Omega);
-        match choice.refined(&d, omega_mode.then_some(&model)) {
-            Some(finer) if finer.period1() == choice.period1() => {
-                choice = finer;
-                break (d, settings);
-            }
-            Some(finer) => {
-                log::info!(
-                    "error estimate above the target along the branches: H = {}, N = {} -> H = {}, N = {}",
-                    choice.period1().harmonics,
-                    choice.period1().samples,
-                    finer.period1().harmonics,
-                    finer.period1().samples
-                );
-                choice = finer;
-            }
-            None => break (d, settings),
-        }
-    };
-    let plot_dof = args
-        .plot_dof
-        .as_ref()
-        .and_then(|d| loaded.model.dofs.iter().position(|n| n == d))
-        .unwrap_or(0);
-    Ok(Computed {
+    let req = Request {
         loaded,
-        range,
         preset,
-        diagram: d,
-        settings,
-        plot_dof,
+        range,
         param: args.param.clone(),
-        choice,
-    })
+        max_period: args.max_period,
+    };
+    Ok((compute(req, progress)?, plot_dof))
 }
 
 /// Runs `branches`.
@@ -270,7 +178,7 @@ pub fn run(args: &BranchesArgs) -> Result<()> {
         ProgressStyle::with_template("{spinner} [{elapsed_precise}] {msg:>12} at {prefix}")
             .expect("progress template"),
     );
-    let computed = compute(args, &mut |id, w| {
+    let (computed, plot_dof) = computed(args, &mut |id, w| {
         bar.set_message(id.to_string());
         bar.set_prefix(format!("{w:.3}"));
         bar.tick();
@@ -278,7 +186,7 @@ pub fn run(args: &BranchesArgs) -> Result<()> {
     bar.finish_and_clear();
     let t_compute = t0.elapsed();
     let t1 = Instant::now();
-    write_outputs(args, &computed)?;
+    write_outputs(args, &computed, plot_dof)?;
     let t = computed.diagram.timings;
     log::info!(
         "time: total {:.3} s = continuation (HB) {:.3} s + Floquet {:.3} s + location {:.3} s + switching {:.3} s + error estimates {:.3} s + start and rest {:.3} s; writing {:.3} s",
@@ -293,13 +201,6 @@ pub fn run(args: &BranchesArgs) -> Result<()> {
     );
     print_summary(&computed);
     Ok(())
-}
-
-impl Computed {
-    /// The continuation parameter's name in tables and reasons: `Omega` or the pointer.
-    pub fn parameter_name(&self) -> &str {
-        self.param.as_deref().unwrap_or("Omega")
-    }
 }
 
 fn print_summary(c: &Computed) {
@@ -350,29 +251,15 @@ fn print_summary(c: &Computed) {
     }
 }
 
-/// A readable termination reason.
-pub fn end_label(e: &BranchEnd, parameter: &str) -> String {
-    match e {
-        BranchEnd::Range(w) => format!("left the range at {parameter} = {w}"),
-        BranchEnd::MaxSteps => "step limit".into(),
-        BranchEnd::Stopped => "stopped".into(),
-        BranchEnd::ClosedLoop => "closed loop".into(),
-        BranchEnd::Returned(w) => {
-            format!("returned to the parent period at {parameter} = {w}")
-        }
-        BranchEnd::Failed(e) => format!("failed: {e}"),
-    }
-}
-
 /// Writes diagram.json, the branch files and the plots, each atomically. Everything is
 /// serialised before the first file is written, so a non-finite number leaves no file.
-pub fn write_outputs(args: &BranchesArgs, c: &Computed) -> Result<()> {
+pub fn write_outputs(args: &BranchesArgs, c: &Computed, plot_dof: usize) -> Result<()> {
     let model = &c.loaded.model;
     let dofs = &model.dofs;
     let disc1 = c.choice.period1();
     let (discretisation, discretisation_target) = match c.choice {
-        crate::io::DiscretisationChoice::Preset(_) => ("preset", None),
-        crate::io::DiscretisationChoice::Auto { target, met, .. } => (
+        DiscretisationChoice::Preset(_) => ("preset", None),
+        DiscretisationChoice::Auto { target, met, .. } => (
             if met { "auto" } else { "auto-target-not-met" },
             Some(Num(target)),
         ),
@@ -482,7 +369,7 @@ pub fn write_outputs(args: &BranchesArgs, c: &Computed) -> Result<()> {
         staging.write(path, bytes)?;
     }
     if !args.no_plots {
-        crate::plot::diagram_plots(&mut staging, &args.out, c)?;
+        crate::plot::diagram_plots(&mut staging, &args.out, c, plot_dof)?;
     }
     staging.commit()
 }

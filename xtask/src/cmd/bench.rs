@@ -5,7 +5,7 @@ use std::time::Instant;
 
 use anyhow::Result;
 
-use crate::branches::{compute, write_outputs, BranchesArgs};
+use super::branches::{computed, write_outputs, BranchesArgs};
 
 /// Options of `bench`.
 #[derive(Debug, clap::Args)]
@@ -29,10 +29,10 @@ pub fn run(args: &BenchArgs) -> Result<()> {
             ..BranchesArgs::defaults(crate::io::DEFAULT_CONFIG.into())
         };
         let t0 = Instant::now();
-        let c = compute(&b, &mut |_, _| {})?;
+        let (c, plot_dof) = computed(&b, &mut |_, _| {})?;
         let tc = t0.elapsed();
         let t1 = Instant::now();
-        write_outputs(&b, &c)?;
+        write_outputs(&b, &c, plot_dof)?;
         let tw = t1.elapsed();
         let t = c.diagram.timings;
         let all = t0.elapsed().as_secs_f64();

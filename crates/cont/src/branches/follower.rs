@@ -1,0 +1,353 @@
+//! The branch follower: continuation step by step, every point analysed (multipliers, error
+//! estimate), special points detected and located, the branch's end decided.
+
+use hb_core::{HarmonicBalance, System};
+
+use super::test_functions::{critical, multiplier_tests, tests_of, Tests};
+use super::{
+    odd_fraction, odd_indices, Branch, BranchEnd, BranchPoint, BranchSettings, HbProblem,
+    Parameter, SpecialKind, SpecialPoint, Timings,
+};
+use crate::engine::{self, Continuation, Point, StepOutcome, TerminationReason};
+use crate::stability::{orbit_stability, StabilitySettings};
+use crate::ContError;
+
+/// Continues one branch from a converged point, analysing every point (multipliers, error
+/// estimate) and detecting and locating special points. A switched branch ends where its odd
+/// harmonics vanish, at the nearest of `junctions` (the parent's PD points).
+pub(super) struct Follower<'a, S: System + Clone> {
+    pub(super) settings: &'a BranchSettings,
+    pub(super) cont: Continuation<HbProblem<S>>,
+    pub(super) switched: bool,
+    /// For a switched branch: the parent's PD points written in this branch's layout
+    /// (`Omega`, odd-free solution). A branch whose odd harmonics pass through zero ends at the
+    /// nearest one.
+    pub(super) junctions: Vec<(f64, Vec<f64>)>,
+    pub(super) progress: &'a mut dyn FnMut(f64),
+    pub(super) timings: Timings,
+    /// The refined system of the error estimates, built on first use.
+    pub(super) fine: Option<HarmonicBalance<S>>,
+}
+
+impl<S: System + Clone> Follower<'_, S> {
+    /// Orbit and multipliers of a point; the Hsu cross-check only where `cross_check`.
+    fn analyse_with(&mut self, point: Point, cross_check: bool) -> Result<BranchPoint, ContError> {
+        let orbit = self.cont.problem_mut().orbit(&point.u, point.lambda)?;
+        let hb = &self.cont.problem().hb;
+        let settings = StabilitySettings {
+            cross_check: cross_check && self.settings.stability.cross_check,
+            ..self.settings.stability
+        };
+        let t0 = std::time::Instant::now();
+        let stability = orbit_stability(hb.system(), &orbit, &settings)?;
+        self.timings.floquet += t0.elapsed();
+        let error = if self.settings.error_estimates {
+            let t1 = std::time::Instant::now();
+            let lay = hb.layout();
+            if self.fine.is_none() {
+                self.fine = Some(hb_core::newton::refined(hb)?);
+            }
+            let fine = self.fine.as_mut().expect("built above");
+            if let Parameter::Model { .. } = self.cont.problem().param {
+                fine.set_system(hb.system().clone());
+            }
+            let e = hb_core::newton::error_estimate_on(fine, lay, &point.u, orbit.omega)?;
+            self.timings.estimates += t1.elapsed();
+            Some(e)
+        } else {
+            None
+        };
+        Ok(BranchPoint {
+            point,
+            orbit,
+            stability,
+            error,
+        })
+    }
+
+    fn analyse(&mut self, point: Point) -> Result<BranchPoint, ContError> {
+        let all = self.settings.cross_check_every_point;
+        self.analyse_with(point, all)
+    }
+
+    /// A point at a junction with the parent branch (odd harmonics zero), with the tangent and
+    /// orientation of the neighbouring point `near`.
+    pub(super) fn junction_point(&mut self, u: &[f64], omega: f64, near: &Point) -> Point {
+        let n = u.len();
+        let mut r = vec![0.0; n];
+        engine::Problem::residual(self.cont.problem_mut(), u, omega, &mut r);
+        Point {
+            u: u.to_vec(),
+            lambda: omega,
+            tangent: near.tangent.clone(),
+            iterations: 0,
+            residual_norm: r.iter().fold(0.0_f64, |m, v| m.max(v.abs())),
+            det_sign: near.det_sign,
+            arclength: 0.0,
+        }
+    }
+
+    fn odd_dot(&self, a: &[f64], b: &[f64]) -> f64 {
+        odd_indices(self.cont.problem().hb.layout())
+            .iter()
+            .map(|&i| a[i] * b[i])
+            .sum()
+    }
+
+    fn locate(
+        &mut self,
+        kind: SpecialKind,
+        a: &BranchPoint,
+        b: &BranchPoint,
+        after: usize,
+    ) -> Result<SpecialPoint, ContError> {
+        let (ta, tb) = (tests_of(a), tests_of(b));
+        let pick = |t: &Tests| match kind {
+            SpecialKind::Fold => t.fold,
+            SpecialKind::BranchPoint => t.bp,
+            SpecialKind::PeriodDoubling => t.pd,
+            SpecialKind::NeimarkSacker => t.ns,
+        };
+        let stab = self.settings.stability;
+        let tol = self.settings.omega_tolerance;
+        let (p, value, located) =
+            self.cont
+                .locate(&a.point, &b.point, pick(&ta), pick(&tb), tol, |c, p| {
+                    Ok::<f64, ContError>(match kind {
+                        SpecialKind::Fold => p.tangent_lambda(),
+                        SpecialKind::BranchPoint => p.det_sign,
+                        _ => {
+                            let orbit = c.problem_mut().orbit(&p.u, p.lambda)?;
+                            let hb = &c.problem().hb;
+                            let s = orbit_stability(
+                                hb.system(),
+                                &orbit,
+                                &StabilitySettings {
+                                    cross_check: false,
+                                    ..stab
+                                },
+                            )?;
+                            let (pd, ns) = multiplier_tests(&s.multipliers);
+                            if kind == SpecialKind::PeriodDoubling {
+                                pd
+                            } else {
+                                ns
+                            }
+                        }
+                    })
+                })?;
+        let at = self.analyse_with(p, true)?;
+        let multiplier = critical(kind, &at.stability.multipliers);
+        Ok(SpecialPoint {
+            kind,
+            omega: at.omega(),
+            parameter: at.parameter(),
+            multiplier,
+            angle: (kind == SpecialKind::NeimarkSacker).then(|| multiplier.arg()),
+            located,
+            tolerance: tol,
+            after,
+            at,
+            test_value: value,
+        })
+    }
+
+    /// Special points between two consecutive analysed points.
+    fn detect(
+        &mut self,
+        a: &BranchPoint,
+        b: &BranchPoint,
+        after: usize,
+    ) -> Result<Vec<SpecialPoint>, ContError> {
+        let t0 = std::time::Instant::now();
+        let (floquet_before, estimates_before) = (self.timings.floquet, self.timings.estimates);
+        let found = self.detect_untimed(a, b, after);
+        // Multipliers and estimates computed while locating count as location time.
+        let spent = t0.elapsed();
+        self.timings.floquet = floquet_before;
+        self.timings.estimates = estimates_before;
+        self.timings.location += spent;
+        found
+    }
+
+    fn detect_untimed(
+        &mut self,
+        a: &BranchPoint,
+        b: &BranchPoint,
+        after: usize,
+    ) -> Result<Vec<SpecialPoint>, ContError> {
+        let (ta, tb) = (tests_of(a), tests_of(b));
+        let mut found = Vec::new();
+        if ta.fold * tb.fold < 0.0 {
+            found.push(self.locate(SpecialKind::Fold, a, b, after)?);
+        }
+        if ta.bp * tb.bp < 0.0 {
+            found.push(self.locate(SpecialKind::BranchPoint, a, b, after)?);
+        }
+        if ta.pd * tb.pd < 0.0 {
+            found.push(self.locate(SpecialKind::PeriodDoubling, a, b, after)?);
+        }
+        if ta.ns * tb.ns < 0.0 {
+            let sp = self.locate(SpecialKind::NeimarkSacker, a, b, after)?;
+            // A pair of real multipliers with unit product (a neutral saddle) also zeroes the
+            // bialternate product; only a complex pair on the unit circle is a Neimark-Sacker point.
+            if sp.multiplier.im.abs() > 1e-6 && (sp.multiplier.norm() - 1.0).abs() < 1e-4 {
+                found.push(sp);
+            }
+        }
+        found.sort_by(|x, y| {
+            let sx = (x.parameter - a.parameter()).abs();
+            let sy = (y.parameter - a.parameter()).abs();
+            sx.total_cmp(&sy)
+        });
+        Ok(found)
+    }
+
+    pub(super) fn run(mut self, birth: Option<Point>, first: Point) -> Result<Branch, ContError> {
+        let hb = &self.cont.problem().hb;
+        let (period, discretisation) = (hb.period(), hb.discretisation());
+        let mut points = Vec::new();
+        if let Some(b) = birth {
+            points.push(self.analyse(b)?);
+        }
+        points.push(self.analyse(first)?);
+        let mut specials = Vec::new();
+        (self.progress)(points[0].parameter());
+        let end = loop {
+            let t0 = std::time::Instant::now();
+            let stepped = self.cont.step();
+            self.timings.continuation += t0.elapsed();
+            match stepped {
+                Ok(StepOutcome::Point(p)) => {
+                    // A point whose analysis fails (multipliers not converged, ...) ends the
+                    // branch with the error; the points so far are kept.
+                    let b = match self.analyse(p) {
+                        Ok(b) => b,
+                        Err(e) => break BranchEnd::Failed(e),
+                    };
+                    let a = points.last().expect("first point").clone();
+                    log::debug!(
+                        "period {period}: tau_lambda {:.3e} -> {:.3e}, Omega {:.6}, odd-harmonic product {:.3e}, {} corrector iterations, ds {:.3e}, odd fraction {:.3e}, leading |mu| {:.6}",
+                        a.point.tangent_lambda(),
+                        b.point.tangent_lambda(),
+                        b.omega(),
+                        self.odd_dot(&a.point.u, &b.point.u),
+                        b.point.iterations,
+                        self.cont.step_length(),
+                        odd_fraction(&b.point.u, self.cont.problem().hb.layout()),
+                        b.stability.multipliers.leading().norm()
+                    );
+                    (self.progress)(b.parameter());
+                    if self.switched && self.odd_dot(&a.point.u, &b.point.u) < 0.0 {
+                        // Odd harmonics passed through zero: back on the parent branch, at one of
+                        // its period-doubling points (a branch point of this system, where the
+                        // corrector is singular). End exactly on the nearest parent PD point.
+                        let (oa, ob) = (
+                            self.odd_dot(&a.point.u, &a.point.u),
+                            self.odd_dot(&a.point.u, &b.point.u),
+                        );
+                        let omega_c =
+                            a.parameter() + (b.parameter() - a.parameter()) * oa / (oa - ob);
+                        let close = 1e-4 * self.cont.settings().lambda_scale;
+                        let near = self
+                            .junctions
+                            .iter()
+                            .min_by(|x, y| (x.0 - omega_c).abs().total_cmp(&(y.0 - omega_c).abs()))
+                            .filter(|j| {
+                                (j.0 - omega_c).abs()
+                                    <= (b.parameter() - a.parameter()).abs().max(close)
+                            })
+                            .cloned();
+                        if let Some((w, u)) = near {
+                            let mut end = self.junction_point(&u, w, &a.point);
+                            end.arclength = a.point.arclength
+                                + (self
+                                    .cont
+                                    .w(&end)
+                                    .iter()
+                                    .zip(self.cont.w(&a.point))
+                                    .map(|(x, y)| (x - y) * (x - y))
+                                    .sum::<f64>())
+                                .sqrt();
+                            match self.analyse(end) {
+                                Ok(e) => points.push(e),
+                                Err(e) => break BranchEnd::Failed(e),
+                            }
+                            break BranchEnd::Returned(w);
+                        }
+                        break BranchEnd::Returned(omega_c);
+                    }
+                    let found = match self.detect(&a, &b, points.len() - 1) {
+                        Ok(f) => f,
+                        Err(e) => break BranchEnd::Failed(e),
+                    };
+                    specials.extend(found);
+                    points.push(b);
+                }
+                Ok(StepOutcome::Done(reason)) => {
+                    break match reason {
+                        TerminationReason::LambdaBound { lambda } => BranchEnd::Range(lambda),
+                        TerminationReason::MaxSteps => BranchEnd::MaxSteps,
+                        TerminationReason::ClosedLoop => BranchEnd::ClosedLoop,
+                        TerminationReason::Stopped => BranchEnd::Stopped,
+                        TerminationReason::Failed => BranchEnd::Stopped,
+                    }
+                }
+                Err(e) => break BranchEnd::Failed(e),
+            }
+        };
+        Ok(Branch {
+            timings: self.timings,
+            period,
+            discretisation,
+            points,
+            specials,
+            end,
+        })
+    }
+}
+
+/// Follows the branch of `hb`'s period from the solution `u0` at `omega0` towards increasing
+/// (`direction > 0`) or decreasing `Omega`.
+///
+/// # Errors
+/// When the start does not converge or the first point's stability fails; later failures end
+/// the branch with [`BranchEnd::Failed`] and keep its points.
+///
+/// # Examples
+/// The hardening Duffing oscillator's response through its two folds:
+/// ```
+/// use cont::branches::{follow, BranchSettings, HbProblem, SpecialKind};
+/// use hb_core::models::{Duffing, DuffingParams};
+/// use hb_core::{newton, Discretisation, HarmonicBalance};
+/// let p = DuffingParams { mass: 1.0, damping: 0.05, stiffness: 1.0, cubic: 0.1, force: 0.1 };
+/// let disc = Discretisation { harmonics: 3, samples: 16 };
+/// let mut hb = HarmonicBalance::new(Duffing::new(p).unwrap(), 1, disc).unwrap();
+/// let mut u = vec![0.0; hb.layout().len()];
+/// newton::solve(&mut hb, &mut u, 0.5, &Default::default()).unwrap();
+/// let settings = BranchSettings::new(0.5, 2.0).scales_for(&u, hb.layout());
+/// let b = follow(HbProblem::in_omega(hb), &u, 0.5, 1.0, &settings, &mut |_| {}).unwrap();
+/// let folds = b.specials.iter().filter(|s| s.kind == SpecialKind::Fold).count();
+/// assert_eq!(folds, 2);
+/// ```
+pub fn follow<S: System + Clone>(
+    problem: HbProblem<S>,
+    u0: &[f64],
+    omega0: f64,
+    direction: f64,
+    settings: &BranchSettings,
+    progress: &mut dyn FnMut(f64),
+) -> Result<Branch, ContError> {
+    let cont = Continuation::new(problem, u0, omega0, direction, settings.cont)?;
+    let first = cont.current().clone();
+    Follower {
+        settings,
+        cont,
+        switched: false,
+        junctions: vec![],
+        progress,
+        timings: Timings::default(),
+        fine: None,
+    }
+    .run(None, first)
+}

@@ -1,0 +1,28 @@
+//! Periodic-orbit branches of an HB system in `Omega` or any model parameter: stability at every
+//! point, special points, and switching onto the period-doubled branches. Everything is reached
+//! as `cont::branches::X`; the files are:
+//!
+//! * `problem`: the continuation parameter as a lens, the HB problem the engine follows, and a
+//!   robust first solution;
+//! * `branch`: the result types (points, special points, ends, timings) and the settings with
+//!   their derived scales;
+//! * `test_functions`: the sign-changing functions of the special points;
+//! * `follower`: one branch, followed, analysed, its special points located ([`follow`]);
+//! * `switching`: onto the period-doubled branch at a PD point;
+//! * `diagram`: every branch of the diagram with its ids, and the orbits it holds at one
+//!   parameter value.
+
+mod branch;
+mod diagram;
+mod follower;
+mod problem;
+mod switching;
+mod test_functions;
+
+pub use branch::*;
+pub use diagram::*;
+pub use follower::follow;
+pub use problem::*;
+pub use switching::*;
+
+use hb_core::layout::{odd_fraction, odd_indices, rebase};

@@ -1,0 +1,245 @@
+//! The continuation problem: the harmonic balance of a system with the continuation parameter
+//! as a lens ([`Parameter`]: `Omega`, or a number of the model rebuilt at every value), and a
+//! robust first solution.
+
+use hb_core::newton::{self, NewtonReport, NewtonSettings};
+use hb_core::{Discretisation, HarmonicBalance, HbError, Orbit, System};
+use nalgebra::DMatrix;
+
+use super::BranchSettings;
+use crate::engine::{self, Continuation, StepOutcome, TerminationReason};
+use crate::ContError;
+
+/// A model rebuilt at a value of its parameter (continuation in a model parameter).
+pub type Rebuild<S> = std::sync::Arc<dyn Fn(f64) -> Result<S, HbError> + Send + Sync>;
+
+/// The continuation parameter `lambda` (a lens onto one number of the problem): the
+/// excitation frequency `Omega`, or a number of the model at a fixed `Omega`.
+#[derive(Clone)]
+pub enum Parameter<S> {
+    /// `lambda = Omega`; `dR/dOmega` is analytic.
+    Omega,
+    /// `lambda` is a model number (for example a JSON pointer into the model file), `Omega`
+    /// fixed. `dR/dlambda` is a central difference with step `eps^(1/3) max(|lambda|, scale)`
+    /// (balances the `h^2` truncation error against the `eps / h` rounding error; relative
+    /// error about `1e-10` for a smooth residual), or exact where the residual is linear in it.
+    Model {
+        /// Its name in outputs (the JSON pointer).
+        name: String,
+        /// The fixed `Omega`.
+        omega: f64,
+        /// Scale of the parameter (its magnitude at the start, or the range).
+        scale: f64,
+        /// The model at a value of the parameter.
+        build: Rebuild<S>,
+    },
+}
+
+impl<S> std::fmt::Debug for Parameter<S> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Parameter::Omega => write!(f, "Omega"),
+            Parameter::Model { name, omega, .. } => write!(f, "{name} at Omega = {omega}"),
+        }
+    }
+}
+
+/// The HB equations of one period as a continuation [`engine::Problem`] in a [`Parameter`].
+#[derive(Debug, Clone)]
+pub struct HbProblem<S> {
+    /// The harmonic balance (its model is the one at the last prepared parameter).
+    pub hb: HarmonicBalance<S>,
+    /// The continuation parameter.
+    pub param: Parameter<S>,
+    at: f64,
+    scratch: Vec<f64>,
+}
+
+impl<S: System + Clone> HbProblem<S> {
+    /// Continuation in `Omega`.
+    pub fn in_omega(hb: HarmonicBalance<S>) -> Self {
+        Self::new(hb, Parameter::Omega)
+    }
+    /// Continuation in `param`.
+    pub fn new(hb: HarmonicBalance<S>, param: Parameter<S>) -> Self {
+        let n = hb.layout().len();
+        Self {
+            hb,
+            param,
+            at: f64::NAN,
+            scratch: vec![0.0; 2 * n],
+        }
+    }
+    /// `Omega` at the parameter value `lambda`.
+    pub fn omega(&self, lambda: f64) -> f64 {
+        match &self.param {
+            Parameter::Omega => lambda,
+            Parameter::Model { omega, .. } => *omega,
+        }
+    }
+    /// Puts the model at `lambda` (a rebuild when continuing in a model parameter).
+    ///
+    /// # Errors
+    /// The rebuild's error, or [`HbError::InvalidParameter`] when the value changes the
+    /// model's period or size.
+    pub fn prepare(&mut self, lambda: f64) -> Result<(), HbError> {
+        let Parameter::Model { build, name, .. } = &self.param else {
+            return Ok(());
+        };
+        if self.at == lambda {
+            return Ok(());
+        }
+        let m = build(lambda)?;
+        if m.ndof() != self.hb.system().ndof()
+            || m.phase_period() != self.hb.system().phase_period()
+        {
+            return Err(HbError::InvalidParameter {
+                field: name.clone(),
+                value: lambda.to_string(),
+                allowed:
+                    "a value that keeps the model's dofs and period (ball count, harmonic orders)"
+                        .into(),
+            });
+        }
+        self.hb.set_system(m);
+        self.at = lambda;
+        Ok(())
+    }
+    /// The orbit of `u` at `lambda` (the model is prepared there).
+    ///
+    /// # Errors
+    /// As [`HbProblem::prepare`].
+    pub fn orbit(&mut self, u: &[f64], lambda: f64) -> Result<Orbit, HbError> {
+        self.prepare(lambda)?;
+        Ok(hb_core::newton::orbit(&self.hb, u, self.omega(lambda)))
+    }
+    /// The same problem for another period and discretisation.
+    ///
+    /// # Errors
+    /// As [`HarmonicBalance::new`].
+    pub fn with(&self, period: usize, disc: Discretisation) -> Result<Self, HbError> {
+        let mut p = Self::new(self.hb.with(period, disc)?, self.param.clone());
+        p.at = self.at;
+        Ok(p)
+    }
+    /// Newton at fixed `lambda`.
+    ///
+    /// # Errors
+    /// As [`newton::solve`].
+    pub fn solve(
+        &mut self,
+        u: &mut [f64],
+        lambda: f64,
+        settings: &NewtonSettings,
+    ) -> Result<NewtonReport, HbError> {
+        self.prepare(lambda)?;
+        let omega = self.omega(lambda);
+        newton::solve(&mut self.hb, u, omega, settings)
+    }
+}
+
+impl<S: System + Clone> engine::Problem for HbProblem<S> {
+    fn dim(&self) -> usize {
+        self.hb.layout().len()
+    }
+    fn residual(&mut self, u: &[f64], lambda: f64, r: &mut [f64]) {
+        if self.prepare(lambda).is_err() {
+            r.fill(f64::NAN);
+            return;
+        }
+        let omega = self.omega(lambda);
+        self.hb.residual(u, omega, r);
+    }
+    fn jacobian(
+        &mut self,
+        u: &[f64],
+        lambda: f64,
+        r: &mut [f64],
+        ju: &mut DMatrix<f64>,
+        jl: &mut [f64],
+    ) {
+        if let Parameter::Model { scale, omega, .. } = &self.param {
+            let (scale, omega) = (*scale, *omega);
+            let h = f64::EPSILON.cbrt() * lambda.abs().max(scale);
+            let n = u.len();
+            let mut s = std::mem::take(&mut self.scratch);
+            let (rp, rm) = s.split_at_mut(n);
+            let ok = self.prepare(lambda + h).is_ok() && {
+                self.hb.residual(u, omega, rp);
+                self.prepare(lambda - h).is_ok()
+            };
+            if ok {
+                self.hb.residual(u, omega, rm);
+            }
+            for i in 0..n {
+                jl[i] = if ok {
+                    (rp[i] - rm[i]) / (2.0 * h)
+                } else {
+                    f64::NAN
+                };
+            }
+            self.scratch = s;
+            if self.prepare(lambda).is_err() {
+                r.fill(f64::NAN);
+                return;
+            }
+            let mut dw = std::mem::take(&mut self.scratch);
+            self.hb.residual_and_jacobian(u, omega, r, ju, &mut dw[..n]);
+            self.scratch = dw;
+        } else {
+            self.hb.residual_and_jacobian(u, lambda, r, ju, jl);
+        }
+    }
+}
+
+/// A converged period-`nu` solution at `omega` from a cold start `cold`. When Newton fails
+/// there (for example next to a resonance, far from the cold start), cold starts are tried at
+/// speeds stepping away from `omega` (by 2% of `omega`, alternately above and below, within
+/// `[omega / 2, 2 omega]`), and the first one that converges is continued to `omega` by
+/// pseudo-arclength (through any folds on the way).
+///
+/// # Errors
+/// The Newton error at `omega` when no start converges or no continuation reaches `omega`.
+pub fn solve_with_fallback<S: System + Clone>(
+    hb: &mut HbProblem<S>,
+    cold: &[f64],
+    omega: f64,
+    settings: &BranchSettings,
+) -> Result<Vec<f64>, ContError> {
+    let mut u = cold.to_vec();
+    let first = match hb.solve(&mut u, omega, &NewtonSettings::default()) {
+        Ok(_) => return Ok(u),
+        Err(e) => e,
+    };
+    log::info!("cold start failed at Omega = {omega} rad/s ({first}); trying nearby speeds");
+    for k in 1..=25 {
+        for sign in [1.0, -1.0] {
+            let w = omega * (1.0 + sign * 0.02 * k as f64);
+            if w <= 0.5 * omega || w >= 2.0 * omega {
+                continue;
+            }
+            let mut v = cold.to_vec();
+            if hb.solve(&mut v, w, &NewtonSettings::default()).is_err() {
+                continue;
+            }
+            let mut s = settings.cont;
+            s.lambda_min = w.min(omega);
+            s.lambda_max = w.max(omega);
+            // Start strictly inside the range so that the bound at `omega` ends the run.
+            let direction = if omega > w { 1.0 } else { -1.0 };
+            let Ok(mut c) = Continuation::new(hb.clone(), &v, w, direction, s) else {
+                continue;
+            };
+            while let Ok(StepOutcome::Point(p)) = c.step() {
+                if c.termination() == Some(TerminationReason::LambdaBound { lambda: omega }) {
+                    log::info!("reached Omega = {omega} rad/s by continuation from {w} rad/s");
+                    // Polish at exactly `omega`.
+                    let mut u = p.u;
+                    hb.solve(&mut u, omega, &NewtonSettings::default())?;
+                    return Ok(u);
+                }
+            }
+        }
+    }
+    Err(first.into())
+}

@@ -1,0 +1,64 @@
+//! The test functions whose sign changes mark special points, and the critical multiplier of
+//! each kind.
+
+use floquet::Multipliers;
+use nalgebra::Complex;
+
+use super::{BranchPoint, SpecialKind};
+
+/// Test functions of one point: fold, branch point (sign), PD, NS.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct Tests {
+    pub(super) fold: f64,
+    pub(super) bp: f64,
+    pub(super) pd: f64,
+    pub(super) ns: f64,
+}
+
+pub(super) fn multiplier_tests(m: &Multipliers) -> (f64, f64) {
+    // det(M + I) = prod (mu + 1): changes sign when a real multiplier crosses -1.
+    let pd = m
+        .values
+        .iter()
+        .fold(Complex::new(1.0, 0.0), |p, mu| p * (mu + 1.0))
+        .re;
+    // Bialternate product prod_{i<j} (mu_i mu_j - 1): vanishes when a pair has unit product,
+    // in particular when a complex pair crosses the unit circle.
+    let mut ns = Complex::new(1.0, 0.0);
+    for i in 0..m.values.len() {
+        for j in i + 1..m.values.len() {
+            ns *= m.values[i] * m.values[j] - 1.0;
+        }
+    }
+    (pd, ns.re)
+}
+
+pub(super) fn tests_of(p: &BranchPoint) -> Tests {
+    let (pd, ns) = multiplier_tests(&p.stability.multipliers);
+    Tests {
+        fold: p.point.tangent_lambda(),
+        bp: p.point.det_sign,
+        pd,
+        ns,
+    }
+}
+
+/// The critical multiplier of a special point.
+pub(super) fn critical(kind: SpecialKind, m: &Multipliers) -> Complex<f64> {
+    let target = match kind {
+        SpecialKind::PeriodDoubling => Complex::new(-1.0, 0.0),
+        SpecialKind::Fold | SpecialKind::BranchPoint => Complex::new(1.0, 0.0),
+        SpecialKind::NeimarkSacker => {
+            return *m
+                .values
+                .iter()
+                .filter(|v| v.im > 0.0)
+                .min_by(|a, b| (a.norm() - 1.0).abs().total_cmp(&(b.norm() - 1.0).abs()))
+                .unwrap_or(&m.values[0]);
+        }
+    };
+    *m.values
+        .iter()
+        .min_by(|a, b| (*a - target).norm().total_cmp(&(*b - target).norm()))
+        .expect("multipliers")
+}

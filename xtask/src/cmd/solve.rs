@@ -1,0 +1,166 @@
+//! `cargo xtask solve`: one periodic orbit at one Omega.
+
+use std::path::PathBuf;
+
+use anyhow::{bail, Result};
+use hb_core::Preset;
+
+use crate::io::read_model;
+use crate::jobs::solve::{solve, Request, Solved};
+use crate::wire::point_json;
+
+/// Options of `solve`.
+#[derive(Debug, clap::Args)]
+pub struct SolveArgs {
+    /// Cage speed Omega (rad/s), > 0.
+    #[arg(long)]
+    pub omega: f64,
+    /// Orbit period in ball passages: 1 or 2.
+    #[arg(long, default_value_t = 1)]
+    pub period: usize,
+    /// Discretisation preset: paper or converged.
+    #[arg(long, default_value = "converged")]
+    pub preset: String,
+    /// Model file (`--config` is the old name).
+    #[arg(long = "model", alias = "config", default_value = crate::io::DEFAULT_CONFIG)]
+    pub config: PathBuf,
+    /// Print one JSON point object on stdout instead of the table.
+    #[arg(long)]
+    pub json: bool,
+    /// Also report the multipliers over the cage period 2 pi / Omega (the literature's habit).
+    #[arg(long)]
+    pub cage_multipliers: bool,
+    /// Write plots of the orbit (x-y) and its spectrum to this folder.
+    #[arg(long)]
+    pub plot: Option<PathBuf>,
+    /// Override the preset's period-1 harmonics (period 2 uses twice as many), >= 1.
+    #[arg(long)]
+    pub harmonics: Option<usize>,
+    /// Override the preset's period-1 samples per ball passage (period 2 uses twice as many),
+    /// > 2 * harmonics.
+    #[arg(long)]
+    pub samples: Option<usize>,
+}
+
+/// Runs `solve`.
+pub fn run(args: &SolveArgs) -> Result<()> {
+    if !(args.omega.is_finite() && args.omega > 0.0) {
+        bail!(
+            "invalid --omega {}: must be a finite number > 0 (rad/s)",
+            args.omega
+        );
+    }
+    if !(1..=2).contains(&args.period) {
+        bail!("invalid --period {}: must be 1 or 2", args.period);
+    }
+    let preset: Preset = args.preset.parse()?;
+    let loaded = read_model(&args.config)?;
+    let si = hb_core::models::file::is_bearing_file(&loaded.value);
+    let solved = solve(&Request {
+        model: loaded.model,
+        omega: args.omega,
+        period: args.period,
+        preset,
+        harmonics: args.harmonics,
+        samples: args.samples,
+    })?;
+    let Solved {
+        hb,
+        report: rep,
+        orbit,
+        stability: stab,
+        error: err,
+        coexisting: (count, stable),
+        ..
+    } = solved;
+    if count > 1 {
+        eprintln!(
+            "note: {count} period-{} orbits coexist at Omega = {} rad/s; reporting {} one",
+            args.period,
+            args.omega,
+            if stable > 0 {
+                "the stable"
+            } else {
+                "the first"
+            }
+        );
+    }
+    log::info!(
+        "Omega = {} rad/s: {} Newton iterations, residual {:.3e} N, error estimate {:?}",
+        args.omega,
+        rep.iterations,
+        rep.residual_norm,
+        err
+    );
+    let mut point = point_json(
+        hb.system(),
+        &hb.system().dofs,
+        args.omega,
+        &orbit,
+        &stab,
+        rep.iterations,
+        rep.residual_norm,
+        Some(&err),
+        args.cage_multipliers,
+    );
+    let disc = hb.discretisation();
+    point.period = Some(hb.period());
+    point.harmonics = Some(disc.harmonics);
+    point.samples = Some(disc.samples);
+    if let Some(dir) = &args.plot {
+        crate::plot::orbit_plots(dir, &orbit, &hb.system().dofs, si)?;
+    }
+    if args.json {
+        let text = serde_json::to_string_pretty(&point)?;
+        println!("{text}");
+        return Ok(());
+    }
+    println!(
+        "Period-{} orbit at Omega = {} rad/s ({} preset: {} harmonics of omega_f = {:.6} rad/s, {} samples)",
+        hb.period(), args.omega, preset.name(), disc.harmonics, orbit.omega_f(), disc.samples
+    );
+    println!(
+        "Newton: {} iterations, residual {:.3e} N",
+        rep.iterations, rep.residual_norm
+    );
+    println!(
+        "Error estimate (samples doubled): mean {:.2e}, first harmonic {:.2e} relative; {:.2e} m absolute",
+        err.mean, err.first_harmonic, err.absolute
+    );
+    let names = &hb.system().dofs;
+    for (d, name) in names.iter().enumerate() {
+        println!("{:>3} {:>17} {:>17}   dof {name}", "k", "cos", "sin");
+        println!("{:>3} {:>17.10e}", 0, orbit.mean(d));
+        let (c, s) = (orbit.cos(d), orbit.sin(d));
+        for k in 0..disc.harmonics {
+            println!("{:>3} {:>17.10e} {:>17.10e}", k + 1, c[k], s[k]);
+        }
+        println!("peak {name} = {:.10e}", orbit.peak(d));
+    }
+    println!(
+        "Floquet multipliers over {} ball passage(s) ({}):",
+        hb.period(),
+        point.floquet.method
+    );
+    for m in &stab.multipliers.values {
+        println!("  {:+.10} {:+.10}i   |mu| = {:.10}", m.re, m.im, m.norm());
+    }
+    if args.cage_multipliers {
+        println!("over the cage period 2 pi / Omega:");
+        match cont::stability::cage_multipliers(hb.system(), &orbit, &stab.multipliers) {
+            Some(c) => {
+                for m in &c.values {
+                    println!("  {:+.10e} {:+.10e}i", m.re, m.im);
+                }
+            }
+            None => println!("  (the cage period is not a whole number of orbit periods)"),
+        }
+    }
+    println!(
+        "{}; Hsu vs Magnus-6 difference {:.2e}, Magnus-6 error estimate {:.2e}",
+        if stab.stable() { "stable" } else { "unstable" },
+        stab.method_difference.unwrap_or(f64::NAN),
+        stab.accurate_error.unwrap_or(f64::NAN)
+    );
+    Ok(())
+}

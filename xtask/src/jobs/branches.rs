@@ -1,0 +1,163 @@
+//! The branch diagram of a model: typed results, no files.
+
+use anyhow::{Context, Result};
+use cont::branches::{diagram, BranchEnd, BranchSettings, Diagram, HbProblem, Parameter};
+use cont::discretisation::{discretisation_for, DiscretisationChoice};
+use cont::stability::StabilitySettings;
+use hb_core::{HarmonicBalance, Preset};
+
+use super::model::Loaded;
+
+/// The continuation range: `(lambda_min, lambda_max, fixed Omega)`.
+#[derive(Debug, Clone, Copy)]
+pub struct Range {
+    /// Start of the parameter range.
+    pub min: f64,
+    /// End of the parameter range.
+    pub max: f64,
+    /// The fixed Omega (continuation in a model parameter), or `None` (in Omega).
+    pub omega: Option<f64>,
+}
+
+/// The computed diagram and what it took.
+pub struct Computed {
+    /// The model.
+    pub loaded: Loaded,
+    /// The range.
+    pub range: Range,
+    /// The preset.
+    pub preset: Preset,
+    /// The diagram.
+    pub diagram: Diagram,
+    /// Branch settings used.
+    pub settings: BranchSettings,
+    /// The continuation parameter's pointer (`None`: Omega).
+    pub param: Option<String>,
+    /// How the discretisation was chosen.
+    pub choice: DiscretisationChoice,
+}
+
+/// What to compute: the diagram of `loaded` over `range`.
+#[derive(Debug, Clone)]
+pub struct Request {
+    /// The model.
+    pub loaded: Loaded,
+    /// The preset.
+    pub preset: Preset,
+    /// The range (validated).
+    pub range: Range,
+    /// The continuation parameter's JSON pointer (`None`: Omega).
+    pub param: Option<String>,
+    /// Highest period followed.
+    pub max_period: usize,
+}
+
+/// Computes the diagram: the start, the branches, and, for a chosen discretisation, the
+/// refinement wherever the error estimate exceeds its target.
+///
+/// # Errors
+/// A parameter pointer that is not a number, a failed start.
+pub fn compute(req: Request, progress: &mut dyn FnMut(&str, f64)) -> Result<Computed> {
+    let Request {
+        loaded,
+        preset,
+        range,
+        param: param_pointer,
+        max_period,
+    } = req;
+    let mut model = loaded.model.clone();
+    let param = match (&param_pointer, range.omega) {
+        (Some(ptr), Some(omega)) => {
+            let (value, build) = loaded.parameter(ptr)?;
+            model = build(range.min)
+                .with_context(|| format!("the model with {ptr} = {}", range.min))?;
+            Parameter::Model {
+                name: ptr.clone(),
+                omega,
+                scale: value.abs().max((range.max - range.min).abs()),
+                build,
+            }
+        }
+        _ => Parameter::Omega,
+    };
+    let (lo, hi) = (range.min.min(range.max), range.min.max(range.max));
+    let omega_start = range.omega.unwrap_or(range.min);
+    let mut choice = discretisation_for(&model, preset, omega_start)
+        .with_context(|| format!("choosing the discretisation at Omega = {omega_start}"))?;
+    // With a chosen discretisation, the diagram is computed again with a finer one wherever
+    // along its branches the error estimate grows beyond the target (a contact that starts
+    // part-way), up to the limits.
+    let (d, settings) = loop {
+        let hb1 = HarmonicBalance::new(model.clone(), 1, choice.period1())?;
+        let cold = hb1.system().cold_start(hb1.layout());
+        let problem_layout = hb1.layout();
+        let mut problem = HbProblem::new(hb1, param.clone());
+        let u0 = cont::branches::solve_with_fallback(
+            &mut problem,
+            &cold,
+            range.min,
+            &BranchSettings::new(lo, hi),
+        )
+        .with_context(|| format!("period-1 orbit at the start, parameter = {}", range.min))?;
+        let mut settings = BranchSettings::new(lo, hi).scales_for(&u0, problem_layout);
+        if preset == Preset::Paper {
+            settings.stability = StabilitySettings::paper();
+        }
+        let d = diagram(
+            problem,
+            &u0,
+            |p| choice.period(p, preset),
+            max_period,
+            &settings,
+            progress,
+        )?;
+        let omega_mode = matches!(param, Parameter::Omega);
+        match choice.refined(&d, omega_mode.then_some(&model)) {
+            Some(finer) if finer.period1() == choice.period1() => {
+                choice = finer;
+                break (d, settings);
+            }
+            Some(finer) => {
+                log::info!(
+                    "error estimate above the target along the branches: H = {}, N = {} -> H = {}, N = {}",
+                    choice.period1().harmonics,
+                    choice.period1().samples,
+                    finer.period1().harmonics,
+                    finer.period1().samples
+                );
+                choice = finer;
+            }
+            None => break (d, settings),
+        }
+    };
+    Ok(Computed {
+        loaded,
+        range,
+        preset,
+        diagram: d,
+        settings,
+        param: param_pointer,
+        choice,
+    })
+}
+
+impl Computed {
+    /// The continuation parameter's name in tables and reasons: `Omega` or the pointer.
+    pub fn parameter_name(&self) -> &str {
+        self.param.as_deref().unwrap_or("Omega")
+    }
+}
+
+/// A readable termination reason.
+pub fn end_label(e: &BranchEnd, parameter: &str) -> String {
+    match e {
+        BranchEnd::Range(w) => format!("left the range at {parameter} = {w}"),
+        BranchEnd::MaxSteps => "step limit".into(),
+        BranchEnd::Stopped => "stopped".into(),
+        BranchEnd::ClosedLoop => "closed loop".into(),
+        BranchEnd::Returned(w) => {
+            format!("returned to the parent period at {parameter} = {w}")
+        }
+        BranchEnd::Failed(e) => format!("failed: {e}"),
+    }
+}

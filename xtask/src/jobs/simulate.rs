@@ -1,0 +1,99 @@
+//! Time-domain jobs: one speed, and the sweep up and down: typed results, no files.
+
+use anyhow::{Context, Result};
+use hb_core::models::Model;
+use hb_core::System;
+use sim::{amplitude_spectrum, classify, Poincare, Simulator};
+
+/// Integration settings shared by `simulate` and `sweep`.
+#[derive(Debug, Clone, Copy)]
+pub struct Settings {
+    /// RK4 steps per excitation period.
+    pub steps_per_period: usize,
+    /// Transient periods.
+    pub transient: usize,
+    /// Sampled periods.
+    pub periods: usize,
+}
+
+/// The start of a time integration: the static estimate, at rest.
+fn start_state(model: &Model) -> Vec<f64> {
+    let mut y = model.static_guess();
+    y.resize(2 * model.ndof(), 0.0);
+    y
+}
+
+/// One speed's motion.
+pub struct Simulation {
+    /// Poincare points, samples, Lyapunov exponent, final state.
+    pub poincare: Poincare,
+    /// The excitation period (s).
+    pub period: f64,
+    /// The kind of motion.
+    pub motion: String,
+    /// The amplitude spectrum of the samples up to 4 times the excitation frequency.
+    pub spectrum: Vec<(f64, f64)>,
+}
+
+/// Integrates `model` at `omega` from the static estimate at rest.
+///
+/// # Errors
+/// As [`Simulator::poincare`].
+pub fn simulate(model: &Model, omega: f64, s: Settings) -> Result<Simulation> {
+    let mut sim = Simulator::new(model, omega)?;
+    let p = sim.poincare(
+        0.0,
+        &start_state(model),
+        s.steps_per_period,
+        s.transient,
+        s.periods,
+    )?;
+    let period = sim.period();
+    let motion = classify(&p.points, p.lyapunov * period, 1e-6).label();
+    let dt = period / s.steps_per_period as f64;
+    let spectrum = amplitude_spectrum(&p.samples, dt)
+        .into_iter()
+        .filter(|(w, _)| *w <= 4.0 * model.period_order() as f64 * omega)
+        .collect();
+    Ok(Simulation {
+        poincare: p,
+        period,
+        motion,
+        spectrum,
+    })
+}
+
+/// The result of one direction of a sweep: `(omega, first-dof Poincare samples, lyapunov,
+/// motion)` per speed.
+pub type Sweep = Vec<(f64, Vec<f64>, f64, String)>;
+
+/// Sweeps `speeds` in order, each started from the previous speed's final state; `step` is
+/// called after each speed.
+///
+/// # Errors
+/// As [`Simulator::poincare`], naming the speed.
+pub fn sweep(
+    model: &Model,
+    speeds: &[f64],
+    s: Settings,
+    step: &(dyn Fn() + Sync),
+) -> Result<Sweep> {
+    let mut state = start_state(model);
+    let mut out = Vec::with_capacity(speeds.len());
+    for &w in speeds {
+        let mut sim = Simulator::new(model, w)?;
+        let p = sim
+            .poincare(0.0, &state, s.steps_per_period, s.transient, s.periods)
+            .with_context(|| format!("sweep at Omega = {w} rad/s"))?;
+        state = p.state.clone();
+        let motion = classify(&p.points, p.lyapunov * sim.period(), 1e-6).label();
+        out.push((
+            w,
+            p.points.iter().map(|v| v[0]).collect(),
+            p.lyapunov,
+            motion,
+        ));
+        step();
+    }
+    Ok(out)
+}
