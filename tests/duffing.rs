@@ -234,3 +234,75 @@ fn floquet_failure_mid_branch_ends_the_branch() {
         "points before the failure are kept"
     );
 }
+
+/// The amplitudes of the single-harmonic balance at `w`: the positive roots of `G(A, w) = 0`,
+/// bracketed on a fine amplitude grid and polished by bisection.
+fn closed_form_amplitudes(p: &DuffingParams, w: f64) -> Vec<f64> {
+    let (m, c, k, k3, f) = (p.mass, p.damping, p.stiffness, p.cubic, p.force);
+    let g = |a: f64| {
+        let s = k - m * w * w + 0.75 * k3 * a * a;
+        (s * s + c * c * w * w) * a * a - f * f
+    };
+    let grid: Vec<f64> = (0..=20000)
+        .map(|i| 1e-4 + 5.0 * i as f64 / 20000.0)
+        .collect();
+    let mut roots = Vec::new();
+    for ab in grid.windows(2) {
+        let (mut a, mut b) = (ab[0], ab[1]);
+        if g(a) * g(b) > 0.0 {
+            continue;
+        }
+        for _ in 0..200 {
+            let mid = 0.5 * (a + b);
+            if g(a) * g(mid) <= 0.0 {
+                b = mid;
+            } else {
+                a = mid;
+            }
+        }
+        roots.push(0.5 * (a + b));
+    }
+    roots
+}
+
+/// `orbits_at` finds every orbit a diagram holds at one frequency: three between the folds (the
+/// outer two stable, the middle one unstable), one outside, each with the amplitude of the
+/// closed-form single-harmonic balance (exact for one harmonic on 8 samples).
+#[test]
+fn orbits_at_finds_every_coexisting_orbit() {
+    let p = hardening();
+    let disc = Discretisation {
+        harmonics: 1,
+        samples: 8,
+    };
+    let mut hb = HarmonicBalance::new(Duffing::new(p).unwrap(), 1, disc).unwrap();
+    let (w0, w1) = (0.5, 2.0);
+    let mut u = vec![0.0; hb.layout().len()];
+    newton::solve(&mut hb, &mut u, w0, &Default::default()).unwrap();
+    let settings = BranchSettings::new(w0, w1).scales_for(&u, hb.layout());
+    let problem = cont::branches::HbProblem::in_omega(hb);
+    let mut at = problem.clone();
+    let d = cont::branches::diagram(problem, &u, |_| disc, 1, &settings, &mut |_, _| {}).unwrap();
+    let folds = closed_form_folds(&p);
+    assert_eq!(folds.len(), 2);
+    for (w, expect) in [(0.5 * (folds[0] + folds[1]), 3), (0.9, 1), (1.9, 1)] {
+        let found = cont::branches::orbits_at(&d, &mut at, w, &settings.stability).unwrap();
+        let exact = closed_form_amplitudes(&p, w);
+        assert_eq!((found.len(), exact.len()), (expect, expect), "at w = {w}");
+        let mut amps: Vec<(f64, bool)> = found
+            .iter()
+            .map(|o| (o.u[1].hypot(o.u[2]), o.stable))
+            .collect();
+        amps.sort_by(|a, b| a.0.total_cmp(&b.0));
+        for ((a, _), e) in amps.iter().zip(&exact) {
+            assert!((a / e - 1.0).abs() < 1e-9, "at w = {w}: {a} vs {e}");
+        }
+        let stable: Vec<bool> = amps.iter().map(|a| a.1).collect();
+        let want = if expect == 3 {
+            vec![true, false, true]
+        } else {
+            vec![true]
+        };
+        assert_eq!(stable, want, "at w = {w}");
+    }
+}
