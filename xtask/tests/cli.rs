@@ -115,6 +115,77 @@ fn solve_period_two_from_the_branch() {
     );
 }
 
+/// Period 2 on the 9-ball bearing: the cage period is 4.5 orbit periods, so the cage
+/// multipliers are over two cage periods (nine orbit periods). Liouville's formula fixes their
+/// product independently of the Floquet computation: `|prod mu| = exp(-2 (c/m) t)` over the
+/// time `t` spanned (x and y each contribute `-c/m` to the trace of `A`).
+#[test]
+fn cage_multipliers_of_period_two_span_the_least_common_multiple() {
+    let o = xtask(&[
+        "solve",
+        "--omega",
+        "750",
+        "--period",
+        "2",
+        "--json",
+        "--cage-multipliers",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["multipliers_cage_periods"], 2);
+    let modulus =
+        |m: &serde_json::Value| m["re"].as_f64().unwrap().hypot(m["im"].as_f64().unwrap());
+    let cage: Vec<f64> = v["multipliers_cage"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(modulus)
+        .collect();
+    let own: Vec<f64> = v["multipliers"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(modulus)
+        .collect();
+    assert_eq!(cage.len(), 4);
+    let product: f64 = cage.iter().product();
+    let t = 2.0 * std::f64::consts::TAU / 750.0;
+    let liouville = (-2.0 * (200.0 / 0.6) * t).exp();
+    assert!(
+        (product / liouville - 1.0).abs() < 1e-6,
+        "{product} vs {liouville}"
+    );
+    assert!((cage[0] / own[0].powi(9) - 1.0).abs() < 1e-9);
+    // The same in `branches`: every period-2 point carries them, nothing fails.
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("out");
+    let o = xtask(&[
+        "branches",
+        "--cage-multipliers",
+        "--no-plots",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let b: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("p2-a.json")).unwrap()).unwrap();
+    for p in b["points"].as_array().unwrap() {
+        assert_eq!(p["multipliers_cage_periods"], 2);
+        let w = p["parameter"].as_f64().unwrap();
+        let product: f64 = p["multipliers_cage"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(modulus)
+            .product();
+        let liouville = (-2.0 * (200.0 / 0.6) * 2.0 * std::f64::consts::TAU / w).exp();
+        assert!(
+            (product / liouville - 1.0).abs() < 1e-5,
+            "at {w}: {product} vs {liouville}"
+        );
+    }
+}
+
 #[test]
 fn bad_configs_name_the_field_and_exit_non_zero() {
     let tmp = tempfile::tempdir().unwrap();

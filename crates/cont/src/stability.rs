@@ -125,18 +125,42 @@ impl StabilityReport {
     }
 }
 
-/// Multipliers over the cage period `2 pi / Omega` (the literature's habit): the
-/// `(2 pi / (nu phase_period))`-th powers of the minimal-period ones (`N_b / nu` for the bearing).
-/// `None` when the cage period is not a whole number of orbit periods (for example a
-/// period-2 orbit of a bearing with an odd number of balls).
+/// Multipliers over the cage period, or over the least common multiple of the cage period
+/// `2 pi / Omega` and the orbit period when the cage period is not a whole number of orbit
+/// periods.
+#[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
+pub struct CageMultipliers {
+    /// The multipliers over `cage_periods` cage periods (= `orbit_periods` orbit periods).
+    pub multipliers: Multipliers,
+    /// Cage periods spanned (1 when the cage period is a whole number of orbit periods).
+    pub cage_periods: usize,
+    /// Orbit periods spanned: the power of the minimal-period multipliers.
+    pub orbit_periods: usize,
+}
+
+/// The literature's habit: multipliers over the cage period `2 pi / Omega`. The cage period is
+/// `r = 2 pi / (nu phase_period)` orbit periods (`N_b / nu` for the bearing); with `r = q / p` in
+/// lowest terms (`p <= 64`), the multipliers over `p` cage periods, the least common multiple of
+/// the two periods, are the `q`-th powers of the minimal-period ones. A period-2 orbit of a
+/// 9-ball bearing gives `p = 2`, `q = 9`. `None` only when the ratio is not rational with a
+/// denominator up to 64 (a model whose phase period is not a fraction of the cage angle).
 pub fn cage_multipliers<S: System>(
     system: &S,
     orbit: &Orbit,
     m: &Multipliers,
-) -> Option<Multipliers> {
+) -> Option<CageMultipliers> {
     let ratio = std::f64::consts::TAU / (orbit.period as f64 * system.phase_period());
-    let p = ratio.round();
-    ((ratio - p).abs() < 1e-9 && p >= 1.0).then(|| m.powi(p as i32))
+    (1..=64usize).find_map(|p| {
+        let q = (ratio * p as f64).round();
+        ((ratio * p as f64 - q).abs() < 1e-9 * ratio * p as f64 && q >= 1.0).then(|| {
+            CageMultipliers {
+                multipliers: m.powi(q as i32),
+                cage_periods: p,
+                orbit_periods: q as usize,
+            }
+        })
+    })
 }
 
 /// The orbit and the pieces of its `A(t)`.

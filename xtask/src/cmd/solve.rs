@@ -146,14 +146,21 @@ pub fn run(args: &SolveArgs) -> Result<()> {
         println!("  {:+.10} {:+.10}i   |mu| = {:.10}", m.re, m.im, m.norm());
     }
     if args.cage_multipliers {
-        println!("over the cage period 2 pi / Omega:");
         match cont::stability::cage_multipliers(hb.system(), &orbit, &stab.multipliers) {
             Some(c) => {
-                for m in &c.values {
+                if c.cage_periods == 1 {
+                    println!("over the cage period 2 pi / Omega:");
+                } else {
+                    println!(
+                        "over {} cage periods 2 pi / Omega ({} orbit periods; one cage period is not a whole number of orbit periods):",
+                        c.cage_periods, c.orbit_periods
+                    );
+                }
+                for m in &c.multipliers.values {
                     println!("  {:+.10e} {:+.10e}i", m.re, m.im);
                 }
             }
-            None => println!("  (the cage period is not a whole number of orbit periods)"),
+            None => println!("  (the cage period is not a rational multiple of the orbit period)"),
         }
     }
     println!(

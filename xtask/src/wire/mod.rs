@@ -160,9 +160,15 @@ pub struct PointJson {
     pub amplitude: Named<Num>,
     /// All four multipliers over the orbit's minimal period, modulus descending.
     pub multipliers: Vec<ComplexJson>,
-    /// Multipliers over the cage period 2 pi / Omega (only with `--cage-multipliers`).
+    /// Multipliers over the cage period 2 pi / Omega, or over the least common multiple of the
+    /// cage and orbit periods when the cage period is not a whole number of orbit periods (only
+    /// with `--cage-multipliers`).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub multipliers_cage: Option<Vec<ComplexJson>>,
+    /// How many cage periods `multipliers_cage` spans (1, or 2 for period 2 with an odd number of
+    /// balls; only with `--cage-multipliers`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub multipliers_cage_periods: Option<usize>,
     /// Modulus of the leading multiplier.
     pub leading_modulus: Num,
     /// All multipliers strictly inside the unit circle.

@@ -46,6 +46,9 @@ pub fn point_json<S: System>(
     orbit.canonical_phase();
     let orbit = &orbit;
     let extremes = orbit.extremes();
+    let cage_values = cage
+        .then(|| cage_multipliers(system, orbit, &stab.multipliers))
+        .flatten();
     let series = |d: usize| Series {
         mean: Num(orbit.mean(d)),
         cos: nums(&orbit.cos(d)),
@@ -76,10 +79,10 @@ pub fn point_json<S: System>(
                 .collect(),
         ),
         multipliers: complexes(&stab.multipliers.values),
-        multipliers_cage: cage
-            .then(|| cage_multipliers(system, orbit, &stab.multipliers))
-            .flatten()
-            .map(|m| complexes(&m.values)),
+        multipliers_cage: cage_values
+            .as_ref()
+            .map(|c| complexes(&c.multipliers.values)),
+        multipliers_cage_periods: cage_values.as_ref().map(|c| c.cage_periods),
         leading_modulus: Num(stab.multipliers.leading().norm()),
         stable: stab.stable(),
         floquet: FloquetJson {
