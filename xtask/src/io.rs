@@ -97,3 +97,18 @@ impl Drop for Staging {
         }
     }
 }
+
+/// The memory this machine has available for a job (bytes): `MemAvailable` of /proc/meminfo,
+/// or 4 GiB where that cannot be read.
+pub fn available_memory() -> f64 {
+    std::fs::read_to_string("/proc/meminfo")
+        .ok()
+        .and_then(|t| {
+            t.lines()
+                .find(|l| l.starts_with("MemAvailable:"))
+                .and_then(|l| l.split_whitespace().nth(1))
+                .and_then(|kb| kb.parse::<f64>().ok())
+        })
+        .map(|kb| kb * 1024.0)
+        .unwrap_or(4.0 * 1024.0 * 1024.0 * 1024.0)
+}

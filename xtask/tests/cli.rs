@@ -711,3 +711,94 @@ fn plots_for_any_number_of_dofs() {
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(dir.join("overlay.png").exists());
 }
+
+/// Counts a machine cannot hold are refused before anything is allocated, naming the options;
+/// negative numbers reach the range checks in both spellings.
+#[test]
+fn counts_are_bounded_and_negative_numbers_reach_the_range_check() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("out");
+    let o = out.to_str().unwrap();
+    let cases: [(Vec<&str>, &str); 10] = [
+        (
+            vec![
+                "solve",
+                "--omega",
+                "500",
+                "--harmonics",
+                "1000000000",
+                "--samples",
+                "3000000000",
+            ],
+            "invalid --harmonics 1000000000 / --samples 3000000000 (period 1): needs",
+        ),
+        (
+            vec!["simulate", "--omega", "500", "--periods", "1000000000"],
+            "invalid --periods 1000000000 x --steps-per-period 256: needs",
+        ),
+        (
+            vec!["sweep", "--step", "1e-9", "--out", o],
+            "invalid --step 0.000000001 (520000000000 speeds from 480 to 1000)",
+        ),
+        (
+            vec!["branches", "--omega-min", "-100", "--out", o],
+            "invalid --omega-min -100: must be a finite number > 0",
+        ),
+        (
+            vec!["branches", "--omega-min=-100", "--out", o],
+            "invalid --omega-min -100: must be a finite number > 0",
+        ),
+        (
+            vec!["sweep", "--omega-min", "-100", "--out", o],
+            "invalid --omega-min -100: must be a finite number > 0",
+        ),
+        (
+            vec!["simulate", "--omega", "-5"],
+            "invalid --omega -5: must be a finite number > 0",
+        ),
+        (
+            vec!["simulate", "--omega", "500", "--periods", "-5"],
+            "must be an integer >= 1 (got -5)",
+        ),
+        (
+            vec![
+                "solve",
+                "--omega",
+                "500",
+                "--harmonics",
+                "100",
+                "--samples",
+                "30",
+            ],
+            "invalid --samples 30: must be > 2 * --harmonics = 200",
+        ),
+        (
+            vec!["branches", "--max-period", "-2", "--out", o],
+            "must be an integer >= 1 (got -2)",
+        ),
+    ];
+    for (args, expect) in cases {
+        let r = xtask(&args);
+        assert!(!r.status.success(), "{args:?} must fail");
+        assert!(
+            stderr(&r).contains(expect),
+            "{args:?}: {:?} lacks {expect:?}",
+            stderr(&r)
+        );
+        assert!(!out.exists(), "{args:?}: nothing written");
+    }
+    // A clearance of 1 m with a stiffness of 1e30 (it once hung in the static deflection):
+    // the rotor never touches, and the run ends at once with the reason.
+    let c = config(
+        tmp.path(),
+        "loose.json",
+        &GOOD.replace("2.0e-5", "1").replace("7.055e9", "1e30"),
+    );
+    let r = xtask(&["solve", "--omega", "500", "--model", c.to_str().unwrap()]);
+    assert!(!r.status.success());
+    assert!(
+        stderr(&r).contains("singular Jacobian at Omega = 500"),
+        "{}",
+        stderr(&r)
+    );
+}

@@ -56,13 +56,29 @@ struct Local {
     kqd: Vec<f64>,
 }
 
+/// The most memory a harmonic balance may ask for (1 TiB): a backstop against sizes no machine
+/// holds, checked before anything is allocated. Callers that know the machine check
+/// [`memory_estimate`] against what it has first (the command line does).
+pub const MAX_MEMORY_BYTES: f64 = 1_099_511_627_776.0;
+
+/// Bytes a harmonic balance of `ndof` dofs with `disc` needs, at most: per sample the states,
+/// forces and the two tangent matrices of the AFT (`3 n + 2 n^2` numbers), and three dense
+/// matrices of the unknowns' size `L = n (2H + 1)` (the Jacobian, its LU factors, the bordered
+/// system of the continuation). Computed in `f64`, so absurd sizes cannot overflow.
+pub fn memory_estimate(ndof: usize, disc: Discretisation) -> f64 {
+    let n = ndof as f64;
+    let len = n * (2.0 * disc.harmonics as f64 + 1.0);
+    8.0 * (3.0 * len * len + disc.samples as f64 * (3.0 * n + 2.0 * n * n))
+}
+
 impl<S: System> HarmonicBalance<S> {
     /// Sets up the harmonic balance of `system` for orbits of period `period * phase_period`
     /// (in `phi`), with the given harmonics and samples per orbit period.
     ///
     /// # Errors
-    /// [`HbError::InvalidParameter`] when `period == 0`, `harmonics == 0` or
-    /// `samples <= 2 harmonics`.
+    /// [`HbError::InvalidParameter`] when `period == 0`, `harmonics == 0`,
+    /// `samples <= 2 harmonics`, or the memory it needs ([`memory_estimate`]) exceeds
+    /// [`MAX_MEMORY_BYTES`] (checked before anything is allocated).
     ///
     /// # Examples
     /// The linear oscillator `x'' + 0.1 x' + x = cos(2 t)` (a Duffing model without the cubic
@@ -88,6 +104,19 @@ impl<S: System> HarmonicBalance<S> {
             });
         }
         let n = system.ndof();
+        let need = memory_estimate(n, disc);
+        if need > MAX_MEMORY_BYTES {
+            return Err(HbError::InvalidParameter {
+                field: "harmonics and samples".into(),
+                value: format!(
+                    "H = {}, N = {} for {n} dofs (needs {need:.3e} bytes)",
+                    disc.harmonics, disc.samples
+                ),
+                allowed: format!(
+                    "a discretisation whose harmonic balance needs at most {MAX_MEMORY_BYTES:.3e} bytes"
+                ),
+            });
+        }
         let plan = AftPlan::new(n, disc.harmonics, disc.samples)?;
         let ns = disc.samples;
         let phi_step = system.phase_period() * period as f64 / ns as f64;

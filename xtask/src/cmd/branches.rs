@@ -49,7 +49,7 @@ pub struct BranchesArgs {
     #[arg(long, default_value = "converged")]
     pub preset: String,
     /// Highest period followed (1, 2, 4, ...; 2 follows the period-2 branches born on period 1).
-    #[arg(long, default_value_t = 2)]
+    #[arg(long, default_value_t = 2, value_parser = super::count, allow_negative_numbers = true)]
     pub max_period: usize,
     /// Also write the multipliers over the cage period (the literature's convention).
     #[arg(long)]

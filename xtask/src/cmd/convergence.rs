@@ -16,7 +16,7 @@ use crate::io::read_model;
 #[derive(Debug, clap::Args)]
 pub struct ConvergenceArgs {
     /// Cage speed Omega (rad/s).
-    #[arg(long, default_value_t = 500.0)]
+    #[arg(long, default_value_t = 500.0, allow_negative_numbers = true)]
     pub omega: f64,
     /// Model file (`--config` is the old name).
     #[arg(long = "model", alias = "config", default_value = crate::io::DEFAULT_CONFIG)]

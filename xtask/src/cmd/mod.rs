@@ -6,3 +6,41 @@ pub mod convergence;
 pub mod schema;
 pub mod simulate;
 pub mod solve;
+
+use anyhow::{bail, Result};
+
+/// The share of the available memory a job may plan to use.
+const MEMORY_SHARE: f64 = 0.8;
+
+/// Fails, naming the options in `what`, unless `need` bytes fit in the memory this machine has
+/// available; checked before anything is allocated.
+pub fn check_fits(what: &str, need: f64) -> Result<()> {
+    let avail = crate::io::available_memory();
+    if !(need <= MEMORY_SHARE * avail) {
+        bail!(
+            "invalid {what}: needs {} GiB of memory, more than {:.0}% of the {:.1} GiB this machine has available",
+            if need / GIB < 1e4 { format!("{:.3}", need / GIB) } else { format!("{:.2e}", need / GIB) },
+            100.0 * MEMORY_SHARE,
+            avail / GIB
+        );
+    }
+    Ok(())
+}
+
+const GIB: f64 = 1024.0 * 1024.0 * 1024.0;
+
+/// A count option: an integer >= 1 (negative numbers reach this check).
+pub fn count(text: &str) -> std::result::Result<usize, String> {
+    match text.trim().parse::<i128>() {
+        Ok(v) if v >= 1 && v <= usize::MAX as i128 => Ok(v as usize),
+        _ => Err(format!("must be an integer >= 1 (got {text})")),
+    }
+}
+
+/// A count option that may be zero: an integer >= 0.
+pub fn count0(text: &str) -> std::result::Result<usize, String> {
+    match text.trim().parse::<i128>() {
+        Ok(v) if v >= 0 && v <= usize::MAX as i128 => Ok(v as usize),
+        _ => Err(format!("must be an integer >= 0 (got {text})")),
+    }
+}

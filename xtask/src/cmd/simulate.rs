@@ -17,16 +17,16 @@ use crate::wire::{
 #[derive(Debug, clap::Args)]
 pub struct SimulateArgs {
     /// Cage speed Omega (rad/s), > 0.
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub omega: f64,
     /// Sampled ball-passage periods (Poincare points), >= 1.
-    #[arg(long, default_value_t = 100)]
+    #[arg(long, default_value_t = 100, value_parser = super::count, allow_negative_numbers = true)]
     pub periods: usize,
     /// Transient ball-passage periods before sampling.
-    #[arg(long, default_value_t = 300)]
+    #[arg(long, default_value_t = 300, value_parser = super::count0, allow_negative_numbers = true)]
     pub transient: usize,
     /// RK4 steps per ball-passage period, >= 1.
-    #[arg(long, default_value_t = 256)]
+    #[arg(long, default_value_t = 256, value_parser = super::count, allow_negative_numbers = true)]
     pub steps_per_period: usize,
     /// Model file (`--config` is the old name).
     #[arg(long = "model", alias = "config", default_value = crate::io::DEFAULT_CONFIG)]
@@ -39,9 +39,9 @@ pub struct SimulateArgs {
     pub plot: Option<PathBuf>,
 }
 
-fn check(omega: f64, periods: usize, steps: usize) -> Result<()> {
+fn check(name: &str, omega: f64, periods: usize, steps: usize) -> Result<()> {
     if !(omega.is_finite() && omega > 0.0) {
-        bail!("invalid --omega {omega}: must be a finite number > 0 (rad/s)");
+        bail!("invalid {name} {omega}: must be a finite number > 0 (rad/s)");
     }
     if periods == 0 {
         bail!("invalid --periods 0: must be an integer >= 1");
@@ -52,10 +52,24 @@ fn check(omega: f64, periods: usize, steps: usize) -> Result<()> {
     Ok(())
 }
 
+/// Bytes one simulation keeps: per sampled period a Poincare point (`2 n` numbers) and per
+/// step the displacements (`n + 1` numbers), with the vectors' own overhead.
+fn simulation_memory(ndof: usize, periods: usize, steps: usize) -> f64 {
+    let (n, p, s) = (ndof as f64, periods as f64, steps as f64);
+    8.0 * p * (s * (n + 1.0) + 2.0 * n + 3.0)
+}
+
 /// Runs `simulate`.
 pub fn run(args: &SimulateArgs) -> Result<()> {
-    check(args.omega, args.periods, args.steps_per_period)?;
+    check("--omega", args.omega, args.periods, args.steps_per_period)?;
     let loaded = read_model(&args.config)?;
+    super::check_fits(
+        &format!(
+            "--periods {} x --steps-per-period {}",
+            args.periods, args.steps_per_period
+        ),
+        simulation_memory(loaded.model.dofs.len(), args.periods, args.steps_per_period),
+    )?;
     let (bearing, loaded_value) = (loaded.model, loaded.value);
     let Simulation {
         poincare: p,
@@ -142,22 +156,22 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
 #[derive(Debug, clap::Args)]
 pub struct SweepArgs {
     /// Lower end (rad/s).
-    #[arg(long, default_value_t = 480.0)]
+    #[arg(long, default_value_t = 480.0, allow_negative_numbers = true)]
     pub omega_min: f64,
     /// Upper end (rad/s).
-    #[arg(long, default_value_t = 1000.0)]
+    #[arg(long, default_value_t = 1000.0, allow_negative_numbers = true)]
     pub omega_max: f64,
     /// Speed step (rad/s), > 0.
-    #[arg(long, default_value_t = 1.0)]
+    #[arg(long, default_value_t = 1.0, allow_negative_numbers = true)]
     pub step: f64,
     /// Transient ball-passage periods at each speed.
-    #[arg(long, default_value_t = 300)]
+    #[arg(long, default_value_t = 300, value_parser = super::count0, allow_negative_numbers = true)]
     pub transient: usize,
     /// Sampled ball-passage periods at each speed, >= 1.
-    #[arg(long, default_value_t = 100)]
+    #[arg(long, default_value_t = 100, value_parser = super::count, allow_negative_numbers = true)]
     pub periods: usize,
     /// RK4 steps per ball-passage period, >= 1.
-    #[arg(long, default_value_t = 128)]
+    #[arg(long, default_value_t = 128, value_parser = super::count, allow_negative_numbers = true)]
     pub steps_per_period: usize,
     /// Model file (`--config` is the old name).
     #[arg(long = "model", alias = "config", default_value = crate::io::DEFAULT_CONFIG)]
@@ -178,7 +192,7 @@ pub fn run_sweep(a: &SweepArgs) -> Result<()> {
             a.step
         );
     }
-    check(a.omega_min, a.periods, a.steps_per_period)?;
+    check("--omega-min", a.omega_min, a.periods, a.steps_per_period)?;
     if !(a.omega_max.is_finite() && a.omega_max > a.omega_min) {
         bail!(
             "invalid range: --omega-min {} must be less than --omega-max {}",
@@ -187,7 +201,20 @@ pub fn run_sweep(a: &SweepArgs) -> Result<()> {
         );
     }
     let bearing = read_model(&a.config)?.model;
-    let n = ((a.omega_max - a.omega_min) / a.step + 1e-9).floor() as usize + 1;
+    let speeds = ((a.omega_max - a.omega_min) / a.step + 1e-9).floor() + 1.0;
+    // Kept per speed and direction: the Poincare x values and a few numbers; meanwhile one
+    // simulation per direction.
+    let per_speed = 8.0 * (a.periods as f64 + 8.0) + 64.0;
+    let need = 2.0 * speeds * per_speed
+        + 2.0 * simulation_memory(bearing.dofs.len(), a.periods, a.steps_per_period);
+    super::check_fits(
+        &format!(
+            "--step {} ({speeds} speeds from {} to {}) with --periods {}",
+            a.step, a.omega_min, a.omega_max, a.periods
+        ),
+        need,
+    )?;
+    let n = speeds as usize;
     let up: Vec<f64> = (0..n).map(|i| a.omega_min + i as f64 * a.step).collect();
     let down: Vec<f64> = up.iter().rev().copied().collect();
     let bar = ProgressBar::new(2 * n as u64);

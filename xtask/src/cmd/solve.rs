@@ -13,10 +13,10 @@ use crate::wire::point_json;
 #[derive(Debug, clap::Args)]
 pub struct SolveArgs {
     /// Cage speed Omega (rad/s), > 0.
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub omega: f64,
     /// Orbit period in ball passages: 1 or 2.
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, default_value_t = 1, value_parser = super::count, allow_negative_numbers = true)]
     pub period: usize,
     /// Discretisation preset: paper or converged.
     #[arg(long, default_value = "converged")]
@@ -34,11 +34,11 @@ pub struct SolveArgs {
     #[arg(long)]
     pub plot: Option<PathBuf>,
     /// Override the preset's period-1 harmonics (period 2 uses twice as many), >= 1.
-    #[arg(long)]
+    #[arg(long, value_parser = super::count, allow_negative_numbers = true)]
     pub harmonics: Option<usize>,
     /// Override the preset's period-1 samples per ball passage (period 2 uses twice as many),
     /// > 2 * harmonics.
-    #[arg(long)]
+    #[arg(long, value_parser = super::count, allow_negative_numbers = true)]
     pub samples: Option<usize>,
 }
 
@@ -55,6 +55,40 @@ pub fn run(args: &SolveArgs) -> Result<()> {
     }
     let preset: Preset = args.preset.parse()?;
     let loaded = read_model(&args.config)?;
+    if let (Some(h), Some(n)) = (args.harmonics, args.samples) {
+        if n <= 2 * h {
+            bail!(
+                "invalid --samples {n}: must be > 2 * --harmonics = {}",
+                2 * h
+            );
+        }
+    }
+    // The largest systems of the job: the period-`nu` balance and its error estimate (samples
+    // doubled), plus period 1 when `nu` = 2.
+    let base = preset.discretisation(1);
+    let (h, n) = (
+        args.harmonics.unwrap_or(base.harmonics) as f64,
+        args.samples.unwrap_or(base.samples) as f64,
+    );
+    let nu = args.period as f64;
+    let ndof = loaded.model.dofs.len();
+    let size = |h: f64, n: f64| {
+        hb_core::balance::memory_estimate(
+            ndof,
+            hb_core::Discretisation {
+                harmonics: h.min(usize::MAX as f64) as usize,
+                samples: n.min(usize::MAX as f64) as usize,
+            },
+        )
+    };
+    let need = size(nu * h, 2.0 * nu * n) + size(nu * h, nu * n) + size(h, n);
+    super::check_fits(
+        &format!(
+            "--harmonics {} / --samples {} (period {})",
+            h, n, args.period
+        ),
+        need,
+    )?;
     let si = hb_core::models::file::is_bearing_file(&loaded.value);
     let solved = solve(&Request {
         model: loaded.model,

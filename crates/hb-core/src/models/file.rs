@@ -291,6 +291,10 @@ fn pointer_of(path: &serde_path_to_error::Path) -> String {
     out
 }
 
+/// The most dofs a model file may declare: its matrices are stored dense (`n x n` each), so
+/// 10 000 dofs already take 800 MB per matrix. Checked before any matrix is allocated.
+pub const MAX_DOFS: usize = 10_000;
+
 /// Reads a model from its JSON text: a model file (`"schema": "hbcont.model"`) or the
 /// six-field bearing file. `read` returns the text of a file named in the model (Matrix
 /// Market), relative to the model file.
@@ -724,6 +728,12 @@ fn build(
     if n == 0 {
         return Err(err("/dofs", "empty: must name at least one dof"));
     }
+    if n > MAX_DOFS {
+        return Err(err(
+            "/dofs",
+            format!("{n} dofs: at most {MAX_DOFS} (the matrices are stored dense)"),
+        ));
+    }
     let mut index = BTreeMap::new();
     for (i, d) in spec.dofs.iter().enumerate() {
         if d.is_empty() || index.insert(d.as_str(), i).is_some() {
@@ -963,6 +973,41 @@ mod tests {
 
     fn no_files(p: &str) -> Result<String, String> {
         Err(format!("no file `{p}` in this test"))
+    }
+
+    /// Too many dofs is refused at `/dofs` before a matrix is allocated (a diagonal mass
+    /// matrix of 10 001 dofs would be 800 MB dense).
+    #[test]
+    fn too_many_dofs_is_refused_at_the_pointer() {
+        let n = MAX_DOFS + 1;
+        let names: Vec<String> = (0..n).map(|i| format!("\"q{i}\"")).collect();
+        let ones = vec!["1"; n].join(", ");
+        let text = format!(
+            r#"{{ "schema": "hbcont.model", "schema_version": 1, "dofs": [{}],
+              "mass": {{ "diagonal": [{ones}] }}, "damping": {{ "diagonal": [{ones}] }},
+              "excitation": {{ "harmonics": [ {{ "k": 1, "cos": {{ "q0": 1.0 }} }} ] }} }}"#,
+            names.join(", ")
+        );
+        let e = model_from_str(&text, &no_files).unwrap_err().to_string();
+        assert!(e.contains("`/dofs`") && e.contains("at most 10000"), "{e}");
+    }
+
+    /// An absurd discretisation is refused before anything is allocated.
+    #[test]
+    fn an_absurd_discretisation_is_refused_before_allocation() {
+        let m = model_from_str(TWO_MASS, &no_files).unwrap();
+        let disc = crate::Discretisation {
+            harmonics: 1_000_000_000,
+            samples: 3_000_000_000,
+        };
+        let e = crate::HarmonicBalance::new(m, 1, disc)
+            .err()
+            .unwrap()
+            .to_string();
+        assert!(
+            e.contains("harmonics and samples") && e.contains("bytes"),
+            "{e}"
+        );
     }
 
     fn error_of(text: &str) -> (String, String) {
