@@ -43,7 +43,8 @@ fn cage_period_monodromy_is_the_power_of_the_ball_passage_one() {
     let diff = (&power - &cage.monodromy).amax() / scale;
     assert!(diff < 1e-8, "relative difference {diff}");
     let lit = cage_multipliers(hb.system(), &orbit, &one.multipliers).unwrap();
-    assert!(lit.distance(&cage.multipliers) < 1e-8 * scale);
+    assert_eq!((lit.cage_periods, lit.orbit_periods), (1, nb));
+    assert!(lit.multipliers.distance(&cage.multipliers) < 1e-8 * scale);
     assert_eq!(
         hb.system().phase_period() * nb as f64,
         std::f64::consts::TAU
