@@ -16,7 +16,7 @@ const MEMORY_SHARE: f64 = 0.8;
 /// available; checked before anything is allocated.
 pub fn check_fits(what: &str, need: f64) -> Result<()> {
     let avail = crate::io::available_memory();
-    if !(need <= MEMORY_SHARE * avail) {
+    if need.is_nan() || need > MEMORY_SHARE * avail {
         bail!(
             "invalid {what}: needs {} GiB of memory, more than {:.0}% of the {:.1} GiB this machine has available",
             if need / GIB < 1e4 { format!("{:.3}", need / GIB) } else { format!("{:.2e}", need / GIB) },
