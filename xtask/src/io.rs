@@ -1,8 +1,8 @@
 //! Files: model reading (JSON pointers on errors) and atomic writes.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
-use anyhow::{Context, Result};
+use anyhow::{bail, Context, Result};
 use hb_core::models::file::{inline_files, model_from_value};
 
 pub use crate::jobs::model::Loaded;
@@ -41,46 +41,161 @@ pub fn to_json<T: serde::Serialize>(value: &T) -> Result<Vec<u8>> {
     Ok(v)
 }
 
-/// Output files staged as temporary files in their folder and renamed into place together by
-/// [`Staging::commit`]; dropped uncommitted, it removes its temporaries, so a failure part-way
-/// leaves no partial output.
-#[derive(Debug, Default)]
+/// Replaces the single file `path` by `bytes` in one step (a temporary file beside it, renamed
+/// over it), for files that live in a folder of their own kind (the schema files).
+///
+/// # Errors
+/// When the temporary cannot be written or renamed.
+pub fn write_file(path: &Path, bytes: &[u8]) -> Result<()> {
+    let name = path.file_name().context("path has no file name")?;
+    let tmp = path.with_file_name(format!(
+        ".{}.tmp{}",
+        name.to_string_lossy(),
+        std::process::id()
+    ));
+    std::fs::write(&tmp, bytes).with_context(|| format!("cannot write `{}`", tmp.display()))?;
+    std::fs::rename(&tmp, path).with_context(|| {
+        let _ = std::fs::remove_file(&tmp);
+        format!("cannot rename `{}` to `{}`", tmp.display(), path.display())
+    })
+}
+
+/// An output folder written as one unit. [`Staging::claim`] takes the folder for this run
+/// before any computation: it checks that the path can be a folder, takes an exclusive lock
+/// beside it (`.<name>.lock`, released by the system when the process ends, however it ends),
+/// removes what killed runs left there (`.<name>.staging-*`), and creates the staging folder
+/// `.<name>.staging-<pid>` beside the target. Every file goes into the staging folder;
+/// [`Staging::commit`] swaps it with the target in one `renameat2(RENAME_EXCHANGE)` (Linux), so
+/// a reader sees the old folder or the new one, never a mix and never a stale file, and then
+/// removes the old one. Dropped uncommitted, it removes the staging folder.
+#[derive(Debug)]
 pub struct Staging {
-    files: Vec<(std::path::PathBuf, std::path::PathBuf)>,
+    target: PathBuf,
+    staging: PathBuf,
+    _lock: std::fs::File,
     committed: bool,
 }
 
+/// Where a fault-injection test asks the process to die (`HBCONT_FAULT_AT`): `staged` (every
+/// file written, before the swap), `swapped` (after the swap, before the old folder is
+/// removed).
+fn fault(step: &str) {
+    if std::env::var("HBCONT_FAULT_AT").is_ok_and(|s| s == step) {
+        std::process::abort();
+    }
+}
+
 impl Staging {
-    /// A temporary path next to `dest` for a writer that needs a path (PNG encoders).
-    pub fn temp_for(&mut self, dest: &Path) -> Result<std::path::PathBuf> {
-        let dir = dest
+    /// Claims the output folder `target` for this run (see [`Staging`]).
+    ///
+    /// # Errors
+    /// When `target` exists and is not a folder, its parent cannot be created, or another run
+    /// holds the folder.
+    pub fn claim(target: &Path) -> Result<Self> {
+        if target.exists() && !target.is_dir() {
+            bail!(
+                "output folder `{}` exists and is not a folder",
+                target.display()
+            );
+        }
+        let name = target
+            .file_name()
+            .with_context(|| format!("output folder `{}` has no name", target.display()))?
+            .to_string_lossy()
+            .into_owned();
+        let parent = target
             .parent()
             .filter(|p| !p.as_os_str().is_empty())
-            .unwrap_or(Path::new("."));
-        let name = dest
-            .file_name()
-            .context("output path has no file name")?
-            .to_string_lossy();
-        let ext = dest
-            .extension()
-            .map(|e| format!(".{}", e.to_string_lossy()))
-            .unwrap_or_default();
-        let tmp = dir.join(format!(".{name}.tmp{}{ext}", std::process::id()));
-        self.files.push((tmp.clone(), dest.to_path_buf()));
-        Ok(tmp)
+            .unwrap_or(Path::new("."))
+            .to_path_buf();
+        std::fs::create_dir_all(&parent)
+            .with_context(|| format!("cannot create output folder `{}`", target.display()))?;
+        let lock_path = parent.join(format!(".{name}.lock"));
+        let lock = std::fs::OpenOptions::new()
+            .create(true)
+            .truncate(false)
+            .write(true)
+            .open(&lock_path)
+            .with_context(|| format!("cannot open lock `{}`", lock_path.display()))?;
+        match lock.try_lock() {
+            Ok(()) => {}
+            Err(std::fs::TryLockError::WouldBlock) => bail!(
+                "output folder `{}` is being written by another run (lock `{}` held): wait for it or choose another --out",
+                target.display(),
+                lock_path.display()
+            ),
+            Err(std::fs::TryLockError::Error(e)) => {
+                return Err(e).with_context(|| format!("cannot lock `{}`", lock_path.display()))
+            }
+        }
+        // Holding the lock, nothing else writes here: what a killed run left can go.
+        let prefix = format!(".{name}.staging-");
+        for e in std::fs::read_dir(&parent)
+            .with_context(|| format!("cannot read folder `{}`", parent.display()))?
+        {
+            let e = e?;
+            if e.file_name().to_string_lossy().starts_with(&prefix) {
+                log::info!("removing `{}`, left by a killed run", e.path().display());
+                std::fs::remove_dir_all(e.path())
+                    .with_context(|| format!("cannot remove `{}`", e.path().display()))?;
+            }
+        }
+        if target.is_dir() {
+            check_ours(target)?;
+        }
+        let staging = parent.join(format!("{prefix}{}", std::process::id()));
+        std::fs::create_dir(&staging)
+            .with_context(|| format!("cannot create `{}`", staging.display()))?;
+        std::fs::write(staging.join(MARKER), MARKER_TEXT)
+            .with_context(|| format!("cannot write `{}`", staging.display()))?;
+        Ok(Self {
+            target: target.to_path_buf(),
+            staging,
+            _lock: lock,
+            committed: false,
+        })
     }
 
-    /// Writes `bytes` to a temporary file for `dest`.
+    /// The target folder.
+    pub fn target(&self) -> &Path {
+        &self.target
+    }
+
+    /// Where the file `dest` (in the target folder) is written until the commit, for a writer
+    /// that needs a path (PNG encoders).
+    pub fn temp_for(&mut self, dest: &Path) -> Result<PathBuf> {
+        let name = dest.file_name().context("output path has no file name")?;
+        Ok(self.staging.join(name))
+    }
+
+    /// Writes `bytes` as the file `dest` of the target folder (into the staging folder).
     pub fn write(&mut self, dest: &Path, bytes: &[u8]) -> Result<()> {
         let tmp = self.temp_for(dest)?;
         std::fs::write(&tmp, bytes).with_context(|| format!("cannot write `{}`", tmp.display()))
     }
 
-    /// Renames every staged file into place.
+    /// Puts the staged folder in place of the target in one step, then removes the old one.
     pub fn commit(mut self) -> Result<()> {
-        for (tmp, dest) in &self.files {
-            std::fs::rename(tmp, dest).with_context(|| {
-                format!("cannot rename `{}` to `{}`", tmp.display(), dest.display())
+        fault("staged");
+        if self.target.exists() {
+            swap(&self.staging, &self.target).with_context(|| {
+                format!(
+                    "cannot swap `{}` into `{}`",
+                    self.staging.display(),
+                    self.target.display()
+                )
+            })?;
+            fault("swapped");
+            // The staging path now holds the old folder.
+            std::fs::remove_dir_all(&self.staging)
+                .with_context(|| format!("cannot remove `{}`", self.staging.display()))?;
+        } else {
+            std::fs::rename(&self.staging, &self.target).with_context(|| {
+                format!(
+                    "cannot rename `{}` to `{}`",
+                    self.staging.display(),
+                    self.target.display()
+                )
             })?;
         }
         self.committed = true;
@@ -88,12 +203,58 @@ impl Staging {
     }
 }
 
+/// The file that marks a folder as written by hbcont (so that a later run may replace it).
+const MARKER: &str = ".hbcont-output";
+const MARKER_TEXT: &str =
+    "This folder is written by hbcont and replaced as a whole by the next run into it.\n";
+
+/// A folder may be replaced when hbcont wrote it (its marker), when it is empty, or when it
+/// holds only what earlier versions wrote (JSON, SVG and PNG files, their hidden temporaries);
+/// anything else means a user's folder, which is never replaced.
+fn check_ours(target: &Path) -> Result<()> {
+    if target.join(MARKER).is_file() {
+        return Ok(());
+    }
+    for e in std::fs::read_dir(target)
+        .with_context(|| format!("cannot read folder `{}`", target.display()))?
+    {
+        let p = e?.path();
+        let ours = p.is_file()
+            && p.extension()
+                .is_some_and(|x| x == "json" || x == "svg" || x == "png");
+        if !ours {
+            bail!(
+                "output folder `{}` holds `{}`, which hbcont did not write; the folder is replaced as a whole, so choose a new or empty one",
+                target.display(),
+                p.file_name().unwrap_or_default().to_string_lossy()
+            );
+        }
+    }
+    Ok(())
+}
+
+/// Exchanges two folders atomically (Linux `renameat2(RENAME_EXCHANGE)`). Where the file
+/// system refuses it, the target is moved onto the staging path's place first, leaving a moment
+/// with no target (never a mixed one).
+fn swap(staging: &Path, target: &Path) -> std::io::Result<()> {
+    #[cfg(target_os = "linux")]
+    {
+        use rustix::fs::{renameat_with, RenameFlags, CWD};
+        match renameat_with(CWD, staging, CWD, target, RenameFlags::EXCHANGE) {
+            Ok(()) => return Ok(()),
+            Err(e) => log::info!("RENAME_EXCHANGE refused ({e}); swapping in two renames"),
+        }
+    }
+    let aside = staging.with_extension("old");
+    std::fs::rename(target, &aside)?;
+    std::fs::rename(staging, target)?;
+    std::fs::rename(&aside, staging)
+}
+
 impl Drop for Staging {
     fn drop(&mut self) {
         if !self.committed {
-            for (tmp, _) in &self.files {
-                let _ = std::fs::remove_file(tmp);
-            }
+            let _ = std::fs::remove_dir_all(&self.staging);
         }
     }
 }

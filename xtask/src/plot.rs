@@ -10,7 +10,7 @@
 use std::path::Path;
 use std::sync::Once;
 
-use anyhow::{anyhow, Context, Result};
+use anyhow::{anyhow, Result};
 use hb_core::Orbit;
 use plotters::coord::Shift;
 use plotters::prelude::*;
@@ -421,10 +421,8 @@ fn plane_point(q: &[f64], qd: &[f64], scale: f64) -> (f64, f64) {
 
 /// The orbit in the plane of its first two dofs (or phase plane of one) and its spectrum;
 /// `si` draws metres as µm (the bearing file).
-pub fn orbit_plots(dir: &Path, orbit: &Orbit, names: &[String], si: bool) -> Result<()> {
-    std::fs::create_dir_all(dir)
-        .with_context(|| format!("cannot create plot folder `{}`", dir.display()))?;
-    let mut staging = Staging::default();
+pub fn orbit_plots(staging: &mut Staging, orbit: &Orbit, names: &[String], si: bool) -> Result<()> {
+    let dir = &staging.target().to_path_buf();
     let n = 2000;
     let nd = orbit.layout.ndof;
     let (xlabel, ylabel, scale) = plane(names, si);
@@ -436,7 +434,7 @@ pub fn orbit_plots(dir: &Path, orbit: &Orbit, names: &[String], si: bool) -> Res
         })
         .collect();
     let title = format!("Period-{} orbit at Ω = {} rad/s", orbit.period, orbit.omega);
-    both!(&mut staging, dir, "orbit", |root| {
+    both!(staging, dir, "orbit", |root| {
         root.fill(&WHITE).map_err(|e| anyhow!("plot: {e:?}"))?;
         let (x0, x1) = pts
             .iter()
@@ -487,7 +485,7 @@ pub fn orbit_plots(dir: &Path, orbit: &Orbit, names: &[String], si: bool) -> Res
         orbit.omega,
         orbit.omega_f()
     );
-    both!(&mut staging, dir, "spectrum", |root| {
+    both!(staging, dir, "spectrum", |root| {
         root.fill(&WHITE).map_err(|e| anyhow!("plot: {e:?}"))?;
         let all = || amps.iter().flat_map(|a| a.1.iter().map(|p| p.1));
         let lo = all().fold(f64::INFINITY, f64::min);
@@ -515,7 +513,7 @@ pub fn orbit_plots(dir: &Path, orbit: &Orbit, names: &[String], si: bool) -> Res
         legend!(chart);
         Ok(())
     })?;
-    staging.commit()
+    Ok(())
 }
 
 /// Scatter and line helpers shared by the time-domain plots.
@@ -529,7 +527,7 @@ fn range_of(v: impl Iterator<Item = f64>) -> (f64, f64) {
 
 /// Plots of one time-domain run: `orbit`, `poincare`, `spectrum` (SVG and PNG).
 pub fn simulation_plots(
-    dir: &Path,
+    staging: &mut Staging,
     omega: f64,
     p: &sim::Poincare,
     spectrum: &[(f64, f64)],
@@ -537,9 +535,7 @@ pub fn simulation_plots(
     names: &[String],
     si: bool,
 ) -> Result<()> {
-    std::fs::create_dir_all(dir)
-        .with_context(|| format!("cannot create plot folder `{}`", dir.display()))?;
-    let mut staging = Staging::default();
+    let dir = &staging.target().to_path_buf();
     let n = names.len();
     let (xlabel, ylabel, scale) = plane(names, si);
     // The trace holds positions only: for one dof it is drawn against the sample index's time
@@ -590,7 +586,7 @@ pub fn simulation_plots(
             (xlabel.as_str(), ylabel.as_str()),
         ),
     ] {
-        both!(&mut staging, dir, stem, |root| {
+        both!(staging, dir, stem, |root| {
             root.fill(&WHITE).map_err(|e| anyhow!("plot: {e:?}"))?;
             let xr = range_of(data.iter().map(|p| p.0));
             let yr = range_of(data.iter().map(|p| p.1));
@@ -619,7 +615,7 @@ pub fn simulation_plots(
         .skip(1)
         .map(|&(w, a)| (w / omega, a.max(1e-18)))
         .collect();
-    both!(&mut staging, dir, "spectrum", |root| {
+    both!(staging, dir, "spectrum", |root| {
         root.fill(&WHITE).map_err(|e| anyhow!("plot: {e:?}"))?;
         let hi = spec.iter().map(|p| p.1).fold(1e-18, f64::max);
         let xmax = spec.last().map(|p| p.0).unwrap_or(1.0);
@@ -647,7 +643,7 @@ pub fn simulation_plots(
             .map_err(|e| anyhow!("plot: {e:?}"))?;
         Ok(())
     })?;
-    staging.commit()
+    Ok(())
 }
 
 /// Plots of a sweep: `bifurcation` (Poincaré x against Ω, up and down), `lyapunov`, and

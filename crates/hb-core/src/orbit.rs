@@ -216,7 +216,7 @@ impl Orbit {
     /// For an orbit of even period: chooses, of the two copies shifted by half the period, the
     /// one whose first-harmonic cosine of dof 0 is `<= 0` (odd harmonics change sign).
     pub fn canonical_phase(&mut self) {
-        if self.period % 2 == 0 {
+        if self.period.is_multiple_of(2) {
             flip_odd_if_positive(self.layout, &mut self.coeffs);
         }
     }

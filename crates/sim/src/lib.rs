@@ -171,7 +171,7 @@ pub fn amplitude_spectrum(x: &[f64], dt: f64) -> Vec<(f64, f64)> {
     out.iter()
         .enumerate()
         .map(|(k, z)| {
-            let scale = if k == 0 || (n % 2 == 0 && k == n / 2) {
+            let scale = if k == 0 || (n.is_multiple_of(2) && k == n / 2) {
                 1.0
             } else {
                 2.0

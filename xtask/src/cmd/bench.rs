@@ -29,10 +29,11 @@ pub fn run(args: &BenchArgs) -> Result<()> {
             ..BranchesArgs::defaults(crate::io::DEFAULT_CONFIG.into())
         };
         let t0 = Instant::now();
+        let staging = crate::io::Staging::claim(&b.out)?;
         let (c, plot_dof) = computed(&b, &mut |_, _| {})?;
         let tc = t0.elapsed();
         let t1 = Instant::now();
-        write_outputs(&b, &c, plot_dof)?;
+        write_outputs(&b, &c, plot_dof, staging)?;
         let tw = t1.elapsed();
         let t = c.diagram.timings;
         let all = t0.elapsed().as_secs_f64();

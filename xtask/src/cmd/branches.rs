@@ -143,6 +143,16 @@ pub fn computed(
     args: &BranchesArgs,
     progress: &mut dyn FnMut(&str, f64),
 ) -> Result<(Computed, usize)> {
+    let (req, plot_dof) = request(args)?;
+    Ok((compute(req, progress)?, plot_dof))
+}
+
+/// Reads the model and checks the options: the job to run and the index of the dof drawn in
+/// the plots.
+///
+/// # Errors
+/// Invalid options, an unreadable model file.
+fn request(args: &BranchesArgs) -> Result<(Request, usize)> {
     let preset = validate(args)?;
     let loaded = read_model(&args.config)?;
     let plot_dof = match &args.plot_dof {
@@ -167,7 +177,7 @@ pub fn computed(
         param: args.param.clone(),
         max_period: args.max_period,
     };
-    Ok((compute(req, progress)?, plot_dof))
+    Ok((req, plot_dof))
 }
 
 /// Runs `branches`.
@@ -178,7 +188,9 @@ pub fn run(args: &BranchesArgs) -> Result<()> {
         ProgressStyle::with_template("{spinner} [{elapsed_precise}] {msg:>12} at {prefix}")
             .expect("progress template"),
     );
-    let (computed, plot_dof) = computed(args, &mut |id, w| {
+    let (req, plot_dof) = request(args)?;
+    let staging = Staging::claim(&args.out)?;
+    let computed = compute(req, &mut |id, w| {
         bar.set_message(id.to_string());
         bar.set_prefix(format!("{w:.3}"));
         bar.tick();
@@ -186,7 +198,7 @@ pub fn run(args: &BranchesArgs) -> Result<()> {
     bar.finish_and_clear();
     let t_compute = t0.elapsed();
     let t1 = Instant::now();
-    write_outputs(args, &computed, plot_dof)?;
+    write_outputs(args, &computed, plot_dof, staging)?;
     let t = computed.diagram.timings;
     log::info!(
         "time: total {:.3} s = continuation (HB) {:.3} s + Floquet {:.3} s + location {:.3} s + switching {:.3} s + error estimates {:.3} s + start and rest {:.3} s; writing {:.3} s",
@@ -251,9 +263,15 @@ fn print_summary(c: &Computed) {
     }
 }
 
-/// Writes diagram.json, the branch files and the plots, each atomically. Everything is
-/// serialised before the first file is written, so a non-finite number leaves no file.
-pub fn write_outputs(args: &BranchesArgs, c: &Computed, plot_dof: usize) -> Result<()> {
+/// Writes diagram.json, the branch files and the plots into the claimed output folder and
+/// swaps it in as one unit. Everything is serialised before the first file is written, so a
+/// non-finite number leaves no file.
+pub fn write_outputs(
+    args: &BranchesArgs,
+    c: &Computed,
+    plot_dof: usize,
+    mut staging: Staging,
+) -> Result<()> {
     let model = &c.loaded.model;
     let dofs = &model.dofs;
     let disc1 = c.choice.period1();
@@ -362,9 +380,6 @@ pub fn write_outputs(args: &BranchesArgs, c: &Computed, plot_dof: usize) -> Resu
         };
         files.push((args.out.join(format!("{}.json", b.id)), to_json(&json)?));
     }
-    std::fs::create_dir_all(&args.out)
-        .with_context(|| format!("cannot create output folder `{}`", args.out.display()))?;
-    let mut staging = Staging::default();
     for (path, bytes) in &files {
         staging.write(path, bytes)?;
     }

@@ -10,7 +10,7 @@ use anyhow::{bail, Context, Result};
 use schemars::{generate::SchemaSettings, JsonSchema};
 use serde_json::Value;
 
-use crate::io::{to_json, Staging};
+use crate::io::{to_json, write_file};
 use crate::wire::{BranchJson, DiagramJson, PointJson};
 
 /// Options of `schema`.
@@ -99,11 +99,31 @@ pub fn validate_outputs(dir: &Path) -> Result<usize> {
     let diagram = read(dir.join("diagram.json"))?;
     let mut errors = violations(get("diagram.schema.json"), &diagram, "diagram.json")?;
     let mut n = 1;
+    let mut listed = vec!["diagram.json".to_string()];
     for b in diagram["branches"].as_array().into_iter().flatten() {
         let file = b["file"].as_str().unwrap_or_default();
         let v = read(dir.join(file))?;
         errors.extend(violations(get("branch.schema.json"), &v, file)?);
+        for key in ["id", "period"] {
+            if v[key] != b[key] {
+                errors.push(format!(
+                    "{file}: `{key}` is {} but diagram.json lists {} (files of different runs)",
+                    v[key], b[key]
+                ));
+            }
+        }
+        listed.push(file.to_string());
         n += 1;
+    }
+    // One run's folder: nothing but its listed JSON files, its plots and the marker.
+    for e in std::fs::read_dir(dir).with_context(|| format!("cannot read `{}`", dir.display()))? {
+        let name = e?.file_name().to_string_lossy().into_owned();
+        let plot = name.ends_with(".svg") || name.ends_with(".png");
+        if !(listed.contains(&name) || plot || name == ".hbcont-output") {
+            errors.push(format!(
+                "{name}: not part of the diagram (a stale file of another run or a leftover temporary)"
+            ));
+        }
     }
     if !errors.is_empty() {
         bail!("{} schema violations:\n{}", errors.len(), errors.join("\n"));
@@ -136,11 +156,14 @@ pub fn run(args: &SchemaArgs) -> Result<()> {
     }
     std::fs::create_dir_all(&args.dir)
         .with_context(|| format!("cannot create `{}`", args.dir.display()))?;
-    let mut staging = Staging::default();
-    for (name, schema) in &files {
-        staging.write(&args.dir.join(name), &to_json(schema)?)?;
+    // Serialised first, so a failure leaves every file as it was; each then replaced whole.
+    let texts = files
+        .iter()
+        .map(|(name, schema)| Ok((args.dir.join(name), to_json(schema)?)))
+        .collect::<Result<Vec<_>>>()?;
+    for (path, bytes) in &texts {
+        write_file(path, bytes)?;
     }
-    staging.commit()?;
     for (name, _) in &files {
         println!("wrote {}", args.dir.join(name).display());
     }

@@ -3,7 +3,7 @@
 
 use std::path::PathBuf;
 
-use anyhow::{bail, Context, Result};
+use anyhow::{bail, Result};
 use hb_core::System;
 use indicatif::{ProgressBar, ProgressStyle};
 
@@ -71,6 +71,7 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
         simulation_memory(loaded.model.dofs.len(), args.periods, args.steps_per_period),
     )?;
     let (bearing, loaded_value) = (loaded.model, loaded.value);
+    let staging = args.plot.as_deref().map(Staging::claim).transpose()?;
     let Simulation {
         poincare: p,
         period,
@@ -119,9 +120,9 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
         spectrum_frequency: nums(&spectrum.iter().map(|s| s.0).collect::<Vec<_>>()),
         spectrum_amplitude: nums(&spectrum.iter().map(|s| s.1).collect::<Vec<_>>()),
     };
-    if let Some(dir) = &args.plot {
+    if let Some(mut staging) = staging {
         crate::plot::simulation_plots(
-            dir,
+            &mut staging,
             args.omega,
             &p,
             &spectrum,
@@ -129,6 +130,7 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
             &bearing.dofs,
             hb_core::models::file::is_bearing_file(&loaded_value),
         )?;
+        staging.commit()?;
     }
     if args.json {
         let bytes = to_json(&out)?;
@@ -222,6 +224,7 @@ pub fn run_sweep(a: &SweepArgs) -> Result<()> {
         ProgressStyle::with_template("{bar:40} {pos}/{len} speeds [{elapsed_precise}, eta {eta}]")
             .expect("template"),
     );
+    let mut staging = Staging::claim(&a.out)?;
     let t0 = std::time::Instant::now();
     let settings = Settings {
         steps_per_period: a.steps_per_period,
@@ -273,9 +276,6 @@ pub fn run_sweep(a: &SweepArgs) -> Result<()> {
         };
         Some(super::branches::computed(&args, &mut |_, _| {})?.0)
     };
-    std::fs::create_dir_all(&a.out)
-        .with_context(|| format!("cannot create output folder `{}`", a.out.display()))?;
-    let mut staging = Staging::default();
     staging.write(&a.out.join("sweep.json"), &bytes)?;
     crate::plot::sweep_plots(&mut staging, &a.out, &ru, &rd, hb.as_ref())?;
     staging.commit()?;

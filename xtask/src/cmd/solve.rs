@@ -5,7 +5,7 @@ use std::path::PathBuf;
 use anyhow::{bail, Result};
 use hb_core::Preset;
 
-use crate::io::read_model;
+use crate::io::{read_model, Staging};
 use crate::jobs::solve::{solve, Request, Solved};
 use crate::wire::point_json;
 
@@ -55,14 +55,6 @@ pub fn run(args: &SolveArgs) -> Result<()> {
     }
     let preset: Preset = args.preset.parse()?;
     let loaded = read_model(&args.config)?;
-    if let (Some(h), Some(n)) = (args.harmonics, args.samples) {
-        if n <= 2 * h {
-            bail!(
-                "invalid --samples {n}: must be > 2 * --harmonics = {}",
-                2 * h
-            );
-        }
-    }
     // The largest systems of the job: the period-`nu` balance and its error estimate (samples
     // doubled), plus period 1 when `nu` = 2.
     let base = preset.discretisation(1);
@@ -90,6 +82,7 @@ pub fn run(args: &SolveArgs) -> Result<()> {
         need,
     )?;
     let si = hb_core::models::file::is_bearing_file(&loaded.value);
+    let mut staging = args.plot.as_deref().map(Staging::claim).transpose()?;
     let solved = solve(&Request {
         model: loaded.model,
         omega: args.omega,
@@ -141,8 +134,9 @@ pub fn run(args: &SolveArgs) -> Result<()> {
     point.period = Some(hb.period());
     point.harmonics = Some(disc.harmonics);
     point.samples = Some(disc.samples);
-    if let Some(dir) = &args.plot {
-        crate::plot::orbit_plots(dir, &orbit, &hb.system().dofs, si)?;
+    if let Some(mut staging) = staging.take() {
+        crate::plot::orbit_plots(&mut staging, &orbit, &hb.system().dofs, si)?;
+        staging.commit()?;
     }
     if args.json {
         let text = serde_json::to_string_pretty(&point)?;
