@@ -212,6 +212,21 @@ pub fn run(args: &BranchesArgs) -> Result<()> {
         t1.elapsed().as_secs_f64()
     );
     print_summary(&computed);
+    let d = &computed.diagram;
+    for p in &d.problems {
+        eprintln!("incomplete: {}", p.reason);
+    }
+    let gaps: Vec<String> = d
+        .problems
+        .iter()
+        .filter_map(|p| p.gap.map(|(a, b)| format!("{a} to {b}")))
+        .collect();
+    if !gaps.is_empty() {
+        bail!(
+            "the period-1 branch does not cover the range: nothing from {} (the files are written, with `complete: false`)",
+            gaps.join(", ")
+        );
+    }
     Ok(())
 }
 
@@ -338,6 +353,19 @@ pub fn write_outputs(
                 omega_tolerance: Num(s.special.tolerance),
                 peak: peaks(dofs, &s.special.at.orbit),
                 child: s.child.clone(),
+                switch_error: s.switch_error.clone(),
+            })
+            .collect(),
+        complete: c.diagram.complete(),
+        problems: c
+            .diagram
+            .problems
+            .iter()
+            .map(|p| ProblemJson {
+                branch: p.branch.clone(),
+                special: p.special.clone(),
+                gap: p.gap.map(|(a, b)| [Num(a), Num(b)]),
+                reason: p.reason.clone(),
             })
             .collect(),
     };

@@ -308,6 +308,25 @@ pub struct SpecialJson {
     /// Branch switched onto from this point, if any.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub child: Option<String>,
+    /// Why switching from this PD point failed (it then has no `child`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub switch_error: Option<String>,
+}
+
+/// Something the diagram lacks, and why.
+#[derive(Debug, Clone, Serialize, JsonSchema)]
+pub struct ProblemJson {
+    /// The branch concerned, if any.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub branch: Option<String>,
+    /// The special point concerned, if any.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub special: Option<String>,
+    /// The parameter interval no period-1 orbit covers, for a gap.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub gap: Option<[Num; 2]>,
+    /// What is missing and why.
+    pub reason: String,
 }
 
 /// The diagram index.
@@ -330,6 +349,12 @@ pub struct DiagramJson {
     pub branches: Vec<BranchRef>,
     /// Special points.
     pub special_points: Vec<SpecialJson>,
+    /// Whether the diagram is complete: period 1 covers the range, every branch ended on its
+    /// own (range bound, return to its parent, closed loop, joined), every PD point of a followed
+    /// period has its branch. Otherwise `problems` says what is missing.
+    pub complete: bool,
+    /// What is missing, with reasons (empty when complete).
+    pub problems: Vec<ProblemJson>,
 }
 
 // ---------------------------------------------------------------------------------------------

@@ -99,6 +99,9 @@ pub enum BranchEnd {
     /// Returned to the parent period (odd harmonics vanish) at this `Omega`: a PD point of the
     /// parent branch.
     Returned(f64),
+    /// Reached, at this parameter value, the period-1 branch followed from the other end of the
+    /// range (a second period-1 piece ends where it joins the first).
+    Joined(f64),
     /// The continuation failed; the points so far are kept.
     Failed(#[cfg_attr(feature = "serde", serde(serialize_with = "as_message"))] ContError),
 }

@@ -5,7 +5,7 @@ use hb_core::newton::{NewtonReport, NewtonSettings};
 use hb_core::{Discretisation, System};
 
 use super::{
-    follow, odd_fraction, switch_period_doubling, Branch, BranchEnd, BranchSettings, HbProblem,
+    follow, odd_fraction, solve_with_fallback, switch_period_doubling, Branch, BranchEnd, BranchSettings, HbProblem,
     SpecialKind, SpecialPoint, Timings,
 };
 use crate::stability::{orbit_stability, StabilitySettings};
@@ -35,6 +35,24 @@ pub struct DiagramSpecial {
     pub special: SpecialPoint,
     /// The branch switched onto from here, or that arrived here.
     pub child: Option<String>,
+    /// Why switching from here failed (a period-doubling point without its branch).
+    pub switch_error: Option<String>,
+}
+
+/// Something the diagram lacks, with its reason: a part of the range the period-1 branch does
+/// not cover, a branch that failed or stopped early, a failed switch, a return to the parent
+/// away from any located PD point.
+#[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct Problem {
+    /// The branch concerned, if any.
+    pub branch: Option<String>,
+    /// The special point concerned, if any.
+    pub special: Option<String>,
+    /// The uncovered parameter interval, for a gap of period 1.
+    pub gap: Option<(f64, f64)>,
+    /// What is missing and why.
+    pub reason: String,
 }
 
 /// The whole branch diagram.
@@ -47,6 +65,68 @@ pub struct Diagram {
     pub branches: Vec<DiagramBranch>,
     /// Special points, in the order found.
     pub specials: Vec<DiagramSpecial>,
+    /// What is missing, with reasons; empty for a complete diagram.
+    pub problems: Vec<Problem>,
+}
+
+impl Diagram {
+    /// Whether nothing is missing: period 1 covers the range, every branch ended on its own
+    /// (range, return to its parent, closed loop), every PD point of a followed period has its
+    /// branch.
+    pub fn complete(&self) -> bool {
+        self.problems.is_empty()
+    }
+
+    /// The parts of `[lo, hi]` no period-1 branch covers.
+    pub fn period_one_gaps(&self, lo: f64, hi: f64, tolerance: f64) -> Vec<(f64, f64)> {
+        let mut spans: Vec<(f64, f64)> = self
+            .branches
+            .iter()
+            .filter(|b| b.branch.period == 1 && !b.branch.points.is_empty())
+            .map(|b| {
+                let ps = b.branch.points.iter().map(|p| p.parameter());
+                let (a, z) = ps.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, z), x| {
+                    (a.min(x), z.max(x))
+                });
+                (a, z)
+            })
+            .collect();
+        spans.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let mut gaps = Vec::new();
+        let mut covered = lo;
+        for (a, z) in spans {
+            if a > covered + tolerance {
+                gaps.push((covered, a.min(hi)));
+            }
+            covered = covered.max(z);
+        }
+        if covered < hi - tolerance {
+            gaps.push((covered, hi));
+        }
+        gaps
+    }
+}
+
+/// The first index of `b`'s points that lies on `a` (within `tol` of one of its segments, in
+/// the scaled coordinates `scale` gives): where a second period-1 piece reaches the first.
+fn joins(a: &Branch, b: &Branch, scale: &dyn Fn(&[f64], f64) -> Vec<f64>, tol: f64) -> Option<usize> {
+    let wa: Vec<Vec<f64>> = a.points.iter().map(|p| scale(&p.point.u, p.point.lambda)).collect();
+    b.points.iter().position(|p| {
+        let w = scale(&p.point.u, p.point.lambda);
+        wa.windows(2).any(|s| {
+            let (d, e): (Vec<f64>, Vec<f64>) = (
+                s[1].iter().zip(&s[0]).map(|(x, y)| x - y).collect(),
+                w.iter().zip(&s[0]).map(|(x, y)| x - y).collect(),
+            );
+            let dd: f64 = d.iter().map(|x| x * x).sum();
+            let t = if dd > 0.0 {
+                (d.iter().zip(&e).map(|(x, y)| x * y).sum::<f64>() / dd).clamp(0.0, 1.0)
+            } else {
+                0.0
+            };
+            e.iter().zip(&d).map(|(x, y)| (x - t * y).powi(2)).sum::<f64>().sqrt() < tol
+        })
+    })
 }
 
 /// Computes the period-1 branch from the solution `u0` at `omega_min` (of `hb1`) up to
@@ -67,13 +147,14 @@ pub fn diagram<S: System + Clone>(
     settings: &BranchSettings,
     progress: &mut dyn FnMut(&str, f64),
 ) -> Result<Diagram, ContError> {
-    let omega0 = settings.cont.lambda_min;
+    let (lo, hi) = (settings.cont.lambda_min, settings.cont.lambda_max);
     let mut hbs = vec![hb1.clone()];
-    let p1 = follow(hb1, u0, omega0, 1.0, settings, &mut |w| progress("p1", w))?;
+    let p1 = follow(hb1.clone(), u0, lo, 1.0, settings, &mut |w| progress("p1", w))?;
     let mut out = Diagram {
         timings: p1.timings,
         branches: vec![],
         specials: vec![],
+        problems: vec![],
     };
     let mut counters: std::collections::BTreeMap<&'static str, usize> = Default::default();
     let mut letters: std::collections::BTreeMap<usize, u8> = Default::default();
@@ -86,15 +167,49 @@ pub fn diagram<S: System + Clone>(
                 branch: branch_id.to_string(),
                 special: sp.clone(),
                 child: None,
+                switch_error: None,
             });
         }
     };
+    let reached_top = p1.points.iter().any(|p| p.parameter() >= hi - settings.omega_tolerance);
     label(&mut out, "p1", &p1);
     out.branches.push(DiagramBranch {
         id: "p1".into(),
         parent: None,
         branch: p1,
     });
+    // A period-1 branch that turns back before the top of the range (a fold whose partner lies
+    // outside it, an isola) leaves the rest to another orbit: start again from the top, going
+    // down, and stop that piece where it reaches the first.
+    if !reached_top {
+        let mut top = hb1.clone();
+        match solve_with_fallback(&mut top, u0, hi, settings)
+            .and_then(|u| follow(top, &u, hi, -1.0, settings, &mut |w| progress("p1-b", w)))
+        {
+            Ok(mut b) => {
+                let c = settings.cont;
+                let scale = |u: &[f64], l: f64| {
+                    let mut w: Vec<f64> = u.iter().map(|x| x / c.u_scale).collect();
+                    w.push(l / c.lambda_scale);
+                    w
+                };
+                if let Some(k) = joins(&out.branches[0].branch, &b, &scale, 1e-3) {
+                    let at = b.points[k].point.arclength;
+                    b.points.truncate(k + 1);
+                    b.specials.retain(|s| s.at.point.arclength <= at);
+                    b.end = BranchEnd::Joined(b.points[k].parameter());
+                }
+                out.timings += b.timings;
+                label(&mut out, "p1-b", &b);
+                out.branches.push(DiagramBranch {
+                    id: "p1-b".into(),
+                    parent: None,
+                    branch: b,
+                });
+            }
+            Err(e) => log::warn!("no period-1 orbit followed down from {hi}: {e}"),
+        }
+    }
     let mut next = 0;
     while next < out.specials.len() {
         let idx = next;
@@ -119,11 +234,18 @@ pub fn diagram<S: System + Clone>(
             .clone();
         let letter = letters.entry(2 * period).or_insert(b'a');
         let id = format!("p{}-{}", 2 * period, *letter as char);
-        *letter += 1;
+        // The PD points of every branch of the parent's period (one period-1 family may come in
+        // two pieces): where the new branch may return.
+        let same_period: Vec<String> = out
+            .branches
+            .iter()
+            .filter(|b| b.branch.period == period)
+            .map(|b| b.id.clone())
+            .collect();
         let parent_pds: Vec<&SpecialPoint> = out
             .specials
             .iter()
-            .filter(|s| s.branch == sp.branch && s.special.kind == SpecialKind::PeriodDoubling)
+            .filter(|s| same_period.contains(&s.branch) && s.special.kind == SpecialKind::PeriodDoubling)
             .map(|s| &s.special)
             .collect();
         let branch = match switch_period_doubling(
@@ -137,13 +259,21 @@ pub fn diagram<S: System + Clone>(
             Ok(b) => b,
             Err(e) => {
                 log::warn!(
-                    "switching at {} (Omega = {}) failed: {e}",
+                    "switching at {} (parameter {}) failed: {e}",
                     sp.id,
                     sp.special.parameter
                 );
+                out.specials[idx].switch_error = Some(e.to_string());
+                out.problems.push(Problem {
+                    branch: Some(sp.branch.clone()),
+                    special: Some(sp.id.clone()),
+                    gap: None,
+                    reason: format!("no period-{} branch from {}: switching failed: {e}", 2 * period, sp.id),
+                });
                 continue;
             }
         };
+        *letters.get_mut(&(2 * period)).expect("letter") += 1;
         if !hbs.iter().any(|h| h.hb.period() == 2 * period) {
             hbs.push(parent_hb.with(2 * period, disc(2 * period))?);
         }
@@ -156,7 +286,7 @@ pub fn diagram<S: System + Clone>(
                 .enumerate()
                 .filter(|(j, s)| {
                     *j != idx
-                        && s.branch == sp.branch
+                        && same_period.contains(&s.branch)
                         && s.special.kind == SpecialKind::PeriodDoubling
                         && s.child.is_none()
                 })
@@ -168,18 +298,62 @@ pub fn diagram<S: System + Clone>(
                 .map(|(j, s)| (j, (s.special.parameter - w).abs()));
             match target {
                 Some((j, d)) if d < 1e-3 * settings.cont.lambda_scale => out.specials[j].child = Some(id.clone()),
-                _ => log::warn!("{id} returned to period {period} at Omega = {w} away from any located PD point"),
+                _ => {
+                    log::warn!("{id} returned to period {period} at {w} away from any located PD point");
+                    out.problems.push(Problem {
+                        branch: Some(id.clone()),
+                        special: None,
+                        gap: None,
+                        reason: format!("{id} returned to period {period} at {w}, away from any located PD point of {}", sp.branch),
+                    });
+                }
             }
         }
         label(&mut out, &id, &branch);
         out.timings += branch.timings;
+        if let Some(reason) = early_end(&branch.end) {
+            out.problems.push(Problem {
+                branch: Some(id.clone()),
+                special: None,
+                gap: None,
+                reason: format!("{id} {reason}"),
+            });
+        }
         out.branches.push(DiagramBranch {
             id,
             parent: Some(sp.id.clone()),
             branch,
         });
     }
+    for b in out.branches.iter().filter(|b| b.branch.period == 1) {
+        if let Some(reason) = early_end(&b.branch.end) {
+            out.problems.push(Problem {
+                branch: Some(b.id.clone()),
+                special: None,
+                gap: None,
+                reason: format!("{} {reason}", b.id),
+            });
+        }
+    }
+    for (a, z) in out.period_one_gaps(lo, hi, settings.omega_tolerance) {
+        out.problems.push(Problem {
+            branch: None,
+            special: None,
+            gap: Some((a, z)),
+            reason: format!("no period-1 orbit followed from {a} to {z}"),
+        });
+    }
     Ok(out)
+}
+
+/// Why a branch ended before it should have, or `None` for an end of its own.
+fn early_end(end: &BranchEnd) -> Option<String> {
+    match end {
+        BranchEnd::Range(_) | BranchEnd::Returned(_) | BranchEnd::ClosedLoop | BranchEnd::Joined(_) => None,
+        BranchEnd::MaxSteps => Some("stopped at the step limit".into()),
+        BranchEnd::Stopped => Some("stopped before the end of its range".into()),
+        BranchEnd::Failed(e) => Some(format!("failed: {e}")),
+    }
 }
 
 /// An orbit at one parameter value, taken from a branch of a diagram.

@@ -248,16 +248,26 @@ impl<S: System + Clone> Follower<'_, S> {
                         );
                         let omega_c =
                             a.parameter() + (b.parameter() - a.parameter()) * oa / (oa - ob);
-                        let close = 1e-4 * self.cont.settings().lambda_scale;
+                        // The parent's PD point the branch passed through: the junction nearest
+                        // to the crossing in the scaled coordinates of the continuation, no
+                        // farther from `a` than twice the step. (Not by the parameter alone:
+                        // at a PD the period-2 branch is a parabola touching the parent, both
+                        // points of the crossing step lie on one side of the junction and the
+                        // interpolated parameter is off by the parabola's height.)
+                        let (wa, wb) = (self.cont.w(&a.point), self.cont.w(&b.point));
+                        let t = oa / (oa - ob);
+                        let wc: Vec<f64> = wa.iter().zip(&wb).map(|(x, y)| x + t * (y - x)).collect();
+                        let dist = |x: &[f64], y: &[f64]| {
+                            x.iter().zip(y).map(|(p, q)| (p - q) * (p - q)).sum::<f64>().sqrt()
+                        };
+                        let step = dist(&wa, &wb);
                         let near = self
                             .junctions
                             .iter()
-                            .min_by(|x, y| (x.0 - omega_c).abs().total_cmp(&(y.0 - omega_c).abs()))
-                            .filter(|j| {
-                                (j.0 - omega_c).abs()
-                                    <= (b.parameter() - a.parameter()).abs().max(close)
-                            })
-                            .cloned();
+                            .map(|j| (self.cont.scaled(&j.1, j.0), j))
+                            .min_by(|x, y| dist(&x.0, &wc).total_cmp(&dist(&y.0, &wc)))
+                            .filter(|(wj, _)| dist(wj, &wa) <= 2.0 * step)
+                            .map(|(_, j)| j.clone());
                         if let Some((w, u)) = near {
                             let mut end = self.junction_point(&u, w, &a.point);
                             end.arclength = a.point.arclength
