@@ -4,6 +4,7 @@
 use hb_core::newton::{NewtonReport, NewtonSettings};
 use hb_core::{Discretisation, System};
 
+use super::follower::hidden_period_doublings;
 use super::{
     follow, odd_fraction, solve_with_fallback, switch_period_doubling, Branch, BranchEnd, BranchSettings, HbProblem,
     SpecialKind, SpecialPoint, Timings,
@@ -299,13 +300,42 @@ pub fn diagram<S: System + Clone>(
             match target {
                 Some((j, d)) if d < 1e-3 * settings.cont.lambda_scale => out.specials[j].child = Some(id.clone()),
                 _ => {
-                    log::warn!("{id} returned to period {period} at {w} away from any located PD point");
-                    out.problems.push(Problem {
-                        branch: Some(id.clone()),
-                        special: None,
-                        gap: None,
-                        reason: format!("{id} returned to period {period} at {w}, away from any located PD point of {}", sp.branch),
+                    // A PD point of the parent period the test functions missed (two crossings
+                    // within one step): look for it on the segment of a parent-period branch
+                    // that holds the orbit the branch returned to.
+                    let hidden = hidden_junction(&out, &parent_hb, settings, period, w, &branch);
+                    let n_before = out.specials.len();
+                    if let Some((bid, found)) = hidden {
+                        let b = out.branches.iter().position(|b| b.id == bid).expect("branch");
+                        for sp in &found {
+                            out.branches[b].branch.specials.push(sp.clone());
+                        }
+                        let piece = Branch {
+                            specials: found,
+                            ..out.branches[b].branch.clone()
+                        };
+                        label(&mut out, &bid, &piece);
+                    }
+                    let nearest = (n_before..out.specials.len()).min_by(|&x, &y| {
+                        (out.specials[x].special.parameter - w)
+                            .abs()
+                            .total_cmp(&(out.specials[y].special.parameter - w).abs())
                     });
+                    match nearest {
+                        Some(j) => {
+                            log::info!("{id} returned to period {period} at {w}: located the PD point missed there, {}", out.specials[j].id);
+                            out.specials[j].child = Some(id.clone());
+                        }
+                        None => {
+                            log::warn!("{id} returned to period {period} at {w} away from any located PD point");
+                            out.problems.push(Problem {
+                                branch: Some(id.clone()),
+                                special: None,
+                                gap: None,
+                                reason: format!("{id} returned to period {period} at {w}, away from any located PD point of {}", sp.branch),
+                            });
+                        }
+                    }
                 }
             }
         }
@@ -344,6 +374,51 @@ pub fn diagram<S: System + Clone>(
         });
     }
     Ok(out)
+}
+
+/// The hidden PD points on the parent-period branch segment that holds the orbit a switched
+/// branch returned to at `w`: the segment bracketing `w` whose interpolated means (every dof)
+/// are nearest to those of the switched branch's last point. `None` when no segment brackets
+/// `w` or none is found there.
+fn hidden_junction<S: System + Clone>(
+    out: &Diagram,
+    parent: &HbProblem<S>,
+    settings: &BranchSettings,
+    period: usize,
+    w: f64,
+    child: &Branch,
+) -> Option<(String, Vec<SpecialPoint>)> {
+    let last = child.points.last()?;
+    let ndof = last.orbit.layout.ndof;
+    let mut best: Option<(f64, &DiagramBranch, usize)> = None;
+    for b in out.branches.iter().filter(|b| b.branch.period == period) {
+        for (k, s) in b.branch.points.windows(2).enumerate() {
+            let (la, lb) = (s[0].parameter(), s[1].parameter());
+            if (la - w) * (lb - w) > 0.0 || la == lb {
+                continue;
+            }
+            let t = (w - la) / (lb - la);
+            let d: f64 = (0..ndof)
+                .map(|d| {
+                    let m = s[0].orbit.mean(d) + t * (s[1].orbit.mean(d) - s[0].orbit.mean(d));
+                    (m - last.orbit.mean(d)).powi(2)
+                })
+                .sum();
+            if best.as_ref().is_none_or(|(e, _, _)| d < *e) {
+                best = Some((d, b, k));
+            }
+        }
+    }
+    let (_, b, k) = best?;
+    let pts = &b.branch.points;
+    match hidden_period_doublings(parent.clone(), settings, &pts[k], &pts[k + 1], k, 16) {
+        Ok(found) if !found.is_empty() => Some((b.id.clone(), found)),
+        Ok(_) => None,
+        Err(e) => {
+            log::warn!("looking for a missed PD point on {} near {w}: {e}", b.id);
+            None
+        }
+    }
 }
 
 /// Why a branch ended before it should have, or `None` for an end of its own.

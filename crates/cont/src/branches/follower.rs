@@ -361,3 +361,52 @@ pub fn follow<S: System + Clone>(
     }
     .run(None, first)
 }
+
+/// The period-doubling points between the consecutive branch points `a` and `b` (index
+/// `after` and `after + 1` of their branch) that the ends' test functions miss: a real
+/// multiplier that crosses -1 and comes back within one step leaves `det(M + I)` with the same
+/// sign at both ends. The segment is cut into `pieces` points along `a`'s tangent, each
+/// analysed, and every sign change between them located. Used where a period-doubled branch
+/// returns to its parent period away from every located PD point: the evidence that one was
+/// missed there.
+///
+/// # Errors
+/// When a sub-point cannot be corrected or analysed.
+pub fn hidden_period_doublings<S: System + Clone>(
+    problem: HbProblem<S>,
+    settings: &BranchSettings,
+    a: &BranchPoint,
+    b: &BranchPoint,
+    after: usize,
+    pieces: usize,
+) -> Result<Vec<SpecialPoint>, ContError> {
+    let cont = Continuation::from_point(problem, a.point.clone(), settings.cont)?;
+    let mut quiet = |_: f64| {};
+    let mut f = Follower {
+        settings,
+        cont,
+        switched: false,
+        junctions: vec![],
+        progress: &mut quiet,
+        timings: Timings::default(),
+        fine: None,
+    };
+    let length = b.point.arclength - a.point.arclength;
+    let mut prev = a.clone();
+    let mut found = Vec::new();
+    for i in 1..=pieces {
+        let next = if i == pieces {
+            b.clone()
+        } else {
+            let p = f.cont.point_at(&a.point, length * i as f64 / pieces as f64)?;
+            f.analyse(p)?
+        };
+        found.extend(
+            f.detect(&prev, &next, after)?
+                .into_iter()
+                .filter(|s| s.kind == SpecialKind::PeriodDoubling),
+        );
+        prev = next;
+    }
+    Ok(found)
+}
