@@ -193,11 +193,11 @@ fn duffing_response_passes_both_folds() {
     }
 }
 
-/// A failure of the stability analysis part-way (here the Magnus step limit, reached going down
-/// in Omega as the period and with it the steps needed grow) ends the branch as `Failed` with the error's numbers and keeps
-/// the points before it; it does not abort the computation.
+/// The Magnus step limit reached part-way (going down in Omega the period grows, and with it
+/// the steps needed) is no failure: those points are kept, marked unconverged with their
+/// estimates, and the branch goes on to the end of its range.
 #[test]
-fn floquet_failure_mid_branch_ends_the_branch() {
+fn floquet_step_limit_mid_branch_marks_the_points() {
     let p = hardening();
     let sys = Duffing::new(p).unwrap();
     let disc = Discretisation {
@@ -209,10 +209,10 @@ fn floquet_failure_mid_branch_ends_the_branch() {
     let mut u = vec![0.0; hb.layout().len()];
     newton::solve(&mut hb, &mut u, w1, &Default::default()).unwrap();
     let mut settings = BranchSettings::new(w0, w1).scales_for(&u, hb.layout());
-    // Downwards from 2: the period 2 pi / Omega grows, and with it the Magnus steps needed;
-    // a step limit that the start meets is exceeded part-way.
+    // A step limit that the start meets is exceeded part-way; no refinement allowed.
     settings.stability.magnus.max_steps = 48;
     settings.stability.magnus.tolerance = 1e-12;
+    settings.stability.refinements = 0;
     let branch = follow(
         cont::branches::HbProblem::in_omega(hb),
         &u,
@@ -222,17 +222,22 @@ fn floquet_failure_mid_branch_ends_the_branch() {
         &mut |_| {},
     )
     .unwrap();
-    match &branch.end {
-        BranchEnd::Failed(cont::ContError::Floquet { omega, source }) => {
-            assert!(*omega > w0 && *omega < w1, "{omega}");
-            assert!(source.to_string().contains("not converged"), "{source}");
-        }
-        other => panic!("expected a Floquet failure, got {other:?}"),
-    }
     assert!(
-        branch.points.len() >= 2,
-        "points before the failure are kept"
+        matches!(branch.end, BranchEnd::Range(w) if w == w0),
+        "{:?}",
+        branch.end
     );
+    let first_bad = branch
+        .points
+        .iter()
+        .position(|p| !p.stability.converged)
+        .expect("the step limit is reached part-way");
+    assert!(first_bad >= 1, "the start meets the limit");
+    let w = branch.points[first_bad].parameter();
+    assert!(w > w0 && w < w1, "{w}");
+    for p in &branch.points[first_bad..] {
+        assert!(p.stability.accurate_error.unwrap().is_finite());
+    }
 }
 
 /// The amplitudes of the single-harmonic balance at `w`: the positive roots of `G(A, w) = 0`,
@@ -305,4 +310,80 @@ fn orbits_at_finds_every_coexisting_orbit() {
         };
         assert_eq!(stable, want, "at w = {w}");
     }
+}
+
+/// One acceptance rule for the multipliers: a point whose estimate misses the tolerance is
+/// refined (more steps, a tighter monodromy tolerance); one that cannot meet it is kept and
+/// marked, never an abort, and no multiplier special point is located on it.
+#[test]
+fn floquet_acceptance_refines_then_marks() {
+    use cont::stability::{orbit_stability, StabilitySettings};
+    let p = hardening();
+    let disc = Discretisation {
+        harmonics: 5,
+        samples: 64,
+    };
+    let mut hb = HarmonicBalance::new(Duffing::new(p).unwrap(), 1, disc).unwrap();
+    let mut u = vec![0.0; hb.layout().len()];
+    newton::solve(&mut hb, &mut u, 1.2, &Default::default()).unwrap();
+    let orbit = newton::orbit(&hb, &u, 1.2);
+    let base = StabilitySettings {
+        cross_check: false,
+        ..StabilitySettings::accurate()
+    };
+    let first = orbit_stability(hb.system(), &orbit, &base).unwrap();
+    let e0 = first.accurate_error.unwrap();
+    assert!(first.converged && e0 <= base.multiplier_tolerance);
+    // A tolerance the first attempt misses: refined until it is met.
+    let tight = StabilitySettings {
+        multiplier_tolerance: 0.1 * e0,
+        ..base
+    };
+    let refined = orbit_stability(hb.system(), &orbit, &tight).unwrap();
+    assert!(refined.converged, "{refined:?}");
+    assert!(refined.accurate_error.unwrap() <= 0.1 * e0);
+    assert!(refined.accurate_steps.unwrap() > first.accurate_steps.unwrap());
+    assert!(refined.multipliers.distance(&first.multipliers) <= 2.0 * e0);
+    // A tolerance nothing meets: kept, marked, with its estimate.
+    let never = StabilitySettings {
+        multiplier_tolerance: 0.0,
+        refinements: 1,
+        ..base
+    };
+    let marked = orbit_stability(hb.system(), &orbit, &never).unwrap();
+    assert!(!marked.converged);
+    assert!(marked.accurate_error.unwrap().is_finite());
+    // A whole diagram on such multipliers: complete in its points, folds located (they do not
+    // depend on the multipliers), the unconverged points listed as a problem.
+    let (w0, w1) = (0.5, 2.0);
+    let mut u0 = vec![0.0; hb.layout().len()];
+    newton::solve(&mut hb, &mut u0, w0, &Default::default()).unwrap();
+    let mut settings = BranchSettings::new(w0, w1).scales_for(&u0, hb.layout());
+    settings.stability = never;
+    let d = cont::branches::diagram(
+        cont::branches::HbProblem::in_omega(hb),
+        &u0,
+        |_| disc,
+        2,
+        &settings,
+        &mut |_, _| {},
+    )
+    .unwrap();
+    let b = &d.branches[0].branch;
+    assert!(matches!(b.end, BranchEnd::Range(w) if w == w1));
+    assert!(b.points.iter().all(|p| !p.stability.converged));
+    let folds = b
+        .specials
+        .iter()
+        .filter(|s| s.kind == SpecialKind::Fold)
+        .count();
+    assert_eq!((folds, b.specials.len()), (2, 2));
+    assert!(!d.complete());
+    assert!(
+        d.problems
+            .iter()
+            .any(|p| p.reason.contains("unconverged multipliers")),
+        "{:?}",
+        d.problems
+    );
 }

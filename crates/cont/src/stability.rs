@@ -50,6 +50,13 @@ pub struct StabilitySettings {
     pub hsu_steps_per_cage_period: usize,
     /// The accurate method's settings.
     pub magnus: Magnus,
+    /// The acceptance rule, one for every point: the accurate method's multiplier error
+    /// estimate must be at most this (absolute). A point that fails is computed again with the
+    /// monodromy tolerance 100 times tighter and 4 times the step limit, up to `refinements`
+    /// times; if it still fails, it is kept, marked unconverged with its estimate.
+    pub multiplier_tolerance: f64,
+    /// Refinements tried before a point is marked unconverged.
+    pub refinements: usize,
 }
 
 impl StabilitySettings {
@@ -73,6 +80,8 @@ impl StabilitySettings {
                 initial_steps: 3,
                 max_steps: 1 << 18,
             },
+            multiplier_tolerance: 1e-7,
+            refinements: 2,
         }
     }
 }
@@ -105,6 +114,11 @@ pub struct StabilityReport {
     pub accurate_steps: Option<usize>,
     /// Steps of Hsu's method, when computed.
     pub hsu_steps: Option<usize>,
+    /// Whether the accurate multipliers met the acceptance rule
+    /// ([`StabilitySettings::multiplier_tolerance`]) after the refinements; `true` when they
+    /// were not computed (Hsu alone has no estimate of its own). Special points are located
+    /// only between points with converged multipliers.
+    pub converged: bool,
 }
 
 impl StabilitySettings {
@@ -353,13 +367,31 @@ impl<'a, S: System> Linearised<'a, S> {
         let acc = if want_acc {
             let bps = self.breakpoints();
             log::debug!("breakpoints {:?} of period {}", bps, period);
-            Some(
-                floquet::magnus(self.a_matrix::<D>(), period, &bps, &settings.magnus)
-                    .map_err(fl)?,
-            )
+            let mut magnus = settings.magnus;
+            let mut attempt = 0;
+            loop {
+                let a = floquet::magnus(self.a_matrix::<D>(), period, &bps, &magnus).map_err(fl)?;
+                let ok = a.converged && a.multiplier_error <= settings.multiplier_tolerance;
+                if ok || attempt >= settings.refinements {
+                    if !ok {
+                        log::warn!(
+                            "multipliers at Omega = {omega} not converged: estimated error {:.3e} (tolerance {:.1e}) after {} steps and {attempt} refinements",
+                            a.multiplier_error,
+                            settings.multiplier_tolerance,
+                            a.steps
+                        );
+                    }
+                    break Some((a, ok));
+                }
+                attempt += 1;
+                magnus.tolerance *= 1e-2;
+                magnus.max_steps = magnus.max_steps.saturating_mul(4);
+            }
         } else {
             None
         };
+        let converged = acc.as_ref().is_none_or(|(_, ok)| *ok);
+        let acc = acc.map(|(a, _)| a);
         let method_difference = match (&hsu, &acc) {
             (Some((_, h)), Some(a)) => Some(h.distance(&a.multipliers)),
             _ => None,
@@ -384,6 +416,7 @@ impl<'a, S: System> Linearised<'a, S> {
             accurate_error: acc.as_ref().map(|a| a.multiplier_error),
             accurate_steps: acc.as_ref().map(|a| a.steps),
             hsu_steps: hsu.as_ref().map(|_| hsu_steps),
+            converged,
         })
     }
 }

@@ -243,6 +243,9 @@ pub struct Accurate<const N: usize> {
     pub multipliers: Multipliers,
     /// Estimated error of the multipliers, from the last two attempts in the same way.
     pub multiplier_error: f64,
+    /// Whether `error` met the tolerance. When `max_steps` came first, the finest estimate is
+    /// returned with `converged: false`, and the caller decides what it is worth.
+    pub converged: bool,
 }
 
 /// One Magnus product over `[0, period]` with the given sub-intervals, `n` steps each.
@@ -330,7 +333,8 @@ fn dmap(s: f64, graded: bool) -> f64 {
 ///
 /// # Errors
 /// [`FloquetError::InvalidPeriod`], [`FloquetError::ZeroSteps`], [`FloquetError::NonFinite`],
-/// [`FloquetError::NotConverged`], [`FloquetError::Eigen`].
+/// [`FloquetError::Eigen`]. Reaching `max_steps` before the tolerance is not an error: the
+/// finest estimate comes back with `converged: false`.
 ///
 /// # Examples
 /// ```
@@ -411,13 +415,19 @@ pub fn magnus<const N: usize>(
                     error,
                     multipliers,
                     multiplier_error,
+                    converged: true,
                 });
             }
             if 2 * n * intervals > settings.max_steps {
-                return Err(FloquetError::NotConverged {
+                let monodromy = unbalance(extrapolated);
+                let multipliers = Multipliers::of(&monodromy)?;
+                return Ok(Accurate {
+                    monodromy,
                     steps: n * intervals,
                     error,
-                    tolerance: settings.tolerance,
+                    multipliers,
+                    multiplier_error,
+                    converged: false,
                 });
             }
         }

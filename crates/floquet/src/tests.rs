@@ -294,19 +294,19 @@ fn bad_input_gives_typed_errors() {
         magnus(&f, -2.0, &[], &Magnus::default()),
         Err(FloquetError::InvalidPeriod { .. })
     ));
-    assert!(matches!(
-        magnus(
-            &f,
-            1.0,
-            &[],
-            &Magnus {
-                tolerance: 0.0,
-                max_steps: 64,
-                ..Default::default()
-            }
-        ),
-        Err(FloquetError::NotConverged { .. })
-    ));
+    // The step limit before the tolerance: the finest estimate, marked unconverged.
+    let capped = magnus(
+        &f,
+        1.0,
+        &[],
+        &Magnus {
+            tolerance: 0.0,
+            max_steps: 64,
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    assert!(!capped.converged && capped.error > 0.0 && capped.steps <= 64);
     assert!(hsu_sampled::<2>(&[], 0.1, 5).is_err());
 }
 

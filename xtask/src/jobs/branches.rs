@@ -159,6 +159,8 @@ pub fn end_label(e: &BranchEnd, parameter: &str) -> String {
             format!("returned to the parent period at {parameter} = {w}")
         }
         BranchEnd::Failed(e) => format!("failed: {e}"),
-        BranchEnd::Joined(w) => format!("joined the period-1 branch from the other end at {parameter} = {w}"),
+        BranchEnd::Joined(w) => {
+            format!("joined the period-1 branch from the other end at {parameter} = {w}")
+        }
     }
 }

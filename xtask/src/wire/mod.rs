@@ -132,6 +132,10 @@ pub struct FloquetJson {
     /// Hsu steps over the orbit's period.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub hsu_steps: Option<usize>,
+    /// Whether the Magnus multipliers met the acceptance rule (`accurate_error` at most 1e-7
+    /// after up to two refinements); `true` when only Hsu's were computed. Special points are
+    /// located only between converged points.
+    pub converged: bool,
 }
 
 /// One point of a branch (and the output of `solve --json`, with `period`, `harmonics`,

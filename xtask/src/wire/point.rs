@@ -91,6 +91,7 @@ pub fn point_json<S: System>(
             accurate_error: stab.accurate_error.map(Num),
             accurate_steps: stab.accurate_steps,
             hsu_steps: stab.hsu_steps,
+            converged: stab.converged,
         },
         newton_iterations,
         residual_norm: Num(residual_norm),

@@ -6,8 +6,8 @@ use hb_core::{Discretisation, System};
 
 use super::follower::hidden_period_doublings;
 use super::{
-    follow, odd_fraction, solve_with_fallback, switch_period_doubling, Branch, BranchEnd, BranchSettings, HbProblem,
-    SpecialKind, SpecialPoint, Timings,
+    follow, odd_fraction, solve_with_fallback, switch_period_doubling, Branch, BranchEnd,
+    BranchSettings, HbProblem, SpecialKind, SpecialPoint, Timings,
 };
 use crate::stability::{orbit_stability, StabilitySettings};
 use crate::ContError;
@@ -110,8 +110,17 @@ impl Diagram {
 
 /// The first index of `b`'s points that lies on `a` (within `tol` of one of its segments, in
 /// the scaled coordinates `scale` gives): where a second period-1 piece reaches the first.
-fn joins(a: &Branch, b: &Branch, scale: &dyn Fn(&[f64], f64) -> Vec<f64>, tol: f64) -> Option<usize> {
-    let wa: Vec<Vec<f64>> = a.points.iter().map(|p| scale(&p.point.u, p.point.lambda)).collect();
+fn joins(
+    a: &Branch,
+    b: &Branch,
+    scale: &dyn Fn(&[f64], f64) -> Vec<f64>,
+    tol: f64,
+) -> Option<usize> {
+    let wa: Vec<Vec<f64>> = a
+        .points
+        .iter()
+        .map(|p| scale(&p.point.u, p.point.lambda))
+        .collect();
     b.points.iter().position(|p| {
         let w = scale(&p.point.u, p.point.lambda);
         wa.windows(2).any(|s| {
@@ -125,7 +134,12 @@ fn joins(a: &Branch, b: &Branch, scale: &dyn Fn(&[f64], f64) -> Vec<f64>, tol: f
             } else {
                 0.0
             };
-            e.iter().zip(&d).map(|(x, y)| (x - t * y).powi(2)).sum::<f64>().sqrt() < tol
+            e.iter()
+                .zip(&d)
+                .map(|(x, y)| (x - t * y).powi(2))
+                .sum::<f64>()
+                .sqrt()
+                < tol
         })
     })
 }
@@ -150,7 +164,9 @@ pub fn diagram<S: System + Clone>(
 ) -> Result<Diagram, ContError> {
     let (lo, hi) = (settings.cont.lambda_min, settings.cont.lambda_max);
     let mut hbs = vec![hb1.clone()];
-    let p1 = follow(hb1.clone(), u0, lo, 1.0, settings, &mut |w| progress("p1", w))?;
+    let p1 = follow(hb1.clone(), u0, lo, 1.0, settings, &mut |w| {
+        progress("p1", w)
+    })?;
     let mut out = Diagram {
         timings: p1.timings,
         branches: vec![],
@@ -172,7 +188,10 @@ pub fn diagram<S: System + Clone>(
             });
         }
     };
-    let reached_top = p1.points.iter().any(|p| p.parameter() >= hi - settings.omega_tolerance);
+    let reached_top = p1
+        .points
+        .iter()
+        .any(|p| p.parameter() >= hi - settings.omega_tolerance);
     label(&mut out, "p1", &p1);
     out.branches.push(DiagramBranch {
         id: "p1".into(),
@@ -246,7 +265,9 @@ pub fn diagram<S: System + Clone>(
         let parent_pds: Vec<&SpecialPoint> = out
             .specials
             .iter()
-            .filter(|s| same_period.contains(&s.branch) && s.special.kind == SpecialKind::PeriodDoubling)
+            .filter(|s| {
+                same_period.contains(&s.branch) && s.special.kind == SpecialKind::PeriodDoubling
+            })
             .map(|s| &s.special)
             .collect();
         let branch = match switch_period_doubling(
@@ -269,7 +290,11 @@ pub fn diagram<S: System + Clone>(
                     branch: Some(sp.branch.clone()),
                     special: Some(sp.id.clone()),
                     gap: None,
-                    reason: format!("no period-{} branch from {}: switching failed: {e}", 2 * period, sp.id),
+                    reason: format!(
+                        "no period-{} branch from {}: switching failed: {e}",
+                        2 * period,
+                        sp.id
+                    ),
                 });
                 continue;
             }
@@ -298,7 +323,9 @@ pub fn diagram<S: System + Clone>(
                 })
                 .map(|(j, s)| (j, (s.special.parameter - w).abs()));
             match target {
-                Some((j, d)) if d < 1e-3 * settings.cont.lambda_scale => out.specials[j].child = Some(id.clone()),
+                Some((j, d)) if d < 1e-3 * settings.cont.lambda_scale => {
+                    out.specials[j].child = Some(id.clone())
+                }
                 _ => {
                     // A PD point of the parent period the test functions missed (two crossings
                     // within one step): look for it on the segment of a parent-period branch
@@ -306,7 +333,11 @@ pub fn diagram<S: System + Clone>(
                     let hidden = hidden_junction(&out, &parent_hb, settings, period, w, &branch);
                     let n_before = out.specials.len();
                     if let Some((bid, found)) = hidden {
-                        let b = out.branches.iter().position(|b| b.id == bid).expect("branch");
+                        let b = out
+                            .branches
+                            .iter()
+                            .position(|b| b.id == bid)
+                            .expect("branch");
                         for sp in &found {
                             out.branches[b].branch.specials.push(sp.clone());
                         }
@@ -362,6 +393,29 @@ pub fn diagram<S: System + Clone>(
                 special: None,
                 gap: None,
                 reason: format!("{} {reason}", b.id),
+            });
+        }
+    }
+    for b in &out.branches {
+        let bad: Vec<f64> = b
+            .branch
+            .points
+            .iter()
+            .filter(|p| !p.stability.converged)
+            .map(|p| p.stability.accurate_error.unwrap_or(f64::NAN))
+            .collect();
+        if !bad.is_empty() {
+            out.problems.push(Problem {
+                branch: Some(b.id.clone()),
+                special: None,
+                gap: None,
+                reason: format!(
+                    "{}: {} points with unconverged multipliers (estimated error up to {:.2e} > {:.1e}); no special point is located between them",
+                    b.id,
+                    bad.len(),
+                    bad.iter().fold(0.0_f64, |m, x| m.max(*x)),
+                    settings.stability.multiplier_tolerance
+                ),
             });
         }
     }
@@ -424,7 +478,10 @@ fn hidden_junction<S: System + Clone>(
 /// Why a branch ended before it should have, or `None` for an end of its own.
 fn early_end(end: &BranchEnd) -> Option<String> {
     match end {
-        BranchEnd::Range(_) | BranchEnd::Returned(_) | BranchEnd::ClosedLoop | BranchEnd::Joined(_) => None,
+        BranchEnd::Range(_)
+        | BranchEnd::Returned(_)
+        | BranchEnd::ClosedLoop
+        | BranchEnd::Joined(_) => None,
         BranchEnd::MaxSteps => Some("stopped at the step limit".into()),
         BranchEnd::Stopped => Some("stopped before the end of its range".into()),
         BranchEnd::Failed(e) => Some(format!("failed: {e}")),

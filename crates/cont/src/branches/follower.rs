@@ -184,10 +184,20 @@ impl<S: System + Clone> Follower<'_, S> {
         if ta.bp * tb.bp < 0.0 {
             found.push(self.locate(SpecialKind::BranchPoint, a, b, after)?);
         }
-        if ta.pd * tb.pd < 0.0 {
+        // Multiplier test functions only between converged multipliers (one acceptance rule):
+        // a sign change of an unconverged estimate locates nothing.
+        let trusted = a.stability.converged && b.stability.converged;
+        if !trusted && (ta.pd * tb.pd < 0.0 || ta.ns * tb.ns < 0.0) {
+            log::warn!(
+                "a multiplier test function changes sign between {} and {} on unconverged multipliers: not located",
+                a.parameter(),
+                b.parameter()
+            );
+        }
+        if trusted && ta.pd * tb.pd < 0.0 {
             found.push(self.locate(SpecialKind::PeriodDoubling, a, b, after)?);
         }
-        if ta.ns * tb.ns < 0.0 {
+        if trusted && ta.ns * tb.ns < 0.0 {
             let sp = self.locate(SpecialKind::NeimarkSacker, a, b, after)?;
             // A pair of real multipliers with unit product (a neutral saddle) also zeroes the
             // bialternate product; only a complex pair on the unit circle is a Neimark-Sacker point.
@@ -256,9 +266,14 @@ impl<S: System + Clone> Follower<'_, S> {
                         // interpolated parameter is off by the parabola's height.)
                         let (wa, wb) = (self.cont.w(&a.point), self.cont.w(&b.point));
                         let t = oa / (oa - ob);
-                        let wc: Vec<f64> = wa.iter().zip(&wb).map(|(x, y)| x + t * (y - x)).collect();
+                        let wc: Vec<f64> =
+                            wa.iter().zip(&wb).map(|(x, y)| x + t * (y - x)).collect();
                         let dist = |x: &[f64], y: &[f64]| {
-                            x.iter().zip(y).map(|(p, q)| (p - q) * (p - q)).sum::<f64>().sqrt()
+                            x.iter()
+                                .zip(y)
+                                .map(|(p, q)| (p - q) * (p - q))
+                                .sum::<f64>()
+                                .sqrt()
                         };
                         let step = dist(&wa, &wb);
                         let near = self
@@ -398,7 +413,9 @@ pub fn hidden_period_doublings<S: System + Clone>(
         let next = if i == pieces {
             b.clone()
         } else {
-            let p = f.cont.point_at(&a.point, length * i as f64 / pieces as f64)?;
+            let p = f
+                .cont
+                .point_at(&a.point, length * i as f64 / pieces as f64)?;
             f.analyse(p)?
         };
         found.extend(
