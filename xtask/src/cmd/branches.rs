@@ -216,6 +216,9 @@ pub fn run(args: &BranchesArgs) -> Result<()> {
     for p in &d.problems {
         eprintln!("incomplete: {}", p.reason);
     }
+    for n in &d.notes {
+        eprintln!("note: {n}");
+    }
     let gaps: Vec<String> = d
         .problems
         .iter()
@@ -368,6 +371,7 @@ pub fn write_outputs(
                 reason: p.reason.clone(),
             })
             .collect(),
+        notes: c.diagram.notes.clone(),
     };
     let mut files: Vec<(PathBuf, Vec<u8>)> =
         vec![(args.out.join("diagram.json"), to_json(&diagram)?)];

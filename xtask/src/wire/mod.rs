@@ -359,6 +359,9 @@ pub struct DiagramJson {
     pub complete: bool,
     /// What is missing, with reasons (empty when complete).
     pub problems: Vec<ProblemJson>,
+    /// What a reader should know that does not make the diagram incomplete (points with
+    /// unconverged multipliers, marked `floquet.converged: false`).
+    pub notes: Vec<String>,
 }
 
 // ---------------------------------------------------------------------------------------------

@@ -7,7 +7,7 @@ use hb_core::{Discretisation, System};
 use super::follower::hidden_period_doublings;
 use super::{
     follow, odd_fraction, solve_with_fallback, switch_period_doubling, Branch, BranchEnd,
-    BranchSettings, HbProblem, SpecialKind, SpecialPoint, Timings,
+    BranchPoint, BranchSettings, HbProblem, SpecialKind, SpecialPoint, Timings,
 };
 use crate::stability::{orbit_stability, StabilitySettings};
 use crate::ContError;
@@ -68,6 +68,9 @@ pub struct Diagram {
     pub specials: Vec<DiagramSpecial>,
     /// What is missing, with reasons; empty for a complete diagram.
     pub problems: Vec<Problem>,
+    /// What a reader should know that does not make the diagram incomplete: points whose
+    /// multipliers missed the acceptance rule (marked on the points).
+    pub notes: Vec<String>,
 }
 
 impl Diagram {
@@ -172,6 +175,7 @@ pub fn diagram<S: System + Clone>(
         branches: vec![],
         specials: vec![],
         problems: vec![],
+        notes: vec![],
     };
     let mut counters: std::collections::BTreeMap<&'static str, usize> = Default::default();
     let mut letters: std::collections::BTreeMap<usize, u8> = Default::default();
@@ -332,12 +336,27 @@ pub fn diagram<S: System + Clone>(
                     // that holds the orbit the branch returned to.
                     let hidden = hidden_junction(&out, &parent_hb, settings, period, w, &branch);
                     let n_before = out.specials.len();
-                    if let Some((bid, found)) = hidden {
+                    if let Some((bid, k, inside, found)) = hidden {
                         let b = out
                             .branches
                             .iter()
                             .position(|b| b.id == bid)
                             .expect("branch");
+                        // The segment's analysed points go into the branch, so that each point
+                        // found lies between neighbours whose test functions differ in sign.
+                        let shift = inside.len();
+                        let parent_branch = &mut out.branches[b].branch;
+                        parent_branch.points.splice(k + 1..k + 1, inside);
+                        for s in parent_branch.specials.iter_mut().filter(|s| s.after > k) {
+                            s.after += shift;
+                        }
+                        for s in out
+                            .specials
+                            .iter_mut()
+                            .filter(|s| s.branch == bid && s.special.after > k)
+                        {
+                            s.special.after += shift;
+                        }
                         for sp in &found {
                             out.branches[b].branch.specials.push(sp.clone());
                         }
@@ -405,18 +424,13 @@ pub fn diagram<S: System + Clone>(
             .map(|p| p.stability.accurate_error.unwrap_or(f64::NAN))
             .collect();
         if !bad.is_empty() {
-            out.problems.push(Problem {
-                branch: Some(b.id.clone()),
-                special: None,
-                gap: None,
-                reason: format!(
-                    "{}: {} points with unconverged multipliers (estimated error up to {:.2e} > {:.1e}); no special point is located between them",
-                    b.id,
-                    bad.len(),
-                    bad.iter().fold(0.0_f64, |m, x| m.max(*x)),
-                    settings.stability.multiplier_tolerance
-                ),
-            });
+            out.notes.push(format!(
+                "{}: {} points with unconverged multipliers (estimated error up to {:.2e} > {:.1e}); no special point is located next to them",
+                b.id,
+                bad.len(),
+                bad.iter().fold(0.0_f64, |m, x| m.max(*x)),
+                settings.stability.multiplier_tolerance
+            ));
         }
     }
     for (a, z) in out.period_one_gaps(lo, hi, settings.omega_tolerance) {
@@ -432,8 +446,9 @@ pub fn diagram<S: System + Clone>(
 
 /// The hidden PD points on the parent-period branch segment that holds the orbit a switched
 /// branch returned to at `w`: the segment bracketing `w` whose interpolated means (every dof)
-/// are nearest to those of the switched branch's last point. `None` when no segment brackets
-/// `w` or none is found there.
+/// are nearest to those of the switched branch's last point: the branch, the segment's first
+/// index, the analysed points inside it and the PD points found. `None` when no segment
+/// brackets `w` or none is found there.
 fn hidden_junction<S: System + Clone>(
     out: &Diagram,
     parent: &HbProblem<S>,
@@ -441,7 +456,7 @@ fn hidden_junction<S: System + Clone>(
     period: usize,
     w: f64,
     child: &Branch,
-) -> Option<(String, Vec<SpecialPoint>)> {
+) -> Option<(String, usize, Vec<BranchPoint>, Vec<SpecialPoint>)> {
     let last = child.points.last()?;
     let ndof = last.orbit.layout.ndof;
     let mut best: Option<(f64, &DiagramBranch, usize)> = None;
@@ -466,7 +481,7 @@ fn hidden_junction<S: System + Clone>(
     let (_, b, k) = best?;
     let pts = &b.branch.points;
     match hidden_period_doublings(parent.clone(), settings, &pts[k], &pts[k + 1], k, 16) {
-        Ok(found) if !found.is_empty() => Some((b.id.clone(), found)),
+        Ok((inside, found)) if !found.is_empty() => Some((b.id.clone(), k, inside, found)),
         Ok(_) => None,
         Err(e) => {
             log::warn!("looking for a missed PD point on {} near {w}: {e}", b.id);

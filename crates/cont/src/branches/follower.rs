@@ -383,7 +383,9 @@ pub fn follow<S: System + Clone>(
 /// sign at both ends. The segment is cut into `pieces` points along `a`'s tangent, each
 /// analysed, and every sign change between them located. Used where a period-doubled branch
 /// returns to its parent period away from every located PD point: the evidence that one was
-/// missed there.
+/// missed there. Returns the `pieces - 1` analysed points inside the segment (to be inserted
+/// after `a`, so that every point found lies between neighbours whose test functions differ
+/// in sign) and the points found, their `after` counted with the inserted points.
 ///
 /// # Errors
 /// When a sub-point cannot be corrected or analysed.
@@ -394,7 +396,7 @@ pub fn hidden_period_doublings<S: System + Clone>(
     b: &BranchPoint,
     after: usize,
     pieces: usize,
-) -> Result<Vec<SpecialPoint>, ContError> {
+) -> Result<(Vec<BranchPoint>, Vec<SpecialPoint>), ContError> {
     let cont = Continuation::from_point(problem, a.point.clone(), settings.cont)?;
     let mut quiet = |_: f64| {};
     let mut f = Follower {
@@ -408,7 +410,7 @@ pub fn hidden_period_doublings<S: System + Clone>(
     };
     let length = b.point.arclength - a.point.arclength;
     let mut prev = a.clone();
-    let mut found = Vec::new();
+    let (mut inside, mut found) = (Vec::new(), Vec::new());
     for i in 1..=pieces {
         let next = if i == pieces {
             b.clone()
@@ -419,11 +421,14 @@ pub fn hidden_period_doublings<S: System + Clone>(
             f.analyse(p)?
         };
         found.extend(
-            f.detect(&prev, &next, after)?
+            f.detect(&prev, &next, after + i - 1)?
                 .into_iter()
                 .filter(|s| s.kind == SpecialKind::PeriodDoubling),
         );
+        if i < pieces {
+            inside.push(next.clone());
+        }
         prev = next;
     }
-    Ok(found)
+    Ok((inside, found))
 }
