@@ -227,3 +227,44 @@ fn period_doubling_in_the_load_matches_the_one_in_omega() {
     assert!(hb_core::layout::odd_fraction(&inner.point.u, inner.orbit.layout) > 1e-3);
     assert!(inner.parameter() != pd.parameter && inner.omega() == omega_pd);
 }
+
+/// A switch that fails is recorded on its PD point with the reason and as a problem of the
+/// diagram, no branch id is used up, and the other PD point still gets its branch.
+#[test]
+fn a_failed_switch_is_recorded_and_uses_no_id() {
+    let preset = Preset::Converged;
+    let (hb1, orbit) = bearing_p1(preset, 480.0);
+    let mut s = BranchSettings::new(480.0, 1000.0);
+    // An absurd first step off the doubled orbit: the corrector cannot converge there.
+    s.switch_amplitude = 1e6;
+    s.cont.max_corrector_iterations = 2;
+    let d = diagram(
+        cont::branches::HbProblem::in_omega(hb1),
+        &orbit.coeffs,
+        |p| preset.discretisation(p),
+        2,
+        &s,
+        &mut |_, _| {},
+    )
+    .unwrap();
+    let pds: Vec<_> = d
+        .specials
+        .iter()
+        .filter(|x| x.branch == "p1" && x.special.kind == SpecialKind::PeriodDoubling)
+        .collect();
+    assert_eq!(pds.len(), 2);
+    for p in &pds {
+        assert!(p.child.is_none());
+        let e = p.switch_error.as_deref().expect("reason recorded");
+        assert!(!e.is_empty());
+    }
+    assert_eq!(d.branches.len(), 1, "no branch, no id used");
+    assert!(!d.complete());
+    assert_eq!(
+        d.problems
+            .iter()
+            .filter(|p| p.reason.contains("switching failed"))
+            .count(),
+        2
+    );
+}

@@ -378,12 +378,12 @@ fn floquet_acceptance_refines_then_marks() {
         .filter(|s| s.kind == SpecialKind::Fold)
         .count();
     assert_eq!((folds, b.specials.len()), (2, 2));
-    assert!(!d.complete());
+    assert!(d.complete(), "{:?}", d.problems);
     assert!(
-        d.problems
+        d.notes
             .iter()
-            .any(|p| p.reason.contains("unconverged multipliers")),
+            .any(|n| n.contains("unconverged multipliers")),
         "{:?}",
-        d.problems
+        d.notes
     );
 }

@@ -937,3 +937,83 @@ fn a_second_writer_to_one_folder_fails_at_once() {
     let v = xtask(&["schema", "--validate", o]);
     assert!(v.status.success(), "{}", stderr(&v));
 }
+
+/// Two bearings that once gave a wrong diagram with exit 0. On the first the period-1 branch
+/// from 200 rad/s turns back at a fold and leaves at 200 again: the rest of the range comes from
+/// the orbit followed down from 1500 (`p1-b`). On the second the period-2 branch born at pd-1
+/// returned to period 1 at pd-2 without being matched to it, and pd-2 was switched again: the
+/// same branch written twice.
+#[test]
+fn period_one_covers_the_range_and_no_branch_is_written_twice() {
+    let tmp = tempfile::tempdir().unwrap();
+    let cases = [
+        (
+            "turns-back",
+            r#"{"balls": 15, "clearance": 6.051858873282428e-05, "contact_stiffness": 21327202594.76637, "mass": 0.21199367391179508, "load": 2.8984699625433277, "damping": 90.4714197894548}"#,
+        ),
+        (
+            "returns",
+            r#"{"balls": 12, "clearance": 2.1530242967911607e-05, "contact_stiffness": 13588916803.529594, "mass": 1.878289797324389, "load": 4.1004791540083465, "damping": 802.9393270008588}"#,
+        ),
+    ];
+    for (name, text) in cases {
+        let c = config(tmp.path(), &format!("{name}.json"), text);
+        let out = tmp.path().join(name);
+        let o = xtask(&[
+            "branches",
+            "--model",
+            c.to_str().unwrap(),
+            "--omega-min",
+            "200",
+            "--omega-max",
+            "1500",
+            "--no-plots",
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert!(o.status.success(), "{name}: {}", stderr(&o));
+        let d: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(out.join("diagram.json")).unwrap()).unwrap();
+        assert_eq!(d["complete"], true, "{name}: {}", d["problems"]);
+        let ids: Vec<&str> = d["branches"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|b| b["id"].as_str().unwrap())
+            .collect();
+        let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+        for b in d["branches"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .filter(|b| b["period"] == 1)
+        {
+            let f: serde_json::Value = serde_json::from_slice(
+                &std::fs::read(out.join(b["file"].as_str().unwrap())).unwrap(),
+            )
+            .unwrap();
+            for p in f["points"].as_array().unwrap() {
+                let w = p["parameter"].as_f64().unwrap();
+                (lo, hi) = (lo.min(w), hi.max(w));
+            }
+        }
+        assert!(
+            lo <= 200.0 && hi >= 1500.0,
+            "{name}: period 1 covers {lo}..{hi}"
+        );
+        let pd1: Vec<&serde_json::Value> = d["special_points"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .filter(|s| s["kind"] == "pd" && s["branch"] == "p1")
+            .collect();
+        if name == "turns-back" {
+            assert!(ids.contains(&"p1-b"), "{ids:?}");
+        } else {
+            // pd-1 and pd-2 joined by one period-2 branch, born at the first, ending at the second.
+            assert_eq!(pd1.len(), 2);
+            assert_eq!(ids, ["p1", "p2-a"]);
+            assert!(pd1.iter().all(|s| s["child"] == "p2-a"));
+        }
+    }
+}
