@@ -1017,3 +1017,38 @@ fn period_one_covers_the_range_and_no_branch_is_written_twice() {
         }
     }
 }
+
+/// The Lyapunov exponent comes with its error and samples until the error meets its target.
+/// At 750 rad/s the stable period-2 orbit's multipliers all have one modulus, so its exponent
+/// is exactly -c/(2m) = -166.67 1/s (the pair sums to -c/m over the period); the old fixed
+/// 100 periods gave -160.5 with no error bar.
+#[test]
+fn lyapunov_exponent_with_its_error_bar() {
+    let o = xtask(&["simulate", "--omega", "750", "--json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let (l, e) = (
+        v["lyapunov"].as_f64().unwrap(),
+        v["lyapunov_error"].as_f64().unwrap(),
+    );
+    let exact = -200.0 / (2.0 * 0.6);
+    assert_eq!(v["lyapunov_target_met"], true);
+    assert!(e <= v["lyapunov_target"].as_f64().unwrap());
+    assert!((l - exact).abs() <= 3.0 * e, "{l} +- {e} vs {exact}");
+    assert!(v["sampled_periods"].as_u64().unwrap() > 100);
+    // A cap below what the target needs is said.
+    let o = xtask(&[
+        "simulate",
+        "--omega",
+        "750",
+        "--json",
+        "--max-periods",
+        "100",
+    ]);
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["lyapunov_target_met"], false);
+    assert_eq!(v["sampled_periods"], 100);
+    let o = xtask(&["simulate", "--omega", "750", "--lyapunov-error", "0"]);
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("invalid --lyapunov-error 0: must be a finite number > 0"));
+}

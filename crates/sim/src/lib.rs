@@ -92,6 +92,14 @@ pub struct Poincare {
     pub points: Vec<Vec<f64>>,
     /// Largest Lyapunov exponent (1/s) over the sampled periods.
     pub lyapunov: f64,
+    /// Its statistical error (1/s): the standard error of the mean growth rate by batch means
+    /// ([`lyapunov_error`]).
+    pub lyapunov_error: f64,
+    /// Whether the error meets the target of [`Until`] at the end of the run (always for a
+    /// fixed number of periods, whose target is infinite).
+    pub target_met: bool,
+    /// The logarithmic growth of the perturbation over each sampled period.
+    pub growth: Vec<f64>,
     /// dof-0 displacement at every step of the sampled periods (for spectra).
     pub samples: Vec<f64>,
     /// All displacements at every step of the sampled periods, `ndof` per step.
@@ -100,6 +108,54 @@ pub struct Poincare {
     pub state: Vec<f64>,
     /// Time at the end (s).
     pub t: f64,
+}
+
+/// When a run may stop sampling: after at least `min_periods` sampled periods, as soon as the
+/// Lyapunov exponent's error is at most `max(absolute, relative |exponent|)` (checked every
+/// `min_periods` periods), and at the latest after `max_periods`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Until {
+    /// Periods sampled before the first check, and between checks.
+    pub min_periods: usize,
+    /// The cap.
+    pub max_periods: usize,
+    /// Absolute target of the error (1/s).
+    pub absolute: f64,
+    /// Relative target of the error.
+    pub relative: f64,
+}
+
+/// The error (1/s) of the mean growth rate of `growth` (log growth per period of length
+/// `period`): the larger of two estimates.
+/// * The standard error by batch means: the periods cut into 16 consecutive blocks (fewer for
+///   short runs, at least 2 periods each), the spread of the block means over the square root
+///   of their number. Right for chaotic motion, whose growths decorrelate within a block.
+/// * The range of the detrended cumulative growth over the run's length: the bounded
+///   oscillation of the perturbation's norm on a regular orbit (a complex multiplier pair
+///   turns the perturbation; near a resonance of that turn with the period it drifts slowly,
+///   correlated over many blocks, and batch means would see no spread).
+///
+/// `f64::INFINITY` below 4 periods.
+pub fn lyapunov_error(growth: &[f64], period: f64) -> f64 {
+    let n = growth.len();
+    let blocks = (n / 2).min(16);
+    if blocks < 2 {
+        return f64::INFINITY;
+    }
+    let len = n / blocks;
+    let means: Vec<f64> = (0..blocks)
+        .map(|b| growth[b * len..(b + 1) * len].iter().sum::<f64>() / len as f64)
+        .collect();
+    let mean = means.iter().sum::<f64>() / blocks as f64;
+    let var = means.iter().map(|m| (m - mean).powi(2)).sum::<f64>() / (blocks - 1) as f64;
+    let batch = (var / blocks as f64).sqrt() / period;
+    let rate = growth.iter().sum::<f64>() / n as f64;
+    let (mut cum, mut lo, mut hi) = (0.0_f64, 0.0_f64, 0.0_f64);
+    for g in growth {
+        cum += g - rate;
+        (lo, hi) = (lo.min(cum), hi.max(cum));
+    }
+    batch.max((hi - lo) / (n as f64 * period))
 }
 
 /// Kinds of steady motion.
@@ -438,8 +494,31 @@ impl<'a, S: System> Simulator<'a, S> {
         transient: usize,
         sampled: usize,
     ) -> Result<Poincare, SimError> {
+        let until = Until {
+            min_periods: sampled,
+            max_periods: sampled,
+            absolute: f64::INFINITY,
+            relative: 0.0,
+        };
+        self.poincare_until(t0, y0, steps_per_period, transient, until)
+    }
+
+    /// As [`Simulator::poincare`], sampling until the Lyapunov exponent's error meets the
+    /// target of `until` or its cap.
+    ///
+    /// # Errors
+    /// As [`Simulator::poincare`].
+    pub fn poincare_until(
+        &mut self,
+        t0: f64,
+        y0: &[f64],
+        steps_per_period: usize,
+        transient: usize,
+        until: Until,
+    ) -> Result<Poincare, SimError> {
         positive_count("steps_per_period", steps_per_period)?;
-        positive_count("sampled periods", sampled)?;
+        positive_count("sampled periods", until.min_periods)?;
+        let sampled = until.min_periods;
         let n2 = 2 * self.n;
         let mut y = vec![0.0; 2 * n2];
         y[..n2].copy_from_slice(y0);
@@ -449,9 +528,25 @@ impl<'a, S: System> Simulator<'a, S> {
         let period = self.period();
         let h = period / steps_per_period as f64;
         let mut t = t0;
-        let (mut log_sum, mut points, mut samples, mut trace) =
-            (0.0, Vec::with_capacity(sampled), Vec::new(), Vec::new());
-        for p in 0..transient + sampled {
+        let (mut growth, mut points, mut samples, mut trace) = (
+            Vec::with_capacity(sampled),
+            Vec::with_capacity(sampled),
+            Vec::new(),
+            Vec::new(),
+        );
+        let mut p = 0;
+        loop {
+            let done = p - transient.min(p);
+            if p >= transient && done >= until.max_periods.max(until.min_periods) {
+                break;
+            }
+            if p >= transient && done >= until.min_periods && done % until.min_periods == 0 {
+                let mean = growth.iter().sum::<f64>() / (growth.len() as f64 * period);
+                let error = lyapunov_error(&growth, period);
+                if error <= until.absolute.max(until.relative * mean.abs()) {
+                    break;
+                }
+            }
             for _ in 0..steps_per_period {
                 self.rk4_step(t, &mut y, h, true);
                 t += h;
@@ -485,13 +580,20 @@ impl<'a, S: System> Simulator<'a, S> {
             }
             y[n2..].iter_mut().for_each(|v| *v /= norm);
             if p >= transient {
-                log_sum += norm.ln();
+                growth.push(norm.ln());
                 points.push(y[..n2].to_vec());
             }
+            p += 1;
         }
+        let log_sum: f64 = growth.iter().sum();
+        let lyapunov = log_sum / (growth.len() as f64 * period);
+        let error = lyapunov_error(&growth, period);
         Ok(Poincare {
             points,
-            lyapunov: log_sum / (sampled as f64 * period),
+            lyapunov,
+            lyapunov_error: error,
+            target_met: error <= until.absolute.max(until.relative * lyapunov.abs()),
+            growth,
             samples,
             trace,
             state: y[..n2].to_vec(),
@@ -566,6 +668,64 @@ mod tests {
 
     /// The largest Lyapunov exponent of a damped linear oscillator is the real part of its
     /// eigenvalues, -c/(2m).
+    /// The batch-means error of independent growths with standard deviation `sigma` per
+    /// period is `sigma / sqrt(n) / T` (within the sampling spread of 16 blocks), and a run
+    /// with a target samples until it is met.
+    #[test]
+    fn lyapunov_error_by_batch_means() {
+        // A deterministic pseudo-random sequence with mean 0 and variance 1/3 (uniform -1..1).
+        let mut x = 0.123_f64;
+        let growth: Vec<f64> = (0..16_000)
+            .map(|_| {
+                x = (x * 7919.0 + 0.5).fract();
+                2.0 * x - 1.0
+            })
+            .collect();
+        let period = 0.5;
+        let want = (1.0_f64 / 3.0).sqrt() / (growth.len() as f64).sqrt() / period;
+        let got = lyapunov_error(&growth, period);
+        // For independent growths the range of the random walk, about 1.25 sqrt(n) sigma
+        // over n T, is of the same order: the estimate is the standard error within a few.
+        assert!(got >= 0.5 * want && got <= 4.0 * want, "{got} vs {want}");
+        assert_eq!(lyapunov_error(&growth[..3], period), f64::INFINITY);
+        // Underdamped x'' + c x' + 4 x = 0: every exponent is -c/2; the growth per period
+        // oscillates with the perturbation, which turns by 1.54 turns a period at Omega = 1.3.
+        // The run stops once the error is 1e-3. (A turn close to a whole number drifts slowly:
+        // a run shorter than the drift cannot tell it from a different rate.)
+        let sys = linear(0.2);
+        let mut sim = Simulator::new(&sys, 1.3).unwrap();
+        let until = Until {
+            min_periods: 50,
+            max_periods: 100_000,
+            absolute: 1e-3,
+            relative: 0.0,
+        };
+        let p = sim.poincare_until(0.0, &[1.0, 0.0], 64, 10, until).unwrap();
+        assert!(
+            p.target_met && p.lyapunov_error <= 1e-3,
+            "{}",
+            p.lyapunov_error
+        );
+        assert!(
+            (p.lyapunov + 0.1).abs() <= 3.0 * p.lyapunov_error.max(1e-6),
+            "{} +- {} after {}",
+            p.lyapunov,
+            p.lyapunov_error,
+            p.points.len()
+        );
+        assert_eq!(p.points.len() % 50, 0);
+        // A cap below what the target needs: stopped there, target not met.
+        let capped = Until {
+            absolute: 1e-12,
+            max_periods: 120,
+            ..until
+        };
+        let q = sim
+            .poincare_until(0.0, &[1.0, 0.0], 64, 10, capped)
+            .unwrap();
+        assert!(!q.target_met && q.points.len() == 120);
+    }
+
     #[test]
     fn lyapunov_of_a_damped_linear_oscillator() {
         let c = 0.1;

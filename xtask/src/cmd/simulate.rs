@@ -28,6 +28,16 @@ pub struct SimulateArgs {
     /// RK4 steps per ball-passage period, >= 1.
     #[arg(long, default_value_t = 256, value_parser = super::count, allow_negative_numbers = true)]
     pub steps_per_period: usize,
+    /// Cap on sampled periods: sampling goes on past `--periods` until the Lyapunov
+    /// exponent's error is at most max(--lyapunov-error, --lyapunov-relative |exponent|).
+    #[arg(long, default_value_t = 20000, value_parser = super::count, allow_negative_numbers = true)]
+    pub max_periods: usize,
+    /// Absolute target of the Lyapunov exponent's error (1/s), > 0.
+    #[arg(long, default_value_t = 1.0, allow_negative_numbers = true)]
+    pub lyapunov_error: f64,
+    /// Relative target of the Lyapunov exponent's error, >= 0.
+    #[arg(long, default_value_t = 0.01, allow_negative_numbers = true)]
+    pub lyapunov_relative: f64,
     /// Model file (`--config` is the old name).
     #[arg(long = "model", alias = "config", default_value = crate::io::DEFAULT_CONFIG)]
     pub config: PathBuf,
@@ -37,6 +47,17 @@ pub struct SimulateArgs {
     /// Write plots (orbit, Poincare map, spectrum) to this folder.
     #[arg(long)]
     pub plot: Option<PathBuf>,
+}
+
+/// The Lyapunov error targets: absolute > 0, relative >= 0, both finite.
+fn check_targets(absolute: f64, relative: f64) -> Result<()> {
+    if !(absolute.is_finite() && absolute > 0.0) {
+        bail!("invalid --lyapunov-error {absolute}: must be a finite number > 0 (1/s)");
+    }
+    if !(relative.is_finite() && relative >= 0.0) {
+        bail!("invalid --lyapunov-relative {relative}: must be a finite number >= 0");
+    }
+    Ok(())
 }
 
 fn check(name: &str, omega: f64, periods: usize, steps: usize) -> Result<()> {
@@ -62,13 +83,18 @@ fn simulation_memory(ndof: usize, periods: usize, steps: usize) -> f64 {
 /// Runs `simulate`.
 pub fn run(args: &SimulateArgs) -> Result<()> {
     check("--omega", args.omega, args.periods, args.steps_per_period)?;
+    check_targets(args.lyapunov_error, args.lyapunov_relative)?;
     let loaded = read_model(&args.config)?;
     super::check_fits(
         &format!(
-            "--periods {} x --steps-per-period {}",
-            args.periods, args.steps_per_period
+            "--periods {} (up to --max-periods {}) x --steps-per-period {}",
+            args.periods, args.max_periods, args.steps_per_period
         ),
-        simulation_memory(loaded.model.dofs.len(), args.periods, args.steps_per_period),
+        simulation_memory(
+            loaded.model.dofs.len(),
+            args.periods.max(args.max_periods),
+            args.steps_per_period,
+        ),
     )?;
     let (bearing, loaded_value) = (loaded.model, loaded.value);
     let staging = args.plot.as_deref().map(Staging::claim).transpose()?;
@@ -84,6 +110,9 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
             steps_per_period: args.steps_per_period,
             transient: args.transient,
             periods: args.periods,
+            max_periods: args.max_periods,
+            lyapunov_absolute: args.lyapunov_error,
+            lyapunov_relative: args.lyapunov_relative,
         },
     )?;
     let out = SimulationJson {
@@ -91,11 +120,19 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
         schema_version: SCHEMA_VERSION,
         omega: Num(args.omega),
         transient_periods: args.transient,
-        sampled_periods: args.periods,
+        sampled_periods: p.points.len(),
         steps_per_period: args.steps_per_period,
         motion: motion.clone(),
         lyapunov: Num(p.lyapunov),
         lyapunov_per_period: Num(p.lyapunov * period),
+        lyapunov_error: p
+            .lyapunov_error
+            .is_finite()
+            .then_some(Num(p.lyapunov_error)),
+        lyapunov_target: Num(args
+            .lyapunov_error
+            .max(args.lyapunov_relative * p.lyapunov.abs())),
+        lyapunov_target_met: p.target_met,
         poincare: p
             .points
             .iter()
@@ -175,6 +212,16 @@ pub struct SweepArgs {
     /// RK4 steps per ball-passage period, >= 1.
     #[arg(long, default_value_t = 128, value_parser = super::count, allow_negative_numbers = true)]
     pub steps_per_period: usize,
+    /// Cap on sampled periods: sampling goes on past `--periods` until the Lyapunov
+    /// exponent's error is at most max(--lyapunov-error, --lyapunov-relative |exponent|); the default equals the default `--periods`, so a sweep reports the error without extending the runs.
+    #[arg(long, default_value_t = 100, value_parser = super::count, allow_negative_numbers = true)]
+    pub max_periods: usize,
+    /// Absolute target of the Lyapunov exponent's error (1/s), > 0.
+    #[arg(long, default_value_t = 1.0, allow_negative_numbers = true)]
+    pub lyapunov_error: f64,
+    /// Relative target of the Lyapunov exponent's error, >= 0.
+    #[arg(long, default_value_t = 0.01, allow_negative_numbers = true)]
+    pub lyapunov_relative: f64,
     /// Model file (`--config` is the old name).
     #[arg(long = "model", alias = "config", default_value = crate::io::DEFAULT_CONFIG)]
     pub config: PathBuf,
@@ -195,6 +242,7 @@ pub fn run_sweep(a: &SweepArgs) -> Result<()> {
         );
     }
     check("--omega-min", a.omega_min, a.periods, a.steps_per_period)?;
+    check_targets(a.lyapunov_error, a.lyapunov_relative)?;
     if !(a.omega_max.is_finite() && a.omega_max > a.omega_min) {
         bail!(
             "invalid range: --omega-min {} must be less than --omega-max {}",
@@ -206,9 +254,10 @@ pub fn run_sweep(a: &SweepArgs) -> Result<()> {
     let speeds = ((a.omega_max - a.omega_min) / a.step + 1e-9).floor() + 1.0;
     // Kept per speed and direction: the Poincare x values and a few numbers; meanwhile one
     // simulation per direction.
-    let per_speed = 8.0 * (a.periods as f64 + 8.0) + 64.0;
+    let kept = a.periods.max(a.max_periods);
+    let per_speed = 8.0 * (kept as f64 + 8.0) + 64.0;
     let need = 2.0 * speeds * per_speed
-        + 2.0 * simulation_memory(bearing.dofs.len(), a.periods, a.steps_per_period);
+        + 2.0 * simulation_memory(bearing.dofs.len(), kept, a.steps_per_period);
     super::check_fits(
         &format!(
             "--step {} ({speeds} speeds from {} to {}) with --periods {}",
@@ -230,6 +279,9 @@ pub fn run_sweep(a: &SweepArgs) -> Result<()> {
         steps_per_period: a.steps_per_period,
         transient: a.transient,
         periods: a.periods,
+        max_periods: a.max_periods,
+        lyapunov_absolute: a.lyapunov_error,
+        lyapunov_relative: a.lyapunov_relative,
     };
     let step = || bar.inc(1);
     let (ru, rd) = rayon::join(
@@ -245,10 +297,11 @@ pub fn run_sweep(a: &SweepArgs) -> Result<()> {
     );
     let to_json_points = |r: &Sweep| -> Vec<SweepPoint> {
         r.iter()
-            .map(|(w, x, l, m)| SweepPoint {
+            .map(|(w, x, l, m, e)| SweepPoint {
                 omega: Num(*w),
                 x: nums(x),
                 lyapunov: Num(*l),
+                lyapunov_error: e.is_finite().then_some(Num(*e)),
                 motion: m.clone(),
             })
             .collect()

@@ -3,7 +3,7 @@
 use anyhow::{Context, Result};
 use hb_core::models::Model;
 use hb_core::System;
-use sim::{amplitude_spectrum, classify, Poincare, Simulator};
+use sim::{amplitude_spectrum, classify, Poincare, Simulator, Until};
 
 /// Integration settings shared by `simulate` and `sweep`.
 #[derive(Debug, Clone, Copy)]
@@ -12,8 +12,26 @@ pub struct Settings {
     pub steps_per_period: usize,
     /// Transient periods.
     pub transient: usize,
-    /// Sampled periods.
+    /// Sampled periods (at least; then more until the Lyapunov error meets its target, up to
+    /// `max_periods`).
     pub periods: usize,
+    /// The cap on sampled periods.
+    pub max_periods: usize,
+    /// Absolute target of the Lyapunov exponent's error (1/s).
+    pub lyapunov_absolute: f64,
+    /// Relative target of the Lyapunov exponent's error.
+    pub lyapunov_relative: f64,
+}
+
+impl Settings {
+    fn until(&self) -> Until {
+        Until {
+            min_periods: self.periods,
+            max_periods: self.max_periods.max(self.periods),
+            absolute: self.lyapunov_absolute,
+            relative: self.lyapunov_relative,
+        }
+    }
 }
 
 /// The start of a time integration: the static estimate, at rest.
@@ -41,12 +59,12 @@ pub struct Simulation {
 /// As [`Simulator::poincare`].
 pub fn simulate(model: &Model, omega: f64, s: Settings) -> Result<Simulation> {
     let mut sim = Simulator::new(model, omega)?;
-    let p = sim.poincare(
+    let p = sim.poincare_until(
         0.0,
         &start_state(model),
         s.steps_per_period,
         s.transient,
-        s.periods,
+        s.until(),
     )?;
     let period = sim.period();
     let motion = classify(&p.points, p.lyapunov * period, 1e-6).label();
@@ -64,8 +82,8 @@ pub fn simulate(model: &Model, omega: f64, s: Settings) -> Result<Simulation> {
 }
 
 /// The result of one direction of a sweep: `(omega, first-dof Poincare samples, lyapunov,
-/// motion)` per speed.
-pub type Sweep = Vec<(f64, Vec<f64>, f64, String)>;
+/// motion, lyapunov error)` per speed.
+pub type Sweep = Vec<(f64, Vec<f64>, f64, String, f64)>;
 
 /// Sweeps `speeds` in order, each started from the previous speed's final state; `step` is
 /// called after each speed.
@@ -83,7 +101,7 @@ pub fn sweep(
     for &w in speeds {
         let mut sim = Simulator::new(model, w)?;
         let p = sim
-            .poincare(0.0, &state, s.steps_per_period, s.transient, s.periods)
+            .poincare_until(0.0, &state, s.steps_per_period, s.transient, s.until())
             .with_context(|| format!("sweep at Omega = {w} rad/s"))?;
         state = p.state.clone();
         let motion = classify(&p.points, p.lyapunov * sim.period(), 1e-6).label();
@@ -92,6 +110,7 @@ pub fn sweep(
             p.points.iter().map(|v| v[0]).collect(),
             p.lyapunov,
             motion,
+            p.lyapunov_error,
         ));
         step();
     }

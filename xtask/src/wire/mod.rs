@@ -399,6 +399,15 @@ pub struct SimulationJson {
     pub lyapunov: Num,
     /// Largest Lyapunov exponent per ball-passage period (dimensionless).
     pub lyapunov_per_period: Num,
+    /// Statistical error of `lyapunov` (1/s): the standard error by batch means over 16
+    /// blocks of the sampled periods; absent below 4 sampled periods.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub lyapunov_error: Option<Num>,
+    /// The error target `max(absolute, relative |lyapunov|)` (1/s) the run sampled towards.
+    pub lyapunov_target: Num,
+    /// Whether the error met its target before the cap `max_periods` (else `sampled_periods`
+    /// is the cap).
+    pub lyapunov_target_met: bool,
     /// Poincare points, once per ball passage.
     pub poincare: Vec<PoincareJson>,
     /// Amplitude spectrum of x over the sampled periods: angular frequencies (rad/s) up to
@@ -418,6 +427,9 @@ pub struct SweepPoint {
     pub x: Vec<Num>,
     /// Largest Lyapunov exponent (1/s).
     pub lyapunov: Num,
+    /// Its statistical error (1/s, batch means; absent below 4 sampled periods).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub lyapunov_error: Option<Num>,
     /// Kind of motion.
     pub motion: String,
 }
