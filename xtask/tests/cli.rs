@@ -1036,6 +1036,9 @@ fn lyapunov_exponent_with_its_error_bar() {
     assert!(e <= v["lyapunov_target"].as_f64().unwrap());
     assert!((l - exact).abs() <= 3.0 * e, "{l} +- {e} vs {exact}");
     assert!(v["sampled_periods"].as_u64().unwrap() > 100);
+    // Beside it, the exact exponent from the monodromy of the settled orbit.
+    let m = v["lyapunov_monodromy"].as_f64().unwrap();
+    assert!((m / exact - 1.0).abs() < 1e-6, "{m} vs {exact}");
     // A cap below what the target needs is said.
     let o = xtask(&[
         "simulate",

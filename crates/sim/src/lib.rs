@@ -478,6 +478,48 @@ impl<'a, S: System> Simulator<'a, S> {
         result
     }
 
+    /// The monodromy matrix over `periods` periods of the equations from the state `y0` at
+    /// `t0` (a point of a settled periodic orbit of that many periods): the variational
+    /// equation integrated for each of the `2 n` unit perturbations with `steps_per_period`
+    /// RK4 steps per period, alongside the state. Its largest multiplier's modulus gives the
+    /// exact largest Lyapunov exponent of the orbit, `ln |mu_1| / (periods T)`.
+    ///
+    /// # Errors
+    /// [`SimError::InvalidParameter`] for zero counts; [`SimError::Diverged`].
+    pub fn monodromy(
+        &mut self,
+        t0: f64,
+        y0: &[f64],
+        steps_per_period: usize,
+        periods: usize,
+    ) -> Result<nalgebra::DMatrix<f64>, SimError> {
+        positive_count("steps_per_period", steps_per_period)?;
+        positive_count("periods", periods)?;
+        let n2 = 2 * self.n;
+        let h = self.period() / steps_per_period as f64;
+        let mut m = nalgebra::DMatrix::zeros(n2, n2);
+        for j in 0..n2 {
+            let mut y = vec![0.0; 2 * n2];
+            y[..n2].copy_from_slice(y0);
+            y[n2 + j] = 1.0;
+            let mut t = t0;
+            for _ in 0..periods * steps_per_period {
+                self.rk4_step(t, &mut y, h, true);
+                t += h;
+            }
+            if !y.iter().all(|v| v.is_finite()) {
+                return Err(SimError::Diverged {
+                    omega: self.omega,
+                    t,
+                });
+            }
+            for i in 0..n2 {
+                m[(i, j)] = y[n2 + i];
+            }
+        }
+        Ok(m)
+    }
+
     /// Integrates from `(t0, y0)` with `steps_per_period` RK4 steps per period of the
     /// equations: `transient` periods to settle, then `sampled` periods whose end states are
     /// the Poincare points. The variational equation runs alongside (started along `(1, 1, ...)`
@@ -668,6 +710,31 @@ mod tests {
 
     /// The largest Lyapunov exponent of a damped linear oscillator is the real part of its
     /// eigenvalues, -c/(2m).
+    /// The monodromy of the free damped oscillator over one period: both multipliers have
+    /// the modulus `exp(-c T / 2)`, and their product is Liouville's `exp(-c T)`, to RK4's
+    /// fourth order in the step (the error falls 16-fold when the steps double).
+    #[test]
+    fn monodromy_of_a_damped_linear_oscillator() {
+        let c = 0.2;
+        let sys = linear(c);
+        let mut sim = Simulator::new(&sys, 1.3).unwrap();
+        let t = sim.period();
+        let want = (-0.5 * c * t).exp();
+        let error = |sim: &mut Simulator<Duffing>, steps: usize| {
+            let m = sim.monodromy(0.0, &[0.0, 0.0], steps, 1).unwrap();
+            let modulus = m
+                .complex_eigenvalues()
+                .iter()
+                .fold(0.0_f64, |e, z| e.max((z.norm() / want - 1.0).abs()));
+            let liouville = (m.determinant() / (-c * t).exp() - 1.0).abs();
+            modulus.max(liouville)
+        };
+        let (e1, e2) = (error(&mut sim, 128), error(&mut sim, 256));
+        assert!(e2 < 1e-7, "{e2}");
+        assert!(e1 / e2 > 12.0 && e1 / e2 < 20.0, "order: {e1} / {e2}");
+        assert!(sim.monodromy(0.0, &[0.0, 0.0], 256, 0).is_err());
+    }
+
     /// The batch-means error of independent growths with standard deviation `sigma` per
     /// period is `sigma / sqrt(n) / T` (within the sampling spread of 16 blocks), and a run
     /// with a target samples until it is met.

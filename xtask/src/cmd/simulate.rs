@@ -103,6 +103,7 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
         period,
         motion,
         spectrum,
+        monodromy_exponent,
     } = simulate(
         &bearing,
         args.omega,
@@ -133,6 +134,7 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
             .lyapunov_error
             .max(args.lyapunov_relative * p.lyapunov.abs())),
         lyapunov_target_met: p.target_met,
+        lyapunov_monodromy: monodromy_exponent.map(Num),
         poincare: p
             .points
             .iter()

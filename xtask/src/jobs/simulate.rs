@@ -3,7 +3,7 @@
 use anyhow::{Context, Result};
 use hb_core::models::Model;
 use hb_core::System;
-use sim::{amplitude_spectrum, classify, Poincare, Simulator, Until};
+use sim::{amplitude_spectrum, classify, Motion, Poincare, Simulator, Until};
 
 /// Integration settings shared by `simulate` and `sweep`.
 #[derive(Debug, Clone, Copy)]
@@ -51,6 +51,9 @@ pub struct Simulation {
     pub motion: String,
     /// The amplitude spectrum of the samples up to 4 times the excitation frequency.
     pub spectrum: Vec<(f64, f64)>,
+    /// For a settled periodic motion of `k` periods: the exact largest Lyapunov exponent,
+    /// `ln |mu_1| / (k T)` from the monodromy of the settled orbit (1/s).
+    pub monodromy_exponent: Option<f64>,
 }
 
 /// Integrates `model` at `omega` from the static estimate at rest.
@@ -67,7 +70,19 @@ pub fn simulate(model: &Model, omega: f64, s: Settings) -> Result<Simulation> {
         s.until(),
     )?;
     let period = sim.period();
-    let motion = classify(&p.points, p.lyapunov * period, 1e-6).label();
+    let kind = classify(&p.points, p.lyapunov * period, 1e-6);
+    let motion = kind.label();
+    let monodromy_exponent = match kind {
+        Motion::Periodic(k) => {
+            let m = sim.monodromy(p.t, &p.state, s.steps_per_period, k)?;
+            let leading = m
+                .complex_eigenvalues()
+                .iter()
+                .fold(0.0_f64, |a, z| a.max(z.norm()));
+            Some(leading.ln() / (k as f64 * period))
+        }
+        _ => None,
+    };
     let dt = period / s.steps_per_period as f64;
     let spectrum = amplitude_spectrum(&p.samples, dt)
         .into_iter()
@@ -78,6 +93,7 @@ pub fn simulate(model: &Model, omega: f64, s: Settings) -> Result<Simulation> {
         period,
         motion,
         spectrum,
+        monodromy_exponent,
     })
 }
 

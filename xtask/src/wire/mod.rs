@@ -408,6 +408,10 @@ pub struct SimulationJson {
     /// Whether the error met its target before the cap `max_periods` (else `sampled_periods`
     /// is the cap).
     pub lyapunov_target_met: bool,
+    /// For a settled periodic motion of k periods, the exact exponent beside the sampled one:
+    /// `ln |mu_1| / (k T)` from the monodromy of the settled orbit (1/s).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub lyapunov_monodromy: Option<Num>,
     /// Poincare points, once per ball passage.
     pub poincare: Vec<PoincareJson>,
     /// Amplitude spectrum of x over the sampled periods: angular frequencies (rad/s) up to
