@@ -99,3 +99,41 @@ fn lyapunov_exponent_matches_the_floquet_multiplier() {
         p.lyapunov
     );
 }
+
+/// The full Lyapunov spectrum of the bearing (M = m I, C = c I, no velocity-dependent force):
+/// it sums to -trace(M^-1 C) = -2 c/m (Liouville, to the integrator's accuracy), and because the
+/// flow is conformally symplectic its exponents pair up, `lambda_i + lambda_(5-i) = -c/m`, so
+/// the largest is at least -c/(2m). Finite-time exponents carry an O(1/T) error: the pairs'
+/// deviation falls at least 5-fold from 400 to 4000 periods and is below 1e-3 relative there.
+/// At a period-1 speed (500) and inside the window of period 4 and 8 between pd-3 and pd-4
+/// (820).
+#[test]
+fn lyapunov_spectrum_sums_and_pairs() {
+    let (hb, _) = bearing_p1(Preset::Converged, 500.0);
+    let sys = hb.system();
+    let (c, m) = (200.0, 0.6);
+    for omega in [500.0, 820.0] {
+        let mut sim = Simulator::new(sys, omega).unwrap();
+        let start = vec![sys.static_deflection(), 0.0, 0.0, 0.0];
+        let settled = sim.poincare(0.0, &start, 256, 300, 1).unwrap().state;
+        let mut deviation = Vec::new();
+        for periods in [400, 4000] {
+            let (l, _) = sim.spectrum(0.0, &settled, 256, periods).unwrap();
+            let sum: f64 = l.iter().sum();
+            assert!(
+                (sum / (-2.0 * c / m) - 1.0).abs() < 1e-6,
+                "{omega}: sum {sum}"
+            );
+            let worst = [(0, 3), (1, 2)]
+                .iter()
+                .map(|&(a, b)| ((l[a] + l[b]) / (-c / m) - 1.0).abs())
+                .fold(0.0_f64, f64::max);
+            deviation.push(worst);
+            assert!(l[0] >= -c / (2.0 * m) * (1.0 + worst), "{l:?}");
+        }
+        assert!(
+            deviation[1] < 1e-3 && deviation[1] < deviation[0] / 5.0,
+            "{omega}: {deviation:?}"
+        );
+    }
+}

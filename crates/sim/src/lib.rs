@@ -520,6 +520,77 @@ impl<'a, S: System> Simulator<'a, S> {
         Ok(m)
     }
 
+    /// The full Lyapunov spectrum (1/s, descending) from the state `y0` at `t0`: `2 n`
+    /// perturbations integrated along the trajectory for `periods` periods with
+    /// `steps_per_period` RK4 steps each, re-orthonormalised every period (modified
+    /// Gram-Schmidt), the logarithms of the diagonal of the triangular factor averaged. Their
+    /// sum is the mean of `trace A(t)` along the trajectory (Liouville): `-trace(M^-1 C)` when
+    /// no force depends on the velocities. Also returns the final state.
+    ///
+    /// # Errors
+    /// [`SimError::InvalidParameter`] for zero counts; [`SimError::Diverged`].
+    pub fn spectrum(
+        &mut self,
+        t0: f64,
+        y0: &[f64],
+        steps_per_period: usize,
+        periods: usize,
+    ) -> Result<(Vec<f64>, Vec<f64>), SimError> {
+        positive_count("steps_per_period", steps_per_period)?;
+        positive_count("periods", periods)?;
+        let n2 = 2 * self.n;
+        let h = self.period() / steps_per_period as f64;
+        let mut q: Vec<Vec<f64>> = (0..n2)
+            .map(|j| (0..n2).map(|i| if i == j { 1.0 } else { 0.0 }).collect())
+            .collect();
+        let (mut state, mut t) = (y0.to_vec(), t0);
+        let mut sums = vec![0.0; n2];
+        for _ in 0..periods {
+            let mut end = state.clone();
+            for v in q.iter_mut() {
+                let mut y = vec![0.0; 2 * n2];
+                y[..n2].copy_from_slice(&state);
+                y[n2..].copy_from_slice(v);
+                let mut tt = t;
+                for _ in 0..steps_per_period {
+                    self.rk4_step(tt, &mut y, h, true);
+                    tt += h;
+                }
+                if !y.iter().all(|x| x.is_finite()) {
+                    return Err(SimError::Diverged {
+                        omega: self.omega,
+                        t: tt,
+                    });
+                }
+                v.copy_from_slice(&y[n2..]);
+                end.copy_from_slice(&y[..n2]);
+            }
+            // Modified Gram-Schmidt: q_j <- (q_j - sum_{i<j} (q_i . q_j) q_i) / r_jj.
+            for j in 0..n2 {
+                for i in 0..j {
+                    let d: f64 = q[i].iter().zip(&q[j]).map(|(a, b)| a * b).sum();
+                    let qi = q[i].clone();
+                    q[j].iter_mut().zip(&qi).for_each(|(b, a)| *b -= d * a);
+                }
+                let r = q[j].iter().map(|x| x * x).sum::<f64>().sqrt();
+                if r == 0.0 || !r.is_finite() {
+                    return Err(SimError::Diverged {
+                        omega: self.omega,
+                        t,
+                    });
+                }
+                q[j].iter_mut().for_each(|x| *x /= r);
+                sums[j] += r.ln();
+            }
+            state = end;
+            t += self.period();
+        }
+        let total = periods as f64 * self.period();
+        let mut exps: Vec<f64> = sums.iter().map(|s| s / total).collect();
+        exps.sort_by(|a, b| b.total_cmp(a));
+        Ok((exps, state))
+    }
+
     /// Integrates from `(t0, y0)` with `steps_per_period` RK4 steps per period of the
     /// equations: `transient` periods to settle, then `sampled` periods whose end states are
     /// the Poincare points. The variational equation runs alongside (started along `(1, 1, ...)`

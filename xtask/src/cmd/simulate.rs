@@ -44,6 +44,9 @@ pub struct SimulateArgs {
     /// Print the result as JSON on stdout.
     #[arg(long)]
     pub json: bool,
+    /// Also compute the full Lyapunov spectrum (2 n exponents) over the sampled periods.
+    #[arg(long)]
+    pub spectrum: bool,
     /// Write plots (orbit, Poincare map, spectrum) to this folder.
     #[arg(long)]
     pub plot: Option<PathBuf>,
@@ -104,6 +107,7 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
         motion,
         spectrum,
         monodromy_exponent,
+        lyapunov_spectrum,
     } = simulate(
         &bearing,
         args.omega,
@@ -114,6 +118,7 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
             max_periods: args.max_periods,
             lyapunov_absolute: args.lyapunov_error,
             lyapunov_relative: args.lyapunov_relative,
+            spectrum: args.spectrum,
         },
     )?;
     let out = SimulationJson {
@@ -135,6 +140,7 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
             .max(args.lyapunov_relative * p.lyapunov.abs())),
         lyapunov_target_met: p.target_met,
         lyapunov_monodromy: monodromy_exponent.map(Num),
+        lyapunov_spectrum: lyapunov_spectrum.map(|l| nums(&l)),
         poincare: p
             .points
             .iter()
@@ -284,6 +290,7 @@ pub fn run_sweep(a: &SweepArgs) -> Result<()> {
         max_periods: a.max_periods,
         lyapunov_absolute: a.lyapunov_error,
         lyapunov_relative: a.lyapunov_relative,
+        spectrum: false,
     };
     let step = || bar.inc(1);
     let (ru, rd) = rayon::join(

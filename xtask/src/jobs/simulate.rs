@@ -19,6 +19,8 @@ pub struct Settings {
     pub max_periods: usize,
     /// Absolute target of the Lyapunov exponent's error (1/s).
     pub lyapunov_absolute: f64,
+    /// Also the full Lyapunov spectrum over the sampled periods (from the final state).
+    pub spectrum: bool,
     /// Relative target of the Lyapunov exponent's error.
     pub lyapunov_relative: f64,
 }
@@ -54,6 +56,8 @@ pub struct Simulation {
     /// For a settled periodic motion of `k` periods: the exact largest Lyapunov exponent,
     /// `ln |mu_1| / (k T)` from the monodromy of the settled orbit (1/s).
     pub monodromy_exponent: Option<f64>,
+    /// The full Lyapunov spectrum (1/s, descending), when asked for.
+    pub lyapunov_spectrum: Option<Vec<f64>>,
 }
 
 /// Integrates `model` at `omega` from the static estimate at rest.
@@ -83,6 +87,11 @@ pub fn simulate(model: &Model, omega: f64, s: Settings) -> Result<Simulation> {
         }
         _ => None,
     };
+    let lyapunov_spectrum = if s.spectrum {
+        Some(sim.spectrum(p.t, &p.state, s.steps_per_period, p.points.len())?.0)
+    } else {
+        None
+    };
     let dt = period / s.steps_per_period as f64;
     let spectrum = amplitude_spectrum(&p.samples, dt)
         .into_iter()
@@ -94,6 +103,7 @@ pub fn simulate(model: &Model, omega: f64, s: Settings) -> Result<Simulation> {
         motion,
         spectrum,
         monodromy_exponent,
+        lyapunov_spectrum,
     })
 }
 

@@ -412,6 +412,11 @@ pub struct SimulationJson {
     /// `ln |mu_1| / (k T)` from the monodromy of the settled orbit (1/s).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub lyapunov_monodromy: Option<Num>,
+    /// With `--spectrum`: all `2 n` exponents (1/s, descending) over as many periods as were
+    /// sampled, from the final state (QR re-orthonormalised every period). They sum to the mean
+    /// trace of the first-order matrix, `-trace(M^-1 C)` when no force depends on velocities.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub lyapunov_spectrum: Option<Vec<Num>>,
     /// Poincare points, once per ball passage.
     pub poincare: Vec<PoincareJson>,
     /// Amplitude spectrum of x over the sampled periods: angular frequencies (rad/s) up to
