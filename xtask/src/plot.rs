@@ -657,7 +657,7 @@ pub fn sweep_plots(
 ) -> Result<()> {
     let cloud = |r: &Sweep| -> Vec<(f64, f64)> {
         r.iter()
-            .flat_map(|(w, x, _, _, _)| x.iter().map(move |v| (*w, v * 1e6)))
+            .flat_map(|(w, x, _, _, _, _, _)| x.iter().map(move |v| (*w, v * 1e6)))
             .collect()
     };
     let (cu, cd) = (cloud(up), cloud(down));

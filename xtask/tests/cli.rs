@@ -1055,3 +1055,35 @@ fn lyapunov_exponent_with_its_error_bar() {
     assert!(!o.status.success());
     assert!(stderr(&o).contains("invalid --lyapunov-error 0: must be a finite number > 0"));
 }
+
+/// A transient too short to reach the attractor is extended until two windows of Poincare
+/// points agree: from 1 period at 500 rad/s the motion would be classed quasi-periodic (still
+/// decaying onto the orbit); extended, it is the stable period-1 orbit of the HB branch, and
+/// `transient_periods` says how long it took.
+#[test]
+fn the_transient_is_extended_until_settled() {
+    let run = |extra: &[&str]| {
+        let mut args = vec!["simulate", "--omega", "500", "--transient", "1", "--json"];
+        args.extend_from_slice(extra);
+        let o = xtask(&args);
+        assert!(o.status.success(), "{}", stderr(&o));
+        serde_json::from_slice::<serde_json::Value>(&o.stdout).unwrap()
+    };
+    let v = run(&[]);
+    assert_eq!(v["settled"], true);
+    assert_eq!(v["motion"], "period-1");
+    let used = v["transient_periods"].as_u64().unwrap();
+    assert!(used > 1 && (used - 1) % 32 == 0, "{used}");
+    let capped = run(&["--max-transient", "1"]);
+    assert_eq!(
+        (
+            capped["settled"].clone(),
+            capped["transient_periods"].clone()
+        ),
+        (false.into(), 1.into())
+    );
+    assert_ne!(
+        capped["motion"], "period-1",
+        "the unsettled run shows why the test is needed"
+    );
+}

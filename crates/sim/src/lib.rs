@@ -100,6 +100,10 @@ pub struct Poincare {
     pub target_met: bool,
     /// The logarithmic growth of the perturbation over each sampled period.
     pub growth: Vec<f64>,
+    /// Transient periods used (grown past the requested ones until settled, see [`Until`]).
+    pub transient_periods: usize,
+    /// Whether the settledness test passed (always with the test off).
+    pub settled: bool,
     /// dof-0 displacement at every step of the sampled periods (for spectra).
     pub samples: Vec<f64>,
     /// All displacements at every step of the sampled periods, `ndof` per step.
@@ -123,6 +127,47 @@ pub struct Until {
     pub absolute: f64,
     /// Relative target of the error.
     pub relative: f64,
+    /// Settledness window (periods; 0: off). After the transient, the run goes on sampling
+    /// only once the last two windows of Poincare points agree ([`settled`]); otherwise the
+    /// transient grows by one window, up to `max_transient`.
+    pub settle_window: usize,
+    /// The cap on the transient (periods).
+    pub max_transient: usize,
+}
+
+/// Whether two consecutive windows of Poincare points `a` and `b` describe the same attractor:
+/// every point of `b` lies within `1e-6` of the state's scale of a point of `a` (a periodic
+/// orbit of up to a window's length, reached), or, for motion that does not repeat, the two
+/// windows have, in every coordinate, means within a tenth and spreads within a fifth of the
+/// spread (a decaying transient changes its spread from window to window).
+pub fn settled(a: &[Vec<f64>], b: &[Vec<f64>]) -> bool {
+    if a.is_empty() || b.is_empty() {
+        return false;
+    }
+    let dim = a[0].len();
+    let scale = a
+        .iter()
+        .chain(b)
+        .flatten()
+        .fold(0.0_f64, |m, x| m.max(x.abs()));
+    let near = |p: &Vec<f64>, q: &Vec<f64>| {
+        p.iter()
+            .zip(q)
+            .all(|(x, y)| (x - y).abs() <= 1e-6 * scale.max(f64::MIN_POSITIVE))
+    };
+    if b.iter().all(|p| a.iter().any(|q| near(p, q))) {
+        return true;
+    }
+    let stats = |w: &[Vec<f64>], i: usize| {
+        let m = w.iter().map(|p| p[i]).sum::<f64>() / w.len() as f64;
+        let v = w.iter().map(|p| (p[i] - m).powi(2)).sum::<f64>() / w.len() as f64;
+        (m, v.sqrt())
+    };
+    (0..dim).all(|i| {
+        let ((ma, sa), (mb, sb)) = (stats(a, i), stats(b, i));
+        let spread = 0.5 * (sa + sb);
+        spread > 0.0 && (ma - mb).abs() <= 0.1 * spread && (sa - sb).abs() <= 0.2 * spread
+    })
 }
 
 /// The error (1/s) of the mean growth rate of `growth` (log growth per period of length
@@ -612,6 +657,8 @@ impl<'a, S: System> Simulator<'a, S> {
             max_periods: sampled,
             absolute: f64::INFINITY,
             relative: 0.0,
+            settle_window: 0,
+            max_transient: transient,
         };
         self.poincare_until(t0, y0, steps_per_period, transient, until)
     }
@@ -648,6 +695,10 @@ impl<'a, S: System> Simulator<'a, S> {
             Vec::new(),
         );
         let mut p = 0;
+        let mut transient = transient;
+        let window = until.settle_window;
+        let mut recent: std::collections::VecDeque<Vec<f64>> = Default::default();
+        let mut is_settled = window == 0;
         loop {
             let done = p - transient.min(p);
             if p >= transient && done >= until.max_periods.max(until.min_periods) {
@@ -695,6 +746,21 @@ impl<'a, S: System> Simulator<'a, S> {
             if p >= transient {
                 growth.push(norm.ln());
                 points.push(y[..n2].to_vec());
+            } else if window > 0 {
+                recent.push_back(y[..n2].to_vec());
+                if recent.len() > 2 * window {
+                    recent.pop_front();
+                }
+                if p + 1 == transient {
+                    let (a, b): (Vec<Vec<f64>>, Vec<Vec<f64>>) = (
+                        recent.iter().take(window).cloned().collect(),
+                        recent.iter().skip(window).cloned().collect(),
+                    );
+                    is_settled = recent.len() == 2 * window && settled(&a, &b);
+                    if !is_settled && transient + window <= until.max_transient {
+                        transient += window;
+                    }
+                }
             }
             p += 1;
         }
@@ -705,6 +771,8 @@ impl<'a, S: System> Simulator<'a, S> {
             points,
             lyapunov,
             lyapunov_error: error,
+            transient_periods: transient,
+            settled: is_settled,
             target_met: error <= until.absolute.max(until.relative * lyapunov.abs()),
             growth,
             samples,
@@ -781,6 +849,27 @@ mod tests {
 
     /// The largest Lyapunov exponent of a damped linear oscillator is the real part of its
     /// eigenvalues, -c/(2m).
+    /// Settledness: a reached period-3 orbit, a decaying transient and a statistically
+    /// stationary cloud.
+    #[test]
+    fn settledness_of_windows() {
+        let orbit: Vec<Vec<f64>> = (0..32).map(|k| vec![[1.0, 2.0, 3.0][k % 3], 0.5]).collect();
+        assert!(settled(&orbit[..16], &orbit[16..]));
+        let decaying: Vec<Vec<f64>> = (0..32)
+            .map(|k| vec![1.0 + 0.9_f64.powi(k) * (k as f64).cos(), 0.0])
+            .collect();
+        assert!(!settled(&decaying[..16], &decaying[16..]));
+        let mut x = 0.3_f64;
+        let cloud: Vec<Vec<f64>> = (0..4000)
+            .map(|_| {
+                x = 4.0 * x * (1.0 - x);
+                vec![x, 1.0 - x]
+            })
+            .collect();
+        assert!(settled(&cloud[..2000], &cloud[2000..]));
+        assert!(!settled(&[], &cloud[..1]));
+    }
+
     /// The monodromy of the free damped oscillator over one period: both multipliers have
     /// the modulus `exp(-c T / 2)`, and their product is Liouville's `exp(-c T)`, to RK4's
     /// fourth order in the step (the error falls 16-fold when the steps double).
@@ -837,6 +926,8 @@ mod tests {
             max_periods: 100_000,
             absolute: 1e-3,
             relative: 0.0,
+            settle_window: 0,
+            max_transient: 10,
         };
         let p = sim.poincare_until(0.0, &[1.0, 0.0], 64, 10, until).unwrap();
         assert!(

@@ -32,6 +32,10 @@ pub struct SimulateArgs {
     /// exponent's error is at most max(--lyapunov-error, --lyapunov-relative |exponent|).
     #[arg(long, default_value_t = 20000, value_parser = super::count, allow_negative_numbers = true)]
     pub max_periods: usize,
+    /// Cap on the transient: it grows past `--transient` in windows of 32 periods until the
+    /// last two windows of Poincare points agree.
+    #[arg(long, default_value_t = 3000, value_parser = super::count0, allow_negative_numbers = true)]
+    pub max_transient: usize,
     /// Absolute target of the Lyapunov exponent's error (1/s), > 0.
     #[arg(long, default_value_t = 1.0, allow_negative_numbers = true)]
     pub lyapunov_error: f64,
@@ -119,13 +123,15 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
             lyapunov_absolute: args.lyapunov_error,
             lyapunov_relative: args.lyapunov_relative,
             spectrum: args.spectrum,
+            max_transient: args.max_transient,
         },
     )?;
     let out = SimulationJson {
         schema: "hbcont.simulation",
         schema_version: SCHEMA_VERSION,
         omega: Num(args.omega),
-        transient_periods: args.transient,
+        transient_periods: p.transient_periods,
+        settled: p.settled,
         sampled_periods: p.points.len(),
         steps_per_period: args.steps_per_period,
         motion: motion.clone(),
@@ -224,6 +230,10 @@ pub struct SweepArgs {
     /// exponent's error is at most max(--lyapunov-error, --lyapunov-relative |exponent|); the default equals the default `--periods`, so a sweep reports the error without extending the runs.
     #[arg(long, default_value_t = 100, value_parser = super::count, allow_negative_numbers = true)]
     pub max_periods: usize,
+    /// Cap on the transient: it grows past `--transient` in windows of 32 periods until the
+    /// last two windows of Poincare points agree.
+    #[arg(long, default_value_t = 3000, value_parser = super::count0, allow_negative_numbers = true)]
+    pub max_transient: usize,
     /// Absolute target of the Lyapunov exponent's error (1/s), > 0.
     #[arg(long, default_value_t = 1.0, allow_negative_numbers = true)]
     pub lyapunov_error: f64,
@@ -291,6 +301,7 @@ pub fn run_sweep(a: &SweepArgs) -> Result<()> {
         lyapunov_absolute: a.lyapunov_error,
         lyapunov_relative: a.lyapunov_relative,
         spectrum: false,
+        max_transient: a.max_transient,
     };
     let step = || bar.inc(1);
     let (ru, rd) = rayon::join(
@@ -306,11 +317,13 @@ pub fn run_sweep(a: &SweepArgs) -> Result<()> {
     );
     let to_json_points = |r: &Sweep| -> Vec<SweepPoint> {
         r.iter()
-            .map(|(w, x, l, m, e)| SweepPoint {
+            .map(|(w, x, l, m, e, tr, st)| SweepPoint {
                 omega: Num(*w),
                 x: nums(x),
                 lyapunov: Num(*l),
                 lyapunov_error: e.is_finite().then_some(Num(*e)),
+                transient_periods: *tr,
+                settled: *st,
                 motion: m.clone(),
             })
             .collect()

@@ -21,6 +21,8 @@ pub struct Settings {
     pub lyapunov_absolute: f64,
     /// Also the full Lyapunov spectrum over the sampled periods (from the final state).
     pub spectrum: bool,
+    /// The cap on the transient, grown in windows of 32 periods until settled.
+    pub max_transient: usize,
     /// Relative target of the Lyapunov exponent's error.
     pub lyapunov_relative: f64,
 }
@@ -32,9 +34,15 @@ impl Settings {
             max_periods: self.max_periods.max(self.periods),
             absolute: self.lyapunov_absolute,
             relative: self.lyapunov_relative,
+            settle_window: SETTLE_WINDOW,
+            max_transient: self.max_transient.max(self.transient),
         }
     }
 }
+
+/// The settledness window (periods): the transient ends when the last two windows of its
+/// Poincare points agree ([`sim::settled`]).
+pub const SETTLE_WINDOW: usize = 32;
 
 /// The start of a time integration: the static estimate, at rest.
 fn start_state(model: &Model) -> Vec<f64> {
@@ -88,7 +96,10 @@ pub fn simulate(model: &Model, omega: f64, s: Settings) -> Result<Simulation> {
         _ => None,
     };
     let lyapunov_spectrum = if s.spectrum {
-        Some(sim.spectrum(p.t, &p.state, s.steps_per_period, p.points.len())?.0)
+        Some(
+            sim.spectrum(p.t, &p.state, s.steps_per_period, p.points.len())?
+                .0,
+        )
     } else {
         None
     };
@@ -108,8 +119,8 @@ pub fn simulate(model: &Model, omega: f64, s: Settings) -> Result<Simulation> {
 }
 
 /// The result of one direction of a sweep: `(omega, first-dof Poincare samples, lyapunov,
-/// motion, lyapunov error)` per speed.
-pub type Sweep = Vec<(f64, Vec<f64>, f64, String, f64)>;
+/// motion, lyapunov error, transient periods used and whether settled)` per speed.
+pub type Sweep = Vec<(f64, Vec<f64>, f64, String, f64, usize, bool)>;
 
 /// Sweeps `speeds` in order, each started from the previous speed's final state; `step` is
 /// called after each speed.
@@ -137,6 +148,8 @@ pub fn sweep(
             p.lyapunov,
             motion,
             p.lyapunov_error,
+            p.transient_periods,
+            p.settled,
         ));
         step();
     }

@@ -387,8 +387,11 @@ pub struct SimulationJson {
     pub schema_version: u32,
     /// Cage speed (rad/s).
     pub omega: Num,
-    /// Transient periods.
+    /// Transient periods used: `--transient`, grown in windows of 32 until the last two
+    /// windows of Poincare points agree, up to `--max-transient`.
     pub transient_periods: usize,
+    /// Whether the transient ended settled (else it ended at `--max-transient`).
+    pub settled: bool,
     /// Sampled periods.
     pub sampled_periods: usize,
     /// RK4 steps per period.
@@ -439,6 +442,10 @@ pub struct SweepPoint {
     /// Its statistical error (1/s, batch means; absent below 4 sampled periods).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub lyapunov_error: Option<Num>,
+    /// Transient periods used at this speed (grown until settled).
+    pub transient_periods: usize,
+    /// Whether the transient ended settled.
+    pub settled: bool,
     /// Kind of motion.
     pub motion: String,
 }
