@@ -1051,6 +1051,13 @@ fn lyapunov_exponent_with_its_error_bar() {
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     assert_eq!(v["lyapunov_target_met"], false);
     assert_eq!(v["sampled_periods"], 100);
+    // Inside the window of period 4 and 8 (820 rad/s): chaotic, the exponent positive beyond
+    // three times its error, the points not repeating.
+    let o = xtask(&["simulate", "--omega", "820", "--json", "--max-periods", "2000"]);
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let (l, e) = (v["lyapunov"].as_f64().unwrap(), v["lyapunov_error"].as_f64().unwrap());
+    assert_eq!(v["motion"], "chaotic");
+    assert!(l > 3.0 * e && v["distinct_points"] == 64, "{l} +- {e}");
     let o = xtask(&["simulate", "--omega", "750", "--lyapunov-error", "0"]);
     assert!(!o.status.success());
     assert!(stderr(&o).contains("invalid --lyapunov-error 0: must be a finite number > 0"));

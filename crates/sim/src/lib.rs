@@ -212,6 +212,12 @@ pub enum Motion {
     QuasiPeriodic,
     /// Positive largest Lyapunov exponent.
     Chaotic,
+    /// The transient did not settle within its cap.
+    Unsettled,
+    /// None of the above holds with confidence: for example an exponent negative beyond its
+    /// error without a recurrence up to the largest period tried (a long period or a slow
+    /// approach), or an exponent zero within its error with points not on a closed curve.
+    Unclassified,
 }
 
 impl Motion {
@@ -221,7 +227,112 @@ impl Motion {
             Motion::Periodic(p) => format!("period-{p}"),
             Motion::QuasiPeriodic => "quasi-periodic".into(),
             Motion::Chaotic => "chaotic".into(),
+            Motion::Unsettled => "unsettled".into(),
+            Motion::Unclassified => "unclassified".into(),
         }
+    }
+}
+
+/// A class of motion with the evidence behind it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Classified {
+    /// The class.
+    pub motion: Motion,
+    /// Distinct Poincare points (within the recurrence tolerance), up to 64.
+    pub distinct_points: usize,
+    /// The closed-curve test value for motion that does not repeat (see [`curve_test`]).
+    pub curve_test: Option<f64>,
+}
+
+/// How far the points (pairs of coordinates) are from lying on one closed curve around their
+/// centroid: sorted by angle, the mean jump of the distance to
+/// the centroid between angular neighbours over the range of that distance. Points on a smooth
+/// closed curve (the section of a torus: quasi-periodic motion) give a value that falls with
+/// their number (below 0.1 for a few hundred); points filling an area give about 1/3.
+pub fn curve_test(points: &[Vec<f64>]) -> f64 {
+    let n = points.len() as f64;
+    let (cx, cy) = points
+        .iter()
+        .fold((0.0, 0.0), |(x, y), p| (x + p[0] / n, y + p[1] / n));
+    let mut polar: Vec<(f64, f64)> = points
+        .iter()
+        .map(|p| ((p[1] - cy).atan2(p[0] - cx), (p[0] - cx).hypot(p[1] - cy)))
+        .collect();
+    polar.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let (lo, hi) = polar.iter().fold((f64::INFINITY, 0.0_f64), |(l, h), p| {
+        (l.min(p.1), h.max(p.1))
+    });
+    let jumps: f64 = polar.windows(2).map(|w| (w[1].1 - w[0].1).abs()).sum();
+    let range = (hi - lo).max(1e-300);
+    jumps / ((polar.len() - 1).max(1) as f64 * range)
+}
+
+/// The class of a sampled motion from its Poincare points, its largest Lyapunov exponent and
+/// the exponent's error (1/s), with the evidence:
+/// * `unsettled` when the transient did not settle;
+/// * `period-k` for the smallest `k <= max_period` with `|P_j - P_(j+k)| <= rtol max|P|` for
+///   every `j`;
+/// * `chaotic` when the exponent is positive beyond three times its error;
+/// * `quasi-periodic` when it is zero within three times its error and the points lie on a
+///   closed curve ([`curve_test`] below 0.1);
+/// * `unclassified` otherwise.
+pub fn classify_motion(
+    points: &[Vec<f64>],
+    lyapunov: f64,
+    error: f64,
+    settled: bool,
+    max_period: usize,
+    rtol: f64,
+) -> Classified {
+    let scale = points
+        .iter()
+        .flatten()
+        .fold(0.0_f64, |m, v| m.max(v.abs()))
+        .max(f64::MIN_POSITIVE);
+    let same =
+        |a: &Vec<f64>, b: &Vec<f64>| a.iter().zip(b).all(|(x, y)| (x - y).abs() <= rtol * scale);
+    let mut distinct: Vec<&Vec<f64>> = Vec::new();
+    for p in points {
+        if distinct.len() < 64 && !distinct.iter().any(|q| same(p, q)) {
+            distinct.push(p);
+        }
+    }
+    let with = |motion, curve_test| Classified {
+        motion,
+        distinct_points: distinct.len(),
+        curve_test,
+    };
+    if !settled {
+        return with(Motion::Unsettled, None);
+    }
+    for k in 1..=max_period {
+        if points.len() > 2 * k && (0..points.len() - k).all(|j| same(&points[j], &points[j + k])) {
+            return with(Motion::Periodic(k), None);
+        }
+    }
+    // The closed-curve test in the plane of the first two coordinates and in the phase plane of
+    // the first one (a torus section may cross itself in one projection); the better counts.
+    let curve = (points.len() >= 8 && points[0].len() >= 2).then(|| {
+        let half = points[0].len() / 2;
+        [(0, 1), (0, half.max(1))]
+            .iter()
+            .map(|&(a, b)| {
+                let plane: Vec<Vec<f64>> = points.iter().map(|p| vec![p[a], p[b]]).collect();
+                curve_test(&plane)
+            })
+            .fold(f64::INFINITY, f64::min)
+    });
+    let error = if error.is_finite() {
+        error
+    } else {
+        f64::INFINITY
+    };
+    if lyapunov - 3.0 * error > 0.0 {
+        with(Motion::Chaotic, curve)
+    } else if lyapunov.abs() <= 3.0 * error && curve.is_some_and(|c| c < 0.1) {
+        with(Motion::QuasiPeriodic, curve)
+    } else {
+        with(Motion::Unclassified, curve)
     }
 }
 
@@ -849,6 +960,50 @@ mod tests {
 
     /// The largest Lyapunov exponent of a damped linear oscillator is the real part of its
     /// eigenvalues, -c/(2m).
+    /// Each class with its evidence, on points whose nature is known: a period-3 orbit, an
+    /// irrational rotation on a circle (quasi-periodic), the same points with a positive
+    /// exponent beyond its error (chaotic), points filling a disc (not on a curve), and an
+    /// unsettled run.
+    #[test]
+    fn classes_with_evidence() {
+        let orbit: Vec<Vec<f64>> = (0..60).map(|k| vec![[1.0, 2.0, 3.0][k % 3], 0.5]).collect();
+        let c = classify_motion(&orbit, -10.0, 0.1, true, 16, 1e-6);
+        assert_eq!((c.motion, c.distinct_points), (Motion::Periodic(3), 3));
+        assert_eq!(
+            classify_motion(&orbit, -10.0, 0.1, true, 2, 1e-6).motion,
+            Motion::Unclassified
+        );
+        let golden = 0.5 * (5.0_f64.sqrt() - 1.0);
+        let circle: Vec<Vec<f64>> = (0..400)
+            .map(|k| {
+                let a = std::f64::consts::TAU * golden * k as f64;
+                vec![2.0 + a.cos(), 1.0 + 0.5 * a.sin()]
+            })
+            .collect();
+        let q = classify_motion(&circle, 0.3, 1.0, true, 16, 1e-6);
+        assert_eq!(q.motion, Motion::QuasiPeriodic);
+        assert!(q.curve_test.unwrap() < 0.02 && q.distinct_points == 64);
+        assert_eq!(
+            classify_motion(&circle, 5.0, 1.0, true, 16, 1e-6).motion,
+            Motion::Chaotic
+        );
+        let mut x = 0.3_f64;
+        let disc: Vec<Vec<f64>> = (0..400)
+            .map(|k| {
+                x = 4.0 * x * (1.0 - x);
+                let a = std::f64::consts::TAU * golden * k as f64;
+                vec![x * a.cos(), x * a.sin()]
+            })
+            .collect();
+        let d = classify_motion(&disc, 0.3, 1.0, true, 16, 1e-6);
+        assert_eq!(d.motion, Motion::Unclassified);
+        assert!(d.curve_test.unwrap() > 0.2, "{:?}", d.curve_test);
+        assert_eq!(
+            classify_motion(&orbit, -10.0, 0.1, false, 16, 1e-6).motion,
+            Motion::Unsettled
+        );
+    }
+
     /// Settledness: a reached period-3 orbit, a decaying transient and a statistically
     /// stationary cloud.
     #[test]

@@ -36,6 +36,9 @@ pub struct SimulateArgs {
     /// last two windows of Poincare points agree.
     #[arg(long, default_value_t = 3000, value_parser = super::count0, allow_negative_numbers = true)]
     pub max_transient: usize,
+    /// The largest period tried when classifying the motion (period-1 .. period-K).
+    #[arg(long, default_value_t = 16, value_parser = super::count, allow_negative_numbers = true)]
+    pub max_motion_period: usize,
     /// Absolute target of the Lyapunov exponent's error (1/s), > 0.
     #[arg(long, default_value_t = 1.0, allow_negative_numbers = true)]
     pub lyapunov_error: f64,
@@ -109,6 +112,7 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
         poincare: p,
         period,
         motion,
+        classified,
         spectrum,
         monodromy_exponent,
         lyapunov_spectrum,
@@ -124,6 +128,7 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
             lyapunov_relative: args.lyapunov_relative,
             spectrum: args.spectrum,
             max_transient: args.max_transient,
+            max_motion_period: args.max_motion_period,
         },
     )?;
     let out = SimulationJson {
@@ -135,6 +140,8 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
         sampled_periods: p.points.len(),
         steps_per_period: args.steps_per_period,
         motion: motion.clone(),
+        distinct_points: classified.distinct_points,
+        curve_test: classified.curve_test.map(Num),
         lyapunov: Num(p.lyapunov),
         lyapunov_per_period: Num(p.lyapunov * period),
         lyapunov_error: p
@@ -234,6 +241,9 @@ pub struct SweepArgs {
     /// last two windows of Poincare points agree.
     #[arg(long, default_value_t = 3000, value_parser = super::count0, allow_negative_numbers = true)]
     pub max_transient: usize,
+    /// The largest period tried when classifying the motion (period-1 .. period-K).
+    #[arg(long, default_value_t = 16, value_parser = super::count, allow_negative_numbers = true)]
+    pub max_motion_period: usize,
     /// Absolute target of the Lyapunov exponent's error (1/s), > 0.
     #[arg(long, default_value_t = 1.0, allow_negative_numbers = true)]
     pub lyapunov_error: f64,
@@ -302,6 +312,7 @@ pub fn run_sweep(a: &SweepArgs) -> Result<()> {
         lyapunov_relative: a.lyapunov_relative,
         spectrum: false,
         max_transient: a.max_transient,
+        max_motion_period: a.max_motion_period,
     };
     let step = || bar.inc(1);
     let (ru, rd) = rayon::join(

@@ -3,7 +3,7 @@
 use anyhow::{Context, Result};
 use hb_core::models::Model;
 use hb_core::System;
-use sim::{amplitude_spectrum, classify, Motion, Poincare, Simulator, Until};
+use sim::{amplitude_spectrum, classify_motion, Classified, Motion, Poincare, Simulator, Until};
 
 /// Integration settings shared by `simulate` and `sweep`.
 #[derive(Debug, Clone, Copy)]
@@ -23,6 +23,8 @@ pub struct Settings {
     pub spectrum: bool,
     /// The cap on the transient, grown in windows of 32 periods until settled.
     pub max_transient: usize,
+    /// The largest period tried when classifying the motion.
+    pub max_motion_period: usize,
     /// Relative target of the Lyapunov exponent's error.
     pub lyapunov_relative: f64,
 }
@@ -59,6 +61,8 @@ pub struct Simulation {
     pub period: f64,
     /// The kind of motion.
     pub motion: String,
+    /// The class with its evidence.
+    pub classified: Classified,
     /// The amplitude spectrum of the samples up to 4 times the excitation frequency.
     pub spectrum: Vec<(f64, f64)>,
     /// For a settled periodic motion of `k` periods: the exact largest Lyapunov exponent,
@@ -82,9 +86,16 @@ pub fn simulate(model: &Model, omega: f64, s: Settings) -> Result<Simulation> {
         s.until(),
     )?;
     let period = sim.period();
-    let kind = classify(&p.points, p.lyapunov * period, 1e-6);
-    let motion = kind.label();
-    let monodromy_exponent = match kind {
+    let classified = classify_motion(
+        &p.points,
+        p.lyapunov,
+        p.lyapunov_error,
+        p.settled,
+        s.max_motion_period,
+        1e-6,
+    );
+    let motion = classified.motion.label();
+    let monodromy_exponent = match classified.motion {
         Motion::Periodic(k) => {
             let m = sim.monodromy(p.t, &p.state, s.steps_per_period, k)?;
             let leading = m
@@ -112,6 +123,7 @@ pub fn simulate(model: &Model, omega: f64, s: Settings) -> Result<Simulation> {
         poincare: p,
         period,
         motion,
+        classified,
         spectrum,
         monodromy_exponent,
         lyapunov_spectrum,
@@ -141,7 +153,16 @@ pub fn sweep(
             .poincare_until(0.0, &state, s.steps_per_period, s.transient, s.until())
             .with_context(|| format!("sweep at Omega = {w} rad/s"))?;
         state = p.state.clone();
-        let motion = classify(&p.points, p.lyapunov * sim.period(), 1e-6).label();
+        let motion = classify_motion(
+            &p.points,
+            p.lyapunov,
+            p.lyapunov_error,
+            p.settled,
+            s.max_motion_period,
+            1e-6,
+        )
+        .motion
+        .label();
         out.push((
             w,
             p.points.iter().map(|v| v[0]).collect(),

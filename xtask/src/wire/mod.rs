@@ -396,8 +396,16 @@ pub struct SimulationJson {
     pub sampled_periods: usize,
     /// RK4 steps per period.
     pub steps_per_period: usize,
-    /// `period-1`, `period-2`, ..., `quasi-periodic` or `chaotic`.
+    /// `period-1`, `period-2`, ..., `quasi-periodic`, `chaotic`, `unsettled` or
+    /// `unclassified`.
     pub motion: String,
+    /// Evidence of the class: distinct Poincare points (up to 64, within 1e-6 of the state's
+    /// scale).
+    pub distinct_points: usize,
+    /// Evidence of the class for motion that does not repeat: the closed-curve test value
+    /// (below 0.1: the points lie on a closed curve; about 1/3: they fill an area).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub curve_test: Option<Num>,
     /// Largest Lyapunov exponent (1/s).
     pub lyapunov: Num,
     /// Largest Lyapunov exponent per ball-passage period (dimensionless).
