@@ -400,7 +400,16 @@ fn branches_twice_gives_identical_valid_files() {
 
 #[test]
 fn simulate_and_sweep() {
-    let o = xtask(&["simulate", "--omega", "500", "--json", "--periods", "40"]);
+    let o = xtask(&[
+        "simulate",
+        "--omega",
+        "500",
+        "--json",
+        "--periods",
+        "40",
+        "--max-periods",
+        "40",
+    ]);
     assert!(o.status.success(), "{}", stderr(&o));
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     assert_eq!(v["schema"], "hbcont.simulation");
@@ -735,7 +744,7 @@ fn counts_are_bounded_and_negative_numbers_reach_the_range_check() {
         ),
         (
             vec!["simulate", "--omega", "500", "--periods", "1000000000"],
-            "invalid --periods 1000000000 x --steps-per-period 256: needs",
+            "invalid --periods 1000000000 (up to --max-periods 20000) x --steps-per-period 256: needs",
         ),
         (
             vec!["sweep", "--step", "1e-9", "--out", o],
@@ -1053,9 +1062,19 @@ fn lyapunov_exponent_with_its_error_bar() {
     assert_eq!(v["sampled_periods"], 100);
     // Inside the window of period 4 and 8 (820 rad/s): chaotic, the exponent positive beyond
     // three times its error, the points not repeating.
-    let o = xtask(&["simulate", "--omega", "820", "--json", "--max-periods", "2000"]);
+    let o = xtask(&[
+        "simulate",
+        "--omega",
+        "820",
+        "--json",
+        "--max-periods",
+        "2000",
+    ]);
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
-    let (l, e) = (v["lyapunov"].as_f64().unwrap(), v["lyapunov_error"].as_f64().unwrap());
+    let (l, e) = (
+        v["lyapunov"].as_f64().unwrap(),
+        v["lyapunov_error"].as_f64().unwrap(),
+    );
     assert_eq!(v["motion"], "chaotic");
     assert!(l > 3.0 * e && v["distinct_points"] == 64, "{l} +- {e}");
     let o = xtask(&["simulate", "--omega", "750", "--lyapunov-error", "0"]);
@@ -1092,5 +1111,91 @@ fn the_transient_is_extended_until_settled() {
     assert_ne!(
         capped["motion"], "period-1",
         "the unsettled run shows why the test is needed"
+    );
+}
+
+/// The zones cover the range without gap or overlap; each edge is a special point of a branch
+/// whose stability changes there, or a range end, or (where the stability flag changes between
+/// two points with no special point between them: multipliers within round-off of the unit
+/// circle next to p2-a's birth, where pd-1 and fold-1 lie 1.5e-3 rad/s apart) within 1e-2 rad/s
+/// of one; every point of a branch listed stable in a
+/// zone is stable inside it, and no other branch has a stable point inside a danger zone. The
+/// default bearing's danger zones are the published ones: from fold-1 to ns-2, pd-3 to pd-4,
+/// ns-3 to ns-4.
+#[test]
+fn zones_cover_the_range_and_agree_with_the_branches() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("out");
+    let o = xtask(&["branches", "--no-plots", "--out", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let read = |f: &str| -> serde_json::Value {
+        serde_json::from_slice(&std::fs::read(out.join(f)).unwrap()).unwrap()
+    };
+    let d = read("diagram.json");
+    let zones = d["zones"].as_array().unwrap();
+    let num = |v: &serde_json::Value| v.as_f64().unwrap();
+    assert_eq!(num(&zones[0]["from"]), 480.0);
+    assert_eq!(num(&zones[zones.len() - 1]["to"]), 1000.0);
+    for w in zones.windows(2) {
+        assert_eq!(num(&w[0]["to"]), num(&w[1]["from"]));
+    }
+    let specials: Vec<f64> = d["special_points"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|s| num(&s["parameter"]))
+        .collect();
+    for z in zones {
+        for e in [num(&z["from"]), num(&z["to"])] {
+            assert!(
+                e == 480.0 || e == 1000.0 || specials.iter().any(|s| (s - e).abs() < 1e-2),
+                "edge {e} is not a special point"
+            );
+        }
+    }
+    // A branch that folds back passes a zone on several sheets: listed stable means stable on
+    // one of them.
+    for b in d["branches"].as_array().unwrap() {
+        let id = b["id"].as_str().unwrap();
+        let pts = read(b["file"].as_str().unwrap());
+        for z in zones {
+            let (from, to) = (num(&z["from"]), num(&z["to"]));
+            let inside: Vec<bool> = pts["points"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .filter(|p| from < num(&p["parameter"]) && num(&p["parameter"]) < to)
+                .map(|p| p["stable"].as_bool().unwrap())
+                .collect();
+            let listed = z["stable"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .any(|s| s["branch"] == id);
+            if !inside.is_empty() {
+                assert_eq!(inside.iter().any(|s| *s), listed, "{id} in {from} .. {to}");
+            }
+        }
+    }
+    let danger: Vec<(f64, f64)> = zones
+        .iter()
+        .filter(|z| z["stable"].as_array().unwrap().is_empty())
+        .map(|z| (num(&z["from"]), num(&z["to"])))
+        .collect();
+    let at = |id: &str| {
+        num(&d["special_points"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|s| s["id"] == id)
+            .unwrap()["parameter"])
+    };
+    assert_eq!(
+        danger,
+        [
+            (at("fold-1"), at("ns-2")),
+            (at("pd-3"), at("pd-4")),
+            (at("ns-3"), at("ns-4"))
+        ]
     );
 }

@@ -33,7 +33,8 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         let (c, plot_dof) = computed(&b, &mut |_, _| {})?;
         let tc = t0.elapsed();
         let t1 = Instant::now();
-        write_outputs(&b, &c, plot_dof, staging)?;
+        let zones = super::branches::zones_of(&b, &c)?;
+        write_outputs(&b, &c, plot_dof, &zones, staging)?;
         let tw = t1.elapsed();
         let t = c.diagram.timings;
         let all = t0.elapsed().as_secs_f64();

@@ -57,6 +57,13 @@ pub struct BranchesArgs {
     /// Do not draw the plots.
     #[arg(long)]
     pub no_plots: bool,
+    /// In every danger zone (no stable HB orbit), integrate in the time domain at
+    /// `--zone-samples` speeds and report their motion and Lyapunov exponent.
+    #[arg(long)]
+    pub zones: bool,
+    /// Time-domain samples per danger zone (with `--zones`).
+    #[arg(long, default_value_t = 3, value_parser = super::count, allow_negative_numbers = true)]
+    pub zone_samples: usize,
 }
 
 impl BranchesArgs {
@@ -76,6 +83,8 @@ impl BranchesArgs {
             max_period: 2,
             cage_multipliers: false,
             no_plots: false,
+            zones: false,
+            zone_samples: 3,
         }
     }
 }
@@ -198,7 +207,8 @@ pub fn run(args: &BranchesArgs) -> Result<()> {
     bar.finish_and_clear();
     let t_compute = t0.elapsed();
     let t1 = Instant::now();
-    write_outputs(args, &computed, plot_dof, staging)?;
+    let zones = zones_of(args, &computed)?;
+    write_outputs(args, &computed, plot_dof, &zones, staging)?;
     let t = computed.diagram.timings;
     log::info!(
         "time: total {:.3} s = continuation (HB) {:.3} s + Floquet {:.3} s + location {:.3} s + switching {:.3} s + error estimates {:.3} s + start and rest {:.3} s; writing {:.3} s",
@@ -281,6 +291,26 @@ fn print_summary(c: &Computed) {
     }
 }
 
+/// The zones of the diagram; with `--zones` (continuation in Omega), time-domain samples in
+/// the danger zones (300 transient periods grown until settled, 100 to 2000 sampled until the
+/// exponent's error is 1 1/s or 1 %, 128 RK4 steps per period).
+pub fn zones_of(args: &BranchesArgs, c: &Computed) -> Result<Vec<crate::jobs::zones::Zone>> {
+    let (lo, hi) = (c.range.min.min(c.range.max), c.range.min.max(c.range.max));
+    let model = (args.zones && c.param.is_none()).then_some(&c.loaded.model);
+    let settings = crate::jobs::simulate::Settings {
+        steps_per_period: 128,
+        transient: 300,
+        periods: 100,
+        max_periods: 2000,
+        lyapunov_absolute: 1.0,
+        lyapunov_relative: 0.01,
+        spectrum: false,
+        max_transient: 3000,
+        max_motion_period: 16,
+    };
+    crate::jobs::zones::zones(&c.diagram, lo, hi, model, args.zone_samples, settings)
+}
+
 /// Writes diagram.json, the branch files and the plots into the claimed output folder and
 /// swaps it in as one unit. Everything is serialised before the first file is written, so a
 /// non-finite number leaves no file.
@@ -288,6 +318,7 @@ pub fn write_outputs(
     args: &BranchesArgs,
     c: &Computed,
     plot_dof: usize,
+    zones: &[crate::jobs::zones::Zone],
     mut staging: Staging,
 ) -> Result<()> {
     let model = &c.loaded.model;
@@ -372,6 +403,34 @@ pub fn write_outputs(
             })
             .collect(),
         notes: c.diagram.notes.clone(),
+        zones: zones
+            .iter()
+            .map(|z| ZoneJson {
+                from: Num(z.from),
+                to: Num(z.to),
+                stable: z
+                    .stable
+                    .iter()
+                    .map(|s| StableJson {
+                        branch: s.branch.clone(),
+                        period: s.period,
+                    })
+                    .collect(),
+                samples: z
+                    .samples
+                    .iter()
+                    .map(|s| ZoneSampleJson {
+                        omega: Num(s.omega),
+                        motion: s.motion.clone(),
+                        lyapunov: Num(s.lyapunov),
+                        lyapunov_error: s
+                            .lyapunov_error
+                            .is_finite()
+                            .then_some(Num(s.lyapunov_error)),
+                    })
+                    .collect(),
+            })
+            .collect(),
     };
     let mut files: Vec<(PathBuf, Vec<u8>)> =
         vec![(args.out.join("diagram.json"), to_json(&diagram)?)];

@@ -6,3 +6,4 @@ pub mod branches;
 pub mod model;
 pub mod simulate;
 pub mod solve;
+pub mod zones;

@@ -317,6 +317,43 @@ pub struct SpecialJson {
     pub switch_error: Option<String>,
 }
 
+/// An orbit stable over a zone.
+#[derive(Debug, Clone, Serialize, JsonSchema)]
+pub struct StableJson {
+    /// Its branch.
+    pub branch: String,
+    /// Its period.
+    pub period: usize,
+}
+
+/// A time-domain sample inside a danger zone.
+#[derive(Debug, Clone, Serialize, JsonSchema)]
+pub struct ZoneSampleJson {
+    /// The speed (rad/s).
+    pub omega: Num,
+    /// The class of motion (as `simulate` reports it).
+    pub motion: String,
+    /// The largest Lyapunov exponent (1/s).
+    pub lyapunov: Num,
+    /// Its error (1/s; absent below 4 sampled periods).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub lyapunov_error: Option<Num>,
+}
+
+/// An interval of the continuation parameter with the same stable HB orbits throughout.
+#[derive(Debug, Clone, Serialize, JsonSchema)]
+pub struct ZoneJson {
+    /// Start of the interval.
+    pub from: Num,
+    /// End of the interval.
+    pub to: Num,
+    /// The stable HB orbits there; empty in a danger zone.
+    pub stable: Vec<StableJson>,
+    /// With `--zones`, in a danger zone: what the time domain does at speeds spread evenly
+    /// inside it.
+    pub samples: Vec<ZoneSampleJson>,
+}
+
 /// Something the diagram lacks, and why.
 #[derive(Debug, Clone, Serialize, JsonSchema)]
 pub struct ProblemJson {
@@ -362,6 +399,10 @@ pub struct DiagramJson {
     /// What a reader should know that does not make the diagram incomplete (points with
     /// unconverged multipliers, marked `floquet.converged: false`).
     pub notes: Vec<String>,
+    /// The zones covering the whole range: each interval with the HB orbits stable there
+    /// (period and branch); where none is, a danger zone, with time-domain samples when asked
+    /// for (`--zones`).
+    pub zones: Vec<ZoneJson>,
 }
 
 // ---------------------------------------------------------------------------------------------
