@@ -13,6 +13,49 @@ use crate::wire::{
     nums, Named, Num, PoincareJson, SimulationJson, SweepJson, SweepPoint, SCHEMA_VERSION,
 };
 
+/// The options `simulate` and `sweep` share: the transient's cap, the classification and the
+/// Lyapunov exponent's error target.
+#[derive(Debug, Clone, Copy, clap::Args)]
+pub struct StatsArgs {
+    /// Cap on the transient: it grows past `--transient` in windows of 32 periods until the
+    /// last two windows of Poincare points agree.
+    #[arg(long, default_value_t = 3000, value_parser = super::count0, allow_negative_numbers = true)]
+    pub max_transient: usize,
+    /// The largest period tried when classifying the motion (period-1 .. period-K).
+    #[arg(long, default_value_t = 16, value_parser = super::count, allow_negative_numbers = true)]
+    pub max_motion_period: usize,
+    /// Absolute target of the Lyapunov exponent's error (1/s), > 0.
+    #[arg(long, default_value_t = 1.0, allow_negative_numbers = true)]
+    pub lyapunov_error: f64,
+    /// Relative target of the Lyapunov exponent's error, >= 0.
+    #[arg(long, default_value_t = 0.01, allow_negative_numbers = true)]
+    pub lyapunov_relative: f64,
+}
+
+impl StatsArgs {
+    /// The integration settings with these statistics.
+    fn settings(
+        &self,
+        steps_per_period: usize,
+        transient: usize,
+        periods: usize,
+        max_periods: usize,
+        spectrum: bool,
+    ) -> Settings {
+        Settings {
+            steps_per_period,
+            transient,
+            periods,
+            max_periods,
+            lyapunov_absolute: self.lyapunov_error,
+            lyapunov_relative: self.lyapunov_relative,
+            spectrum,
+            max_transient: self.max_transient,
+            max_motion_period: self.max_motion_period,
+        }
+    }
+}
+
 /// Options of `simulate`.
 #[derive(Debug, clap::Args)]
 pub struct SimulateArgs {
@@ -32,19 +75,9 @@ pub struct SimulateArgs {
     /// exponent's error is at most max(--lyapunov-error, --lyapunov-relative |exponent|).
     #[arg(long, default_value_t = 20000, value_parser = super::count, allow_negative_numbers = true)]
     pub max_periods: usize,
-    /// Cap on the transient: it grows past `--transient` in windows of 32 periods until the
-    /// last two windows of Poincare points agree.
-    #[arg(long, default_value_t = 3000, value_parser = super::count0, allow_negative_numbers = true)]
-    pub max_transient: usize,
-    /// The largest period tried when classifying the motion (period-1 .. period-K).
-    #[arg(long, default_value_t = 16, value_parser = super::count, allow_negative_numbers = true)]
-    pub max_motion_period: usize,
-    /// Absolute target of the Lyapunov exponent's error (1/s), > 0.
-    #[arg(long, default_value_t = 1.0, allow_negative_numbers = true)]
-    pub lyapunov_error: f64,
-    /// Relative target of the Lyapunov exponent's error, >= 0.
-    #[arg(long, default_value_t = 0.01, allow_negative_numbers = true)]
-    pub lyapunov_relative: f64,
+    /// Settledness, classification and Lyapunov error targets.
+    #[command(flatten)]
+    pub stats: StatsArgs,
     /// Model file (`--config` is the old name).
     #[arg(long = "model", alias = "config", default_value = crate::io::DEFAULT_CONFIG)]
     pub config: PathBuf,
@@ -93,7 +126,7 @@ fn simulation_memory(ndof: usize, periods: usize, steps: usize) -> f64 {
 /// Runs `simulate`.
 pub fn run(args: &SimulateArgs) -> Result<()> {
     check("--omega", args.omega, args.periods, args.steps_per_period)?;
-    check_targets(args.lyapunov_error, args.lyapunov_relative)?;
+    check_targets(args.stats.lyapunov_error, args.stats.lyapunov_relative)?;
     let loaded = read_model(&args.config)?;
     super::check_fits(
         &format!(
@@ -119,17 +152,13 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
     } = simulate(
         &bearing,
         args.omega,
-        Settings {
-            steps_per_period: args.steps_per_period,
-            transient: args.transient,
-            periods: args.periods,
-            max_periods: args.max_periods,
-            lyapunov_absolute: args.lyapunov_error,
-            lyapunov_relative: args.lyapunov_relative,
-            spectrum: args.spectrum,
-            max_transient: args.max_transient,
-            max_motion_period: args.max_motion_period,
-        },
+        args.stats.settings(
+            args.steps_per_period,
+            args.transient,
+            args.periods,
+            args.max_periods,
+            args.spectrum,
+        ),
     )?;
     let out = SimulationJson {
         schema: "hbcont.simulation",
@@ -149,8 +178,9 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
             .is_finite()
             .then_some(Num(p.lyapunov_error)),
         lyapunov_target: Num(args
+            .stats
             .lyapunov_error
-            .max(args.lyapunov_relative * p.lyapunov.abs())),
+            .max(args.stats.lyapunov_relative * p.lyapunov.abs())),
         lyapunov_target_met: p.target_met,
         lyapunov_monodromy: monodromy_exponent.map(Num),
         lyapunov_spectrum: lyapunov_spectrum.map(|l| nums(&l)),
@@ -237,19 +267,9 @@ pub struct SweepArgs {
     /// exponent's error is at most max(--lyapunov-error, --lyapunov-relative |exponent|); the default equals the default `--periods`, so a sweep reports the error without extending the runs.
     #[arg(long, default_value_t = 100, value_parser = super::count, allow_negative_numbers = true)]
     pub max_periods: usize,
-    /// Cap on the transient: it grows past `--transient` in windows of 32 periods until the
-    /// last two windows of Poincare points agree.
-    #[arg(long, default_value_t = 3000, value_parser = super::count0, allow_negative_numbers = true)]
-    pub max_transient: usize,
-    /// The largest period tried when classifying the motion (period-1 .. period-K).
-    #[arg(long, default_value_t = 16, value_parser = super::count, allow_negative_numbers = true)]
-    pub max_motion_period: usize,
-    /// Absolute target of the Lyapunov exponent's error (1/s), > 0.
-    #[arg(long, default_value_t = 1.0, allow_negative_numbers = true)]
-    pub lyapunov_error: f64,
-    /// Relative target of the Lyapunov exponent's error, >= 0.
-    #[arg(long, default_value_t = 0.01, allow_negative_numbers = true)]
-    pub lyapunov_relative: f64,
+    /// Settledness, classification and Lyapunov error targets.
+    #[command(flatten)]
+    pub stats: StatsArgs,
     /// Model file (`--config` is the old name).
     #[arg(long = "model", alias = "config", default_value = crate::io::DEFAULT_CONFIG)]
     pub config: PathBuf,
@@ -270,7 +290,7 @@ pub fn run_sweep(a: &SweepArgs) -> Result<()> {
         );
     }
     check("--omega-min", a.omega_min, a.periods, a.steps_per_period)?;
-    check_targets(a.lyapunov_error, a.lyapunov_relative)?;
+    check_targets(a.stats.lyapunov_error, a.stats.lyapunov_relative)?;
     if !(a.omega_max.is_finite() && a.omega_max > a.omega_min) {
         bail!(
             "invalid range: --omega-min {} must be less than --omega-max {}",
@@ -303,17 +323,13 @@ pub fn run_sweep(a: &SweepArgs) -> Result<()> {
     );
     let mut staging = Staging::claim(&a.out)?;
     let t0 = std::time::Instant::now();
-    let settings = Settings {
-        steps_per_period: a.steps_per_period,
-        transient: a.transient,
-        periods: a.periods,
-        max_periods: a.max_periods,
-        lyapunov_absolute: a.lyapunov_error,
-        lyapunov_relative: a.lyapunov_relative,
-        spectrum: false,
-        max_transient: a.max_transient,
-        max_motion_period: a.max_motion_period,
-    };
+    let settings = a.stats.settings(
+        a.steps_per_period,
+        a.transient,
+        a.periods,
+        a.max_periods,
+        false,
+    );
     let step = || bar.inc(1);
     let (ru, rd) = rayon::join(
         || sweep(&bearing, &up, settings, &step),

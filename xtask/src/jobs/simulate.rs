@@ -30,6 +30,18 @@ pub struct Settings {
 }
 
 impl Settings {
+    /// The class of a run's motion (recurrence within 1e-6 of the state's scale).
+    fn classify(&self, p: &Poincare) -> Classified {
+        classify_motion(
+            &p.points,
+            p.lyapunov,
+            p.lyapunov_error,
+            p.settled,
+            self.max_motion_period,
+            1e-6,
+        )
+    }
+
     fn until(&self) -> Until {
         Until {
             min_periods: self.periods,
@@ -86,14 +98,7 @@ pub fn simulate(model: &Model, omega: f64, s: Settings) -> Result<Simulation> {
         s.until(),
     )?;
     let period = sim.period();
-    let classified = classify_motion(
-        &p.points,
-        p.lyapunov,
-        p.lyapunov_error,
-        p.settled,
-        s.max_motion_period,
-        1e-6,
-    );
+    let classified = s.classify(&p);
     let motion = classified.motion.label();
     let monodromy_exponent = match classified.motion {
         Motion::Periodic(k) => {
@@ -153,16 +158,7 @@ pub fn sweep(
             .poincare_until(0.0, &state, s.steps_per_period, s.transient, s.until())
             .with_context(|| format!("sweep at Omega = {w} rad/s"))?;
         state = p.state.clone();
-        let motion = classify_motion(
-            &p.points,
-            p.lyapunov,
-            p.lyapunov_error,
-            p.settled,
-            s.max_motion_period,
-            1e-6,
-        )
-        .motion
-        .label();
+        let motion = s.classify(&p).motion.label();
         out.push((
             w,
             p.points.iter().map(|v| v[0]).collect(),
