@@ -264,8 +264,9 @@ pub struct SweepArgs {
     #[arg(long, default_value_t = 128, value_parser = super::count, allow_negative_numbers = true)]
     pub steps_per_period: usize,
     /// Cap on sampled periods: sampling goes on past `--periods` until the Lyapunov
-    /// exponent's error is at most max(--lyapunov-error, --lyapunov-relative |exponent|); the default equals the default `--periods`, so a sweep reports the error without extending the runs.
-    #[arg(long, default_value_t = 100, value_parser = super::count, allow_negative_numbers = true)]
+    /// exponent's error is at most max(--lyapunov-error, --lyapunov-relative |exponent|); 400
+    /// by default, which keeps the default sweep near 30 s.
+    #[arg(long, default_value_t = 400, value_parser = super::count, allow_negative_numbers = true)]
     pub max_periods: usize,
     /// Settledness, classification and Lyapunov error targets.
     #[command(flatten)]
