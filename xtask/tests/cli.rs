@@ -1199,3 +1199,51 @@ fn zones_cover_the_range_and_agree_with_the_branches() {
         ]
     );
 }
+
+/// A continuation parameter that cannot vary continuously (the ball count) is refused with the
+/// model's own reason, not as a corrector that does not converge; a reversed range is refused.
+#[test]
+fn a_parameter_that_cannot_vary_says_why() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("out");
+    let o = out.to_str().unwrap();
+    let r = xtask(&[
+        "branches",
+        "--param",
+        "/balls",
+        "--param-min",
+        "9",
+        "--param-max",
+        "10",
+        "--omega",
+        "500",
+        "--out",
+        o,
+    ]);
+    assert!(!r.status.success());
+    let e = stderr(&r);
+    assert!(
+        e.contains("--param /balls: the model is invalid at 9.0000")
+            && e.contains("must be an integer from 1 to 1000"),
+        "{e}"
+    );
+    let r = xtask(&[
+        "branches",
+        "--param",
+        "/load",
+        "--param-min",
+        "7",
+        "--param-max",
+        "5",
+        "--omega",
+        "500",
+        "--out",
+        o,
+    ]);
+    assert!(
+        stderr(&r).contains("--param-min 7 must be less than --param-max 5"),
+        "{}",
+        stderr(&r)
+    );
+    assert!(!out.exists());
+}

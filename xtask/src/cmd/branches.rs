@@ -103,8 +103,8 @@ fn range(args: &BranchesArgs, model: &Model) -> Result<Range> {
         if !(w.is_finite() && w > 0.0) {
             bail!("invalid --omega {w}: must be a finite number > 0");
         }
-        if a == b {
-            bail!("invalid range: --param-min {a} must differ from --param-max {b}");
+        if a >= b {
+            bail!("invalid range: --param-min {a} must be less than --param-max {b}");
         }
         return Ok(Range {
             min: a,

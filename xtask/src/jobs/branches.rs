@@ -71,10 +71,22 @@ pub fn compute(req: Request, progress: &mut dyn FnMut(&str, f64)) -> Result<Comp
             let (value, build) = loaded.parameter(ptr)?;
             model = build(range.min)
                 .with_context(|| format!("the model with {ptr} = {}", range.min))?;
+            let scale = value.abs().max((range.max - range.min).abs());
+            // The continuation needs the model at the end of the range and on both sides of
+            // every point for dR/dp (the central difference's step): say so with the model's
+            // own reason rather than as a corrector that does not converge.
+            let h = f64::EPSILON.cbrt() * range.min.abs().max(scale);
+            for x in [range.min + h, range.min - h, range.max] {
+                build(x).with_context(|| {
+                    format!(
+                        "--param {ptr}: the model is invalid at {x}, and the continuation needs it valid across the range and {h:.3e} around each point (a parameter that varies continuously)"
+                    )
+                })?;
+            }
             Parameter::Model {
                 name: ptr.clone(),
                 omega,
-                scale: value.abs().max((range.max - range.min).abs()),
+                scale,
                 build,
             }
         }
