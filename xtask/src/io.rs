@@ -204,7 +204,7 @@ impl Staging {
 }
 
 /// The file that marks a folder as written by hbcont (so that a later run may replace it).
-const MARKER: &str = ".hbcont-output";
+pub const MARKER: &str = ".hbcont-output";
 const MARKER_TEXT: &str =
     "This folder is written by hbcont and replaced as a whole by the next run into it.\n";
 

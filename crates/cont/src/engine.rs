@@ -128,6 +128,14 @@ impl Default for Settings {
 }
 
 impl Settings {
+    /// Scaled coordinates `w = (u / u_scale, lambda / lambda_scale)` of `(u, lambda)`: the
+    /// space of the arclength.
+    pub fn scaled(&self, u: &[f64], lambda: f64) -> Vec<f64> {
+        let mut w: Vec<f64> = u.iter().map(|x| x / self.u_scale).collect();
+        w.push(lambda / self.lambda_scale);
+        w
+    }
+
     /// Checks the ranges.
     ///
     /// # Errors
@@ -353,11 +361,9 @@ impl<P: Problem> Continuation<P> {
         self.done.get_or_insert(TerminationReason::Stopped);
     }
 
-    /// Scaled coordinates `w` of `(u, lambda)`.
+    /// Scaled coordinates `w` of `(u, lambda)` ([`Settings::scaled`]).
     pub fn scaled(&self, u: &[f64], lambda: f64) -> Vec<f64> {
-        let mut w: Vec<f64> = u.iter().map(|x| x / self.settings.u_scale).collect();
-        w.push(lambda / self.settings.lambda_scale);
-        w
+        self.settings.scaled(u, lambda)
     }
 
     /// Scaled coordinates of a point.

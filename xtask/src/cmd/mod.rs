@@ -31,16 +31,19 @@ const GIB: f64 = 1024.0 * 1024.0 * 1024.0;
 
 /// A count option: an integer >= 1 (negative numbers reach this check).
 pub fn count(text: &str) -> std::result::Result<usize, String> {
-    match text.trim().parse::<i128>() {
-        Ok(v) if v >= 1 && v <= usize::MAX as i128 => Ok(v as usize),
-        _ => Err(format!("must be an integer >= 1 (got {text})")),
-    }
+    at_least(text, 1)
 }
 
 /// A count option that may be zero: an integer >= 0.
 pub fn count0(text: &str) -> std::result::Result<usize, String> {
+    at_least(text, 0)
+}
+
+/// An integer `>= min` that fits a `usize`, parsed wide so that a negative one gets this
+/// message rather than a parse error.
+fn at_least(text: &str, min: i128) -> std::result::Result<usize, String> {
     match text.trim().parse::<i128>() {
-        Ok(v) if v >= 0 && v <= usize::MAX as i128 => Ok(v as usize),
-        _ => Err(format!("must be an integer >= 0 (got {text})")),
+        Ok(v) if v >= min && v <= usize::MAX as i128 => Ok(v as usize),
+        _ => Err(format!("must be an integer >= {min} (got {text})")),
     }
 }

@@ -119,7 +119,7 @@ pub fn validate_outputs(dir: &Path) -> Result<usize> {
     for e in std::fs::read_dir(dir).with_context(|| format!("cannot read `{}`", dir.display()))? {
         let name = e?.file_name().to_string_lossy().into_owned();
         let plot = name.ends_with(".svg") || name.ends_with(".png");
-        if !(listed.contains(&name) || plot || name == ".hbcont-output") {
+        if !(listed.contains(&name) || plot || name == crate::io::MARKER) {
             errors.push(format!(
                 "{name}: not part of the diagram (a stale file of another run or a leftover temporary)"
             ));

@@ -112,13 +112,9 @@ impl Diagram {
 }
 
 /// The first index of `b`'s points that lies on `a` (within `tol` of one of its segments, in
-/// the scaled coordinates `scale` gives): where a second period-1 piece reaches the first.
-fn joins(
-    a: &Branch,
-    b: &Branch,
-    scale: &dyn Fn(&[f64], f64) -> Vec<f64>,
-    tol: f64,
-) -> Option<usize> {
+/// the continuation's scaled coordinates): where a second period-1 piece reaches the first.
+fn joins(a: &Branch, b: &Branch, cont: &crate::engine::Settings, tol: f64) -> Option<usize> {
+    let scale = |u: &[f64], l: f64| cont.scaled(u, l);
     let wa: Vec<Vec<f64>> = a
         .points
         .iter()
@@ -211,13 +207,7 @@ pub fn diagram<S: System + Clone>(
             .and_then(|u| follow(top, &u, hi, -1.0, settings, &mut |w| progress("p1-b", w)))
         {
             Ok(mut b) => {
-                let c = settings.cont;
-                let scale = |u: &[f64], l: f64| {
-                    let mut w: Vec<f64> = u.iter().map(|x| x / c.u_scale).collect();
-                    w.push(l / c.lambda_scale);
-                    w
-                };
-                if let Some(k) = joins(&out.branches[0].branch, &b, &scale, 1e-3) {
+                if let Some(k) = joins(&out.branches[0].branch, &b, &settings.cont, 1e-3) {
                     let at = b.points[k].point.arclength;
                     b.points.truncate(k + 1);
                     b.specials.retain(|s| s.at.point.arclength <= at);
