@@ -3,7 +3,8 @@
 //!
 //! * `branches`: `peaks.{svg,png}` (peak of x against Omega for every branch, stable solid,
 //!   unstable dashed, special points marked and labelled) and `multipliers.{svg,png}` (the
-//!   leading multiplier's modulus against Omega, with the unit level).
+//!   leading multiplier's modulus against Omega, with the unit level); both shade the danger
+//!   zones (no stable HB orbit) and, with `--zones`, the chaotic windows inside them.
 //! * `solve --plot DIR`: `orbit.{svg,png}` (x-y orbit) and `spectrum.{svg,png}` (harmonic
 //!   amplitudes of x and y).
 
@@ -19,6 +20,7 @@ use plotters::style::FontStyle;
 use crate::io::Staging;
 use crate::jobs::branches::Computed;
 use crate::jobs::simulate::Sweep;
+use crate::jobs::zones::Zone;
 
 static FONT: Once = Once::new();
 
@@ -161,7 +163,38 @@ fn parameter_label(c: &Computed) -> String {
     }
 }
 
-pub fn diagram_plots(staging: &mut Staging, dir: &Path, c: &Computed, dof: usize) -> Result<()> {
+/// The bands shaded behind the branches: the danger zones (no stable HB orbit) and, inside
+/// them, the chaotic windows found in the time domain (`--zones`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Band {
+    Danger,
+    Chaotic,
+}
+
+fn bands(zones: &[Zone]) -> Vec<(f64, f64, Band)> {
+    let mut out = Vec::new();
+    for z in zones.iter().filter(|z| z.stable.is_empty()) {
+        out.push((z.from, z.to, Band::Danger));
+        // A window drawn over its edges' brackets' midpoints.
+        out.extend(z.windows.iter().map(|w| {
+            (
+                0.5 * (w.from[0] + w.from[1]),
+                0.5 * (w.to[0] + w.to[1]),
+                Band::Chaotic,
+            )
+        }));
+    }
+    out
+}
+
+pub fn diagram_plots(
+    staging: &mut Staging,
+    dir: &Path,
+    c: &Computed,
+    dof: usize,
+    zones: &[Zone],
+) -> Result<()> {
+    let bands = bands(zones);
     let dof_name = &c.loaded.model.dofs[dof];
     let (scale, unit) = dof_axis(
         c,
@@ -255,6 +288,7 @@ pub fn diagram_plots(staging: &mut Staging, dir: &Path, c: &Computed, dof: usize
                 .collect::<Vec<_>>(),
             &specials,
             None,
+            &bands,
         )
     })?;
     both!(staging, dir, "multipliers", |root| {
@@ -275,6 +309,7 @@ pub fn diagram_plots(staging: &mut Staging, dir: &Path, c: &Computed, dof: usize
                 .collect::<Vec<_>>(),
             &[],
             Some(1.0),
+            &bands,
         )
     })
 }
@@ -290,6 +325,7 @@ fn draw_branches<DB: DrawingBackend>(
     series: &[(String, Track)],
     specials: &[(String, f64, f64, &'static str)],
     level: Option<f64>,
+    bands: &[(f64, f64, Band)],
 ) -> Result<()>
 where
     DB::ErrorType: 'static,
@@ -304,6 +340,25 @@ where
         .build_cartesian_2d(xr.0..xr.1, yr.0..yr.1)
         .map_err(e)?;
     mesh!(chart, xlabel, ylabel);
+    for (band, label) in [
+        (Band::Danger, "no stable HB orbit (danger zone)"),
+        (Band::Chaotic, "chaotic in the time domain"),
+    ] {
+        let fill = RED.mix(if band == Band::Danger { 0.12 } else { 0.3 });
+        let rects: Vec<_> = bands
+            .iter()
+            .filter(|b| b.2 == band)
+            .map(|b| Rectangle::new([(b.0, yr.0), (b.1, yr.1)], fill.filled()))
+            .collect();
+        if rects.is_empty() {
+            continue;
+        }
+        chart
+            .draw_series(rects)
+            .map_err(e)?
+            .label(label)
+            .legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 20, y + 5)], fill.filled()));
+    }
     if let Some(l) = level {
         chart
             .draw_series(LineSeries::new(

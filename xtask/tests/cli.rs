@@ -1027,6 +1027,128 @@ fn period_one_covers_the_range_and_no_branch_is_written_twice() {
     }
 }
 
+/// `--zones`: inside the danger zones the time domain is sampled, and every chaotic window's
+/// edges are bisected to `--zone-resolution`: each bracket is at most that wide, its inner end
+/// a chaotic sample, its outer end a sample of another class or the zone's edge (where an HB
+/// orbit is stable just outside). The peaks plot shades the danger zones and the windows.
+#[test]
+fn chaotic_windows_are_located_to_the_resolution() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("out");
+    let o = xtask(&[
+        "branches",
+        "--zones",
+        "--zone-samples",
+        "3",
+        "--zone-resolution",
+        "2",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let d: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("diagram.json")).unwrap()).unwrap();
+    let num = |v: &serde_json::Value| v.as_f64().unwrap();
+    let mut windows = 0;
+    for z in d["zones"].as_array().unwrap() {
+        let (from, to) = (num(&z["from"]), num(&z["to"]));
+        let samples = z["samples"].as_array().unwrap();
+        let class = |w: f64| -> Option<&str> {
+            samples
+                .iter()
+                .find(|s| num(&s["omega"]) == w)
+                .map(|s| s["motion"].as_str().unwrap())
+        };
+        for w in z["windows"].as_array().unwrap() {
+            windows += 1;
+            assert_eq!(w["motion"], "chaotic");
+            let (a, b) = (&w["from"], &w["to"]);
+            for (outer, inner) in [(num(&a[0]), num(&a[1])), (num(&b[1]), num(&b[0]))] {
+                assert!((outer - inner).abs() <= 2.0, "bracket {outer} {inner}");
+                assert!(from <= outer.min(inner) && outer.max(inner) <= to);
+                assert_eq!(class(inner), Some("chaotic"), "{inner} in {w}");
+                assert!(
+                    outer == from || outer == to || class(outer).is_some_and(|c| c != "chaotic"),
+                    "{outer}: {:?} in {w}",
+                    class(outer)
+                );
+            }
+            assert!(num(&a[1]) <= num(&b[0]), "{w}");
+        }
+        assert!(
+            samples
+                .windows(2)
+                .all(|p| num(&p[0]["omega"]) < num(&p[1]["omega"])),
+            "samples by speed"
+        );
+    }
+    // The study's chaos after fold-1, between pd-3 and pd-4 and after ns-3.
+    assert!(windows >= 3, "{}", d["zones"]);
+    let svg = std::fs::read_to_string(out.join("peaks.svg")).unwrap();
+    assert!(svg.contains("danger zone") && svg.contains("chaotic in the time domain"));
+}
+
+/// Where no period-1 orbit exists across the range the run says so: an undamped linear
+/// oscillator (k = m = 1) has amplitude 1/(1 - Omega^2), infinite at Omega = 1, so the branches
+/// from both ends approach 1 and cannot meet. The files are written with `complete: false` and
+/// the gap around 1, and the exit is non-zero. Its multipliers stay on the unit circle
+/// (`exp(+-i 2 pi / Omega)`), so the NS test function's sign is rounding there: no NS point.
+#[test]
+fn a_period_one_gap_is_written_and_exits_non_zero() {
+    let tmp = tempfile::tempdir().unwrap();
+    let c = config(
+        tmp.path(),
+        "undamped.json",
+        r#"{
+  "schema": "hbcont.model", "schema_version": 1,
+  "name": "undamped linear oscillator",
+  "dofs": ["x"],
+  "mass": { "diagonal": [1.0] },
+  "damping": { "diagonal": [0.0] },
+  "stiffness": { "diagonal": [1.0] },
+  "excitation": { "harmonics": [ { "k": 1, "cos": { "x": 1.0 } } ] },
+  "omega": { "min": 0.7, "max": 1.3 }
+}"#,
+    );
+    let out = tmp.path().join("out");
+    let o = xtask(&[
+        "branches",
+        "--model",
+        c.to_str().unwrap(),
+        "--no-plots",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(!o.status.success(), "a gap must not exit 0");
+    let err = stderr(&o);
+    assert!(
+        err.contains("the period-1 branch does not cover the range"),
+        "{err}"
+    );
+    let d: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("diagram.json")).unwrap()).unwrap();
+    assert_eq!(d["complete"], false);
+    let gaps: Vec<&serde_json::Value> = d["problems"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter_map(|p| p.get("gap"))
+        .collect();
+    assert_eq!(gaps.len(), 1, "{}", d["problems"]);
+    let (lo, hi) = (gaps[0][0].as_f64().unwrap(), gaps[0][1].as_f64().unwrap());
+    assert!(lo < 1.0 && 1.0 < hi && hi - lo < 0.01, "gap {lo}..{hi}");
+    assert_eq!(
+        d["special_points"].as_array().unwrap().len(),
+        0,
+        "{}",
+        d["special_points"]
+    );
+    // The branch files are there too and the two pieces come from both ends.
+    for id in ["p1", "p1-b"] {
+        assert!(out.join(format!("{id}.json")).exists(), "{id}");
+    }
+}
+
 /// The Lyapunov exponent comes with its error and samples until the error meets its target.
 /// At 750 rad/s the stable period-2 orbit's multipliers all have one modulus, so its exponent
 /// is exactly -c/(2m) = -166.67 1/s (the pair sums to -c/m over the period); the old fixed

@@ -26,12 +26,13 @@ pub enum ContError {
     #[error(transparent)]
     Hb(#[from] hb_core::HbError),
     /// A Floquet error.
-    #[error("Floquet analysis at Omega = {omega} rad/s: {source}")]
+    #[error("Floquet analysis at Omega = {omega} rad/s: {error}")]
     Floquet {
         /// Cage speed (rad/s).
         omega: f64,
-        /// The underlying error.
-        source: floquet::FloquetError,
+        /// The underlying error, written in this one's message (so not also its `source`,
+        /// which would state the cause twice in a printed chain).
+        error: floquet::FloquetError,
     },
     /// The step length fell below its minimum.
     #[error(
@@ -80,4 +81,44 @@ pub enum ContError {
         /// Degrees of freedom.
         ndof: usize,
     },
+}
+
+#[cfg(test)]
+mod tests {
+    use super::ContError;
+
+    /// The message chain as `anyhow` prints it with `{:#}`: each error's message, then its
+    /// sources', joined by ": ".
+    fn chain(e: &dyn std::error::Error) -> String {
+        let mut s = e.to_string();
+        let mut next = e.source();
+        while let Some(c) = next {
+            s += ": ";
+            s += &c.to_string();
+            next = c.source();
+        }
+        s
+    }
+
+    /// A wrapped error's cause appears once in the printed chain (it was written twice: once in
+    /// the message and once as the source).
+    #[test]
+    fn a_wrapped_cause_is_stated_once() {
+        let inner = floquet::FloquetError::NotConverged {
+            steps: 12,
+            error: 2.3e-8,
+            tolerance: 1e-9,
+        };
+        let cause = inner.to_string();
+        let e = ContError::Floquet {
+            omega: 500.0,
+            error: inner,
+        };
+        assert_eq!(chain(&e).matches(&cause).count(), 1, "{}", chain(&e));
+        let hb = ContError::from(hb_core::HbError::SingularJacobian {
+            omega: 500.0,
+            iteration: 1,
+        });
+        assert_eq!(chain(&hb), hb.to_string());
+    }
 }

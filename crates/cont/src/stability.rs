@@ -346,7 +346,7 @@ impl<'a, S: System> Linearised<'a, S> {
     ) -> Result<StabilityReport, ContError> {
         let omega = self.orbit.omega;
         let period = self.orbit.duration();
-        let fl = |source| ContError::Floquet { omega, source };
+        let fl = |error| ContError::Floquet { omega, error };
         let want_hsu = settings.method == Method::Hsu || settings.cross_check;
         let want_acc = settings.method == Method::Accurate || settings.cross_check;
         let hsu_steps = self.hsu_steps(settings);

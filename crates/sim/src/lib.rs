@@ -128,8 +128,9 @@ pub struct Until {
     /// Relative target of the error.
     pub relative: f64,
     /// Settledness window (periods; 0: off). After the transient, the run goes on sampling
-    /// only once the last two windows of Poincare points agree ([`settled`]); otherwise the
-    /// transient grows by one window, up to `max_transient`.
+    /// only once the last two windows of Poincare points agree ([`settled`], or for an expanding
+    /// motion [`settled_chaotic`]); otherwise the transient grows by one window, up to
+    /// `max_transient`.
     pub settle_window: usize,
     /// The cap on the transient (periods).
     pub max_transient: usize,
@@ -158,6 +159,31 @@ pub fn settled(a: &[Vec<f64>], b: &[Vec<f64>]) -> bool {
     if b.iter().all(|p| a.iter().any(|q| near(p, q))) {
         return true;
     }
+    stationary(a, b, dim, 0.1, 0.2)
+}
+
+/// Whether two windows of Poincare points of an expanding motion (positive exponent beyond its
+/// error over the windows) sample one chaotic attractor: in every coordinate, means and
+/// spreads agree within four of their standard errors for windows of that size
+/// (`4 sqrt(2/n)` and `4 / sqrt(n)` of the spread, and at least the tenth and fifth of
+/// [`settled`]). A chaotic cloud of 32 points per window fluctuates by about a quarter of its
+/// spread, so [`settled`]'s fixed tenth took it for a transient up to the cap.
+pub fn settled_chaotic(a: &[Vec<f64>], b: &[Vec<f64>]) -> bool {
+    if a.is_empty() || b.is_empty() {
+        return false;
+    }
+    let n = a.len().min(b.len()) as f64;
+    stationary(
+        a,
+        b,
+        a[0].len(),
+        (4.0 * (2.0 / n).sqrt()).max(0.1),
+        (4.0 / n.sqrt()).max(0.2),
+    )
+}
+
+/// Means within `mean_tol` and spreads within `spread_tol` of the mean spread, per coordinate.
+fn stationary(a: &[Vec<f64>], b: &[Vec<f64>], dim: usize, mean_tol: f64, spread_tol: f64) -> bool {
     let stats = |w: &[Vec<f64>], i: usize| {
         let m = w.iter().map(|p| p[i]).sum::<f64>() / w.len() as f64;
         let v = w.iter().map(|p| (p[i] - m).powi(2)).sum::<f64>() / w.len() as f64;
@@ -166,7 +192,9 @@ pub fn settled(a: &[Vec<f64>], b: &[Vec<f64>]) -> bool {
     (0..dim).all(|i| {
         let ((ma, sa), (mb, sb)) = (stats(a, i), stats(b, i));
         let spread = 0.5 * (sa + sb);
-        spread > 0.0 && (ma - mb).abs() <= 0.1 * spread && (sa - sb).abs() <= 0.2 * spread
+        spread > 0.0
+            && (ma - mb).abs() <= mean_tol * spread
+            && (sa - sb).abs() <= spread_tol * spread
     })
 }
 
@@ -273,14 +301,17 @@ pub fn curve_test(points: &[Vec<f64>]) -> f64 {
 /// * `period-k` for the smallest `k <= max_period` with `|P_j - P_(j+k)| <= rtol max|P|` for
 ///   every `j`;
 /// * `chaotic` when the exponent is positive beyond three times its error;
-/// * `quasi-periodic` when it is zero within three times its error and the points lie on a
-///   closed curve ([`curve_test`] below 0.1);
+/// * `quasi-periodic` when it is zero within three times its error, that error met its target
+///   (`target_met`: an exponent of 127 +- 63 1/s is "zero within its error" too, and was
+///   called quasi-periodic in a chaotic window), and the points lie on a closed curve
+///   ([`curve_test`] below 0.1);
 /// * `unclassified` otherwise.
 pub fn classify_motion(
     points: &[Vec<f64>],
     lyapunov: f64,
     error: f64,
     settled: bool,
+    target_met: bool,
     max_period: usize,
     rtol: f64,
 ) -> Classified {
@@ -329,7 +360,7 @@ pub fn classify_motion(
     };
     if lyapunov - 3.0 * error > 0.0 {
         with(Motion::Chaotic, curve)
-    } else if lyapunov.abs() <= 3.0 * error && curve.is_some_and(|c| c < 0.1) {
+    } else if target_met && lyapunov.abs() <= 3.0 * error && curve.is_some_and(|c| c < 0.1) {
         with(Motion::QuasiPeriodic, curve)
     } else {
         with(Motion::Unclassified, curve)
@@ -809,6 +840,7 @@ impl<'a, S: System> Simulator<'a, S> {
         let mut transient = transient;
         let window = until.settle_window;
         let mut recent: std::collections::VecDeque<Vec<f64>> = Default::default();
+        let mut recent_growth: std::collections::VecDeque<f64> = Default::default();
         let mut is_settled = window == 0;
         loop {
             let done = p - transient.min(p);
@@ -859,15 +891,21 @@ impl<'a, S: System> Simulator<'a, S> {
                 points.push(y[..n2].to_vec());
             } else if window > 0 {
                 recent.push_back(y[..n2].to_vec());
+                recent_growth.push_back(norm.ln());
                 if recent.len() > 2 * window {
                     recent.pop_front();
+                    recent_growth.pop_front();
                 }
                 if p + 1 == transient {
                     let (a, b): (Vec<Vec<f64>>, Vec<Vec<f64>>) = (
                         recent.iter().take(window).cloned().collect(),
                         recent.iter().skip(window).cloned().collect(),
                     );
-                    is_settled = recent.len() == 2 * window && settled(&a, &b);
+                    let g: Vec<f64> = recent_growth.iter().copied().collect();
+                    let rate = g.iter().sum::<f64>() / (g.len() as f64 * period);
+                    let expanding = rate > 3.0 * lyapunov_error(&g, period);
+                    is_settled = recent.len() == 2 * window
+                        && (settled(&a, &b) || (expanding && settled_chaotic(&a, &b)));
                     if !is_settled && transient + window <= until.max_transient {
                         transient += window;
                     }
@@ -967,10 +1005,10 @@ mod tests {
     #[test]
     fn classes_with_evidence() {
         let orbit: Vec<Vec<f64>> = (0..60).map(|k| vec![[1.0, 2.0, 3.0][k % 3], 0.5]).collect();
-        let c = classify_motion(&orbit, -10.0, 0.1, true, 16, 1e-6);
+        let c = classify_motion(&orbit, -10.0, 0.1, true, true, 16, 1e-6);
         assert_eq!((c.motion, c.distinct_points), (Motion::Periodic(3), 3));
         assert_eq!(
-            classify_motion(&orbit, -10.0, 0.1, true, 2, 1e-6).motion,
+            classify_motion(&orbit, -10.0, 0.1, true, true, 2, 1e-6).motion,
             Motion::Unclassified
         );
         let golden = 0.5 * (5.0_f64.sqrt() - 1.0);
@@ -980,11 +1018,16 @@ mod tests {
                 vec![2.0 + a.cos(), 1.0 + 0.5 * a.sin()]
             })
             .collect();
-        let q = classify_motion(&circle, 0.3, 1.0, true, 16, 1e-6);
+        let q = classify_motion(&circle, 0.3, 1.0, true, true, 16, 1e-6);
         assert_eq!(q.motion, Motion::QuasiPeriodic);
+        assert_eq!(
+            classify_motion(&circle, 0.3, 1.0, true, false, 16, 1e-6).motion,
+            Motion::Unclassified,
+            "an error above its target decides nothing"
+        );
         assert!(q.curve_test.unwrap() < 0.02 && q.distinct_points == 64);
         assert_eq!(
-            classify_motion(&circle, 5.0, 1.0, true, 16, 1e-6).motion,
+            classify_motion(&circle, 5.0, 1.0, true, true, 16, 1e-6).motion,
             Motion::Chaotic
         );
         let mut x = 0.3_f64;
@@ -995,11 +1038,11 @@ mod tests {
                 vec![x * a.cos(), x * a.sin()]
             })
             .collect();
-        let d = classify_motion(&disc, 0.3, 1.0, true, 16, 1e-6);
+        let d = classify_motion(&disc, 0.3, 1.0, true, true, 16, 1e-6);
         assert_eq!(d.motion, Motion::Unclassified);
         assert!(d.curve_test.unwrap() > 0.2, "{:?}", d.curve_test);
         assert_eq!(
-            classify_motion(&orbit, -10.0, 0.1, false, 16, 1e-6).motion,
+            classify_motion(&orbit, -10.0, 0.1, false, true, 16, 1e-6).motion,
             Motion::Unsettled
         );
     }
@@ -1023,6 +1066,30 @@ mod tests {
             .collect();
         assert!(settled(&cloud[..2000], &cloud[2000..]));
         assert!(!settled(&[], &cloud[..1]));
+        // Windows of 32 points of one chaotic cloud: their means differ by a fair part of the
+        // spread, which only the test sized to the windows accepts; the decaying transient
+        // stays unsettled under it.
+        let small = (0..50)
+            .filter(|k| {
+                settled(
+                    &cloud[64 * k..64 * k + 32],
+                    &cloud[64 * k + 32..64 * k + 64],
+                )
+            })
+            .count();
+        let sized = (0..50)
+            .filter(|k| {
+                settled_chaotic(
+                    &cloud[64 * k..64 * k + 32],
+                    &cloud[64 * k + 32..64 * k + 64],
+                )
+            })
+            .count();
+        assert!(
+            small < 25 && sized >= 48,
+            "fixed {small}/50, sized {sized}/50"
+        );
+        assert!(!settled_chaotic(&decaying[..16], &decaying[16..]));
     }
 
     /// The monodromy of the free damped oscillator over one period: both multipliers have

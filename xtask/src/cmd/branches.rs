@@ -64,6 +64,10 @@ pub struct BranchesArgs {
     /// Time-domain samples per danger zone (with `--zones`).
     #[arg(long, default_value_t = 3, value_parser = super::count, allow_negative_numbers = true)]
     pub zone_samples: usize,
+    /// Width to which each edge of a chaotic window is bisected (with `--zones`; rad/s, or the
+    /// parameter's unit).
+    #[arg(long, default_value_t = 0.5, value_parser = super::positive, allow_negative_numbers = true)]
+    pub zone_resolution: f64,
 }
 
 impl BranchesArgs {
@@ -85,6 +89,7 @@ impl BranchesArgs {
             no_plots: false,
             zones: false,
             zone_samples: 3,
+            zone_resolution: 0.5,
         }
     }
 }
@@ -308,7 +313,12 @@ pub fn zones_of(args: &BranchesArgs, c: &Computed) -> Result<Vec<crate::jobs::zo
         max_transient: 3000,
         max_motion_period: 16,
     };
-    crate::jobs::zones::zones(&c.diagram, lo, hi, model, args.zone_samples, settings)
+    let sampling = crate::jobs::zones::Sampling {
+        samples: args.zone_samples,
+        resolution: args.zone_resolution,
+        settings,
+    };
+    crate::jobs::zones::zones(&c.diagram, lo, hi, model, sampling)
 }
 
 /// Writes diagram.json, the branch files and the plots into the claimed output folder and
@@ -429,6 +439,15 @@ pub fn write_outputs(
                             .then_some(Num(s.lyapunov_error)),
                     })
                     .collect(),
+                windows: z
+                    .windows
+                    .iter()
+                    .map(|w| WindowJson {
+                        motion: "chaotic",
+                        from: w.from.map(Num),
+                        to: w.to.map(Num),
+                    })
+                    .collect(),
             })
             .collect(),
     };
@@ -475,7 +494,7 @@ pub fn write_outputs(
         staging.write(path, bytes)?;
     }
     if !args.no_plots {
-        crate::plot::diagram_plots(&mut staging, &args.out, c, plot_dof)?;
+        crate::plot::diagram_plots(&mut staging, &args.out, c, plot_dof, zones)?;
     }
     staging.commit()
 }

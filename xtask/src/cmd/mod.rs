@@ -39,6 +39,14 @@ pub fn count0(text: &str) -> std::result::Result<usize, String> {
     at_least(text, 0)
 }
 
+/// A width or tolerance option: a finite number > 0 (negative numbers reach this check).
+pub fn positive(text: &str) -> std::result::Result<f64, String> {
+    match text.trim().parse::<f64>() {
+        Ok(v) if v.is_finite() && v > 0.0 => Ok(v),
+        _ => Err(format!("must be a finite number > 0 (got {text})")),
+    }
+}
+
 /// An integer `>= min` that fits a `usize`, parsed wide so that a negative one gets this
 /// message rather than a parse error.
 fn at_least(text: &str, min: i128) -> std::result::Result<usize, String> {

@@ -37,6 +37,7 @@ impl Settings {
             p.lyapunov,
             p.lyapunov_error,
             p.settled,
+            p.target_met,
             self.max_motion_period,
             1e-6,
         )

@@ -29,6 +29,18 @@ pub struct Sample {
     pub lyapunov_error: f64,
 }
 
+/// A chaotic window inside a danger zone: an interval whose sampled motion is chaotic, with
+/// each edge bracketed to the resolution asked for. `from` is `[last speed not chaotic, first
+/// chaotic]`, `to` is `[last chaotic, first not chaotic]`; a zone's own edge counts as not
+/// chaotic (an HB orbit is stable just outside it).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Window {
+    /// Bracket of the lower edge.
+    pub from: [f64; 2],
+    /// Bracket of the upper edge.
+    pub to: [f64; 2],
+}
+
 /// One interval of the parameter with the same stable HB orbits throughout.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Zone {
@@ -38,8 +50,11 @@ pub struct Zone {
     pub to: f64,
     /// The stable HB orbits there (empty: a danger zone).
     pub stable: Vec<Stable>,
-    /// Time-domain samples (danger zones, when asked for).
+    /// Time-domain samples (danger zones, when asked for), by speed: the evenly spread ones
+    /// and those of the edge bisections.
     pub samples: Vec<Sample>,
+    /// The chaotic windows found among the samples, edges located by bisection.
+    pub windows: Vec<Window>,
 }
 
 /// The intervals of the parameter over which each branch is stable: between two stable
@@ -80,9 +95,23 @@ pub fn stable_intervals(d: &Diagram) -> Vec<(String, usize, f64, f64)> {
     out
 }
 
-/// The zones covering `[lo, hi]`, merged where the same orbits are stable; in the danger
-/// zones, `samples` speeds spread evenly inside each are integrated in the time domain with
-/// `settings` (none for 0, or without a model: continuation in a model parameter).
+/// What the time domain is asked for inside the danger zones.
+#[derive(Debug, Clone, Copy)]
+pub struct Sampling {
+    /// Speeds spread evenly inside each zone (0: none).
+    pub samples: usize,
+    /// Width to which each edge of a chaotic window is bracketed (rad/s).
+    pub resolution: f64,
+    /// The time-domain settings of every sample.
+    pub settings: Settings,
+}
+
+/// The zones covering `[lo, hi]`, merged where the same orbits are stable. In the danger
+/// zones, `sampling.samples` speeds spread evenly inside each are integrated in the time domain
+/// (none without a model: continuation in a model parameter), and every change between a
+/// chaotic sample and a non-chaotic one (or the zone's edge) is bisected until its bracket is
+/// at most `sampling.resolution` wide. A periodic window inside chaos (or a chaotic one between
+/// two non-chaotic samples) narrower than the sample spacing can be missed: more samples find it.
 ///
 /// # Errors
 /// A time-domain failure at a sample.
@@ -91,8 +120,7 @@ pub fn zones(
     lo: f64,
     hi: f64,
     model: Option<&Model>,
-    samples: usize,
-    settings: Settings,
+    sampling: Sampling,
 ) -> Result<Vec<Zone>> {
     let spans = stable_intervals(d);
     let mut edges: Vec<f64> = vec![lo, hi];
@@ -121,22 +149,73 @@ pub fn zones(
                 to: e[1],
                 stable,
                 samples: vec![],
+                windows: vec![],
             }),
         }
     }
     if let Some(model) = model {
         for z in out.iter_mut().filter(|z| z.stable.is_empty()) {
-            for j in 0..samples {
-                let omega = z.from + (j as f64 + 0.5) / samples as f64 * (z.to - z.from);
-                let s = simulate(model, omega, settings)?;
-                z.samples.push(Sample {
-                    omega,
-                    motion: s.motion,
-                    lyapunov: s.poincare.lyapunov,
-                    lyapunov_error: s.poincare.lyapunov_error,
-                });
-            }
+            sample_zone(model, z, sampling)?;
         }
     }
     Ok(out)
+}
+
+fn sample_at(model: &Model, omega: f64, settings: Settings) -> Result<Sample> {
+    let s = simulate(model, omega, settings)?;
+    Ok(Sample {
+        omega,
+        motion: s.motion,
+        lyapunov: s.poincare.lyapunov,
+        lyapunov_error: s.poincare.lyapunov_error,
+    })
+}
+
+fn chaotic(s: &Sample) -> bool {
+    s.motion == "chaotic"
+}
+
+/// The evenly spread samples of a danger zone, then its chaotic windows' edges by bisection.
+fn sample_zone(model: &Model, z: &mut Zone, sampling: Sampling) -> Result<()> {
+    let n = sampling.samples;
+    for j in 0..n {
+        let omega = z.from + (j as f64 + 0.5) / n as f64 * (z.to - z.from);
+        z.samples.push(sample_at(model, omega, sampling.settings)?);
+    }
+    if !z.samples.iter().any(chaotic) {
+        return Ok(());
+    }
+    // The sequence zone edge, samples, zone edge: each change of chaoticity is bisected.
+    let mut marks: Vec<(f64, bool)> = vec![(z.from, false)];
+    marks.extend(z.samples.iter().map(|s| (s.omega, chaotic(s))));
+    marks.push((z.to, false));
+    let mut edges: Vec<[f64; 2]> = Vec::new();
+    for w in marks.windows(2) {
+        let ((mut a, ca), (mut b, cb)) = (w[0], w[1]);
+        if ca == cb {
+            continue;
+        }
+        while b - a > sampling.resolution {
+            let m = 0.5 * (a + b);
+            let s = sample_at(model, m, sampling.settings)?;
+            log::info!("chaotic window edge in [{a}, {b}]: {} at {m}", s.motion);
+            if chaotic(&s) == ca {
+                a = m;
+            } else {
+                b = m;
+            }
+            z.samples.push(s);
+        }
+        edges.push([a, b]);
+    }
+    // Edges alternate: into chaos, out of it.
+    z.windows = edges
+        .chunks(2)
+        .map(|e| Window {
+            from: e[0],
+            to: e[1],
+        })
+        .collect();
+    z.samples.sort_by(|x, y| x.omega.total_cmp(&y.omega));
+    Ok(())
 }

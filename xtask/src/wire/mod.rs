@@ -350,8 +350,23 @@ pub struct ZoneJson {
     /// The stable HB orbits there; empty in a danger zone.
     pub stable: Vec<StableJson>,
     /// With `--zones`, in a danger zone: what the time domain does at speeds spread evenly
-    /// inside it.
+    /// inside it and at those of the window-edge bisections, by speed.
     pub samples: Vec<ZoneSampleJson>,
+    /// With `--zones`, in a danger zone: the chaotic windows among the samples, each edge
+    /// bracketed to `--zone-resolution`.
+    pub windows: Vec<WindowJson>,
+}
+
+/// An interval of one class of time-domain motion inside a danger zone.
+#[derive(Debug, Clone, Serialize, JsonSchema)]
+pub struct WindowJson {
+    /// The class (`chaotic`).
+    pub motion: &'static str,
+    /// Bracket of the lower edge: the last speed sampled outside the window (or the zone's
+    /// edge) and the first inside, at most `--zone-resolution` apart.
+    pub from: [Num; 2],
+    /// Bracket of the upper edge: the last speed inside and the first outside.
+    pub to: [Num; 2],
 }
 
 /// Something the diagram lacks, and why.

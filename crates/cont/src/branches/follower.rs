@@ -3,7 +3,7 @@
 
 use hb_core::{HarmonicBalance, System};
 
-use super::test_functions::{critical, multiplier_tests, tests_of, Tests};
+use super::test_functions::{critical, multiplier_tests, off_circle, tests_of, Tests};
 use super::{
     odd_fraction, odd_indices, Branch, BranchEnd, BranchPoint, BranchSettings, HbProblem,
     Parameter, SpecialKind, SpecialPoint, Timings,
@@ -197,7 +197,19 @@ impl<S: System + Clone> Follower<'_, S> {
         if trusted && ta.pd * tb.pd < 0.0 {
             found.push(self.locate(SpecialKind::PeriodDoubling, a, b, after)?);
         }
-        if trusted && ta.ns * tb.ns < 0.0 {
+        // A conservative system (or any whose complex pairs stay on the unit circle) zeroes
+        // the bialternate product at every point, so its sign is rounding: an NS crossing needs
+        // a complex pair off the circle, beyond the acceptance tolerance, on at least one side.
+        let on_circle = |p: &BranchPoint| {
+            off_circle(&p.stability.multipliers) <= self.settings.stability.multiplier_tolerance
+        };
+        if trusted && ta.ns * tb.ns < 0.0 && on_circle(a) && on_circle(b) {
+            log::debug!(
+                "the NS test function changes sign between {} and {} with every complex pair on the unit circle: no crossing",
+                a.parameter(),
+                b.parameter()
+            );
+        } else if trusted && ta.ns * tb.ns < 0.0 {
             let sp = self.locate(SpecialKind::NeimarkSacker, a, b, after)?;
             // A pair of real multipliers with unit product (a neutral saddle) also zeroes the
             // bialternate product; only a complex pair on the unit circle is a Neimark-Sacker point.

@@ -33,6 +33,16 @@ pub(super) fn multiplier_tests(m: &Multipliers) -> (f64, f64) {
     (pd, ns.re)
 }
 
+/// How far the complex multiplier nearest the unit circle lies from it (`| |mu| - 1 |`);
+/// infinite when no multiplier is complex.
+pub(super) fn off_circle(m: &Multipliers) -> f64 {
+    m.values
+        .iter()
+        .filter(|v| v.im.abs() > 1e-6)
+        .map(|v| (v.norm() - 1.0).abs())
+        .fold(f64::INFINITY, f64::min)
+}
+
 pub(super) fn tests_of(p: &BranchPoint) -> Tests {
     let (pd, ns) = multiplier_tests(&p.stability.multipliers);
     Tests {
