@@ -20,12 +20,22 @@ pub fn read_model(path: &Path) -> Result<Loaded> {
     let text = std::fs::read_to_string(path)
         .with_context(|| format!("cannot read config `{}`", path.display()))?;
     let base = path.parent().map(Path::to_path_buf).unwrap_or_default();
+    model_from_text(&text, &base, &path.display().to_string())
+}
+
+/// A model from the text of a model file, its Matrix Market files read relative to `base`;
+/// errors name the model as `label` (the file's path, or what the text came from).
+///
+/// # Errors
+/// Malformed JSON (with line and column), an unreadable Matrix Market file, or any model
+/// error, naming the JSON pointer of the field and what is allowed.
+pub fn model_from_text(text: &str, base: &Path, label: &str) -> Result<Loaded> {
     let read = |rel: &str| -> std::result::Result<String, String> {
         std::fs::read_to_string(base.join(rel)).map_err(|e| e.to_string())
     };
-    let wrap = |e: hb_core::HbError| anyhow::anyhow!("model `{}`: {e}", path.display());
-    let mut value: Value = serde_json::from_str(&text)
-        .map_err(|_| wrap(hb_core::models::file::model_from_str(&text, &read).unwrap_err()))?;
+    let wrap = |e: hb_core::HbError| anyhow::anyhow!("model `{label}`: {e}");
+    let mut value: Value = serde_json::from_str(text)
+        .map_err(|_| wrap(hb_core::models::file::model_from_str(text, &read).unwrap_err()))?;
     inline_files(&mut value, &read).map_err(wrap)?;
     let model = model_from_value(&value, &read).map_err(wrap)?;
     Ok(Loaded { model, value })

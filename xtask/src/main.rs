@@ -1,13 +1,7 @@
 //! `cargo xtask`: the command line of the workspace (see the README).
 
-mod cmd;
-mod io;
-mod jobs;
-mod plot;
-mod wire;
-
 use clap::{Parser, Subcommand};
-use cmd::{bench, branches, convergence, schema, simulate, solve};
+use xtask::cmd::{bench, branches, convergence, schema, simulate, solve};
 
 /// Harmonic balance, continuation and Floquet stability of the ball-bearing rotor.
 #[derive(Debug, Parser)]

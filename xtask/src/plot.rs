@@ -187,6 +187,10 @@ fn bands(zones: &[Zone]) -> Vec<(f64, f64, Band)> {
     out
 }
 
+/// The diagram's plots, `peaks` and `multipliers` (SVG and PNG), staged into `dir`.
+///
+/// # Errors
+/// A drawing failure.
 pub fn diagram_plots(
     staging: &mut Staging,
     dir: &Path,

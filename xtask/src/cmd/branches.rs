@@ -157,8 +157,40 @@ pub fn computed(
     args: &BranchesArgs,
     progress: &mut dyn FnMut(&str, f64),
 ) -> Result<(Computed, usize)> {
-    let (req, plot_dof) = request(args)?;
+    let (req, plot_dof) = request(args, read_model(&args.config)?)?;
     Ok((compute(req, progress)?, plot_dof))
+}
+
+/// What `branches` computes for `args` on the model `loaded`, without the output folder.
+pub struct Outputs {
+    /// The diagram and its settings.
+    pub computed: Computed,
+    /// The map of zones.
+    pub zones: Vec<crate::jobs::zones::Zone>,
+    /// The JSON files as the command writes them (path under `args.out`, bytes).
+    pub files: Vec<(PathBuf, Vec<u8>)>,
+}
+
+/// Computes the diagram, its zones and its JSON files for `args` on the model `loaded`
+/// (read by the caller from `args.config` or given in memory), reporting progress as
+/// `(branch id, parameter)`. Nothing is written.
+///
+/// # Errors
+/// Invalid options, a failed start or time-domain sample.
+pub fn outputs(
+    args: &BranchesArgs,
+    loaded: crate::io::Loaded,
+    progress: &mut dyn FnMut(&str, f64),
+) -> Result<Outputs> {
+    let (req, _) = request(args, loaded)?;
+    let computed = compute(req, progress)?;
+    let zones = zones_of(args, &computed)?;
+    let files = documents(args, &computed, &zones)?;
+    Ok(Outputs {
+        computed,
+        zones,
+        files,
+    })
 }
 
 /// Reads the model and checks the options: the job to run and the index of the dof drawn in
@@ -166,9 +198,8 @@ pub fn computed(
 ///
 /// # Errors
 /// Invalid options, an unreadable model file.
-fn request(args: &BranchesArgs) -> Result<(Request, usize)> {
+fn request(args: &BranchesArgs, loaded: crate::io::Loaded) -> Result<(Request, usize)> {
     let preset = validate(args)?;
-    let loaded = read_model(&args.config)?;
     let plot_dof = match &args.plot_dof {
         None => 0,
         Some(d) => loaded
@@ -202,7 +233,7 @@ pub fn run(args: &BranchesArgs) -> Result<()> {
         ProgressStyle::with_template("{spinner} [{elapsed_precise}] {msg:>12} at {prefix}")
             .expect("progress template"),
     );
-    let (req, plot_dof) = request(args)?;
+    let (req, plot_dof) = request(args, read_model(&args.config)?)?;
     let staging = Staging::claim(&args.out)?;
     let computed = compute(req, &mut |id, w| {
         bar.set_message(id.to_string());
@@ -331,6 +362,24 @@ pub fn write_outputs(
     zones: &[crate::jobs::zones::Zone],
     mut staging: Staging,
 ) -> Result<()> {
+    for (path, bytes) in &documents(args, c, zones)? {
+        staging.write(path, bytes)?;
+    }
+    if !args.no_plots {
+        crate::plot::diagram_plots(&mut staging, &args.out, c, plot_dof, zones)?;
+    }
+    staging.commit()
+}
+
+/// diagram.json and the branch files, serialised (paths under `args.out`).
+///
+/// # Errors
+/// A non-finite number.
+pub fn documents(
+    args: &BranchesArgs,
+    c: &Computed,
+    zones: &[crate::jobs::zones::Zone],
+) -> Result<Vec<(PathBuf, Vec<u8>)>> {
     let model = &c.loaded.model;
     let dofs = &model.dofs;
     let disc1 = c.choice.period1();
@@ -490,11 +539,5 @@ pub fn write_outputs(
         };
         files.push((args.out.join(format!("{}.json", b.id)), to_json(&json)?));
     }
-    for (path, bytes) in &files {
-        staging.write(path, bytes)?;
-    }
-    if !args.no_plots {
-        crate::plot::diagram_plots(&mut staging, &args.out, c, plot_dof, zones)?;
-    }
-    staging.commit()
+    Ok(files)
 }

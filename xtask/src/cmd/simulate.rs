@@ -7,11 +7,12 @@ use anyhow::{bail, Result};
 use hb_core::System;
 use indicatif::{ProgressBar, ProgressStyle};
 
-use crate::io::{read_model, to_json, Staging};
+use crate::io::{read_model, to_json, Loaded, Staging};
 use crate::jobs::simulate::{simulate, sweep, Settings, Simulation, Sweep};
 use crate::wire::{
     nums, Named, Num, PoincareJson, SimulationJson, SweepJson, SweepPoint, SCHEMA_VERSION,
 };
+use hb_core::models::Model;
 
 /// The options `simulate` and `sweep` share: the transient's cap, the classification and the
 /// Lyapunov exponent's error target.
@@ -123,11 +124,13 @@ fn simulation_memory(ndof: usize, periods: usize, steps: usize) -> f64 {
     8.0 * p * (s * (n + 1.0) + 2.0 * n + 3.0)
 }
 
-/// Runs `simulate`.
-pub fn run(args: &SimulateArgs) -> Result<()> {
+/// Checks the options of `simulate` against the model before any work.
+///
+/// # Errors
+/// An option out of range, or a run that does not fit in memory.
+pub fn check_args(args: &SimulateArgs, loaded: &Loaded) -> Result<()> {
     check("--omega", args.omega, args.periods, args.steps_per_period)?;
     check_targets(args.stats.lyapunov_error, args.stats.lyapunov_relative)?;
-    let loaded = read_model(&args.config)?;
     super::check_fits(
         &format!(
             "--periods {} (up to --max-periods {}) x --steps-per-period {}",
@@ -138,19 +141,24 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
             args.periods.max(args.max_periods),
             args.steps_per_period,
         ),
-    )?;
-    let (bearing, loaded_value) = (loaded.model, loaded.value);
-    let staging = args.plot.as_deref().map(Staging::claim).transpose()?;
-    let Simulation {
-        poincare: p,
-        period,
-        motion,
-        classified,
-        spectrum,
-        monodromy_exponent,
-        lyapunov_spectrum,
-    } = simulate(
-        &bearing,
+    )
+}
+
+/// One run's results with its document (what `--json` prints).
+pub struct SimulationOut {
+    /// The run.
+    pub simulation: Simulation,
+    /// The `hbcont.simulation` document.
+    pub json: SimulationJson,
+}
+
+/// Integrates `args` on `bearing` (options checked by [`check_args`]).
+///
+/// # Errors
+/// A diverged or failed integration.
+pub fn simulation(args: &SimulateArgs, bearing: &Model) -> Result<SimulationOut> {
+    let simulation = simulate(
+        bearing,
         args.omega,
         args.stats.settings(
             args.steps_per_period,
@@ -160,7 +168,17 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
             args.spectrum,
         ),
     )?;
-    let out = SimulationJson {
+    let Simulation {
+        poincare: p,
+        period,
+        motion,
+        classified,
+        spectrum,
+        monodromy_exponent,
+        lyapunov_spectrum,
+    } = &simulation;
+    let (p, period) = (p, *period);
+    let json = SimulationJson {
         schema: "hbcont.simulation",
         schema_version: SCHEMA_VERSION,
         omega: Num(args.omega),
@@ -183,7 +201,7 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
             .max(args.stats.lyapunov_relative * p.lyapunov.abs())),
         lyapunov_target_met: p.target_met,
         lyapunov_monodromy: monodromy_exponent.map(Num),
-        lyapunov_spectrum: lyapunov_spectrum.map(|l| nums(&l)),
+        lyapunov_spectrum: lyapunov_spectrum.as_ref().map(|l| nums(l)),
         poincare: p
             .points
             .iter()
@@ -208,6 +226,26 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
         spectrum_frequency: nums(&spectrum.iter().map(|s| s.0).collect::<Vec<_>>()),
         spectrum_amplitude: nums(&spectrum.iter().map(|s| s.1).collect::<Vec<_>>()),
     };
+    Ok(SimulationOut { simulation, json })
+}
+
+/// Runs `simulate`.
+pub fn run(args: &SimulateArgs) -> Result<()> {
+    let loaded = read_model(&args.config)?;
+    check_args(args, &loaded)?;
+    let (bearing, loaded_value) = (loaded.model, loaded.value);
+    let staging = args.plot.as_deref().map(Staging::claim).transpose()?;
+    let SimulationOut {
+        simulation:
+            Simulation {
+                poincare: p,
+                period,
+                motion,
+                spectrum,
+                ..
+            },
+        json: out,
+    } = simulation(args, &bearing)?;
     if let Some(mut staging) = staging {
         crate::plot::simulation_plots(
             &mut staging,
@@ -282,8 +320,11 @@ pub struct SweepArgs {
     pub no_hb: bool,
 }
 
-/// Runs `sweep`: the two directions in parallel (rayon), with a progress bar.
-pub fn run_sweep(a: &SweepArgs) -> Result<()> {
+/// Checks the options of `sweep` against the model before any work: the speeds, up.
+///
+/// # Errors
+/// An option out of range, or a sweep that does not fit in memory.
+pub fn check_sweep(a: &SweepArgs, bearing: &Model) -> Result<Vec<f64>> {
     if !(a.step.is_finite() && a.step > 0.0) {
         bail!(
             "invalid --step {}: must be a finite number > 0 (rad/s)",
@@ -299,7 +340,6 @@ pub fn run_sweep(a: &SweepArgs) -> Result<()> {
             a.omega_max
         );
     }
-    let bearing = read_model(&a.config)?.model;
     let speeds = ((a.omega_max - a.omega_min) / a.step + 1e-9).floor() + 1.0;
     // Kept per speed and direction: the Poincare x values and a few numbers; meanwhile one
     // simulation per direction.
@@ -315,14 +355,31 @@ pub fn run_sweep(a: &SweepArgs) -> Result<()> {
         need,
     )?;
     let n = speeds as usize;
-    let up: Vec<f64> = (0..n).map(|i| a.omega_min + i as f64 * a.step).collect();
+    Ok((0..n).map(|i| a.omega_min + i as f64 * a.step).collect())
+}
+
+/// A sweep's two directions and its document.
+pub struct SweepOut {
+    /// Up in speed.
+    pub up: Sweep,
+    /// Down.
+    pub down: Sweep,
+    /// The `hbcont.sweep` document.
+    pub json: SweepJson,
+}
+
+/// Sweeps `up` and back down on `bearing`, the two directions in parallel (rayon), calling
+/// `step` after each speed (from either thread).
+///
+/// # Errors
+/// A failed integration.
+pub fn sweep_of(
+    a: &SweepArgs,
+    bearing: &Model,
+    up: Vec<f64>,
+    step: &(dyn Fn() + Sync),
+) -> Result<SweepOut> {
     let down: Vec<f64> = up.iter().rev().copied().collect();
-    let bar = ProgressBar::new(2 * n as u64);
-    bar.set_style(
-        ProgressStyle::with_template("{bar:40} {pos}/{len} speeds [{elapsed_precise}, eta {eta}]")
-            .expect("template"),
-    );
-    let mut staging = Staging::claim(&a.out)?;
     let t0 = std::time::Instant::now();
     let settings = a.stats.settings(
         a.steps_per_period,
@@ -331,16 +388,14 @@ pub fn run_sweep(a: &SweepArgs) -> Result<()> {
         a.max_periods,
         false,
     );
-    let step = || bar.inc(1);
     let (ru, rd) = rayon::join(
-        || sweep(&bearing, &up, settings, &step),
-        || sweep(&bearing, &down, settings, &step),
+        || sweep(bearing, &up, settings, &step),
+        || sweep(bearing, &down, settings, &step),
     );
-    bar.finish_and_clear();
     let (ru, rd) = (ru?, rd?);
     log::info!(
         "sweep of {} speeds x 2 directions in {:.2} s",
-        n,
+        up.len(),
         t0.elapsed().as_secs_f64()
     );
     let to_json_points = |r: &Sweep| -> Vec<SweepPoint> {
@@ -356,7 +411,7 @@ pub fn run_sweep(a: &SweepArgs) -> Result<()> {
             })
             .collect()
     };
-    let doc = SweepJson {
+    let json = SweepJson {
         schema: "hbcont.sweep",
         schema_version: SCHEMA_VERSION,
         transient_periods: a.transient,
@@ -365,6 +420,31 @@ pub fn run_sweep(a: &SweepArgs) -> Result<()> {
         up: to_json_points(&ru),
         down: to_json_points(&rd),
     };
+    Ok(SweepOut {
+        up: ru,
+        down: rd,
+        json,
+    })
+}
+
+/// Runs `sweep`: the two directions in parallel (rayon), with a progress bar.
+pub fn run_sweep(a: &SweepArgs) -> Result<()> {
+    let bearing = read_model(&a.config)?.model;
+    let up = check_sweep(a, &bearing)?;
+    let n = up.len();
+    let bar = ProgressBar::new(2 * n as u64);
+    bar.set_style(
+        ProgressStyle::with_template("{bar:40} {pos}/{len} speeds [{elapsed_precise}, eta {eta}]")
+            .expect("template"),
+    );
+    let mut staging = Staging::claim(&a.out)?;
+    let t0 = std::time::Instant::now();
+    let SweepOut {
+        up: ru,
+        down: rd,
+        json: doc,
+    } = sweep_of(a, &bearing, up, &|| bar.inc(1))?;
+    bar.finish_and_clear();
     let bytes = to_json(&doc)?;
     // HB branches for the overlay: stroboscopic x of every orbit at the ball-passage instants.
     let hb = if a.no_hb {

@@ -5,9 +5,10 @@ use std::path::PathBuf;
 use anyhow::{bail, Result};
 use hb_core::Preset;
 
-use crate::io::{read_model, Staging};
+use crate::io::{read_model, Loaded, Staging};
 use crate::jobs::solve::{solve, Request, Solved};
-use crate::wire::point_json;
+use crate::wire::{point_json, PointJson};
+use hb_core::models::Model;
 
 /// Options of `solve`.
 #[derive(Debug, clap::Args)]
@@ -42,8 +43,11 @@ pub struct SolveArgs {
     pub samples: Option<usize>,
 }
 
-/// Runs `solve`.
-pub fn run(args: &SolveArgs) -> Result<()> {
+/// Checks the options against the model before any work: the preset.
+///
+/// # Errors
+/// An option out of range, or a discretisation that does not fit in memory.
+pub fn check(args: &SolveArgs, loaded: &Loaded) -> Result<Preset> {
     if !(args.omega.is_finite() && args.omega > 0.0) {
         bail!(
             "invalid --omega {}: must be a finite number > 0 (rad/s)",
@@ -54,7 +58,6 @@ pub fn run(args: &SolveArgs) -> Result<()> {
         bail!("invalid --period {}: must be 1 or 2", args.period);
     }
     let preset: Preset = args.preset.parse()?;
-    let loaded = read_model(&args.config)?;
     // The largest systems of the job: the period-`nu` balance and its error estimate (samples
     // doubled), plus period 1 when `nu` = 2.
     let base = preset.discretisation(1);
@@ -81,10 +84,34 @@ pub fn run(args: &SolveArgs) -> Result<()> {
         ),
         need,
     )?;
-    let si = hb_core::models::file::is_bearing_file(&loaded.value);
-    let mut staging = args.plot.as_deref().map(Staging::claim).transpose()?;
+    Ok(preset)
+}
+
+/// One solved orbit with its point object (what `--json` prints).
+pub struct Solution {
+    /// The orbit, its balance, multipliers and estimate.
+    pub solved: Solved,
+    /// The point object.
+    pub point: PointJson,
+}
+
+impl Solution {
+    /// The point object as `solve --json` prints it.
+    ///
+    /// # Errors
+    /// A non-finite number.
+    pub fn json(&self) -> Result<String> {
+        Ok(serde_json::to_string_pretty(&self.point)? + "\n")
+    }
+}
+
+/// Solves the orbit of `args` on `model` (options checked by [`check`]).
+///
+/// # Errors
+/// Newton failure with its numbers, or no period-2 orbit at Omega.
+pub fn solution(args: &SolveArgs, model: Model, preset: Preset) -> Result<Solution> {
     let solved = solve(&Request {
-        model: loaded.model,
+        model,
         omega: args.omega,
         period: args.period,
         preset,
@@ -97,9 +124,43 @@ pub fn run(args: &SolveArgs) -> Result<()> {
         orbit,
         stability: stab,
         error: err,
-        coexisting: (count, stable),
         ..
-    } = solved;
+    } = &solved;
+    let mut point = point_json(
+        hb.system(),
+        &hb.system().dofs,
+        args.omega,
+        orbit,
+        stab,
+        rep.iterations,
+        rep.residual_norm,
+        Some(err),
+        args.cage_multipliers,
+    );
+    let disc = hb.discretisation();
+    point.period = Some(hb.period());
+    point.harmonics = Some(disc.harmonics);
+    point.samples = Some(disc.samples);
+    Ok(Solution { solved, point })
+}
+
+/// Runs `solve`.
+pub fn run(args: &SolveArgs) -> Result<()> {
+    let loaded = read_model(&args.config)?;
+    let preset = check(args, &loaded)?;
+    let si = hb_core::models::file::is_bearing_file(&loaded.value);
+    let mut staging = args.plot.as_deref().map(Staging::claim).transpose()?;
+    let solution = solution(args, loaded.model, preset)?;
+    let Solved {
+        hb,
+        report: rep,
+        orbit,
+        stability: stab,
+        error: err,
+        coexisting: (count, stable),
+    } = &solution.solved;
+    let (count, stable) = (*count, *stable);
+    let point = &solution.point;
     if count > 1 {
         eprintln!(
             "note: {count} period-{} orbits coexist at Omega = {} rad/s; reporting {} one",
@@ -119,28 +180,13 @@ pub fn run(args: &SolveArgs) -> Result<()> {
         rep.residual_norm,
         err
     );
-    let mut point = point_json(
-        hb.system(),
-        &hb.system().dofs,
-        args.omega,
-        &orbit,
-        &stab,
-        rep.iterations,
-        rep.residual_norm,
-        Some(&err),
-        args.cage_multipliers,
-    );
     let disc = hb.discretisation();
-    point.period = Some(hb.period());
-    point.harmonics = Some(disc.harmonics);
-    point.samples = Some(disc.samples);
     if let Some(mut staging) = staging.take() {
-        crate::plot::orbit_plots(&mut staging, &orbit, &hb.system().dofs, si)?;
+        crate::plot::orbit_plots(&mut staging, orbit, &hb.system().dofs, si)?;
         staging.commit()?;
     }
     if args.json {
-        let text = serde_json::to_string_pretty(&point)?;
-        println!("{text}");
+        print!("{}", solution.json()?);
         return Ok(());
     }
     println!(
@@ -174,7 +220,7 @@ pub fn run(args: &SolveArgs) -> Result<()> {
         println!("  {:+.10} {:+.10}i   |mu| = {:.10}", m.re, m.im, m.norm());
     }
     if args.cage_multipliers {
-        match cont::stability::cage_multipliers(hb.system(), &orbit, &stab.multipliers) {
+        match cont::stability::cage_multipliers(hb.system(), orbit, &stab.multipliers) {
             Some(c) => {
                 if c.cage_periods == 1 {
                     println!("over the cage period 2 pi / Omega:");
