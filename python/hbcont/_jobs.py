@@ -1,0 +1,135 @@
+"""The jobs: ``solve``, ``branches``, ``simulate``, ``sweep``.
+
+Each runs the command line's own job in Rust with the GIL released, on options given as
+keyword arguments named like the command line's flags (``omega_min=500`` is
+``--omega-min 500``, ``no_plots=True`` is ``--no-plots``), so each option means, defaults and
+is checked exactly as there: a bad one raises ``ValueError`` with the CLI's message.
+"""
+
+from __future__ import annotations
+
+import warnings
+from typing import Any, Callable, List, Optional
+
+from . import _hbcont
+from ._model import Model
+from ._results import Diagram, Orbit, Simulation, Sweep
+
+Progress = Optional[Callable[..., Any]]
+
+
+def _flag_value(value: Any) -> str:
+    if isinstance(value, float):
+        return repr(value)  # shortest text that reads back to the same double
+    if hasattr(value, "item"):  # numpy scalars
+        return _flag_value(value.item())
+    return str(value)
+
+
+def _argv(options: dict) -> List[str]:
+    argv: List[str] = []
+    for key, value in options.items():
+        if value is None or value is False:
+            continue
+        flag = "--" + key.replace("_", "-")
+        if value is True:
+            argv.append(flag)
+        else:
+            argv += [flag, _flag_value(value)]
+    return argv
+
+
+def _model(model: Optional[Model]) -> Model:
+    if model is None:
+        return Model()
+    if not isinstance(model, Model):
+        model = Model(model)
+    return model
+
+
+def _bar(progress: Progress, total: Optional[int] = None) -> tuple:
+    """The progress callback: the user's, or a tqdm bar when tqdm is installed and
+    ``progress=True``; returns the callback and a closer."""
+    if progress is not True:
+        return progress, lambda: None
+    try:
+        from tqdm.auto import tqdm
+    except ImportError:
+        return None, lambda: None
+    bar = tqdm(total=total, leave=False)
+    if total is None:
+
+        def update(branch: str, parameter: float) -> None:
+            bar.set_description(branch)
+            bar.set_postfix_str(f"{parameter:.4f}")
+            bar.update(1)
+
+    else:
+
+        def update(done: int, total: int) -> None:
+            bar.total = total
+            bar.n = done
+            bar.refresh()
+
+    return update, bar.close
+
+
+def solve(model: Optional[Model] = None, *, omega: float, **options: Any) -> Orbit:
+    """One periodic orbit at the speed ``omega`` (``cargo xtask solve``): ``period`` (1 or 2),
+    ``preset`` (``"converged"`` or ``"paper"``), ``harmonics``, ``samples``,
+    ``cage_multipliers``. Raises ``ConvergenceError`` when Newton fails (with its numbers)."""
+    m = _model(model)
+    files = _hbcont.run("solve", _argv({"omega": omega, **options}), m._source())
+    return Orbit(files[0][1])
+
+
+def branches(
+    model: Optional[Model] = None, *, progress: Progress = None, **options: Any
+) -> Diagram:
+    """The bifurcation diagram (``cargo xtask branches``): period-1 and period-2 branches,
+    stability at every point, fold, PD and NS points located. Options as the CLI's:
+    ``omega_min``, ``omega_max``, ``param`` (a JSON pointer) with ``param_min``, ``param_max``
+    and ``omega``, ``preset``, ``max_period``, ``cage_multipliers``, ``zones``,
+    ``zone_samples``, ``zone_resolution``.
+
+    ``progress``: a callable ``progress(branch_id, parameter)``, or ``True`` for a tqdm bar.
+    An incomplete diagram (``diagram.complete`` false) is returned with a warning that lists
+    its problems (the CLI exits non-zero after writing it when period 1 has a gap).
+    """
+    m = _model(model)
+    callback, close = _bar(progress)
+    try:
+        files = dict(_hbcont.run("branches", _argv(options), m._source(), callback))
+    finally:
+        close()
+    d = Diagram(files)
+    if not d.complete:
+        warnings.warn(
+            "incomplete diagram: " + "; ".join(p["reason"] for p in d.problems),
+            RuntimeWarning,
+            stacklevel=2,
+        )
+    return d
+
+
+def simulate(model: Optional[Model] = None, *, omega: float, **options: Any) -> Simulation:
+    """A time-domain run at ``omega`` (``cargo xtask simulate``): Poincare points, the class of
+    motion, the largest Lyapunov exponent with its error. Options: ``periods``,
+    ``max_periods``, ``transient``, ``steps_per_period``, ``lyapunov_error``,
+    ``lyapunov_relative``, ``max_transient``, ``max_motion_period``, ``spectrum``."""
+    m = _model(model)
+    files = _hbcont.run("simulate", _argv({"omega": omega, **options}), m._source())
+    return Simulation(files[0][1])
+
+
+def sweep(model: Optional[Model] = None, *, progress: Progress = None, **options: Any) -> Sweep:
+    """The brute-force sweep up and down (``cargo xtask sweep``): ``omega_min``,
+    ``omega_max``, ``step``, ``transient``, ``periods``, ``max_periods``, ...
+    ``progress``: ``progress(done, total)`` per speed, or ``True`` for a tqdm bar."""
+    m = _model(model)
+    callback, close = _bar(progress, total=0)
+    try:
+        files = _hbcont.run("sweep", _argv(options), m._source(), callback)
+    finally:
+        close()
+    return Sweep(files[0][1])

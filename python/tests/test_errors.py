@@ -1,0 +1,100 @@
+"""Every error path: bad input is a ValueError with the command line's message, a numerical
+failure a ConvergenceError with its numbers, never a crash of the interpreter."""
+
+import pytest
+
+import hbcont
+
+UNDAMPED = {
+    "schema": "hbcont.model",
+    "schema_version": 1,
+    "dofs": ["x"],
+    "mass": {"diagonal": [1.0]},
+    "damping": {"diagonal": [0.0]},
+    "stiffness": {"diagonal": [1.0]},
+    "excitation": {"harmonics": [{"k": 1, "cos": {"x": 1.0}}]},
+    "omega": {"min": 0.7, "max": 1.3},
+}
+
+
+@pytest.mark.parametrize(
+    "call, flags",
+    [
+        (lambda: hbcont.branches(omega_min=-100), ["branches", "--omega-min", "-100"]),
+        (lambda: hbcont.branches(omega_min=900, omega_max=600), ["branches", "--omega-min", "900", "--omega-max", "600"]),
+        (lambda: hbcont.branches(max_period=3), ["branches", "--max-period", "3"]),
+        (lambda: hbcont.branches(preset="fine"), ["branches", "--preset", "fine"]),
+        (lambda: hbcont.branches(param="/nope", param_min=1, param_max=2, omega=500), ["branches", "--param", "/nope", "--param-min", "1", "--param-max", "2", "--omega", "500"]),
+        (lambda: hbcont.solve(omega=0.0), ["solve", "--omega", "0.0"]),
+        (lambda: hbcont.solve(omega=500.0, period=3), ["solve", "--omega", "500.0", "--period", "3"]),
+        (lambda: hbcont.solve(omega=500.0, harmonics=1000000000, samples=3000000000), ["solve", "--omega", "500.0", "--harmonics", "1000000000", "--samples", "3000000000"]),
+        (lambda: hbcont.simulate(omega=500.0, periods=0), None),
+        (lambda: hbcont.sweep(step=-1.0), ["sweep", "--step", "-1.0"]),
+    ],
+)
+def test_bad_options_raise_the_cli_message(cli, call, flags):
+    with pytest.raises(ValueError) as e:
+        call()
+    message = str(e.value)
+    assert message
+    if flags is not None:
+        r = cli(*flags, "--out", "/nonexistent/never-written", check=False) if flags[0] in ("branches", "sweep") else cli(*flags, check=False)
+        assert r.returncode != 0
+        # clap's messages carry usage lines; the first line is the one Python gives.
+        cli_message = r.stderr.strip().splitlines()[0].removeprefix("error: ")
+        assert message == cli_message, (message, r.stderr)
+
+
+def test_unknown_option_names_it():
+    with pytest.raises(ValueError, match="--omega-minimum"):
+        hbcont.branches(omega_minimum=500)
+
+
+@pytest.mark.parametrize(
+    "model, pointer",
+    [
+        ({**UNDAMPED, "mass": {"diagonal": [1.0, 2.0]}}, "/mass/diagonal"),
+        ({**UNDAMPED, "dofs": []}, "/dofs"),
+        ({**UNDAMPED, "stiffness": {"diagonal": [float("nan")]}}, "/stiffness/diagonal/0"),
+        ({**UNDAMPED, "elements": [{"type": "rubber_band"}]}, "/elements/0/type"),
+        ({**UNDAMPED, "colour": "red"}, "colour"),
+    ],
+)
+def test_bad_models_name_the_pointer(model, pointer):
+    with pytest.raises(ValueError, match=pointer):
+        hbcont.Model(model)
+
+
+def test_bad_model_sources():
+    with pytest.raises(ValueError, match="cannot read config"):
+        hbcont.Model("no/such/model.json")
+    with pytest.raises(ValueError, match="not both"):
+        hbcont.Model("data/bearing.json", mass=[1.0])
+    with pytest.raises(ValueError, match="matrix"):
+        hbcont.Model(mass=[[[1.0]]])
+    with pytest.raises(ValueError, match="a model is"):
+        hbcont.Model(42)
+
+
+def test_newton_failure_is_a_convergence_error():
+    # Harmonic 2 of the undamped oscillator resonates at Omega = 0.5: the Jacobian is singular.
+    with pytest.raises(hbcont.ConvergenceError, match=r"singular Jacobian at Omega = 0.5"):
+        hbcont.solve(hbcont.Model(UNDAMPED), omega=0.5)
+    assert issubclass(hbcont.ConvergenceError, RuntimeError)
+
+
+def test_an_incomplete_diagram_warns_and_says_why():
+    with pytest.warns(RuntimeWarning, match="no period-1 orbit followed"):
+        d = hbcont.branches(hbcont.Model(UNDAMPED))
+    assert not d.complete
+    gaps = [p["gap"] for p in d.problems if "gap" in p]
+    assert len(gaps) == 1 and gaps[0][0] < 1.0 < gaps[0][1]
+
+
+def test_a_failing_progress_callback_does_not_abort_the_job(capfd):
+    def bad(*_):
+        raise RuntimeError("callback failed")
+
+    d = hbcont.branches(omega_min=600, omega_max=650, progress=bad)
+    assert d.complete
+    assert "callback failed" in capfd.readouterr().err
