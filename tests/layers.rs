@@ -43,19 +43,23 @@ fn sources(dir: &Path, out: &mut Vec<(String, String)>) {
 
 #[test]
 fn crates_depend_only_downwards() {
-    let ours = ["hb-core", "floquet", "cont", "sim", "xtask"];
-    let allowed: [(&str, &[&str]); 4] = [
+    let ours = ["hb-core", "floquet", "cont", "sim", "xtask", "hbcont-py"];
+    let allowed: [(&str, &[&str]); 6] = [
         ("crates/hb-core", &[]),
         ("crates/floquet", &[]),
         ("crates/cont", &["hb-core", "floquet"]),
         ("crates/sim", &["hb-core"]),
+        ("xtask", &["hb-core", "floquet", "cont", "sim"]),
+        ("crates/hbcont-py", &["xtask", "hb-core", "cont", "sim"]),
     ];
     for (krate, may) in allowed {
         for d in dependencies(krate) {
             if ours.contains(&d.as_str()) {
                 assert!(may.contains(&d.as_str()), "{krate} must not depend on {d}");
             }
-            assert_ne!(d, "anyhow", "{krate}: library crates return typed errors");
+            if krate.starts_with("crates/") && krate != "crates/hbcont-py" {
+                assert_ne!(d, "anyhow", "{krate}: library crates return typed errors");
+            }
         }
     }
 }

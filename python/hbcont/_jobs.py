@@ -60,8 +60,8 @@ def _bar(progress: Progress, total: Optional[int] = None) -> tuple:
     if total is None:
 
         def update(branch: str, parameter: float) -> None:
-            bar.set_description(branch)
-            bar.set_postfix_str(f"{parameter:.4f}")
+            bar.set_description(branch, refresh=False)
+            bar.set_postfix_str(f"{parameter:.4f}", refresh=False)
             bar.update(1)
 
     else:

@@ -1,7 +1,7 @@
 //! `cargo xtask`: the command line of the workspace (see the README).
 
 use clap::{Parser, Subcommand};
-use xtask::cmd::{bench, branches, convergence, schema, simulate, solve};
+use xtask::cmd::{bench, branches, convergence, schema, simulate, solve, test};
 
 /// Harmonic balance, continuation and Floquet stability of the ball-bearing rotor.
 #[derive(Debug, Parser)]
@@ -27,6 +27,9 @@ enum Command {
     Sweep(simulate::SweepArgs),
     /// The discretisation convergence study (Markdown table on stdout).
     Convergence(convergence::ConvergenceArgs),
+    /// The whole test suite: the Rust tests, then the Python package's (in a virtual
+    /// environment under target/).
+    Test(test::TestArgs),
 }
 
 fn main() {
@@ -40,6 +43,7 @@ fn main() {
         Command::Schema(a) => schema::run(a),
         Command::Simulate(a) => simulate::run(a),
         Command::Sweep(a) => simulate::run_sweep(a),
+        Command::Test(a) => test::run(a),
     };
     if let Err(e) = result {
         eprintln!("error: {e:#}");

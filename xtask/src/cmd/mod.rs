@@ -6,6 +6,7 @@ pub mod convergence;
 pub mod schema;
 pub mod simulate;
 pub mod solve;
+pub mod test;
 
 use anyhow::{bail, Result};
 
