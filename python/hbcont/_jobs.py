@@ -26,7 +26,17 @@ def _flag_value(value: Any) -> str:
     return str(value)
 
 
+#: Options of the command line that write files or print; the Python jobs return documents.
+_NOT_HERE = {"out", "plot", "json", "no_plots", "model", "config"}
+
+
 def _argv(options: dict) -> List[str]:
+    here = sorted(_NOT_HERE & set(options))
+    if here:
+        raise ValueError(
+            f"option `{here[0]}` is the command line's: the Python jobs write no files (use "
+            "`.to_json()` or `.files()`) and take the model as their first argument"
+        )
     argv: List[str] = []
     for key, value in options.items():
         if value is None or value is False:

@@ -98,3 +98,16 @@ def test_a_failing_progress_callback_does_not_abort_the_job(capfd):
     d = hbcont.branches(omega_min=600, omega_max=650, progress=bad)
     assert d.complete
     assert "callback failed" in capfd.readouterr().err
+
+
+@pytest.mark.parametrize("option", ["out", "plot", "model", "json"])
+def test_file_options_are_the_clis(option):
+    with pytest.raises(ValueError, match=f"option `{option}`"):
+        hbcont.branches(**{option: "x"})
+
+
+def test_a_tqdm_bar(capfd):
+    pytest.importorskip("tqdm")
+    d = hbcont.branches(omega_min=600, omega_max=650, progress=True)
+    assert d.complete
+    assert "p1" in capfd.readouterr().err

@@ -150,7 +150,7 @@ def test_pickles(tmp_path):
     m = hbcont.Model("data/models/duffing.json")
     m2 = pickle.loads(pickle.dumps(m))
     assert m2.definition == m.definition
-    d = hbcont.branches(m2, no_plots=True)
+    d = hbcont.branches(m2)
     d2 = pickle.loads(pickle.dumps(d))
     assert d2.to_json() == d.to_json()
     np.testing.assert_array_equal(d2.branches["p1"].omega, d.branches["p1"].omega)

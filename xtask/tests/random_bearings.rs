@@ -148,6 +148,7 @@ fn check(dir: &Path, range: (f64, f64)) -> Vec<String> {
         wrong.push(format!("period 1 covers {lo}..{hi}"));
     }
     // Every located special point between its neighbours on its test function.
+    let lambda_scale = 10f64.powf(((range.1 - range.0) / 50.0).log10().round());
     for s in specials {
         let b = branches.iter().find(|b| b["id"] == s["branch"]).unwrap();
         let pts = read(&dir.join(b["file"].as_str().unwrap()));
@@ -163,25 +164,38 @@ fn check(dir: &Path, range: (f64, f64)) -> Vec<String> {
             let width = (z - a).abs();
             let between = w >= a.min(z) - width - tol && w <= a.max(z) + width + tol;
             let (ta, tz) = (tests_of(&ab[0]), tests_of(&ab[1]));
+            let fold = |p: &Value| p["tangent_parameter"].as_f64().unwrap();
             match kind {
                 "pd" => between && ta.0 * tz.0 <= 0.0,
                 "ns" => between && ta.1 * tz.1 <= 0.0,
+                // The fold's test function is the tangent's parameter component, in the files;
+                // where it changes sign the branch turns, so the fold lies beyond both
+                // neighbours in the parameter, in the direction they turn from.
+                "fold" => {
+                    let (fa, fz) = (fold(&ab[0]), fold(&ab[1]));
+                    let beyond = if fa > 0.0 {
+                        w >= a.max(z) - width - tol
+                    } else {
+                        w <= a.min(z) + width + tol
+                    };
+                    // On the curve between them: no farther in the parameter than the arc
+                    // between them (scaled by lambda_scale, ARCHITECTURE.md).
+                    let arc = (ab[1]["arclength"].as_f64().unwrap()
+                        - ab[0]["arclength"].as_f64().unwrap())
+                    .abs();
+                    let near = (w - a).abs() <= arc * lambda_scale + tol;
+                    fa * fz <= 0.0 && beyond && near
+                }
                 _ => true,
             }
         });
-        // A fold: the tangent's parameter component, its test function, is not in the files;
-        // the fold lies between two neighbours in the parameter, or just beyond where the
-        // branch turns between them (within the segment's span widened by its width). Two folds
-        // may share one step (a switched branch turning right after its birth), and the sampled
-        // AFT's kinks put wiggles of about 1e-3 rad/s into the parameter near a fold (issue 14),
-        // so a fold is not required beyond its neighbours' parameters.
-        let fold_ok = kind != "fold"
-            || pts.windows(2).any(|ab| {
-                let (a, z) = (par(&ab[0]), par(&ab[1]));
-                let width = (z - a).abs();
-                w >= a.min(z) - width - tol && w <= a.max(z) + width + tol
-            });
-        if !(found && fold_ok) {
+        // A fold may lie inside its neighbours' parameters by up to their distance: the
+        // sampled AFT's kinks put wiggles of about 1e-3 rad/s into the parameter where a branch
+        // is nearly vertical (issue 14; seen on bearings 3, 5 and 8 of this seed), where the
+        // tangent's parameter component changes sign at a wiggle rather than at the smooth
+        // turn. Beyond its neighbours it may lie by any amount (a branch that dips right after
+        // its birth: bearing 4).
+        if !found {
             wrong.push(format!(
                 "{} ({kind} at {w}) is not between neighbours on its test function",
                 s["id"]

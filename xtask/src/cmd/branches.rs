@@ -520,6 +520,7 @@ pub fn documents(
                     args.cage_multipliers,
                 );
                 pj.arclength = Some(Num(bp.point.arclength));
+                pj.tangent_parameter = Some(Num(bp.point.tangent_lambda()));
                 pj
             })
             .collect();

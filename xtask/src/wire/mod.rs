@@ -189,6 +189,11 @@ pub struct PointJson {
     /// Pseudo-arclength from the branch's first point (scaled units; branches only).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub arclength: Option<Num>,
+    /// The parameter's component of the unit continuation tangent in the scaled coordinates,
+    /// oriented along the branch (branches only): the fold test function, which changes sign
+    /// at every fold.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub tangent_parameter: Option<Num>,
 }
 
 /// A branch file.

@@ -101,5 +101,6 @@ pub fn point_json<S: System>(
             absolute: Num(e.absolute),
         }),
         arclength: None,
+        tangent_parameter: None,
     }
 }
