@@ -13,6 +13,7 @@
 //!   error estimate and refined where the diagram's branches need it.
 
 pub mod branches;
+pub mod codim2;
 pub mod discretisation;
 pub mod engine;
 pub mod roots;

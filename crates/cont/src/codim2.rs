@@ -1,0 +1,534 @@
+//! Two-parameter continuation of fold and period-doubling points: the curves they trace in
+//! the (Omega, p) plane, located on minimally augmented defining systems of the harmonic
+//! balance itself (no Floquet analysis inside the defining system), and their turning points
+//! in `p` (where the instability they bound appears or disappears).
+//!
+//! The unknowns are the HB coefficients `u` and `Omega`; the continuation parameter is a model
+//! number `p` (rebuilt at every value). The defining systems:
+//!
+//! * **fold** of the period-`nu` orbits: `R(u, Omega; p) = 0` and `g = 0`, where `g` is the
+//!   bordered singularity function of `R_u`: `[R_u b; c^T 0] [v; g] = [0; 1]`. `g` vanishes
+//!   exactly where `R_u` is singular (a fold in Omega, multiplier `+1`).
+//! * **period doubling** of the period-`nu` orbits: `R(u, Omega; p) = 0` and `g = 0` with `g`
+//!   the bordered singularity function of the odd-harmonic block of the doubled system's
+//!   Jacobian at the embedded orbit: that block is singular exactly where a Floquet multiplier
+//!   is `-1` (the odd harmonics carry the Floquet eigenvector of `-1`, as in the
+//!   period-doubling switch).
+//!
+//! `g`'s derivatives: along `u` by one central difference of the Jacobian in the direction of
+//! the null vector `v` (the second derivative is symmetric: `w^T A_u[e_j] v = w^T A_u[v] e_j`,
+//! so one pair of Jacobians gives the whole row), along `Omega` and `p` by central
+//! differences; the borders `b`, `c` are the singular vectors at the start.
+
+use hb_core::layout::odd_indices;
+use hb_core::{Discretisation, HarmonicBalance, HbError, System};
+use nalgebra::{DMatrix, DVector};
+
+use crate::branches::Rebuild;
+use crate::engine::{self, Continuation, Point, StepOutcome, TerminationReason};
+use crate::ContError;
+
+/// The codimension-1 condition a curve follows.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub enum CurveKind {
+    /// A fold (limit point in Omega; multiplier `+1`).
+    Fold,
+    /// A period doubling (multiplier `-1`).
+    PeriodDoubling,
+}
+
+impl CurveKind {
+    /// `fold` or `pd`.
+    pub fn label(self) -> &'static str {
+        match self {
+            CurveKind::Fold => "fold",
+            CurveKind::PeriodDoubling => "pd",
+        }
+    }
+}
+
+/// The defining system of a fold or PD curve as an [`engine::Problem`]: unknowns `(u,
+/// kappa Omega)` (Omega scaled to the coefficients' size), parameter `p`.
+#[derive(Clone)]
+pub struct CurveProblem<S> {
+    kind: CurveKind,
+    hb: HarmonicBalance<S>,
+    /// The doubled system (PD curves).
+    hb2: Option<HarmonicBalance<S>>,
+    /// Odd coefficients of the doubled layout, and where each coefficient of `u` lands in it.
+    odd: Vec<usize>,
+    embed: Vec<usize>,
+    build: Rebuild<S>,
+    /// The parameter value the systems are built at.
+    at: f64,
+    p_scale: f64,
+    /// `z[n] = kappa * Omega`.
+    kappa: f64,
+    b: DVector<f64>,
+    c: DVector<f64>,
+}
+
+impl<S> std::fmt::Debug for CurveProblem<S> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "CurveProblem({:?} at p = {})", self.kind, self.at)
+    }
+}
+
+/// `g` and the null vectors of the bordered system of `a` with borders `b`, `c`; `None` when
+/// it is singular.
+fn bordered(
+    a: &DMatrix<f64>,
+    b: &DVector<f64>,
+    c: &DVector<f64>,
+) -> Option<(f64, DVector<f64>, DVector<f64>)> {
+    let m = a.nrows();
+    let mut big = DMatrix::zeros(m + 1, m + 1);
+    big.view_mut((0, 0), (m, m)).copy_from(a);
+    big.view_mut((0, m), (m, 1)).copy_from(b);
+    big.view_mut((m, 0), (1, m)).copy_from(&c.transpose());
+    let mut rhs = DVector::zeros(m + 1);
+    rhs[m] = 1.0;
+    let lu = big.clone().lu();
+    let x = lu.solve(&rhs)?;
+    let y = big.transpose().lu().solve(&rhs)?;
+    Some((x[m], x.rows(0, m).into_owned(), y.rows(0, m).into_owned()))
+}
+
+impl<S: System + Clone> CurveProblem<S> {
+    /// The defining system of `kind` for the period-`hb.period()` orbits of `hb` (its model is
+    /// `build(p0)`), with borders from the singular vectors of the block at `(u0, omega0)`.
+    /// `u_scale` and `omega_scale` set `kappa = u_scale / omega_scale`; `p_scale` the step of
+    /// `dR/dp`.
+    ///
+    /// # Errors
+    /// A PD curve needs a doubled discretisation that embeds the orbit's (`2H`, `2N`).
+    #[allow(clippy::too_many_arguments)]
+    pub fn new(
+        kind: CurveKind,
+        hb: HarmonicBalance<S>,
+        build: Rebuild<S>,
+        p0: f64,
+        p_scale: f64,
+        u0: &[f64],
+        omega0: f64,
+        u_scale: f64,
+        omega_scale: f64,
+    ) -> Result<Self, ContError> {
+        let (hb2, odd, embed) = match kind {
+            CurveKind::Fold => (None, vec![], vec![]),
+            CurveKind::PeriodDoubling => {
+                let d = hb.discretisation();
+                let d2 = Discretisation {
+                    harmonics: 2 * d.harmonics,
+                    samples: 2 * d.samples,
+                };
+                let hb2 = hb.with(2 * hb.period(), d2)?;
+                let (l1, l2) = (hb.layout(), hb2.layout());
+                let mut embed = vec![0; l1.len()];
+                for dof in 0..l1.ndof {
+                    embed[l1.mean(dof)] = l2.mean(dof);
+                    for k in 1..=l1.harmonics {
+                        embed[l1.cos(dof, k)] = l2.cos(dof, 2 * k);
+                        embed[l1.sin(dof, k)] = l2.sin(dof, 2 * k);
+                    }
+                }
+                (Some(hb2), odd_indices(l2), embed)
+            }
+        };
+        let mut p = Self {
+            kind,
+            hb,
+            hb2,
+            odd,
+            embed,
+            build,
+            at: f64::NAN,
+            p_scale,
+            kappa: u_scale / omega_scale,
+            b: DVector::zeros(0),
+            c: DVector::zeros(0),
+        };
+        p.prepare(p0)?;
+        let a = p.block(u0, omega0);
+        let svd = a.svd(true, true);
+        let (u, vt) = (svd.u.expect("u"), svd.v_t.expect("v_t"));
+        let k = svd
+            .singular_values
+            .iter()
+            .enumerate()
+            .min_by(|x, y| x.1.total_cmp(y.1))
+            .map(|x| x.0)
+            .expect("a block");
+        p.b = u.column(k).into_owned();
+        p.c = vt.row(k).transpose();
+        Ok(p)
+    }
+
+    /// `(u, kappa Omega)` of a solution `u` at `omega`.
+    pub fn unknowns(&self, u: &[f64], omega: f64) -> Vec<f64> {
+        let mut z = u.to_vec();
+        z.push(self.kappa * omega);
+        z
+    }
+
+    /// Omega of the unknowns `z`.
+    pub fn omega(&self, z: &[f64]) -> f64 {
+        z[z.len() - 1] / self.kappa
+    }
+
+    /// The kind of curve.
+    pub fn kind(&self) -> CurveKind {
+        self.kind
+    }
+
+    /// The balance of the orbits (its model at the last prepared parameter).
+    pub fn hb(&self) -> &HarmonicBalance<S> {
+        &self.hb
+    }
+
+    /// Puts the models at `p`.
+    ///
+    /// # Errors
+    /// The rebuild's error, or a value that changes the model's size or period.
+    pub fn prepare(&mut self, p: f64) -> Result<(), HbError> {
+        if self.at == p {
+            return Ok(());
+        }
+        let m = (self.build)(p)?;
+        if m.ndof() != self.hb.system().ndof()
+            || m.phase_period() != self.hb.system().phase_period()
+        {
+            return Err(HbError::InvalidParameter {
+                field: "the chart's parameter".into(),
+                value: p.to_string(),
+                allowed: "a value that keeps the model's dofs and period".into(),
+            });
+        }
+        if let Some(h2) = &mut self.hb2 {
+            h2.set_system(m.clone());
+        }
+        self.hb.set_system(m);
+        self.at = p;
+        Ok(())
+    }
+
+    /// The block that is singular on the curve, at `(u, omega)` (models prepared).
+    fn block(&mut self, u: &[f64], omega: f64) -> DMatrix<f64> {
+        let n = u.len();
+        match &mut self.hb2 {
+            None => {
+                let (mut r, mut j, mut dw) = (vec![0.0; n], DMatrix::zeros(n, n), vec![0.0; n]);
+                self.hb
+                    .residual_and_jacobian(u, omega, &mut r, &mut j, &mut dw);
+                j
+            }
+            Some(h2) => {
+                let n2 = h2.layout().len();
+                let mut e = vec![0.0; n2];
+                for (i, &k) in self.embed.iter().enumerate() {
+                    e[k] = u[i];
+                }
+                let (mut r, mut j, mut dw) = (vec![0.0; n2], DMatrix::zeros(n2, n2), vec![0.0; n2]);
+                h2.residual_and_jacobian(&e, omega, &mut r, &mut j, &mut dw);
+                let m = self.odd.len();
+                DMatrix::from_fn(m, m, |a, b| j[(self.odd[a], self.odd[b])])
+            }
+        }
+    }
+
+    /// The full Jacobian used for `g_u` (the balance's, or the doubled one's) at `(u, omega)`
+    /// displaced by `eps` times the null vector `v` of the block.
+    fn displaced_jacobian(
+        &mut self,
+        u: &[f64],
+        omega: f64,
+        v: &DVector<f64>,
+        eps: f64,
+    ) -> DMatrix<f64> {
+        let n = u.len();
+        match &mut self.hb2 {
+            None => {
+                let x: Vec<f64> = u.iter().zip(v.iter()).map(|(a, b)| a + eps * b).collect();
+                let (mut r, mut j, mut dw) = (vec![0.0; n], DMatrix::zeros(n, n), vec![0.0; n]);
+                self.hb
+                    .residual_and_jacobian(&x, omega, &mut r, &mut j, &mut dw);
+                j
+            }
+            Some(h2) => {
+                let n2 = h2.layout().len();
+                let mut e = vec![0.0; n2];
+                for (i, &k) in self.embed.iter().enumerate() {
+                    e[k] = u[i];
+                }
+                for (a, &k) in self.odd.iter().enumerate() {
+                    e[k] += eps * v[a];
+                }
+                let (mut r, mut j, mut dw) = (vec![0.0; n2], DMatrix::zeros(n2, n2), vec![0.0; n2]);
+                h2.residual_and_jacobian(&e, omega, &mut r, &mut j, &mut dw);
+                j
+            }
+        }
+    }
+
+    /// `g` at `(u, omega)` (models prepared); NaN where the bordered system is singular.
+    fn g(&mut self, u: &[f64], omega: f64) -> f64 {
+        let a = self.block(u, omega);
+        bordered(&a, &self.b, &self.c).map_or(f64::NAN, |x| x.0)
+    }
+
+    /// The test value of the curve's condition at a point (`g`), for reports.
+    pub fn test_value(&mut self, p: &Point) -> f64 {
+        if self.prepare(p.lambda).is_err() {
+            return f64::NAN;
+        }
+        let n = p.u.len() - 1;
+        let omega = self.omega(&p.u);
+        self.g(&p.u[..n], omega)
+    }
+}
+
+impl<S: System + Clone> engine::Problem for CurveProblem<S> {
+    fn dim(&self) -> usize {
+        self.hb.layout().len() + 1
+    }
+
+    fn residual(&mut self, z: &[f64], p: f64, r: &mut [f64]) {
+        if self.prepare(p).is_err() {
+            r.fill(f64::NAN);
+            return;
+        }
+        let n = z.len() - 1;
+        let omega = self.omega(z);
+        self.hb.residual(&z[..n], omega, &mut r[..n]);
+        r[n] = self.g(&z[..n], omega);
+    }
+
+    fn jacobian(
+        &mut self,
+        z: &[f64],
+        p: f64,
+        r: &mut [f64],
+        ju: &mut DMatrix<f64>,
+        jl: &mut [f64],
+    ) {
+        let n = z.len() - 1;
+        let omega = self.omega(z);
+        let u = &z[..n];
+        // dR/dp and dg/dp: central differences in p.
+        let h = f64::EPSILON.cbrt() * p.abs().max(self.p_scale);
+        let mut rp = vec![0.0; n + 1];
+        let mut rm = vec![0.0; n + 1];
+        engine::Problem::residual(self, z, p + h, &mut rp);
+        engine::Problem::residual(self, z, p - h, &mut rm);
+        for i in 0..=n {
+            jl[i] = (rp[i] - rm[i]) / (2.0 * h);
+        }
+        if self.prepare(p).is_err() {
+            r.fill(f64::NAN);
+            return;
+        }
+        let (mut j, mut dw) = (DMatrix::zeros(n, n), vec![0.0; n]);
+        self.hb
+            .residual_and_jacobian(u, omega, &mut r[..n], &mut j, &mut dw);
+        ju.fill(0.0);
+        ju.view_mut((0, 0), (n, n)).copy_from(&j);
+        for i in 0..n {
+            ju[(i, n)] = dw[i] / self.kappa;
+        }
+        let a = self.block(u, omega);
+        let Some((g, v, w)) = bordered(&a, &self.b, &self.c) else {
+            r[n] = f64::NAN;
+            return;
+        };
+        r[n] = g;
+        // g_u = -w^T A_u[.] v: one central difference of the Jacobian along v.
+        let scale = u
+            .iter()
+            .fold(0.0_f64, |m, x| m.max(x.abs()))
+            .max(f64::MIN_POSITIVE);
+        let vn = v.amax().max(f64::MIN_POSITIVE);
+        let eps = f64::EPSILON.cbrt() * scale / vn;
+        let dj = (self.displaced_jacobian(u, omega, &v, eps)
+            - self.displaced_jacobian(u, omega, &v, -eps))
+            / (2.0 * eps);
+        match &self.hb2 {
+            None => {
+                let row = dj.transpose() * &w;
+                for jx in 0..n {
+                    ju[(n, jx)] = -row[jx];
+                }
+            }
+            Some(_) => {
+                // The doubled Jacobian's odd rows (w lives on them) against the embedded
+                // coefficients (u lands on the even ones).
+                let n2 = dj.nrows();
+                let mut pw = DVector::zeros(n2);
+                for (a, &k) in self.odd.iter().enumerate() {
+                    pw[k] = w[a];
+                }
+                let row = dj.transpose() * pw;
+                for (jx, &k) in self.embed.iter().enumerate() {
+                    ju[(n, jx)] = -row[k];
+                }
+            }
+        }
+        // g_Omega: central difference.
+        let hw = f64::EPSILON.cbrt() * omega.abs().max(1.0);
+        let gp = self.g(u, omega + hw);
+        let gm = self.g(u, omega - hw);
+        ju[(n, n)] = (gp - gm) / (2.0 * hw) / self.kappa;
+    }
+}
+
+/// A point of a curve.
+#[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
+pub struct CurvePoint {
+    /// The model parameter.
+    pub parameter: f64,
+    /// Omega (rad/s).
+    pub omega: f64,
+    /// The HB coefficients of the critical orbit.
+    pub u: Vec<f64>,
+    /// The parameter's component of the curve's tangent (scaled; changes sign at a turning
+    /// point).
+    pub tangent_parameter: f64,
+}
+
+/// Why a curve ended.
+#[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
+pub enum CurveEnd {
+    /// Omega left the window at this value.
+    LeftWindow {
+        /// Omega where it left.
+        omega: f64,
+    },
+    /// The parameter reached a bound.
+    ParameterBound {
+        /// The bound.
+        parameter: f64,
+    },
+    /// The curve closed on itself.
+    Closed,
+    /// The step limit.
+    MaxSteps,
+    /// The continuation failed (with its message).
+    Failed(String),
+}
+
+/// A turning point of a curve in the parameter: beyond it (in the direction it turns from),
+/// the curve's instability does not exist at any Omega of the branch.
+#[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
+pub struct TurningPoint {
+    /// The parameter where the curve turns.
+    pub parameter: f64,
+    /// Omega there.
+    pub omega: f64,
+    /// Whether the location met the tolerance.
+    pub located: bool,
+}
+
+/// One half of a curve traced from its start in one direction of the parameter.
+#[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
+pub struct HalfCurve {
+    /// Its points, from the start.
+    pub points: Vec<CurvePoint>,
+    /// Its turning points in the parameter.
+    pub turning: Vec<TurningPoint>,
+    /// Why it ended.
+    pub end: CurveEnd,
+}
+
+/// Traces the curve of `problem` from `(u0, omega0)` at `p0` in the direction `direction`
+/// (`+1` or `-1` in p) within `settings`' parameter bounds and the Omega window
+/// `[omega_min, omega_max]`, locating its turning points in p to `p_tolerance`.
+///
+/// # Errors
+/// The start does not converge on the defining system.
+#[allow(clippy::too_many_arguments)]
+pub fn trace<S: System + Clone>(
+    problem: CurveProblem<S>,
+    u0: &[f64],
+    omega0: f64,
+    p0: f64,
+    direction: f64,
+    settings: engine::Settings,
+    omega_window: (f64, f64),
+    p_tolerance: f64,
+    progress: &mut dyn FnMut(f64, f64),
+) -> Result<HalfCurve, ContError> {
+    let z0 = problem.unknowns(u0, omega0);
+    let mut c = Continuation::new(problem, &z0, p0, direction, settings)?;
+    let point = |c: &Continuation<CurveProblem<S>>, q: &Point| {
+        let n = q.u.len() - 1;
+        CurvePoint {
+            parameter: q.lambda,
+            omega: c.problem().omega(&q.u),
+            u: q.u[..n].to_vec(),
+            tangent_parameter: q.tangent_lambda(),
+        }
+    };
+    let mut last = c.current().clone();
+    let mut points = vec![point(&c, &last)];
+    let mut turning = Vec::new();
+    let end = loop {
+        match c.step() {
+            Ok(StepOutcome::Point(q)) => {
+                if last.tangent_lambda() * q.tangent_lambda() < 0.0 {
+                    let located = c.locate::<ContError>(
+                        &last,
+                        &q,
+                        last.tangent_lambda(),
+                        q.tangent_lambda(),
+                        p_tolerance,
+                        |_, x| Ok(x.tangent_lambda()),
+                    );
+                    if let Ok((at, _, ok)) = located {
+                        turning.push(TurningPoint {
+                            parameter: at.lambda,
+                            omega: c.problem().omega(&at.u),
+                            located: ok,
+                        });
+                    }
+                }
+                let cp = point(&c, &q);
+                progress(cp.parameter, cp.omega);
+                let outside = cp.omega < omega_window.0 || cp.omega > omega_window.1;
+                points.push(cp);
+                last = q;
+                if outside {
+                    break CurveEnd::LeftWindow {
+                        omega: points.last().expect("a point").omega,
+                    };
+                }
+                match c.termination() {
+                    Some(TerminationReason::LambdaBound { lambda }) => {
+                        break CurveEnd::ParameterBound { parameter: lambda }
+                    }
+                    Some(TerminationReason::ClosedLoop) => break CurveEnd::Closed,
+                    Some(TerminationReason::MaxSteps) => break CurveEnd::MaxSteps,
+                    _ => {}
+                }
+            }
+            Ok(StepOutcome::Done(reason)) => {
+                break match reason {
+                    TerminationReason::LambdaBound { lambda } => {
+                        CurveEnd::ParameterBound { parameter: lambda }
+                    }
+                    TerminationReason::ClosedLoop => CurveEnd::Closed,
+                    _ => CurveEnd::MaxSteps,
+                }
+            }
+            Err(e) => break CurveEnd::Failed(e.to_string()),
+        }
+    };
+    Ok(HalfCurve {
+        points,
+        turning,
+        end,
+    })
+}
