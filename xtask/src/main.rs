@@ -1,7 +1,7 @@
 //! `cargo xtask`: the command line of the workspace (see the README).
 
 use clap::{Parser, Subcommand};
-use xtask::cmd::{bench, branches, convergence, schema, simulate, solve, test};
+use xtask::cmd::{bench, branches, chart, convergence, schema, simulate, solve, test};
 
 /// Harmonic balance, continuation and Floquet stability of the ball-bearing rotor.
 #[derive(Debug, Parser)]
@@ -21,6 +21,8 @@ enum Command {
     Solve(solve::SolveArgs),
     /// Write (or check) the JSON Schema files of the outputs, or validate an output folder.
     Schema(schema::SchemaArgs),
+    /// The design chart: fold and period-doubling curves in the (Omega, parameter) plane.
+    Chart(chart::ChartArgs),
     /// Time-domain integration at one speed: Poincare points, kind of motion, largest Lyapunov exponent.
     Simulate(simulate::SimulateArgs),
     /// Brute-force bifurcation diagram and Lyapunov curve, swept up and down (in parallel).
@@ -38,6 +40,7 @@ fn main() {
     let result = match &cli.command {
         Command::Bench(a) => bench::run(a),
         Command::Branches(a) => branches::run(a),
+        Command::Chart(a) => chart::run(a),
         Command::Solve(a) => solve::run(a),
         Command::Convergence(a) => convergence::run(a),
         Command::Schema(a) => schema::run(a),

@@ -835,3 +835,93 @@ pub fn sweep_plots(
     })?;
     Ok(())
 }
+
+/// The chart, `chart.{svg,png}`: the curves in the (Omega, parameter) plane (fold curves
+/// black, period-doubling curves in colour, dashed for period 2), their turning points, and
+/// the model's own value of the parameter with the diagram's special points on it.
+///
+/// # Errors
+/// A drawing failure.
+pub fn chart_plots(
+    staging: &mut Staging,
+    dir: &Path,
+    c: &crate::jobs::chart::Chart,
+    param: &str,
+) -> Result<()> {
+    let (wmin, wmax) = (c.base.range.min, c.base.range.max);
+    let (plo, phi) = c
+        .curves
+        .iter()
+        .flat_map(|k| k.points.iter().map(|p| p.parameter))
+        .chain([c.value])
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+            (a.min(v), b.max(v))
+        });
+    let pad = 0.05 * (phi - plo).max(1e-12 * c.value.abs().max(1.0));
+    let name = if c.base.loaded.model.name.is_empty() {
+        "model"
+    } else {
+        c.base.loaded.model.name.as_str()
+    };
+    let title = format!("{name}: fold and period-doubling curves");
+    let xlabel = parameter_label(&c.base);
+    both!(staging, dir, "chart", |root| {
+        let e = |e| anyhow!("plot: {e:?}");
+        root.fill(&WHITE).map_err(e)?;
+        let mut chart = ChartBuilder::on(&root)
+            .caption(&title, ("sans-serif", 24))
+            .margin(16)
+            .x_label_area_size(50)
+            .y_label_area_size(90)
+            .build_cartesian_2d(wmin..wmax, (plo - pad)..(phi + pad))
+            .map_err(e)?;
+        mesh!(chart, xlabel.as_str(), param);
+        chart
+            .draw_series(LineSeries::new(
+                [(wmin, c.value), (wmax, c.value)],
+                BLACK.mix(0.3).stroke_width(1),
+            ))
+            .map_err(e)?
+            .label(format!("the model's {param}"))
+            .legend(|(x, y)| PathElement::new([(x, y), (x + 20, y)], BLACK.mix(0.3)));
+        let mut pd_colour = 0;
+        for k in &c.curves {
+            let col = if k.kind == cont::codim2::CurveKind::Fold {
+                BLACK.to_rgba()
+            } else {
+                pd_colour += 1;
+                colour(pd_colour).to_rgba()
+            };
+            let pts: Vec<(f64, f64)> = k.points.iter().map(|p| (p.omega, p.parameter)).collect();
+            let style = col.stroke_width(2);
+            let drawn = if k.period == 1 {
+                chart.draw_series(LineSeries::new(pts, style)).map_err(e)?
+            } else {
+                chart
+                    .draw_series(DashedLineSeries::new(pts, 8, 5, style))
+                    .map_err(e)?
+            };
+            drawn
+                .label(format!(
+                    "{} (period {}, through {})",
+                    k.id,
+                    k.period,
+                    k.through.join(", ")
+                ))
+                .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], col.stroke_width(2)));
+            for t in &k.turning {
+                chart
+                    .draw_series([EmptyElement::at((t.omega, t.parameter))
+                        + Circle::new((0, 0), 6, BLACK.filled())
+                        + Text::new(
+                            format!("{} {:.4}", k.id, t.parameter),
+                            (9, -16),
+                            ("sans-serif", 14).into_font(),
+                        )])
+                    .map_err(e)?;
+            }
+        }
+        legend!(chart);
+        Ok(())
+    })
+}

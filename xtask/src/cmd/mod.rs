@@ -2,6 +2,7 @@
 
 pub mod bench;
 pub mod branches;
+pub mod chart;
 pub mod convergence;
 pub mod schema;
 pub mod simulate;

@@ -11,7 +11,7 @@ use schemars::{generate::SchemaSettings, JsonSchema};
 use serde_json::Value;
 
 use crate::io::{to_json, write_file};
-use crate::wire::{BranchJson, DiagramJson, PointJson};
+use crate::wire::{BranchJson, ChartJson, DiagramJson, PointJson};
 
 /// Options of `schema`.
 #[derive(Debug, clap::Args)]
@@ -63,6 +63,10 @@ pub fn schemas() -> Vec<(&'static str, Value)> {
         (
             "branch.schema.json",
             schema_of::<BranchJson>("hbcont.branch, schema_version 2"),
+        ),
+        (
+            "chart.schema.json",
+            schema_of::<ChartJson>("hbcont.chart, schema_version 1"),
         ),
         (
             "point.schema.json",

@@ -558,3 +558,91 @@ mod tests {
         assert_eq!(serde_json::to_string(&Num(2.5e-5)).unwrap(), "0.000025");
     }
 }
+
+/// `chart.json` (`hbcont.chart`, version 1): fold and period-doubling curves in the
+/// (Omega, parameter) plane.
+#[derive(Debug, Clone, Serialize, JsonSchema)]
+pub struct ChartJson {
+    /// `hbcont.chart`.
+    pub schema: &'static str,
+    /// 1.
+    pub schema_version: u32,
+    /// The model.
+    pub model: ModelJson,
+    /// The parameter's JSON pointer.
+    pub parameter: String,
+    /// Its value in the model (where the curves start, from the diagram there).
+    pub value: Num,
+    /// The settings.
+    pub settings: ChartSettingsJson,
+    /// The curves.
+    pub curves: Vec<CurveJson>,
+    /// The codimension-2 points found on the curves: `turning` (a curve turns in the
+    /// parameter: beyond it, in the direction it turns from, the curve's instability does not
+    /// exist at any Omega of the window; on a fold curve where two folds merge: the cusp of a
+    /// hysteresis).
+    pub codim2: Vec<Codim2Json>,
+}
+
+/// The settings of a chart.
+#[derive(Debug, Clone, Serialize, JsonSchema)]
+pub struct ChartSettingsJson {
+    /// The parameter's window.
+    pub parameter_min: Num,
+    /// The parameter's window.
+    pub parameter_max: Num,
+    /// The Omega window.
+    pub omega_min: Num,
+    /// The Omega window.
+    pub omega_max: Num,
+    /// The discretisation preset.
+    pub preset: &'static str,
+    /// Highest period of the diagram whose points are followed.
+    pub max_period: usize,
+    /// Location tolerance of the turning points in the parameter.
+    pub parameter_tolerance: Num,
+}
+
+/// One curve of a chart.
+#[derive(Debug, Clone, Serialize, JsonSchema)]
+pub struct CurveJson {
+    /// `fold-c1`, `pd-c2`, ...
+    pub id: String,
+    /// `fold` or `pd`.
+    pub kind: &'static str,
+    /// The period of its orbits (ball passages).
+    pub period: usize,
+    /// The special points of the diagram at the model's value on this curve.
+    pub through: Vec<String>,
+    /// Its points in order along the curve.
+    pub points: Vec<CurvePointJson>,
+    /// Why its two ends ended.
+    pub ends: [String; 2],
+}
+
+/// A point of a curve.
+#[derive(Debug, Clone, Serialize, JsonSchema)]
+pub struct CurvePointJson {
+    /// Omega (rad/s).
+    pub omega: Num,
+    /// The parameter.
+    pub parameter: Num,
+    /// The multiplier nearest the critical value (`+1` fold, `-1` PD), over the orbit's
+    /// period.
+    pub multiplier: ComplexJson,
+}
+
+/// A codimension-2 point of a chart.
+#[derive(Debug, Clone, Serialize, JsonSchema)]
+pub struct Codim2Json {
+    /// `turning`.
+    pub kind: &'static str,
+    /// The curve it lies on.
+    pub curve: String,
+    /// Omega (rad/s).
+    pub omega: Num,
+    /// The parameter.
+    pub parameter: Num,
+    /// Whether its location met the tolerance.
+    pub located: bool,
+}

@@ -1,0 +1,228 @@
+//! `cargo xtask chart`: the design chart, fold and period-doubling curves in the (Omega,
+//! parameter) plane with their turning points.
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use anyhow::{bail, Result};
+use cont::codim2::CurveEnd;
+use indicatif::{ProgressBar, ProgressStyle};
+
+use crate::io::{read_model, to_json, Staging};
+use crate::jobs::chart::{chart, Chart, Request};
+use crate::wire::*;
+
+/// Options of `chart`.
+#[derive(Debug, clap::Args)]
+pub struct ChartArgs {
+    /// The model number charted against Omega (a JSON pointer such as `/load` or
+    /// `/elements/0/clearance`).
+    #[arg(long)]
+    pub param: String,
+    /// Lower end of the parameter's window.
+    #[arg(long, allow_negative_numbers = true)]
+    pub param_min: f64,
+    /// Upper end of the parameter's window.
+    #[arg(long, allow_negative_numbers = true)]
+    pub param_max: f64,
+    /// Model file (`hbcont.model` or the six-field bearing file).
+    #[arg(long = "model", alias = "config", default_value = crate::io::DEFAULT_CONFIG)]
+    pub config: PathBuf,
+    /// Lower end of the Omega window (default: the model file's `omega.min`, else 480).
+    #[arg(long, allow_negative_numbers = true)]
+    pub omega_min: Option<f64>,
+    /// Upper end of the Omega window (default: the model file's `omega.max`, else 1000).
+    #[arg(long, allow_negative_numbers = true)]
+    pub omega_max: Option<f64>,
+    /// Output folder.
+    #[arg(long, default_value = "out/chart")]
+    pub out: PathBuf,
+    /// Discretisation preset: paper or converged.
+    #[arg(long, default_value = "converged")]
+    pub preset: String,
+    /// Highest period of the diagram whose fold and PD points are followed (1 or 2).
+    #[arg(long, default_value_t = 2, value_parser = super::count, allow_negative_numbers = true)]
+    pub max_period: usize,
+    /// Do not draw the plot.
+    #[arg(long)]
+    pub no_plots: bool,
+}
+
+fn end_label(e: &CurveEnd, param: &str) -> String {
+    match e {
+        CurveEnd::LeftWindow { omega } => format!("left the Omega window at {omega}"),
+        CurveEnd::ParameterBound { parameter } => format!("reached {param} = {parameter}"),
+        CurveEnd::Closed => "closed".into(),
+        CurveEnd::MaxSteps => "step limit".into(),
+        CurveEnd::Failed(m) => format!("failed: {m}"),
+    }
+}
+
+/// The chart's document.
+///
+/// # Errors
+/// A non-finite number.
+pub fn document(args: &ChartArgs, c: &Chart) -> Result<Vec<u8>> {
+    let p_scale = c.curves.first().map_or(1.0, |_| {
+        let w = args.param_max - args.param_min;
+        format!("1e{}", (w / 50.0).log10().round() as i32)
+            .parse::<f64>()
+            .expect("a power of ten")
+    });
+    let doc = ChartJson {
+        schema: "hbcont.chart",
+        schema_version: 1,
+        model: ModelJson {
+            name: c.base.loaded.model.name.clone(),
+            file: args.config.display().to_string(),
+            definition: c.base.loaded.value.clone(),
+        },
+        parameter: args.param.clone(),
+        value: Num(c.value),
+        settings: ChartSettingsJson {
+            parameter_min: Num(args.param_min),
+            parameter_max: Num(args.param_max),
+            omega_min: Num(c.base.range.min),
+            omega_max: Num(c.base.range.max),
+            preset: c.base.preset.name(),
+            max_period: args.max_period,
+            parameter_tolerance: Num(1e-7 * p_scale),
+        },
+        curves: c
+            .curves
+            .iter()
+            .map(|k| CurveJson {
+                id: k.id.clone(),
+                kind: k.kind.label(),
+                period: k.period,
+                through: k.through.clone(),
+                points: k
+                    .points
+                    .iter()
+                    .map(|p| CurvePointJson {
+                        omega: Num(p.omega),
+                        parameter: Num(p.parameter),
+                        multiplier: complexes(&[p.multiplier])[0],
+                    })
+                    .collect(),
+                ends: [
+                    end_label(&k.ends[0], &args.param),
+                    end_label(&k.ends[1], &args.param),
+                ],
+            })
+            .collect(),
+        codim2: c
+            .curves
+            .iter()
+            .flat_map(|k| {
+                k.turning.iter().map(|t| Codim2Json {
+                    kind: "turning",
+                    curve: k.id.clone(),
+                    omega: Num(t.omega),
+                    parameter: Num(t.parameter),
+                    located: t.located,
+                })
+            })
+            .collect(),
+    };
+    to_json(&doc)
+}
+
+/// Runs `chart`.
+pub fn run(args: &ChartArgs) -> Result<()> {
+    let t0 = Instant::now();
+    for (name, v) in [
+        ("--param-min", args.param_min),
+        ("--param-max", args.param_max),
+    ] {
+        if !v.is_finite() {
+            bail!("invalid {name} {v}: must be a finite number");
+        }
+    }
+    if args.param_min >= args.param_max {
+        bail!(
+            "invalid range: --param-min {} must be less than --param-max {}",
+            args.param_min,
+            args.param_max
+        );
+    }
+    if !(1..=2).contains(&args.max_period) {
+        bail!("invalid --max-period {}: must be 1 or 2", args.max_period);
+    }
+    let preset = args.preset.parse()?;
+    let loaded = read_model(&args.config)?;
+    let (dmin, dmax) = loaded.model.omega_range.unwrap_or((480.0, 1000.0));
+    let (lo, hi) = (
+        args.omega_min.unwrap_or(dmin),
+        args.omega_max.unwrap_or(dmax),
+    );
+    for (name, v) in [("--omega-min", lo), ("--omega-max", hi)] {
+        if !(v.is_finite() && v > 0.0) {
+            bail!("invalid {name} {v}: must be a finite number > 0 (rad/s)");
+        }
+    }
+    if lo >= hi {
+        bail!("invalid range: --omega-min {lo} must be less than --omega-max {hi}");
+    }
+    loaded.parameter(&args.param)?;
+    let mut staging = Staging::claim(&args.out)?;
+    let bar = ProgressBar::new_spinner();
+    bar.set_style(
+        ProgressStyle::with_template("{spinner} [{elapsed_precise}] {msg:>10} at {prefix}")
+            .expect("progress template"),
+    );
+    let c = chart(
+        Request {
+            loaded,
+            preset,
+            omega: (lo, hi),
+            param: args.param.clone(),
+            range: (args.param_min, args.param_max),
+            max_period: args.max_period,
+        },
+        &mut |id, p, w| {
+            bar.set_message(id.to_string());
+            bar.set_prefix(format!("{p:.6}, Omega {w:.3}"));
+            bar.tick();
+        },
+    )?;
+    bar.finish_and_clear();
+    let bytes = document(args, &c)?;
+    staging.write(&args.out.join("chart.json"), &bytes)?;
+    if !args.no_plots {
+        crate::plot::chart_plots(&mut staging, &args.out, &c, &args.param)?;
+    }
+    staging.commit()?;
+    println!(
+        "{:<8} {:<5} {:>6} {:>7} {:<12} ends",
+        "curve", "kind", "period", "points", "through"
+    );
+    for k in &c.curves {
+        println!(
+            "{:<8} {:<5} {:>6} {:>7} {:<12} {} / {}",
+            k.id,
+            k.kind.label(),
+            k.period,
+            k.points.len(),
+            k.through.join(","),
+            end_label(&k.ends[0], &args.param),
+            end_label(&k.ends[1], &args.param)
+        );
+        for t in &k.turning {
+            println!(
+                "         turns at {} = {:.9} (Omega {:.6}){}",
+                args.param,
+                t.parameter,
+                t.omega,
+                if t.located { "" } else { " (not located)" }
+            );
+        }
+    }
+    log::info!("chart in {:.2} s", t0.elapsed().as_secs_f64());
+    eprintln!(
+        "chart in {:.1} s; files in {}",
+        t0.elapsed().as_secs_f64(),
+        args.out.display()
+    );
+    Ok(())
+}

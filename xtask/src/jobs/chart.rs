@@ -1,0 +1,254 @@
+//! The design chart: every fold and period-doubling point of the diagram at the model's own
+//! value of a parameter, followed as a curve in the (Omega, parameter) plane on its defining
+//! system (`cont::codim2`), with the curves' turning points in the parameter.
+
+use anyhow::{bail, Context, Result};
+use cont::codim2::{trace, CurveEnd, CurveKind, CurveProblem, HalfCurve, TurningPoint};
+use cont::stability::{orbit_stability, StabilitySettings};
+use hb_core::{HarmonicBalance, Preset};
+use nalgebra::Complex;
+
+use super::branches::{compute, Computed, Range, Request as DiagramRequest};
+use super::model::Loaded;
+
+/// What to chart.
+#[derive(Debug, Clone)]
+pub struct Request {
+    /// The model.
+    pub loaded: Loaded,
+    /// The preset.
+    pub preset: Preset,
+    /// The Omega window.
+    pub omega: (f64, f64),
+    /// The parameter's JSON pointer.
+    pub param: String,
+    /// Its window.
+    pub range: (f64, f64),
+    /// Highest period of the diagram whose points are followed.
+    pub max_period: usize,
+}
+
+/// A point of a curve with its critical multiplier.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Point {
+    /// Omega (rad/s).
+    pub omega: f64,
+    /// The parameter.
+    pub parameter: f64,
+    /// The multiplier nearest the curve's critical value (`+1` fold, `-1` PD).
+    pub multiplier: Complex<f64>,
+}
+
+/// One curve.
+#[derive(Debug, Clone)]
+pub struct Curve {
+    /// `fold-c1`, `pd-c2`, ...
+    pub id: String,
+    /// Its kind.
+    pub kind: CurveKind,
+    /// The period of its orbits (ball passages).
+    pub period: usize,
+    /// The special points of the diagram at the model's value that lie on it.
+    pub through: Vec<String>,
+    /// Its points, by increasing arclength.
+    pub points: Vec<Point>,
+    /// Its turning points in the parameter.
+    pub turning: Vec<TurningPoint>,
+    /// Why each end ended: `[first, last]`.
+    pub ends: [CurveEnd; 2],
+    /// Omega wherever the curve crosses the model's own value of the parameter.
+    pub crossings: Vec<f64>,
+}
+
+impl Curve {
+    /// Whether the curve crosses the model's value at `omega` (within `tol`).
+    fn passes(&self, omega: f64, tol: f64) -> bool {
+        self.crossings.iter().any(|w| (w - omega).abs() <= tol)
+    }
+}
+
+/// The chart and the diagram it starts from.
+pub struct Chart {
+    /// The diagram at the model's value.
+    pub base: Computed,
+    /// The parameter's value in the model.
+    pub value: f64,
+    /// The curves.
+    pub curves: Vec<Curve>,
+    /// The special points whose curve could not be followed, with the reason.
+    pub problems: Vec<(String, String)>,
+}
+
+fn power_of_ten(e: f64) -> f64 {
+    format!("1e{}", e as i32).parse().expect("a power of ten")
+}
+
+/// Where a traced curve crosses `p0`, by linear interpolation of Omega.
+fn crossings(points: &[cont::codim2::CurvePoint], p0: f64) -> Vec<f64> {
+    points
+        .windows(2)
+        .filter(|w| (w[0].parameter - p0) * (w[1].parameter - p0) <= 0.0)
+        .filter(|w| w[0].parameter != w[1].parameter)
+        .map(|w| {
+            let t = (p0 - w[0].parameter) / (w[1].parameter - w[0].parameter);
+            w[0].omega + t * (w[1].omega - w[0].omega)
+        })
+        .collect()
+}
+
+/// Charts the model.
+///
+/// # Errors
+/// The model's value of the parameter outside its window, an invalid pointer, a failed
+/// diagram, or a curve whose start does not converge.
+pub fn chart(req: Request, progress: &mut dyn FnMut(&str, f64, f64)) -> Result<Chart> {
+    let (value, build) = req.loaded.parameter(&req.param)?;
+    let (pmin, pmax) = req.range;
+    if !(pmin <= value && value <= pmax) {
+        bail!(
+            "the model's {} = {value} is outside --param-min {pmin} .. --param-max {pmax}: the chart starts from the diagram at the model's own value",
+            req.param
+        );
+    }
+    let base = compute(
+        DiagramRequest {
+            loaded: req.loaded.clone(),
+            preset: req.preset,
+            range: Range {
+                min: req.omega.0,
+                max: req.omega.1,
+                omega: None,
+            },
+            param: None,
+            max_period: req.max_period,
+        },
+        &mut |id, w| progress(id, value, w),
+    )?;
+    let p_scale = power_of_ten(((pmax - pmin) / 50.0).log10().round());
+    let mut settings = base.settings.cont;
+    settings.lambda_min = pmin;
+    settings.lambda_max = pmax;
+    settings.lambda_scale = p_scale;
+    settings.max_steps = 500;
+    settings.max_corrector_iterations = 20;
+    let stability = StabilitySettings {
+        cross_check: false,
+        ..base.settings.stability
+    };
+    let window = (req.omega.0, req.omega.1);
+    let mut curves: Vec<Curve> = Vec::new();
+    let mut problems = Vec::new();
+    for s in &base.diagram.specials {
+        let kind = match s.special.kind.label() {
+            "fold" => CurveKind::Fold,
+            "pd" => CurveKind::PeriodDoubling,
+            _ => continue,
+        };
+        let b = base
+            .diagram
+            .branches
+            .iter()
+            .find(|b| b.id == s.branch)
+            .expect("the special point's branch");
+        let period = b.branch.period;
+        // Already on a curve of the same kind and period (two folds joined at a cusp, a PD
+        // point reached from both sides).
+        let tol = 1e-4 * (window.1 - window.0);
+        if let Some(c) = curves
+            .iter_mut()
+            .find(|c| c.kind == kind && c.period == period && c.passes(s.special.omega, tol))
+        {
+            c.through.push(s.id.clone());
+            continue;
+        }
+        let hb = HarmonicBalance::new(base.loaded.model.clone(), period, b.branch.discretisation)?;
+        let (u, omega) = (&s.special.at.point.u, s.special.omega);
+        let id = format!("{}-c{}", kind.label(), curves.len() + 1);
+        let mut halves: Vec<HalfCurve> = Vec::new();
+        let mut failed = None;
+        for dir in [-1.0, 1.0] {
+            let problem = CurveProblem::new(
+                kind,
+                hb.clone(),
+                build.clone(),
+                value,
+                value.abs().max(pmax - pmin),
+                u,
+                omega,
+                settings.u_scale,
+                base.settings.cont.lambda_scale,
+            )?;
+            match trace(
+                problem,
+                u,
+                omega,
+                value,
+                dir,
+                settings,
+                window,
+                1e-7 * p_scale,
+                &mut |p, w| progress(&id, p, w),
+            ) {
+                Ok(half) => halves.push(half),
+                Err(e) => {
+                    failed = Some(format!(
+                        "the {} curve through {} at Omega = {omega}: {e}",
+                        kind.label(),
+                        s.id
+                    ));
+                    break;
+                }
+            }
+        }
+        if let Some(reason) = failed {
+            log::warn!("{reason}");
+            problems.push((s.id.clone(), reason));
+            continue;
+        }
+        let [down, up]: [HalfCurve; 2] = halves.try_into().expect("two halves");
+        // The points by arclength: the lower half reversed, then the upper one (the start once).
+        let mut pts: Vec<cont::codim2::CurvePoint> = down.points.iter().rev().cloned().collect();
+        pts.extend(up.points.iter().skip(1).cloned());
+        let mut hb_at = hb.clone();
+        let mut points = Vec::with_capacity(pts.len());
+        for p in &pts {
+            let m = build(p.parameter)?;
+            hb_at.set_system(m);
+            let orbit = hb_core::newton::orbit(&hb_at, &p.u, p.omega);
+            let st = orbit_stability(hb_at.system(), &orbit, &stability).with_context(|| {
+                format!("multipliers on {id} at {} = {}", req.param, p.parameter)
+            })?;
+            let target = if kind == CurveKind::Fold { 1.0 } else { -1.0 };
+            let multiplier = *st
+                .multipliers
+                .values
+                .iter()
+                .min_by(|a, b| (*a - target).norm().total_cmp(&(*b - target).norm()))
+                .expect("multipliers");
+            points.push(Point {
+                omega: p.omega,
+                parameter: p.parameter,
+                multiplier,
+            });
+        }
+        let mut turning = down.turning.clone();
+        turning.reverse();
+        turning.extend(up.turning.iter().cloned());
+        curves.push(Curve {
+            id,
+            kind,
+            period,
+            through: vec![s.id.clone()],
+            points,
+            turning,
+            ends: [down.end, up.end],
+            crossings: crossings(&pts, value),
+        });
+    }
+    Ok(Chart {
+        base,
+        value,
+        curves,
+        problems,
+    })
+}
