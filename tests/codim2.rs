@@ -90,6 +90,7 @@ fn duffing_fold_curve_is_the_amplitude_equations_and_turns_at_its_cusp() {
                 cs,
                 (0.3, 3.0),
                 1e-10,
+                &[],
                 &mut |_, _| {},
             )
             .unwrap();
@@ -228,6 +229,7 @@ fn mathieu_period_doubling_curves_are_the_transition_curves() {
                 cs,
                 (1.0, 3.0),
                 1e-10,
+                &[],
                 &mut |_, _| {},
             )
             .unwrap();

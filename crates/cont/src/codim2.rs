@@ -439,13 +439,16 @@ pub struct HalfCurve {
     pub points: Vec<CurvePoint>,
     /// Its turning points in the parameter.
     pub turning: Vec<TurningPoint>,
+    /// Its points located exactly at the requested parameter values (`marks`), in order.
+    pub marked: Vec<CurvePoint>,
     /// Why it ended.
     pub end: CurveEnd,
 }
 
 /// Traces the curve of `problem` from `(u0, omega0)` at `p0` in the direction `direction`
 /// (`+1` or `-1` in p) within `settings`' parameter bounds and the Omega window
-/// `[omega_min, omega_max]`, locating its turning points in p to `p_tolerance`.
+/// `[omega_min, omega_max]`, locating its turning points in p to `p_tolerance`, and a point
+/// exactly at each value of `marks` it passes (to `p_tolerance`).
 ///
 /// # Errors
 /// The start does not converge on the defining system.
@@ -459,6 +462,7 @@ pub fn trace<S: System + Clone>(
     settings: engine::Settings,
     omega_window: (f64, f64),
     p_tolerance: f64,
+    marks: &[f64],
     progress: &mut dyn FnMut(f64, f64),
 ) -> Result<HalfCurve, ContError> {
     let z0 = problem.unknowns(u0, omega0);
@@ -475,9 +479,21 @@ pub fn trace<S: System + Clone>(
     let mut last = c.current().clone();
     let mut points = vec![point(&c, &last)];
     let mut turning = Vec::new();
+    let mut marked = Vec::new();
     let end = loop {
         match c.step() {
             Ok(StepOutcome::Point(q)) => {
+                for &v in marks {
+                    let (ga, gb) = (last.lambda - v, q.lambda - v);
+                    if ga * gb < 0.0 || gb == 0.0 {
+                        let at = c.locate::<ContError>(&last, &q, ga, gb, p_tolerance, |_, x| {
+                            Ok(x.lambda - v)
+                        });
+                        if let Ok((at, _, true)) = at {
+                            marked.push(point(&c, &at));
+                        }
+                    }
+                }
                 if last.tangent_lambda() * q.tangent_lambda() < 0.0 {
                     let located = c.locate::<ContError>(
                         &last,
@@ -529,6 +545,65 @@ pub fn trace<S: System + Clone>(
     Ok(HalfCurve {
         points,
         turning,
+        marked,
         end,
+    })
+}
+
+/// A period-doubling point of the curve moved, at its parameter value, onto the root of the
+/// Floquet test function that `branches` locates (`mu + 1` for the real multiplier nearest
+/// `-1`, by the accurate method on the HB orbit), from the defining system's Omega.
+///
+/// The defining system's condition (the doubled balance's odd block singular) is Hill's
+/// method truncated at the doubled harmonics; with a contact's kinks its root differs from
+/// the Floquet one by up to 0.02 rad/s on the bearing. The polished points are the ones a
+/// one-parameter run finds. Secant iterations on Omega, each a Newton solve of the balance
+/// from the previous orbit and one Floquet analysis, until the step is below `omega_tol`.
+///
+/// # Errors
+/// A Newton or Floquet failure, or no convergence in 30 iterations.
+pub fn polish_pd<S: System + Clone>(
+    hb: &mut HarmonicBalance<S>,
+    u: &[f64],
+    omega: f64,
+    stability: &crate::stability::StabilitySettings,
+    omega_tol: f64,
+) -> Result<(f64, Vec<f64>), ContError> {
+    let mut test = |w: f64, u: &mut Vec<f64>| -> Result<f64, ContError> {
+        hb_core::newton::solve(hb, u, w, &hb_core::NewtonSettings::default())?;
+        let orbit = hb_core::newton::orbit(hb, u, w);
+        let st = crate::stability::orbit_stability(hb.system(), &orbit, stability)?;
+        let mu = st
+            .multipliers
+            .values
+            .iter()
+            .min_by(|a, b| (**a + 1.0).norm().total_cmp(&(**b + 1.0).norm()))
+            .copied()
+            .expect("multipliers");
+        Ok(mu.re + 1.0)
+    };
+    let (mut w0, mut u0) = (omega, u.to_vec());
+    let mut f0 = test(w0, &mut u0)?;
+    let mut w1 = omega + 100.0 * omega_tol.max(1e-12 * omega.abs());
+    let mut u1 = u0.clone();
+    let mut f1 = test(w1, &mut u1)?;
+    for _ in 0..30 {
+        if f1 == f0 {
+            break;
+        }
+        let w2 = w1 - f1 * (w1 - w0) / (f1 - f0);
+        let mut u2 = u1.clone();
+        let f2 = test(w2, &mut u2)?;
+        (w0, f0, u0) = (w1, f1, u1);
+        (w1, f1, u1) = (w2, f2, u2);
+        if (w1 - w0).abs() <= omega_tol {
+            return Ok((w1, u1));
+        }
+    }
+    let _ = u0;
+    Err(ContError::CorrectorFailed {
+        lambda: w1,
+        iterations: 30,
+        residual_norm: f1.abs(),
     })
 }

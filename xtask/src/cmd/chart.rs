@@ -43,6 +43,10 @@ pub struct ChartArgs {
     /// Highest period of the diagram whose fold and PD points are followed (1 or 2).
     #[arg(long, default_value_t = 2, value_parser = super::count, allow_negative_numbers = true)]
     pub max_period: usize,
+    /// Parameter values at which every curve gets a point located exactly (comma-separated):
+    /// the Omega of each instability at those values, in `curves[].at`.
+    #[arg(long, value_delimiter = ',', allow_negative_numbers = true)]
+    pub at: Vec<f64>,
     /// Do not draw the plot.
     #[arg(long)]
     pub no_plots: bool,
@@ -109,6 +113,15 @@ pub fn document(args: &ChartArgs, c: &Chart) -> Result<Vec<u8>> {
                     end_label(&k.ends[0], &args.param),
                     end_label(&k.ends[1], &args.param),
                 ],
+                at: k
+                    .marked
+                    .iter()
+                    .map(|p| CurvePointJson {
+                        omega: Num(p.omega),
+                        parameter: Num(p.parameter),
+                        multiplier: complexes(&[p.multiplier])[0],
+                    })
+                    .collect(),
             })
             .collect(),
         codim2: c
@@ -165,6 +178,17 @@ pub fn run(args: &ChartArgs) -> Result<()> {
         bail!("invalid range: --omega-min {lo} must be less than --omega-max {hi}");
     }
     loaded.parameter(&args.param)?;
+    if let Some(v) = args
+        .at
+        .iter()
+        .find(|v| !(v.is_finite() && args.param_min <= **v && **v <= args.param_max))
+    {
+        bail!(
+            "invalid --at {v}: must lie in --param-min {} .. --param-max {}",
+            args.param_min,
+            args.param_max
+        );
+    }
     let mut staging = Staging::claim(&args.out)?;
     let bar = ProgressBar::new_spinner();
     bar.set_style(
@@ -179,6 +203,7 @@ pub fn run(args: &ChartArgs) -> Result<()> {
             param: args.param.clone(),
             range: (args.param_min, args.param_max),
             max_period: args.max_period,
+            marks: args.at.clone(),
         },
         &mut |id, p, w| {
             bar.set_message(id.to_string());

@@ -26,6 +26,8 @@ pub struct Request {
     pub range: (f64, f64),
     /// Highest period of the diagram whose points are followed.
     pub max_period: usize,
+    /// Parameter values at which every curve gets a point exactly.
+    pub marks: Vec<f64>,
 }
 
 /// A point of a curve with its critical multiplier.
@@ -58,6 +60,8 @@ pub struct Curve {
     pub ends: [CurveEnd; 2],
     /// Omega wherever the curve crosses the model's own value of the parameter.
     pub crossings: Vec<f64>,
+    /// Its points exactly at the requested parameter values.
+    pub marked: Vec<Point>,
 }
 
 impl Curve {
@@ -131,6 +135,7 @@ pub fn chart(req: Request, progress: &mut dyn FnMut(&str, f64, f64)) -> Result<C
     settings.lambda_scale = p_scale;
     settings.max_steps = 500;
     settings.max_corrector_iterations = 20;
+    settings.tolerance = 1e-7;
     let stability = StabilitySettings {
         cross_check: false,
         ..base.settings.stability
@@ -187,6 +192,7 @@ pub fn chart(req: Request, progress: &mut dyn FnMut(&str, f64, f64)) -> Result<C
                 settings,
                 window,
                 1e-7 * p_scale,
+                &req.marks,
                 &mut |p, w| progress(&id, p, w),
             ) {
                 Ok(half) => halves.push(half),
@@ -210,10 +216,24 @@ pub fn chart(req: Request, progress: &mut dyn FnMut(&str, f64, f64)) -> Result<C
         let mut pts: Vec<cont::codim2::CurvePoint> = down.points.iter().rev().cloned().collect();
         pts.extend(up.points.iter().skip(1).cloned());
         let mut hb_at = hb.clone();
-        let mut points = Vec::with_capacity(pts.len());
-        for p in &pts {
+        let omega_tol = base.settings.omega_tolerance;
+        let mut with_multiplier = |p: &cont::codim2::CurvePoint| -> Result<Point> {
             let m = build(p.parameter)?;
             hb_at.set_system(m);
+            // A PD point onto the Floquet root that `branches` locates (see polish_pd).
+            let (omega, u) = if kind == CurveKind::PeriodDoubling {
+                cont::codim2::polish_pd(&mut hb_at, &p.u, p.omega, &stability, omega_tol)
+                    .with_context(|| {
+                        format!("the PD point of {id} at {} = {}", req.param, p.parameter)
+                    })?
+            } else {
+                (p.omega, p.u.clone())
+            };
+            let p = &cont::codim2::CurvePoint {
+                omega,
+                u,
+                ..p.clone()
+            };
             let orbit = hb_core::newton::orbit(&hb_at, &p.u, p.omega);
             let st = orbit_stability(hb_at.system(), &orbit, &stability).with_context(|| {
                 format!("multipliers on {id} at {} = {}", req.param, p.parameter)
@@ -225,12 +245,23 @@ pub fn chart(req: Request, progress: &mut dyn FnMut(&str, f64, f64)) -> Result<C
                 .iter()
                 .min_by(|a, b| (*a - target).norm().total_cmp(&(*b - target).norm()))
                 .expect("multipliers");
-            points.push(Point {
+            Ok(Point {
                 omega: p.omega,
                 parameter: p.parameter,
                 multiplier,
-            });
-        }
+            })
+        };
+        let points = pts
+            .iter()
+            .map(&mut with_multiplier)
+            .collect::<Result<Vec<_>>>()?;
+        let mut marked_pts: Vec<cont::codim2::CurvePoint> =
+            down.marked.iter().rev().cloned().collect();
+        marked_pts.extend(up.marked.iter().cloned());
+        let marked = marked_pts
+            .iter()
+            .map(&mut with_multiplier)
+            .collect::<Result<Vec<_>>>()?;
         let mut turning = down.turning.clone();
         turning.reverse();
         turning.extend(up.turning.iter().cloned());
@@ -243,6 +274,7 @@ pub fn chart(req: Request, progress: &mut dyn FnMut(&str, f64, f64)) -> Result<C
             turning,
             ends: [down.end, up.end],
             crossings: crossings(&pts, value),
+            marked,
         });
     }
     Ok(Chart {

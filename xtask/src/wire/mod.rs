@@ -618,6 +618,8 @@ pub struct CurveJson {
     pub points: Vec<CurvePointJson>,
     /// Why its two ends ended.
     pub ends: [String; 2],
+    /// Its points located exactly at the `--at` values, in order along the curve.
+    pub at: Vec<CurvePointJson>,
 }
 
 /// A point of a curve.

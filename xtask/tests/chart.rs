@@ -1,0 +1,120 @@
+//! `chart` against one-parameter runs: at several loads inside the window, `branches` finds
+//! its period-doubling points on the chart's curves (the chart's points located exactly at
+//! those loads with `--at`), the file is valid against its schema, and reruns are identical.
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+fn xtask(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_xtask"))
+        .args(args)
+        .current_dir(Path::new(env!("CARGO_MANIFEST_DIR")).join(".."))
+        .output()
+        .expect("xtask runs")
+}
+
+fn read(p: &Path) -> serde_json::Value {
+    serde_json::from_slice(&std::fs::read(p).unwrap()).unwrap()
+}
+
+#[test]
+fn branches_finds_its_pd_points_on_the_load_chart() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("chart");
+    let args = [
+        "chart",
+        "--param",
+        "/load",
+        "--param-min",
+        "2",
+        "--param-max",
+        "20",
+        "--max-period",
+        "1",
+        "--at",
+        "3,4,9,15",
+        "--no-plots",
+        "--out",
+        out.to_str().unwrap(),
+    ];
+    let o = xtask(&args);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let first = std::fs::read(out.join("chart.json")).unwrap();
+    let c = read(&out.join("chart.json"));
+    assert_eq!(c["schema"], "hbcont.chart");
+    // Valid against the committed schema.
+    let schema =
+        read(&Path::new(env!("CARGO_MANIFEST_DIR")).join("../docs/schema/chart.schema.json"));
+    let validator = jsonschema::validator_for(&schema).unwrap();
+    assert!(validator.is_valid(&c), "chart.json violates its schema");
+    let curves = c["curves"].as_array().unwrap();
+    assert_eq!(curves.len(), 2, "the two PD points of p1 lie on two curves");
+    let base: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(
+            Path::new(env!("CARGO_MANIFEST_DIR")).join("../data/bearing.json"),
+        )
+        .unwrap(),
+    )
+    .unwrap();
+    let mut matched = 0;
+    for load in [3.0, 4.0, 9.0, 15.0] {
+        let mut m = base.clone();
+        m["load"] = serde_json::json!(load);
+        let file = tmp.path().join(format!("load-{load}.json"));
+        std::fs::write(&file, serde_json::to_vec(&m).unwrap()).unwrap();
+        let dir = tmp.path().join(format!("b-{load}"));
+        let b = xtask(&[
+            "branches",
+            "--model",
+            file.to_str().unwrap(),
+            "--max-period",
+            "1",
+            "--no-plots",
+            "--out",
+            dir.to_str().unwrap(),
+        ]);
+        assert!(b.status.success(), "{}", String::from_utf8_lossy(&b.stderr));
+        let d = read(&dir.join("diagram.json"));
+        let pds: Vec<f64> = d["special_points"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .filter(|s| s["kind"] == "pd")
+            .map(|s| s["omega"].as_f64().unwrap())
+            .collect();
+        let on_chart: Vec<f64> = curves
+            .iter()
+            .flat_map(|k| k["at"].as_array().unwrap().iter())
+            .filter(|p| (p["parameter"].as_f64().unwrap() - load).abs() < 1e-6)
+            .map(|p| p["omega"].as_f64().unwrap())
+            .collect();
+        assert_eq!(
+            pds.len(),
+            on_chart.len(),
+            "load {load}: {pds:?} against {on_chart:?}"
+        );
+        for w in &pds {
+            assert!(
+                on_chart.iter().any(|x| (x - w).abs() < 1e-4),
+                "load {load}: pd at {w} not on the chart {on_chart:?}"
+            );
+            matched += 1;
+        }
+    }
+    // Two at 3 and 4 N, one at 9 N, none at 15 N (pd-1 leaves the window above 13.5 N).
+    assert_eq!(matched, 5);
+    // The critical multiplier is -1 along the curves.
+    for k in curves {
+        for p in k["points"].as_array().unwrap() {
+            let re = p["multiplier"]["re"].as_f64().unwrap();
+            assert!((re + 1.0).abs() < 1e-6, "{}: {re}", k["id"]);
+        }
+    }
+    let again = xtask(&args);
+    assert!(again.status.success());
+    assert_eq!(
+        std::fs::read(out.join("chart.json")).unwrap(),
+        first,
+        "a rerun gives the same file"
+    );
+}
