@@ -875,7 +875,15 @@ pub fn chart_plots(
             .y_label_area_size(90)
             .build_cartesian_2d(wmin..wmax, (plo - pad)..(phi + pad))
             .map_err(e)?;
-        mesh!(chart, xlabel.as_str(), param);
+        let small = phi.abs().max(plo.abs()) < 1e-2;
+        let number = move |v: f64| {
+            if small {
+                format!("{v:.4e}")
+            } else {
+                format!("{v:.4}")
+            }
+        };
+        mesh!(chart, xlabel.as_str(), param, &|v: &f64| number(*v));
         chart
             .draw_series(LineSeries::new(
                 [(wmin, c.value), (wmax, c.value)],
@@ -914,7 +922,7 @@ pub fn chart_plots(
                     .draw_series([EmptyElement::at((t.omega, t.parameter))
                         + Circle::new((0, 0), 6, BLACK.filled())
                         + Text::new(
-                            format!("{} {:.4}", k.id, t.parameter),
+                            format!("{} {}", k.id, number(t.parameter)),
                             (9, -16),
                             ("sans-serif", 14).into_font(),
                         )])
