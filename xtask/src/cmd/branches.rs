@@ -117,19 +117,7 @@ fn range(args: &BranchesArgs, model: &Model) -> Result<Range> {
             omega: Some(w),
         });
     }
-    let (dmin, dmax) = model.omega_range.unwrap_or((480.0, 1000.0));
-    let (lo, hi) = (
-        args.omega_min.unwrap_or(dmin),
-        args.omega_max.unwrap_or(dmax),
-    );
-    for (name, v) in [("--omega-min", lo), ("--omega-max", hi)] {
-        if !(v.is_finite() && v > 0.0) {
-            bail!("invalid {name} {v}: must be a finite number > 0 (rad/s)");
-        }
-    }
-    if lo >= hi {
-        bail!("invalid range: --omega-min {lo} must be less than --omega-max {hi}");
-    }
+    let (lo, hi) = super::omega_window(model, args.omega_min, args.omega_max)?;
     Ok(Range {
         min: lo,
         max: hi,

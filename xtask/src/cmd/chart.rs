@@ -62,6 +62,14 @@ fn end_label(e: &CurveEnd, param: &str) -> String {
     }
 }
 
+fn point_json(p: &crate::jobs::chart::Point) -> CurvePointJson {
+    CurvePointJson {
+        omega: Num(p.omega),
+        parameter: Num(p.parameter),
+        multiplier: complexes(&[p.multiplier])[0],
+    }
+}
+
 /// The chart's document.
 ///
 /// # Errors
@@ -100,28 +108,12 @@ pub fn document(args: &ChartArgs, c: &Chart) -> Result<Vec<u8>> {
                 kind: k.kind.label(),
                 period: k.period,
                 through: k.through.clone(),
-                points: k
-                    .points
-                    .iter()
-                    .map(|p| CurvePointJson {
-                        omega: Num(p.omega),
-                        parameter: Num(p.parameter),
-                        multiplier: complexes(&[p.multiplier])[0],
-                    })
-                    .collect(),
+                points: k.points.iter().map(point_json).collect(),
                 ends: [
                     end_label(&k.ends[0], &args.param),
                     end_label(&k.ends[1], &args.param),
                 ],
-                at: k
-                    .marked
-                    .iter()
-                    .map(|p| CurvePointJson {
-                        omega: Num(p.omega),
-                        parameter: Num(p.parameter),
-                        multiplier: complexes(&[p.multiplier])[0],
-                    })
-                    .collect(),
+                at: k.marked.iter().map(point_json).collect(),
             })
             .collect(),
         codim2: c
@@ -164,19 +156,7 @@ pub fn run(args: &ChartArgs) -> Result<()> {
     }
     let preset = args.preset.parse()?;
     let loaded = read_model(&args.config)?;
-    let (dmin, dmax) = loaded.model.omega_range.unwrap_or((480.0, 1000.0));
-    let (lo, hi) = (
-        args.omega_min.unwrap_or(dmin),
-        args.omega_max.unwrap_or(dmax),
-    );
-    for (name, v) in [("--omega-min", lo), ("--omega-max", hi)] {
-        if !(v.is_finite() && v > 0.0) {
-            bail!("invalid {name} {v}: must be a finite number > 0 (rad/s)");
-        }
-    }
-    if lo >= hi {
-        bail!("invalid range: --omega-min {lo} must be less than --omega-max {hi}");
-    }
+    let (lo, hi) = super::omega_window(&loaded.model, args.omega_min, args.omega_max)?;
     loaded.parameter(&args.param)?;
     if let Some(v) = args
         .at

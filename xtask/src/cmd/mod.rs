@@ -31,6 +31,29 @@ pub fn check_fits(what: &str, need: f64) -> Result<()> {
 
 const GIB: f64 = 1024.0 * 1024.0 * 1024.0;
 
+/// The Omega window of a run: `--omega-min` and `--omega-max`, else the model file's
+/// `omega` range, else 480..1000 rad/s; checked positive and in order.
+///
+/// # Errors
+/// An end that is not a finite number > 0, or a reversed range.
+pub fn omega_window(
+    model: &hb_core::models::Model,
+    min: Option<f64>,
+    max: Option<f64>,
+) -> Result<(f64, f64)> {
+    let (dmin, dmax) = model.omega_range.unwrap_or((480.0, 1000.0));
+    let (lo, hi) = (min.unwrap_or(dmin), max.unwrap_or(dmax));
+    for (name, v) in [("--omega-min", lo), ("--omega-max", hi)] {
+        if !(v.is_finite() && v > 0.0) {
+            bail!("invalid {name} {v}: must be a finite number > 0 (rad/s)");
+        }
+    }
+    if lo >= hi {
+        bail!("invalid range: --omega-min {lo} must be less than --omega-max {hi}");
+    }
+    Ok((lo, hi))
+}
+
 /// A count option: an integer >= 1 (negative numbers reach this check).
 pub fn count(text: &str) -> std::result::Result<usize, String> {
     at_least(text, 1)
