@@ -17,14 +17,26 @@ over many models, locally or on a Dask cluster.
 
 from ._errors import ConvergenceError
 from ._hbcont import __version__
-from ._jobs import branches, simulate, solve, sweep
+from ._jobs import branches, chart, simulate, solve, sweep
 from ._model import Model
-from ._results import Branch, Diagram, Orbit, Simulation, SpecialPoint, Sweep, SweepDirection
+from ._results import (
+    Branch,
+    Chart,
+    Curve,
+    Diagram,
+    Orbit,
+    Simulation,
+    SpecialPoint,
+    Sweep,
+    SweepDirection,
+)
 from ._study import study
 
 __all__ = [
     "Branch",
+    "Chart",
     "ConvergenceError",
+    "Curve",
     "Diagram",
     "Model",
     "Orbit",
@@ -34,6 +46,7 @@ __all__ = [
     "SweepDirection",
     "__version__",
     "branches",
+    "chart",
     "simulate",
     "solve",
     "study",

@@ -13,7 +13,7 @@ from typing import Any, Callable, List, Optional
 
 from . import _hbcont
 from ._model import Model
-from ._results import Diagram, Orbit, Simulation, Sweep
+from ._results import Chart, Diagram, Orbit, Simulation, Sweep
 
 Progress = Optional[Callable[..., Any]]
 
@@ -143,3 +143,27 @@ def sweep(model: Optional[Model] = None, *, progress: Progress = None, **options
     finally:
         close()
     return Sweep(files[0][1])
+
+
+def chart(
+    model: Optional[Model] = None,
+    *,
+    param: str,
+    param_min: float,
+    param_max: float,
+    progress: Progress = None,
+    **options: Any,
+) -> Chart:
+    """The design chart (``cargo xtask chart``): every fold and period-doubling point of the
+    diagram at the model's value of ``param`` (a JSON pointer) followed as a curve in the
+    (Omega, parameter) plane over ``param_min .. param_max``, with its turning points.
+    Options: ``omega_min``, ``omega_max``, ``at`` (a list of values where every curve gets a
+    point exactly), ``max_period`` (1 or 2), ``preset``. ``progress(curve_id, parameter,
+    omega)``."""
+    m = _model(model)
+    at = options.pop("at", None)
+    if at is not None:
+        options["at"] = ",".join(_flag_value(float(v)) for v in at)
+    args = _argv({"param": param, "param_min": param_min, "param_max": param_max, **options})
+    files = _hbcont.run("chart", args, m._source(), None if progress is True else progress)
+    return Chart(files[0][1])

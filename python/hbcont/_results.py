@@ -203,3 +203,42 @@ class Sweep(_Document):
         super().__init__(text)
         self.up = SweepDirection(self.json["up"])
         self.down = SweepDirection(self.json["down"])
+
+
+class Curve:
+    """A fold or period-doubling curve of a chart: ``id``, ``kind`` (``"fold"``, ``"pd"``),
+    ``period``, ``through`` (the diagram's special points on it), arrays ``omega``,
+    ``parameter``, ``multiplier`` (complex, the one nearest the critical value) along it,
+    ``ends``, and ``at`` (its points exactly at the requested values: arrays ``omega``,
+    ``parameter``)."""
+
+    def __init__(self, entry: dict) -> None:
+        self.json = entry
+        self.id: str = entry["id"]
+        self.kind: str = entry["kind"]
+        self.period: int = entry["period"]
+        self.through: List[str] = list(entry["through"])
+        pts = entry["points"]
+        self.omega = np.array([p["omega"] for p in pts], dtype=float)
+        self.parameter = np.array([p["parameter"] for p in pts], dtype=float)
+        self.multiplier = _complex([p["multiplier"] for p in pts])
+        self.ends: List[str] = list(entry["ends"])
+        self.at_omega = np.array([p["omega"] for p in entry["at"]], dtype=float)
+        self.at_parameter = np.array([p["parameter"] for p in entry["at"]], dtype=float)
+
+    def __repr__(self) -> str:
+        return f"Curve({self.id!r}, {self.kind!r}, period={self.period}, points={len(self.omega)})"
+
+
+class Chart(_Document):
+    """A design chart (``chart``): ``curves`` (id -> :class:`Curve`), ``codim2`` (the turning
+    points: dicts with ``curve``, ``omega``, ``parameter``), ``parameter`` (the pointer) and its
+    ``value`` in the model."""
+
+    def __init__(self, text: str) -> None:
+        super().__init__(text)
+        d = self.json
+        self.parameter: str = d["parameter"]
+        self.value: float = d["value"]
+        self.curves: Dict[str, Curve] = {c["id"]: Curve(c) for c in d["curves"]}
+        self.codim2: List[dict] = d["codim2"]

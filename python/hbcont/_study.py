@@ -11,6 +11,7 @@ from . import _jobs
 
 JOBS = {
     "branches": _jobs.branches,
+    "chart": _jobs.chart,
     "solve": _jobs.solve,
     "simulate": _jobs.simulate,
     "sweep": _jobs.sweep,

@@ -100,14 +100,24 @@ def test_a_failing_progress_callback_does_not_abort_the_job(capfd):
     assert "callback failed" in capfd.readouterr().err
 
 
-@pytest.mark.parametrize("option", ["out", "plot", "model", "json"])
+@pytest.mark.parametrize("option", ["out", "plot", "config", "json"])
 def test_file_options_are_the_clis(option):
     with pytest.raises(ValueError, match=f"option `{option}`"):
         hbcont.branches(**{option: "x"})
 
 
-def test_a_tqdm_bar(capfd):
-    pytest.importorskip("tqdm")
+def test_a_tqdm_bar(monkeypatch):
+    auto = pytest.importorskip("tqdm.auto")
+    bars = []
+
+    class Recording(auto.tqdm):
+        def __init__(self, *a, **k):
+            super().__init__(*a, **k)
+            bars.append(self)
+
+    monkeypatch.setattr(auto, "tqdm", Recording)
     d = hbcont.branches(omega_min=600, omega_max=650, progress=True)
     assert d.complete
-    assert "p1" in capfd.readouterr().err
+    assert len(bars) == 1
+    # One tick per point followed, closed at the end.
+    assert bars[0].n >= len(d.branches["p1"])

@@ -155,3 +155,23 @@ def test_pickles(tmp_path):
     assert d2.to_json() == d.to_json()
     np.testing.assert_array_equal(d2.branches["p1"].omega, d.branches["p1"].omega)
     assert pathlib.Path("data/models/duffing.json").exists()
+
+
+def test_chart_equals_the_cli(cli, tmp_path):
+    args = dict(param="/load", param_min=2, param_max=20, max_period=1, at=[4, 9])
+    out = tmp_path / "chart"
+    cli("chart", "--param", "/load", "--param-min", "2", "--param-max", "20", "--max-period", "1",
+        "--at", "4.0,9.0", "--no-plots", "--out", str(out))
+    c = hbcont.chart(**args)
+    assert c.to_json() == (out / "chart.json").read_text()
+    assert set(c.curves) == {"pd-c1", "pd-c2"}
+    k = c.curves["pd-c1"]
+    assert k.omega.dtype == np.float64 and k.multiplier.dtype == np.complex128
+    assert k.omega.shape == k.parameter.shape == k.multiplier.shape
+    np.testing.assert_allclose(k.multiplier.real, -1.0, atol=1e-6)
+    # The curve through pd-1 rises with the load: its Omega at 4 N lies below pd-1's at the
+    # model's 6 N, and at 9 N above it.
+    d = hbcont.branches(max_period=1)
+    assert k.at_parameter.tolist() == pytest.approx([4.0, 9.0], abs=1e-6)
+    assert "pd-1" in k.through
+    assert k.at_omega[0] < d.special("pd-1").omega < k.at_omega[1]

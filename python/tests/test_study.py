@@ -64,4 +64,4 @@ def test_dask_local_cluster(serial):
 
 def test_unknown_job():
     with pytest.raises(ValueError, match="unknown job"):
-        hbcont.study([hbcont.Model()], "chart")
+        hbcont.study([hbcont.Model()], "atlas")

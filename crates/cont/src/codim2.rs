@@ -483,6 +483,13 @@ pub fn trace<S: System + Clone>(
     let end = loop {
         match c.step() {
             Ok(StepOutcome::Point(q)) => {
+                log::debug!(
+                    "curve point p = {}, Omega = {}: {} corrector iterations, next ds {:.3e}",
+                    q.lambda,
+                    c.problem().omega(&q.u),
+                    q.iterations,
+                    c.step_length()
+                );
                 for &v in marks {
                     let (ga, gb) = (last.lambda - v, q.lambda - v);
                     if ga * gb < 0.0 || gb == 0.0 {

@@ -23,6 +23,13 @@ struct Branches {
 }
 
 #[derive(Parser)]
+#[command(name = "chart")]
+struct Chart {
+    #[command(flatten)]
+    args: xtask::cmd::chart::ChartArgs,
+}
+
+#[derive(Parser)]
 #[command(name = "solve")]
 struct Solve {
     #[command(flatten)]
@@ -135,13 +142,13 @@ where
 
 /// Runs one job of the command line and returns its documents as `(file name, JSON text)`.
 ///
-/// * `command`: `branches`, `solve`, `simulate` or `sweep`.
+/// * `command`: `branches`, `chart`, `solve`, `simulate` or `sweep`.
 /// * `argv`: the command's options, as on the command line (`["--omega", "500"]`).
 /// * `model`: `(text, base folder for Matrix Market files, label)` for a model given in
 ///   memory (the label stands for the file name in messages and in `diagram.json`); `None`
 ///   reads `--model` (default `data/bearing.json`) as the CLI does.
-/// * `progress`: called as `progress(branch_id, parameter)` (branches) or `progress(done,
-///   total)` (sweep).
+/// * `progress`: called as `progress(branch_id, parameter)` (branches), `progress(curve_id,
+///   parameter, omega)` (chart) or `progress(done, total)` (sweep).
 ///
 /// Raises `ValueError` for bad input (the CLI's message), `ConvergenceError` for a numerical
 /// failure.
@@ -175,6 +182,25 @@ fn run(
                         (name.unwrap_or_default(), text(b))
                     })
                     .collect())
+            })
+            .map_err(to_py)
+        }
+        "chart" => {
+            let mut args = parse::<Chart>(command, &argv)?.args;
+            py.detach(|| {
+                let label = model.as_ref().map(|m| m.2.clone());
+                let loaded = load(model, &args.config)?;
+                if let Some(l) = label {
+                    args.config = PathBuf::from(l);
+                }
+                let req = xtask::cmd::chart::request(&args, loaded)?;
+                let c = xtask::jobs::chart::chart(req, &mut |id, p, w| {
+                    report(&progress, (id.to_string(), p, w))
+                })?;
+                Ok(vec![(
+                    "chart.json".to_string(),
+                    text(xtask::cmd::chart::document(&args, &c)?),
+                )])
             })
             .map_err(to_py)
         }
@@ -221,7 +247,7 @@ fn run(
             .map_err(to_py)
         }
         other => Err(PyValueError::new_err(format!(
-            "unknown job `{other}`: must be branches, solve, simulate or sweep"
+            "unknown job `{other}`: must be branches, chart, solve, simulate or sweep"
         ))),
     }
 }

@@ -8,7 +8,7 @@ use anyhow::{bail, Result};
 use cont::codim2::CurveEnd;
 use indicatif::{ProgressBar, ProgressStyle};
 
-use crate::io::{read_model, to_json, Staging};
+use crate::io::{read_model, to_json, Loaded, Staging};
 use crate::jobs::chart::{chart, Chart, Request};
 use crate::wire::*;
 
@@ -133,9 +133,11 @@ pub fn document(args: &ChartArgs, c: &Chart) -> Result<Vec<u8>> {
     to_json(&doc)
 }
 
-/// Runs `chart`.
-pub fn run(args: &ChartArgs) -> Result<()> {
-    let t0 = Instant::now();
+/// Checks the options against the model before any work: the job to run.
+///
+/// # Errors
+/// An option out of range, a pointer that is not a number of the model file.
+pub fn request(args: &ChartArgs, loaded: Loaded) -> Result<Request> {
     for (name, v) in [
         ("--param-min", args.param_min),
         ("--param-max", args.param_max),
@@ -155,7 +157,6 @@ pub fn run(args: &ChartArgs) -> Result<()> {
         bail!("invalid --max-period {}: must be 1 or 2", args.max_period);
     }
     let preset = args.preset.parse()?;
-    let loaded = read_model(&args.config)?;
     let (lo, hi) = super::omega_window(&loaded.model, args.omega_min, args.omega_max)?;
     loaded.parameter(&args.param)?;
     if let Some(v) = args
@@ -169,28 +170,32 @@ pub fn run(args: &ChartArgs) -> Result<()> {
             args.param_max
         );
     }
+    Ok(Request {
+        loaded,
+        preset,
+        omega: (lo, hi),
+        param: args.param.clone(),
+        range: (args.param_min, args.param_max),
+        max_period: args.max_period,
+        marks: args.at.clone(),
+    })
+}
+
+/// Runs `chart`.
+pub fn run(args: &ChartArgs) -> Result<()> {
+    let t0 = Instant::now();
+    let req = request(args, read_model(&args.config)?)?;
     let mut staging = Staging::claim(&args.out)?;
     let bar = ProgressBar::new_spinner();
     bar.set_style(
         ProgressStyle::with_template("{spinner} [{elapsed_precise}] {msg:>10} at {prefix}")
             .expect("progress template"),
     );
-    let c = chart(
-        Request {
-            loaded,
-            preset,
-            omega: (lo, hi),
-            param: args.param.clone(),
-            range: (args.param_min, args.param_max),
-            max_period: args.max_period,
-            marks: args.at.clone(),
-        },
-        &mut |id, p, w| {
-            bar.set_message(id.to_string());
-            bar.set_prefix(format!("{p:.6}, Omega {w:.3}"));
-            bar.tick();
-        },
-    )?;
+    let c = chart(req, &mut |id, p, w| {
+        bar.set_message(id.to_string());
+        bar.set_prefix(format!("{p:.6}, Omega {w:.3}"));
+        bar.tick();
+    })?;
     bar.finish_and_clear();
     let bytes = document(args, &c)?;
     staging.write(&args.out.join("chart.json"), &bytes)?;
