@@ -837,8 +837,9 @@ pub fn sweep_plots(
 }
 
 /// The chart, `chart.{svg,png}`: the curves in the (Omega, parameter) plane (fold curves
-/// black, period-doubling curves in colour, dashed for period 2), their turning points, and
-/// the model's own value of the parameter with the diagram's special points on it.
+/// black, period-doubling curves in colour, dashed for period 2), their turning points, the
+/// model's own value of the parameter, and the stability regions shaded band by band (light:
+/// no stable period-1 orbit; dark: no stable orbit of a followed period).
 ///
 /// # Errors
 /// A drawing failure.
@@ -853,7 +854,7 @@ pub fn chart_plots(
         .curves
         .iter()
         .flat_map(|k| k.points.iter().map(|p| p.parameter))
-        .chain([c.value])
+        .chain([c.value, c.window.0, c.window.1])
         .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
             (a.min(v), b.max(v))
         });
@@ -884,6 +885,41 @@ pub fn chart_plots(
             }
         };
         mesh!(chart, xlabel.as_str(), param, &|v: &f64| number(*v));
+        for (pick, alpha, label) in [
+            (0, 0.12, "no stable period-1 orbit"),
+            (1, 0.3, "no stable orbit (periods followed)"),
+        ] {
+            let fill = RED.mix(alpha);
+            let rects: Vec<_> = c
+                .regions
+                .iter()
+                .flat_map(|r| {
+                    let list = if pick == 0 {
+                        &r.no_stable_period_1
+                    } else {
+                        &r.no_stable
+                    };
+                    list.iter().map(move |i| {
+                        Rectangle::new(
+                            [
+                                (i.0, r.parameter - 0.5 * r.height),
+                                (i.1, r.parameter + 0.5 * r.height),
+                            ],
+                            fill.filled(),
+                        )
+                    })
+                })
+                .collect();
+            if !rects.is_empty() {
+                chart
+                    .draw_series(rects)
+                    .map_err(e)?
+                    .label(label)
+                    .legend(move |(x, y)| {
+                        Rectangle::new([(x, y - 5), (x + 20, y + 5)], fill.filled())
+                    });
+            }
+        }
         chart
             .draw_series(LineSeries::new(
                 [(wmin, c.value), (wmax, c.value)],

@@ -33,6 +33,8 @@ fn branches_finds_its_pd_points_on_the_load_chart() {
         "1",
         "--at",
         "3,4,9,15",
+        "--regions",
+        "4",
         "--no-plots",
         "--out",
         out.to_str().unwrap(),
@@ -110,6 +112,40 @@ fn branches_finds_its_pd_points_on_the_load_chart() {
             assert!((re + 1.0).abs() < 1e-6, "{}: {re}", k["id"]);
         }
     }
+    // The stability regions: at each level the period-1 orbit changes stability at every
+    // period-1 PD curve's point there, so each such point ends an interval with no stable
+    // period-1 orbit (other ends are Neimark-Sacker points, whose curves are not followed).
+    let regions = c["regions"].as_array().unwrap();
+    assert_eq!(regions.len(), 4);
+    let mut ends_checked = 0;
+    for r in regions {
+        let level = r["parameter"].as_f64().unwrap();
+        let ends: Vec<f64> = r["no_stable_period_1"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .flat_map(|i| [i[0].as_f64().unwrap(), i[1].as_f64().unwrap()])
+            .collect();
+        for k in curves
+            .iter()
+            .filter(|k| k["period"] == 1 && k["kind"] == "pd")
+        {
+            for p in k["at"].as_array().unwrap() {
+                let w = p["omega"].as_f64().unwrap();
+                // A curve's last step may end just past the Omega window.
+                if (p["parameter"].as_f64().unwrap() - level).abs() < 1e-6 && w <= 1000.0 {
+                    assert!(
+                        ends.iter().any(|e| (e - w).abs() < 1e-4),
+                        "level {level}: {} at {w} does not end a region {ends:?}",
+                        k["id"]
+                    );
+                    ends_checked += 1;
+                }
+            }
+        }
+    }
+    // Levels 4.25, 8.75 and 13.25 N: pd-1 and pd-2 at the first, pd-1 at the second.
+    assert_eq!(ends_checked, 3);
     let again = xtask(&args);
     assert!(again.status.success());
     assert_eq!(

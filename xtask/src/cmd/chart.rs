@@ -47,6 +47,11 @@ pub struct ChartArgs {
     /// the Omega of each instability at those values, in `curves[].at`.
     #[arg(long, value_delimiter = ',', allow_negative_numbers = true)]
     pub at: Vec<f64>,
+    /// Levels of the parameter at which the stability regions are sampled (one diagram each;
+    /// 0: none): where no period-1 orbit is stable, and where no followed orbit is, shaded in
+    /// the plot. Every curve also gets a point exactly at each level.
+    #[arg(long, default_value_t = 12, value_parser = super::count0, allow_negative_numbers = true)]
+    pub regions: usize,
     /// Do not draw the plot.
     #[arg(long)]
     pub no_plots: bool,
@@ -99,6 +104,7 @@ pub fn document(args: &ChartArgs, c: &Chart) -> Result<Vec<u8>> {
             preset: c.base.preset.name(),
             max_period: args.max_period,
             parameter_tolerance: Num(1e-7 * p_scale),
+            regions: args.regions,
         },
         curves: c
             .curves
@@ -114,6 +120,20 @@ pub fn document(args: &ChartArgs, c: &Chart) -> Result<Vec<u8>> {
                     end_label(&k.ends[1], &args.param),
                 ],
                 at: k.marked.iter().map(point_json).collect(),
+            })
+            .collect(),
+        regions: c
+            .regions
+            .iter()
+            .map(|r| RegionJson {
+                parameter: Num(r.parameter),
+                height: Num(r.height),
+                no_stable_period_1: r
+                    .no_stable_period_1
+                    .iter()
+                    .map(|i| [Num(i.0), Num(i.1)])
+                    .collect(),
+                no_stable: r.no_stable.iter().map(|i| [Num(i.0), Num(i.1)]).collect(),
             })
             .collect(),
         codim2: c
@@ -178,6 +198,7 @@ pub fn request(args: &ChartArgs, loaded: Loaded) -> Result<Request> {
         range: (args.param_min, args.param_max),
         max_period: args.max_period,
         marks: args.at.clone(),
+        regions: args.regions,
     })
 }
 

@@ -28,6 +28,23 @@ pub struct Request {
     pub max_period: usize,
     /// Parameter values at which every curve gets a point exactly.
     pub marks: Vec<f64>,
+    /// Levels of the parameter at which the stability regions are sampled (0: none).
+    pub regions: usize,
+}
+
+/// The stability regions at one level of the parameter, from the zones of the diagram there:
+/// the Omega intervals where no period-1 orbit is stable, and where no orbit of a followed
+/// period (1 or 2) is.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Region {
+    /// The parameter's value.
+    pub parameter: f64,
+    /// The band's height (the distance between levels).
+    pub height: f64,
+    /// Where no period-1 orbit is stable.
+    pub no_stable_period_1: Vec<(f64, f64)>,
+    /// Where no followed orbit is stable.
+    pub no_stable: Vec<(f64, f64)>,
 }
 
 /// A point of a curve with its critical multiplier.
@@ -81,6 +98,107 @@ pub struct Chart {
     pub curves: Vec<Curve>,
     /// The special points whose curve could not be followed, with the reason.
     pub problems: Vec<(String, String)>,
+    /// The stability regions, level by level.
+    pub regions: Vec<Region>,
+    /// The parameter's window.
+    pub window: (f64, f64),
+}
+
+/// The model with `value` at `pointer`.
+fn at_value(loaded: &Loaded, pointer: &str, value: f64) -> Result<Loaded> {
+    let (_, build) = loaded.parameter(pointer)?;
+    let mut v = loaded.value.clone();
+    if let Some(slot) = v.pointer_mut(pointer) {
+        *slot = serde_json::json!(value);
+    }
+    Ok(Loaded {
+        model: build(value)?,
+        value: v,
+    })
+}
+
+/// Merges touching intervals.
+fn merged(mut v: Vec<(f64, f64)>) -> Vec<(f64, f64)> {
+    v.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let mut out: Vec<(f64, f64)> = Vec::new();
+    for (a, b) in v {
+        match out.last_mut() {
+            Some(last) if a <= last.1 => last.1 = last.1.max(b),
+            _ => out.push((a, b)),
+        }
+    }
+    out
+}
+
+/// The regions at `levels` evenly spread levels of the parameter (band centres), each from
+/// the diagram's zones there; a level whose diagram fails is left out with a warning.
+fn regions(req: &Request) -> Vec<Region> {
+    let (pmin, pmax) = req.range;
+    let n = req.regions;
+    let height = (pmax - pmin) / n.max(1) as f64;
+    let mut out = Vec::new();
+    for j in 0..n {
+        let p = pmin + (j as f64 + 0.5) * height;
+        let run = || -> Result<Region> {
+            let loaded = at_value(&req.loaded, &req.param, p)?;
+            let c = compute(
+                DiagramRequest {
+                    loaded,
+                    preset: req.preset,
+                    range: Range {
+                        min: req.omega.0,
+                        max: req.omega.1,
+                        omega: None,
+                    },
+                    param: None,
+                    max_period: req.max_period,
+                },
+                &mut |_, _| {},
+            )?;
+            let zones = super::zones::zones(
+                &c.diagram,
+                req.omega.0,
+                req.omega.1,
+                None,
+                super::zones::Sampling {
+                    samples: 0,
+                    resolution: 1.0,
+                    settings: super::simulate::Settings {
+                        steps_per_period: 128,
+                        transient: 300,
+                        periods: 100,
+                        max_periods: 2000,
+                        lyapunov_absolute: 1.0,
+                        lyapunov_relative: 0.01,
+                        spectrum: false,
+                        max_transient: 3000,
+                        max_motion_period: 16,
+                    },
+                },
+            )?;
+            let p1: Vec<(f64, f64)> = zones
+                .iter()
+                .filter(|z| !z.stable.iter().any(|s| s.period == 1))
+                .map(|z| (z.from, z.to))
+                .collect();
+            let none: Vec<(f64, f64)> = zones
+                .iter()
+                .filter(|z| z.stable.is_empty())
+                .map(|z| (z.from, z.to))
+                .collect();
+            Ok(Region {
+                parameter: p,
+                height,
+                no_stable_period_1: merged(p1),
+                no_stable: merged(none),
+            })
+        };
+        match run() {
+            Ok(r) => out.push(r),
+            Err(e) => log::warn!("stability regions at {} = {p}: {e:#}", req.param),
+        }
+    }
+    out
 }
 
 fn power_of_ten(e: f64) -> f64 {
@@ -141,6 +259,10 @@ pub fn chart(req: Request, progress: &mut dyn FnMut(&str, f64, f64)) -> Result<C
         ..base.settings.stability
     };
     let window = (req.omega.0, req.omega.1);
+    // Every curve also gets a point exactly at each region level (the regions' edges there).
+    let mut marks = req.marks.clone();
+    let height = (pmax - pmin) / req.regions.max(1) as f64;
+    marks.extend((0..req.regions).map(|j| pmin + (j as f64 + 0.5) * height));
     let mut curves: Vec<Curve> = Vec::new();
     let mut problems = Vec::new();
     for s in &base.diagram.specials {
@@ -192,7 +314,7 @@ pub fn chart(req: Request, progress: &mut dyn FnMut(&str, f64, f64)) -> Result<C
                 settings,
                 window,
                 1e-7 * p_scale,
-                &req.marks,
+                &marks,
                 &mut |p, w| progress(&id, p, w),
             ) {
                 Ok(half) => halves.push(half),
@@ -277,10 +399,13 @@ pub fn chart(req: Request, progress: &mut dyn FnMut(&str, f64, f64)) -> Result<C
             marked,
         });
     }
+    let regions = regions(&req);
     Ok(Chart {
         base,
         value,
         curves,
         problems,
+        regions,
+        window: req.range,
     })
 }

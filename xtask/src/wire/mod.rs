@@ -577,6 +577,10 @@ pub struct ChartJson {
     pub settings: ChartSettingsJson,
     /// The curves.
     pub curves: Vec<CurveJson>,
+    /// The stability regions, sampled at `settings.regions` levels of the parameter (one
+    /// diagram each): at each level, the Omega intervals where no period-1 orbit is stable and
+    /// where no followed orbit (period 1 or 2) is.
+    pub regions: Vec<RegionJson>,
     /// The codimension-2 points found on the curves: `turning` (a curve turns in the
     /// parameter: beyond it, in the direction it turns from, the curve's instability does not
     /// exist at any Omega of the window; on a fold curve where two folds merge: the cusp of a
@@ -601,6 +605,21 @@ pub struct ChartSettingsJson {
     pub max_period: usize,
     /// Location tolerance of the turning points in the parameter.
     pub parameter_tolerance: Num,
+    /// Levels at which the stability regions are sampled.
+    pub regions: usize,
+}
+
+/// The stability regions at one level of the parameter.
+#[derive(Debug, Clone, Serialize, JsonSchema)]
+pub struct RegionJson {
+    /// The level.
+    pub parameter: Num,
+    /// The band it stands for (the distance between levels).
+    pub height: Num,
+    /// Omega intervals where no period-1 orbit is stable.
+    pub no_stable_period_1: Vec<[Num; 2]>,
+    /// Omega intervals where no followed orbit is stable (the danger zones).
+    pub no_stable: Vec<[Num; 2]>,
 }
 
 /// One curve of a chart.
