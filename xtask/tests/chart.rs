@@ -154,3 +154,99 @@ fn branches_finds_its_pd_points_on_the_load_chart() {
         "a rerun gives the same file"
     );
 }
+
+/// Neimark-Sacker and period-2 PD curves: on a window around the default bearing's p2-a
+/// between pd-4 and pd-2, `branches` at 5.75 and 6.25 N finds its NS and PD points (periods 1
+/// and 2) on the chart's curves, at the points the chart locates exactly at those loads.
+#[test]
+fn branches_finds_its_ns_and_period_two_points_on_the_chart() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("chart");
+    let o = xtask(&[
+        "chart",
+        "--param",
+        "/load",
+        "--param-min",
+        "5.5",
+        "--param-max",
+        "6.5",
+        "--omega-min",
+        "860",
+        "--omega-max",
+        "960",
+        "--at",
+        "5.75,6.25",
+        "--regions",
+        "0",
+        "--no-plots",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let c = read(&out.join("chart.json"));
+    let curves = c["curves"].as_array().unwrap();
+    let kinds: Vec<&str> = curves.iter().map(|k| k["kind"].as_str().unwrap()).collect();
+    assert_eq!(kinds, ["pd", "ns", "ns", "pd"]);
+    let base: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(
+            Path::new(env!("CARGO_MANIFEST_DIR")).join("../data/bearing.json"),
+        )
+        .unwrap(),
+    )
+    .unwrap();
+    let mut matched = 0;
+    for load in [5.75, 6.25] {
+        let mut m = base.clone();
+        m["load"] = serde_json::json!(load);
+        let file = tmp.path().join(format!("load-{load}.json"));
+        std::fs::write(&file, serde_json::to_vec(&m).unwrap()).unwrap();
+        let dir = tmp.path().join(format!("b-{load}"));
+        let b = xtask(&[
+            "branches",
+            "--model",
+            file.to_str().unwrap(),
+            "--omega-min",
+            "860",
+            "--omega-max",
+            "960",
+            "--no-plots",
+            "--out",
+            dir.to_str().unwrap(),
+        ]);
+        assert!(b.status.success(), "{}", String::from_utf8_lossy(&b.stderr));
+        let d = read(&dir.join("diagram.json"));
+        for s in d["special_points"].as_array().unwrap() {
+            let kind = s["kind"].as_str().unwrap();
+            if kind != "pd" && kind != "ns" {
+                continue;
+            }
+            let w = s["omega"].as_f64().unwrap();
+            let on: Vec<f64> = curves
+                .iter()
+                .filter(|k| k["kind"] == kind)
+                .flat_map(|k| k["at"].as_array().unwrap().iter())
+                .filter(|p| (p["parameter"].as_f64().unwrap() - load).abs() < 1e-6)
+                .map(|p| p["omega"].as_f64().unwrap())
+                .collect();
+            assert!(
+                on.iter().any(|x| (x - w).abs() < 1e-4),
+                "load {load}: {kind} at {w} not on the chart {on:?}"
+            );
+            matched += 1;
+        }
+    }
+    // pd-2, ns-3 and ns-4 of the default diagram at both loads, and pd-4 at 6.25 N (at 5.75 N
+    // it lies below 860 rad/s, where its curve leaves the window).
+    assert_eq!(matched, 7);
+    // NS points carry their angle, and their multiplier lies on the unit circle.
+    for k in curves.iter().filter(|k| k["kind"] == "ns") {
+        for p in k["points"].as_array().unwrap() {
+            let (re, im) = (
+                p["multiplier"]["re"].as_f64().unwrap(),
+                p["multiplier"]["im"].as_f64().unwrap(),
+            );
+            assert!((re.hypot(im) - 1.0).abs() < 1e-6);
+            assert!(p["angle"].as_f64().unwrap() > 0.0);
+        }
+    }
+}

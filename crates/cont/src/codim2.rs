@@ -36,14 +36,18 @@ pub enum CurveKind {
     Fold,
     /// A period doubling (multiplier `-1`).
     PeriodDoubling,
+    /// A Neimark-Sacker point (a complex pair on the unit circle; followed as a
+    /// [`FloquetCurve`] only).
+    NeimarkSacker,
 }
 
 impl CurveKind {
-    /// `fold` or `pd`.
+    /// `fold`, `pd` or `ns`.
     pub fn label(self) -> &'static str {
         match self {
             CurveKind::Fold => "fold",
             CurveKind::PeriodDoubling => "pd",
+            CurveKind::NeimarkSacker => "ns",
         }
     }
 }
@@ -116,6 +120,13 @@ impl<S: System + Clone> CurveProblem<S> {
         omega_scale: f64,
     ) -> Result<Self, ContError> {
         let (hb2, odd, embed) = match kind {
+            CurveKind::NeimarkSacker => {
+                return Err(ContError::InvalidSetting {
+                    field: "kind",
+                    value: "ns".into(),
+                    allowed: "fold or pd (Neimark-Sacker curves are FloquetCurves)".into(),
+                })
+            }
             CurveKind::Fold => (None, vec![], vec![]),
             CurveKind::PeriodDoubling => {
                 let d = hb.discretisation();
@@ -557,60 +568,345 @@ pub fn trace<S: System + Clone>(
     })
 }
 
-/// A period-doubling point of the curve moved, at its parameter value, onto the root of the
-/// Floquet test function that `branches` locates (`mu + 1` for the real multiplier nearest
-/// `-1`, by the accurate method on the HB orbit), from the defining system's Omega.
-///
-/// The defining system's condition (the doubled balance's odd block singular) is Hill's
-/// method truncated at the doubled harmonics; with a contact's kinks its root differs from
-/// the Floquet one by up to 0.02 rad/s on the bearing. The polished points are the ones a
-/// one-parameter run finds. Secant iterations on Omega, each a Newton solve of the balance
-/// from the previous orbit and one Floquet analysis, until the step is below `omega_tol`.
+/// Which Floquet condition a [`FloquetCurve`] follows.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum FloquetCondition {
+    /// A real multiplier at `-1`: `psi = mu + 1` for the real multiplier nearest `-1`.
+    PeriodDoubling,
+    /// A complex pair on the unit circle: `psi = |mu|^2 - 1` for the complex multiplier (upper
+    /// half plane) nearest the circle.
+    NeimarkSacker,
+}
+
+/// A curve of PD or NS points as the zero set of one scalar function of `(Omega, p)`: at each
+/// `(Omega, p)` the balance is solved by Newton (warm-started from the last orbit) and the
+/// multipliers computed by the accurate method, and `psi` is the test function `branches`
+/// locates its points on. An [`engine::Problem`] of dimension 1 (unknown Omega, parameter p),
+/// its derivatives central differences (step `omega_step` in Omega, `eps^(1/3) max(|p|,
+/// p_scale)` in p). The curve is exactly where one-parameter runs find their points, and the
+/// engine passes its turning points.
+pub struct FloquetCurve<S> {
+    condition: FloquetCondition,
+    hb: HarmonicBalance<S>,
+    build: Rebuild<S>,
+    at: f64,
+    p_scale: f64,
+    omega_step: f64,
+    /// The last converged orbit's coefficients (the warm start).
+    pub u: Vec<f64>,
+    stability: crate::stability::StabilitySettings,
+}
+
+impl<S: System + Clone> FloquetCurve<S> {
+    /// The curve of `condition` for the orbits of `hb` (model `build(p0)`) from the orbit `u0`.
+    ///
+    /// # Errors
+    /// The rebuild's error.
+    #[allow(clippy::too_many_arguments)]
+    pub fn new(
+        condition: FloquetCondition,
+        hb: HarmonicBalance<S>,
+        build: Rebuild<S>,
+        p0: f64,
+        p_scale: f64,
+        omega_step: f64,
+        u0: &[f64],
+        stability: crate::stability::StabilitySettings,
+    ) -> Result<Self, ContError> {
+        let mut c = Self {
+            condition,
+            hb,
+            build,
+            at: f64::NAN,
+            p_scale,
+            omega_step,
+            u: u0.to_vec(),
+            stability,
+        };
+        c.prepare(p0)?;
+        Ok(c)
+    }
+
+    fn prepare(&mut self, p: f64) -> Result<(), HbError> {
+        if self.at != p {
+            let m = (self.build)(p)?;
+            self.hb.set_system(m);
+            self.at = p;
+        }
+        Ok(())
+    }
+
+    /// `psi` and the critical multiplier at `(omega, p)`, from the warm start `u` (updated to
+    /// the converged orbit when `keep`).
+    ///
+    /// # Errors
+    /// A Newton or Floquet failure; for an NS curve, no complex multiplier (the pair became
+    /// real: a 1:1 or 1:2 resonance ends the curve).
+    pub fn evaluate(
+        &mut self,
+        omega: f64,
+        p: f64,
+        keep: bool,
+    ) -> Result<(f64, nalgebra::Complex<f64>), ContError> {
+        self.prepare(p)?;
+        let mut u = self.u.clone();
+        hb_core::newton::solve(
+            &mut self.hb,
+            &mut u,
+            omega,
+            &hb_core::NewtonSettings::default(),
+        )?;
+        let orbit = hb_core::newton::orbit(&self.hb, &u, omega);
+        let st = crate::stability::orbit_stability(self.hb.system(), &orbit, &self.stability)?;
+        let values = &st.multipliers.values;
+        let found = match self.condition {
+            FloquetCondition::PeriodDoubling => values
+                .iter()
+                .filter(|m| m.im.abs() <= 1e-9 * m.norm().max(1.0))
+                .min_by(|a, b| (**a + 1.0).norm().total_cmp(&(**b + 1.0).norm()))
+                .map(|m| (m.re + 1.0, *m)),
+            FloquetCondition::NeimarkSacker => values
+                .iter()
+                .filter(|m| m.im > 1e-6)
+                .min_by(|a, b| (a.norm() - 1.0).abs().total_cmp(&(b.norm() - 1.0).abs()))
+                .map(|m| (m.norm_sqr() - 1.0, *m)),
+        };
+        let Some(found) = found else {
+            return Err(ContError::Singular { lambda: p });
+        };
+        if keep {
+            self.u = u;
+        }
+        Ok(found)
+    }
+}
+
+impl<S: System + Clone> engine::Problem for FloquetCurve<S> {
+    fn dim(&self) -> usize {
+        1
+    }
+
+    fn residual(&mut self, z: &[f64], p: f64, r: &mut [f64]) {
+        r[0] = self.evaluate(z[0], p, true).map_or(f64::NAN, |x| x.0);
+    }
+
+    fn jacobian(
+        &mut self,
+        z: &[f64],
+        p: f64,
+        r: &mut [f64],
+        ju: &mut DMatrix<f64>,
+        jl: &mut [f64],
+    ) {
+        let w = z[0];
+        let base = self.evaluate(w, p, true);
+        r[0] = base.as_ref().map_or(f64::NAN, |x| x.0);
+        let h = self.omega_step;
+        let d = |s: &mut Self, a: f64, b: f64, pa: f64, pb: f64, step: f64| -> f64 {
+            match (s.evaluate(a, pa, false), s.evaluate(b, pb, false)) {
+                (Ok(x), Ok(y)) => (x.0 - y.0) / (2.0 * step),
+                _ => f64::NAN,
+            }
+        };
+        ju[(0, 0)] = d(self, w + h, w - h, p, p, h);
+        let hp = f64::EPSILON.cbrt() * p.abs().max(self.p_scale);
+        jl[0] = d(self, w, w, p + hp, p - hp, hp);
+        let _ = self.prepare(p);
+    }
+}
+
+/// A point of a Floquet curve.
+#[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
+pub struct FloquetPoint {
+    /// The parameter.
+    pub parameter: f64,
+    /// Omega (rad/s).
+    pub omega: f64,
+    /// The critical multiplier.
+    pub multiplier: nalgebra::Complex<f64>,
+    /// The orbit's coefficients.
+    pub u: Vec<f64>,
+}
+
+/// A strong resonance on an NS curve: the critical pair's angle passes `2 pi / order`
+/// (`order` 3 or 4), or the pair becomes real at `+1` (1:1) or `-1` (1:2), which ends the
+/// curve.
+#[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
+pub struct Resonance {
+    /// 1, 2, 3 or 4.
+    pub order: u32,
+    /// The parameter.
+    pub parameter: f64,
+    /// Omega there.
+    pub omega: f64,
+    /// Whether it was located to the tolerance (the ends at 1:1 and 1:2 are the last point
+    /// where the pair is complex).
+    pub located: bool,
+}
+
+/// One half of a Floquet curve.
+#[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
+pub struct FloquetHalf {
+    /// Its points from the start.
+    pub points: Vec<FloquetPoint>,
+    /// Turning points in the parameter.
+    pub turning: Vec<TurningPoint>,
+    /// Strong resonances on an NS curve.
+    pub resonances: Vec<Resonance>,
+    /// Points exactly at the requested parameter values.
+    pub marked: Vec<FloquetPoint>,
+    /// Why it ended.
+    pub end: CurveEnd,
+}
+
+/// Traces a [`FloquetCurve`] from `(omega0, p0)` in `direction` of p, as [`trace`] does.
 ///
 /// # Errors
-/// A Newton or Floquet failure, or no convergence in 30 iterations.
-pub fn polish_pd<S: System + Clone>(
-    hb: &mut HarmonicBalance<S>,
-    u: &[f64],
-    omega: f64,
-    stability: &crate::stability::StabilitySettings,
-    omega_tol: f64,
-) -> Result<(f64, Vec<f64>), ContError> {
-    let mut test = |w: f64, u: &mut Vec<f64>| -> Result<f64, ContError> {
-        hb_core::newton::solve(hb, u, w, &hb_core::NewtonSettings::default())?;
-        let orbit = hb_core::newton::orbit(hb, u, w);
-        let st = crate::stability::orbit_stability(hb.system(), &orbit, stability)?;
-        let mu = st
-            .multipliers
-            .values
-            .iter()
-            .min_by(|a, b| (**a + 1.0).norm().total_cmp(&(**b + 1.0).norm()))
-            .copied()
-            .expect("multipliers");
-        Ok(mu.re + 1.0)
+/// The start does not converge.
+#[allow(clippy::too_many_arguments)]
+pub fn trace_floquet<S: System + Clone>(
+    problem: FloquetCurve<S>,
+    omega0: f64,
+    p0: f64,
+    direction: f64,
+    settings: engine::Settings,
+    omega_window: (f64, f64),
+    p_tolerance: f64,
+    marks: &[f64],
+    progress: &mut dyn FnMut(f64, f64),
+) -> Result<FloquetHalf, ContError> {
+    let ns = problem.condition == FloquetCondition::NeimarkSacker;
+    let mut c = Continuation::new(problem, &[omega0], p0, direction, settings)?;
+    let point = |c: &mut Continuation<FloquetCurve<S>>, q: &Point| -> Option<FloquetPoint> {
+        let (w, p) = (q.u[0], q.lambda);
+        let (_, m) = c.problem_mut().evaluate(w, p, true).ok()?;
+        Some(FloquetPoint {
+            parameter: p,
+            omega: w,
+            multiplier: m,
+            u: c.problem().u.clone(),
+        })
     };
-    let (mut w0, mut u0) = (omega, u.to_vec());
-    let mut f0 = test(w0, &mut u0)?;
-    let mut w1 = omega + 100.0 * omega_tol.max(1e-12 * omega.abs());
-    let mut u1 = u0.clone();
-    let mut f1 = test(w1, &mut u1)?;
-    for _ in 0..30 {
-        if f1 == f0 {
-            break;
+    let mut last = c.current().clone();
+    let Some(first) = point(&mut c, &last) else {
+        return Err(ContError::Singular { lambda: p0 });
+    };
+    let angle = |m: &nalgebra::Complex<f64>| m.im.atan2(m.re);
+    let mut points = vec![first];
+    let (mut turning, mut resonances, mut marked) = (Vec::new(), Vec::new(), Vec::new());
+    let end = loop {
+        match c.step() {
+            Ok(StepOutcome::Point(q)) => {
+                let Some(fp) = point(&mut c, &q) else {
+                    if ns {
+                        // The pair became real: a 1:1 or 1:2 resonance at the last point.
+                        let lp = points.last().expect("a point");
+                        let order = if lp.multiplier.re > 0.0 { 1 } else { 2 };
+                        resonances.push(Resonance {
+                            order,
+                            parameter: lp.parameter,
+                            omega: lp.omega,
+                            located: false,
+                        });
+                    }
+                    break CurveEnd::Failed("the critical multiplier left its kind".into());
+                };
+                if last.tangent_lambda() * q.tangent_lambda() < 0.0 {
+                    let located = c.locate::<ContError>(
+                        &last,
+                        &q,
+                        last.tangent_lambda(),
+                        q.tangent_lambda(),
+                        p_tolerance,
+                        |_, x| Ok(x.tangent_lambda()),
+                    );
+                    if let Ok((at, _, ok)) = located {
+                        turning.push(TurningPoint {
+                            parameter: at.lambda,
+                            omega: at.u[0],
+                            located: ok,
+                        });
+                    }
+                }
+                let prev = points.last().expect("a point").clone();
+                if ns {
+                    for order in [3u32, 4] {
+                        let target = std::f64::consts::TAU / order as f64;
+                        let (ga, gb) = (
+                            angle(&prev.multiplier) - target,
+                            angle(&fp.multiplier) - target,
+                        );
+                        if ga * gb < 0.0 {
+                            let located =
+                                c.locate::<ContError>(&last, &q, ga, gb, p_tolerance, |c, x| {
+                                    let (_, m) =
+                                        c.problem_mut().evaluate(x.u[0], x.lambda, false)?;
+                                    Ok(angle(&m) - target)
+                                });
+                            if let Ok((at, _, ok)) = located {
+                                resonances.push(Resonance {
+                                    order,
+                                    parameter: at.lambda,
+                                    omega: at.u[0],
+                                    located: ok,
+                                });
+                            }
+                        }
+                    }
+                }
+                for &v in marks {
+                    let (ga, gb) = (last.lambda - v, q.lambda - v);
+                    if ga * gb < 0.0 || gb == 0.0 {
+                        let at = c.locate::<ContError>(&last, &q, ga, gb, p_tolerance, |_, x| {
+                            Ok(x.lambda - v)
+                        });
+                        if let Ok((at, _, true)) = at {
+                            if let Some(mp) = point(&mut c, &at) {
+                                marked.push(mp);
+                            }
+                        }
+                    }
+                }
+                // The warm start back on the newest point.
+                let _ = c.problem_mut().evaluate(fp.omega, fp.parameter, true);
+                progress(fp.parameter, fp.omega);
+                let outside = fp.omega < omega_window.0 || fp.omega > omega_window.1;
+                points.push(fp);
+                last = q;
+                if outside {
+                    break CurveEnd::LeftWindow {
+                        omega: points.last().expect("a point").omega,
+                    };
+                }
+                match c.termination() {
+                    Some(TerminationReason::LambdaBound { lambda }) => {
+                        break CurveEnd::ParameterBound { parameter: lambda }
+                    }
+                    Some(TerminationReason::ClosedLoop) => break CurveEnd::Closed,
+                    Some(TerminationReason::MaxSteps) => break CurveEnd::MaxSteps,
+                    _ => {}
+                }
+            }
+            Ok(StepOutcome::Done(reason)) => {
+                break match reason {
+                    TerminationReason::LambdaBound { lambda } => {
+                        CurveEnd::ParameterBound { parameter: lambda }
+                    }
+                    TerminationReason::ClosedLoop => CurveEnd::Closed,
+                    _ => CurveEnd::MaxSteps,
+                }
+            }
+            Err(e) => break CurveEnd::Failed(e.to_string()),
         }
-        let w2 = w1 - f1 * (w1 - w0) / (f1 - f0);
-        let mut u2 = u1.clone();
-        let f2 = test(w2, &mut u2)?;
-        (w0, f0, u0) = (w1, f1, u1);
-        (w1, f1, u1) = (w2, f2, u2);
-        if (w1 - w0).abs() <= omega_tol {
-            return Ok((w1, u1));
-        }
-    }
-    let _ = u0;
-    Err(ContError::CorrectorFailed {
-        lambda: w1,
-        iterations: 30,
-        residual_norm: f1.abs(),
+    };
+    Ok(FloquetHalf {
+        points,
+        turning,
+        resonances,
+        marked,
+        end,
     })
 }

@@ -72,6 +72,8 @@ fn point_json(p: &crate::jobs::chart::Point) -> CurvePointJson {
         omega: Num(p.omega),
         parameter: Num(p.parameter),
         multiplier: complexes(&[p.multiplier])[0],
+        angle: (p.multiplier.im.abs() > 1e-6)
+            .then(|| Num(p.multiplier.im.atan2(p.multiplier.re).abs())),
     }
 }
 
@@ -140,13 +142,21 @@ pub fn document(args: &ChartArgs, c: &Chart) -> Result<Vec<u8>> {
             .curves
             .iter()
             .flat_map(|k| {
-                k.turning.iter().map(|t| Codim2Json {
-                    kind: "turning",
+                let turning = k.turning.iter().map(|t| Codim2Json {
+                    kind: "turning".into(),
                     curve: k.id.clone(),
                     omega: Num(t.omega),
                     parameter: Num(t.parameter),
                     located: t.located,
-                })
+                });
+                let resonances = k.resonances.iter().map(|r| Codim2Json {
+                    kind: format!("resonance-1:{}", r.order),
+                    curve: k.id.clone(),
+                    omega: Num(r.omega),
+                    parameter: Num(r.parameter),
+                    located: r.located,
+                });
+                turning.chain(resonances).collect::<Vec<_>>()
             })
             .collect(),
     };
@@ -239,6 +249,12 @@ pub fn run(args: &ChartArgs) -> Result<()> {
             end_label(&k.ends[0], &args.param),
             end_label(&k.ends[1], &args.param)
         );
+        for r in &k.resonances {
+            println!(
+                "         1:{} resonance at {} = {:.9} (Omega {:.6})",
+                r.order, args.param, r.parameter, r.omega
+            );
+        }
         for t in &k.turning {
             println!(
                 "         turns at {} = {:.9} (Omega {:.6}){}",

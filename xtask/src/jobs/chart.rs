@@ -3,7 +3,10 @@
 //! system (`cont::codim2`), with the curves' turning points in the parameter.
 
 use anyhow::{bail, Context, Result};
-use cont::codim2::{trace, CurveEnd, CurveKind, CurveProblem, HalfCurve, TurningPoint};
+use cont::codim2::{
+    trace, trace_floquet, CurveEnd, CurveKind, CurveProblem, FloquetCondition, FloquetCurve,
+    FloquetHalf, HalfCurve, Resonance, TurningPoint,
+};
 use cont::stability::{orbit_stability, StabilitySettings};
 use hb_core::{HarmonicBalance, Preset};
 use nalgebra::Complex;
@@ -73,6 +76,8 @@ pub struct Curve {
     pub points: Vec<Point>,
     /// Its turning points in the parameter.
     pub turning: Vec<TurningPoint>,
+    /// Strong resonances on an NS curve.
+    pub resonances: Vec<Resonance>,
     /// Why each end ended: `[first, last]`.
     pub ends: [CurveEnd; 2],
     /// Omega wherever the curve crosses the model's own value of the parameter.
@@ -205,15 +210,14 @@ fn power_of_ten(e: f64) -> f64 {
     format!("1e{}", e as i32).parse().expect("a power of ten")
 }
 
-/// Where a traced curve crosses `p0`, by linear interpolation of Omega.
-fn crossings(points: &[cont::codim2::CurvePoint], p0: f64) -> Vec<f64> {
+/// Where a path of `(parameter, Omega)` crosses `p0`, by linear interpolation of Omega.
+fn crossings_of(points: &[(f64, f64)], p0: f64) -> Vec<f64> {
     points
         .windows(2)
-        .filter(|w| (w[0].parameter - p0) * (w[1].parameter - p0) <= 0.0)
-        .filter(|w| w[0].parameter != w[1].parameter)
+        .filter(|w| (w[0].0 - p0) * (w[1].0 - p0) <= 0.0 && w[0].0 != w[1].0)
         .map(|w| {
-            let t = (p0 - w[0].parameter) / (w[1].parameter - w[0].parameter);
-            w[0].omega + t * (w[1].omega - w[0].omega)
+            let t = (p0 - w[0].0) / (w[1].0 - w[0].0);
+            w[0].1 + t * (w[1].1 - w[0].1)
         })
         .collect()
 }
@@ -269,6 +273,7 @@ pub fn chart(req: Request, progress: &mut dyn FnMut(&str, f64, f64)) -> Result<C
         let kind = match s.special.kind.label() {
             "fold" => CurveKind::Fold,
             "pd" => CurveKind::PeriodDoubling,
+            "ns" => CurveKind::NeimarkSacker,
             _ => continue,
         };
         let b = base
@@ -291,6 +296,90 @@ pub fn chart(req: Request, progress: &mut dyn FnMut(&str, f64, f64)) -> Result<C
         let hb = HarmonicBalance::new(base.loaded.model.clone(), period, b.branch.discretisation)?;
         let (u, omega) = (&s.special.at.point.u, s.special.omega);
         let id = format!("{}-c{}", kind.label(), curves.len() + 1);
+        if kind != CurveKind::Fold {
+            // PD and NS points: the zero set of the Floquet test function branches locates on.
+            let condition = if kind == CurveKind::PeriodDoubling {
+                FloquetCondition::PeriodDoubling
+            } else {
+                FloquetCondition::NeimarkSacker
+            };
+            let mut halves: Vec<FloquetHalf> = Vec::new();
+            let mut failed = None;
+            for dir in [-1.0, 1.0] {
+                let problem = FloquetCurve::new(
+                    condition,
+                    hb.clone(),
+                    build.clone(),
+                    value,
+                    value.abs().max(pmax - pmin),
+                    1e-3 * base.settings.cont.lambda_scale,
+                    u,
+                    stability,
+                )?;
+                let mut fs = settings;
+                fs.u_scale = base.settings.cont.lambda_scale;
+                fs.tolerance = 1e-9;
+                // Each step is a few Newton solves and Floquet analyses: a bounded budget.
+                fs.max_steps = 200;
+                fs.ds_min = 1e-5;
+                match trace_floquet(
+                    problem,
+                    omega,
+                    value,
+                    dir,
+                    fs,
+                    window,
+                    1e-7 * p_scale,
+                    &marks,
+                    &mut |p, w| progress(&id, p, w),
+                ) {
+                    Ok(h) => halves.push(h),
+                    Err(e) => {
+                        failed = Some(format!(
+                            "the {} curve through {} at Omega = {omega}: {e}",
+                            kind.label(),
+                            s.id
+                        ));
+                        break;
+                    }
+                }
+            }
+            if let Some(reason) = failed {
+                log::warn!("{reason}");
+                problems.push((s.id.clone(), reason));
+                continue;
+            }
+            let [down, up]: [FloquetHalf; 2] = halves.try_into().expect("two halves");
+            let conv = |p: &cont::codim2::FloquetPoint| Point {
+                omega: p.omega,
+                parameter: p.parameter,
+                multiplier: p.multiplier,
+            };
+            let mut points: Vec<Point> = down.points.iter().rev().map(conv).collect();
+            points.extend(up.points.iter().skip(1).map(conv));
+            let mut marked: Vec<Point> = down.marked.iter().rev().map(conv).collect();
+            marked.extend(up.marked.iter().map(conv));
+            let mut turning = down.turning.clone();
+            turning.reverse();
+            turning.extend(up.turning.iter().cloned());
+            let mut resonances = down.resonances.clone();
+            resonances.reverse();
+            resonances.extend(up.resonances.iter().cloned());
+            let path: Vec<(f64, f64)> = points.iter().map(|p| (p.parameter, p.omega)).collect();
+            curves.push(Curve {
+                id,
+                kind,
+                period,
+                through: vec![s.id.clone()],
+                points,
+                turning,
+                resonances,
+                ends: [down.end, up.end],
+                crossings: crossings_of(&path, value),
+                marked,
+            });
+            continue;
+        }
         let mut halves: Vec<HalfCurve> = Vec::new();
         let mut failed = None;
         for dir in [-1.0, 1.0] {
@@ -338,24 +427,9 @@ pub fn chart(req: Request, progress: &mut dyn FnMut(&str, f64, f64)) -> Result<C
         let mut pts: Vec<cont::codim2::CurvePoint> = down.points.iter().rev().cloned().collect();
         pts.extend(up.points.iter().skip(1).cloned());
         let mut hb_at = hb.clone();
-        let omega_tol = base.settings.omega_tolerance;
         let mut with_multiplier = |p: &cont::codim2::CurvePoint| -> Result<Point> {
             let m = build(p.parameter)?;
             hb_at.set_system(m);
-            // A PD point onto the Floquet root that `branches` locates (see polish_pd).
-            let (omega, u) = if kind == CurveKind::PeriodDoubling {
-                cont::codim2::polish_pd(&mut hb_at, &p.u, p.omega, &stability, omega_tol)
-                    .with_context(|| {
-                        format!("the PD point of {id} at {} = {}", req.param, p.parameter)
-                    })?
-            } else {
-                (p.omega, p.u.clone())
-            };
-            let p = &cont::codim2::CurvePoint {
-                omega,
-                u,
-                ..p.clone()
-            };
             let orbit = hb_core::newton::orbit(&hb_at, &p.u, p.omega);
             let st = orbit_stability(hb_at.system(), &orbit, &stability).with_context(|| {
                 format!("multipliers on {id} at {} = {}", req.param, p.parameter)
@@ -395,8 +469,14 @@ pub fn chart(req: Request, progress: &mut dyn FnMut(&str, f64, f64)) -> Result<C
             points,
             turning,
             ends: [down.end, up.end],
-            crossings: crossings(&pts, value),
+            crossings: crossings_of(
+                &pts.iter()
+                    .map(|p| (p.parameter, p.omega))
+                    .collect::<Vec<_>>(),
+                value,
+            ),
             marked,
+            resonances: vec![],
         });
     }
     let regions = regions(&req);

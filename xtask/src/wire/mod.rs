@@ -627,7 +627,7 @@ pub struct RegionJson {
 pub struct CurveJson {
     /// `fold-c1`, `pd-c2`, ...
     pub id: String,
-    /// `fold` or `pd`.
+    /// `fold`, `pd` or `ns`.
     pub kind: &'static str,
     /// The period of its orbits (ball passages).
     pub period: usize,
@@ -648,16 +648,21 @@ pub struct CurvePointJson {
     pub omega: Num,
     /// The parameter.
     pub parameter: Num,
-    /// The multiplier nearest the critical value (`+1` fold, `-1` PD), over the orbit's
-    /// period.
+    /// The critical multiplier over the orbit's period: nearest `+1` (fold), `-1` (PD), or
+    /// the complex one on the unit circle (NS).
     pub multiplier: ComplexJson,
+    /// The critical pair's angle `|arg mu|` (rad), for a complex multiplier (NS curves).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub angle: Option<Num>,
 }
 
 /// A codimension-2 point of a chart.
 #[derive(Debug, Clone, Serialize, JsonSchema)]
 pub struct Codim2Json {
-    /// `turning`.
-    pub kind: &'static str,
+    /// `turning`, or `resonance-1:1` .. `resonance-1:4` (a strong resonance on an NS curve:
+    /// the pair's angle passes 2 pi / 3 or pi / 2, or the pair becomes real at +1 or -1,
+    /// which ends the curve).
+    pub kind: String,
     /// The curve it lies on.
     pub curve: String,
     /// Omega (rad/s).
