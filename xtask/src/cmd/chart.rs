@@ -150,7 +150,11 @@ pub fn document(args: &ChartArgs, c: &Chart) -> Result<Vec<u8>> {
                     located: t.located,
                 });
                 let resonances = k.resonances.iter().map(|r| Codim2Json {
-                    kind: format!("resonance-1:{}", r.order),
+                    kind: if r.order == 0 {
+                        "fold-flip".to_string()
+                    } else {
+                        format!("resonance-1:{}", r.order)
+                    },
                     curve: k.id.clone(),
                     omega: Num(r.omega),
                     parameter: Num(r.parameter),
@@ -250,9 +254,14 @@ pub fn run(args: &ChartArgs) -> Result<()> {
             end_label(&k.ends[1], &args.param)
         );
         for r in &k.resonances {
+            let what = if r.order == 0 {
+                "fold-flip".to_string()
+            } else {
+                format!("1:{} resonance", r.order)
+            };
             println!(
-                "         1:{} resonance at {} = {:.9} (Omega {:.6})",
-                r.order, args.param, r.parameter, r.omega
+                "         {what} at {} = {:.9} (Omega {:.6})",
+                args.param, r.parameter, r.omega
             );
         }
         for t in &k.turning {

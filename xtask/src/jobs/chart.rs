@@ -76,7 +76,8 @@ pub struct Curve {
     pub points: Vec<Point>,
     /// Its turning points in the parameter.
     pub turning: Vec<TurningPoint>,
-    /// Strong resonances on an NS curve.
+    /// Strong resonances on an NS curve; on a fold curve, its fold-flip points (`order` 0:
+    /// where a multiplier crosses -1, interpolated between the curve's neighbouring points).
     pub resonances: Vec<Resonance>,
     /// Why each end ended: `[first, last]`.
     pub ends: [CurveEnd; 2],
@@ -427,6 +428,7 @@ pub fn chart(req: Request, progress: &mut dyn FnMut(&str, f64, f64)) -> Result<C
         let mut pts: Vec<cont::codim2::CurvePoint> = down.points.iter().rev().cloned().collect();
         pts.extend(up.points.iter().skip(1).cloned());
         let mut hb_at = hb.clone();
+        let mut pd_tests: Vec<f64> = Vec::new();
         let mut with_multiplier = |p: &cont::codim2::CurvePoint| -> Result<Point> {
             let m = build(p.parameter)?;
             hb_at.set_system(m);
@@ -441,6 +443,15 @@ pub fn chart(req: Request, progress: &mut dyn FnMut(&str, f64, f64)) -> Result<C
                 .iter()
                 .min_by(|a, b| (*a - target).norm().total_cmp(&(*b - target).norm()))
                 .expect("multipliers");
+            // det(M + I): changes sign where a real multiplier crosses -1 (a fold-flip point
+            // when it happens on a fold curve).
+            let pd_test = st
+                .multipliers
+                .values
+                .iter()
+                .fold(Complex::new(1.0, 0.0), |acc, m| acc * (m + 1.0))
+                .re;
+            pd_tests.push(pd_test);
             Ok(Point {
                 omega: p.omega,
                 parameter: p.parameter,
@@ -458,6 +469,19 @@ pub fn chart(req: Request, progress: &mut dyn FnMut(&str, f64, f64)) -> Result<C
             .iter()
             .map(&mut with_multiplier)
             .collect::<Result<Vec<_>>>()?;
+        let fold_flips: Vec<Resonance> = (0..points.len().saturating_sub(1))
+            .filter(|&i| pd_tests[i] * pd_tests[i + 1] < 0.0)
+            .map(|i| {
+                let t = pd_tests[i] / (pd_tests[i] - pd_tests[i + 1]);
+                let (a, b) = (&points[i], &points[i + 1]);
+                Resonance {
+                    order: 0,
+                    parameter: a.parameter + t * (b.parameter - a.parameter),
+                    omega: a.omega + t * (b.omega - a.omega),
+                    located: false,
+                }
+            })
+            .collect();
         let mut turning = down.turning.clone();
         turning.reverse();
         turning.extend(up.turning.iter().cloned());
@@ -476,7 +500,7 @@ pub fn chart(req: Request, progress: &mut dyn FnMut(&str, f64, f64)) -> Result<C
                 value,
             ),
             marked,
-            resonances: vec![],
+            resonances: fold_flips,
         });
     }
     let regions = regions(&req);

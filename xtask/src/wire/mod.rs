@@ -659,9 +659,10 @@ pub struct CurvePointJson {
 /// A codimension-2 point of a chart.
 #[derive(Debug, Clone, Serialize, JsonSchema)]
 pub struct Codim2Json {
-    /// `turning`, or `resonance-1:1` .. `resonance-1:4` (a strong resonance on an NS curve:
+    /// `turning`; `resonance-1:1` .. `resonance-1:4` (a strong resonance on an NS curve:
     /// the pair's angle passes 2 pi / 3 or pi / 2, or the pair becomes real at +1 or -1,
-    /// which ends the curve).
+    /// which ends the curve); `fold-flip` (a multiplier crosses -1 on a fold curve,
+    /// interpolated between its neighbouring points: `located` false).
     pub kind: String,
     /// The curve it lies on.
     pub curve: String,
