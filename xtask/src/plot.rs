@@ -837,7 +837,7 @@ pub fn sweep_plots(
 }
 
 /// The chart, `chart.{svg,png}`: the curves in the (Omega, parameter) plane (fold curves
-/// black, period-doubling curves in colour, dashed for period 2), their turning points, the
+/// black, PD and NS curves in colour, dashed for period 2), their turning points, the
 /// model's own value of the parameter, and the stability regions shaded band by band (light:
 /// no stable period-1 orbit; dark: no stable orbit of a followed period).
 ///
@@ -864,7 +864,7 @@ pub fn chart_plots(
     } else {
         c.base.loaded.model.name.as_str()
     };
-    let title = format!("{name}: fold and period-doubling curves");
+    let title = format!("{name}: fold, period-doubling and Neimark-Sacker curves");
     let xlabel = parameter_label(&c.base);
     both!(staging, dir, "chart", |root| {
         let e = |e| anyhow!("plot: {e:?}");
