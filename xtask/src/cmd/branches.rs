@@ -321,21 +321,10 @@ fn print_summary(c: &Computed) {
 pub fn zones_of(args: &BranchesArgs, c: &Computed) -> Result<Vec<crate::jobs::zones::Zone>> {
     let (lo, hi) = (c.range.min.min(c.range.max), c.range.min.max(c.range.max));
     let model = (args.zones && c.param.is_none()).then_some(&c.loaded.model);
-    let settings = crate::jobs::simulate::Settings {
-        steps_per_period: 128,
-        transient: 300,
-        periods: 100,
-        max_periods: 2000,
-        lyapunov_absolute: 1.0,
-        lyapunov_relative: 0.01,
-        spectrum: false,
-        max_transient: 3000,
-        max_motion_period: 16,
-    };
     let sampling = crate::jobs::zones::Sampling {
         samples: args.zone_samples,
         resolution: args.zone_resolution,
-        settings,
+        settings: crate::jobs::zones::SAMPLE_SETTINGS,
     };
     crate::jobs::zones::zones(&c.diagram, lo, hi, model, sampling)
 }

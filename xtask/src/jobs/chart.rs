@@ -169,17 +169,7 @@ fn regions(req: &Request) -> Vec<Region> {
                 super::zones::Sampling {
                     samples: 0,
                     resolution: 1.0,
-                    settings: super::simulate::Settings {
-                        steps_per_period: 128,
-                        transient: 300,
-                        periods: 100,
-                        max_periods: 2000,
-                        lyapunov_absolute: 1.0,
-                        lyapunov_relative: 0.01,
-                        spectrum: false,
-                        max_transient: 3000,
-                        max_motion_period: 16,
-                    },
+                    settings: super::zones::SAMPLE_SETTINGS,
                 },
             )?;
             let p1: Vec<(f64, f64)> = zones
@@ -221,6 +211,25 @@ fn crossings_of(points: &[(f64, f64)], p0: f64) -> Vec<f64> {
             w[0].1 + t * (w[1].1 - w[0].1)
         })
         .collect()
+}
+
+/// Runs `half` in both directions of the parameter (down, then up); the reason when either
+/// fails to start.
+fn both_ways<T>(
+    mut half: impl FnMut(f64) -> Result<T, cont::ContError>,
+    what: impl Fn() -> String,
+) -> Result<[T; 2], String> {
+    let down = half(-1.0).map_err(|e| format!("{}: {e}", what()))?;
+    let up = half(1.0).map_err(|e| format!("{}: {e}", what()))?;
+    Ok([down, up])
+}
+
+/// A curve's items by arclength from its two halves: the lower half reversed, then the upper
+/// one, the shared start once when `shared`.
+fn joined<T: Clone>(down: &[T], up: &[T], shared: bool) -> Vec<T> {
+    let mut v: Vec<T> = down.iter().rev().cloned().collect();
+    v.extend(up.iter().skip(usize::from(shared)).cloned());
+    v
 }
 
 /// Charts the model.
@@ -304,68 +313,67 @@ pub fn chart(req: Request, progress: &mut dyn FnMut(&str, f64, f64)) -> Result<C
             } else {
                 FloquetCondition::NeimarkSacker
             };
-            let mut halves: Vec<FloquetHalf> = Vec::new();
-            let mut failed = None;
-            for dir in [-1.0, 1.0] {
-                let problem = FloquetCurve::new(
-                    condition,
-                    hb.clone(),
-                    build.clone(),
-                    value,
-                    value.abs().max(pmax - pmin),
-                    1e-3 * base.settings.cont.lambda_scale,
-                    u,
-                    stability,
-                )?;
-                let mut fs = settings;
-                fs.u_scale = base.settings.cont.lambda_scale;
-                fs.tolerance = 1e-9;
-                // Each step is a few Newton solves and Floquet analyses: a bounded budget.
-                fs.max_steps = 200;
-                fs.ds_min = 1e-5;
-                match trace_floquet(
-                    problem,
-                    omega,
-                    value,
-                    dir,
-                    fs,
-                    window,
-                    1e-7 * p_scale,
-                    &marks,
-                    &mut |p, w| progress(&id, p, w),
-                ) {
-                    Ok(h) => halves.push(h),
-                    Err(e) => {
-                        failed = Some(format!(
-                            "the {} curve through {} at Omega = {omega}: {e}",
-                            kind.label(),
-                            s.id
-                        ));
-                        break;
-                    }
+            let traced = both_ways(
+                |dir| {
+                    let problem = FloquetCurve::new(
+                        condition,
+                        hb.clone(),
+                        build.clone(),
+                        value,
+                        value.abs().max(pmax - pmin),
+                        1e-3 * base.settings.cont.lambda_scale,
+                        u,
+                        stability,
+                    )?;
+                    let mut fs = settings;
+                    fs.u_scale = base.settings.cont.lambda_scale;
+                    fs.tolerance = 1e-9;
+                    // Each step is a few Newton solves and Floquet analyses: a bounded budget.
+                    fs.max_steps = 200;
+                    fs.ds_min = 1e-5;
+                    trace_floquet(
+                        problem,
+                        omega,
+                        value,
+                        dir,
+                        fs,
+                        window,
+                        1e-7 * p_scale,
+                        &marks,
+                        &mut |p, w| progress(&id, p, w),
+                    )
+                },
+                || {
+                    format!(
+                        "the {} curve through {} at Omega = {omega}",
+                        kind.label(),
+                        s.id
+                    )
+                },
+            );
+            let [down, up]: [FloquetHalf; 2] = match traced {
+                Ok(h) => h,
+                Err(reason) => {
+                    log::warn!("{reason}");
+                    problems.push((s.id.clone(), reason));
+                    continue;
                 }
-            }
-            if let Some(reason) = failed {
-                log::warn!("{reason}");
-                problems.push((s.id.clone(), reason));
-                continue;
-            }
-            let [down, up]: [FloquetHalf; 2] = halves.try_into().expect("two halves");
+            };
             let conv = |p: &cont::codim2::FloquetPoint| Point {
                 omega: p.omega,
                 parameter: p.parameter,
                 multiplier: p.multiplier,
             };
-            let mut points: Vec<Point> = down.points.iter().rev().map(conv).collect();
-            points.extend(up.points.iter().skip(1).map(conv));
-            let mut marked: Vec<Point> = down.marked.iter().rev().map(conv).collect();
-            marked.extend(up.marked.iter().map(conv));
-            let mut turning = down.turning.clone();
-            turning.reverse();
-            turning.extend(up.turning.iter().cloned());
-            let mut resonances = down.resonances.clone();
-            resonances.reverse();
-            resonances.extend(up.resonances.iter().cloned());
+            let points: Vec<Point> = joined(&down.points, &up.points, true)
+                .iter()
+                .map(conv)
+                .collect();
+            let marked: Vec<Point> = joined(&down.marked, &up.marked, false)
+                .iter()
+                .map(conv)
+                .collect();
+            let turning = joined(&down.turning, &up.turning, false);
+            let resonances = joined(&down.resonances, &up.resonances, false);
             let path: Vec<(f64, f64)> = points.iter().map(|p| (p.parameter, p.omega)).collect();
             curves.push(Curve {
                 id,
@@ -381,52 +389,49 @@ pub fn chart(req: Request, progress: &mut dyn FnMut(&str, f64, f64)) -> Result<C
             });
             continue;
         }
-        let mut halves: Vec<HalfCurve> = Vec::new();
-        let mut failed = None;
-        for dir in [-1.0, 1.0] {
-            let problem = CurveProblem::new(
-                kind,
-                hb.clone(),
-                build.clone(),
-                value,
-                value.abs().max(pmax - pmin),
-                u,
-                omega,
-                settings.u_scale,
-                base.settings.cont.lambda_scale,
-            )?;
-            match trace(
-                problem,
-                u,
-                omega,
-                value,
-                dir,
-                settings,
-                window,
-                1e-7 * p_scale,
-                &marks,
-                &mut |p, w| progress(&id, p, w),
-            ) {
-                Ok(half) => halves.push(half),
-                Err(e) => {
-                    failed = Some(format!(
-                        "the {} curve through {} at Omega = {omega}: {e}",
-                        kind.label(),
-                        s.id
-                    ));
-                    break;
-                }
+        let traced = both_ways(
+            |dir| {
+                let problem = CurveProblem::new(
+                    kind,
+                    hb.clone(),
+                    build.clone(),
+                    value,
+                    value.abs().max(pmax - pmin),
+                    u,
+                    omega,
+                    settings.u_scale,
+                    base.settings.cont.lambda_scale,
+                )?;
+                trace(
+                    problem,
+                    u,
+                    omega,
+                    value,
+                    dir,
+                    settings,
+                    window,
+                    1e-7 * p_scale,
+                    &marks,
+                    &mut |p, w| progress(&id, p, w),
+                )
+            },
+            || {
+                format!(
+                    "the {} curve through {} at Omega = {omega}",
+                    kind.label(),
+                    s.id
+                )
+            },
+        );
+        let [down, up]: [HalfCurve; 2] = match traced {
+            Ok(h) => h,
+            Err(reason) => {
+                log::warn!("{reason}");
+                problems.push((s.id.clone(), reason));
+                continue;
             }
-        }
-        if let Some(reason) = failed {
-            log::warn!("{reason}");
-            problems.push((s.id.clone(), reason));
-            continue;
-        }
-        let [down, up]: [HalfCurve; 2] = halves.try_into().expect("two halves");
-        // The points by arclength: the lower half reversed, then the upper one (the start once).
-        let mut pts: Vec<cont::codim2::CurvePoint> = down.points.iter().rev().cloned().collect();
-        pts.extend(up.points.iter().skip(1).cloned());
+        };
+        let pts = joined(&down.points, &up.points, true);
         let mut hb_at = hb.clone();
         let mut pd_tests: Vec<f64> = Vec::new();
         let mut with_multiplier = |p: &cont::codim2::CurvePoint| -> Result<Point> {
@@ -462,10 +467,7 @@ pub fn chart(req: Request, progress: &mut dyn FnMut(&str, f64, f64)) -> Result<C
             .iter()
             .map(&mut with_multiplier)
             .collect::<Result<Vec<_>>>()?;
-        let mut marked_pts: Vec<cont::codim2::CurvePoint> =
-            down.marked.iter().rev().cloned().collect();
-        marked_pts.extend(up.marked.iter().cloned());
-        let marked = marked_pts
+        let marked = joined(&down.marked, &up.marked, false)
             .iter()
             .map(&mut with_multiplier)
             .collect::<Result<Vec<_>>>()?;
@@ -482,9 +484,7 @@ pub fn chart(req: Request, progress: &mut dyn FnMut(&str, f64, f64)) -> Result<C
                 }
             })
             .collect();
-        let mut turning = down.turning.clone();
-        turning.reverse();
-        turning.extend(up.turning.iter().cloned());
+        let turning = joined(&down.turning, &up.turning, false);
         curves.push(Curve {
             id,
             kind,

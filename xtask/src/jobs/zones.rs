@@ -95,6 +95,21 @@ pub fn stable_intervals(d: &Diagram) -> Vec<(String, usize, f64, f64)> {
     out
 }
 
+/// The time-domain settings of a zone sample: 300 transient periods grown until settled (up
+/// to 3000), 100 to 2000 sampled until the exponent's error is 1 1/s or 1 %, 128 RK4 steps per
+/// period, periods up to 16 recognised.
+pub const SAMPLE_SETTINGS: Settings = Settings {
+    steps_per_period: 128,
+    transient: 300,
+    periods: 100,
+    max_periods: 2000,
+    lyapunov_absolute: 1.0,
+    lyapunov_relative: 0.01,
+    spectrum: false,
+    max_transient: 3000,
+    max_motion_period: 16,
+};
+
 /// What the time domain is asked for inside the danger zones.
 #[derive(Debug, Clone, Copy)]
 pub struct Sampling {
