@@ -172,6 +172,9 @@ def test_chart_equals_the_cli(cli, tmp_path):
     # The curve through pd-1 rises with the load: its Omega at 4 N lies below pd-1's at the
     # model's 6 N, and at 9 N above it.
     d = hbcont.branches(max_period=1)
-    assert k.at_parameter.tolist() == pytest.approx([4.0, 9.0], abs=1e-6)
+    # `at` holds the requested values and the region levels (12 by default), along the curve.
+    i4 = int(np.argmin(abs(k.at_parameter - 4.0)))
+    i9 = int(np.argmin(abs(k.at_parameter - 9.0)))
+    assert abs(k.at_parameter[i4] - 4.0) < 1e-6 and abs(k.at_parameter[i9] - 9.0) < 1e-6
     assert "pd-1" in k.through
-    assert k.at_omega[0] < d.special("pd-1").omega < k.at_omega[1]
+    assert k.at_omega[i4] < d.special("pd-1").omega < k.at_omega[i9]

@@ -9,7 +9,7 @@ use anyhow::{bail, Context, Result};
 /// Options of `test`.
 #[derive(Debug, clap::Args)]
 pub struct TestArgs {
-    /// Only the Rust tests (`cargo test --workspace`).
+    /// Only the Rust tests (`cargo test --workspace --release`).
     #[arg(long, conflicts_with = "python_only")]
     pub rust_only: bool,
     /// Only the Python tests.
@@ -38,7 +38,7 @@ fn step(cmd: &mut Command, what: &str) -> Result<()> {
     Ok(())
 }
 
-/// Runs `test`: `cargo test --workspace`; then a virtual environment in
+/// Runs `test`: `cargo test --workspace --release`; then a virtual environment in
 /// `target/python-venv` with `python/requirements-test.txt` from the package index, the
 /// package built from `python/` (maturin) into it, and `pytest python/tests` against this
 /// very command line (`HBCONT_XTASK`).
@@ -46,7 +46,9 @@ pub fn run(a: &TestArgs) -> Result<()> {
     let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
     if !a.python_only {
         step(
-            Command::new(&cargo).args(["test", "--workspace"]),
+            // --release: the tests share the optimised build of the command line that runs
+            // them (and the Python extension's), instead of compiling everything again.
+            Command::new(&cargo).args(["test", "--workspace", "--release"]),
             "Rust tests",
         )?;
     }
