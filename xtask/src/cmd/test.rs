@@ -87,7 +87,14 @@ pub fn run(a: &TestArgs) -> Result<()> {
         ]),
         "the Python package",
     )?;
+    // `cargo test --release` may relink this very binary (dev-dependencies change the
+    // features of shared crates): Linux then names the running file "... (deleted)", and the
+    // fresh one, built from the same sources, is at the original path.
     let exe = std::env::current_exe().context("the path of this command line")?;
+    let exe = match exe.to_str().and_then(|s| s.strip_suffix(" (deleted)")) {
+        Some(fresh) => PathBuf::from(fresh),
+        None => exe,
+    };
     step(
         Command::new(&py)
             .args(["-m", "pytest", "-q", "python/tests"])
