@@ -456,6 +456,11 @@ pub struct HalfCurve {
     pub end: CurveEnd,
 }
 
+/// Whether the step from `a` to `b` passes the parameter value `v` (or ends on it).
+fn passes(a: &Point, b: &Point, v: f64) -> bool {
+    (a.lambda - v) * (b.lambda - v) < 0.0 || b.lambda == v
+}
+
 /// Traces the curve of `problem` from `(u0, omega0)` at `p0` in the direction `direction`
 /// (`+1` or `-1` in p) within `settings`' parameter bounds and the Omega window
 /// `[omega_min, omega_max]`, locating its turning points in p to `p_tolerance`, and a point
@@ -502,12 +507,8 @@ pub fn trace<S: System + Clone>(
                     c.step_length()
                 );
                 for &v in marks {
-                    let (ga, gb) = (last.lambda - v, q.lambda - v);
-                    if ga * gb < 0.0 || gb == 0.0 {
-                        let at = c.locate::<ContError>(&last, &q, ga, gb, p_tolerance, |_, x| {
-                            Ok(x.lambda - v)
-                        });
-                        if let Ok((at, _, true)) = at {
+                    if passes(&last, &q, v) {
+                        if let Ok(at) = c.point_at_parameter(&last, &q, v) {
                             marked.push(point(&c, &at));
                         }
                     }
@@ -595,7 +596,44 @@ pub struct FloquetCurve<S> {
     /// The last converged orbit's coefficients (the warm start).
     pub u: Vec<f64>,
     stability: crate::stability::StabilitySettings,
+    /// The last few kept evaluations, `(omega, p, psi, multiplier, orbit)`: the continuation
+    /// asks for the same point several times (the corrector's last residual, the point, the
+    /// warm start back on it after a location).
+    kept: Vec<Kept>,
+    /// The last accepted point's orbit with its derivatives in Omega and p: every Newton
+    /// solve starts from its linear prediction, which keeps it on the curve's own branch of
+    /// orbits where another branch is near (close to a fold of the balance).
+    anchor: Option<Anchor>,
 }
+
+/// An orbit of a [`FloquetCurve`] with its tangents.
+#[derive(Debug, Clone)]
+struct Anchor {
+    omega: f64,
+    p: f64,
+    u: Vec<f64>,
+    du_domega: Vec<f64>,
+    du_dp: Vec<f64>,
+}
+
+/// A kept evaluation of a [`FloquetCurve`].
+#[derive(Debug, Clone)]
+struct Kept {
+    omega: f64,
+    p: f64,
+    found: Analysed,
+}
+
+/// One analysed orbit of a [`FloquetCurve`].
+#[derive(Debug, Clone)]
+struct Analysed {
+    psi: f64,
+    multiplier: nalgebra::Complex<f64>,
+    u: Vec<f64>,
+}
+
+/// How many kept evaluations a [`FloquetCurve`] remembers.
+const KEPT: usize = 4;
 
 impl<S: System + Clone> FloquetCurve<S> {
     /// The curve of `condition` for the orbits of `hb` (model `build(p0)`) from the orbit `u0`.
@@ -622,9 +660,48 @@ impl<S: System + Clone> FloquetCurve<S> {
             omega_step,
             u: u0.to_vec(),
             stability,
+            kept: Vec::new(),
+            anchor: None,
         };
         c.prepare(p0)?;
         Ok(c)
+    }
+
+    /// Makes the orbit `u` at `(omega, p)` (a solution) the start of every later Newton
+    /// solve, with its derivatives `du/dOmega = -R_u^-1 R_Omega` and `du/dp = -R_u^-1 R_p`
+    /// (`R_p` by central differences of the rebuilt model).
+    ///
+    /// # Errors
+    /// The rebuild's error, or a singular `R_u` (a fold of the balance).
+    pub fn anchor_at(&mut self, omega: f64, p: f64, u: &[f64]) -> Result<(), ContError> {
+        let n = u.len();
+        let hp = f64::EPSILON.cbrt() * p.abs().max(self.p_scale);
+        let (mut rp, mut rm) = (vec![0.0; n], vec![0.0; n]);
+        self.prepare(p + hp)?;
+        self.hb.residual(u, omega, &mut rp);
+        self.prepare(p - hp)?;
+        self.hb.residual(u, omega, &mut rm);
+        self.prepare(p)?;
+        let mut r = vec![0.0; n];
+        let mut jac = DMatrix::zeros(n, n);
+        let mut rw = vec![0.0; n];
+        self.hb
+            .residual_and_jacobian(u, omega, &mut r, &mut jac, &mut rw);
+        let lu = jac.lu();
+        let mut rhs = DMatrix::zeros(n, 2);
+        for i in 0..n {
+            rhs[(i, 0)] = -rw[i];
+            rhs[(i, 1)] = -(rp[i] - rm[i]) / (2.0 * hp);
+        }
+        let d = lu.solve(&rhs).ok_or(ContError::Singular { lambda: p })?;
+        self.anchor = Some(Anchor {
+            omega,
+            p,
+            u: u.to_vec(),
+            du_domega: d.column(0).iter().copied().collect(),
+            du_dp: d.column(1).iter().copied().collect(),
+        });
+        Ok(())
     }
 
     fn prepare(&mut self, p: f64) -> Result<(), HbError> {
@@ -648,8 +725,56 @@ impl<S: System + Clone> FloquetCurve<S> {
         p: f64,
         keep: bool,
     ) -> Result<(f64, nalgebra::Complex<f64>), ContError> {
+        self.analysed(omega, p, keep).map(|a| (a.psi, a.multiplier))
+    }
+
+    /// [`evaluate`](Self::evaluate) with the error estimate and the orbit, from the kept
+    /// evaluations when `(omega, p)` is one of them.
+    fn analysed(&mut self, omega: f64, p: f64, keep: bool) -> Result<Analysed, ContError> {
+        if let Some(k) = self.kept.iter().find(|k| k.omega == omega && k.p == p) {
+            let found = k.found.clone();
+            if keep {
+                self.u.clone_from(&found.u);
+            }
+            return Ok(found);
+        }
+        let found = self.analyse(omega, p);
+        if let Err(e) = &found {
+            log::debug!("Floquet curve at Omega = {omega}, p = {p}: {e}");
+        }
+        let found = found?;
+        if keep {
+            if self.kept.len() == KEPT {
+                self.kept.remove(0);
+            }
+            self.kept.push(Kept {
+                omega,
+                p,
+                found: found.clone(),
+            });
+            self.u.clone_from(&found.u);
+        }
+        Ok(found)
+    }
+
+    /// The corrector's residual at `(omega, p)`: `psi` (NaN where it fails).
+    fn residual_at(&mut self, omega: f64, p: f64) -> f64 {
+        self.evaluate(omega, p, true).map_or(f64::NAN, |x| x.0)
+    }
+
+    /// `psi`, the critical multiplier and the orbit at `(omega, p)` from the warm start.
+    fn analyse(&mut self, omega: f64, p: f64) -> Result<Analysed, ContError> {
         self.prepare(p)?;
-        let mut u = self.u.clone();
+        let mut u = match &self.anchor {
+            Some(a) => {
+                let (dw, dp) = (omega - a.omega, p - a.p);
+                a.u.iter()
+                    .zip(a.du_domega.iter().zip(&a.du_dp))
+                    .map(|(x, (tw, tp))| x + tw * dw + tp * dp)
+                    .collect()
+            }
+            None => self.u.clone(),
+        };
         hb_core::newton::solve(
             &mut self.hb,
             &mut u,
@@ -659,6 +784,7 @@ impl<S: System + Clone> FloquetCurve<S> {
         let orbit = hb_core::newton::orbit(&self.hb, &u, omega);
         let st = crate::stability::orbit_stability(self.hb.system(), &orbit, &self.stability)?;
         let values = &st.multipliers.values;
+        log::trace!("multipliers at Omega = {omega}, p = {p}: {values:?}");
         let found = match self.condition {
             FloquetCondition::PeriodDoubling => values
                 .iter()
@@ -671,13 +797,10 @@ impl<S: System + Clone> FloquetCurve<S> {
                 .min_by(|a, b| (a.norm() - 1.0).abs().total_cmp(&(b.norm() - 1.0).abs()))
                 .map(|m| (m.norm_sqr() - 1.0, *m)),
         };
-        let Some(found) = found else {
+        let Some((psi, multiplier)) = found else {
             return Err(ContError::Singular { lambda: p });
         };
-        if keep {
-            self.u = u;
-        }
-        Ok(found)
+        Ok(Analysed { psi, multiplier, u })
     }
 }
 
@@ -687,7 +810,7 @@ impl<S: System + Clone> engine::Problem for FloquetCurve<S> {
     }
 
     fn residual(&mut self, z: &[f64], p: f64, r: &mut [f64]) {
-        r[0] = self.evaluate(z[0], p, true).map_or(f64::NAN, |x| x.0);
+        r[0] = self.residual_at(z[0], p);
     }
 
     fn jacobian(
@@ -699,18 +822,26 @@ impl<S: System + Clone> engine::Problem for FloquetCurve<S> {
         jl: &mut [f64],
     ) {
         let w = z[0];
-        let base = self.evaluate(w, p, true);
-        r[0] = base.as_ref().map_or(f64::NAN, |x| x.0);
-        let h = self.omega_step;
-        let d = |s: &mut Self, a: f64, b: f64, pa: f64, pb: f64, step: f64| -> f64 {
-            match (s.evaluate(a, pa, false), s.evaluate(b, pb, false)) {
-                (Ok(x), Ok(y)) => (x.0 - y.0) / (2.0 * step),
-                _ => f64::NAN,
-            }
+        r[0] = self.residual_at(w, p);
+        // Forward differences from the point itself, with steps a tenth of the central
+        // differences' (their bias, half a step times psi'', is then below the central
+        // differences' own error; psi's noise, the multipliers' error of about 1e-9, is 1e-6 of
+        // the differences): two analyses per Jacobian instead of four.
+        let base = self.evaluate(w, p, true).map_or(f64::NAN, |x| x.0);
+        let h = 0.1 * self.omega_step;
+        let hp = 0.1 * f64::EPSILON.cbrt() * p.abs().max(self.p_scale);
+        let d = |s: &mut Self, a: f64, pa: f64, step: f64| -> f64 {
+            s.evaluate(a, pa, false)
+                .map_or(f64::NAN, |x| (x.0 - base) / step)
         };
-        ju[(0, 0)] = d(self, w + h, w - h, p, p, h);
-        let hp = f64::EPSILON.cbrt() * p.abs().max(self.p_scale);
-        jl[0] = d(self, w, w, p + hp, p - hp, hp);
+        ju[(0, 0)] = d(self, w + h, p, h);
+        jl[0] = d(self, w, p + hp, hp);
+        log::trace!(
+            "psi at Omega = {w}, p = {p}: {} d/dOmega {} d/dp {}",
+            r[0],
+            ju[(0, 0)],
+            jl[0]
+        );
         let _ = self.prepare(p);
     }
 }
@@ -795,6 +926,8 @@ pub fn trace_floquet<S: System + Clone>(
         return Err(ContError::Singular { lambda: p0 });
     };
     let angle = |m: &nalgebra::Complex<f64>| m.im.atan2(m.re);
+    c.problem_mut()
+        .anchor_at(first.omega, first.parameter, &first.u)?;
     let mut points = vec![first];
     let (mut turning, mut resonances, mut marked) = (Vec::new(), Vec::new(), Vec::new());
     let end = loop {
@@ -858,20 +991,28 @@ pub fn trace_floquet<S: System + Clone>(
                     }
                 }
                 for &v in marks {
-                    let (ga, gb) = (last.lambda - v, q.lambda - v);
-                    if ga * gb < 0.0 || gb == 0.0 {
-                        let at = c.locate::<ContError>(&last, &q, ga, gb, p_tolerance, |_, x| {
-                            Ok(x.lambda - v)
-                        });
-                        if let Ok((at, _, true)) = at {
+                    if passes(&last, &q, v) {
+                        if let Ok(at) = c.point_at_parameter(&last, &q, v) {
                             if let Some(mp) = point(&mut c, &at) {
                                 marked.push(mp);
                             }
                         }
                     }
                 }
-                // The warm start back on the newest point.
-                let _ = c.problem_mut().evaluate(fp.omega, fp.parameter, true);
+                log::debug!(
+                    "Floquet curve point p = {}, Omega = {}: {} corrector iterations, next ds {:.3e}",
+                    fp.parameter,
+                    fp.omega,
+                    q.iterations,
+                    c.step_length()
+                );
+                // The warm start back on the newest point's orbit (a Newton solve from the
+                // last location's orbit could reach another orbit of the same balance), with
+                // its tangents.
+                c.problem_mut().u.clone_from(&fp.u);
+                if let Err(e) = c.problem_mut().anchor_at(fp.omega, fp.parameter, &fp.u) {
+                    break CurveEnd::Failed(e.to_string());
+                }
                 progress(fp.parameter, fp.omega);
                 let outside = fp.omega < omega_window.0 || fp.omega > omega_window.1;
                 points.push(fp);

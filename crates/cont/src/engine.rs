@@ -482,6 +482,36 @@ impl<P: Problem> Continuation<P> {
         Ok(p)
     }
 
+    /// The point of the curve at `lambda = value` between the adjacent points `a` and `b`
+    /// (`value` between their parameters): one correction on the plane `lambda = value` from
+    /// the chord's point there, oriented along `b`'s tangent, its arclength from `a`.
+    ///
+    /// # Errors
+    /// As [`correct`](Self::correct).
+    pub fn point_at_parameter(
+        &mut self,
+        a: &Point,
+        b: &Point,
+        value: f64,
+    ) -> Result<Point, ContError> {
+        let t = (value - a.lambda) / (b.lambda - a.lambda);
+        let (wa, wb) = (self.w(a), self.w(b));
+        let guess: Vec<f64> = wa.iter().zip(&wb).map(|(x, y)| x + t * (y - x)).collect();
+        let n = self.problem.dim();
+        let mut normal = vec![0.0; n + 1];
+        normal[n] = 1.0;
+        let mut end = self.correct(&guess, &normal, value / self.settings.lambda_scale)?;
+        end.lambda = value;
+        // Keep the orientation of the curve.
+        let dot: f64 = end.tangent.iter().zip(&b.tangent).map(|(x, y)| x * y).sum();
+        if dot < 0.0 {
+            end.tangent.iter_mut().for_each(|x| *x = -*x);
+            end.det_sign = -end.det_sign;
+        }
+        end.arclength = a.arclength + chord(&wa, &self.w(&end));
+        Ok(end)
+    }
+
     /// Advances by one step.
     ///
     /// # Errors
@@ -548,33 +578,15 @@ impl<P: Problem> Continuation<P> {
             let crossed =
                 (last.lambda - bound) * (point.lambda - bound) < 0.0 || point.lambda == bound;
             if crossed && bound.is_finite() {
-                let t = (bound - last.lambda) / (point.lambda - last.lambda);
-                let (wl, wp) = (self.w(&last), self.w(&point));
-                let guess: Vec<f64> = wl.iter().zip(&wp).map(|(a, b)| a + t * (b - a)).collect();
-                let n = self.problem.dim();
-                let mut normal = vec![0.0; n + 1];
-                normal[n] = 1.0;
                 // When the correction onto the bound fails, end on the converged point just
                 // beyond it (never on an unconverged point labelled with the bound).
-                let mut end = match self.correct(&guess, &normal, bound / s.lambda_scale) {
-                    Ok(mut e) => {
-                        e.lambda = bound;
-                        e
-                    }
-                    Err(_) => point.clone(),
-                };
-                // Keep the orientation of the curve.
-                let dot: f64 = end
-                    .tangent
-                    .iter()
-                    .zip(&point.tangent)
-                    .map(|(a, b)| a * b)
-                    .sum();
-                if dot < 0.0 {
-                    end.tangent.iter_mut().for_each(|x| *x = -*x);
-                    end.det_sign = -end.det_sign;
-                }
-                end.arclength = last.arclength + chord(&self.w(&last), &self.w(&end));
+                let end = self
+                    .point_at_parameter(&last, &point, bound)
+                    .unwrap_or_else(|_| {
+                        let mut end = point.clone();
+                        end.arclength = last.arclength + chord(&self.w(&last), &self.w(&end));
+                        end
+                    });
                 self.done = Some(TerminationReason::LambdaBound { lambda: bound });
                 self.last = end.clone();
                 return Ok(StepOutcome::Point(end));

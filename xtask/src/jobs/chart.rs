@@ -10,6 +10,7 @@ use cont::codim2::{
 use cont::stability::{orbit_stability, StabilitySettings};
 use hb_core::{HarmonicBalance, Preset};
 use nalgebra::Complex;
+use rayon::prelude::*;
 
 use super::branches::{compute, Computed, Range, Request as DiagramRequest};
 use super::model::Loaded;
@@ -123,6 +124,24 @@ fn at_value(loaded: &Loaded, pointer: &str, value: f64) -> Result<Loaded> {
     })
 }
 
+/// The diagram of `loaded` over the chart's Omega window, up to its period.
+fn diagram(req: &Request, loaded: Loaded, progress: &mut dyn FnMut(&str, f64)) -> Result<Computed> {
+    compute(
+        DiagramRequest {
+            loaded,
+            preset: req.preset,
+            range: Range {
+                min: req.omega.0,
+                max: req.omega.1,
+                omega: None,
+            },
+            param: None,
+            max_period: req.max_period,
+        },
+        progress,
+    )
+}
+
 /// Merges touching intervals.
 fn merged(mut v: Vec<(f64, f64)>) -> Vec<(f64, f64)> {
     v.sort_by(|a, b| a.0.total_cmp(&b.0));
@@ -142,59 +161,47 @@ fn regions(req: &Request) -> Vec<Region> {
     let (pmin, pmax) = req.range;
     let n = req.regions;
     let height = (pmax - pmin) / n.max(1) as f64;
-    let mut out = Vec::new();
-    for j in 0..n {
-        let p = pmin + (j as f64 + 0.5) * height;
-        let run = || -> Result<Region> {
-            let loaded = at_value(&req.loaded, &req.param, p)?;
-            let c = compute(
-                DiagramRequest {
-                    loaded,
-                    preset: req.preset,
-                    range: Range {
-                        min: req.omega.0,
-                        max: req.omega.1,
-                        omega: None,
+    let levels: Vec<Option<Region>> = (0..n)
+        .into_par_iter()
+        .map(|j| {
+            let p = pmin + (j as f64 + 0.5) * height;
+            let run = || -> Result<Region> {
+                let loaded = at_value(&req.loaded, &req.param, p)?;
+                let c = diagram(req, loaded, &mut |_, _| {})?;
+                let zones = super::zones::zones(
+                    &c.diagram,
+                    req.omega.0,
+                    req.omega.1,
+                    None,
+                    super::zones::Sampling {
+                        samples: 0,
+                        resolution: 1.0,
+                        settings: super::zones::SAMPLE_SETTINGS,
                     },
-                    param: None,
-                    max_period: req.max_period,
-                },
-                &mut |_, _| {},
-            )?;
-            let zones = super::zones::zones(
-                &c.diagram,
-                req.omega.0,
-                req.omega.1,
-                None,
-                super::zones::Sampling {
-                    samples: 0,
-                    resolution: 1.0,
-                    settings: super::zones::SAMPLE_SETTINGS,
-                },
-            )?;
-            let p1: Vec<(f64, f64)> = zones
-                .iter()
-                .filter(|z| !z.stable.iter().any(|s| s.period == 1))
-                .map(|z| (z.from, z.to))
-                .collect();
-            let none: Vec<(f64, f64)> = zones
-                .iter()
-                .filter(|z| z.stable.is_empty())
-                .map(|z| (z.from, z.to))
-                .collect();
-            Ok(Region {
-                parameter: p,
-                height,
-                no_stable_period_1: merged(p1),
-                no_stable: merged(none),
-            })
-        };
-        match run() {
-            Ok(r) => out.push(r),
-            Err(e) => log::warn!("stability regions at {} = {p}: {e:#}", req.param),
-        }
-    }
-    out
+                )?;
+                let p1: Vec<(f64, f64)> = zones
+                    .iter()
+                    .filter(|z| !z.stable.iter().any(|s| s.period == 1))
+                    .map(|z| (z.from, z.to))
+                    .collect();
+                let none: Vec<(f64, f64)> = zones
+                    .iter()
+                    .filter(|z| z.stable.is_empty())
+                    .map(|z| (z.from, z.to))
+                    .collect();
+                Ok(Region {
+                    parameter: p,
+                    height,
+                    no_stable_period_1: merged(p1),
+                    no_stable: merged(none),
+                })
+            };
+            run()
+                .map_err(|e| log::warn!("stability regions at {} = {p}: {e:#}", req.param))
+                .ok()
+        })
+        .collect();
+    levels.into_iter().flatten().collect()
 }
 
 fn power_of_ten(e: f64) -> f64 {
@@ -213,14 +220,15 @@ fn crossings_of(points: &[(f64, f64)], p0: f64) -> Vec<f64> {
         .collect()
 }
 
-/// Runs `half` in both directions of the parameter (down, then up); the reason when either
-/// fails to start.
-fn both_ways<T>(
-    mut half: impl FnMut(f64) -> Result<T, cont::ContError>,
+/// Runs `half` in both directions of the parameter (down and up, in parallel); the reason
+/// when either fails to start.
+fn both_ways<T: Send>(
+    half: impl Fn(f64) -> Result<T, cont::ContError> + Sync,
     what: impl Fn() -> String,
 ) -> Result<[T; 2], String> {
-    let down = half(-1.0).map_err(|e| format!("{}: {e}", what()))?;
-    let up = half(1.0).map_err(|e| format!("{}: {e}", what()))?;
+    let (down, up) = rayon::join(|| half(-1.0), || half(1.0));
+    let down = down.map_err(|e| format!("{}: {e}", what()))?;
+    let up = up.map_err(|e| format!("{}: {e}", what()))?;
     Ok([down, up])
 }
 
@@ -232,221 +240,290 @@ fn joined<T: Clone>(down: &[T], up: &[T], shared: bool) -> Vec<T> {
     v
 }
 
-/// Charts the model.
+/// A progress report from any thread: the curve's id (or the diagram's branch), the
+/// parameter and Omega.
+type Report<'a> = &'a (dyn Fn(&str, f64, f64) + Sync);
+
+/// Charts the model. The two halves of every curve and the stability regions' levels run in
+/// parallel; `progress` is called on the calling thread.
 ///
 /// # Errors
 /// The model's value of the parameter outside its window, an invalid pointer, a failed
 /// diagram, or a curve whose start does not converge.
 pub fn chart(req: Request, progress: &mut dyn FnMut(&str, f64, f64)) -> Result<Chart> {
-    let (value, build) = req.loaded.parameter(&req.param)?;
-    let (pmin, pmax) = req.range;
-    if !(pmin <= value && value <= pmax) {
-        bail!(
-            "the model's {} = {value} is outside --param-min {pmin} .. --param-max {pmax}: the chart starts from the diagram at the model's own value",
-            req.param
-        );
-    }
-    let base = compute(
-        DiagramRequest {
-            loaded: req.loaded.clone(),
-            preset: req.preset,
-            range: Range {
-                min: req.omega.0,
-                max: req.omega.1,
-                omega: None,
-            },
-            param: None,
-            max_period: req.max_period,
-        },
-        &mut |id, w| progress(id, value, w),
-    )?;
-    let p_scale = power_of_ten(((pmax - pmin) / 50.0).log10().round());
-    let mut settings = base.settings.cont;
-    settings.lambda_min = pmin;
-    settings.lambda_max = pmax;
-    settings.lambda_scale = p_scale;
-    settings.max_steps = 500;
-    settings.max_corrector_iterations = 20;
-    settings.tolerance = 1e-7;
-    let stability = StabilitySettings {
-        cross_check: false,
-        ..base.settings.stability
-    };
-    let window = (req.omega.0, req.omega.1);
-    // Every curve also gets a point exactly at each region level (the regions' edges there).
-    let mut marks = req.marks.clone();
-    let height = (pmax - pmin) / req.regions.max(1) as f64;
-    marks.extend((0..req.regions).map(|j| pmin + (j as f64 + 0.5) * height));
-    let mut curves: Vec<Curve> = Vec::new();
-    let mut problems = Vec::new();
-    for s in &base.diagram.specials {
-        let kind = match s.special.kind.label() {
-            "fold" => CurveKind::Fold,
-            "pd" => CurveKind::PeriodDoubling,
-            "ns" => CurveKind::NeimarkSacker,
-            _ => continue,
-        };
-        let b = base
-            .diagram
-            .branches
-            .iter()
-            .find(|b| b.id == s.branch)
-            .expect("the special point's branch");
-        let period = b.branch.period;
-        // Already on a curve of the same kind and period (two folds joined at a cusp, a PD
-        // point reached from both sides).
-        let tol = 1e-4 * (window.1 - window.0);
-        if let Some(c) = curves
-            .iter_mut()
-            .find(|c| c.kind == kind && c.period == period && c.passes(s.special.omega, tol))
-        {
-            c.through.push(s.id.clone());
-            continue;
-        }
-        let hb = HarmonicBalance::new(base.loaded.model.clone(), period, b.branch.discretisation)?;
-        let (u, omega) = (&s.special.at.point.u, s.special.omega);
-        let id = format!("{}-c{}", kind.label(), curves.len() + 1);
-        if kind != CurveKind::Fold {
-            // PD and NS points: the zero set of the Floquet test function branches locates on.
-            let condition = if kind == CurveKind::PeriodDoubling {
-                FloquetCondition::PeriodDoubling
-            } else {
-                FloquetCondition::NeimarkSacker
-            };
-            let traced = both_ways(
-                |dir| {
-                    let problem = FloquetCurve::new(
-                        condition,
-                        hb.clone(),
-                        build.clone(),
-                        value,
-                        value.abs().max(pmax - pmin),
-                        1e-3 * base.settings.cont.lambda_scale,
-                        u,
-                        stability,
-                    )?;
-                    let mut fs = settings;
-                    fs.u_scale = base.settings.cont.lambda_scale;
-                    fs.tolerance = 1e-9;
-                    // Each step is a few Newton solves and Floquet analyses: a bounded budget.
-                    fs.max_steps = 200;
-                    fs.ds_min = 1e-5;
-                    trace_floquet(
-                        problem,
-                        omega,
-                        value,
-                        dir,
-                        fs,
-                        window,
-                        1e-7 * p_scale,
-                        &marks,
-                        &mut |p, w| progress(&id, p, w),
-                    )
-                },
-                || {
-                    format!(
-                        "the {} curve through {} at Omega = {omega}",
-                        kind.label(),
-                        s.id
-                    )
-                },
-            );
-            let [down, up]: [FloquetHalf; 2] = match traced {
-                Ok(h) => h,
-                Err(reason) => {
-                    log::warn!("{reason}");
-                    problems.push((s.id.clone(), reason));
-                    continue;
+    let (tx, rx) = std::sync::mpsc::channel::<(String, f64, f64)>();
+    std::thread::scope(|scope| {
+        let worker = scope.spawn(move || {
+            let tx = std::sync::Mutex::new(tx);
+            let report = |id: &str, p: f64, w: f64| {
+                if let Ok(tx) = tx.lock() {
+                    // The receiver outlives the work; a send cannot fail before it ends.
+                    let _ = tx.send((id.to_string(), p, w));
                 }
             };
-            let conv = |p: &cont::codim2::FloquetPoint| Point {
-                omega: p.omega,
-                parameter: p.parameter,
-                multiplier: p.multiplier,
-            };
-            let points: Vec<Point> = joined(&down.points, &up.points, true)
-                .iter()
-                .map(conv)
-                .collect();
-            let marked: Vec<Point> = joined(&down.marked, &up.marked, false)
-                .iter()
-                .map(conv)
-                .collect();
-            let turning = joined(&down.turning, &up.turning, false);
-            let resonances = joined(&down.resonances, &up.resonances, false);
-            let path: Vec<(f64, f64)> = points.iter().map(|p| (p.parameter, p.omega)).collect();
-            curves.push(Curve {
-                id,
-                kind,
-                period,
-                through: vec![s.id.clone()],
-                points,
-                turning,
-                resonances,
-                ends: [down.end, up.end],
-                crossings: crossings_of(&path, value),
-                marked,
-            });
-            continue;
+            charted(req, &report)
+        });
+        for (id, p, w) in rx {
+            progress(&id, p, w);
         }
+        worker
+            .join()
+            .unwrap_or_else(|panic| std::panic::resume_unwind(panic))
+    })
+}
+
+/// What every curve of one chart shares.
+struct Tracer<'a> {
+    req: &'a Request,
+    build: cont::branches::Rebuild<hb_core::models::Model>,
+    /// The model's value of the parameter.
+    value: f64,
+    /// The curves' continuation settings.
+    settings: cont::engine::Settings,
+    /// The diagram's Omega scale.
+    omega_scale: f64,
+    stability: StabilitySettings,
+    window: (f64, f64),
+    p_scale: f64,
+    marks: Vec<f64>,
+    report: Report<'a>,
+}
+
+/// Where a curve starts: a special point of the diagram with its orbit.
+#[derive(Clone, Copy)]
+struct Start<'a> {
+    special: &'a str,
+    /// The orbit's period.
+    period: usize,
+    hb: &'a HarmonicBalance<hb_core::models::Model>,
+    u: &'a [f64],
+    omega: f64,
+}
+
+/// The curves and the special points whose curve did not start, with the reason.
+type Curves = (Vec<Curve>, Vec<(String, String)>);
+
+/// What became of one special point of the diagram.
+enum Traced {
+    /// A new curve through it.
+    New(Box<Curve>),
+    /// It lies on the group's curve with this index.
+    On(usize),
+    /// Its curve did not start, for this reason.
+    Failed(String),
+}
+
+impl Tracer<'_> {
+    /// The curves of one group of special points (one kind and period), in order.
+    fn group(
+        &self,
+        base: &Computed,
+        kind: CurveKind,
+        period: usize,
+        members: &[usize],
+    ) -> Result<Vec<(usize, Traced)>> {
+        let tol = 1e-4 * (self.window.1 - self.window.0);
+        let mut curves: Vec<Curve> = Vec::new();
+        let mut out = Vec::new();
+        for &i in members {
+            let s = &base.diagram.specials[i];
+            if let Some(k) = curves.iter().position(|c| c.passes(s.special.omega, tol)) {
+                out.push((i, Traced::On(k)));
+                continue;
+            }
+            let b = base
+                .diagram
+                .branches
+                .iter()
+                .find(|b| b.id == s.branch)
+                .expect("the special point's branch");
+            let hb =
+                HarmonicBalance::new(base.loaded.model.clone(), period, b.branch.discretisation)?;
+            let (u, omega) = (&s.special.at.point.u, s.special.omega);
+            let started = std::time::Instant::now();
+            // Named by its special point until the chart numbers its curves.
+            let label = s.id.clone();
+            let start = Start {
+                special: &s.id,
+                period,
+                hb: &hb,
+                u,
+                omega,
+            };
+            let curve = if kind == CurveKind::Fold {
+                self.fold_curve(label, &start)?
+            } else {
+                self.floquet_curve(label, kind, &start)
+            };
+            match curve {
+                Ok(c) => {
+                    log::info!(
+                        "the curve through {}: {} points in {:.1} s",
+                        s.id,
+                        c.points.len(),
+                        started.elapsed().as_secs_f64()
+                    );
+                    curves.push(c.clone());
+                    out.push((i, Traced::New(Box::new(c))));
+                }
+                Err(reason) => {
+                    log::warn!("{reason}");
+                    out.push((i, Traced::Failed(reason)));
+                }
+            }
+        }
+        Ok(out)
+    }
+
+    fn what(kind: CurveKind, special: &str, omega: f64) -> String {
+        format!(
+            "the {} curve through {special} at Omega = {omega}",
+            kind.label()
+        )
+    }
+
+    /// The PD or NS curve through the special point `special` (orbit `u` at `omega`) on the
+    /// zero set of the Floquet test function `branches` locates on; `Err` with the reason when
+    /// it does not start.
+    fn floquet_curve(&self, id: String, kind: CurveKind, start: &Start) -> Result<Curve, String> {
+        let Start {
+            special,
+            period,
+            hb,
+            u,
+            omega,
+        } = *start;
+        let (pmin, pmax) = self.req.range;
+        let condition = if kind == CurveKind::PeriodDoubling {
+            FloquetCondition::PeriodDoubling
+        } else {
+            FloquetCondition::NeimarkSacker
+        };
+        let [down, up]: [FloquetHalf; 2] = both_ways(
+            |dir| {
+                let problem = FloquetCurve::new(
+                    condition,
+                    hb.clone(),
+                    self.build.clone(),
+                    self.value,
+                    self.value.abs().max(pmax - pmin),
+                    1e-3 * self.omega_scale,
+                    u,
+                    self.stability,
+                )?;
+                let mut fs = self.settings;
+                fs.u_scale = self.omega_scale;
+                fs.tolerance = 1e-9;
+                // Each step is a few Newton solves and Floquet analyses: a bounded budget.
+                fs.max_steps = 200;
+                fs.ds_min = 1e-5;
+                fs.max_corrector_iterations = 8;
+                trace_floquet(
+                    problem,
+                    omega,
+                    self.value,
+                    dir,
+                    fs,
+                    self.window,
+                    1e-7 * self.p_scale,
+                    &self.marks,
+                    &mut |p, w| (self.report)(&id, p, w),
+                )
+            },
+            || Self::what(kind, special, omega),
+        )?;
+        let conv = |p: &cont::codim2::FloquetPoint| Point {
+            omega: p.omega,
+            parameter: p.parameter,
+            multiplier: p.multiplier,
+        };
+        let points: Vec<Point> = joined(&down.points, &up.points, true)
+            .iter()
+            .map(conv)
+            .collect();
+        let marked: Vec<Point> = joined(&down.marked, &up.marked, false)
+            .iter()
+            .map(conv)
+            .collect();
+        let path: Vec<(f64, f64)> = points.iter().map(|p| (p.parameter, p.omega)).collect();
+        Ok(Curve {
+            id,
+            kind,
+            period,
+            through: vec![special.to_string()],
+            points,
+            turning: joined(&down.turning, &up.turning, false),
+            resonances: joined(&down.resonances, &up.resonances, false),
+            ends: [down.end, up.end],
+            crossings: crossings_of(&path, self.value),
+            marked,
+        })
+    }
+
+    /// The fold curve through the special point `special` on the balance's minimally
+    /// augmented system, with every point's multipliers and the fold-flip points; the outer
+    /// `Err` is fatal (multipliers that fail), the inner one the reason it did not start.
+    fn fold_curve(&self, id: String, start: &Start) -> Result<Result<Curve, String>> {
+        let Start {
+            special,
+            period,
+            hb,
+            u,
+            omega,
+        } = *start;
+        let kind = CurveKind::Fold;
+        let (pmin, pmax) = self.req.range;
         let traced = both_ways(
             |dir| {
                 let problem = CurveProblem::new(
                     kind,
                     hb.clone(),
-                    build.clone(),
-                    value,
-                    value.abs().max(pmax - pmin),
+                    self.build.clone(),
+                    self.value,
+                    self.value.abs().max(pmax - pmin),
                     u,
                     omega,
-                    settings.u_scale,
-                    base.settings.cont.lambda_scale,
+                    self.settings.u_scale,
+                    self.omega_scale,
                 )?;
                 trace(
                     problem,
                     u,
                     omega,
-                    value,
+                    self.value,
                     dir,
-                    settings,
-                    window,
-                    1e-7 * p_scale,
-                    &marks,
-                    &mut |p, w| progress(&id, p, w),
+                    self.settings,
+                    self.window,
+                    1e-7 * self.p_scale,
+                    &self.marks,
+                    &mut |p, w| (self.report)(&id, p, w),
                 )
             },
-            || {
-                format!(
-                    "the {} curve through {} at Omega = {omega}",
-                    kind.label(),
-                    s.id
-                )
-            },
+            || Self::what(kind, special, omega),
         );
         let [down, up]: [HalfCurve; 2] = match traced {
             Ok(h) => h,
-            Err(reason) => {
-                log::warn!("{reason}");
-                problems.push((s.id.clone(), reason));
-                continue;
-            }
+            Err(reason) => return Ok(Err(reason)),
         };
         let pts = joined(&down.points, &up.points, true);
         let mut hb_at = hb.clone();
         let mut pd_tests: Vec<f64> = Vec::new();
         let mut with_multiplier = |p: &cont::codim2::CurvePoint| -> Result<Point> {
-            let m = build(p.parameter)?;
+            let m = (self.build)(p.parameter)?;
             hb_at.set_system(m);
             let orbit = hb_core::newton::orbit(&hb_at, &p.u, p.omega);
-            let st = orbit_stability(hb_at.system(), &orbit, &stability).with_context(|| {
-                format!("multipliers on {id} at {} = {}", req.param, p.parameter)
-            })?;
-            let target = if kind == CurveKind::Fold { 1.0 } else { -1.0 };
+            let st =
+                orbit_stability(hb_at.system(), &orbit, &self.stability).with_context(|| {
+                    format!(
+                        "multipliers on {id} at {} = {}",
+                        self.req.param, p.parameter
+                    )
+                })?;
             let multiplier = *st
                 .multipliers
                 .values
                 .iter()
-                .min_by(|a, b| (*a - target).norm().total_cmp(&(*b - target).norm()))
+                .min_by(|a, b| (*a - 1.0).norm().total_cmp(&(*b - 1.0).norm()))
                 .expect("multipliers");
             // det(M + I): changes sign where a real multiplier crosses -1 (a fold-flip point
             // when it happens on a fold curve).
@@ -484,26 +561,42 @@ pub fn chart(req: Request, progress: &mut dyn FnMut(&str, f64, f64)) -> Result<C
                 }
             })
             .collect();
-        let turning = joined(&down.turning, &up.turning, false);
-        curves.push(Curve {
+        let path: Vec<(f64, f64)> = pts.iter().map(|p| (p.parameter, p.omega)).collect();
+        Ok(Ok(Curve {
             id,
             kind,
             period,
-            through: vec![s.id.clone()],
+            through: vec![special.to_string()],
             points,
-            turning,
+            turning: joined(&down.turning, &up.turning, false),
             ends: [down.end, up.end],
-            crossings: crossings_of(
-                &pts.iter()
-                    .map(|p| (p.parameter, p.omega))
-                    .collect::<Vec<_>>(),
-                value,
-            ),
+            crossings: crossings_of(&path, self.value),
             marked,
             resonances: fold_flips,
-        });
+        }))
     }
-    let regions = regions(&req);
+}
+
+/// [`chart`] on the worker thread, reporting through `report`.
+fn charted(req: Request, report: Report<'_>) -> Result<Chart> {
+    let (value, build) = req.loaded.parameter(&req.param)?;
+    let (pmin, pmax) = req.range;
+    if !(pmin <= value && value <= pmax) {
+        bail!(
+            "the model's {} = {value} is outside --param-min {pmin} .. --param-max {pmax}: the chart starts from the diagram at the model's own value",
+            req.param
+        );
+    }
+    // The regions' diagrams are independent of the curves: they run alongside.
+    let (base_and_curves, regions) = rayon::join(
+        || -> Result<_> {
+            let base = diagram(&req, req.loaded.clone(), &mut |id, w| report(id, value, w))?;
+            let (curves, problems) = curves(&req, &base, value, build, report)?;
+            Ok((base, curves, problems))
+        },
+        || regions(&req),
+    );
+    let (base, curves, problems) = base_and_curves?;
     Ok(Chart {
         base,
         value,
@@ -512,4 +605,105 @@ pub fn chart(req: Request, progress: &mut dyn FnMut(&str, f64, f64)) -> Result<C
         regions,
         window: req.range,
     })
+}
+
+/// The curves through every special point of `base`, with the special points whose curve did
+/// not start and why.
+fn curves(
+    req: &Request,
+    base: &Computed,
+    value: f64,
+    build: cont::branches::Rebuild<hb_core::models::Model>,
+    report: Report<'_>,
+) -> Result<Curves> {
+    let (pmin, pmax) = req.range;
+    let p_scale = power_of_ten(((pmax - pmin) / 50.0).log10().round());
+    let mut settings = base.settings.cont;
+    settings.lambda_min = pmin;
+    settings.lambda_max = pmax;
+    settings.lambda_scale = p_scale;
+    settings.max_steps = 500;
+    settings.max_corrector_iterations = 20;
+    settings.tolerance = 1e-7;
+    // Every curve also gets a point exactly at each region level (the regions' edges there).
+    let mut marks = req.marks.clone();
+    let height = (pmax - pmin) / req.regions.max(1) as f64;
+    marks.extend((0..req.regions).map(|j| pmin + (j as f64 + 0.5) * height));
+    let tracer = Tracer {
+        req,
+        build,
+        value,
+        settings,
+        omega_scale: base.settings.cont.lambda_scale,
+        stability: StabilitySettings {
+            cross_check: false,
+            ..base.settings.stability
+        },
+        window: req.omega,
+        p_scale,
+        marks,
+        report,
+    };
+    // The special points by (kind, period), each group in the diagram's order: a point on a
+    // curve of its group already traced joins that curve (two folds joined at a cusp, a PD
+    // point reached from both sides). Groups are independent and run in parallel.
+    let mut groups: Vec<((CurveKind, usize), Vec<usize>)> = Vec::new();
+    for (i, s) in base.diagram.specials.iter().enumerate() {
+        let kind = match s.special.kind.label() {
+            "fold" => CurveKind::Fold,
+            "pd" => CurveKind::PeriodDoubling,
+            "ns" => CurveKind::NeimarkSacker,
+            _ => continue,
+        };
+        let period = base
+            .diagram
+            .branches
+            .iter()
+            .find(|b| b.id == s.branch)
+            .expect("the special point's branch")
+            .branch
+            .period;
+        match groups.iter_mut().find(|(key, _)| *key == (kind, period)) {
+            Some((_, members)) => members.push(i),
+            None => groups.push(((kind, period), vec![i])),
+        }
+    }
+    let traced: Vec<Vec<(usize, Traced)>> = groups
+        .par_iter()
+        .map(|&((kind, period), ref members)| tracer.group(base, kind, period, members))
+        .collect::<Result<_>>()?;
+    // Ids in the diagram's order of the points.
+    let mut outcomes: Vec<(usize, usize, Traced)> = traced
+        .into_iter()
+        .enumerate()
+        .flat_map(|(g, v)| v.into_iter().map(move |(i, t)| (i, g, t)))
+        .collect();
+    outcomes.sort_by_key(|o| o.0);
+    let mut curves: Vec<Curve> = Vec::new();
+    let mut problems = Vec::new();
+    // (group, index within the group) -> index in `curves`.
+    let mut placed: Vec<((usize, usize), usize)> = Vec::new();
+    let mut counts = vec![0usize; groups.len()];
+    for (i, g, outcome) in outcomes {
+        let special = &base.diagram.specials[i].id;
+        match outcome {
+            Traced::New(c) => {
+                let mut c = *c;
+                c.id = format!("{}-c{}", c.kind.label(), curves.len() + 1);
+                placed.push(((g, counts[g]), curves.len()));
+                counts[g] += 1;
+                curves.push(c);
+            }
+            Traced::On(k) => {
+                let at = placed
+                    .iter()
+                    .find(|(key, _)| *key == (g, k))
+                    .expect("a curve traced before")
+                    .1;
+                curves[at].through.push(special.clone());
+            }
+            Traced::Failed(reason) => problems.push((special.clone(), reason)),
+        }
+    }
+    Ok((curves, problems))
 }
