@@ -17,6 +17,37 @@ fn read(p: &Path) -> serde_json::Value {
     serde_json::from_slice(&std::fs::read(p).unwrap()).unwrap()
 }
 
+/// The default bearing with `field` set to `value`.
+fn bearing_with(field: &str, value: f64) -> serde_json::Value {
+    let mut m: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(
+            Path::new(env!("CARGO_MANIFEST_DIR")).join("../data/bearing.json"),
+        )
+        .unwrap(),
+    )
+    .unwrap();
+    m[field] = serde_json::json!(value);
+    m
+}
+
+/// diagram.json of `branches` on `model` with the extra flags `flags`, run in `tmp`.
+fn diagram_of(
+    tmp: &Path,
+    name: &str,
+    model: &serde_json::Value,
+    flags: &[&str],
+) -> serde_json::Value {
+    let file = tmp.join(format!("{name}.json"));
+    std::fs::write(&file, serde_json::to_vec(model).unwrap()).unwrap();
+    let dir = tmp.join(format!("b-{name}"));
+    let mut args = vec!["branches", "--model", file.to_str().unwrap()];
+    args.extend_from_slice(flags);
+    args.extend_from_slice(&["--no-plots", "--out", dir.to_str().unwrap()]);
+    let b = xtask(&args);
+    assert!(b.status.success(), "{}", String::from_utf8_lossy(&b.stderr));
+    read(&dir.join("diagram.json"))
+}
+
 #[test]
 fn branches_finds_its_pd_points_on_the_load_chart() {
     let tmp = tempfile::tempdir().unwrap();
@@ -51,32 +82,14 @@ fn branches_finds_its_pd_points_on_the_load_chart() {
     assert!(validator.is_valid(&c), "chart.json violates its schema");
     let curves = c["curves"].as_array().unwrap();
     assert_eq!(curves.len(), 2, "the two PD points of p1 lie on two curves");
-    let base: serde_json::Value = serde_json::from_str(
-        &std::fs::read_to_string(
-            Path::new(env!("CARGO_MANIFEST_DIR")).join("../data/bearing.json"),
-        )
-        .unwrap(),
-    )
-    .unwrap();
     let mut matched = 0;
     for load in [3.0, 4.0, 9.0, 15.0] {
-        let mut m = base.clone();
-        m["load"] = serde_json::json!(load);
-        let file = tmp.path().join(format!("load-{load}.json"));
-        std::fs::write(&file, serde_json::to_vec(&m).unwrap()).unwrap();
-        let dir = tmp.path().join(format!("b-{load}"));
-        let b = xtask(&[
-            "branches",
-            "--model",
-            file.to_str().unwrap(),
-            "--max-period",
-            "1",
-            "--no-plots",
-            "--out",
-            dir.to_str().unwrap(),
-        ]);
-        assert!(b.status.success(), "{}", String::from_utf8_lossy(&b.stderr));
-        let d = read(&dir.join("diagram.json"));
+        let d = diagram_of(
+            tmp.path(),
+            &format!("load-{load}"),
+            &bearing_with("load", load),
+            &["--max-period", "1"],
+        );
         let pds: Vec<f64> = d["special_points"]
             .as_array()
             .unwrap()
@@ -187,34 +200,14 @@ fn branches_finds_its_ns_and_period_two_points_on_the_chart() {
     let curves = c["curves"].as_array().unwrap();
     let kinds: Vec<&str> = curves.iter().map(|k| k["kind"].as_str().unwrap()).collect();
     assert_eq!(kinds, ["pd", "ns", "ns", "pd"]);
-    let base: serde_json::Value = serde_json::from_str(
-        &std::fs::read_to_string(
-            Path::new(env!("CARGO_MANIFEST_DIR")).join("../data/bearing.json"),
-        )
-        .unwrap(),
-    )
-    .unwrap();
     let mut matched = 0;
     for load in [5.75, 6.25] {
-        let mut m = base.clone();
-        m["load"] = serde_json::json!(load);
-        let file = tmp.path().join(format!("load-{load}.json"));
-        std::fs::write(&file, serde_json::to_vec(&m).unwrap()).unwrap();
-        let dir = tmp.path().join(format!("b-{load}"));
-        let b = xtask(&[
-            "branches",
-            "--model",
-            file.to_str().unwrap(),
-            "--omega-min",
-            "860",
-            "--omega-max",
-            "960",
-            "--no-plots",
-            "--out",
-            dir.to_str().unwrap(),
-        ]);
-        assert!(b.status.success(), "{}", String::from_utf8_lossy(&b.stderr));
-        let d = read(&dir.join("diagram.json"));
+        let d = diagram_of(
+            tmp.path(),
+            &format!("load-{load}"),
+            &bearing_with("load", load),
+            &["--omega-min", "860", "--omega-max", "960"],
+        );
         for s in d["special_points"].as_array().unwrap() {
             let kind = s["kind"].as_str().unwrap();
             if kind != "pd" && kind != "ns" {
@@ -249,4 +242,83 @@ fn branches_finds_its_ns_and_period_two_points_on_the_chart() {
             assert!(p["angle"].as_f64().unwrap() > 0.0);
         }
     }
+}
+
+/// The clearance chart's period-1 PD curve turns at its lowest clearance: there the two PD
+/// points of a one-parameter run merge. Above it `branches` finds two PD points whose
+/// half-distance grows like the square root of the distance to the turn and whose midpoint
+/// tends to the turn's Omega; below it, none.
+#[test]
+fn the_pd_points_of_one_parameter_runs_merge_at_the_clearance_charts_turn() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("chart");
+    let o = xtask(&[
+        "chart",
+        "--param",
+        "/clearance",
+        "--param-min",
+        "1e-5",
+        "--param-max",
+        "4e-5",
+        "--max-period",
+        "1",
+        "--regions",
+        "0",
+        "--no-plots",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let c = read(&out.join("chart.json"));
+    let turns: Vec<&serde_json::Value> = c["codim2"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|p| p["kind"] == "turning")
+        .collect();
+    assert_eq!(turns.len(), 1, "one turning point: {turns:?}");
+    let (p_turn, w_turn) = (
+        turns[0]["parameter"].as_f64().unwrap(),
+        turns[0]["omega"].as_f64().unwrap(),
+    );
+    let pd_points = |clearance: f64| -> Vec<f64> {
+        diagram_of(
+            tmp.path(),
+            &format!("c-{clearance}"),
+            &bearing_with("clearance", clearance),
+            &["--max-period", "1"],
+        )["special_points"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .filter(|s| s["kind"] == "pd")
+            .map(|s| s["omega"].as_f64().unwrap())
+            .collect()
+    };
+    assert!(
+        pd_points(p_turn - 2e-8).is_empty(),
+        "no PD point below the turn"
+    );
+    let (d1, d2) = (2e-8, 8e-8);
+    let (a, b) = (pd_points(p_turn + d1), pd_points(p_turn + d2));
+    assert_eq!((a.len(), b.len()), (2, 2), "{a:?} {b:?}");
+    let (half1, half2) = ((a[1] - a[0]) / 2.0, (b[1] - b[0]) / 2.0);
+    let (mid1, mid2) = ((a[1] + a[0]) / 2.0, (b[1] + b[0]) / 2.0);
+    // Square-root law: half^2 is linear in the distance to the turn and vanishes there.
+    let ratio = half2 / half1;
+    assert!(
+        (ratio / (d2 / d1).sqrt() - 1.0).abs() < 0.02,
+        "ratio {ratio}"
+    );
+    let merge = d1 - half1 * half1 * (d2 - d1) / (half2 * half2 - half1 * half1);
+    assert!(
+        merge.abs() < 0.05 * d1,
+        "the points merge {merge:e} from the turn"
+    );
+    // The midpoints tend to the turn's Omega.
+    let mid0 = mid1 - d1 * (mid2 - mid1) / (d2 - d1);
+    assert!(
+        (mid0 - w_turn).abs() < 0.05,
+        "midpoints tend to {mid0}, turn at {w_turn}"
+    );
 }

@@ -171,6 +171,13 @@ impl<S: System + Clone> CurveProblem<S> {
             .min_by(|x, y| x.1.total_cmp(y.1))
             .map(|x| x.0)
             .expect("a block");
+        let mut sv: Vec<f64> = svd.singular_values.iter().copied().collect();
+        sv.sort_by(f64::total_cmp);
+        log::debug!(
+            "{kind:?} block at Omega = {omega0}: smallest singular values {:?} of {:.3e}",
+            &sv[..sv.len().min(3)],
+            sv.last().copied().unwrap_or(0.0)
+        );
         p.b = u.column(k).into_owned();
         p.c = vt.row(k).transpose();
         Ok(p)
@@ -482,6 +489,18 @@ pub fn trace<S: System + Clone>(
     progress: &mut dyn FnMut(f64, f64),
 ) -> Result<HalfCurve, ContError> {
     let z0 = problem.unknowns(u0, omega0);
+    if log::log_enabled!(log::Level::Debug) {
+        let mut problem = problem.clone();
+        let mut r = vec![0.0; z0.len()];
+        engine::Problem::residual(&mut problem, &z0, p0, &mut r);
+        let n = z0.len() - 1;
+        log::debug!(
+            "{:?} curve start at Omega = {omega0}: |R| = {:.3e}, g = {:.3e}",
+            problem.kind,
+            r[..n].iter().fold(0.0_f64, |m, x| m.max(x.abs())),
+            r[n]
+        );
+    }
     let mut c = Continuation::new(problem, &z0, p0, direction, settings)?;
     let point = |c: &Continuation<CurveProblem<S>>, q: &Point| {
         let n = q.u.len() - 1;
@@ -762,6 +781,25 @@ impl<S: System + Clone> FloquetCurve<S> {
         self.evaluate(omega, p, true).map_or(f64::NAN, |x| x.0)
     }
 
+    /// The larger relative difference of `psi`'s one-sided slopes at `(omega, p)` in Omega and
+    /// in p, over the corrector's difference steps, when it exceeds a tenth (a kink within a
+    /// step, where the differences are no derivative); `None` otherwise or when an analysis
+    /// fails.
+    pub fn kink(&mut self, omega: f64, p: f64) -> Option<f64> {
+        let h = 0.1 * self.omega_step;
+        let hp = 0.1 * f64::EPSILON.cbrt() * p.abs().max(self.p_scale);
+        let mut at = |w: f64, q: f64| self.evaluate(w, q, false).ok().map(|x| x.0);
+        let mid = at(omega, p)?;
+        let (wm, wp) = (at(omega - h, p)?, at(omega + h, p)?);
+        let (pm, pp) = (at(omega, p - hp)?, at(omega, p + hp)?);
+        let jump = |m: f64, pl: f64, step: f64| {
+            let (back, fwd) = ((mid - m) / step, (pl - mid) / step);
+            (fwd - back).abs() / fwd.abs().max(back.abs())
+        };
+        let j = jump(wm, wp, h).max(jump(pm, pp, hp));
+        (j > 0.1).then_some(j)
+    }
+
     /// `psi`, the critical multiplier and the orbit at `(omega, p)` from the warm start.
     fn analyse(&mut self, omega: f64, p: f64) -> Result<Analysed, ContError> {
         self.prepare(p)?;
@@ -1040,7 +1078,20 @@ pub fn trace_floquet<S: System + Clone>(
                     _ => CurveEnd::MaxSteps,
                 }
             }
-            Err(e) => break CurveEnd::Failed(e.to_string()),
+            Err(e) => {
+                // Where the steps shrank to nothing, say whether psi has a kink there.
+                let lp = points.last().expect("a point");
+                let kink = matches!(e, ContError::StepTooSmall { .. })
+                    .then(|| c.problem_mut().kink(lp.omega, lp.parameter))
+                    .flatten();
+                break CurveEnd::Failed(match kink {
+                    Some(jump) => format!(
+                        "{e}: the test function has a kink within a difference step of the last point (its one-sided slopes differ by {:.0} %), so the corrector's differences are no derivative there (the sampled AFT is not smooth where a contact transition crosses a sample time)",
+                        100.0 * jump
+                    ),
+                    None => e.to_string(),
+                });
+            }
         }
     };
     Ok(FloquetHalf {
