@@ -7,8 +7,12 @@ use hb_core::{newton, Discretisation, HarmonicBalance, Preset, System};
 use nalgebra::{Complex, DMatrix, DVector};
 
 fn load(name: &str) -> Model {
-    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../data/models");
-    let text = std::fs::read_to_string(dir.join(name)).unwrap();
+    let file = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../data/models")
+        .join(name);
+    let text = std::fs::read_to_string(&file).unwrap();
+    // Matrix Market paths are relative to the model file.
+    let dir = file.parent().unwrap().to_path_buf();
     let read = |p: &str| std::fs::read_to_string(dir.join(p)).map_err(|e| e.to_string());
     model_from_str(&text, &read).unwrap()
 }
@@ -115,9 +119,45 @@ fn duffing_file_equals_the_dedicated_model() {
     }
 }
 
-/// Non-smooth examples against the time domain at stable points: the integration settles on
-/// the HB orbit (first harmonic to 1e-5 relative), and its Lyapunov exponent equals
-/// `ln|mu_1| / T` from the HB orbit's Floquet multipliers (within 3%).
+/// `file` at `omega` against the time domain: the HB orbit is stable, the integration
+/// settles on it (every dof to 1e-5 of the first dof's first-harmonic amplitude or of its
+/// own value), and its Lyapunov exponent equals `ln|mu_1| / T` from the HB orbit's Floquet
+/// multipliers (within 3%).
+fn agrees_with_the_time_domain(file: &str, omega: f64) {
+    let m = load(file);
+    let n = m.ndof();
+    let disc = Preset::Converged.discretisation(1);
+    let (hb, u) = solve(m.clone(), disc, omega, &m.static_guess());
+    let orbit = newton::orbit(&hb, &u, omega);
+    let st = orbit_stability(&m, &orbit, &StabilitySettings::accurate()).unwrap();
+    assert!(st.stable(), "{file}: the HB orbit at {omega} is stable");
+    let mut s = sim::Simulator::new(&m, omega).unwrap();
+    let mut y = m.static_guess();
+    y.resize(2 * n, 0.0);
+    let steps = 1024;
+    let p = s.poincare(0.0, &y, steps, 600, 200).unwrap();
+    let pt = p.points.last().unwrap();
+    let (mut q, mut qd) = (vec![0.0; n], vec![0.0; n]);
+    orbit.eval(0.0, &mut q, &mut qd);
+    let amp = orbit.cos(0)[0].hypot(orbit.sin(0)[0]);
+    for d in 0..n {
+        assert!(
+            (pt[d] - q[d]).abs() < 1e-5 * amp.max(q[d].abs()),
+            "{file}: dof {d} {} vs HB {}",
+            pt[d],
+            q[d]
+        );
+    }
+    let floquet = st.multipliers.leading().norm().ln() / orbit.duration();
+    let rel = (p.lyapunov - floquet).abs() / floquet.abs();
+    assert!(
+        rel < 0.03,
+        "{file}: Lyapunov {} vs ln|mu_1|/T {floquet}",
+        p.lyapunov
+    );
+}
+
+/// Non-smooth examples against the time domain at stable points.
 #[test]
 fn non_smooth_examples_agree_with_the_time_domain() {
     for (file, omega) in [
@@ -125,37 +165,7 @@ fn non_smooth_examples_agree_with_the_time_domain() {
         ("gear-pair.json", 1.5),
         ("two-mass-unilateral.json", 0.55),
     ] {
-        let m = load(file);
-        let n = m.ndof();
-        let disc = Preset::Converged.discretisation(1);
-        let (hb, u) = solve(m.clone(), disc, omega, &m.static_guess());
-        let orbit = newton::orbit(&hb, &u, omega);
-        let st = orbit_stability(&m, &orbit, &StabilitySettings::accurate()).unwrap();
-        assert!(st.stable(), "{file}: the HB orbit at {omega} is stable");
-        let mut s = sim::Simulator::new(&m, omega).unwrap();
-        let mut y = m.static_guess();
-        y.resize(2 * n, 0.0);
-        let steps = 1024;
-        let p = s.poincare(0.0, &y, steps, 600, 200).unwrap();
-        let pt = p.points.last().unwrap();
-        let (mut q, mut qd) = (vec![0.0; n], vec![0.0; n]);
-        orbit.eval(0.0, &mut q, &mut qd);
-        let amp = orbit.cos(0)[0].hypot(orbit.sin(0)[0]);
-        for d in 0..n {
-            assert!(
-                (pt[d] - q[d]).abs() < 1e-5 * amp.max(q[d].abs()),
-                "{file}: dof {d} {} vs HB {}",
-                pt[d],
-                q[d]
-            );
-        }
-        let floquet = st.multipliers.leading().norm().ln() / orbit.duration();
-        let rel = (p.lyapunov - floquet).abs() / floquet.abs();
-        assert!(
-            rel < 0.03,
-            "{file}: Lyapunov {} vs ln|mu_1|/T {floquet}",
-            p.lyapunov
-        );
+        agrees_with_the_time_domain(file, omega);
     }
 }
 
@@ -201,4 +211,13 @@ fn example_branches_pass_the_checker() {
             );
         }
     }
+}
+
+/// The generated chain of two masses (`cargo xtask model chain --n 2`: Matrix Market matrices,
+/// the load on the first mass, the bearing on the second) against the time domain at a
+/// stable speed.
+#[test]
+fn chain_of_two_masses_agrees_with_the_time_domain() {
+    assert_eq!(load("chain-2/chain-2.json").ndof(), 4);
+    agrees_with_the_time_domain("chain-2/chain-2.json", 600.0);
 }

@@ -1,7 +1,7 @@
 //! `cargo xtask`: the command line of the workspace (see the README).
 
 use clap::{Parser, Subcommand};
-use xtask::cmd::{bench, branches, chart, convergence, schema, simulate, solve, test};
+use xtask::cmd::{bench, branches, chart, convergence, model, schema, simulate, solve, test};
 
 /// Harmonic balance, continuation and Floquet stability of the ball-bearing rotor.
 #[derive(Debug, Parser)]
@@ -29,6 +29,8 @@ enum Command {
     Sweep(simulate::SweepArgs),
     /// The discretisation convergence study (Markdown table on stdout).
     Convergence(convergence::ConvergenceArgs),
+    /// Generated example models (a chain of masses with the ball bearing on the last).
+    Model(model::ModelArgs),
     /// The whole test suite: the Rust tests, then the Python package's (in a virtual
     /// environment under target/).
     Test(test::TestArgs),
@@ -43,6 +45,7 @@ fn main() {
         Command::Chart(a) => chart::run(a),
         Command::Solve(a) => solve::run(a),
         Command::Convergence(a) => convergence::run(a),
+        Command::Model(a) => model::run(a),
         Command::Schema(a) => schema::run(a),
         Command::Simulate(a) => simulate::run(a),
         Command::Sweep(a) => simulate::run_sweep(a),

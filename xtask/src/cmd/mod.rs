@@ -4,6 +4,7 @@ pub mod bench;
 pub mod branches;
 pub mod chart;
 pub mod convergence;
+pub mod model;
 pub mod schema;
 pub mod simulate;
 pub mod solve;

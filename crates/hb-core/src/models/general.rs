@@ -379,6 +379,24 @@ impl Model {
         u
     }
 
+    /// The static solution with a linear spring `k` on the dofs `x`, `y` in place of their
+    /// bearing and the other bearings ignored: the spring's force `(k q_x, k q_y)` and the
+    /// displacements; `None` when that linear system is singular.
+    fn linear_support(&self, x: usize, y: usize, k: f64) -> Option<(f64, f64, Vec<f64>)> {
+        let n = self.dofs.len();
+        let mut a = nalgebra::DMatrix::from_fn(n, n, |i, j| {
+            self.stiffness.as_ref().map_or(0.0, |s| s[i * n + j])
+        });
+        a[(x, x)] += k;
+        a[(y, y)] += k;
+        let q = a
+            .lu()
+            .solve(&nalgebra::DVector::from_column_slice(&self.constant))?;
+        q.iter()
+            .all(|v| v.is_finite())
+            .then(|| (k * q[x], k * q[y], q.iter().copied().collect()))
+    }
+
     /// A static equilibrium estimate `q` (the cold-start mean of the harmonic balance): damped
     /// Newton (pseudo-inverse steps, backtracking on the residual) on
     /// `K q + f(q, 0, 0) = f_0`, started with every ball bearing pressed into contact along the
@@ -401,7 +419,24 @@ impl Model {
                 // The bearing alone carrying the static force on its dofs: a 1-D solve along
                 // the force (the dedicated bearing model's static deflection when the force
                 // is along x).
-                let (fx, fy) = (self.constant[*x], self.constant[*y]);
+                let (mut fx, mut fy) = (self.constant[*x], self.constant[*y]);
+                if fx == 0.0 && fy == 0.0 {
+                    // No static force on the bearing's own dofs (a load elsewhere on the
+                    // structure): the force the bearing carries when it is a linear spring.
+                    if let Some((sx, sy, q_lin)) = self.linear_support(
+                        *x,
+                        *y,
+                        *contact_stiffness * clearance.powf(exponent - 1.0),
+                    ) {
+                        fx = sx;
+                        fy = sy;
+                        for (qi, v) in q.iter_mut().zip(&q_lin) {
+                            if *qi == 0.0 {
+                                *qi = *v;
+                            }
+                        }
+                    }
+                }
                 let f = fx.hypot(fy);
                 if f > 0.0 {
                     let (c, s) = (fx / f, fy / f);
