@@ -221,3 +221,90 @@ fn chain_of_two_masses_agrees_with_the_time_domain() {
     assert_eq!(load("chain-2/chain-2.json").ndof(), 4);
     agrees_with_the_time_domain("chain-2/chain-2.json", 600.0);
 }
+
+/// A model seen without its tangent pattern: every `n^2` entry projected (the dense path).
+struct Dense(Model);
+
+impl System for Dense {
+    fn ndof(&self) -> usize {
+        self.0.ndof()
+    }
+    fn mass(&self) -> &[f64] {
+        self.0.mass()
+    }
+    fn damping(&self) -> &[f64] {
+        self.0.damping()
+    }
+    fn stiffness(&self) -> Option<&[f64]> {
+        self.0.stiffness()
+    }
+    fn gyroscopic(&self) -> Option<&[f64]> {
+        self.0.gyroscopic()
+    }
+    fn has_omega_squared_excitation(&self) -> bool {
+        self.0.has_omega_squared_excitation()
+    }
+    fn excitation_omega_squared(&self, phi: f64, f: &mut [f64]) {
+        self.0.excitation_omega_squared(phi, f)
+    }
+    fn phase_period(&self) -> f64 {
+        self.0.phase_period()
+    }
+    fn velocity_dependent(&self) -> bool {
+        self.0.velocity_dependent()
+    }
+    fn switching_count(&self) -> usize {
+        self.0.switching_count()
+    }
+    fn switching(&self, phi: f64, q: &[f64], out: &mut [f64]) {
+        self.0.switching(phi, q, out)
+    }
+    fn force(&self, phi: f64, q: &[f64], qd: &[f64], f: &mut [f64]) {
+        self.0.force(phi, q, qd, f)
+    }
+    fn excitation(&self, phi: f64, f: &mut [f64]) {
+        self.0.excitation(phi, f)
+    }
+    fn force_and_tangents(
+        &self,
+        phi: f64,
+        q: &[f64],
+        qd: &[f64],
+        f: &mut [f64],
+        kq: &mut [f64],
+        kqd: &mut [f64],
+    ) {
+        self.0.force_and_tangents(phi, q, qd, f, kq, kqd)
+    }
+}
+
+/// The elements' tangent pattern (the bearing's dofs of chain-2; the unilateral spring's
+/// one dof) gives the dense path's residual, Jacobian and `dR/dOmega` bit for bit at a
+/// converged orbit, with the Galerkin projections of the other entries skipped.
+#[test]
+fn the_tangent_pattern_equals_the_dense_projection() {
+    for (file, omega) in [
+        ("chain-2/chain-2.json", 600.0),
+        ("two-mass-unilateral.json", 0.55),
+    ] {
+        let m = load(file);
+        let pattern = m.tangent_pattern().expect("a pattern").to_vec();
+        assert!(pattern.len() < m.ndof() * m.ndof(), "{file}: {pattern:?}");
+        let disc = Preset::Converged.discretisation(1);
+        let (_, u) = solve(m.clone(), disc, omega, &m.static_guess());
+        let len = u.len();
+        let run = |hb: &mut dyn FnMut(&mut [f64], &mut DMatrix<f64>, &mut [f64])| {
+            let (mut r, mut j, mut w) = (vec![0.0; len], DMatrix::zeros(len, len), vec![0.0; len]);
+            hb(&mut r, &mut j, &mut w);
+            (r, j, w)
+        };
+        let mut sparse = HarmonicBalance::new(m.clone(), 1, disc).unwrap();
+        let mut dense = HarmonicBalance::new(Dense(m.clone()), 1, disc).unwrap();
+        let a = run(&mut |r, j, w| sparse.residual_and_jacobian(&u, omega, r, j, w));
+        let b = run(&mut |r, j, w| dense.residual_and_jacobian(&u, omega, r, j, w));
+        assert_eq!(a.0, b.0, "{file}: residual");
+        assert_eq!(a.1, b.1, "{file}: Jacobian");
+        assert_eq!(a.2, b.2, "{file}: dR/dOmega");
+        assert!(a.1.iter().any(|v| *v != 0.0));
+    }
+}

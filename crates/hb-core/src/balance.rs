@@ -45,6 +45,18 @@ pub struct HarmonicBalance<S> {
     excitation: Vec<f64>,
     /// The `Omega^2`-scaled excitation `f_2(phi_i)` at the samples (empty when there is none).
     excitation2: Vec<f64>,
+    /// The tangent entries `(row, column)` that are projected: the model's
+    /// [`tangent_pattern`](System::tangent_pattern), or all `n^2` by row then column.
+    pairs: Vec<(usize, usize)>,
+}
+
+/// The tangent entries of `system` the balance projects.
+fn pairs_of<S: System>(system: &S) -> Vec<(usize, usize)> {
+    let n = system.ndof();
+    system.tangent_pattern().map_or_else(
+        || (0..n).flat_map(|d| (0..n).map(move |e| (d, e))).collect(),
+        <[(usize, usize)]>::to_vec,
+    )
 }
 
 #[derive(Debug, Clone)]
@@ -144,6 +156,7 @@ impl<S: System> HarmonicBalance<S> {
             plan,
             excitation: Vec::new(),
             excitation2: Vec::new(),
+            pairs: pairs_of(&system),
             system,
         };
         hb.tabulate_excitation();
@@ -181,6 +194,13 @@ impl<S: System> HarmonicBalance<S> {
     /// If the number of dofs differs.
     pub fn set_system(&mut self, system: S) {
         assert_eq!(system.ndof(), self.system.ndof(), "same number of dofs");
+        let pairs = pairs_of(&system);
+        if pairs != self.pairs {
+            // Entries outside the new pattern are never written again: clear them.
+            self.kq.fill(0.0);
+            self.kqd.fill(0.0);
+            self.pairs = pairs;
+        }
         self.system = system;
         self.tabulate_excitation();
     }
@@ -238,7 +258,8 @@ impl<S: System> HarmonicBalance<S> {
             if tangents {
                 self.system
                     .force_and_tangents(phi, &l.q, &l.qd, &mut l.f, &mut l.kq, &mut l.kqd);
-                for e in 0..n * n {
+                for &(d, c) in &self.pairs {
+                    let e = d * n + c;
                     self.kq[e * ns + i] = l.kq[e];
                     if vel {
                         self.kqd[e * ns + i] = l.kqd[e];
@@ -346,8 +367,9 @@ impl<S: System> HarmonicBalance<S> {
         let rho = self.rho();
         jac.fill(0.0);
         dr_domega.fill(0.0);
-        for d in 0..n {
-            for e in 0..n {
+        for k in 0..self.pairs.len() {
+            let (d, e) = self.pairs[k];
+            {
                 let idx = d * n + e;
                 self.plan.galerkin_coefficients(
                     &self.kq[idx * ns..(idx + 1) * ns],

@@ -82,6 +82,13 @@ pub trait System {
     /// The switching functions at one sample, written into `out` (length
     /// [`switching_count`](System::switching_count)).
     fn switching(&self, _phi: f64, _q: &[f64], _out: &mut [f64]) {}
+    /// The entries `(row, column)` of the tangent matrices that can be nonzero, by row then
+    /// column: the dofs the nonlinear elements couple. `None` (the default): all `n^2`. The
+    /// harmonic balance projects only these entries (one FFT each), so a large structure
+    /// with a few nonlinear elements costs what its elements touch.
+    fn tangent_pattern(&self) -> Option<&[(usize, usize)]> {
+        None
+    }
     /// The nonlinear force `f(q, q', phi)` (N), written into `f` (length `n`).
     fn force(&self, phi: f64, q: &[f64], qd: &[f64], f: &mut [f64]);
     /// The excitation `f_ex(phi)` (N), written into `f` (length `n`).

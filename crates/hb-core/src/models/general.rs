@@ -233,6 +233,8 @@ pub struct Model {
     omega_squared: bool,
     /// The first element writes every entry of the force and its tangent.
     first_covers: bool,
+    /// The tangent entries the elements can fill (`None`: all of them).
+    pattern: Option<Vec<(usize, usize)>>,
 }
 
 fn gcd(a: usize, b: usize) -> usize {
@@ -310,7 +312,28 @@ impl Model {
             }
             None => false,
         };
+        let n = parts.dofs.len();
+        let mut pattern: Vec<(usize, usize)> = Vec::new();
+        for e in &parts.elements {
+            let dofs: Vec<usize> = match e {
+                Element::BallBearing { x, y, .. } => vec![*x, *y],
+                Element::Directional { direction, .. } => direction
+                    .iter()
+                    .filter(|(_, w)| *w != 0.0)
+                    .map(|(i, _)| *i)
+                    .collect(),
+            };
+            for &i in &dofs {
+                for &j in &dofs {
+                    pattern.push((i, j));
+                }
+            }
+        }
+        pattern.sort_unstable();
+        pattern.dedup();
+        let pattern = (pattern.len() < n * n).then_some(pattern);
         Some(Self {
+            pattern,
             name: parts.name,
             dofs: parts.dofs,
             mass: parts.mass,
@@ -682,6 +705,10 @@ impl System for Model {
     #[inline]
     fn velocity_dependent(&self) -> bool {
         self.velocity_dependent
+    }
+    #[inline]
+    fn tangent_pattern(&self) -> Option<&[(usize, usize)]> {
+        self.pattern.as_deref()
     }
     #[inline]
     fn switching_count(&self) -> usize {
