@@ -222,6 +222,9 @@ fn chain_of_two_masses_agrees_with_the_time_domain() {
     agrees_with_the_time_domain("chain-2/chain-2.json", 600.0);
 }
 
+/// One residual-and-Jacobian assembly into `(R, R_u, R_Omega)`.
+type Assembly<'a> = dyn FnMut(&mut [f64], &mut DMatrix<f64>, &mut [f64]) + 'a;
+
 /// A model seen without its tangent pattern: every `n^2` entry projected (the dense path).
 struct Dense(Model);
 
@@ -293,7 +296,7 @@ fn the_tangent_pattern_equals_the_dense_projection() {
         let disc = Preset::Converged.discretisation(1);
         let (_, u) = solve(m.clone(), disc, omega, &m.static_guess());
         let len = u.len();
-        let run = |hb: &mut dyn FnMut(&mut [f64], &mut DMatrix<f64>, &mut [f64])| {
+        let run = |hb: &mut Assembly| {
             let (mut r, mut j, mut w) = (vec![0.0; len], DMatrix::zeros(len, len), vec![0.0; len]);
             hb(&mut r, &mut j, &mut w);
             (r, j, w)
