@@ -403,6 +403,10 @@ pub fn magnus<const N: usize>(
             } else {
                 1.0
             };
+            // Successive changes that no longer fall, once already tiny, are round-off: more
+            // steps cannot meet a tolerance below it (they only cost time), so the estimate
+            // stands as it is, not converged.
+            let stalled = prev_change.is_finite() && change >= 0.5 * prev_change && change <= 1e-10;
             prev_change = change;
             let error = change * factor;
             let multiplier_error = mult.distance(pm) * factor;
@@ -418,7 +422,16 @@ pub fn magnus<const N: usize>(
                     converged: true,
                 });
             }
-            if 2 * n * intervals > settings.max_steps {
+            if stalled || 2 * n * intervals > settings.max_steps {
+                log::debug!(
+                    "Magnus stops at {} steps: change {change:.3e}{}",
+                    n * intervals,
+                    if stalled {
+                        " (round-off: no longer falling)"
+                    } else {
+                        ""
+                    }
+                );
                 let monodromy = unbalance(extrapolated);
                 let multipliers = Multipliers::of(&monodromy)?;
                 return Ok(Accurate {

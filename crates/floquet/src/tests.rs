@@ -322,3 +322,24 @@ fn eigenvector_of_a_real_multiplier() {
     assert!((m * v - v * mu).amax() < 1e-12);
     assert!((v.norm() - 1.0).abs() < 1e-12);
 }
+
+/// A tolerance below round-off cannot be met: Magnus stops where its successive changes no
+/// longer fall (a few thousand steps on the Mathieu equation) instead of doubling to
+/// `max_steps`, says `converged: false`, and its estimate and multipliers are those of the
+/// round-off floor (the determinant equals Liouville's `exp(-2 z T)` to 1e-12).
+#[test]
+fn an_unattainable_tolerance_stops_at_round_off() {
+    let (a, q, z) = (1.3, 0.4, 0.05);
+    let period = std::f64::consts::PI;
+    let settings = Magnus {
+        tolerance: 1e-18,
+        max_steps: 1 << 24,
+        ..Magnus::default()
+    };
+    let acc = magnus(mathieu(a, q, z), period, &[], &settings).unwrap();
+    assert!(!acc.converged);
+    assert!(acc.steps < 1 << 14, "{} steps", acc.steps);
+    assert!(acc.error < 1e-11, "estimate {:e}", acc.error);
+    let det = acc.monodromy.determinant();
+    assert!((det - (-2.0 * z * period).exp()).abs() < 1e-12, "det {det}");
+}
