@@ -119,11 +119,18 @@ fn duffing_file_equals_the_dedicated_model() {
     }
 }
 
-/// `file` at `omega` against the time domain: the HB orbit is stable, the integration
-/// settles on it (every dof to 1e-5 of the first dof's first-harmonic amplitude or of its
-/// own value), and its Lyapunov exponent equals `ln|mu_1| / T` from the HB orbit's Floquet
-/// multipliers (within 3%).
-fn agrees_with_the_time_domain(file: &str, omega: f64) {
+/// `file` at `omega` in the time domain: the HB orbit is stable and the integration settles
+/// on it (every dof to 1e-5 of the first dof's first-harmonic amplitude or of its own
+/// value). Returns the model, the HB orbit, its stability and the settled Poincare sampling.
+fn settles_on_the_hb_orbit(
+    file: &str,
+    omega: f64,
+) -> (
+    Model,
+    hb_core::Orbit,
+    cont::stability::StabilityReport,
+    sim::Poincare,
+) {
     let m = load(file);
     let n = m.ndof();
     let disc = Preset::Converged.discretisation(1);
@@ -134,8 +141,7 @@ fn agrees_with_the_time_domain(file: &str, omega: f64) {
     let mut s = sim::Simulator::new(&m, omega).unwrap();
     let mut y = m.static_guess();
     y.resize(2 * n, 0.0);
-    let steps = 1024;
-    let p = s.poincare(0.0, &y, steps, 600, 200).unwrap();
+    let p = s.poincare(0.0, &y, 1024, 600, 200).unwrap();
     let pt = p.points.last().unwrap();
     let (mut q, mut qd) = (vec![0.0; n], vec![0.0; n]);
     orbit.eval(0.0, &mut q, &mut qd);
@@ -148,6 +154,13 @@ fn agrees_with_the_time_domain(file: &str, omega: f64) {
             q[d]
         );
     }
+    (m, orbit, st, p)
+}
+
+/// `file` at `omega` against the time domain: the settled orbit, and its Lyapunov exponent
+/// equals `ln|mu_1| / T` from the HB orbit's Floquet multipliers (within 3%).
+fn agrees_with_the_time_domain(file: &str, omega: f64) {
+    let (_, orbit, st, p) = settles_on_the_hb_orbit(file, omega);
     let floquet = st.multipliers.leading().norm().ln() / orbit.duration();
     let rel = (p.lyapunov - floquet).abs() / floquet.abs();
     assert!(
@@ -213,13 +226,32 @@ fn example_branches_pass_the_checker() {
     }
 }
 
-/// The generated chain of two masses (`cargo xtask model chain --n 2`: Matrix Market matrices,
-/// the load on the first mass, the bearing on the second) against the time domain at a
-/// stable speed.
+/// The generated chains of two and five masses (`cargo xtask model chain --n N`: Matrix
+/// Market matrices, the load on the first mass, the bearing on the last; 4 and 10 dofs)
+/// against the time domain at a stable speed.
+/// The leading multiplier is checked against the monodromy matrix of the settled orbit
+/// integrated in the time domain (RK4, 1024 steps per period; its leading modulus to 1e-6):
+/// a finite-time Lyapunov estimate is biased by the start's share of faster modes, which
+/// five masses have many of (-173.8 against ln|mu_1|/T = -167.2 1/s over 200 periods).
 #[test]
-fn chain_of_two_masses_agrees_with_the_time_domain() {
-    assert_eq!(load("chain-2/chain-2.json").ndof(), 4);
-    agrees_with_the_time_domain("chain-2/chain-2.json", 600.0);
+fn chains_of_two_and_five_masses_agree_with_the_time_domain() {
+    for (file, dofs) in [("chain-2/chain-2.json", 4), ("chain-5/chain-5.json", 10)] {
+        let omega = 600.0;
+        let (m, _, st, p) = settles_on_the_hb_orbit(file, omega);
+        assert_eq!(m.ndof(), dofs);
+        let mut s = sim::Simulator::new(&m, omega).unwrap();
+        let y = p.points.last().unwrap();
+        let mono = s.monodromy(0.0, y, 1024, 1).unwrap();
+        let leading = mono
+            .complex_eigenvalues()
+            .iter()
+            .fold(0.0_f64, |a, v| a.max(v.norm()));
+        let hb = st.multipliers.leading().norm();
+        assert!(
+            (leading - hb).abs() < 1e-6 * hb,
+            "{file}: time-domain leading |mu| {leading} vs HB {hb}"
+        );
+    }
 }
 
 /// One residual-and-Jacobian assembly into `(R, R_u, R_Omega)`.

@@ -77,7 +77,7 @@ pub enum ContError {
         allowed: String,
     },
     /// The model has a dimension this layer does not support.
-    #[error("unsupported number of degrees of freedom {ndof} (supported: 1 to 8)")]
+    #[error("unsupported number of degrees of freedom {ndof} (supported: 1 to 10)")]
     UnsupportedDimension {
         /// Degrees of freedom.
         ndof: usize,

@@ -425,7 +425,7 @@ impl<'a, S: System> Linearised<'a, S> {
 ///
 /// # Errors
 /// [`ContError::Floquet`] (non-finite `A`, accurate method not converged),
-/// [`ContError::UnsupportedDimension`] for more than 4 dof.
+/// [`ContError::UnsupportedDimension`] for more than 10 dofs (fixed-size matrices up to 20 x 20; larger models need the sparse path of issue 10).
 pub fn orbit_stability<S: System>(
     system: &S,
     orbit: &Orbit,
@@ -441,6 +441,8 @@ pub fn orbit_stability<S: System>(
         6 => lin.run::<12>(settings),
         7 => lin.run::<14>(settings),
         8 => lin.run::<16>(settings),
+        9 => lin.run::<18>(settings),
+        10 => lin.run::<20>(settings),
         ndof => Err(ContError::UnsupportedDimension { ndof }),
     }
 }
