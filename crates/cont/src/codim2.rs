@@ -463,6 +463,44 @@ pub struct HalfCurve {
     pub end: CurveEnd,
 }
 
+/// How a curve ends when the continuation stops for `reason` (`None`: it did not stop by
+/// itself).
+fn curve_end(reason: TerminationReason) -> Option<CurveEnd> {
+    match reason {
+        TerminationReason::LambdaBound { lambda } => {
+            Some(CurveEnd::ParameterBound { parameter: lambda })
+        }
+        TerminationReason::ClosedLoop => Some(CurveEnd::Closed),
+        TerminationReason::MaxSteps => Some(CurveEnd::MaxSteps),
+        _ => None,
+    }
+}
+
+/// The turning point in the parameter between the adjacent points `a` and `b`, when the
+/// tangent's parameter component changes sign between them: the located point and whether
+/// it met `p_tolerance`.
+fn turning_point<P: engine::Problem>(
+    c: &mut Continuation<P>,
+    a: &Point,
+    b: &Point,
+    p_tolerance: f64,
+) -> Option<(Point, bool)> {
+    let sign = a.tangent_lambda() * b.tangent_lambda();
+    if sign.is_nan() || sign >= 0.0 {
+        return None;
+    }
+    c.locate::<ContError>(
+        a,
+        b,
+        a.tangent_lambda(),
+        b.tangent_lambda(),
+        p_tolerance,
+        |_, x| Ok(x.tangent_lambda()),
+    )
+    .ok()
+    .map(|(at, _, ok)| (at, ok))
+}
+
 /// Whether the step from `a` to `b` passes the parameter value `v` (or ends on it).
 fn passes(a: &Point, b: &Point, v: f64) -> bool {
     (a.lambda - v) * (b.lambda - v) < 0.0 || b.lambda == v
@@ -532,22 +570,12 @@ pub fn trace<S: System + Clone>(
                         }
                     }
                 }
-                if last.tangent_lambda() * q.tangent_lambda() < 0.0 {
-                    let located = c.locate::<ContError>(
-                        &last,
-                        &q,
-                        last.tangent_lambda(),
-                        q.tangent_lambda(),
-                        p_tolerance,
-                        |_, x| Ok(x.tangent_lambda()),
-                    );
-                    if let Ok((at, _, ok)) = located {
-                        turning.push(TurningPoint {
-                            parameter: at.lambda,
-                            omega: c.problem().omega(&at.u),
-                            located: ok,
-                        });
-                    }
+                if let Some((at, ok)) = turning_point(&mut c, &last, &q, p_tolerance) {
+                    turning.push(TurningPoint {
+                        parameter: at.lambda,
+                        omega: c.problem().omega(&at.u),
+                        located: ok,
+                    });
                 }
                 let cp = point(&c, &q);
                 progress(cp.parameter, cp.omega);
@@ -559,24 +587,11 @@ pub fn trace<S: System + Clone>(
                         omega: points.last().expect("a point").omega,
                     };
                 }
-                match c.termination() {
-                    Some(TerminationReason::LambdaBound { lambda }) => {
-                        break CurveEnd::ParameterBound { parameter: lambda }
-                    }
-                    Some(TerminationReason::ClosedLoop) => break CurveEnd::Closed,
-                    Some(TerminationReason::MaxSteps) => break CurveEnd::MaxSteps,
-                    _ => {}
+                if let Some(end) = c.termination().and_then(curve_end) {
+                    break end;
                 }
             }
-            Ok(StepOutcome::Done(reason)) => {
-                break match reason {
-                    TerminationReason::LambdaBound { lambda } => {
-                        CurveEnd::ParameterBound { parameter: lambda }
-                    }
-                    TerminationReason::ClosedLoop => CurveEnd::Closed,
-                    _ => CurveEnd::MaxSteps,
-                }
-            }
+            Ok(StepOutcome::Done(reason)) => break curve_end(reason).unwrap_or(CurveEnd::MaxSteps),
             Err(e) => break CurveEnd::Failed(e.to_string()),
         }
     };
@@ -985,23 +1000,13 @@ pub fn trace_floquet<S: System + Clone>(
                     }
                     break CurveEnd::Failed("the critical multiplier left its kind".into());
                 };
-                if last.tangent_lambda() * q.tangent_lambda() < 0.0 {
-                    let located = c.locate::<ContError>(
-                        &last,
-                        &q,
-                        last.tangent_lambda(),
-                        q.tangent_lambda(),
-                        p_tolerance,
-                        |_, x| Ok(x.tangent_lambda()),
-                    );
-                    if let Ok((at, _, ok)) = located {
-                        turning.push(TurningPoint {
-                            parameter: at.lambda,
-                            omega: at.u[0],
-                            located: ok,
-                        });
-                    }
-                }
+                turning.extend(
+                    turning_point(&mut c, &last, &q, p_tolerance).map(|(at, ok)| TurningPoint {
+                        parameter: at.lambda,
+                        omega: at.u[0],
+                        located: ok,
+                    }),
+                );
                 let prev = points.last().expect("a point").clone();
                 if ns {
                     for order in [3u32, 4] {
@@ -1060,24 +1065,11 @@ pub fn trace_floquet<S: System + Clone>(
                         omega: points.last().expect("a point").omega,
                     };
                 }
-                match c.termination() {
-                    Some(TerminationReason::LambdaBound { lambda }) => {
-                        break CurveEnd::ParameterBound { parameter: lambda }
-                    }
-                    Some(TerminationReason::ClosedLoop) => break CurveEnd::Closed,
-                    Some(TerminationReason::MaxSteps) => break CurveEnd::MaxSteps,
-                    _ => {}
+                if let Some(end) = c.termination().and_then(curve_end) {
+                    break end;
                 }
             }
-            Ok(StepOutcome::Done(reason)) => {
-                break match reason {
-                    TerminationReason::LambdaBound { lambda } => {
-                        CurveEnd::ParameterBound { parameter: lambda }
-                    }
-                    TerminationReason::ClosedLoop => CurveEnd::Closed,
-                    _ => CurveEnd::MaxSteps,
-                }
-            }
+            Ok(StepOutcome::Done(reason)) => break curve_end(reason).unwrap_or(CurveEnd::MaxSteps),
             Err(e) => {
                 // Where the steps shrank to nothing, say whether psi has a kink there.
                 let lp = points.last().expect("a point");
