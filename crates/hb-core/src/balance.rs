@@ -22,6 +22,55 @@ use nalgebra::DMatrix;
 use crate::aft::{add_galerkin_block, AftPlan, Layout};
 use crate::{Discretisation, HbError, System};
 
+/// What Newton's method needs of a harmonic balance: the residual, its Jacobian and
+/// `dR/dOmega` over its unknowns. [`HarmonicBalance`] (every coefficient of every dof) and
+/// [`crate::condensed::Condensed`] (a large model's nonlinear dofs only) implement it.
+pub trait Balance {
+    /// Number of unknowns.
+    fn unknowns(&self) -> usize;
+    /// The residual `R(P, Omega)` into `r`.
+    ///
+    /// # Errors
+    /// When the balance cannot be evaluated at this Omega (a singular linear part).
+    fn try_residual(&mut self, p: &[f64], omega: f64, r: &mut [f64]) -> Result<(), HbError>;
+    /// The residual, its Jacobian `dR/dP` (overwritten) and `dR/dOmega`.
+    ///
+    /// # Errors
+    /// As [`Balance::try_residual`].
+    fn try_residual_and_jacobian(
+        &mut self,
+        p: &[f64],
+        omega: f64,
+        r: &mut [f64],
+        jac: &mut DMatrix<f64>,
+        dr_domega: &mut [f64],
+    ) -> Result<(), HbError>;
+}
+
+impl<S: System> Balance for HarmonicBalance<S> {
+    #[inline]
+    fn unknowns(&self) -> usize {
+        self.layout().len()
+    }
+    #[inline]
+    fn try_residual(&mut self, p: &[f64], omega: f64, r: &mut [f64]) -> Result<(), HbError> {
+        self.residual(p, omega, r);
+        Ok(())
+    }
+    #[inline]
+    fn try_residual_and_jacobian(
+        &mut self,
+        p: &[f64],
+        omega: f64,
+        r: &mut [f64],
+        jac: &mut DMatrix<f64>,
+        dr_domega: &mut [f64],
+    ) -> Result<(), HbError> {
+        self.residual_and_jacobian(p, omega, r, jac, dr_domega);
+        Ok(())
+    }
+}
+
 /// HB-AFT residual assembly for a [`System`] and one orbit period `nu`, with its scratch.
 #[derive(Debug, Clone)]
 pub struct HarmonicBalance<S> {

@@ -18,6 +18,8 @@
 
 pub mod aft;
 pub mod balance;
+pub mod banded;
+pub mod condensed;
 pub mod first_order;
 pub mod layout;
 pub mod models;
@@ -26,7 +28,8 @@ pub mod orbit;
 pub mod preset;
 
 pub use aft::AftPlan;
-pub use balance::HarmonicBalance;
+pub use balance::{Balance, HarmonicBalance};
+pub use condensed::Condensed;
 pub use layout::Layout;
 pub use newton::{NewtonReport, NewtonSettings};
 pub use orbit::Orbit;

@@ -10,6 +10,7 @@
 
 use nalgebra::{DMatrix, DVector};
 
+use crate::balance::Balance;
 use crate::{HarmonicBalance, HbError, Orbit, System};
 
 /// Newton settings.
@@ -58,13 +59,13 @@ fn inf_norm(v: &[f64]) -> f64 {
 /// # Errors
 /// [`HbError::NewtonDiverged`] when the iteration limit is reached or the damping factor falls
 /// below its minimum; [`HbError::SingularJacobian`]; [`HbError::NonFinite`].
-pub fn solve<S: System>(
-    hb: &mut HarmonicBalance<S>,
+pub fn solve<B: Balance + ?Sized>(
+    hb: &mut B,
     p: &mut [f64],
     omega: f64,
     settings: &NewtonSettings,
 ) -> Result<NewtonReport, HbError> {
-    let n = hb.layout().len();
+    let n = hb.unknowns();
     let mut r = vec![0.0; n];
     let mut rt = vec![0.0; n];
     let mut trial = vec![0.0; n];
@@ -73,7 +74,7 @@ pub fn solve<S: System>(
     let mut lambda: f64 = 1.0;
     let mut last_step = f64::INFINITY;
     for it in 1..=settings.max_iterations {
-        hb.residual_and_jacobian(p, omega, &mut r, &mut jac, &mut drw);
+        hb.try_residual_and_jacobian(p, omega, &mut r, &mut jac, &mut drw)?;
         if r.iter().any(|v| !v.is_finite()) {
             return Err(HbError::NonFinite { omega });
         }
@@ -95,7 +96,7 @@ pub fn solve<S: System>(
             for (pi, d) in p.iter_mut().zip(&dp) {
                 *pi += d;
             }
-            hb.residual(p, omega, &mut r);
+            hb.try_residual(p, omega, &mut r)?;
             return Ok(NewtonReport {
                 iterations: it,
                 residual_norm: inf_norm(&r),
@@ -107,7 +108,7 @@ pub fn solve<S: System>(
             for ((t, pi), d) in trial.iter_mut().zip(p.iter()).zip(&dp) {
                 *t = pi + lambda * d;
             }
-            hb.residual(&trial, omega, &mut rt);
+            hb.try_residual(&trial, omega, &mut rt)?;
             if rt.iter().all(|v| v.is_finite()) {
                 if let Some(bar) = lu.solve(&DVector::from_column_slice(&rt)) {
                     let bar_norm = bar.amax();
@@ -118,7 +119,7 @@ pub fn solve<S: System>(
                             for (pi, b) in p.iter_mut().zip(bar.iter()) {
                                 *pi -= b;
                             }
-                            hb.residual(p, omega, &mut r);
+                            hb.try_residual(p, omega, &mut r)?;
                             return Ok(NewtonReport {
                                 iterations: it,
                                 residual_norm: inf_norm(&r),
@@ -131,7 +132,7 @@ pub fn solve<S: System>(
             }
             lambda *= 0.5;
             if lambda < settings.min_damping {
-                hb.residual(p, omega, &mut r);
+                hb.try_residual(p, omega, &mut r)?;
                 return Err(HbError::NewtonDiverged {
                     omega,
                     iterations: it,
@@ -141,7 +142,7 @@ pub fn solve<S: System>(
             }
         }
     }
-    hb.residual(p, omega, &mut r);
+    hb.try_residual(p, omega, &mut r)?;
     Err(HbError::NewtonDiverged {
         omega,
         iterations: settings.max_iterations,

@@ -379,6 +379,105 @@ impl Model {
         .expect("a bearing is periodic")
     }
 
+    /// The dofs the elements act on, sorted: the nonlinear dofs.
+    pub fn element_dofs(&self) -> Vec<usize> {
+        let mut dofs: Vec<usize> = self
+            .elements
+            .iter()
+            .flat_map(|e| match e {
+                Element::BallBearing { x, y, .. } => vec![*x, *y],
+                Element::Directional { direction, .. } => {
+                    direction.iter().map(|&(i, _)| i).collect()
+                }
+            })
+            .collect();
+        dofs.sort_unstable();
+        dofs.dedup();
+        dofs
+    }
+
+    /// The model restricted to `dofs` (sorted, holding every element's dofs): the blocks of
+    /// the matrices on them, their excitation, the elements renumbered. The harmonic terms
+    /// are all kept (zero where they load no kept dof), so the phase period is the same.
+    ///
+    /// # Panics
+    /// If an element acts on a dof outside `dofs`.
+    pub fn restricted(&self, dofs: &[usize]) -> Model {
+        let n = self.dofs.len();
+        let at = |d: usize| {
+            dofs.binary_search(&d)
+                .expect("the kept dofs hold every element's dofs")
+        };
+        let block = |a: &[f64]| -> Vec<f64> {
+            dofs.iter()
+                .flat_map(|&i| dofs.iter().map(move |&j| a[i * n + j]))
+                .collect()
+        };
+        let pick = |v: &[f64]| -> Vec<f64> { dofs.iter().map(|&i| v[i]).collect() };
+        let elements = self
+            .elements
+            .iter()
+            .map(|e| match e {
+                Element::BallBearing {
+                    x,
+                    y,
+                    balls,
+                    offsets,
+                    clearance,
+                    contact_stiffness,
+                    exponent,
+                } => Element::BallBearing {
+                    x: at(*x),
+                    y: at(*y),
+                    balls: *balls,
+                    offsets: offsets.clone(),
+                    clearance: *clearance,
+                    contact_stiffness: *contact_stiffness,
+                    exponent: *exponent,
+                },
+                Element::Directional {
+                    direction,
+                    law,
+                    modulation,
+                } => Element::Directional {
+                    direction: direction.iter().map(|&(i, w)| (at(i), w)).collect(),
+                    law: law.clone(),
+                    modulation: modulation.clone(),
+                },
+            })
+            .collect();
+        Model::new(ModelParts {
+            name: self.name.clone(),
+            dofs: dofs.iter().map(|&i| self.dofs[i].clone()).collect(),
+            mass: block(&self.mass),
+            damping: block(&self.damping),
+            stiffness: self.stiffness.as_deref().map(block),
+            gyroscopic: self.gyroscopic.as_deref().map(block),
+            constant: pick(&self.constant),
+            harmonics: self
+                .harmonics
+                .iter()
+                .map(|h| Harmonic {
+                    k: h.k,
+                    cos: pick(&h.cos),
+                    sin: pick(&h.sin),
+                    omega_squared: h.omega_squared,
+                })
+                .collect(),
+            elements,
+            omega_range: self.omega_range,
+        })
+        .expect("the same periodic terms as the whole model")
+    }
+
+    /// The same model with another linear stiffness and static force (the static condensed
+    /// form of a restricted model).
+    pub(crate) fn with_statics(mut self, stiffness: Vec<f64>, constant: Vec<f64>) -> Model {
+        self.stiffness = Some(stiffness);
+        self.constant = constant;
+        self
+    }
+
     /// The elements.
     pub fn elements(&self) -> &[Element] {
         &self.elements
