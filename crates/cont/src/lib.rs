@@ -16,6 +16,7 @@ pub mod branches;
 pub mod codim2;
 pub mod discretisation;
 pub mod engine;
+pub mod large;
 pub mod roots;
 pub mod stability;
 

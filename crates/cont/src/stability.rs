@@ -447,6 +447,12 @@ pub fn orbit_stability<S: System>(
     }
 }
 
+/// The roots in `(0, T)` of the switching functions of `system` along `orbit` (see
+/// `Linearised::breakpoints`), unsorted: where `A(t)` is not smooth.
+pub(crate) fn switching_times<S: System>(system: &S, orbit: &Orbit) -> Vec<f64> {
+    Linearised { system, orbit }.breakpoints()
+}
+
 /// The leading multiplier's way out, as a short label (`"stable"`, `"pd"`, `"fold"`, `"ns"`).
 pub fn stability_label(s: Stability) -> &'static str {
     match s {

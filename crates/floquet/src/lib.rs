@@ -20,6 +20,8 @@
 //! [`Multipliers`] are the eigenvalues of the monodromy matrix sorted by modulus, largest first.
 //! The crate knows nothing of harmonics or mechanics.
 
+pub mod arnoldi;
+
 use nalgebra::{Complex, DMatrix, SMatrix};
 
 /// Errors of the Floquet computations.

@@ -1,4 +1,4 @@
-//! Banded LU with partial pivoting (complex), and the reverse Cuthill-McKee ordering that makes
+//! Banded LU with partial pivoting (real or complex), and the reverse Cuthill-McKee ordering that makes
 //! a structure's matrices banded.
 //!
 //! Finite-element structures (beams, shafts, chains of masses) couple each dof to a few
@@ -7,9 +7,10 @@
 //! one of LAPACK's `zgbtf2`: `A = P L U`, `L` unit lower with `kl` subdiagonals, `U` upper with
 //! `kl + ku` superdiagonals (the room row exchanges need).
 
-use nalgebra::Complex;
+use nalgebra::ComplexField;
 
-type C64 = Complex<f64>;
+#[cfg(test)]
+type C64 = nalgebra::Complex<f64>;
 
 /// The reverse Cuthill-McKee order of the graph `neighbours` (symmetric adjacency lists):
 /// `order[new] = old`. Each connected component is numbered by breadth-first search from a
@@ -48,24 +49,25 @@ pub fn reverse_cuthill_mckee(neighbours: &[Vec<usize>]) -> Vec<usize> {
     order
 }
 
-/// A square complex band matrix of order `n` with `kl` sub- and `ku` superdiagonals, stored for
-/// factorisation (column `j`, row `i` at `ab[j * ldab + kl + ku + i - j]`).
+/// A square band matrix (entries `f64` or `Complex<f64>`) of order `n` with `kl` sub- and `ku`
+/// superdiagonals, stored for factorisation (column `j`, row `i` at
+/// `ab[j * ldab + kl + ku + i - j]`).
 #[derive(Debug, Clone)]
-pub struct BandMatrix {
+pub struct BandMatrix<T> {
     n: usize,
     kl: usize,
     ku: usize,
-    ab: Vec<C64>,
+    ab: Vec<T>,
 }
 
-impl BandMatrix {
+impl<T: ComplexField<RealField = f64> + Copy> BandMatrix<T> {
     /// The zero band matrix.
     pub fn zeros(n: usize, kl: usize, ku: usize) -> Self {
         Self {
             n,
             kl,
             ku,
-            ab: vec![C64::new(0.0, 0.0); n * (2 * kl + ku + 1)],
+            ab: vec![T::zero(); n * (2 * kl + ku + 1)],
         }
     }
 
@@ -78,16 +80,21 @@ impl BandMatrix {
         self.n
     }
 
+    /// The bandwidths `(kl, ku)`.
+    pub fn bandwidths(&self) -> (usize, usize) {
+        (self.kl, self.ku)
+    }
+
     /// Sets every entry to zero (the bandwidths stay).
     pub fn clear(&mut self) {
-        self.ab.fill(C64::new(0.0, 0.0));
+        self.ab.fill(T::zero());
     }
 
     /// Adds `v` to entry `(i, j)`.
     ///
     /// # Panics
     /// If `(i, j)` is outside the band.
-    pub fn add(&mut self, i: usize, j: usize, v: C64) {
+    pub fn add(&mut self, i: usize, j: usize, v: T) {
         assert!(
             i < self.n && j < self.n && i <= j + self.kl && j <= i + self.ku,
             "entry ({i}, {j}) outside the band (kl {}, ku {})",
@@ -99,22 +106,54 @@ impl BandMatrix {
     }
 
     /// `y += A x` (before factorisation).
-    pub fn mul_add(&self, x: &[C64], y: &mut [C64]) {
+    pub fn mul_add(&self, x: &[T], y: &mut [T]) {
+        let (n, kl, ku) = (self.n as isize, self.kl as isize, self.ku as isize);
         let (ld, kv) = (self.ldab(), self.kl + self.ku);
-        for (j, xj) in x.iter().enumerate().take(self.n) {
-            let lo = j.saturating_sub(self.ku);
-            let hi = (j + self.kl).min(self.n - 1);
-            for (i, yi) in y.iter_mut().enumerate().take(hi + 1).skip(lo) {
-                *yi += self.ab[j * ld + kv + i - j] * xj;
+        // Diagonal by diagonal: entry (i, i + o) sits at `(i + o) ld + kv - o`, a stride of
+        // `ld` along the diagonal, and the rows are independent.
+        for o in -kl..=ku {
+            let (i0, i1) = ((-o).max(0), (n - o).min(n));
+            if i0 >= i1 {
+                continue;
+            }
+            let start = ((i0 + o) as usize) * ld + (kv as isize - o) as usize;
+            let diag = self.ab[start..].iter().step_by(ld);
+            let (i0, i1, j0) = (i0 as usize, i1 as usize, (i0 + o) as usize);
+            for ((yi, xj), a) in y[i0..i1].iter_mut().zip(&x[j0..j0 + i1 - i0]).zip(diag) {
+                *yi += *a * *xj;
             }
         }
+    }
+
+    /// `A + sum s_i B_i`, the `B_i` of the same order and bandwidths at most `A`'s.
+    ///
+    /// # Panics
+    /// If a `B_i` is of another order or wider.
+    pub fn combined(&self, terms: &[(&BandMatrix<T>, T)]) -> BandMatrix<T> {
+        let mut out = self.clone();
+        let (ld, kv) = (self.ldab(), self.kl + self.ku);
+        for (b, s) in terms {
+            assert!(
+                b.n == self.n && b.kl <= self.kl && b.ku <= self.ku,
+                "a band of the same order within this one's"
+            );
+            let (bld, bkv) = (b.ldab(), b.kl + b.ku);
+            for j in 0..self.n {
+                let lo = j.saturating_sub(b.ku);
+                let hi = (j + b.kl).min(self.n - 1);
+                for i in lo..=hi {
+                    out.ab[j * ld + kv + i - j] += *s * b.ab[j * bld + bkv + i - j];
+                }
+            }
+        }
+        out
     }
 
     /// Factorises in place, `A = P L U`.
     ///
     /// # Errors
     /// The column (from 0) whose pivot is zero: the matrix is singular.
-    pub fn factor(mut self) -> Result<BandLu, usize> {
+    pub fn factor(mut self) -> Result<BandLu<T>, usize> {
         let (n, kl, ku) = (self.n, self.kl, self.ku);
         let (ld, kv) = (self.ldab(), kl + ku);
         let mut pivots = vec![0; n];
@@ -124,9 +163,9 @@ impl BandMatrix {
             let km = kl.min(n - 1 - j);
             let col = j * ld + kv;
             let mut jp = 0;
-            let mut best = ab[col].l1_norm();
+            let mut best = ab[col].norm1();
             for r in 1..=km {
-                let a = ab[col + r].l1_norm();
+                let a = ab[col + r].norm1();
                 if a > best {
                     best = a;
                     jp = r;
@@ -142,13 +181,13 @@ impl BandMatrix {
                     ab.swap(c * ld + kv + j - c, c * ld + kv + j + jp - c);
                 }
             }
-            let inv = ab[col].inv();
+            let inv = T::one() / ab[col];
             for r in 1..=km {
                 ab[col + r] *= inv;
             }
             for c in j + 1..=ju {
                 let t = ab[c * ld + kv + j - c];
-                if t != C64::new(0.0, 0.0) {
+                if t != T::zero() {
                     for r in 1..=km {
                         let l = ab[col + r];
                         ab[c * ld + kv + j + r - c] -= l * t;
@@ -156,21 +195,47 @@ impl BandMatrix {
                 }
             }
         }
-        Ok(BandLu { band: self, pivots })
+        // Row exchanges widen U beyond ku only where they happened.
+        let upper = (0..n)
+            .map(|j| {
+                let col = j * ld + kv;
+                (1..=kv.min(j))
+                    .rev()
+                    .find(|&d| ab[col - d] != T::zero())
+                    .unwrap_or(0)
+            })
+            .max()
+            .unwrap_or(0);
+        let inverse = (0..n).map(|j| T::one() / ab[j * ld + kv]).collect();
+        Ok(BandLu {
+            band: self,
+            pivots,
+            upper,
+            inverse,
+        })
     }
 }
 
 /// The factors of a [`BandMatrix`].
 #[derive(Debug, Clone)]
-pub struct BandLu {
-    band: BandMatrix,
+pub struct BandLu<T> {
+    band: BandMatrix<T>,
     pivots: Vec<usize>,
+    /// The upper bandwidth of `U` (`ku` without row exchanges, up to `kl + ku` with them).
+    upper: usize,
+    /// `1 / U_jj`.
+    inverse: Vec<T>,
 }
 
-impl BandLu {
+impl<T: ComplexField<RealField = f64> + Copy> BandLu<T> {
+    /// The upper bandwidth of `U`.
+    pub fn upper(&self) -> usize {
+        self.upper
+    }
+
     /// Solves `A x = b` in place.
-    pub fn solve(&self, b: &mut [C64]) {
-        let BandMatrix { n, kl, ku, ref ab } = self.band;
+    pub fn solve(&self, b: &mut [T]) {
+        let (n, kl, ku, ab) = (self.band.n, self.band.kl, self.band.ku, &self.band.ab);
         let ld = self.band.ldab();
         let kv = kl + ku;
         for j in 0..n {
@@ -180,15 +245,23 @@ impl BandLu {
             }
             let bj = b[j];
             let km = kl.min(n - 1 - j);
-            for r in 1..=km {
-                b[j + r] -= ab[j * ld + kv + r] * bj;
+            if km > 0 && bj != T::zero() {
+                let l = &ab[j * ld + kv + 1..j * ld + kv + 1 + km];
+                for (bi, li) in b[j + 1..=j + km].iter_mut().zip(l) {
+                    *bi -= *li * bj;
+                }
             }
         }
         for j in (0..n).rev() {
-            b[j] /= ab[j * ld + kv];
+            b[j] *= self.inverse[j];
             let bj = b[j];
-            for i in j.saturating_sub(kv)..j {
-                b[i] -= ab[j * ld + kv + i - j] * bj;
+            let lo = j.saturating_sub(self.upper);
+            if lo < j && bj != T::zero() {
+                let start = j * ld + kv + lo - j;
+                let u = &ab[start..start + j - lo];
+                for (bi, ui) in b[lo..j].iter_mut().zip(u) {
+                    *bi -= *ui * bj;
+                }
             }
         }
     }
@@ -255,6 +328,38 @@ mod tests {
                     want[i]
                 );
             }
+        }
+    }
+
+    /// The real path with row exchanges, and `combined` against the dense sum.
+    #[test]
+    fn real_banded_solve_and_combination_match_dense() {
+        let mut seed = 11;
+        let (n, kl, ku) = (25, 2, 1);
+        let mut a = BandMatrix::<f64>::zeros(n, kl, ku);
+        let mut d = BandMatrix::<f64>::zeros(n, 0, 0);
+        let mut dense = DMatrix::<f64>::zeros(n, n);
+        for i in 0..n {
+            for j in i.saturating_sub(kl)..(i + ku + 1).min(n) {
+                let v = lcg(&mut seed) * if i == j { 1e-3 } else { 1.0 };
+                a.add(i, j, v);
+                dense[(i, j)] += v;
+            }
+            let v = lcg(&mut seed);
+            d.add(i, i, v);
+            dense[(i, i)] += 0.5 * v;
+        }
+        let sum = a.combined(&[(&d, 0.5)]);
+        let b: Vec<f64> = (0..n).map(|_| lcg(&mut seed)).collect();
+        let want = dense
+            .lu()
+            .solve(&nalgebra::DVector::from_column_slice(&b))
+            .unwrap();
+        let lu = sum.factor().unwrap();
+        let mut x = b.clone();
+        lu.solve(&mut x);
+        for i in 0..n {
+            assert!((x[i] - want[i]).abs() <= 1e-11 * want.amax(), "x[{i}]");
         }
     }
 

@@ -68,7 +68,7 @@ impl Entry {
 #[derive(Debug, Clone)]
 struct Factors {
     omega: f64,
-    lu: Vec<BandLu>,
+    lu: Vec<BandLu<C64>>,
     x: Vec<Vec<C64>>,
     y: Vec<Vec<C64>>,
     y2: Vec<Vec<C64>>,
@@ -101,7 +101,7 @@ pub struct Condensed {
 }
 
 /// The linear matrices of `model` as CSR, in the order `M`, `C`, `K`, `G` (zero ones empty).
-fn sparse_matrices(model: &Model) -> [CsrMatrix<f64>; 4] {
+pub fn sparse_matrices(model: &Model) -> [CsrMatrix<f64>; 4] {
     let n = model.ndof();
     let csr = |a: Option<&[f64]>| {
         let mut coo = CooMatrix::new(n, n);

@@ -6,6 +6,8 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Result};
 
+use hb_core::models::Chain;
+
 use crate::io::Staging;
 
 /// Options of `model`.
@@ -35,95 +37,30 @@ pub struct ChainArgs {
     pub out: Option<PathBuf>,
 }
 
-/// The chain's physical constants: the default bearing's rotor (0.6 kg, 200 N s/m to ground,
-/// 6 N of load) split into `n` equal masses, neighbours joined by springs `1e7 n` N/m (so
-/// that the chain's series stiffness stays about 1e7 N/m, near the bearing's contact
-/// stiffness at its load) with dampers `1e-5` s times the spring. `n = 1` is the default
-/// bearing itself.
-pub struct Chain {
-    /// Masses.
-    pub n: usize,
-}
-
-impl Chain {
-    /// Total mass (kg).
-    pub const MASS: f64 = 0.6;
-    /// Total damping to ground (N s/m).
-    pub const GROUND_DAMPING: f64 = 200.0;
-    /// The load on the first mass, along x (N).
-    pub const LOAD: f64 = 6.0;
-    /// Coupling spring per mass count (N/m): `k = 1e7 n`.
-    pub const COUPLING: f64 = 1e7;
-    /// Coupling damper over spring (s).
-    pub const COUPLING_DAMPING: f64 = 1e-5;
-
-    /// Index of dof `x_i` (`i` from 0) and `y_i` is the next.
-    fn x(i: usize) -> usize {
-        2 * i
-    }
-
-    /// The lower triangle of the symmetric stiffness (`ground = 0`) or damping matrix:
-    /// `(row, column, value)`, 0-based, row >= column, by row then column.
-    pub fn lower(&self, coupling: f64, ground: f64) -> Vec<(usize, usize, f64)> {
-        let n = self.n;
-        let mut v = Vec::new();
-        for i in 0..n {
-            let neighbours = usize::from(i > 0) + usize::from(i + 1 < n);
-            for axis in 0..2 {
-                let d = Self::x(i) + axis;
-                if i > 0 {
-                    v.push((d, Self::x(i - 1) + axis, -coupling));
-                }
-                let diag = neighbours as f64 * coupling + ground;
-                v.push((d, d, diag));
-            }
-        }
-        v.retain(|e| e.2 != 0.0);
-        v.sort_by_key(|&(r, c, _)| (r, c));
-        v
-    }
-
-    /// `K` (N/m).
-    pub fn stiffness(&self) -> Vec<(usize, usize, f64)> {
-        self.lower(Self::COUPLING * self.n as f64, 0.0)
-    }
-
-    /// `C` (N s/m).
-    pub fn damping(&self) -> Vec<(usize, usize, f64)> {
-        let k = Self::COUPLING * self.n as f64;
-        self.lower(
-            Self::COUPLING_DAMPING * k,
-            Self::GROUND_DAMPING / self.n as f64,
-        )
-    }
-
-    /// The model file, its matrices in the Matrix Market files `k_file` and `c_file`.
-    pub fn model_file(&self, k_file: &str, c_file: &str) -> serde_json::Value {
-        let n = self.n;
-        let dofs: Vec<String> = (1..=n)
-            .flat_map(|i| [format!("x{i}"), format!("y{i}")])
-            .collect();
-        serde_json::json!({
-            "schema": "hbcont.model",
-            "schema_version": 1,
-            "name": format!(
-                "chain of {n} masses (x and y each), loaded on the first, ball bearing on the last"
-            ),
-            "dofs": dofs,
-            "mass": { "diagonal": vec![Self::MASS / n as f64; 2 * n] },
-            "damping": { "matrix_market": c_file },
-            "stiffness": { "matrix_market": k_file },
-            "excitation": { "constant": { "x1": Self::LOAD } },
-            "elements": [{
-                "type": "ball_bearing",
-                "dofs": [format!("x{n}"), format!("y{n}")],
-                "balls": 9,
-                "clearance": 2e-5,
-                "contact_stiffness": 7.055e9
-            }],
-            "omega": { "min": 480.0, "max": 1000.0, "unit": "rad/s" }
-        })
-    }
+/// The model file of `chain`, its matrices in the Matrix Market files `k_file` and `c_file`.
+pub fn chain_model_file(chain: &Chain, k_file: &str, c_file: &str) -> serde_json::Value {
+    let n = chain.n;
+    let b = chain.bearing();
+    serde_json::json!({
+        "schema": "hbcont.model",
+        "schema_version": 1,
+        "name": format!(
+            "chain of {n} masses (x and y each), loaded on the first, ball bearing on the last"
+        ),
+        "dofs": chain.dof_names(),
+        "mass": { "diagonal": vec![Chain::MASS / n as f64; 2 * n] },
+        "damping": { "matrix_market": c_file },
+        "stiffness": { "matrix_market": k_file },
+        "excitation": { "constant": { "x1": Chain::LOAD } },
+        "elements": [{
+            "type": "ball_bearing",
+            "dofs": [format!("x{n}"), format!("y{n}")],
+            "balls": b.balls as usize,
+            "clearance": b.clearance,
+            "contact_stiffness": b.contact_stiffness
+        }],
+        "omega": { "min": 480.0, "max": 1000.0, "unit": "rad/s" }
+    })
 }
 
 /// A symmetric matrix's lower triangle as Matrix Market text (1-based).
@@ -170,7 +107,7 @@ fn chain(args: &ChainArgs) -> Result<()> {
         &out.join(&c_file),
         matrix_market(2 * n, &chain.damping(), &format!("C (N s/m) of the {note}")).as_bytes(),
     )?;
-    let mut text = serde_json::to_string_pretty(&chain.model_file(&k_file, &c_file))?;
+    let mut text = serde_json::to_string_pretty(&chain_model_file(&chain, &k_file, &c_file))?;
     text.push('\n');
     let model = out.join(format!("chain-{n}.json"));
     staging.write(&model, text.as_bytes())?;

@@ -3,10 +3,12 @@
 //! library). They use only the public trait, as downstream code would.
 
 pub mod bearing;
+pub mod chain;
 pub mod duffing;
 pub mod file;
 pub mod general;
 
 pub use bearing::{Bearing, BearingParams};
+pub use chain::Chain;
 pub use duffing::{Duffing, DuffingParams};
 pub use general::{Element, Law, Model, ModelParts};
