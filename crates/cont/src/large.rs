@@ -14,13 +14,16 @@
 //! stages solve `(M + g h C_t + g^2 h^2 K_t) V = r` in second-order form; the constant part is a
 //! band matrix in reverse Cuthill-McKee order factorised once per step size, and the
 //! time-varying part on the nonlinear dofs enters by the Sherman-Morrison-Woodbury identity
-//! through a matrix of their size. An action with `m` steps and one with `2m` are
-//! Richardson-extrapolated (`(8 y_2m - y_m) / 7`).
+//! through a matrix of their size. Each action integrates with `m`, `2m` and `4m` steps (on
+//! meshes graded towards the switching times, nested) and extrapolates twice, order 3 to 4
+//! (`(8 y_2m - y_m) / 7`, and the same for `4m`/`2m`) to 5 (`(16 r_4m - r_2m) / 15`).
 //!
-//! Arnoldi's method ([`floquet::arnoldi`]) on the extrapolated action gives the multipliers of
-//! largest modulus. Their error estimate is the larger of the Arnoldi residual and the
-//! distance between them and the eigenvalues of the `2m`-step action in the same Krylov space
-//! (the error of the unextrapolated finer integration: an upper estimate).
+//! Arnoldi's method ([`floquet::arnoldi`]) on the order-5 action gives the multipliers of
+//! largest modulus. Their error estimate is the larger of Arnoldi's (residual times
+//! condition number) and the distance between them and the eigenvalues of the finer order-4
+//! action in the same Krylov space (that action's error: an upper estimate where the
+//! extrapolation is asymptotic). The acceptance rule doubles `m` while the estimate exceeds
+//! the tolerance, as the small-model path does.
 //!
 //! Reference: R. Alexander, "Diagonally implicit Runge-Kutta methods for stiff O.D.E.'s",
 //! SIAM J. Numer. Anal. 14 (1977), table 6 (`gamma = 0.4358665215`).
@@ -41,12 +44,20 @@ pub struct LargeStability {
     pub steps: usize,
     /// Arnoldi's settings (how many multipliers, the Krylov dimension, the residual).
     pub arnoldi: Arnoldi,
+    /// The acceptance rule (as `StabilitySettings::multiplier_tolerance`): the estimated
+    /// error must be at most this; otherwise the steps are doubled, up to `refinements` times,
+    /// and then the multipliers are kept, marked unconverged.
+    pub tolerance: f64,
+    /// Step doublings tried before the multipliers are marked unconverged.
+    pub refinements: usize,
 }
 
 impl Default for LargeStability {
     fn default() -> Self {
         Self {
-            steps: 512,
+            steps: 400,
+            tolerance: 1e-7,
+            refinements: 2,
             arnoldi: Arnoldi::default(),
         }
     }
@@ -63,16 +74,17 @@ pub struct LeadingMultipliers {
     /// Estimated error of the multipliers (absolute): the larger of the integration's and
     /// Arnoldi's.
     pub error: f64,
-    /// The integration's part of it (extrapolated against the `2m`-step action).
+    /// The integration's part of it: the distance between the reported values and the
+    /// eigenvalues of the finer order-4 extrapolation (`2m`/`4m`) in the same Krylov space.
     pub integration_error: f64,
-    /// Arnoldi's largest residual.
-    pub arnoldi_residual: f64,
+    /// Arnoldi's part: the largest residual times condition number of a reported value.
+    pub arnoldi_error: f64,
     /// Actions of the monodromy matrix (Krylov dimension).
     pub actions: usize,
-    /// Steps per period of the coarser and finer integrations (graded towards the switching
-    /// times).
-    pub steps: (usize, usize),
-    /// Whether Arnoldi met its residual tolerance.
+    /// Steps per period of the three integrations (`m`, `2m`, `4m`; graded towards the
+    /// switching times).
+    pub steps: (usize, usize, usize),
+    /// Whether Arnoldi met its residual tolerance and the error the acceptance rule.
     pub converged: bool,
 }
 
@@ -371,12 +383,39 @@ impl<'a> Integrator<'a> {
     }
 }
 
-/// The leading multipliers of the orbit `p` (the condensed unknowns) of `cond` at `omega`.
+/// The leading multipliers of the orbit `p` (the condensed unknowns) of `cond` at `omega`,
+/// under the acceptance rule of [`LargeStability::tolerance`].
 ///
 /// # Errors
 /// [`ContError::Floquet`] for non-finite tangents, [`ContError::InvalidSetting`] for a mass
 /// matrix that makes the stage matrix singular or a zero step count.
 pub fn leading_multipliers(
+    cond: &Condensed,
+    p: &[f64],
+    omega: f64,
+    settings: &LargeStability,
+) -> Result<LeadingMultipliers, ContError> {
+    let mut attempt = *settings;
+    for refinement in 0..=settings.refinements {
+        let mut got = attempt_multipliers(cond, p, omega, &attempt)?;
+        let accepted = got.error <= settings.tolerance;
+        got.converged &= accepted;
+        if accepted || refinement == settings.refinements {
+            return Ok(got);
+        }
+        log::debug!(
+            "leading multipliers at Omega = {omega}: error {:.3e} > {:.3e} with {} steps, doubling",
+            got.error,
+            settings.tolerance,
+            attempt.steps
+        );
+        attempt.steps *= 2;
+    }
+    unreachable!("the last refinement returns")
+}
+
+/// One attempt of [`leading_multipliers`] with `settings.steps`.
+fn attempt_multipliers(
     cond: &Condensed,
     p: &[f64],
     omega: f64,
@@ -393,20 +432,32 @@ pub fn leading_multipliers(
     let local = cond.local().system();
     let orbit = hb_core::newton::orbit(cond.local(), p, omega);
     let switching = crate::stability::switching_times(local, &orbit);
-    let (coarse_mesh, fine_mesh) = (
-        mesh(orbit.duration(), &switching, settings.steps, 1),
-        mesh(orbit.duration(), &switching, settings.steps, 2),
+    let meshes: Vec<Vec<f64>> = [1, 2, 4]
+        .iter()
+        .map(|&r| mesh(orbit.duration(), &switching, settings.steps, r))
+        .collect();
+    let (pair, finest) = rayon::join(
+        || {
+            rayon::join(
+                || Integrator::new(&s, local, &orbit, &meshes[0]),
+                || Integrator::new(&s, local, &orbit, &meshes[1]),
+            )
+        },
+        || Integrator::new(&s, local, &orbit, &meshes[2]),
     );
-    let (coarse, fine) = rayon::join(
-        || Integrator::new(&s, local, &orbit, &coarse_mesh),
-        || Integrator::new(&s, local, &orbit, &fine_mesh),
-    );
-    let (coarse, fine) = (coarse?, fine?);
+    let (coarse, fine, finest) = (pair.0?, pair.1?, finest?);
     let n = s.n;
     // The velocities scaled by the orbit's frequency, so that both halves of the state are
     // of one size.
     let scale = orbit.omega_f();
-    let mut images_fine: Vec<Vec<f64>> = Vec::new();
+    let run = |integ: &Integrator, x: &[f64]| -> Vec<f64> {
+        let mut q = x[..n].to_vec();
+        let mut v: Vec<f64> = x[n..].iter().map(|v| v * scale).collect();
+        integ.run(&mut q, &mut v);
+        q.extend(v.iter().map(|v| v / scale));
+        q
+    };
+    let mut images_order4: Vec<Vec<f64>> = Vec::new();
     let mut seed = 0x2545_f491_4f6c_dd1d_u64;
     let start: Vec<f64> = (0..2 * n)
         .map(|_| {
@@ -418,35 +469,22 @@ pub fn leading_multipliers(
         .collect();
     let ritz =
         arnoldi::leading_eigenvalues::<ContError>(2 * n, &start, &settings.arnoldi, |x, y| {
-            let (mut q1, mut v1) = (
-                x[..n].to_vec(),
-                x[n..].iter().map(|v| v * scale).collect::<Vec<f64>>(),
-            );
-            let (mut q2, mut v2) = (q1.clone(), v1.clone());
-            // The two integrations are independent: one on each core.
-            rayon::join(
-                || coarse.run(&mut q1, &mut v1),
-                || fine.run(&mut q2, &mut v2),
-            );
-            let mut fine_image = Vec::with_capacity(2 * n);
-            fine_image.extend_from_slice(&q2);
-            fine_image.extend(v2.iter().map(|v| v / scale));
-            for i in 0..n {
-                y[i] = (8.0 * q2[i] - q1[i]) / 7.0;
-                y[n + i] = (8.0 * v2[i] - v1[i]) / 7.0 / scale;
+            // m and 2m steps on one core, 4m on the other (about the same work).
+            let ((y1, y2), y4) =
+                rayon::join(|| (run(&coarse, x), run(&fine, x)), || run(&finest, x));
+            // Order 3 -> 4 (two pairs) -> 5.
+            let mut r4 = vec![0.0; 2 * n];
+            for i in 0..2 * n {
+                let coarse4 = (8.0 * y2[i] - y1[i]) / 7.0;
+                r4[i] = (8.0 * y4[i] - y2[i]) / 7.0;
+                y[i] = (16.0 * r4[i] - coarse4) / 15.0;
             }
-            images_fine.push(fine_image);
+            images_order4.push(r4);
             Ok(())
         })?;
     let multipliers = Multipliers {
         values: ritz.values.clone(),
     };
-    let fine_values = arnoldi::projected_eigenvalues(&ritz.basis, &images_fine);
-    let wanted = Multipliers {
-        values: fine_values[..fine_values.len().min(multipliers.values.len())].to_vec(),
-    };
-    let integration_error = multipliers.distance(&wanted);
-    let arnoldi_residual = ritz.residuals.iter().fold(0.0_f64, |a, &b| a.max(b));
     if multipliers
         .values
         .iter()
@@ -457,14 +495,30 @@ pub fn leading_multipliers(
             error: floquet::FloquetError::Eigen,
         });
     }
+    // The finer order-4 action's eigenvalues in the same Krylov space: their distance to the
+    // reported order-5 ones estimates the error of the order-4 ones, an upper estimate.
+    let order4 = arnoldi::projected_eigenvalues(&ritz.basis, &images_order4);
+    let order4 = Multipliers {
+        values: order4[..order4.len().min(multipliers.values.len())].to_vec(),
+    };
+    let integration_error = multipliers.distance(&order4);
+    let arnoldi_error = ritz
+        .residuals
+        .iter()
+        .zip(&ritz.conditions)
+        .fold(0.0_f64, |a, (r, c)| a.max(r * c));
     Ok(LeadingMultipliers {
         stability: multipliers.stability(),
         multipliers,
-        error: integration_error.max(arnoldi_residual),
+        error: integration_error.max(arnoldi_error),
         integration_error,
-        arnoldi_residual,
+        arnoldi_error,
         actions: ritz.basis.len(),
-        steps: (coarse_mesh.len() - 1, fine_mesh.len() - 1),
+        steps: (
+            meshes[0].len() - 1,
+            meshes[1].len() - 1,
+            meshes[2].len() - 1,
+        ),
         converged: ritz.converged,
     })
 }
@@ -476,8 +530,9 @@ mod tests {
     use hb_core::{newton, Discretisation};
 
     /// The chain's leading multipliers by Arnoldi on the integrated action equal those of the
-    /// full monodromy matrix (adaptive Magnus-6 with breakpoints, the small-model path) within
-    /// the stated error, and the stated error is small.
+    /// full monodromy matrix (adaptive Magnus-6 with breakpoints, the small-model path, at a
+    /// tolerance of 1e-13 so that the reference is exact to the digits compared) within the
+    /// stated error, and the stated error meets the acceptance rule.
     #[test]
     fn leading_multipliers_match_the_full_monodromy() {
         for (masses, omega) in [(2, 600.0), (5, 600.0), (5, 900.0)] {
@@ -492,8 +547,10 @@ mod tests {
             let full = cond.expand(&p, omega).unwrap();
             let hb = hb_core::HarmonicBalance::new(model.clone(), 1, disc).unwrap();
             let orbit = newton::orbit(&hb, &full, omega);
-            let reference =
-                crate::stability::orbit_stability(&model, &orbit, &Default::default()).unwrap();
+            let mut tight = crate::stability::StabilitySettings::default();
+            tight.magnus.tolerance = 1e-13;
+            tight.magnus.max_steps *= 16;
+            let reference = crate::stability::orbit_stability(&model, &orbit, &tight).unwrap();
             let got = leading_multipliers(&cond, &p, omega, &LargeStability::default()).unwrap();
             let want = Multipliers {
                 values: reference.multipliers.values[..got.multipliers.values.len()].to_vec(),
@@ -503,7 +560,7 @@ mod tests {
                 "{masses} masses at {omega}: distance {d:.3e}, stated {:.3e} (integration {:.3e}, arnoldi {:.3e}), {} actions, leading {} vs {}",
                 got.error,
                 got.integration_error,
-                got.arnoldi_residual,
+                got.arnoldi_error,
                 got.actions,
                 got.multipliers.leading(),
                 want.leading()
@@ -514,7 +571,7 @@ mod tests {
                 "distance {d:e} > stated {:e}",
                 got.error
             );
-            assert!(got.error < 1e-5, "stated error {:e}", got.error);
+            assert!(got.error <= 1e-7, "stated error {:e}", got.error);
             assert_eq!(got.stability, reference.stability);
         }
     }

@@ -44,6 +44,12 @@ pub struct Ritz {
     pub values: Vec<Complex<f64>>,
     /// Their residuals `h_{m+1,m} |y_m|` (same order).
     pub residuals: Vec<f64>,
+    /// Their unit eigenvectors `y` of the Hessenberg matrix (same order): the Ritz vectors are
+    /// `sum_j y_j v_j`.
+    pub vectors: Vec<DVector<Complex<f64>>>,
+    /// Their condition numbers in the Hessenberg matrix, `1 / |w^H y|` (1 for a normal
+    /// matrix): a Ritz value's error is about its residual times its condition number.
+    pub conditions: Vec<f64>,
     /// The orthonormal Krylov basis `v_0 .. v_{m-1}` (the operator was applied to each, in
     /// that order).
     pub basis: Vec<Vec<f64>>,
@@ -51,9 +57,9 @@ pub struct Ritz {
     pub converged: bool,
 }
 
-/// The eigenvalues of the `m x m` matrix `h` (modulus descending), each with the last
-/// component of its unit eigenvector.
-fn ritz_pairs(h: &DMatrix<f64>) -> Vec<(Complex<f64>, f64)> {
+/// The eigenvalues of the `m x m` matrix `h` (modulus descending), each with its unit
+/// eigenvector and its condition number `1 / |w^H y|` (`w` the unit left eigenvector).
+fn ritz_pairs(h: &DMatrix<f64>) -> Vec<(Complex<f64>, DVector<Complex<f64>>, f64)> {
     let m = h.nrows();
     let mut values: Vec<Complex<f64>> = h.complex_eigenvalues().iter().copied().collect();
     crate::sort(&mut values);
@@ -66,17 +72,28 @@ fn ritz_pairs(h: &DMatrix<f64>) -> Vec<(Complex<f64>, f64)> {
             // factorisation is regular.
             let shift = theta + Complex::new(1e-13 * scale, 1e-13 * scale);
             let a = &hc - DMatrix::from_diagonal_element(m, m, shift);
-            let lu = a.lu();
-            let mut y = DVector::from_fn(m, |i, _| Complex::new(1.0 + 0.1 * i as f64, 0.0));
-            for _ in 0..2 {
-                if let Some(z) = lu.solve(&y) {
-                    let norm = z.norm();
-                    if norm > 0.0 && norm.is_finite() {
-                        y = z / Complex::new(norm, 0.0);
+            let inverse_iteration = |a: DMatrix<Complex<f64>>| {
+                let lu = a.lu();
+                let mut y = DVector::from_fn(m, |i, _| Complex::new(1.0 + 0.1 * i as f64, 0.0));
+                for _ in 0..2 {
+                    if let Some(z) = lu.solve(&y) {
+                        let norm = z.norm();
+                        if norm > 0.0 && norm.is_finite() {
+                            y = z / Complex::new(norm, 0.0);
+                        }
                     }
                 }
-            }
-            (theta, y[m - 1].norm())
+                y
+            };
+            let y = inverse_iteration(a.clone());
+            let w = inverse_iteration(a.adjoint());
+            let overlap = w.dotc(&y).norm();
+            let condition = if overlap > 0.0 {
+                1.0 / overlap
+            } else {
+                f64::INFINITY
+            };
+            (theta, y, condition)
         })
         .collect()
 }
@@ -102,7 +119,10 @@ pub fn leading_eigenvalues<E>(
     let mut basis: Vec<Vec<f64>> = vec![start.iter().map(|v| v / norm).collect()];
     let mut h = DMatrix::<f64>::zeros(max_m + 1, max_m);
     let mut w = vec![0.0; n];
-    let mut last = ((Vec::new(), Vec::new()), f64::INFINITY);
+    let mut last = (
+        (Vec::new(), Vec::new(), Vec::new(), Vec::new()),
+        f64::INFINITY,
+    );
     for j in 0..max_m {
         apply(&basis[j], &mut w)?;
         let w_norm = w.iter().map(|v| v * v).sum::<f64>().sqrt();
@@ -128,15 +148,26 @@ pub fn leading_eigenvalues<E>(
             let values: Vec<Complex<f64>> = pairs[..k].iter().map(|p| p.0).collect();
             let residuals: Vec<f64> = pairs[..k]
                 .iter()
-                .map(|p| if invariant { 0.0 } else { beta * p.1 })
+                .map(|p| {
+                    if invariant {
+                        0.0
+                    } else {
+                        beta * p.1[m - 1].norm()
+                    }
+                })
                 .collect();
+            let conditions: Vec<f64> = pairs[..k].iter().map(|p| p.2).collect();
+            let vectors: Vec<DVector<Complex<f64>>> =
+                pairs.into_iter().take(k).map(|p| p.1).collect();
             let worst = residuals.iter().fold(0.0_f64, |a, &b| a.max(b));
-            last = ((values, residuals), worst);
+            last = ((values, residuals, vectors, conditions), worst);
             if invariant || worst <= settings.tolerance {
-                let ((values, residuals), _) = last;
+                let ((values, residuals, vectors, conditions), _) = last;
                 return Ok(Ritz {
                     values,
                     residuals,
+                    vectors,
+                    conditions,
                     basis,
                     converged: true,
                 });
@@ -146,11 +177,13 @@ pub fn leading_eigenvalues<E>(
             basis.push(w.iter().map(|v| v / beta).collect());
         }
     }
-    let ((values, residuals), worst) = last;
+    let ((values, residuals, vectors, conditions), worst) = last;
     log::debug!("Arnoldi stopped at dimension {max_m}: worst residual {worst:.3e}");
     Ok(Ritz {
         values,
         residuals,
+        vectors,
+        conditions,
         basis,
         converged: false,
     })
