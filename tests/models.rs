@@ -254,6 +254,66 @@ fn chains_of_two_and_five_masses_agree_with_the_time_domain() {
     }
 }
 
+/// The large-model path (the balance condensed onto the bearing's dofs, the leading
+/// multipliers by Arnoldi on the integrated monodromy action) on chains of 5 and 20 masses (10
+/// and 40 dofs) at 600 rad/s against the time domain: the integration from the static guess
+/// settles on the HB orbit (to 1e-5 of the bearing's first-harmonic amplitude, after 150 periods
+/// of 1024 RK4 steps), and the HB
+/// leading multiplier's modulus equals the leading eigenvalue modulus of the settled orbit's
+/// monodromy matrix integrated by RK4 (1024 steps per period) to 1e-6.
+#[test]
+fn chains_on_the_large_model_path_agree_with_the_time_domain() {
+    use hb_core::models::Chain;
+    use hb_core::Condensed;
+    let omega = 600.0;
+    for masses in [5, 20] {
+        let m = Chain { n: masses }.model();
+        let n = m.ndof();
+        let mut cond = Condensed::new(&m, 1, Preset::Converged.discretisation(1)).unwrap();
+        let mut p = cond.cold_start().unwrap();
+        newton::solve(&mut cond, &mut p, omega, &Default::default()).unwrap();
+        let orbit = hb_core::Orbit {
+            omega,
+            period: 1,
+            layout: cond.full_layout(),
+            coeffs: cond.expand(&p, omega).unwrap(),
+            rho: cond.local().rho(),
+        };
+        let lead = cont::large::leading_multipliers(&cond, &p, omega, &Default::default()).unwrap();
+        assert!(lead.converged && lead.stability == floquet::Stability::Stable);
+        let mut s = sim::Simulator::new(&m, omega).unwrap();
+        let mut y = m.static_guess();
+        y.resize(2 * n, 0.0);
+        // 150 periods of plain RK4 (the slowest decay, |mu_1| = 0.82 per period, takes the
+        // start's distance below 1e-12 of itself).
+        let h = s.period() / 1024.0;
+        s.rk4(0.0, &mut y, h, 150 * 1024).unwrap();
+        let pt = &y;
+        let (mut q, mut qd) = (vec![0.0; n], vec![0.0; n]);
+        orbit.eval(0.0, &mut q, &mut qd);
+        let bearing = n - 2;
+        let amp = orbit.cos(bearing)[0].hypot(orbit.sin(bearing)[0]);
+        for d in 0..n {
+            assert!(
+                (pt[d] - q[d]).abs() < 1e-5 * amp.max(q[d].abs()),
+                "{masses} masses: dof {d} {} vs HB {}",
+                pt[d],
+                q[d]
+            );
+        }
+        let mono = s.monodromy(0.0, pt, 1024, 1).unwrap();
+        let leading = mono
+            .complex_eigenvalues()
+            .iter()
+            .fold(0.0_f64, |a, v| a.max(v.norm()));
+        let hb = lead.multipliers.leading().norm();
+        assert!(
+            (leading - hb).abs() < 1e-6 * hb,
+            "{masses} masses: time-domain leading |mu| {leading} vs HB {hb}"
+        );
+    }
+}
+
 /// One residual-and-Jacobian assembly into `(R, R_u, R_Omega)`.
 type Assembly<'a> = dyn FnMut(&mut [f64], &mut DMatrix<f64>, &mut [f64]) + 'a;
 

@@ -682,29 +682,72 @@ impl<'a, S: System> Simulator<'a, S> {
     ) -> Result<nalgebra::DMatrix<f64>, SimError> {
         positive_count("steps_per_period", steps_per_period)?;
         positive_count("periods", periods)?;
-        let n2 = 2 * self.n;
+        let (n, n2) = (self.n, 2 * self.n);
         let h = self.period() / steps_per_period as f64;
-        let mut m = nalgebra::DMatrix::zeros(n2, n2);
+        // Every column along one trajectory: `A(t)` once per stage for all of them (the same
+        // arithmetic per column as integrating each with its own copy of the trajectory).
+        let mut y = y0.to_vec();
+        let mut cols = vec![0.0; n2 * n2]; // column j at j * n2
         for j in 0..n2 {
-            let mut y = vec![0.0; 2 * n2];
-            y[..n2].copy_from_slice(y0);
-            y[n2 + j] = 1.0;
-            let mut t = t0;
-            for _ in 0..periods * steps_per_period {
-                self.rk4_step(t, &mut y, h, true);
-                t += h;
-            }
-            if !y.iter().all(|v| v.is_finite()) {
-                return Err(SimError::Diverged {
-                    omega: self.omega,
-                    t,
-                });
+            cols[j * n2 + j] = 1.0;
+        }
+        let (mut ky, mut ty) = (vec![vec![0.0; n2]; 4], vec![0.0; n2]);
+        let (mut kc, mut tc) = (vec![vec![0.0; n2 * n2]; 4], vec![0.0; n2 * n2]);
+        let mut t = t0;
+        for _ in 0..periods * steps_per_period {
+            for stage in 0..4 {
+                let (dt, from) = match stage {
+                    0 => (0.0, None),
+                    1 => (0.5 * h, Some((0, 0.5 * h))),
+                    2 => (0.5 * h, Some((1, 0.5 * h))),
+                    _ => (h, Some((2, h))),
+                };
+                if let Some((k, c)) = from {
+                    for i in 0..n2 {
+                        ty[i] = y[i] + c * ky[k][i];
+                    }
+                    for i in 0..n2 * n2 {
+                        tc[i] = cols[i] + c * kc[k][i];
+                    }
+                } else {
+                    ty.copy_from_slice(&y);
+                    tc.copy_from_slice(&cols);
+                }
+                let (q, qd) = (&ty[..n], &ty[n..n2]);
+                let phi = self.omega * (t + dt);
+                ky[stage][..n].copy_from_slice(qd);
+                self.form
+                    .acceleration(phi, q, qd, &mut ky[stage][n..n2], true);
+                self.form.a_blocks(&mut self.a21, &mut self.a22);
+                for j in 0..n2 {
+                    let col = &tc[j * n2..(j + 1) * n2];
+                    let out = &mut kc[stage][j * n2..(j + 1) * n2];
+                    let (dq, dv) = (&col[..n], &col[n..n2]);
+                    for i in 0..n {
+                        out[i] = dv[i];
+                        let mut acc = 0.0;
+                        for l in 0..n {
+                            acc += self.a21[i * n + l] * dq[l] + self.a22[i * n + l] * dv[l];
+                        }
+                        out[n + i] = acc;
+                    }
+                }
             }
             for i in 0..n2 {
-                m[(i, j)] = y[n2 + i];
+                y[i] += h / 6.0 * (ky[0][i] + 2.0 * ky[1][i] + 2.0 * ky[2][i] + ky[3][i]);
             }
+            for i in 0..n2 * n2 {
+                cols[i] += h / 6.0 * (kc[0][i] + 2.0 * kc[1][i] + 2.0 * kc[2][i] + kc[3][i]);
+            }
+            t += h;
         }
-        Ok(m)
+        if !cols.iter().chain(&y).all(|v| v.is_finite()) {
+            return Err(SimError::Diverged {
+                omega: self.omega,
+                t,
+            });
+        }
+        Ok(nalgebra::DMatrix::from_column_slice(n2, n2, &cols))
     }
 
     /// The full Lyapunov spectrum (1/s, descending) from the state `y0` at `t0`: `2 n`
