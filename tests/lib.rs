@@ -119,7 +119,12 @@ pub fn check_branch<S: System>(name: &str, system: &S, b: &Branch, omega_range: 
         assert!(p.point.u.iter().all(|v| v.is_finite()));
         // Liouville: det M = exp(int_0^T trace A dt), trace A from the model's M, C, G and the
         // velocity tangent along the orbit (trapezoidal rule, 512 samples).
-        let det = p.stability.monodromy.determinant();
+        let det = p
+            .stability
+            .monodromy
+            .as_ref()
+            .expect("the branches checked here are of small models, with the full monodromy")
+            .determinant();
         let expect = liouville(system, &p.orbit).exp();
         assert!(
             (det / expect - 1.0).abs() < 1e-8,

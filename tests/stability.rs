@@ -13,7 +13,7 @@ fn determinant_is_exp_of_damping_over_the_period() {
         let p = hb.system().params();
         let rep = orbit_stability(hb.system(), &orbit, &StabilitySettings::accurate()).unwrap();
         let expect = (-2.0 * p.damping / p.mass * orbit.duration()).exp();
-        let det = rep.monodromy.determinant();
+        let det = rep.monodromy.as_ref().unwrap().determinant();
         assert!(
             (det / expect - 1.0).abs() < 1e-10,
             "Omega {omega}: det {det} vs {expect}"
@@ -38,9 +38,9 @@ fn cage_period_monodromy_is_the_power_of_the_ball_passage_one() {
     };
     let one = orbit_stability(hb.system(), &orbit, &s).unwrap();
     let cage = orbit_stability(hb.system(), &orbit.repeated(nb), &s).unwrap();
-    let power = one.monodromy.pow(nb as u32);
-    let scale = cage.monodromy.amax();
-    let diff = (&power - &cage.monodromy).amax() / scale;
+    let power = one.monodromy.as_ref().unwrap().pow(nb as u32);
+    let scale = cage.monodromy.as_ref().unwrap().amax();
+    let diff = (&power - cage.monodromy.as_ref().unwrap()).amax() / scale;
     assert!(diff < 1e-8, "relative difference {diff}");
     let lit = cage_multipliers(hb.system(), &orbit, &one.multipliers).unwrap();
     assert_eq!((lit.cage_periods, lit.orbit_periods), (1, nb));
@@ -115,7 +115,7 @@ fn switching_direction_is_the_floquet_eigenvector_of_minus_one() {
         .min_by(|a, b| (*a + 1.0).norm().total_cmp(&(*b + 1.0).norm()))
         .unwrap();
     assert!((mu + 1.0).norm() < 1e-6 && mu.im == 0.0, "{mu}");
-    let v = floquet::real_eigenvector(&st.monodromy, mu.re);
+    let v = floquet::real_eigenvector(st.monodromy.as_ref().unwrap(), mu.re);
     // Monodromy state order (x, x', y, y').
     let v_fl = [v[0], v[1] / wf, v[2], v[3] / wf];
     let dot: f64 = v_hb.iter().zip(&v_fl).map(|(a, b)| a * b).sum();

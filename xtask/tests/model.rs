@@ -188,3 +188,57 @@ fn matrix_market_files_equal_the_same_chain_as_triplets() {
     let e = String::from_utf8_lossy(&bad.stderr);
     assert!(e.contains("--n") && e.contains(">= 1"), "{e}");
 }
+
+/// Above 10 dofs `solve` takes the large-model path: on a chain of 6 masses (12 dofs) it
+/// reports the leading multipliers by Arnoldi (method `arnoldi-sdirk3`, converged, stable, at
+/// least the four that decide stability), and its orbit solves the whole model's dense
+/// balance, a check that does not go through the condensation. `--period 2` is refused with
+/// its reason.
+#[test]
+fn solve_takes_the_large_model_path_above_ten_dofs() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("chain");
+    let out = xtask(&["model", "chain", "--n", "6", "--out", dir.to_str().unwrap()]);
+    ok(&out);
+    let file = dir.join("chain-6.json");
+    let text = ok(&xtask(&[
+        "solve",
+        "--model",
+        file.to_str().unwrap(),
+        "--omega",
+        "600",
+        "--json",
+    ]));
+    let v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    assert_eq!(v["floquet"]["method"], "arnoldi-sdirk3");
+    assert_eq!(v["floquet"]["converged"], true);
+    assert_eq!(v["stable"], true);
+    assert!(v["multipliers"].as_array().unwrap().len() >= 4);
+    let model = xtask::io::read_model(&file).unwrap().model;
+    let disc = hb_core::Preset::Converged.discretisation(1);
+    let mut hb = hb_core::HarmonicBalance::new(model.clone(), 1, disc).unwrap();
+    let lay = hb.layout();
+    let mut u = vec![0.0; lay.len()];
+    for (d, name) in model.dofs.iter().enumerate() {
+        let s = &v["dofs"][name];
+        u[lay.mean(d)] = s["mean"].as_f64().unwrap();
+        for k in 1..=lay.harmonics {
+            u[lay.cos(d, k)] = s["cos"][k - 1].as_f64().unwrap();
+            u[lay.sin(d, k)] = s["sin"][k - 1].as_f64().unwrap();
+        }
+    }
+    let residual = hb.residual_norm(&u, 600.0);
+    assert!(residual < 1e-9, "dense residual {residual:e} N");
+    let two = xtask(&[
+        "solve",
+        "--model",
+        file.to_str().unwrap(),
+        "--omega",
+        "600",
+        "--period",
+        "2",
+    ]);
+    assert!(!two.status.success());
+    let err = String::from_utf8_lossy(&two.stderr);
+    assert!(err.contains("period 1 only"), "{err}");
+}

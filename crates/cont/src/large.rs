@@ -88,6 +88,25 @@ pub struct LeadingMultipliers {
     pub converged: bool,
 }
 
+impl LeadingMultipliers {
+    /// The multipliers as the stability layer's report (label `arnoldi-sdirk3`, the estimate
+    /// as the accurate method's error, its finest step count, no monodromy matrix).
+    pub fn report(&self) -> crate::stability::StabilityReport {
+        crate::stability::StabilityReport {
+            multipliers: self.multipliers.clone(),
+            stability: self.stability,
+            method: crate::stability::Method::Accurate,
+            label: "arnoldi-sdirk3",
+            monodromy: None,
+            method_difference: None,
+            accurate_error: Some(self.error),
+            accurate_steps: Some(self.steps.2),
+            hsu_steps: None,
+            converged: self.converged,
+        }
+    }
+}
+
 /// Alexander's L-stable SDIRK3: `gamma`, the nodes `c` and the lower triangle `a` (the last row
 /// is `b`: stiffly accurate).
 const GAMMA: f64 = 0.435_866_521_508_459;

@@ -104,8 +104,9 @@ pub struct StabilityReport {
     pub method: Method,
     /// Its label (`hsu`, `magnus4`, `magnus6`).
     pub label: &'static str,
-    /// The monodromy matrix of the primary method.
-    pub monodromy: DMatrix<f64>,
+    /// The monodromy matrix of the primary method (`None` on the large-model path, which
+    /// never forms it: [`crate::large`]).
+    pub monodromy: Option<DMatrix<f64>>,
     /// Largest difference between the Hsu and accurate multipliers (when cross-checked).
     pub method_difference: Option<f64>,
     /// The accurate method's own multiplier error estimate (step doubling), when computed.
@@ -411,7 +412,7 @@ impl<'a, S: System> Linearised<'a, S> {
             multipliers,
             method: settings.method,
             label: settings.label(),
-            monodromy: DMatrix::from_column_slice(D, D, monodromy.as_slice()),
+            monodromy: Some(DMatrix::from_column_slice(D, D, monodromy.as_slice())),
             method_difference,
             accurate_error: acc.as_ref().map(|a| a.multiplier_error),
             accurate_steps: acc.as_ref().map(|a| a.steps),

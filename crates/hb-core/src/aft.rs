@@ -224,6 +224,7 @@ pub(crate) fn add_galerkin_block(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::testing::lcg;
 
     /// Naive DFT oracle in the same convention.
     fn naive(samples: &[f64], h: usize) -> Vec<f64> {
@@ -238,13 +239,6 @@ mod tests {
             }
         }
         c
-    }
-
-    fn lcg(seed: &mut u64) -> f64 {
-        *seed = seed
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        ((*seed >> 11) as f64 / (1u64 << 53) as f64) - 0.5
     }
 
     #[test]

@@ -28,6 +28,8 @@ use crate::{Discretisation, HbError, System};
 pub trait Balance {
     /// Number of unknowns.
     fn unknowns(&self) -> usize;
+    /// Layout of the unknowns.
+    fn layout(&self) -> crate::Layout;
     /// The residual `R(P, Omega)` into `r`.
     ///
     /// # Errors
@@ -51,6 +53,10 @@ impl<S: System> Balance for HarmonicBalance<S> {
     #[inline]
     fn unknowns(&self) -> usize {
         self.layout().len()
+    }
+    #[inline]
+    fn layout(&self) -> crate::Layout {
+        HarmonicBalance::layout(self)
     }
     #[inline]
     fn try_residual(&mut self, p: &[f64], omega: f64, r: &mut [f64]) -> Result<(), HbError> {
@@ -544,6 +550,7 @@ impl<S: System> HarmonicBalance<S> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::testing::lcg;
     use crate::models::{Bearing, BearingParams, Duffing, DuffingParams};
     use proptest::prelude::*;
 
@@ -657,13 +664,6 @@ mod tests {
                 );
             }
         }
-    }
-
-    fn lcg(seed: &mut u64) -> f64 {
-        *seed = seed
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        ((*seed >> 11) as f64 / (1u64 << 53) as f64) - 0.5
     }
 
     /// The analytic Jacobian and `dR/dOmega` of `system` against central differences at random

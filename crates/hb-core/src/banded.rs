@@ -270,14 +270,8 @@ impl<T: ComplexField<RealField = f64> + Copy> BandLu<T> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::testing::lcg;
     use nalgebra::DMatrix;
-
-    fn lcg(seed: &mut u64) -> f64 {
-        *seed = seed
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        ((*seed >> 11) as f64 / (1u64 << 53) as f64) - 0.5
-    }
 
     /// Random band matrices whose leading entries are small (so rows must be exchanged): the
     /// banded solve equals nalgebra's dense complex LU to round-off.

@@ -124,6 +124,63 @@ pub fn sparse_matrices(model: &Model) -> [CsrMatrix<f64>; 4] {
     ]
 }
 
+/// The bandwidth `max |pos(i) - pos(j)|` of the pattern of `model`'s matrices restricted to
+/// `keep` (all dofs when `None`), after a reverse Cuthill-McKee renumbering.
+fn rcm_bandwidth(model: &Model, keep: Option<&[bool]>) -> usize {
+    let n = model.ndof();
+    let inside = |d: usize| keep.is_none_or(|k| k[d]);
+    let mut index = vec![usize::MAX; n];
+    let kept: Vec<usize> = (0..n).filter(|&d| inside(d)).collect();
+    for (i, &d) in kept.iter().enumerate() {
+        index[d] = i;
+    }
+    let mut graph = vec![Vec::new(); kept.len()];
+    for a in sparse_matrices(model) {
+        for (i, j, _) in a.triplet_iter() {
+            if i != j && inside(i) && inside(j) {
+                graph[index[i]].push(index[j]);
+            }
+        }
+    }
+    let order = reverse_cuthill_mckee(&graph);
+    let mut pos = vec![0; kept.len()];
+    for (b, &v) in order.iter().enumerate() {
+        pos[v] = b;
+    }
+    graph
+        .iter()
+        .enumerate()
+        .flat_map(|(i, nb)| nb.iter().map(move |&j| (i, j)))
+        .map(|(i, j)| pos[i].abs_diff(pos[j]))
+        .max()
+        .unwrap_or(0)
+}
+
+/// Bytes the large-model path needs at most for `model` with `disc` (period 1) and its
+/// stability with `steps` coarse steps (three meshes, `7 steps` in all, doubled for the
+/// grading's extra pieces and each refinement's): the restricted balance, per harmonic the
+/// linear dofs' band factors and `X_k`, per step the real band factors and `A0^-1 E`, and
+/// Arnoldi's 60 basis vectors and images. Computed in `f64`.
+pub fn memory_estimate(model: &Model, disc: Discretisation, steps: usize) -> f64 {
+    let n = model.ndof() as f64;
+    let nl = model.element_dofs();
+    let nn = nl.len() as f64;
+    let mut keep = vec![true; model.ndof()];
+    for &d in &nl {
+        keep[d] = false;
+    }
+    let (bl, bf) = (
+        rcm_bandwidth(model, Some(&keep)) as f64,
+        (rcm_bandwidth(model, None).max(nl.len())) as f64,
+    );
+    let h = disc.harmonics as f64;
+    let local = crate::balance::memory_estimate(nl.len(), disc);
+    let factors = 16.0 * (h + 1.0) * (n - nn) * (3.0 * bl + 1.0 + nn + 3.0);
+    let integration = 8.0 * 2.0 * 7.0 * steps as f64 * n * (3.0 * bf + 1.0 + nn);
+    let arnoldi = 8.0 * 2.0 * 60.0 * 2.0 * n;
+    local + factors + integration + arnoldi
+}
+
 impl Condensed {
     /// Condenses `model` onto the dofs its elements act on, for orbits of `period` with
     /// `disc`.
@@ -544,6 +601,9 @@ impl Balance for Condensed {
     fn unknowns(&self) -> usize {
         self.layout().len()
     }
+    fn layout(&self) -> Layout {
+        Condensed::layout(self)
+    }
     fn try_residual(&mut self, p: &[f64], omega: f64, r: &mut [f64]) -> Result<(), HbError> {
         Condensed::try_residual(self, p, omega, r)
     }
@@ -562,6 +622,7 @@ impl Balance for Condensed {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::testing::lcg;
     use crate::models::general::{Element, Harmonic, Law, ModelParts};
     use nalgebra::DVector;
 
@@ -639,13 +700,6 @@ mod tests {
             ..Default::default()
         })
         .unwrap()
-    }
-
-    fn lcg(seed: &mut u64) -> f64 {
-        *seed = seed
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        ((*seed >> 11) as f64 / (1u64 << 53) as f64) - 0.5
     }
 
     /// The condensed residual, Jacobian and `dR/dOmega` equal the full dense balance's,

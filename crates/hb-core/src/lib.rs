@@ -27,6 +27,17 @@ pub mod newton;
 pub mod orbit;
 pub mod preset;
 
+#[cfg(test)]
+mod testing {
+    /// A deterministic uniform number in `[-0.5, 0.5)` (a linear congruential generator).
+    pub fn lcg(seed: &mut u64) -> f64 {
+        *seed = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        ((*seed >> 11) as f64 / (1u64 << 53) as f64) - 0.5
+    }
+}
+
 pub use aft::AftPlan;
 pub use balance::{Balance, HarmonicBalance};
 pub use condensed::Condensed;

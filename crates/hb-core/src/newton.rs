@@ -201,8 +201,8 @@ pub fn refined<S: System + Clone>(hb: &HarmonicBalance<S>) -> Result<HarmonicBal
 ///
 /// # Errors
 /// [`HbError::SingularJacobian`] when the refined Jacobian cannot be factorised.
-pub fn error_estimate_on<S: System>(
-    fine: &mut HarmonicBalance<S>,
+pub fn error_estimate_on<B: Balance + ?Sized>(
+    fine: &mut B,
     lay: crate::Layout,
     p: &[f64],
     omega: f64,
@@ -211,7 +211,7 @@ pub fn error_estimate_on<S: System>(
     let pf = crate::layout::rebase(p, lay, flay, 1);
     let n = flay.len();
     let (mut r, mut drw, mut jac) = (vec![0.0; n], vec![0.0; n], DMatrix::zeros(n, n));
-    fine.residual_and_jacobian(&pf, omega, &mut r, &mut jac, &mut drw);
+    fine.try_residual_and_jacobian(&pf, omega, &mut r, &mut jac, &mut drw)?;
     let delta =
         jac.lu()
             .solve(&DVector::from_column_slice(&r))

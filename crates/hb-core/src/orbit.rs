@@ -49,6 +49,18 @@ impl Orbit {
     /// # Panics
     /// If `q` or `qd` is shorter than `ndof`.
     pub fn eval(&self, t: f64, q: &mut [f64], qd: &mut [f64]) {
+        self.eval_dofs(t, 0..self.layout.ndof, q, qd);
+    }
+
+    /// `q_dof(t)` alone (the same arithmetic as [`Orbit::eval`]).
+    pub fn position(&self, dof: usize, t: f64) -> f64 {
+        let (mut q, mut qd) = ([0.0], [0.0]);
+        self.eval_dofs(t, dof..dof + 1, &mut q, &mut qd);
+        q[0]
+    }
+
+    /// [`Orbit::eval`] for the dofs `dofs` only, written from index 0 of `q` and `qd`.
+    fn eval_dofs(&self, t: f64, dofs: std::ops::Range<usize>, q: &mut [f64], qd: &mut [f64]) {
         let wf = self.omega_f();
         let (s1, c1) = (wf * t).sin_cos();
         let h = self.layout.harmonics;
@@ -59,9 +71,10 @@ impl Orbit {
         let (c3, s3) = (c2 * c1 - s2 * s1, s2 * c1 + c2 * s1);
         let (c4, s4) = (c2 * c2 - s2 * s2, 2.0 * c2 * s2);
         let mut cs = [(c1, s1), (c2, s2), (c3, s3), (c4, s4)];
-        for d in 0..self.layout.ndof {
-            q[d] = self.coeffs[d * block];
-            qd[d] = 0.0;
+        let (first, count) = (dofs.start, dofs.len());
+        for i in 0..count {
+            q[i] = self.coeffs[(first + i) * block];
+            qd[i] = 0.0;
         }
         let mut k = 1;
         while k <= h {
@@ -70,11 +83,11 @@ impl Orbit {
                 if kk > h {
                     break;
                 }
-                for d in 0..self.layout.ndof {
-                    let base = d * block + 2 * kk - 1;
+                for i in 0..count {
+                    let base = (first + i) * block + 2 * kk - 1;
                     let (a, b) = (self.coeffs[base], self.coeffs[base + 1]);
-                    q[d] += a * ck + b * sk;
-                    qd[d] += kk as f64 * (b * ck - a * sk);
+                    q[i] += a * ck + b * sk;
+                    qd[i] += kk as f64 * (b * ck - a * sk);
                 }
             }
             for x in cs.iter_mut() {
@@ -82,7 +95,7 @@ impl Orbit {
             }
             k += 4;
         }
-        for v in qd.iter_mut().take(self.layout.ndof) {
+        for v in qd.iter_mut().take(count) {
             *v *= wf;
         }
     }
@@ -131,12 +144,7 @@ impl Orbit {
     fn extreme(&self, dof: usize, sign: f64) -> f64 {
         let n = 64 * self.layout.harmonics.max(8);
         let dt = self.duration() / n as f64;
-        let mut q = vec![0.0; self.layout.ndof];
-        let mut qd = vec![0.0; self.layout.ndof];
-        let mut at = |t: f64| {
-            self.eval(t, &mut q, &mut qd);
-            sign * q[dof]
-        };
+        let at = |t: f64| sign * self.position(dof, t);
         let (mut best, mut ibest) = (f64::NEG_INFINITY, 0);
         for i in 0..n {
             let v = at(i as f64 * dt);
@@ -150,12 +158,7 @@ impl Orbit {
 
     /// Golden-section refinement of `max sign q_dof` around the sample `ibest` of value `best`.
     fn refine(&self, dof: usize, sign: f64, best: f64, ibest: usize, dt: f64) -> f64 {
-        let mut q = vec![0.0; self.layout.ndof];
-        let mut qd = vec![0.0; self.layout.ndof];
-        let mut at = |t: f64| {
-            self.eval(t, &mut q, &mut qd);
-            sign * q[dof]
-        };
+        let at = |t: f64| sign * self.position(dof, t);
         // Golden-section search on the bracket around the best sample.
         let (mut a, mut b) = ((ibest as f64 - 1.0) * dt, (ibest as f64 + 1.0) * dt);
         let g = 0.5 * (5f64.sqrt() - 1.0);

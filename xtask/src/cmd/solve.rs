@@ -67,6 +67,28 @@ pub fn check(args: &SolveArgs, loaded: &Loaded) -> Result<Preset> {
     );
     let nu = args.period as f64;
     let ndof = loaded.model.dofs.len();
+    if ndof > crate::jobs::solve::LARGE_DOFS {
+        let disc = hb_core::Discretisation {
+            harmonics: h.min(usize::MAX as f64) as usize,
+            samples: n.min(usize::MAX as f64) as usize,
+        };
+        // The condensed balance, its error estimate (samples doubled) and the stability with
+        // up to two step doublings.
+        let need = hb_core::condensed::memory_estimate(&loaded.model, disc, 4 * 400)
+            + hb_core::condensed::memory_estimate(
+                &loaded.model,
+                hb_core::Discretisation {
+                    samples: 2 * disc.samples,
+                    ..disc
+                },
+                0,
+            );
+        super::check_fits(
+            &format!("--harmonics {h} / --samples {n} for {ndof} dofs (large-model path)"),
+            need,
+        )?;
+        return Ok(preset);
+    }
     let size = |h: f64, n: f64| {
         hb_core::balance::memory_estimate(
             ndof,
@@ -119,7 +141,9 @@ pub fn solution(args: &SolveArgs, model: Model, preset: Preset) -> Result<Soluti
         samples: args.samples,
     })?;
     let Solved {
-        hb,
+        model,
+        period,
+        disc,
         report: rep,
         orbit,
         stability: stab,
@@ -127,8 +151,8 @@ pub fn solution(args: &SolveArgs, model: Model, preset: Preset) -> Result<Soluti
         ..
     } = &solved;
     let mut point = point_json(
-        hb.system(),
-        &hb.system().dofs,
+        model,
+        &model.dofs,
         args.omega,
         orbit,
         stab,
@@ -137,8 +161,7 @@ pub fn solution(args: &SolveArgs, model: Model, preset: Preset) -> Result<Soluti
         Some(err),
         args.cage_multipliers,
     );
-    let disc = hb.discretisation();
-    point.period = Some(hb.period());
+    point.period = Some(*period);
     point.harmonics = Some(disc.harmonics);
     point.samples = Some(disc.samples);
     Ok(Solution { solved, point })
@@ -152,13 +175,16 @@ pub fn run(args: &SolveArgs) -> Result<()> {
     let mut staging = args.plot.as_deref().map(Staging::claim).transpose()?;
     let solution = solution(args, loaded.model, preset)?;
     let Solved {
-        hb,
+        model,
+        period,
+        disc,
         report: rep,
         orbit,
         stability: stab,
         error: err,
         coexisting: (count, stable),
     } = &solution.solved;
+    let (disc, period) = (*disc, *period);
     let (count, stable) = (*count, *stable);
     let point = &solution.point;
     if count > 1 {
@@ -180,9 +206,8 @@ pub fn run(args: &SolveArgs) -> Result<()> {
         rep.residual_norm,
         err
     );
-    let disc = hb.discretisation();
     if let Some(mut staging) = staging.take() {
-        crate::plot::orbit_plots(&mut staging, orbit, &hb.system().dofs, si)?;
+        crate::plot::orbit_plots(&mut staging, orbit, &model.dofs, si)?;
         staging.commit()?;
     }
     if args.json {
@@ -191,7 +216,7 @@ pub fn run(args: &SolveArgs) -> Result<()> {
     }
     println!(
         "Period-{} orbit at Omega = {} rad/s ({} preset: {} harmonics of omega_f = {:.6} rad/s, {} samples)",
-        hb.period(), args.omega, preset.name(), disc.harmonics, orbit.omega_f(), disc.samples
+        period, args.omega, preset.name(), disc.harmonics, orbit.omega_f(), disc.samples
     );
     println!(
         "Newton: {} iterations, residual {:.3e} N",
@@ -201,7 +226,7 @@ pub fn run(args: &SolveArgs) -> Result<()> {
         "Error estimate (samples doubled): mean {:.2e}, first harmonic {:.2e} relative; {:.2e} m absolute",
         err.mean, err.first_harmonic, err.absolute
     );
-    let names = &hb.system().dofs;
+    let names = &model.dofs;
     for (d, name) in names.iter().enumerate() {
         println!("{:>3} {:>17} {:>17}   dof {name}", "k", "cos", "sin");
         println!("{:>3} {:>17.10e}", 0, orbit.mean(d));
@@ -213,14 +238,13 @@ pub fn run(args: &SolveArgs) -> Result<()> {
     }
     println!(
         "Floquet multipliers over {} ball passage(s) ({}):",
-        hb.period(),
-        point.floquet.method
+        period, point.floquet.method
     );
     for m in &stab.multipliers.values {
         println!("  {:+.10} {:+.10}i   |mu| = {:.10}", m.re, m.im, m.norm());
     }
     if args.cage_multipliers {
-        match cont::stability::cage_multipliers(hb.system(), orbit, &stab.multipliers) {
+        match cont::stability::cage_multipliers(model, orbit, &stab.multipliers) {
             Some(c) => {
                 if c.cage_periods == 1 {
                     println!("over the cage period 2 pi / Omega:");
@@ -237,11 +261,22 @@ pub fn run(args: &SolveArgs) -> Result<()> {
             None => println!("  (the cage period is not a rational multiple of the orbit period)"),
         }
     }
-    println!(
-        "{}; Hsu vs Magnus-6 difference {:.2e}, Magnus-6 error estimate {:.2e}",
-        if stab.stable() { "stable" } else { "unstable" },
-        stab.method_difference.unwrap_or(f64::NAN),
-        stab.accurate_error.unwrap_or(f64::NAN)
-    );
+    let verdict = if stab.stable() { "stable" } else { "unstable" };
+    match stab.method_difference {
+        Some(d) => println!(
+            "{verdict}; Hsu vs Magnus-6 difference {d:.2e}, Magnus-6 error estimate {:.2e}",
+            stab.accurate_error.unwrap_or(f64::NAN)
+        ),
+        None => {
+            println!(
+            "{verdict}; the {} leading multipliers by Arnoldi on the monodromy action (SDIRK3, \
+             {} steps, extrapolated to order 5), error estimate {:.2e}{}",
+            stab.multipliers.values.len(),
+            stab.accurate_steps.unwrap_or(0),
+            stab.accurate_error.unwrap_or(f64::NAN),
+            if stab.converged { "" } else { " (not converged)" }
+        )
+        }
+    }
     Ok(())
 }

@@ -25,10 +25,20 @@ pub struct Request {
     pub samples: Option<usize>,
 }
 
+/// Models with more dofs than this take the large-model path: the balance condensed onto the
+/// elements' dofs ([`hb_core::Condensed`]) and the leading multipliers by
+/// Arnoldi ([`cont::large`]). Up to it, the dense balance and the full monodromy matrix
+/// (fixed-size Magnus and Hsu, which stop at 10 dofs).
+pub const LARGE_DOFS: usize = 10;
+
 /// The orbit with its stability and error estimate.
 pub struct Solved {
-    /// The harmonic balance it solves (its period and discretisation).
-    pub hb: HarmonicBalance<Model>,
+    /// The model.
+    pub model: Model,
+    /// The orbit's period in excitation periods.
+    pub period: usize,
+    /// Its discretisation.
+    pub disc: Discretisation,
     /// Newton's report.
     pub report: NewtonReport,
     /// The orbit.
@@ -50,6 +60,9 @@ pub struct Solved {
 /// # Errors
 /// Newton failure with its numbers, or no period-2 orbit at `omega`.
 pub fn solve(req: &Request) -> Result<Solved> {
+    if req.model.dofs.len() > LARGE_DOFS {
+        return solve_large(req);
+    }
     let omega = req.omega;
     let choice = discretisation_for(&req.model, req.preset, omega)
         .with_context(|| format!("choosing the discretisation at Omega = {omega}"))?;
@@ -91,12 +104,76 @@ pub fn solve(req: &Request) -> Result<Solved> {
     let stability = orbit_stability(hb.system(), &orbit, &stability)?;
     let error = newton::error_estimate(&hb, &u, omega)?;
     Ok(Solved {
-        hb,
+        period: hb.period(),
+        disc: hb.discretisation(),
+        model: hb.system().clone(),
         report,
         orbit,
         stability,
         error,
         coexisting,
+    })
+}
+
+/// The large-model path of [`solve`] (period 1, the preset's discretisation or the one asked
+/// for): Newton on the condensed balance from its static cold start, the whole model's orbit
+/// expanded, the leading multipliers by Arnoldi under the acceptance rule, and the error
+/// estimate on the condensed balance with the samples doubled (the nonlinear dofs'
+/// coefficients; the linear ones follow from them exactly).
+fn solve_large(req: &Request) -> Result<Solved> {
+    let omega = req.omega;
+    if req.period != 1 {
+        anyhow::bail!(
+            "--period {} for a model of {} dofs: the large-model path (more than {LARGE_DOFS} \
+             dofs) solves period 1 only so far",
+            req.period,
+            req.model.dofs.len()
+        );
+    }
+    let mut disc = req.preset.discretisation(1);
+    disc.harmonics = req.harmonics.unwrap_or(disc.harmonics);
+    disc.samples = req.samples.unwrap_or(disc.samples);
+    let mut cond = hb_core::Condensed::new(&req.model, 1, disc)?;
+    log::info!(
+        "large-model path: {} dofs condensed onto {} (bandwidths {:?})",
+        req.model.dofs.len(),
+        cond.dofs().len(),
+        cond.bandwidths()
+    );
+    let mut p = cond.cold_start()?;
+    let report = newton::solve(&mut cond, &mut p, omega, &Default::default())
+        .context("period-1 orbit (condensed)")?;
+    let coeffs = cond.expand(&p, omega)?;
+    let orbit = Orbit {
+        omega,
+        period: 1,
+        layout: cond.full_layout(),
+        coeffs,
+        rho: cond.local().rho(),
+    };
+    let settings = cont::large::LargeStability {
+        tolerance: StabilitySettings::accurate().multiplier_tolerance,
+        ..Default::default()
+    };
+    let lead = cont::large::leading_multipliers(&cond, &p, omega, &settings)?;
+    let mut fine = hb_core::Condensed::new(
+        &req.model,
+        1,
+        Discretisation {
+            harmonics: disc.harmonics,
+            samples: 2 * disc.samples,
+        },
+    )?;
+    let error = newton::error_estimate_on(&mut fine, cond.layout(), &p, omega)?;
+    Ok(Solved {
+        model: req.model.clone(),
+        period: 1,
+        disc,
+        report,
+        orbit,
+        stability: lead.report(),
+        error,
+        coexisting: (1, 0),
     })
 }
 

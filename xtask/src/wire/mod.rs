@@ -117,8 +117,12 @@ pub struct ErrorJson {
 #[derive(Debug, Clone, Serialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct FloquetJson {
-    /// `"hsu"`, `"magnus4"` or `"magnus6"`: the method of `multipliers`.
-    #[schemars(extend("enum" = ["hsu", "magnus4", "magnus6"]))]
+    /// `"hsu"`, `"magnus4"` or `"magnus6"`: the method of `multipliers` (the full monodromy
+    /// matrix); `"arnoldi-sdirk3"` for models of more than 10 dofs: the leading multipliers
+    /// only, by Arnoldi on the monodromy action, each action an L-stable SDIRK3 integration of
+    /// the variational equation extrapolated to order 5 (`accurate_error` its estimate,
+    /// `accurate_steps` its finest step count).
+    #[schemars(extend("enum" = ["hsu", "magnus4", "magnus6", "arnoldi-sdirk3"]))]
     pub method: &'static str,
     /// Largest distance between the Hsu and Magnus multipliers (the stability error bar).
     #[serde(skip_serializing_if = "Option::is_none")]

@@ -190,6 +190,18 @@ impl Element {
         }
     }
 
+    /// The dofs the element acts on (`coupled`: only those of a nonzero weight).
+    fn dofs(&self, coupled: bool) -> Vec<usize> {
+        match self {
+            Element::BallBearing { x, y, .. } => vec![*x, *y],
+            Element::Directional { direction, .. } => direction
+                .iter()
+                .filter(|(_, w)| !coupled || *w != 0.0)
+                .map(|(i, _)| *i)
+                .collect(),
+        }
+    }
+
     fn switching_count(&self) -> usize {
         match self {
             Element::BallBearing { balls, .. } => *balls,
@@ -315,14 +327,7 @@ impl Model {
         let n = parts.dofs.len();
         let mut pattern: Vec<(usize, usize)> = Vec::new();
         for e in &parts.elements {
-            let dofs: Vec<usize> = match e {
-                Element::BallBearing { x, y, .. } => vec![*x, *y],
-                Element::Directional { direction, .. } => direction
-                    .iter()
-                    .filter(|(_, w)| *w != 0.0)
-                    .map(|(i, _)| *i)
-                    .collect(),
-            };
+            let dofs = e.dofs(true);
             for &i in &dofs {
                 for &j in &dofs {
                     pattern.push((i, j));
@@ -381,16 +386,7 @@ impl Model {
 
     /// The dofs the elements act on, sorted: the nonlinear dofs.
     pub fn element_dofs(&self) -> Vec<usize> {
-        let mut dofs: Vec<usize> = self
-            .elements
-            .iter()
-            .flat_map(|e| match e {
-                Element::BallBearing { x, y, .. } => vec![*x, *y],
-                Element::Directional { direction, .. } => {
-                    direction.iter().map(|&(i, _)| i).collect()
-                }
-            })
-            .collect();
+        let mut dofs: Vec<usize> = self.elements.iter().flat_map(|e| e.dofs(false)).collect();
         dofs.sort_unstable();
         dofs.dedup();
         dofs
