@@ -78,7 +78,10 @@ pub enum ContError {
         allowed: String,
     },
     /// The model has a dimension this layer does not support.
-    #[error("unsupported number of degrees of freedom {ndof} (supported: 1 to 10)")]
+    #[error(
+        "unsupported number of degrees of freedom {ndof} for the full monodromy (supported: 1 \
+         to 10; larger models: the leading multipliers of `cont::large`, which `solve` uses)"
+    )]
     UnsupportedDimension {
         /// Degrees of freedom.
         ndof: usize,

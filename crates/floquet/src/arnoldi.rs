@@ -32,7 +32,7 @@ impl Default for Arnoldi {
         Self {
             wanted: 6,
             max_dimension: 60,
-            tolerance: 1e-11,
+            tolerance: 1e-10,
         }
     }
 }

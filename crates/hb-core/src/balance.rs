@@ -550,8 +550,8 @@ impl<S: System> HarmonicBalance<S> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::testing::lcg;
     use crate::models::{Bearing, BearingParams, Duffing, DuffingParams};
+    use crate::testing::lcg;
     use proptest::prelude::*;
 
     /// A 2-dof test model with velocity-dependent, parametric and coupled forces:

@@ -238,6 +238,25 @@ impl<T: ComplexField<RealField = f64> + Copy> BandLu<T> {
         let (n, kl, ku, ab) = (self.band.n, self.band.kl, self.band.ku, &self.band.ab);
         let ld = self.band.ldab();
         let kv = kl + ku;
+        if kl == 1 && self.upper == 1 && n > 1 {
+            // Tridiagonal factors (a path of dofs, as a chain in band order): the same
+            // operations without the general loops' bookkeeping.
+            for j in 0..n - 1 {
+                let p = self.pivots[j];
+                if p != j {
+                    b.swap(j, p);
+                }
+                let bj = b[j];
+                b[j + 1] -= ab[j * ld + kv + 1] * bj;
+            }
+            for j in (1..n).rev() {
+                b[j] *= self.inverse[j];
+                let bj = b[j];
+                b[j - 1] -= ab[j * ld + kv - 1] * bj;
+            }
+            b[0] *= self.inverse[0];
+            return;
+        }
         for j in 0..n {
             let p = self.pivots[j];
             if p != j {
@@ -354,6 +373,38 @@ mod tests {
         lu.solve(&mut x);
         for i in 0..n {
             assert!((x[i] - want[i]).abs() <= 1e-11 * want.amax(), "x[{i}]");
+        }
+    }
+
+    /// A diagonally dominant tridiagonal matrix (no row exchanges: the tridiagonal path).
+    #[test]
+    fn tridiagonal_solve_matches_dense() {
+        let mut seed = 13;
+        let n = 40;
+        let mut a = BandMatrix::<f64>::zeros(n, 1, 1);
+        let mut dense = DMatrix::<f64>::zeros(n, n);
+        for i in 0..n {
+            for j in i.saturating_sub(1)..(i + 2).min(n) {
+                let v = if i == j {
+                    4.0 + lcg(&mut seed)
+                } else {
+                    lcg(&mut seed)
+                };
+                a.add(i, j, v);
+                dense[(i, j)] = v;
+            }
+        }
+        let lu = a.factor().unwrap();
+        assert_eq!(lu.upper(), 1);
+        let b: Vec<f64> = (0..n).map(|_| lcg(&mut seed)).collect();
+        let want = dense
+            .lu()
+            .solve(&nalgebra::DVector::from_column_slice(&b))
+            .unwrap();
+        let mut x = b.clone();
+        lu.solve(&mut x);
+        for i in 0..n {
+            assert!((x[i] - want[i]).abs() <= 1e-14 * want.amax(), "x[{i}]");
         }
     }
 

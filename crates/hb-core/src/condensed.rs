@@ -622,8 +622,8 @@ impl Balance for Condensed {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::testing::lcg;
     use crate::models::general::{Element, Harmonic, Law, ModelParts};
+    use crate::testing::lcg;
     use nalgebra::DVector;
 
     /// A chain of `masses` masses (x, y) whose every linear term is present: neighbours

@@ -744,9 +744,20 @@ fn build(
         }
     }
     let mass = matrix("/mass", &spec.mass, n, read)?;
-    let m = nalgebra::DMatrix::from_row_slice(n, n, &mass);
-    let svd = m.clone().svd(false, false);
-    let (smax, smin) = (svd.singular_values.max(), svd.singular_values.min());
+    let diagonal = (0..n).all(|i| (0..n).all(|j| i == j || mass[i * n + j] == 0.0));
+    let (smax, smin) = if diagonal {
+        // The singular values of a diagonal matrix are its entries' moduli (no O(n^3) SVD
+        // for a lumped mass of thousands of dofs).
+        (0..n)
+            .map(|i| mass[i * n + i].abs())
+            .fold((0.0_f64, f64::INFINITY), |(a, b), v| {
+                let nan = v.is_nan() || b.is_nan();
+                (a.max(v), if nan { f64::NAN } else { b.min(v) })
+            })
+    } else {
+        let svd = nalgebra::DMatrix::from_row_slice(n, n, &mass).svd(false, false);
+        (svd.singular_values.max(), svd.singular_values.min())
+    };
     if smin.is_nan() || smin <= 1e-13 * smax {
         return Err(err(
             "/mass",
@@ -1102,6 +1113,11 @@ mod tests {
                 edit(r#""gap": 1.0"#, r#""gap": 1e999"#),
                 "/elements/0/gap",
                 "",
+            ),
+            (
+                edit("[[1, 0], [0, 1]]", "[[1, 0], [0, 0]]"),
+                "/mass",
+                "singular",
             ),
             (
                 edit("[[1, 0], [0, 1]]", "[[1, 1], [1, 1]]"),
