@@ -107,6 +107,43 @@ impl LeadingMultipliers {
     }
 }
 
+/// A condensed balance in Omega as a continuation problem of the engine: the condensed
+/// unknowns are the engine's, so its bordered systems have the nonlinear dofs' size. Where the
+/// linear part is singular at some Omega the residual is not finite there (the corrector
+/// fails and the step is shortened).
+#[derive(Debug, Clone)]
+pub struct CondensedInOmega {
+    /// The condensed balance.
+    pub cond: Condensed,
+}
+
+impl crate::engine::Problem for CondensedInOmega {
+    fn dim(&self) -> usize {
+        self.cond.layout().len()
+    }
+    fn residual(&mut self, u: &[f64], lambda: f64, r: &mut [f64]) {
+        if self.cond.try_residual(u, lambda, r).is_err() {
+            r.fill(f64::NAN);
+        }
+    }
+    fn jacobian(
+        &mut self,
+        u: &[f64],
+        lambda: f64,
+        r: &mut [f64],
+        ju: &mut DMatrix<f64>,
+        jl: &mut [f64],
+    ) {
+        if self
+            .cond
+            .try_residual_and_jacobian(u, lambda, r, ju, jl)
+            .is_err()
+        {
+            r.fill(f64::NAN);
+        }
+    }
+}
+
 /// Alexander's L-stable SDIRK3: `gamma`, the nodes `c` and the lower triangle `a` (the last row
 /// is `b`: stiffly accurate).
 const GAMMA: f64 = 0.435_866_521_508_459;
@@ -545,6 +582,64 @@ fn attempt_multipliers(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Continuation of the condensed chain in Omega: every point it accepts is a solution of the
+    /// condensed balance (residual), and the point it reaches at 650 rad/s (by a correction on
+    /// that Omega) equals Newton's from the cold start there.
+    #[test]
+    fn continuation_runs_on_the_condensed_balance() {
+        use crate::engine::{Continuation, Settings};
+        let model = hb_core::models::Chain { n: 5 }.model();
+        let disc = hb_core::Discretisation {
+            harmonics: 8,
+            samples: 128,
+        };
+        let mut cond = Condensed::new(&model, 1, disc).unwrap();
+        let mut p = cond.cold_start().unwrap();
+        hb_core::newton::solve(&mut cond, &mut p, 600.0, &Default::default()).unwrap();
+        let scale = p.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
+        let settings = Settings {
+            ds: 0.5,
+            ds_max: 2.0,
+            lambda_min: 590.0,
+            lambda_max: 700.0,
+            max_steps: 200,
+            u_scale: scale,
+            lambda_scale: 1.0,
+            ..Settings::default()
+        };
+        let mut c = Continuation::new(
+            CondensedInOmega { cond: cond.clone() },
+            &p,
+            600.0,
+            1.0,
+            settings,
+        )
+        .unwrap();
+        let mut passed = false;
+        let mut prev = c.current().clone();
+        for _ in 0..200 {
+            let point = match c.step() {
+                Ok(crate::engine::StepOutcome::Point(p)) => p,
+                _ => break,
+            };
+            let r = c.problem_mut().cond.residual_norm(&point.u, point.lambda);
+            assert!(r < 1e-8, "residual {r:e} at {}", point.lambda);
+            if point.lambda > 650.0 && prev.lambda <= 650.0 {
+                passed = true;
+                let at = c.point_at_parameter(&prev, &point, 650.0).unwrap();
+                let mut q = cond.cold_start().unwrap();
+                hb_core::newton::solve(&mut cond, &mut q, 650.0, &Default::default()).unwrap();
+                let d =
+                    at.u.iter()
+                        .zip(&q)
+                        .fold(0.0_f64, |m, (a, b)| m.max((a - b).abs()));
+                assert!(d < 1e-9 * scale, "{d:e}");
+            }
+            prev = point;
+        }
+        assert!(passed, "reached 650 rad/s");
+    }
     use hb_core::models::Chain;
     use hb_core::{newton, Discretisation};
 

@@ -473,6 +473,15 @@ impl Condensed {
         Ok(())
     }
 
+    /// Max-norm of the condensed residual (N); infinite where it cannot be evaluated.
+    pub fn residual_norm(&mut self, p: &[f64], omega: f64) -> f64 {
+        let mut r = vec![0.0; p.len()];
+        match self.try_residual(p, omega, &mut r) {
+            Ok(()) => r.iter().fold(0.0_f64, |m, v| m.max(v.abs())),
+            Err(_) => f64::INFINITY,
+        }
+    }
+
     /// The condensed residual, its Jacobian and `dR/dOmega`.
     ///
     /// # Errors
