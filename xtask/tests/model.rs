@@ -241,4 +241,34 @@ fn solve_takes_the_large_model_path_above_ten_dofs() {
     assert!(!two.status.success());
     let err = String::from_utf8_lossy(&two.stderr);
     assert!(err.contains("period 1 only"), "{err}");
+    // `branches` and `chart` are not on the large path yet: refused at once, no output.
+    let out = tmp.path().join("out");
+    for args in [
+        vec!["branches", "--no-plots"],
+        vec![
+            "chart",
+            "--param",
+            "/excitation/constant/x1",
+            "--param-min",
+            "2",
+            "--param-max",
+            "8",
+        ],
+    ] {
+        let mut all = args.clone();
+        all.extend([
+            "--model",
+            file.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        let o = xtask(&all);
+        assert!(!o.status.success());
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(
+            err.contains("12 dofs") && err.contains("up to 10 dofs"),
+            "{err}"
+        );
+        assert!(!out.exists());
+    }
 }

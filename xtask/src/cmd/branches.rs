@@ -188,6 +188,7 @@ pub fn outputs(
 /// Invalid options, an unreadable model file.
 fn request(args: &BranchesArgs, loaded: crate::io::Loaded) -> Result<(Request, usize)> {
     let preset = validate(args)?;
+    super::within_dense_path("branches", &loaded.model)?;
     let plot_dof = match &args.plot_dof {
         None => 0,
         Some(d) => loaded

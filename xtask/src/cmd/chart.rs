@@ -172,6 +172,7 @@ pub fn document(args: &ChartArgs, c: &Chart) -> Result<Vec<u8>> {
 /// # Errors
 /// An option out of range, a pointer that is not a number of the model file.
 pub fn request(args: &ChartArgs, loaded: Loaded) -> Result<Request> {
+    super::within_dense_path("chart", &loaded.model)?;
     for (name, v) in [
         ("--param-min", args.param_min),
         ("--param-max", args.param_max),

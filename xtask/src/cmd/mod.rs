@@ -15,6 +15,24 @@ use anyhow::{bail, Result};
 /// The share of the available memory a job may plan to use.
 const MEMORY_SHARE: f64 = 0.8;
 
+/// Refuses a model above the dense path's size for a command the large-model path does not
+/// serve yet (`branches`, `chart`), before any work: with thousands of dofs the dense static
+/// start alone would take minutes.
+///
+/// # Errors
+/// When the model has more than [`crate::jobs::solve::LARGE_DOFS`] dofs.
+pub fn within_dense_path(command: &str, model: &hb_core::models::Model) -> Result<()> {
+    let (n, max) = (model.dofs.len(), crate::jobs::solve::LARGE_DOFS);
+    if n > max {
+        bail!(
+            "invalid --model: {n} dofs; `{command}` supports models of up to {max} dofs so far \
+             (the full monodromy); above that only `solve` (period 1) takes the large-model \
+             path"
+        );
+    }
+    Ok(())
+}
+
 /// Fails, naming the options in `what`, unless `need` bytes fit in the memory this machine has
 /// available; checked before anything is allocated.
 pub fn check_fits(what: &str, need: f64) -> Result<()> {
