@@ -172,10 +172,10 @@ impl Structure {
     fn new(cond: &Condensed, omega: f64) -> Self {
         let model = cond.model();
         let n = model.ndof();
-        let mats = hb_core::condensed::sparse_matrices(model);
+        let mats = cond.matrices();
         let mut graph = vec![Vec::new(); n];
         let nl = cond.dofs();
-        for a in &mats {
+        for a in mats {
             for (i, j, _) in a.triplet_iter() {
                 if i != j {
                     graph[i].push(j);
@@ -245,8 +245,8 @@ struct Step {
 
 /// The step times over one period: uniform without switching times; with them, each piece
 /// between two of them gets steps in proportion to its length (at least two), graded towards
-/// both ends by `t = a + L s^2 / (s^2 + (1 - s)^2)` (the grading of `floquet::magnus`, which
-/// keeps the order at the square-root onsets of Hertz contact). `refine` halves every step in
+/// both ends by [`floquet::grading`] (the grading of `floquet::magnus`, which keeps the order
+/// at the square-root onsets of Hertz contact). `refine` halves every step in
 /// `s`, so that the two meshes of the Richardson pair are nested.
 fn mesh(period: f64, switching: &[f64], steps: usize, refine: usize) -> Vec<f64> {
     let mut knots: Vec<f64> = switching
@@ -269,12 +269,7 @@ fn mesh(period: f64, switching: &[f64], steps: usize, refine: usize) -> Vec<f64>
         } * refine;
         for i in 1..=pieces {
             let s = i as f64 / pieces as f64;
-            let u = if graded {
-                let (p, q) = (s * s, (1.0 - s) * (1.0 - s));
-                p / (p + q)
-            } else {
-                s
-            };
+            let u = if graded { floquet::grading(s) } else { s };
             times.push(if i == pieces { w[1] } else { w[0] + len * u });
         }
     }

@@ -268,8 +268,7 @@ fn magnus_product<const N: usize>(
 ) -> Result<SMatrix<f64, N, N>, FloquetError> {
     let map = |s: f64| -> f64 {
         if graded {
-            let (p, q) = (s * s, (1.0 - s) * (1.0 - s));
-            p / (p + q)
+            grading(s)
         } else {
             s
         }
@@ -316,6 +315,14 @@ fn magnus_product<const N: usize>(
         }
     }
     Ok(m)
+}
+
+/// The grading of a sub-interval between breakpoints, `s -> s^2 / (s^2 + (1 - s)^2)` on
+/// `[0, 1]`: steps shrink quadratically towards both ends, which keeps the order of a
+/// method at the square-root onsets of Hertz contact.
+pub fn grading(s: f64) -> f64 {
+    let (p, q) = (s * s, (1.0 - s) * (1.0 - s));
+    p / (p + q)
 }
 
 fn dmap(s: f64, graded: bool) -> f64 {

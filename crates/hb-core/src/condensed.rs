@@ -98,6 +98,8 @@ pub struct Condensed {
     /// Its `Omega^2`-scaled part (empty when there is none).
     fex2: Vec<Vec<C64>>,
     factors: Option<Factors>,
+    /// The whole model's `M`, `C`, `K`, `G` as CSR.
+    matrices: [CsrMatrix<f64>; 4],
 }
 
 /// The linear matrices of `model` as CSR, in the order `M`, `C`, `K`, `G` (zero ones empty).
@@ -267,6 +269,7 @@ impl Condensed {
             fex: Vec::new(),
             fex2: Vec::new(),
             factors: None,
+            matrices: mats,
         };
         me.tabulate_excitation(disc)?;
         Ok(me)
@@ -314,6 +317,10 @@ impl Condensed {
     /// The whole model.
     pub fn model(&self) -> &Model {
         &self.model
+    }
+    /// The whole model's `M`, `C`, `K`, `G` as CSR (zero ones empty).
+    pub fn matrices(&self) -> &[CsrMatrix<f64>; 4] {
+        &self.matrices
     }
     /// The harmonic balance of the model restricted to the nonlinear dofs.
     pub fn local(&self) -> &HarmonicBalance<Model> {
