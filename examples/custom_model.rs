@@ -56,14 +56,7 @@ impl System for SoftStop {
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let (lo, hi) = (0.6, 1.5);
-    let mut hb = HarmonicBalance::new(
-        SoftStop,
-        1,
-        Discretisation {
-            harmonics: 12,
-            samples: 512,
-        },
-    )?;
+    let mut hb = HarmonicBalance::new(SoftStop, 1, Discretisation::sampled(12, 512))?;
     let mut u = vec![0.0; hb.layout().len()];
     newton::solve(&mut hb, &mut u, lo, &Default::default())?;
     let settings = BranchSettings::new(lo, hi).scales_for(&u, hb.layout());

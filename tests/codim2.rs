@@ -31,10 +31,7 @@ fn fold_residuals(s: f64, w: f64, f: f64) -> (f64, f64) {
 
 #[test]
 fn duffing_fold_curve_is_the_amplitude_equations_and_turns_at_its_cusp() {
-    let disc = Discretisation {
-        harmonics: 1,
-        samples: 8,
-    };
+    let disc = Discretisation::sampled(1, 8);
     let model = Duffing::new(P).unwrap();
     let hb = HarmonicBalance::new(model, 1, disc).unwrap();
     // The folds of the response at F = 0.1 by one-parameter continuation.
@@ -175,10 +172,7 @@ fn b1(q: f64) -> f64 {
 
 #[test]
 fn mathieu_period_doubling_curves_are_the_transition_curves() {
-    let disc = Discretisation {
-        harmonics: 8,
-        samples: 64,
-    };
+    let disc = Discretisation::sampled(8, 64);
     let mu0 = 0.2;
     let hb = HarmonicBalance::new(mathieu(mu0).unwrap(), 1, disc).unwrap();
     let u0 = vec![0.0; hb.layout().len()];

@@ -93,15 +93,7 @@ fn duffing_response_passes_both_folds() {
     let p = hardening();
     let sys = Duffing::new(p).unwrap();
     // One harmonic; 8 samples project the cubic exactly (no aliasing of harmonic 3 onto 1).
-    let mut hb = HarmonicBalance::new(
-        sys,
-        1,
-        Discretisation {
-            harmonics: 1,
-            samples: 8,
-        },
-    )
-    .unwrap();
+    let mut hb = HarmonicBalance::new(sys, 1, Discretisation::sampled(1, 8)).unwrap();
     let (w0, w1) = (0.5, 2.0);
     let mut u = vec![0.0; hb.layout().len()];
     newton::solve(&mut hb, &mut u, w0, &Default::default()).unwrap();
@@ -200,10 +192,7 @@ fn duffing_response_passes_both_folds() {
 fn floquet_step_limit_mid_branch_marks_the_points() {
     let p = hardening();
     let sys = Duffing::new(p).unwrap();
-    let disc = Discretisation {
-        harmonics: 5,
-        samples: 32,
-    };
+    let disc = Discretisation::sampled(5, 32);
     let mut hb = HarmonicBalance::new(sys, 1, disc).unwrap();
     let (w0, w1) = (0.5, 2.0);
     let mut u = vec![0.0; hb.layout().len()];
@@ -276,10 +265,7 @@ fn closed_form_amplitudes(p: &DuffingParams, w: f64) -> Vec<f64> {
 #[test]
 fn orbits_at_finds_every_coexisting_orbit() {
     let p = hardening();
-    let disc = Discretisation {
-        harmonics: 1,
-        samples: 8,
-    };
+    let disc = Discretisation::sampled(1, 8);
     let mut hb = HarmonicBalance::new(Duffing::new(p).unwrap(), 1, disc).unwrap();
     let (w0, w1) = (0.5, 2.0);
     let mut u = vec![0.0; hb.layout().len()];
@@ -319,10 +305,7 @@ fn orbits_at_finds_every_coexisting_orbit() {
 fn floquet_acceptance_refines_then_marks() {
     use cont::stability::{orbit_stability, StabilitySettings};
     let p = hardening();
-    let disc = Discretisation {
-        harmonics: 5,
-        samples: 64,
-    };
+    let disc = Discretisation::sampled(5, 64);
     let mut hb = HarmonicBalance::new(Duffing::new(p).unwrap(), 1, disc).unwrap();
     let mut u = vec![0.0; hb.layout().len()];
     newton::solve(&mut hb, &mut u, 1.2, &Default::default()).unwrap();

@@ -138,10 +138,7 @@ fn pointers(v: &Value, at: String, out: &mut Vec<String>) {
 /// Reads `v`; a model it accepts is evaluated once.
 fn exercise(v: &Value) {
     if let Ok(m) = model_from_value(v, &read) {
-        let disc = Discretisation {
-            harmonics: 2,
-            samples: 8,
-        };
+        let disc = Discretisation::sampled(2, 8);
         if let Ok(mut hb) = HarmonicBalance::new(m, 1, disc) {
             let n = hb.layout().len();
             let u = vec![1e-6; n];

@@ -60,15 +60,7 @@ fn linear_chain_matches_the_closed_form() {
     let n = m.ndof();
     let (fc, fs) = ([0.0, 0.0, 0.2], [0.05, 0.0, 0.0]);
     for omega in [0.3, 0.9, 1.7] {
-        let (hb, u) = solve(
-            m.clone(),
-            Discretisation {
-                harmonics: 3,
-                samples: 16,
-            },
-            omega,
-            &[0.0; 3],
-        );
+        let (hb, u) = solve(m.clone(), Discretisation::sampled(3, 16), omega, &[0.0; 3]);
         let lay = hb.layout();
         let a = DMatrix::from_fn(n, n, |i, j| {
             Complex::new(
@@ -104,10 +96,7 @@ fn duffing_file_equals_the_dedicated_model() {
         force: 0.1,
     })
     .unwrap();
-    let disc = Discretisation {
-        harmonics: 9,
-        samples: 64,
-    };
+    let disc = Discretisation::sampled(9, 64);
     for omega in [0.8, 1.0, 1.5] {
         let (_, a) = solve(m.clone(), disc, omega, &[0.0]);
         let (_, b) = solve(d.clone(), disc, omega, &[0.0]);

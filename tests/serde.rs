@@ -15,10 +15,7 @@ fn branch() -> cont::branches::Branch {
         cubic: 0.1,
         force: 0.1,
     };
-    let disc = Discretisation {
-        harmonics: 5,
-        samples: 64,
-    };
+    let disc = Discretisation::sampled(5, 64);
     let mut hb = HarmonicBalance::new(Duffing::new(p).unwrap(), 1, disc).unwrap();
     let mut u = vec![0.0; hb.layout().len()];
     newton::solve(&mut hb, &mut u, 0.5, &Default::default()).unwrap();

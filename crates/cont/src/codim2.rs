@@ -133,6 +133,7 @@ impl<S: System + Clone> CurveProblem<S> {
                 let d2 = Discretisation {
                     harmonics: 2 * d.harmonics,
                     samples: 2 * d.samples,
+                    ..d
                 };
                 let hb2 = hb.with(2 * hb.period(), d2)?;
                 let (l1, l2) = (hb.layout(), hb2.layout());

@@ -82,11 +82,13 @@ impl DiscretisationChoice {
             hb_core::Discretisation {
                 harmonics: 2 * disc.harmonics,
                 samples: disc.samples.max(16 * disc.harmonics),
+                ..disc
             }
         } else if 2 * disc.samples <= limits.max_samples {
             hb_core::Discretisation {
                 harmonics: disc.harmonics,
                 samples: 2 * disc.samples,
+                ..disc
             }
         } else {
             disc
@@ -120,6 +122,7 @@ impl DiscretisationChoice {
             ) => hb_core::Discretisation {
                 harmonics: nu * d.harmonics,
                 samples: nu * d.samples,
+                ..*d
             },
         }
     }

@@ -585,10 +585,7 @@ mod tests {
     fn continuation_runs_on_the_condensed_balance() {
         use crate::engine::{Continuation, Settings};
         let model = hb_core::models::Chain { n: 5 }.model();
-        let disc = hb_core::Discretisation {
-            harmonics: 8,
-            samples: 128,
-        };
+        let disc = hb_core::Discretisation::sampled(8, 128);
         let mut cond = Condensed::new(&model, 1, disc).unwrap();
         let mut p = cond.cold_start().unwrap();
         hb_core::newton::solve(&mut cond, &mut p, 600.0, &Default::default()).unwrap();
@@ -646,10 +643,7 @@ mod tests {
     fn leading_multipliers_match_the_full_monodromy() {
         for (masses, omega) in [(2, 600.0), (5, 600.0), (5, 900.0)] {
             let model = Chain { n: masses }.model();
-            let disc = Discretisation {
-                harmonics: 16,
-                samples: 1024,
-            };
+            let disc = Discretisation::sampled(16, 1024);
             let mut cond = Condensed::new(&model, 1, disc).unwrap();
             let mut p = cond.cold_start().unwrap();
             newton::solve(&mut cond, &mut p, omega, &Default::default()).unwrap();

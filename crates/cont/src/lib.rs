@@ -17,8 +17,11 @@ pub mod codim2;
 pub mod discretisation;
 pub mod engine;
 pub mod large;
-pub mod roots;
 pub mod stability;
+
+/// The one bracketing root finder of the workspace (it lives in `hb_core`, where the
+/// switching times are found; re-exported here for the special-point location).
+pub use hb_core::roots;
 
 /// Errors of continuation and stability.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]

@@ -23,7 +23,6 @@ use hb_core::first_order::FirstOrder;
 use hb_core::{Orbit, System};
 use nalgebra::{DMatrix, SMatrix};
 
-use crate::roots::End;
 use crate::ContError;
 
 /// Which monodromy method is primary.
@@ -213,22 +212,10 @@ impl<'a, S: System> Linearised<'a, S> {
         }
     }
 
-    /// Roots in `(0, T)` of the model's switching functions along the orbit: a scan at
-    /// `4 max(H, 8)` times, a root bracketed wherever a function changes sign between two scan
-    /// times, and also where it comes back without changing sign at the scan times (a short
-    /// contact or a short separation between two of them: the extremum between is found by
-    /// golden section and, if of the other sign, splits the interval into two brackets). Each
-    /// root by [`crate::roots::illinois`] to `1e-13 T`.
-    #[allow(clippy::needless_range_loop)] // parallel arrays indexed by dof
+    /// Roots in `(0, T)` of the model's switching functions along the orbit, by
+    /// [`hb_core::events::switching_roots`] on a scan at `4 max(H, 8)` times.
     fn breakpoints(&self) -> Vec<f64> {
-        let ns = self.system.switching_count();
-        if ns == 0 {
-            return Vec::new();
-        }
         let n = self.system.ndof();
-        let period = self.orbit.duration();
-        let scan = 4 * self.orbit.layout.harmonics.max(8);
-        let dt = period / scan as f64;
         let omega = self.orbit.omega;
         let scale = self
             .orbit
@@ -236,104 +223,20 @@ impl<'a, S: System> Linearised<'a, S> {
             .iter()
             .fold(0.0_f64, |m, c| m.max(c.abs()));
         let (mut q, mut qd) = (vec![0.0; n], vec![0.0; n]);
-        // Scan: g[i][j] at t_i = i dt, i = 0..=scan.
-        let mut g = vec![vec![0.0; ns]; scan + 1];
-        for (i, row) in g.iter_mut().enumerate() {
-            let t = i as f64 * dt;
+        let (count, period) = (self.system.switching_count(), self.orbit.duration());
+        let scan = 4 * self.orbit.layout.harmonics.max(8);
+        let mut eval = |t: f64, out: &mut [f64]| {
             self.orbit.eval(t, &mut q, &mut qd);
-            self.system.switching(omega * t, &q, row);
-        }
-        let mut tmp = vec![0.0; ns];
-        let mut value = |t: f64, j: usize| -> f64 {
-            self.orbit.eval(t, &mut q, &mut qd);
-            self.system.switching(omega * t, &q, &mut tmp);
-            tmp[j]
+            self.system.switching(omega * t, &q, out);
         };
-        // The last evaluation is the root: the bracket is below 1e-13 T or the value below
-        // round-off of the orbit's largest coefficient.
-        let root = |value: &mut dyn FnMut(f64, usize) -> f64,
-                    lo: f64,
-                    hi: f64,
-                    flo: f64,
-                    fhi: f64,
-                    j: usize|
-         -> f64 {
-            let last = std::cell::Cell::new((0.5 * (lo + hi), f64::NAN));
-            let _ = crate::roots::illinois::<(), std::convert::Infallible>(
-                End {
-                    s: lo,
-                    g: flo,
-                    at: (),
-                },
-                End {
-                    s: hi,
-                    g: fhi,
-                    at: (),
-                },
-                60,
-                |a, b| (b.s - a.s).abs() <= 1e-13 * period || last.get().1.abs() <= 1e-16 * scale,
-                |t, _, _| {
-                    let f = value(t, j);
-                    last.set((t, f));
-                    Ok(Some((f, ())))
-                },
-            );
-            last.get().0
-        };
-        let mut roots = Vec::new();
-        for i in 1..=scan {
-            let t1 = i as f64 * dt;
-            let t0 = t1 - dt;
-            for j in 0..ns {
-                let (a, b) = (g[i - 1][j], g[i][j]);
-                if (a > 0.0) != (b > 0.0) {
-                    roots.push(root(&mut value, t0, t1, a, b, j));
-                }
+        let dt = period / scan as f64;
+        let mut table = vec![0.0; (scan + 1) * count];
+        if count > 0 {
+            for (i, row) in table.chunks_mut(count).enumerate() {
+                eval(i as f64 * dt, row);
             }
         }
-        // Short excursions between scan times: at an interior scan time whose value is a
-        // local extremum towards zero, look for the other sign between its neighbours.
-        for i in 1..scan {
-            for j in 0..ns {
-                let (a, b, c) = (g[i - 1][j], g[i][j], g[i + 1][j]);
-                let towards = if b < 0.0 {
-                    b >= a && b >= c
-                } else {
-                    b <= a && b <= c
-                };
-                if !towards || (a > 0.0) != (b > 0.0) || (b > 0.0) != (c > 0.0) {
-                    continue;
-                }
-                let sign = if b < 0.0 { 1.0 } else { -1.0 };
-                let (mut lo, mut hi) = ((i - 1) as f64 * dt, (i + 1) as f64 * dt);
-                let r = 0.5 * (5f64.sqrt() - 1.0);
-                let (mut x1, mut x2) = (hi - r * (hi - lo), lo + r * (hi - lo));
-                let (mut f1, mut f2) = (sign * value(x1, j), sign * value(x2, j));
-                for _ in 0..80 {
-                    if f1 > f2 {
-                        hi = x2;
-                        (x2, f2) = (x1, f1);
-                        x1 = hi - r * (hi - lo);
-                        f1 = sign * value(x1, j);
-                    } else {
-                        lo = x1;
-                        (x1, f1) = (x2, f2);
-                        x2 = lo + r * (hi - lo);
-                        f2 = sign * value(x2, j);
-                    }
-                    if f1.max(f2) > 0.0 || hi - lo <= 1e-13 * period {
-                        break;
-                    }
-                }
-                let (tm, fm) = if f1 > f2 { (x1, f1) } else { (x2, f2) };
-                if fm > 0.0 {
-                    let gm = sign * fm;
-                    roots.push(root(&mut value, (i - 1) as f64 * dt, tm, a, gm, j));
-                    roots.push(root(&mut value, tm, (i + 1) as f64 * dt, gm, c, j));
-                }
-            }
-        }
-        roots
+        hb_core::events::switching_roots(count, period, scan, scale, &table, eval)
     }
 
     fn hsu_steps(&self, settings: &StabilitySettings) -> usize {

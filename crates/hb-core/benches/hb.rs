@@ -49,6 +49,17 @@ fn bench_general(c: &mut Criterion) {
     c.bench_function("residual+jacobian/converged-general-model", |b| {
         b.iter(|| hb.residual_and_jacobian(black_box(&p), 500.0, &mut r, &mut j, &mut dw))
     });
+    let events = Preset::Converged
+        .discretisation(1)
+        .with_aft(hb_core::Aft::Events);
+    let mut hb =
+        HarmonicBalance::new(Model::from_bearing(&BearingParams::default()), 1, events).unwrap();
+    c.bench_function("residual+jacobian/converged-events", |b| {
+        b.iter(|| hb.residual_and_jacobian(black_box(&p), 500.0, &mut r, &mut j, &mut dw))
+    });
+    c.bench_function("residual/converged-events", |b| {
+        b.iter(|| hb.residual(black_box(&p), 500.0, &mut r))
+    });
 }
 
 criterion_group!(benches, bench, bench_general);

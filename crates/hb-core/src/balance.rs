@@ -20,7 +20,8 @@
 use nalgebra::DMatrix;
 
 use crate::aft::{add_galerkin_block, AftPlan, Layout};
-use crate::{Discretisation, HbError, System};
+use crate::events::EventPlan;
+use crate::{Aft, Discretisation, HbError, System};
 
 /// What Newton's method needs of a harmonic balance: the residual, its Jacobian and
 /// `dR/dOmega` over its unknowns. [`HarmonicBalance`] (every coefficient of every dof) and
@@ -103,6 +104,14 @@ pub struct HarmonicBalance<S> {
     /// The tangent entries `(row, column)` that are projected: the model's
     /// [`tangent_pattern`](System::tangent_pattern), or all `n^2` by row then column.
     pairs: Vec<(usize, usize)>,
+    /// The AFT asked for.
+    aft: Aft,
+    /// The event-driven quadrature, when asked for and the model has switching functions
+    /// (then the buffers above hold values at its nodes, not at the samples).
+    events: Option<EventPlan>,
+    /// With `events`: the Fourier coefficients of `f_ex` and `f_2` (layout order).
+    excitation_coeffs: Vec<f64>,
+    excitation2_coeffs: Vec<f64>,
 }
 
 /// The tangent entries of `system` the balance projects.
@@ -112,6 +121,13 @@ fn pairs_of<S: System>(system: &S) -> Vec<(usize, usize)> {
         || (0..n).flat_map(|d| (0..n).map(move |e| (d, e))).collect(),
         <[(usize, usize)]>::to_vec,
     )
+}
+
+/// Which tangent matrix a Galerkin projection reads.
+#[derive(Debug, Clone, Copy)]
+enum Tangent {
+    Position,
+    Velocity,
 }
 
 #[derive(Debug, Clone)]
@@ -154,7 +170,7 @@ impl<S: System> HarmonicBalance<S> {
     /// use hb_core::models::{Duffing, DuffingParams};
     /// use hb_core::{newton, Discretisation, HarmonicBalance};
     /// let p = DuffingParams { mass: 1.0, damping: 0.1, stiffness: 1.0, cubic: 0.0, force: 1.0 };
-    /// let disc = Discretisation { harmonics: 3, samples: 16 };
+    /// let disc = Discretisation::sampled(3, 16);
     /// let mut hb = HarmonicBalance::new(Duffing::new(p).unwrap(), 1, disc).unwrap();
     /// let mut u = vec![0.0; hb.layout().len()];
     /// newton::solve(&mut hb, &mut u, 2.0, &Default::default()).unwrap();
@@ -212,6 +228,15 @@ impl<S: System> HarmonicBalance<S> {
             excitation: Vec::new(),
             excitation2: Vec::new(),
             pairs: pairs_of(&system),
+            aft: disc.aft,
+            events: (disc.aft == Aft::Events && system.switching_count() > 0).then(|| {
+                EventPlan::new(Layout {
+                    ndof: n,
+                    harmonics: h,
+                })
+            }),
+            excitation_coeffs: Vec::new(),
+            excitation2_coeffs: Vec::new(),
             system,
         };
         hb.tabulate_excitation();
@@ -236,6 +261,25 @@ impl<S: System> HarmonicBalance<S> {
         } else {
             Vec::new()
         };
+        if self.events.is_some() {
+            let (bl, ns) = (self.plan.layout().block(), self.phases.len());
+            let mut coeffs = |table: &[f64]| {
+                let mut out = vec![0.0; n * bl];
+                if table.is_empty() {
+                    return Vec::new();
+                }
+                for d in 0..n {
+                    for i in 0..ns {
+                        self.block2[i] = table[i * n + d];
+                    }
+                    self.plan
+                        .to_freq(&self.block2, &mut out[d * bl..(d + 1) * bl]);
+                }
+                out
+            };
+            self.excitation_coeffs = coeffs(&self.excitation);
+            self.excitation2_coeffs = coeffs(&self.excitation2);
+        }
     }
 
     /// The model.
@@ -272,6 +316,7 @@ impl<S: System> HarmonicBalance<S> {
         Discretisation {
             harmonics: self.plan.harmonics(),
             samples: self.plan.samples(),
+            aft: self.aft,
         }
     }
     /// `rho` in `omega_f = rho Omega`.
@@ -286,6 +331,9 @@ impl<S: System> HarmonicBalance<S> {
     /// Evaluates the series `p` and its velocity at the samples, and the force (and tangents).
     #[allow(clippy::needless_range_loop)] // parallel arrays indexed by dof
     fn sample(&mut self, p: &[f64], omega: f64, tangents: bool) {
+        if self.events.is_some() {
+            return self.sample_events(p, omega, tangents);
+        }
         let lay = self.plan.layout();
         let (n, ns, bl) = (lay.ndof, self.plan.samples(), lay.block());
         let vel = self.system.velocity_dependent();
@@ -304,25 +352,9 @@ impl<S: System> HarmonicBalance<S> {
                     .to_time(&self.block, &mut self.qd[d * ns..(d + 1) * ns]);
             }
         }
-        let l = &mut self.local;
-        for (i, &phi) in self.phases.iter().enumerate() {
-            for d in 0..n {
-                l.q[d] = self.q[d * ns + i];
-                l.qd[d] = if vel { self.qd[d * ns + i] } else { 0.0 };
-            }
-            if tangents {
-                self.system
-                    .force_and_tangents(phi, &l.q, &l.qd, &mut l.f, &mut l.kq, &mut l.kqd);
-                for &(d, c) in &self.pairs {
-                    let e = d * n + c;
-                    self.kq[e * ns + i] = l.kq[e];
-                    if vel {
-                        self.kqd[e * ns + i] = l.kqd[e];
-                    }
-                }
-            } else {
-                self.system.force(phi, &l.q, &l.qd, &mut l.f);
-            }
+        for i in 0..ns {
+            self.force_at(i, ns, self.phases[i], tangents);
+            let l = &self.local;
             let fex = &self.excitation[i * n..(i + 1) * n];
             for d in 0..n {
                 self.f[d * ns + i] = l.f[d] - fex[d];
@@ -336,13 +368,123 @@ impl<S: System> HarmonicBalance<S> {
         }
     }
 
+    /// [`Self::sample`] at the nodes of the event-driven quadrature, placed along `p` first
+    /// (the excitation is subtracted from the coefficients instead).
+    #[allow(clippy::needless_range_loop)] // parallel arrays indexed by dof
+    fn sample_events(&mut self, p: &[f64], omega: f64, tangents: bool) {
+        let lay = self.plan.layout();
+        let (n, bl) = (lay.ndof, lay.block());
+        let vel = self.system.velocity_dependent();
+        let wf = self.omega_f(omega);
+        let phase_per_tau = self.system.phase_period() * self.period as f64 / std::f64::consts::TAU;
+        let ev = self.events.as_mut().expect("event mode");
+        ev.place(&self.system, p, phase_per_tau);
+        let ns = ev.len();
+        self.q.resize(n * ns, 0.0);
+        self.qd.resize(n * ns, 0.0);
+        self.f.resize(n * ns, 0.0);
+        self.block2.resize(ns.max(self.phases.len()), 0.0);
+        if tangents {
+            self.kq.resize(n * n * ns, 0.0);
+            if vel {
+                self.kqd.resize(n * n * ns, 0.0);
+            }
+        }
+        for d in 0..n {
+            let coeffs = &p[d * bl..(d + 1) * bl];
+            ev.to_nodes(coeffs, &mut self.q[d * ns..(d + 1) * ns]);
+            if vel {
+                ev.derivative_to_nodes(coeffs, wf, &mut self.qd[d * ns..(d + 1) * ns]);
+            }
+        }
+        for i in 0..ns {
+            let phi = phase_per_tau * self.events.as_ref().expect("event mode").nodes()[i];
+            self.force_at(i, ns, phi, tangents);
+            for d in 0..n {
+                self.f[d * ns + i] = self.local.f[d];
+            }
+        }
+    }
+
+    /// The force (into `self.local.f`) and, with `tangents`, the projected tangent entries at
+    /// point `i` of `ns` and phase `phi`, from the states at the points.
+    #[inline(always)]
+    fn force_at(&mut self, i: usize, ns: usize, phi: f64, tangents: bool) {
+        let n = self.system.ndof();
+        let vel = self.system.velocity_dependent();
+        let l = &mut self.local;
+        for d in 0..n {
+            l.q[d] = self.q[d * ns + i];
+            l.qd[d] = if vel { self.qd[d * ns + i] } else { 0.0 };
+        }
+        if tangents {
+            self.system
+                .force_and_tangents(phi, &l.q, &l.qd, &mut l.f, &mut l.kq, &mut l.kqd);
+            for &(d, c) in &self.pairs {
+                let e = d * n + c;
+                self.kq[e * ns + i] = l.kq[e];
+                if vel {
+                    self.kqd[e * ns + i] = l.kqd[e];
+                }
+            }
+        } else {
+            self.system.force(phi, &l.q, &l.qd, &mut l.f);
+        }
+    }
+
+    /// With the event-driven AFT on a model with switching functions: the switching instants
+    /// (in `tau = omega_f t`, sorted in `[0, 2 pi)`) and the number of quadrature nodes of the
+    /// last evaluation.
+    pub fn event_quadrature(&self) -> Option<(&[f64], usize)> {
+        self.events.as_ref().map(|e| (e.events(), e.len()))
+    }
+
+    /// The points the force is known at: the samples, or the event quadrature's nodes.
+    fn points(&self) -> usize {
+        self.events
+            .as_ref()
+            .map_or(self.plan.samples(), EventPlan::len)
+    }
+
+    /// Fourier coefficients (harmonics `0..H`) of one signal at the points.
+    fn project(&mut self, values: &[f64], coeffs: &mut [f64]) {
+        match &mut self.events {
+            Some(ev) => ev.to_freq(values, coeffs),
+            None => self.plan.to_freq(values, coeffs),
+        }
+    }
+
+    /// Galerkin coefficients (`m = 0..=2H`) of one signal at the points into `self.a`, `self.b`.
+    fn galerkin(&mut self, which: Tangent, index: usize) {
+        let ns = self.points();
+        let values = match which {
+            Tangent::Position => &self.kq[index * ns..(index + 1) * ns],
+            Tangent::Velocity => &self.kqd[index * ns..(index + 1) * ns],
+        };
+        match &mut self.events {
+            Some(ev) => ev.galerkin_coefficients(values, &mut self.a, &mut self.b),
+            None => self
+                .plan
+                .galerkin_coefficients(values, &mut self.a, &mut self.b),
+        }
+    }
+
     /// Fourier coefficients of the sampled `f - f_ex` into `r`, plus the linear part.
     fn assemble_residual(&mut self, p: &[f64], omega: f64, r: &mut [f64]) {
         let lay = self.plan.layout();
-        let (n, ns, bl) = (lay.ndof, self.plan.samples(), lay.block());
+        let (n, ns, bl) = (lay.ndof, self.points(), lay.block());
+        let f = std::mem::take(&mut self.f);
         for d in 0..n {
-            self.plan
-                .to_freq(&self.f[d * ns..(d + 1) * ns], &mut r[d * bl..(d + 1) * bl]);
+            self.project(&f[d * ns..(d + 1) * ns], &mut r[d * bl..(d + 1) * bl]);
+        }
+        self.f = f;
+        if self.events.is_some() {
+            for (ri, e) in r.iter_mut().zip(&self.excitation_coeffs) {
+                *ri -= e;
+            }
+            for (ri, e) in r.iter_mut().zip(&self.excitation2_coeffs) {
+                *ri -= omega * omega * e;
+            }
         }
         let wf = self.omega_f(omega);
         let (m, c) = (self.system.mass(), self.system.damping());
@@ -416,7 +558,7 @@ impl<S: System> HarmonicBalance<S> {
         self.sample(p, omega, true);
         self.assemble_residual(p, omega, r);
 
-        let (n, ns, bl, h) = (lay.ndof, self.plan.samples(), lay.block(), lay.harmonics);
+        let (n, ns, bl, h) = (lay.ndof, self.points(), lay.block(), lay.harmonics);
         let vel = self.system.velocity_dependent();
         let wf = self.omega_f(omega);
         let rho = self.rho();
@@ -426,20 +568,12 @@ impl<S: System> HarmonicBalance<S> {
             let (d, e) = self.pairs[k];
             {
                 let idx = d * n + e;
-                self.plan.galerkin_coefficients(
-                    &self.kq[idx * ns..(idx + 1) * ns],
-                    &mut self.a,
-                    &mut self.b,
-                );
+                self.galerkin(Tangent::Position, idx);
                 add_galerkin_block(&self.a, &self.b, h, 1.0, |i, j, v| {
                     jac[(d * bl + i, e * bl + j)] += v;
                 });
                 if vel {
-                    self.plan.galerkin_coefficients(
-                        &self.kqd[idx * ns..(idx + 1) * ns],
-                        &mut self.a,
-                        &mut self.b,
-                    );
+                    self.galerkin(Tangent::Velocity, idx);
                     self.galerkin.fill(0.0);
                     let g = &mut self.galerkin;
                     add_galerkin_block(&self.a, &self.b, h, 1.0, |i, j, v| g[i * bl + j] += v);
@@ -498,7 +632,11 @@ impl<S: System> HarmonicBalance<S> {
                 }
             }
         }
-        if !self.excitation2.is_empty() {
+        if !self.excitation2_coeffs.is_empty() {
+            for (v, e) in dr_domega.iter_mut().zip(&self.excitation2_coeffs) {
+                *v += -2.0 * omega * e;
+            }
+        } else if !self.excitation2.is_empty() {
             // d(-Omega^2 F_2)/dOmega = -2 Omega F_2.
             for d in 0..n {
                 for i in 0..ns {
@@ -520,7 +658,12 @@ impl<S: System> HarmonicBalance<S> {
                     }
                     self.block2[i] = s / omega;
                 }
-                self.plan.to_freq(&self.block2, &mut self.block);
+                let (values, mut out) = (
+                    std::mem::take(&mut self.block2),
+                    std::mem::take(&mut self.block),
+                );
+                self.project(&values[..ns], &mut out);
+                (self.block2, self.block) = (values, out);
                 for (i, v) in self.block.iter().enumerate() {
                     dr_domega[d * bl + i] += v;
                 }
@@ -675,10 +818,7 @@ mod tests {
         mut seed: u64,
     ) {
         for &(period, h, n) in cases {
-            let disc = Discretisation {
-                harmonics: h,
-                samples: n,
-            };
+            let disc = Discretisation::sampled(h, n);
             let mut hb = HarmonicBalance::new(system.clone(), period, disc).unwrap();
             let p: Vec<f64> = (0..hb.layout().len()).map(|_| lcg(&mut seed)).collect();
             let (ja, dwa) = analytic(&mut hb, &p, omega);
@@ -772,7 +912,7 @@ mod tests {
             omega in 450.0..1000.0f64,
         ) {
             let bearing = Bearing::new(BearingParams::default()).unwrap();
-            let disc = Discretisation { harmonics: h, samples: 2 * h + extra };
+            let disc = Discretisation::sampled(h, 2 * h + extra);
             let mut hb = HarmonicBalance::new(bearing, period, disc).unwrap();
             let lay = hb.layout();
             let mut s = seed;
@@ -806,15 +946,8 @@ mod tests {
         };
         let sys = Duffing::new(p).unwrap();
         for &omega in &[0.5, 1.58, 3.0] {
-            let mut hb = HarmonicBalance::new(
-                sys.clone(),
-                1,
-                Discretisation {
-                    harmonics: 3,
-                    samples: 8,
-                },
-            )
-            .unwrap();
+            let mut hb =
+                HarmonicBalance::new(sys.clone(), 1, Discretisation::sampled(3, 8)).unwrap();
             let mut x = vec![0.0; hb.layout().len()];
             let rep = crate::newton::solve(&mut hb, &mut x, omega, &Default::default()).unwrap();
             assert!(rep.iterations <= 2);

@@ -727,10 +727,7 @@ mod tests {
         let model = rich_chain(4);
         let mut seed = 17;
         for &(period, h, ns) in &[(1, 3, 16), (2, 5, 32)] {
-            let disc = Discretisation {
-                harmonics: h,
-                samples: ns,
-            };
+            let disc = Discretisation::sampled(h, ns);
             let mut cond = Condensed::new(&model, period, disc).unwrap();
             assert_eq!(cond.dofs(), &[4, 6, 7]);
             let mut full = HarmonicBalance::new(model.clone(), period, disc).unwrap();
@@ -800,10 +797,7 @@ mod tests {
     #[test]
     fn condensed_newton_reaches_the_dense_solution() {
         let model = rich_chain(5);
-        let disc = Discretisation {
-            harmonics: 8,
-            samples: 64,
-        };
+        let disc = Discretisation::sampled(8, 64);
         let omega = 650.0;
         let mut cond = Condensed::new(&model, 1, disc).unwrap();
         let mut p = cond.cold_start().unwrap();

@@ -20,12 +20,14 @@ pub mod aft;
 pub mod balance;
 pub mod banded;
 pub mod condensed;
+pub mod events;
 pub mod first_order;
 pub mod layout;
 pub mod models;
 pub mod newton;
 pub mod orbit;
 pub mod preset;
+pub mod roots;
 
 #[cfg(test)]
 mod testing {
@@ -44,7 +46,7 @@ pub use condensed::Condensed;
 pub use layout::Layout;
 pub use newton::{NewtonReport, NewtonSettings};
 pub use orbit::Orbit;
-pub use preset::{Discretisation, Preset};
+pub use preset::{Aft, Discretisation, Preset};
 
 /// An `n`-dof mechanical model, `phi = Omega t`:
 ///

@@ -192,6 +192,7 @@ pub fn refined<S: System + Clone>(hb: &HarmonicBalance<S>) -> Result<HarmonicBal
         crate::Discretisation {
             harmonics: disc.harmonics,
             samples: 2 * disc.samples,
+            ..disc
         },
     )
 }

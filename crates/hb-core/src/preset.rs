@@ -7,14 +7,60 @@
 //!   converged to about 1e-7 relative (x), 1e-6 (y mean)); period `nu` uses `nu H` and `nu N` so that period 1 embeds
 //!   exactly.
 
-/// Harmonics and samples per orbit period.
+/// How the Fourier coefficients of the nonlinear force are computed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize),
+    serde(rename_all = "lowercase")
+)]
+pub enum Aft {
+    /// The sampled AFT: `N` equally spaced samples and a real FFT ([`crate::aft`]).
+    #[default]
+    Sampled,
+    /// The event-driven AFT ([`crate::events`]): Gauss-Legendre quadrature on the pieces
+    /// between the switching instants of the current orbit, exact to round-off for forces that
+    /// are smooth between them. A model without switching functions keeps the sampled AFT.
+    Events,
+}
+
+impl Aft {
+    /// The name in output files (`sampled` or `events`).
+    pub fn name(self) -> &'static str {
+        match self {
+            Aft::Sampled => "sampled",
+            Aft::Events => "events",
+        }
+    }
+}
+
+/// Harmonics and samples per orbit period, and the AFT.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct Discretisation {
     /// Harmonics `H` of the orbit's fundamental.
     pub harmonics: usize,
-    /// Samples `N` per orbit period (`N > 2H`).
+    /// Samples `N` per orbit period (`N > 2H`). With [`Aft::Events`] they only carry the
+    /// excitation (exact for its harmonics below `N / 2`).
     pub samples: usize,
+    /// The AFT.
+    #[cfg_attr(feature = "serde", serde(default))]
+    pub aft: Aft,
+}
+
+impl Discretisation {
+    /// `H` harmonics and `N` samples with the sampled AFT.
+    pub const fn sampled(harmonics: usize, samples: usize) -> Self {
+        Self {
+            harmonics,
+            samples,
+            aft: Aft::Sampled,
+        }
+    }
+    /// The same with the AFT `aft`.
+    pub const fn with_aft(self, aft: Aft) -> Self {
+        Self { aft, ..self }
+    }
 }
 
 /// A named discretisation preset.
@@ -36,14 +82,10 @@ impl Preset {
     /// The discretisation for orbits of period `nu` (in ball passages).
     pub fn discretisation(self, period: usize) -> Discretisation {
         match self {
-            Preset::Paper => Discretisation {
-                harmonics: 4,
-                samples: 16,
-            },
-            Preset::Converged => Discretisation {
-                harmonics: CONVERGED_HARMONICS * period,
-                samples: CONVERGED_SAMPLES * period,
-            },
+            Preset::Paper => Discretisation::sampled(4, 16),
+            Preset::Converged => {
+                Discretisation::sampled(CONVERGED_HARMONICS * period, CONVERGED_SAMPLES * period)
+            }
         }
     }
     /// The preset's name on the command line and in output files.
@@ -156,6 +198,7 @@ impl AutoDiscretisation {
         let wide = Discretisation {
             harmonics: 2 * disc.harmonics,
             samples: disc.samples.max(16 * disc.harmonics),
+            ..disc
         };
         let (hw, uw) = solve_at(system, wide, omega, u, lay)?;
         let lw = hw.layout();
@@ -181,10 +224,7 @@ impl AutoDiscretisation {
         omega: f64,
         means: &[f64],
     ) -> Result<Chosen, crate::HbError> {
-        let mut disc = Discretisation {
-            harmonics: 4,
-            samples: 32,
-        };
+        let mut disc = Discretisation::sampled(4, 32);
         let start_layout = crate::Layout {
             ndof: means.len(),
             harmonics: 0,
@@ -244,13 +284,7 @@ mod tests {
         })
         .unwrap();
         let c = auto.choose(&linear, 1.3, &[0.0]).unwrap();
-        assert_eq!(
-            c.discretisation,
-            Discretisation {
-                harmonics: 4,
-                samples: 32
-            }
-        );
+        assert_eq!(c.discretisation, Discretisation::sampled(4, 32));
         assert!(c.met);
         let hard = Duffing::new(DuffingParams {
             mass: 1.0,
@@ -269,6 +303,7 @@ mod tests {
         let fine = Discretisation {
             harmonics: 2 * c.discretisation.harmonics,
             samples: 2 * c.discretisation.samples,
+            ..c.discretisation
         };
         let mut hb = crate::HarmonicBalance::new(hard, 1, fine).unwrap();
         let (lay, cl) = (

@@ -40,13 +40,7 @@ fn key_values(args: &ConvergenceArgs, disc: Discretisation) -> Result<[f64; 4]> 
 
 /// Runs the study.
 pub fn run(args: &ConvergenceArgs) -> Result<()> {
-    let fine = key_values(
-        args,
-        Discretisation {
-            harmonics: 64,
-            samples: 8192,
-        },
-    )?;
+    let fine = key_values(args, Discretisation::sampled(64, 8192))?;
     println!(
         "Relative deviation from H = 64, N = 8192 at Omega = {} rad/s (period 1):\n",
         args.omega
@@ -72,13 +66,7 @@ pub fn run(args: &ConvergenceArgs) -> Result<()> {
         (64, 1024),
         (64, 4096),
     ] {
-        let v = key_values(
-            args,
-            Discretisation {
-                harmonics: h,
-                samples: n,
-            },
-        )?;
+        let v = key_values(args, Discretisation::sampled(h, n))?;
         let rel: Vec<String> = v
             .iter()
             .zip(&fine)

@@ -68,10 +68,10 @@ pub fn check(args: &SolveArgs, loaded: &Loaded) -> Result<Preset> {
     let nu = args.period as f64;
     let ndof = loaded.model.dofs.len();
     if ndof > crate::jobs::solve::LARGE_DOFS {
-        let disc = hb_core::Discretisation {
-            harmonics: h.min(usize::MAX as f64) as usize,
-            samples: n.min(usize::MAX as f64) as usize,
-        };
+        let disc = hb_core::Discretisation::sampled(
+            h.min(usize::MAX as f64) as usize,
+            n.min(usize::MAX as f64) as usize,
+        );
         // The condensed balance, its error estimate (samples doubled) and the stability with
         // up to two step doublings.
         let need = hb_core::condensed::memory_estimate(&loaded.model, disc, 4 * 400)
@@ -92,10 +92,10 @@ pub fn check(args: &SolveArgs, loaded: &Loaded) -> Result<Preset> {
     let size = |h: f64, n: f64| {
         hb_core::balance::memory_estimate(
             ndof,
-            hb_core::Discretisation {
-                harmonics: h.min(usize::MAX as f64) as usize,
-                samples: n.min(usize::MAX as f64) as usize,
-            },
+            hb_core::Discretisation::sampled(
+                h.min(usize::MAX as f64) as usize,
+                n.min(usize::MAX as f64) as usize,
+            ),
         )
     };
     let need = size(nu * h, 2.0 * nu * n) + size(nu * h, nu * n) + size(h, n);

@@ -73,6 +73,7 @@ pub fn solve(req: &Request) -> Result<Solved> {
         Discretisation {
             harmonics: 2 * disc1.harmonics,
             samples: 2 * disc1.samples,
+            ..disc1
         }
     } else {
         choice.period(2, req.preset)
@@ -162,6 +163,7 @@ fn solve_large(req: &Request) -> Result<Solved> {
         Discretisation {
             harmonics: disc.harmonics,
             samples: 2 * disc.samples,
+            ..disc
         },
     )?;
     let error = newton::error_estimate_on(&mut fine, cond.layout(), &p, omega)?;

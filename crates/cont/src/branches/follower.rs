@@ -358,7 +358,7 @@ impl<S: System + Clone> Follower<'_, S> {
 /// use hb_core::models::{Duffing, DuffingParams};
 /// use hb_core::{newton, Discretisation, HarmonicBalance};
 /// let p = DuffingParams { mass: 1.0, damping: 0.05, stiffness: 1.0, cubic: 0.1, force: 0.1 };
-/// let disc = Discretisation { harmonics: 3, samples: 16 };
+/// let disc = Discretisation::sampled(3, 16);
 /// let mut hb = HarmonicBalance::new(Duffing::new(p).unwrap(), 1, disc).unwrap();
 /// let mut u = vec![0.0; hb.layout().len()];
 /// newton::solve(&mut hb, &mut u, 0.5, &Default::default()).unwrap();

@@ -1007,10 +1007,7 @@ mod tests {
     #[test]
     fn an_absurd_discretisation_is_refused_before_allocation() {
         let m = model_from_str(TWO_MASS, &no_files).unwrap();
-        let disc = crate::Discretisation {
-            harmonics: 1_000_000_000,
-            samples: 3_000_000_000,
-        };
+        let disc = crate::Discretisation::sampled(1_000_000_000, 3_000_000_000);
         let e = crate::HarmonicBalance::new(m, 1, disc)
             .err()
             .unwrap()

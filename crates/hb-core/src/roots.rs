@@ -3,8 +3,8 @@
 //! On a bracket `[s_lo, s_hi]` with `g(s_lo) g(s_hi) < 0`, the next point is the secant root;
 //! when the same end is kept twice, the other end's value is halved (which restores
 //! superlinear convergence where plain regula falsi stalls). Used to locate special points on
-//! a branch ([`crate::engine::Continuation::locate`], the evaluation there is a corrector) and
-//! the switching times of a model along an orbit ([`crate::stability`]).
+//! a branch (`cont::engine::Continuation::locate`, the evaluation there is a corrector) and
+//! the switching times of a model along an orbit ([`crate::events::switching_roots`]).
 //!
 //! Reference: M. Dowell & P. Jarratt, "A modified regula falsi method for computing the root
 //! of an equation", BIT 11 (1971).

@@ -1,0 +1,559 @@
+//! The contact-aware AFT: Fourier coefficients of a non-smooth force computed exactly (to
+//! round-off) by quadrature on the pieces between its switching instants.
+//!
+//! A sampled AFT of a force with a kink (a contact gained or lost, a gap closing) converges only
+//! algebraically in the samples `N` (`N^-5/2` for Hertz contact, whose force grows as
+//! `(t - t0)^(3/2)`). Here the switching functions of the model ([`System::switching`]) are
+//! scanned along the current series and their roots located ([`switching_roots`]); between two
+//! roots the force is smooth, and each piece `[a, b]` is integrated by Gauss-Legendre in the
+//! variable `u` of
+//!
+//! ```text
+//! tau = a + (b - a) u^2 (3 - 2 u),      dtau = 6 (b - a) u (1 - u) du,
+//! ```
+//!
+//! which clusters the nodes quadratically at both ends: `(tau - a)^(3/2)` becomes `u^3` times a
+//! smooth function, `(tau - a)` becomes `u^2`, so the integrand is smooth and the rule converges
+//! spectrally. The Jacobian's Galerkin coefficients of the tangent use the same nodes. The
+//! dependence of the pieces' ends on the unknowns drops out because every force the element
+//! library has is continuous at its switching instants (the boundary terms of neighbouring
+//! pieces cancel), so the analytic Jacobian is the integral of the tangent alone.
+//!
+//! The rule on a piece of length `L` (of the period `2 pi`) has
+//! `BASE_NODES + ceil(NODES_PER_HARMONIC K L / (2 pi))` nodes, `K = 2H` the highest frequency
+//! the Jacobian projects; an orbit without switching is integrated by the trapezoidal rule.
+
+use crate::aft::AftPlan;
+use crate::roots::{illinois, End};
+use crate::{Layout, System};
+
+/// Nodes per piece that do not depend on its length.
+pub const BASE_NODES: usize = 20;
+/// Nodes per harmonic of the highest projected frequency and per period.
+pub const NODES_PER_HARMONIC: f64 = 3.5;
+
+/// Roots in `(0, period)` of `count` switching functions of one variable `s`, evaluated all at
+/// once by `eval(s, out)`, from their values at `scan + 1` equal steps `s_i = i period / scan`
+/// (`table`, `count` values per step, computed by the caller as it likes): a root bracketed
+/// wherever a function
+/// changes sign between two scan points, and also where it comes back without changing sign at
+/// the scan points (a short contact or a short separation between two of them: the extremum
+/// between is found by golden section and, if of the other sign, splits the interval into two
+/// brackets; skipped where the parabola through the three values, raised by their spread, stays
+/// on the same side). Each root by [`illinois`] to `1e-13 period`, or until the value is below
+/// `1e-16 scale`. Unsorted, in the order found.
+pub fn switching_roots(
+    count: usize,
+    period: f64,
+    scan: usize,
+    scale: f64,
+    table: &[f64],
+    mut eval: impl FnMut(f64, &mut [f64]),
+) -> Vec<f64> {
+    let ns = count;
+    if ns == 0 {
+        return Vec::new();
+    }
+    assert_eq!(table.len(), (scan + 1) * ns, "scan table size");
+    let dt = period / scan as f64;
+    let g = |i: usize| &table[i * ns..(i + 1) * ns];
+    let mut tmp = vec![0.0; ns];
+    let mut value = |t: f64, j: usize| -> f64 {
+        eval(t, &mut tmp);
+        tmp[j]
+    };
+    // The last evaluation is the root: the bracket is below 1e-13 T or the value below
+    // round-off of the orbit's largest coefficient.
+    let root = |value: &mut dyn FnMut(f64, usize) -> f64,
+                lo: f64,
+                hi: f64,
+                flo: f64,
+                fhi: f64,
+                j: usize|
+     -> f64 {
+        let last = std::cell::Cell::new((0.5 * (lo + hi), f64::NAN));
+        let _ = illinois::<(), std::convert::Infallible>(
+            End {
+                s: lo,
+                g: flo,
+                at: (),
+            },
+            End {
+                s: hi,
+                g: fhi,
+                at: (),
+            },
+            60,
+            |a, b| (b.s - a.s).abs() <= 1e-13 * period || last.get().1.abs() <= 1e-16 * scale,
+            |t, _, _| {
+                let f = value(t, j);
+                last.set((t, f));
+                Ok(Some((f, ())))
+            },
+        );
+        last.get().0
+    };
+    let mut roots = Vec::new();
+    for i in 1..=scan {
+        let t1 = i as f64 * dt;
+        let t0 = t1 - dt;
+        for j in 0..ns {
+            let (a, b) = (g(i - 1)[j], g(i)[j]);
+            if (a > 0.0) != (b > 0.0) {
+                roots.push(root(&mut value, t0, t1, a, b, j));
+            }
+        }
+    }
+    // Short excursions between scan times: at an interior scan time whose value is a
+    // local extremum towards zero, look for the other sign between its neighbours.
+    for i in 1..scan {
+        for j in 0..ns {
+            let (a, b, c) = (g(i - 1)[j], g(i)[j], g(i + 1)[j]);
+            let towards = if b < 0.0 {
+                b >= a && b >= c
+            } else {
+                b <= a && b <= c
+            };
+            if !towards || (a > 0.0) != (b > 0.0) || (b > 0.0) != (c > 0.0) {
+                continue;
+            }
+            let sign = if b < 0.0 { 1.0 } else { -1.0 };
+            // The parabola through the three values peaks at `top` (signed towards zero); a
+            // function the scan resolves cannot reach the other sign when even `top` plus the
+            // whole local rise stays below zero, so the search is skipped.
+            let (sa, sb, sc) = (sign * a, sign * b, sign * c);
+            let curvature = sa - 2.0 * sb + sc;
+            let top = if curvature < 0.0 {
+                sb - (sc - sa) * (sc - sa) / (8.0 * curvature)
+            } else {
+                sb
+            };
+            if top + (sb - sa.min(sc)) < 0.0 {
+                continue;
+            }
+            let (mut lo, mut hi) = ((i - 1) as f64 * dt, (i + 1) as f64 * dt);
+            let r = 0.5 * (5f64.sqrt() - 1.0);
+            let (mut x1, mut x2) = (hi - r * (hi - lo), lo + r * (hi - lo));
+            let (mut f1, mut f2) = (sign * value(x1, j), sign * value(x2, j));
+            for _ in 0..80 {
+                if f1 > f2 {
+                    hi = x2;
+                    (x2, f2) = (x1, f1);
+                    x1 = hi - r * (hi - lo);
+                    f1 = sign * value(x1, j);
+                } else {
+                    lo = x1;
+                    (x1, f1) = (x2, f2);
+                    x2 = lo + r * (hi - lo);
+                    f2 = sign * value(x2, j);
+                }
+                if f1.max(f2) > 0.0 || hi - lo <= 1e-13 * period {
+                    break;
+                }
+            }
+            let (tm, fm) = if f1 > f2 { (x1, f1) } else { (x2, f2) };
+            if fm > 0.0 {
+                let gm = sign * fm;
+                roots.push(root(&mut value, (i - 1) as f64 * dt, tm, a, gm, j));
+                roots.push(root(&mut value, tm, (i + 1) as f64 * dt, gm, c, j));
+            }
+        }
+    }
+    roots
+}
+
+/// The `n`-point Gauss-Legendre rule on `[0, 1]`: nodes ascending and weights (summing to 1).
+/// Newton's iteration on the Legendre polynomial from Tricomi's first guess; exact for
+/// polynomials of degree `2n - 1`.
+///
+/// # Panics
+/// If `n == 0`.
+pub fn gauss_legendre(n: usize) -> (Vec<f64>, Vec<f64>) {
+    assert!(n >= 1, "at least one node");
+    let (mut x, mut w) = (vec![0.0; n], vec![0.0; n]);
+    let nf = n as f64;
+    for i in 0..n.div_ceil(2) {
+        // The i-th largest root of P_n on [-1, 1].
+        let mut z = (std::f64::consts::PI * (i as f64 + 0.75) / (nf + 0.5)).cos();
+        let mut dp = 1.0;
+        for _ in 0..100 {
+            let (mut p0, mut p1) = (1.0, z);
+            for k in 2..=n {
+                let kf = k as f64;
+                let p2 = ((2.0 * kf - 1.0) * z * p1 - (kf - 1.0) * p0) / kf;
+                (p0, p1) = (p1, p2);
+            }
+            let pn = if n == 1 { z } else { p1 };
+            let pm = if n == 1 { 1.0 } else { p0 };
+            dp = nf * (z * pn - pm) / (z * z - 1.0);
+            let dz = pn / dp;
+            z -= dz;
+            if dz.abs() <= 1e-16 {
+                break;
+            }
+        }
+        let wi = 1.0 / ((1.0 - z * z) * dp * dp);
+        // Map [-1, 1] to [0, 1]: x = (1 + z) / 2, weight w / 2 (the weights on [-1, 1] sum to 2).
+        x[n - 1 - i] = 0.5 * (1.0 + z);
+        x[i] = 0.5 * (1.0 - z);
+        w[n - 1 - i] = wi;
+        w[i] = wi;
+    }
+    (x, w)
+}
+
+/// A quadrature of one period `tau in [0, 2 pi)` split at the switching instants of the current
+/// orbit: nodes `tau_i`, weights `w_i` (summing to 1, so `sum w_i f(tau_i)` is the mean of `f`),
+/// and the tables `cos(m tau_i)`, `sin(m tau_i)` for `m = 0..=2H` (row `m`, one column per node,
+/// so that every sum runs along contiguous memory).
+#[derive(Debug, Clone)]
+pub struct EventPlan {
+    layout: Layout,
+    /// Gauss-Legendre rules on `[0, 1]` by node count (computed once each).
+    rules: Vec<Option<(Vec<f64>, Vec<f64>)>>,
+    events: Vec<f64>,
+    tau: Vec<f64>,
+    weight: Vec<f64>,
+    cos: Vec<f64>,
+    sin: Vec<f64>,
+    /// The scan of the switching functions: a real FFT on `4 max(H, 8)` samples.
+    scan: AftPlan,
+    scan_q: Vec<f64>,
+    table: Vec<f64>,
+    q: Vec<f64>,
+    weighted: Vec<f64>,
+}
+
+impl EventPlan {
+    /// A plan for series of `layout`.
+    ///
+    /// # Panics
+    /// If the layout has no dof or no harmonic.
+    pub fn new(layout: Layout) -> Self {
+        let scan = 4 * layout.harmonics.max(8);
+        Self {
+            layout,
+            rules: Vec::new(),
+            events: Vec::new(),
+            tau: Vec::new(),
+            weight: Vec::new(),
+            cos: Vec::new(),
+            sin: Vec::new(),
+            scan: AftPlan::new(layout.ndof, layout.harmonics, scan)
+                .expect("4 max(H, 8) samples exceed 2H"),
+            scan_q: vec![0.0; layout.ndof * scan],
+            table: Vec::new(),
+            q: vec![0.0; layout.ndof],
+            weighted: Vec::new(),
+        }
+    }
+
+    /// The nodes `tau_i` of the current quadrature.
+    pub fn nodes(&self) -> &[f64] {
+        &self.tau
+    }
+    /// The weights of the current quadrature (summing to 1).
+    pub fn weights(&self) -> &[f64] {
+        &self.weight
+    }
+    /// The switching instants (in `tau`, sorted) the current quadrature is split at.
+    pub fn events(&self) -> &[f64] {
+        &self.events
+    }
+    /// Number of nodes.
+    pub fn len(&self) -> usize {
+        self.tau.len()
+    }
+    /// Never true after [`EventPlan::place`].
+    pub fn is_empty(&self) -> bool {
+        self.tau.is_empty()
+    }
+
+    /// The series `coeffs` (every dof, in the layout) at `tau`, into `q`.
+    fn series_at(layout: Layout, coeffs: &[f64], tau: f64, q: &mut [f64]) {
+        let (s1, c1) = tau.sin_cos();
+        let bl = layout.block();
+        for (d, qd) in q.iter_mut().enumerate().take(layout.ndof) {
+            *qd = coeffs[d * bl];
+        }
+        let (mut c, mut s) = (c1, s1);
+        for k in 1..=layout.harmonics {
+            for (d, qd) in q.iter_mut().enumerate().take(layout.ndof) {
+                *qd += coeffs[d * bl + 2 * k - 1] * c + coeffs[d * bl + 2 * k] * s;
+            }
+            (c, s) = (c * c1 - s * s1, s * c1 + c * s1);
+        }
+    }
+
+    /// Finds the switching instants of `system` along the series `p` (phase
+    /// `phi = phase_per_tau tau`) and lays out the nodes and the trigonometric tables.
+    pub fn place<S: System>(&mut self, system: &S, p: &[f64], phase_per_tau: f64) {
+        let lay = self.layout;
+        let (n, bl) = (lay.ndof, lay.block());
+        let tau_period = std::f64::consts::TAU;
+        let scale = p.iter().fold(0.0_f64, |m, c| m.max(c.abs()));
+        let count = system.switching_count();
+        let scan = self.scan.samples();
+        for d in 0..n {
+            self.scan.to_time(
+                &p[d * bl..(d + 1) * bl],
+                &mut self.scan_q[d * scan..(d + 1) * scan],
+            );
+        }
+        self.table.resize((scan + 1) * count, 0.0);
+        let dt = tau_period / scan as f64;
+        for i in 0..=scan {
+            for d in 0..n {
+                self.q[d] = self.scan_q[d * scan + i % scan];
+            }
+            system.switching(
+                phase_per_tau * (i as f64 * dt),
+                &self.q,
+                &mut self.table[i * count..(i + 1) * count],
+            );
+        }
+        let q = &mut self.q;
+        let mut events =
+            switching_roots(count, tau_period, scan, scale, &self.table, |tau, out| {
+                Self::series_at(lay, p, tau, q);
+                system.switching(phase_per_tau * tau, q, out);
+            });
+        events.retain(|t| t.is_finite());
+        events.sort_by(f64::total_cmp);
+        events.dedup_by(|a, b| (*a - *b).abs() <= 1e-14 * tau_period);
+        self.events = events;
+        self.lay_out_nodes();
+    }
+
+    /// Uses the given switching instants (sorted, in `[0, 2 pi)`) instead of locating them.
+    pub fn place_at(&mut self, events: &[f64]) {
+        self.events = events.to_vec();
+        self.lay_out_nodes();
+    }
+
+    fn nodes_for(&self, length: f64) -> usize {
+        let k = 2 * self.layout.harmonics;
+        BASE_NODES
+            + (NODES_PER_HARMONIC * k as f64 * length / std::f64::consts::TAU).ceil() as usize
+    }
+
+    fn lay_out_nodes(&mut self) {
+        let tau_period = std::f64::consts::TAU;
+        self.tau.clear();
+        self.weight.clear();
+        if self.events.is_empty() {
+            // Smooth over the whole period: the trapezoidal rule (spectral for periodic
+            // integrands), twice the nodes of a piece as long as the period.
+            let m = 2 * self.nodes_for(tau_period);
+            for i in 0..m {
+                self.tau.push(tau_period * i as f64 / m as f64);
+                self.weight.push(1.0 / m as f64);
+            }
+        } else {
+            let ne = self.events.len();
+            for e in 0..ne {
+                let a = self.events[e];
+                let b = if e + 1 < ne {
+                    self.events[e + 1]
+                } else {
+                    self.events[0] + tau_period
+                };
+                let len = b - a;
+                if len <= 1e-14 * tau_period {
+                    continue;
+                }
+                let n = self.nodes_for(len);
+                if self.rules.len() <= n {
+                    self.rules.resize(n + 1, None);
+                }
+                let (x, w) = self.rules[n].get_or_insert_with(|| gauss_legendre(n));
+                for (&u, &wu) in x.iter().zip(w.iter()) {
+                    let t = a + len * u * u * (3.0 - 2.0 * u);
+                    let t = if t >= tau_period { t - tau_period } else { t };
+                    self.tau.push(t);
+                    self.weight
+                        .push(6.0 * len * u * (1.0 - u) * wu / tau_period);
+                }
+            }
+        }
+        let (m, mm) = (self.tau.len(), 2 * self.layout.harmonics + 1);
+        self.cos.resize(mm * m, 0.0);
+        self.sin.resize(mm * m, 0.0);
+        self.weighted.resize(m, 0.0);
+        let (cos, sin) = (&mut self.cos, &mut self.sin);
+        cos[..m].fill(1.0);
+        sin[..m].fill(0.0);
+        for (i, &t) in self.tau.iter().enumerate() {
+            let (s1, c1) = t.sin_cos();
+            cos[m + i] = c1;
+            sin[m + i] = s1;
+        }
+        // Row k from row k - 1 and row 1 (independent across nodes: vectorised).
+        for k in 2..mm {
+            let (done_c, rest_c) = cos.split_at_mut(k * m);
+            let (done_s, rest_s) = sin.split_at_mut(k * m);
+            let (c1, prev_c) = (&done_c[m..2 * m], &done_c[(k - 1) * m..]);
+            let (s1, prev_s) = (&done_s[m..2 * m], &done_s[(k - 1) * m..]);
+            for ((((oc, os), (pc, ps)), a), b) in rest_c[..m]
+                .iter_mut()
+                .zip(&mut rest_s[..m])
+                .zip(prev_c.iter().zip(prev_s))
+                .zip(c1)
+                .zip(s1)
+            {
+                *oc = pc * a - ps * b;
+                *os = ps * a + pc * b;
+            }
+        }
+    }
+
+    fn row(table: &[f64], k: usize, m: usize) -> &[f64] {
+        &table[k * m..(k + 1) * m]
+    }
+
+    /// The series `coeffs` (one dof, `2H + 1` numbers) at the nodes, into `out`.
+    pub fn to_nodes(&self, coeffs: &[f64], out: &mut [f64]) {
+        let m = self.tau.len();
+        let out = &mut out[..m];
+        out.fill(coeffs[0]);
+        for k in 1..=self.layout.harmonics {
+            let (a, b) = (coeffs[2 * k - 1], coeffs[2 * k]);
+            let (c, s) = (Self::row(&self.cos, k, m), Self::row(&self.sin, k, m));
+            for ((o, c), s) in out.iter_mut().zip(c).zip(s) {
+                *o += a * c + b * s;
+            }
+        }
+    }
+
+    /// `d/dtau` of the series `coeffs` at the nodes, times `scale`, into `out`.
+    pub fn derivative_to_nodes(&self, coeffs: &[f64], scale: f64, out: &mut [f64]) {
+        let m = self.tau.len();
+        let out = &mut out[..m];
+        out.fill(0.0);
+        for k in 1..=self.layout.harmonics {
+            let kf = scale * k as f64;
+            let (a, b) = (kf * coeffs[2 * k - 1], kf * coeffs[2 * k]);
+            let (c, s) = (Self::row(&self.cos, k, m), Self::row(&self.sin, k, m));
+            for ((o, c), s) in out.iter_mut().zip(c).zip(s) {
+                *o += b * c - a * s;
+            }
+        }
+    }
+
+    /// `w_i v_i` into the scratch row.
+    fn weigh(&mut self, values: &[f64]) {
+        let m = self.tau.len();
+        for ((o, v), w) in self.weighted.iter_mut().zip(&values[..m]).zip(&self.weight) {
+            *o = v * w;
+        }
+    }
+
+    fn dot(a: &[f64], b: &[f64]) -> f64 {
+        // Four partial sums: independent chains the compiler vectorises.
+        let mut acc = [0.0; 4];
+        let (ca, cb) = (a.chunks_exact(4), b.chunks_exact(4));
+        let (ra, rb) = (ca.remainder(), cb.remainder());
+        for (x, y) in ca.zip(cb) {
+            for j in 0..4 {
+                acc[j] += x[j] * y[j];
+            }
+        }
+        let mut s = (acc[0] + acc[1]) + (acc[2] + acc[3]);
+        for (x, y) in ra.iter().zip(rb) {
+            s += x * y;
+        }
+        s
+    }
+
+    /// Fourier coefficients of harmonics `0..H` of `values` (at the nodes), in the layout's
+    /// convention (mean; `2 <f cos>`, `2 <f sin>`), into `coeffs`.
+    pub fn to_freq(&mut self, values: &[f64], coeffs: &mut [f64]) {
+        let m = self.tau.len();
+        self.weigh(values);
+        let wv = &self.weighted;
+        coeffs[0] = wv.iter().sum();
+        for k in 1..=self.layout.harmonics {
+            coeffs[2 * k - 1] = 2.0 * Self::dot(wv, Self::row(&self.cos, k, m));
+            coeffs[2 * k] = 2.0 * Self::dot(wv, Self::row(&self.sin, k, m));
+        }
+    }
+
+    /// The doubled cosine/sine coefficients `a_m = 2 <K cos m tau>`, `b_m = 2 <K sin m tau>` of
+    /// `values` for `m = 0..=2H` (what [`crate::aft::AftPlan::galerkin_coefficients`] gives on
+    /// samples).
+    pub fn galerkin_coefficients(&mut self, values: &[f64], a: &mut [f64], b: &mut [f64]) {
+        let m = self.tau.len();
+        self.weigh(values);
+        let wv = &self.weighted;
+        for k in 0..=2 * self.layout.harmonics {
+            a[k] = 2.0 * Self::dot(wv, Self::row(&self.cos, k, m));
+            b[k] = 2.0 * Self::dot(wv, Self::row(&self.sin, k, m));
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The rule integrates polynomials up to degree `2n - 1` exactly, and its weights sum to 1.
+    #[test]
+    fn gauss_legendre_is_exact_to_degree_2n_minus_1() {
+        for n in [1usize, 2, 3, 5, 8, 17, 40, 101] {
+            let (x, w) = gauss_legendre(n);
+            assert!(x.windows(2).all(|p| p[0] < p[1]));
+            for deg in 0..2 * n {
+                let q: f64 = x.iter().zip(&w).map(|(x, w)| w * x.powi(deg as i32)).sum();
+                let exact = 1.0 / (deg as f64 + 1.0);
+                assert!(
+                    (q - exact).abs() < 4e-15,
+                    "n {n} degree {deg}: {q} vs {exact}"
+                );
+            }
+        }
+    }
+
+    /// The pieces' rule integrates `max(cos tau - c, 0)^(3/2) cos(m tau)`, the kink of Hertz
+    /// contact, to round-off: against the same integral by adaptive Simpson on the contact
+    /// arc's closed-form ends, resolved far below the rule's error.
+    #[test]
+    fn hertz_kinks_are_integrated_to_round_off() {
+        let c0 = 0.3_f64;
+        let layout = Layout {
+            ndof: 1,
+            harmonics: 16,
+        };
+        let mut plan = EventPlan::new(layout);
+        let t0 = c0.acos();
+        plan.place_at(&[t0, std::f64::consts::TAU - t0]);
+        let f = |t: f64| (t.cos() - c0).max(0.0).powf(1.5);
+        let values: Vec<f64> = plan.nodes().iter().map(|&t| f(t)).collect();
+        let (mut a, mut b) = (vec![0.0; 33], vec![0.0; 33]);
+        plan.galerkin_coefficients(&values, &mut a, &mut b);
+        // Reference: (1 / pi) int_{-t0}^{t0} f cos(m t) by composite Gauss on a graded mesh.
+        for m in [0usize, 1, 5, 16, 32] {
+            let g = |t: f64| f(t) * (m as f64 * t).cos();
+            let (x, w) = gauss_legendre(30);
+            let mut s = 0.0;
+            // Graded mesh t = t0 (1 - v^4): the endpoint singularity is resolved.
+            let cells = 400;
+            for c in 0..cells {
+                let (v0, v1) = (c as f64 / cells as f64, (c + 1) as f64 / cells as f64);
+                for (&u, &wu) in x.iter().zip(&w) {
+                    let v = v0 + (v1 - v0) * u;
+                    let t = t0 * (1.0 - v.powi(4));
+                    let dt = t0 * 4.0 * v.powi(3) * (v1 - v0);
+                    s += 2.0 * wu * g(t) * dt;
+                }
+            }
+            let reference = s / std::f64::consts::PI;
+            assert!(
+                (a[m] - reference).abs() < 1e-14,
+                "m {m}: {} vs {reference} ({:.2e})",
+                a[m],
+                a[m] - reference
+            );
+            assert!(b[m].abs() < 1e-14, "odd part {}", b[m]);
+        }
+    }
+}

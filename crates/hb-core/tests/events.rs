@@ -1,0 +1,263 @@
+//! The event-driven AFT (`Aft::Events`) against the sampled AFT at very large N, its Jacobian
+//! and `dR/dOmega` against central differences on states with contacts gained and lost, and
+//! Newton on it against the limit of the sampled solutions.
+
+use hb_core::models::general::Harmonic;
+use hb_core::models::{Bearing, BearingParams, Element, Law, Model, ModelParts};
+use hb_core::{newton, Aft, Discretisation, HarmonicBalance, Preset, System};
+use nalgebra::DMatrix;
+
+fn bearing() -> Model {
+    Model::from_bearing(&BearingParams::default())
+}
+
+fn events(h: usize) -> Discretisation {
+    Discretisation::sampled(h, 64 * h).with_aft(Aft::Events)
+}
+
+/// The converged preset's solution of the bearing at `omega` (sampled AFT).
+fn solved(omega: f64) -> Vec<f64> {
+    let mut hb = HarmonicBalance::new(bearing(), 1, Preset::Converged.discretisation(1)).unwrap();
+    let mut p = vec![0.0; hb.layout().len()];
+    p[0] = Bearing::new(BearingParams::default())
+        .unwrap()
+        .static_deflection();
+    newton::solve(&mut hb, &mut p, omega, &Default::default()).unwrap();
+    p
+}
+
+fn max_abs(v: &[f64]) -> f64 {
+    v.iter().fold(0.0_f64, |m, x| m.max(x.abs()))
+}
+
+fn residual<S: System>(hb: &mut HarmonicBalance<S>, p: &[f64], omega: f64) -> Vec<f64> {
+    let mut r = vec![0.0; p.len()];
+    hb.residual(p, omega, &mut r);
+    r
+}
+
+/// A 2-dof model with every non-smooth law of the library (Hertz along a direction, a linear
+/// unilateral contact, a dead zone with a modulated stiffness) and velocity-dependent friction,
+/// under harmonic forcing, with its states: the forced linear response, large enough that every
+/// contact opens and closes within the period.
+fn contacts() -> (Model, Vec<f64>) {
+    let model = Model::new(ModelParts {
+        dofs: vec!["x".into(), "y".into()],
+        mass: vec![1.0, 0.1, 0.1, 2.0],
+        damping: vec![0.05, 0.0, 0.0, 0.08],
+        stiffness: Some(vec![1.0, -0.2, -0.2, 1.5]),
+        constant: vec![0.1, 0.0],
+        harmonics: vec![Harmonic {
+            k: 1,
+            cos: vec![0.5, 0.2],
+            sin: vec![0.0, 0.3],
+            omega_squared: false,
+        }],
+        elements: vec![
+            Element::Directional {
+                direction: vec![(0, 1.0)],
+                law: Law::Hertz {
+                    gap: 0.3,
+                    stiffness: 4.0,
+                    exponent: 1.5,
+                },
+                modulation: vec![],
+            },
+            Element::Directional {
+                direction: vec![(0, 0.6), (1, -0.8)],
+                law: Law::Unilateral {
+                    gap: 0.2,
+                    stiffness: 3.0,
+                },
+                modulation: vec![],
+            },
+            Element::Directional {
+                direction: vec![(1, 1.0)],
+                law: Law::DeadZone {
+                    gap: 0.25,
+                    stiffness: 2.0,
+                },
+                modulation: vec![(1.0, 0.3, 0.0)],
+            },
+            Element::Directional {
+                direction: vec![(0, 1.0), (1, 1.0)],
+                law: Law::TanhFriction {
+                    limit: 0.05,
+                    velocity_scale: 1.0,
+                },
+                modulation: vec![],
+            },
+        ],
+        ..Default::default()
+    })
+    .unwrap();
+    let lay = hb_core::Layout {
+        ndof: 2,
+        harmonics: 8,
+    };
+    let mut p = vec![0.0; lay.len()];
+    for (i, v) in [0.05, 0.6, -0.4, 0.08, 0.05, 0.0, 0.02].iter().enumerate() {
+        p[i] = *v;
+    }
+    for (i, v) in [-0.02, 0.3, 0.5, -0.1, 0.04, 0.03].iter().enumerate() {
+        p[lay.block() + i] = *v;
+    }
+    (model, p)
+}
+
+/// The event-driven coefficients are the limit of the sampled ones: at Omega = 500 and 800 rad/s
+/// (two contact instants per ball passage) the sampled residual at `N = 2^20` agrees to 1e-12
+/// of the load, and the sampled error falls as `N^-5/2` (Hertz contact) towards it (measured
+/// from `2^14` to `2^18`, above round-off).
+#[test]
+fn the_bearing_residual_is_the_limit_of_the_sampled_aft() {
+    let load = BearingParams::default().load;
+    for omega in [500.0, 800.0] {
+        let p = solved(omega);
+        let mut ev = HarmonicBalance::new(bearing(), 1, events(16)).unwrap();
+        let re = residual(&mut ev, &p, omega);
+        let (instants, nodes) = ev.event_quadrature().unwrap();
+        assert!(instants.len() >= 2, "{instants:?}");
+        assert!(nodes < 256, "{nodes} nodes");
+        let mut errors = Vec::new();
+        for k in [14u32, 16, 18, 20] {
+            let mut hs =
+                HarmonicBalance::new(bearing(), 1, Discretisation::sampled(16, 1 << k)).unwrap();
+            let rs = residual(&mut hs, &p, omega);
+            let d: Vec<f64> = re.iter().zip(&rs).map(|(a, b)| a - b).collect();
+            errors.push(max_abs(&d) / load);
+        }
+        // 16 times the samples (2^14 to 2^18, above round-off), at least 16^2.2 times smaller
+        // (5/2 is the order; a sampled kink's error oscillates with where it falls between
+        // samples).
+        let order = (errors[0] / errors[2]).ln() / 16f64.ln();
+        assert!(
+            errors[3] < 1e-12 && order > 2.2,
+            "order {order:.2}: {errors:?}"
+        );
+    }
+}
+
+/// The same on the model with every non-smooth law and friction: the sampled AFT converges to
+/// the event-driven coefficients (to 1e-12 of the largest), at its own orders.
+#[test]
+fn every_non_smooth_law_is_the_limit_of_the_sampled_aft() {
+    let (model, p) = contacts();
+    let disc = Discretisation::sampled(8, 64).with_aft(Aft::Events);
+    let mut ev = HarmonicBalance::new(model.clone(), 1, disc).unwrap();
+    let re = residual(&mut ev, &p, 1.3);
+    let (instants, _) = ev.event_quadrature().unwrap();
+    // Hertz on and off, the unilateral contact on and off, both sides of the dead zone.
+    assert!(instants.len() >= 6, "{instants:?}");
+    let scale = max_abs(&re);
+    let mut hs = HarmonicBalance::new(model, 1, Discretisation::sampled(8, 1 << 21)).unwrap();
+    let rs = residual(&mut hs, &p, 1.3);
+    let d: Vec<f64> = re.iter().zip(&rs).map(|(a, b)| a - b).collect();
+    // The linear contact's kink converges as N^-2 only: 2^21 samples give about 1e-13.
+    assert!(max_abs(&d) < 1e-12 * scale, "{:.3e}", max_abs(&d) / scale);
+}
+
+/// The analytic Jacobian and `dR/dOmega` against central differences of the event-driven
+/// residual, on states where contacts are gained and lost (the bearing's orbits, a bearing
+/// state of larger amplitude with more balls switching, and the model with every law).
+#[test]
+fn jacobian_matches_central_differences() {
+    let mut cases: Vec<(Model, Vec<f64>, f64, Discretisation)> = Vec::new();
+    for omega in [500.0, 800.0] {
+        cases.push((bearing(), solved(omega), omega, events(16)));
+    }
+    let mut big = solved(600.0);
+    let lay = hb_core::Layout {
+        ndof: 2,
+        harmonics: 16,
+    };
+    big[lay.cos(0, 1)] += 4e-6;
+    big[lay.sin(1, 2)] += 2e-6;
+    cases.push((bearing(), big, 600.0, events(16)));
+    let (model, p) = contacts();
+    cases.push((
+        model,
+        p,
+        1.3,
+        Discretisation::sampled(8, 64).with_aft(Aft::Events),
+    ));
+    for (model, p, omega, disc) in cases {
+        let mut hb = HarmonicBalance::new(model, 1, disc).unwrap();
+        let n = p.len();
+        let (mut r, mut dw, mut jac) = (vec![0.0; n], vec![0.0; n], DMatrix::zeros(n, n));
+        hb.residual_and_jacobian(&p, omega, &mut r, &mut jac, &mut dw);
+        let switching = hb.event_quadrature().unwrap().0.len();
+        assert!(switching >= 2, "{switching} instants");
+        let scale = jac.amax();
+        let h = 1e-6 * max_abs(&p);
+        let mut worst = 0.0_f64;
+        for j in 0..n {
+            let (mut a, mut b) = (p.clone(), p.clone());
+            a[j] += h;
+            b[j] -= h;
+            let (ra, rb) = (residual(&mut hb, &a, omega), residual(&mut hb, &b, omega));
+            for i in 0..n {
+                let fd = (ra[i] - rb[i]) / (2.0 * h);
+                worst = worst.max((fd - jac[(i, j)]).abs() / scale);
+            }
+        }
+        assert!(worst < 1e-7, "Jacobian: {worst:.3e} of its largest entry");
+        let dh = 1e-6 * omega;
+        let (ra, rb) = (
+            residual(&mut hb, &p, omega + dh),
+            residual(&mut hb, &p, omega - dh),
+        );
+        let scale = max_abs(&dw);
+        for i in 0..n {
+            let fd = (ra[i] - rb[i]) / (2.0 * dh);
+            assert!(
+                (fd - dw[i]).abs() < 1e-7 * scale,
+                "dR/dOmega[{i}]: {fd} vs {}",
+                dw[i]
+            );
+        }
+    }
+}
+
+/// Newton on the event-driven balance converges, and the sampled solutions tend to its solution
+/// as `N^-5/2`: from N = 1024 to 65536 the difference falls at an order above 2.2 to below 1e-12
+/// of the largest coefficient, and the one at N = 1024 (the converged preset) lies within twice
+/// the preset's own error estimate.
+#[test]
+fn newton_converges_to_the_limit_of_the_sampled_solutions() {
+    let omega = 500.0;
+    let start = solved(omega);
+    // Newton to round-off, so that the gaps measure the discretisation alone.
+    let tight = newton::NewtonSettings {
+        step_tolerance: 1e-14,
+        ..Default::default()
+    };
+    let mut ev = HarmonicBalance::new(bearing(), 1, events(16)).unwrap();
+    let mut pe = start.clone();
+    let report = newton::solve(&mut ev, &mut pe, omega, &tight).unwrap();
+    assert!(report.iterations <= 4, "{report:?}");
+    assert!(ev.residual_norm(&pe, omega) < 1e-9);
+    let size = max_abs(&pe);
+    let mut gaps = Vec::new();
+    for samples in [1024, 4096, 16384, 65536] {
+        let mut hs =
+            HarmonicBalance::new(bearing(), 1, Discretisation::sampled(16, samples)).unwrap();
+        let mut ps = start.clone();
+        newton::solve(&mut hs, &mut ps, omega, &tight).unwrap();
+        let d: Vec<f64> = ps.iter().zip(&pe).map(|(a, b)| a - b).collect();
+        gaps.push(max_abs(&d) / size);
+        if samples == 1024 {
+            let est = newton::error_estimate(&hs, &ps, omega).unwrap();
+            assert!(
+                max_abs(&d) <= 2.0 * est.absolute,
+                "gap {:.3e} m, estimate {:.3e} m",
+                max_abs(&d),
+                est.absolute
+            );
+        }
+    }
+    // The error of a sampled kink oscillates with where the kink falls between samples, so the
+    // order is measured over the whole range: 64 times the samples, at least 64^2.2 smaller.
+    let order = (gaps[0] / gaps[3]).ln() / 64f64.ln();
+    assert!(order > 2.2 && gaps[3] < 1e-12, "order {order:.2}: {gaps:?}");
+}
