@@ -575,6 +575,70 @@ pub fn orbit_plots(staging: &mut Staging, orbit: &Orbit, names: &[String], si: b
     Ok(())
 }
 
+/// The error-against-cost plot of `convergence --cost` (log-log, one line per AFT).
+pub fn cost_plot(
+    staging: &mut Staging,
+    rows: &[crate::cmd::convergence::CostRow],
+    omega: f64,
+) -> Result<()> {
+    let dir = &staging.target().to_path_buf();
+    let series: Vec<(String, Vec<(f64, f64)>)> = [hb_core::Aft::Sampled, hb_core::Aft::Events]
+        .iter()
+        .map(|&aft| {
+            let label = match aft {
+                hb_core::Aft::Sampled => "sampled AFT, H = 16, N = 64 .. 16384".to_string(),
+                hb_core::Aft::Events => "event-driven AFT, H = 4 .. 32".to_string(),
+            };
+            let pts = rows
+                .iter()
+                .filter(|r| r.disc.aft == aft)
+                .map(|r| (r.seconds * 1e6, r.error.max(1e-16)))
+                .collect();
+            (label, pts)
+        })
+        .collect();
+    let all = || series.iter().flat_map(|s| s.1.iter());
+    let span = |v: &dyn Fn(&(f64, f64)) -> f64| {
+        all().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| {
+            (a.min(v(p)), b.max(v(p)))
+        })
+    };
+    let ((x0, x1), (y0, y1)) = (span(&|p| p.0), span(&|p| p.1));
+    let title = format!("Error against cost at Ω = {omega} rad/s (period 1)");
+    both!(staging, dir, "convergence", |root| {
+        root.fill(&WHITE).map_err(|e| anyhow!("plot: {e:?}"))?;
+        let mut chart = ChartBuilder::on(&root)
+            .caption(&title, ("sans-serif", 24))
+            .margin(16)
+            .x_label_area_size(50)
+            .y_label_area_size(90)
+            .build_cartesian_2d(
+                (x0 * 0.7..x1 * 1.4).log_scale(),
+                (y0 * 0.3..y1 * 3.0).log_scale(),
+            )
+            .map_err(|e| anyhow!("plot: {e:?}"))?;
+        mesh!(
+            chart,
+            "residual + Jacobian (µs)",
+            "largest coefficient error / largest coefficient",
+            &|v| format!("{v:.0e}")
+        );
+        for (i, (label, pts)) in series.iter().enumerate() {
+            let col = colour(i);
+            chart
+                .draw_series(LineSeries::new(pts.clone(), col.stroke_width(2)))
+                .map_err(|e| anyhow!("plot: {e:?}"))?
+                .label(label.as_str())
+                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], col));
+            chart
+                .draw_series(pts.iter().map(|&p| Circle::new(p, 4, col.filled())))
+                .map_err(|e| anyhow!("plot: {e:?}"))?;
+        }
+        legend!(chart);
+        Ok(())
+    })
+}
+
 /// Scatter and line helpers shared by the time-domain plots.
 fn range_of(v: impl Iterator<Item = f64>) -> (f64, f64) {
     let (lo, hi) = v.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| {

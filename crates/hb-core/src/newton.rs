@@ -153,7 +153,8 @@ pub fn solve<B: Balance + ?Sized>(
 
 /// A-posteriori discretisation error of a solution, from one Newton correction on a grid with
 /// twice the samples (the sampled AFT error dominates; harmonics beyond the preset's change
-/// nothing at the same samples, see `docs/convergence.md`).
+/// nothing at the same samples, see `docs/convergence.md`), or, with the event-driven AFT
+/// (exact quadrature), with twice the harmonics.
 #[derive(Debug, Clone, Copy, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct ErrorEstimate {
@@ -181,12 +182,24 @@ pub fn error_estimate<S: System + Clone>(
 }
 
 /// The refined harmonic balance `(H, 2N)` used by [`error_estimate_on`] (build it once for
-/// many estimates).
+/// many estimates); `(2H, 2N)` with the event-driven AFT, whose error is the truncation.
 ///
 /// # Errors
 /// As [`HarmonicBalance::new`].
 pub fn refined<S: System + Clone>(hb: &HarmonicBalance<S>) -> Result<HarmonicBalance<S>, HbError> {
     let disc = hb.discretisation();
+    if disc.aft == crate::Aft::Events && hb.event_quadrature().is_some() {
+        // The quadrature is exact to round-off: what is left is the truncation, estimated with
+        // twice the harmonics.
+        return hb.with(
+            hb.period(),
+            crate::Discretisation {
+                harmonics: 2 * disc.harmonics,
+                samples: 2 * disc.samples,
+                ..disc
+            },
+        );
+    }
     hb.with(
         hb.period(),
         crate::Discretisation {

@@ -261,3 +261,41 @@ fn newton_converges_to_the_limit_of_the_sampled_solutions() {
     let order = (gaps[0] / gaps[3]).ln() / 64f64.ln();
     assert!(order > 2.2 && gaps[3] < 1e-12, "order {order:.2}: {gaps:?}");
 }
+
+/// With the event-driven AFT the error estimate is the truncation's (one Newton correction with
+/// twice the harmonics): at H = 8 and 12 it is within a factor of 2 of the distance, over the
+/// first 2H harmonics, between the solution (extended by zeros) and the one at H = 64.
+#[test]
+fn the_error_estimate_measures_the_truncation() {
+    let omega = 500.0;
+    let start = solved(omega);
+    let lay16 = hb_core::Layout {
+        ndof: 2,
+        harmonics: 16,
+    };
+    let solve = |h: usize| {
+        let mut hb = HarmonicBalance::new(bearing(), 1, events(h)).unwrap();
+        let mut p = hb_core::layout::rebase(&start, lay16, hb.layout(), 1);
+        newton::solve(&mut hb, &mut p, omega, &Default::default()).unwrap();
+        (hb, p)
+    };
+    let (fine, pf) = solve(64);
+    for h in [8, 12] {
+        let (hb, p) = solve(h);
+        let est = newton::error_estimate(&hb, &p, omega).unwrap();
+        // What the estimate measures: the solution, extended by zeros to 2H harmonics, against
+        // the converged one's first 2H harmonics.
+        let two = hb_core::Layout {
+            ndof: 2,
+            harmonics: 2 * h,
+        };
+        let ext = hb_core::layout::rebase(&p, hb.layout(), two, 1);
+        let cut = hb_core::layout::rebase(&pf, fine.layout(), two, 1);
+        let gap = max_abs(&ext.iter().zip(&cut).map(|(a, b)| a - b).collect::<Vec<_>>());
+        assert!(
+            est.absolute >= 0.5 * gap && est.absolute <= 2.0 * gap,
+            "H = {h}: gap {gap:.3e} m, estimate {:.3e} m",
+            est.absolute
+        );
+    }
+}
