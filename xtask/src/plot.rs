@@ -575,28 +575,14 @@ pub fn orbit_plots(staging: &mut Staging, orbit: &Orbit, names: &[String], si: b
     Ok(())
 }
 
-/// The error-against-cost plot of `convergence --cost` (log-log, one line per AFT).
+/// The error-against-cost plot of `convergence --cost`: log-log, one labelled line per series
+/// of `(microseconds, relative error)`.
 pub fn cost_plot(
     staging: &mut Staging,
-    rows: &[crate::cmd::convergence::CostRow],
+    series: &[(String, Vec<(f64, f64)>)],
     omega: f64,
 ) -> Result<()> {
     let dir = &staging.target().to_path_buf();
-    let series: Vec<(String, Vec<(f64, f64)>)> = [hb_core::Aft::Sampled, hb_core::Aft::Events]
-        .iter()
-        .map(|&aft| {
-            let label = match aft {
-                hb_core::Aft::Sampled => "sampled AFT, H = 16, N = 64 .. 16384".to_string(),
-                hb_core::Aft::Events => "event-driven AFT, H = 4 .. 32".to_string(),
-            };
-            let pts = rows
-                .iter()
-                .filter(|r| r.disc.aft == aft)
-                .map(|r| (r.seconds * 1e6, r.error.max(1e-16)))
-                .collect();
-            (label, pts)
-        })
-        .collect();
     let all = || series.iter().flat_map(|s| s.1.iter());
     let span = |v: &dyn Fn(&(f64, f64)) -> f64| {
         all().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| {

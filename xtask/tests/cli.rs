@@ -1369,3 +1369,53 @@ fn a_parameter_that_cannot_vary_says_why() {
     );
     assert!(!out.exists());
 }
+
+/// `--aft events`: the point says so, its coefficients are closer to the sampled AFT at 16
+/// times the preset's samples than the preset's own (the event-driven AFT is exact between
+/// contact instants, the sampled one converges as N^-5/2 towards it), and an unknown AFT is
+/// refused with the allowed values.
+#[test]
+fn solve_with_the_event_driven_aft() {
+    let coefficients = |extra: &[&str]| -> (serde_json::Value, Vec<f64>) {
+        let mut args = vec!["solve", "--omega", "500", "--json"];
+        args.extend_from_slice(extra);
+        let o = xtask(&args);
+        assert!(o.status.success(), "{}", stderr(&o));
+        let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        let mut c = Vec::new();
+        for d in ["x", "y"] {
+            let s = &v["dofs"][d];
+            c.push(s["mean"].as_f64().unwrap());
+            for k in ["cos", "sin"] {
+                c.extend(s[k].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()));
+            }
+        }
+        (v, c)
+    };
+    let (ev, events) = coefficients(&["--aft", "events"]);
+    assert_eq!(ev["aft"], "events");
+    assert_eq!(ev["harmonics"], 16);
+    let (sv, preset) = coefficients(&[]);
+    assert_eq!(sv["aft"], "sampled");
+    let (_, fine) = coefficients(&["--samples", "16384"]);
+    let size = fine.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
+    let gap = |a: &[f64]| {
+        a.iter()
+            .zip(&fine)
+            .fold(0.0_f64, |m, (x, y)| m.max((x - y).abs()))
+            / size
+    };
+    let (ge, gs) = (gap(&events), gap(&preset));
+    // Measured: 6.7e-12 against 1.3e-9 (the reference's own error is about 5e-11).
+    assert!(
+        ge < 1e-10 && gs > 10.0 * ge,
+        "events {ge:.2e}, preset {gs:.2e}"
+    );
+    let bad = xtask(&["solve", "--omega", "500", "--aft", "fft"]);
+    assert!(!bad.status.success());
+    let msg = stderr(&bad);
+    assert!(
+        msg.contains("aft") && msg.contains("`sampled` or `events`"),
+        "{msg}"
+    );
+}

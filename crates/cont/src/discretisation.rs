@@ -100,6 +100,22 @@ impl DiscretisationChoice {
         })
     }
 
+    /// The same choice with the AFT `aft` (every period).
+    pub fn with_aft(self, aft: hb_core::Aft) -> Self {
+        match self {
+            Self::Preset(d) => Self::Preset(d.with_aft(aft)),
+            Self::Auto {
+                discretisation,
+                target,
+                met,
+            } => Self::Auto {
+                discretisation: discretisation.with_aft(aft),
+                target,
+                met,
+            },
+        }
+    }
+
     /// The period-1 discretisation.
     pub fn period1(&self) -> hb_core::Discretisation {
         match *self {
@@ -113,7 +129,7 @@ impl DiscretisationChoice {
     /// for the paper preset.
     pub fn period(&self, nu: usize, preset: hb_core::Preset) -> hb_core::Discretisation {
         match (self, preset) {
-            (Self::Preset(_), p) => p.discretisation(nu),
+            (Self::Preset(d), p) => p.discretisation(nu).with_aft(d.aft),
             (
                 Self::Auto {
                     discretisation: d, ..

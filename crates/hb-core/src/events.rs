@@ -20,7 +20,8 @@
 //! pieces cancel), so the analytic Jacobian is the integral of the tangent alone.
 //!
 //! The rule on a piece of length `L` (of the period `2 pi`) has
-//! `BASE_NODES + ceil(NODES_PER_HARMONIC K L / (2 pi))` nodes, `K = 2H` the highest frequency
+//! `BASE_NODES + ceil(NODES_PER_HARMONIC K L / (2 pi))` nodes rounded up to a multiple of 4,
+//! `K = 2H` the highest frequency
 //! the Jacobian projects; an orbit without switching is integrated by the trapezoidal rule.
 
 use crate::aft::AftPlan;
@@ -176,7 +177,7 @@ pub fn gauss_legendre(n: usize) -> (Vec<f64>, Vec<f64>) {
         // The i-th largest root of P_n on [-1, 1].
         let mut z = (std::f64::consts::PI * (i as f64 + 0.75) / (nf + 0.5)).cos();
         let mut dp = 1.0;
-        for _ in 0..100 {
+        for _ in 0..20 {
             let (mut p0, mut p1) = (1.0, z);
             for k in 2..=n {
                 let kf = k as f64;
@@ -188,7 +189,9 @@ pub fn gauss_legendre(n: usize) -> (Vec<f64>, Vec<f64>) {
             dp = nf * (z * pn - pm) / (z * z - 1.0);
             let dz = pn / dp;
             z -= dz;
-            if dz.abs() <= 1e-16 {
+            // Newton from Tricomi's guess converges in a few steps; below 1e-15 the next step
+            // only moves round-off.
+            if dz.abs() <= 1e-15 {
                 break;
             }
         }
@@ -202,6 +205,24 @@ pub fn gauss_legendre(n: usize) -> (Vec<f64>, Vec<f64>) {
     (x, w)
 }
 
+/// A Gauss-Legendre rule on `[0, 1]`: nodes and weights.
+type Rule = std::sync::Arc<(Vec<f64>, Vec<f64>)>;
+
+/// The `n`-point rule from a table shared by every plan of the process (each rule is computed
+/// once: a plan is built for every harmonic balance, refined ones included).
+fn shared_rule(n: usize) -> Rule {
+    static TABLE: std::sync::Mutex<Vec<Option<Rule>>> = std::sync::Mutex::new(Vec::new());
+    let mut table = TABLE
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner);
+    if table.len() <= n {
+        table.resize(n + 1, None);
+    }
+    table[n]
+        .get_or_insert_with(|| std::sync::Arc::new(gauss_legendre(n)))
+        .clone()
+}
+
 /// A quadrature of one period `tau in [0, 2 pi)` split at the switching instants of the current
 /// orbit: nodes `tau_i`, weights `w_i` (summing to 1, so `sum w_i f(tau_i)` is the mean of `f`),
 /// and the tables `cos(m tau_i)`, `sin(m tau_i)` for `m = 0..=2H` (row `m`, one column per node,
@@ -209,8 +230,8 @@ pub fn gauss_legendre(n: usize) -> (Vec<f64>, Vec<f64>) {
 #[derive(Debug, Clone)]
 pub struct EventPlan {
     layout: Layout,
-    /// Gauss-Legendre rules on `[0, 1]` by node count (computed once each).
-    rules: Vec<Option<(Vec<f64>, Vec<f64>)>>,
+    /// Gauss-Legendre rules on `[0, 1]` by node count (from the process-wide table).
+    rules: Vec<Option<Rule>>,
     events: Vec<f64>,
     tau: Vec<f64>,
     weight: Vec<f64>,
@@ -333,8 +354,10 @@ impl EventPlan {
 
     fn nodes_for(&self, length: f64) -> usize {
         let k = 2 * self.layout.harmonics;
-        BASE_NODES
-            + (NODES_PER_HARMONIC * k as f64 * length / std::f64::consts::TAU).ceil() as usize
+        let n = BASE_NODES
+            + (NODES_PER_HARMONIC * k as f64 * length / std::f64::consts::TAU).ceil() as usize;
+        // Rounded up to a multiple of 4: fewer distinct rules to compute.
+        n.next_multiple_of(4)
     }
 
     fn lay_out_nodes(&mut self) {
@@ -366,7 +389,8 @@ impl EventPlan {
                 if self.rules.len() <= n {
                     self.rules.resize(n + 1, None);
                 }
-                let (x, w) = self.rules[n].get_or_insert_with(|| gauss_legendre(n));
+                let rule = self.rules[n].get_or_insert_with(|| shared_rule(n));
+                let (x, w) = (&rule.0, &rule.1);
                 for (&u, &wu) in x.iter().zip(w.iter()) {
                     let t = a + len * u * u * (3.0 - 2.0 * u);
                     let t = if t >= tau_period { t - tau_period } else { t };

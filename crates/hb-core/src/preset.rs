@@ -24,6 +24,21 @@ pub enum Aft {
     Events,
 }
 
+impl std::str::FromStr for Aft {
+    type Err = crate::HbError;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s {
+            "sampled" => Ok(Aft::Sampled),
+            "events" => Ok(Aft::Events),
+            other => Err(crate::HbError::InvalidParameter {
+                field: "aft".into(),
+                value: other.into(),
+                allowed: "`sampled` or `events`".into(),
+            }),
+        }
+    }
+}
+
 impl Aft {
     /// The name in output files (`sampled` or `events`).
     pub fn name(self) -> &'static str {

@@ -48,6 +48,10 @@ pub struct BranchesArgs {
     /// Discretisation preset: paper or converged.
     #[arg(long, default_value = "converged")]
     pub preset: String,
+    /// Fourier coefficients of the force: `sampled` (FFT on the preset's samples) or `events`
+    /// (quadrature between the contact instants, exact to round-off; see docs/convergence.md).
+    #[arg(long, default_value = "sampled")]
+    pub aft: String,
     /// Highest period followed (1, 2, 4, ...; 2 follows the period-2 branches born on period 1).
     #[arg(long, default_value_t = 2, value_parser = super::count, allow_negative_numbers = true)]
     pub max_period: usize,
@@ -84,6 +88,7 @@ impl BranchesArgs {
             omega: None,
             plot_dof: None,
             preset: "converged".into(),
+            aft: "sampled".into(),
             max_period: 2,
             cage_multipliers: false,
             no_plots: false,
@@ -210,6 +215,7 @@ fn request(args: &BranchesArgs, loaded: crate::io::Loaded) -> Result<(Request, u
         range,
         param: args.param.clone(),
         max_period: args.max_period,
+        aft: args.aft.parse()?,
     };
     Ok((req, plot_dof))
 }
@@ -394,6 +400,7 @@ pub fn documents(
             max_period: args.max_period,
             harmonics_p1: disc1.harmonics,
             samples_p1: disc1.samples,
+            aft: disc1.aft.name(),
             floquet_method: c.settings.stability.label(),
             omega_tolerance: Num(c.settings.omega_tolerance),
         },

@@ -192,7 +192,21 @@ pub fn run(args: &ConvergenceArgs) -> Result<()> {
         }
         if let Some(dir) = &args.out {
             let mut staging = Staging::claim(dir)?;
-            crate::plot::cost_plot(&mut staging, &rows, args.omega)?;
+            let series: Vec<(String, Vec<(f64, f64)>)> = [
+                (Aft::Sampled, "sampled AFT, H = 16, N = 64 .. 16384"),
+                (Aft::Events, "event-driven AFT, H = 4 .. 32"),
+            ]
+            .iter()
+            .map(|&(aft, label)| {
+                let pts = rows
+                    .iter()
+                    .filter(|r| r.disc.aft == aft)
+                    .map(|r| (r.seconds * 1e6, r.error.max(1e-16)))
+                    .collect();
+                (label.to_string(), pts)
+            })
+            .collect();
+            crate::plot::cost_plot(&mut staging, &series, args.omega)?;
             staging.commit()?;
         }
         return Ok(());

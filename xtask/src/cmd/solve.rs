@@ -41,6 +41,10 @@ pub struct SolveArgs {
     /// > 2 * harmonics.
     #[arg(long, value_parser = super::count, allow_negative_numbers = true)]
     pub samples: Option<usize>,
+    /// Fourier coefficients of the force: `sampled` (FFT on the samples) or `events`
+    /// (quadrature between the contact instants, exact to round-off; see docs/convergence.md).
+    #[arg(long, default_value = "sampled")]
+    pub aft: String,
 }
 
 /// Checks the options against the model before any work: the preset.
@@ -139,6 +143,7 @@ pub fn solution(args: &SolveArgs, model: Model, preset: Preset) -> Result<Soluti
         preset,
         harmonics: args.harmonics,
         samples: args.samples,
+        aft: args.aft.parse()?,
     })?;
     let Solved {
         model,
@@ -164,6 +169,7 @@ pub fn solution(args: &SolveArgs, model: Model, preset: Preset) -> Result<Soluti
     point.period = Some(*period);
     point.harmonics = Some(disc.harmonics);
     point.samples = Some(disc.samples);
+    point.aft = Some(disc.aft.name());
     Ok(Solution { solved, point })
 }
 

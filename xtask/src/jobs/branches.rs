@@ -50,6 +50,8 @@ pub struct Request {
     pub param: Option<String>,
     /// Highest period followed.
     pub max_period: usize,
+    /// The AFT (the sampled one unless asked).
+    pub aft: hb_core::Aft,
 }
 
 /// Computes the diagram: the start, the branches, and, for a chosen discretisation, the
@@ -64,6 +66,7 @@ pub fn compute(req: Request, progress: &mut dyn FnMut(&str, f64)) -> Result<Comp
         range,
         param: param_pointer,
         max_period,
+        aft,
     } = req;
     let mut model = loaded.model.clone();
     let param = match (&param_pointer, range.omega) {
@@ -95,7 +98,8 @@ pub fn compute(req: Request, progress: &mut dyn FnMut(&str, f64)) -> Result<Comp
     let (lo, hi) = (range.min.min(range.max), range.min.max(range.max));
     let omega_start = range.omega.unwrap_or(range.min);
     let mut choice = discretisation_for(&model, preset, omega_start)
-        .with_context(|| format!("choosing the discretisation at Omega = {omega_start}"))?;
+        .with_context(|| format!("choosing the discretisation at Omega = {omega_start}"))?
+        .with_aft(aft);
     // With a chosen discretisation, the diagram is computed again with a finer one wherever
     // along its branches the error estimate grows beyond the target (a contact that starts
     // part-way), up to the limits.

@@ -23,6 +23,8 @@ pub struct Request {
     pub harmonics: Option<usize>,
     /// Period-1 samples instead of the preset's (period 2 uses twice as many).
     pub samples: Option<usize>,
+    /// The AFT.
+    pub aft: hb_core::Aft,
 }
 
 /// Models with more dofs than this take the large-model path: the balance condensed onto the
@@ -65,7 +67,8 @@ pub fn solve(req: &Request) -> Result<Solved> {
     }
     let omega = req.omega;
     let choice = discretisation_for(&req.model, req.preset, omega)
-        .with_context(|| format!("choosing the discretisation at Omega = {omega}"))?;
+        .with_context(|| format!("choosing the discretisation at Omega = {omega}"))?
+        .with_aft(req.aft);
     let mut disc1 = choice.period1();
     disc1.harmonics = req.harmonics.unwrap_or(disc1.harmonics);
     disc1.samples = req.samples.unwrap_or(disc1.samples);

@@ -156,6 +156,10 @@ pub struct PointJson {
     /// Samples per orbit period (`solve --json` only).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub samples: Option<usize>,
+    /// The AFT, `sampled` or `events` (`solve --json` only).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    #[schemars(extend("enum" = ["sampled", "events"]))]
+    pub aft: Option<&'static str>,
     /// The excitation frequency Omega.
     pub omega: Num,
     /// The continuation parameter's value (equal to `omega` when continuing in Omega).
@@ -255,6 +259,10 @@ pub struct SettingsJson {
     pub harmonics_p1: usize,
     /// Period-1 samples per ball passage.
     pub samples_p1: usize,
+    /// The AFT: `sampled` (FFT on the samples) or `events` (quadrature between the contact
+    /// instants; the samples then only carry the excitation).
+    #[schemars(extend("enum" = ["sampled", "events"]))]
+    pub aft: &'static str,
     /// Floquet method of the reported multipliers.
     #[schemars(extend("enum" = ["hsu", "magnus4", "magnus6"]))]
     pub floquet_method: &'static str,

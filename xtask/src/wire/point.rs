@@ -58,6 +58,7 @@ pub fn point_json<S: System>(
         period: None,
         harmonics: None,
         samples: None,
+        aft: None,
         omega: Num(orbit.omega),
         parameter: Num(parameter),
         dofs: Named(
