@@ -104,6 +104,11 @@ pub struct HarmonicBalance<S> {
     /// The tangent entries `(row, column)` that are projected: the model's
     /// [`tangent_pattern`](System::tangent_pattern), or all `n^2` by row then column.
     pairs: Vec<(usize, usize)>,
+    /// For each pair `(d, e)`, the index of `(e, d)` when it comes earlier in `pairs`: a
+    /// symmetric tangent's Galerkin coefficients are computed once.
+    mirror: Vec<Option<usize>>,
+    /// The Galerkin coefficients `a`, `b` of every pair's position tangent (this evaluation).
+    pair_ab: Vec<f64>,
     /// The AFT asked for.
     aft: Aft,
     /// The event-driven quadrature, when asked for and the model has switching functions
@@ -128,6 +133,15 @@ fn pairs_of<S: System>(system: &S) -> Vec<(usize, usize)> {
 enum Tangent {
     Position,
     Velocity,
+}
+
+/// For each pair `(d, e)` of `pairs`, the index of `(e, d)` when it comes earlier.
+fn mirror_of(pairs: &[(usize, usize)]) -> Vec<Option<usize>> {
+    pairs
+        .iter()
+        .enumerate()
+        .map(|(k, &(d, e))| pairs[..k].iter().position(|&(a, b)| (a, b) == (e, d)))
+        .collect()
 }
 
 #[derive(Debug, Clone)]
@@ -227,6 +241,8 @@ impl<S: System> HarmonicBalance<S> {
             plan,
             excitation: Vec::new(),
             excitation2: Vec::new(),
+            mirror: mirror_of(&pairs_of(&system)),
+            pair_ab: Vec::new(),
             pairs: pairs_of(&system),
             aft: disc.aft,
             events: (disc.aft == Aft::Events && system.switching_count() > 0).then(|| {
@@ -298,6 +314,7 @@ impl<S: System> HarmonicBalance<S> {
             // Entries outside the new pattern are never written again: clear them.
             self.kq.fill(0.0);
             self.kqd.fill(0.0);
+            self.mirror = mirror_of(&pairs);
             self.pairs = pairs;
         }
         self.system = system;
@@ -564,11 +581,30 @@ impl<S: System> HarmonicBalance<S> {
         let rho = self.rho();
         jac.fill(0.0);
         dr_domega.fill(0.0);
+        let mm = 2 * h + 1;
+        self.pair_ab.resize(2 * mm * self.pairs.len(), 0.0);
         for k in 0..self.pairs.len() {
             let (d, e) = self.pairs[k];
             {
                 let idx = d * n + e;
-                self.galerkin(Tangent::Position, idx);
+                // A symmetric entry with the same values bit for bit: the same coefficients.
+                let same = self.mirror[k].filter(|_| {
+                    let (x, y) = (&self.kq[idx * ns..(idx + 1) * ns], {
+                        let m = e * n + d;
+                        &self.kq[m * ns..(m + 1) * ns]
+                    });
+                    x.iter().zip(y).all(|(u, v)| u.to_bits() == v.to_bits())
+                });
+                if let Some(j) = same {
+                    let ab = &self.pair_ab[2 * mm * j..2 * mm * (j + 1)];
+                    self.a.copy_from_slice(&ab[..mm]);
+                    self.b.copy_from_slice(&ab[mm..]);
+                } else {
+                    self.galerkin(Tangent::Position, idx);
+                }
+                let ab = &mut self.pair_ab[2 * mm * k..2 * mm * (k + 1)];
+                ab[..mm].copy_from_slice(&self.a);
+                ab[mm..].copy_from_slice(&self.b);
                 add_galerkin_block(&self.a, &self.b, h, 1.0, |i, j, v| {
                     jac[(d * bl + i, e * bl + j)] += v;
                 });

@@ -226,13 +226,17 @@ pub fn error_estimate_on<B: Balance + ?Sized>(
     let n = flay.len();
     let (mut r, mut drw, mut jac) = (vec![0.0; n], vec![0.0; n], DMatrix::zeros(n, n));
     fine.try_residual_and_jacobian(&pf, omega, &mut r, &mut jac, &mut drw)?;
-    let delta =
+    let singular = HbError::SingularJacobian {
+        omega,
+        iteration: 0,
+    };
+    let delta = if flay.harmonics > lay.harmonics {
+        tail_first_correction(&jac, &r, lay, flay).ok_or(singular)?
+    } else {
         jac.lu()
             .solve(&DVector::from_column_slice(&r))
-            .ok_or(HbError::SingularJacobian {
-                omega,
-                iteration: 0,
-            })?;
+            .ok_or(singular)?
+    };
     let (mut mean, mut first) = (0.0_f64, 0.0_f64);
     for d in 0..lay.ndof {
         let m = pf[flay.mean(d)].abs();
@@ -250,6 +254,46 @@ pub fn error_estimate_on<B: Balance + ?Sized>(
         first_harmonic: first,
         absolute: delta.amax(),
     })
+}
+
+/// The refined Newton correction `J^-1 R` when the refinement adds harmonics, by one block
+/// Gauss-Seidel sweep, the added harmonics first: `D d_t = R_t`, then `A d_c = R_c - B d_t`
+/// (`A`, `B`, `D` the blocks of the refined Jacobian on the kept (`c`) and added (`t`)
+/// coefficients). At a solution of the coarse system `R_c` is the coarse residual (zero with
+/// an exact quadrature), so this is the exact correction but for the kept coefficients'
+/// coupling back into the added ones; two factorisations of half the size instead of one of the
+/// whole (a quarter of the work).
+fn tail_first_correction(
+    jac: &DMatrix<f64>,
+    r: &[f64],
+    lay: crate::Layout,
+    flay: crate::Layout,
+) -> Option<DVector<f64>> {
+    let kept: Vec<usize> = (0..flay.ndof)
+        .flat_map(|d| (0..lay.block()).map(move |i| d * flay.block() + i))
+        .collect();
+    let added: Vec<usize> = (0..flay.ndof)
+        .flat_map(|d| (lay.block()..flay.block()).map(move |i| d * flay.block() + i))
+        .collect();
+    let block = |rows: &[usize], cols: &[usize]| {
+        DMatrix::from_fn(rows.len(), cols.len(), |i, j| jac[(rows[i], cols[j])])
+    };
+    let rt = DVector::from_iterator(added.len(), added.iter().map(|&i| r[i]));
+    let dt = block(&added, &added).lu().solve(&rt)?;
+    let bdt = block(&kept, &added) * &dt;
+    let rc = DVector::from_iterator(
+        kept.len(),
+        kept.iter().enumerate().map(|(k, &i)| r[i] - bdt[k]),
+    );
+    let dc = block(&kept, &kept).lu().solve(&rc)?;
+    let mut delta = DVector::zeros(flay.len());
+    for (k, &i) in kept.iter().enumerate() {
+        delta[i] = dc[k];
+    }
+    for (k, &i) in added.iter().enumerate() {
+        delta[i] = dt[k];
+    }
+    Some(delta)
 }
 
 /// The orbit of a solution vector.

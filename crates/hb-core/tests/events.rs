@@ -263,8 +263,9 @@ fn newton_converges_to_the_limit_of_the_sampled_solutions() {
 }
 
 /// With the event-driven AFT the error estimate is the truncation's (one Newton correction with
-/// twice the harmonics): at H = 8 and 12 it is within a factor of 2 of the distance, over the
-/// first 2H harmonics, between the solution (extended by zeros) and the one at H = 64.
+/// twice the harmonics, by a block sweep): at H = 8 and 12 it equals the whole refined Newton
+/// correction to 1e-3 and the distance, over the first 2H harmonics, between the solution
+/// (extended by zeros) and the one at H = 64 to 5 % (measured: 4 digits).
 #[test]
 fn the_error_estimate_measures_the_truncation() {
     let omega = 500.0;
@@ -292,8 +293,25 @@ fn the_error_estimate_measures_the_truncation() {
         let ext = hb_core::layout::rebase(&p, hb.layout(), two, 1);
         let cut = hb_core::layout::rebase(&pf, fine.layout(), two, 1);
         let gap = max_abs(&ext.iter().zip(&cut).map(|(a, b)| a - b).collect::<Vec<_>>());
+        // The estimate's block sweep against the whole refined Newton correction (measured:
+        // equal to 4 digits, 2.318e-11 and 3.600e-12 m).
+        let mut fine_hb = newton::refined(&hb).unwrap();
+        let pf = hb_core::layout::rebase(&p, hb.layout(), fine_hb.layout(), 1);
+        let m = pf.len();
+        let (mut r, mut dw, mut jac) = (vec![0.0; m], vec![0.0; m], DMatrix::zeros(m, m));
+        fine_hb.residual_and_jacobian(&pf, omega, &mut r, &mut jac, &mut dw);
+        let full = jac
+            .lu()
+            .solve(&nalgebra::DVector::from_column_slice(&r))
+            .unwrap()
+            .amax();
         assert!(
-            est.absolute >= 0.5 * gap && est.absolute <= 2.0 * gap,
+            (est.absolute - full).abs() <= 1e-3 * full,
+            "H = {h}: block sweep {:.3e}, whole correction {full:.3e}",
+            est.absolute
+        );
+        assert!(
+            (est.absolute - gap).abs() <= 0.05 * gap,
             "H = {h}: gap {gap:.3e} m, estimate {:.3e} m",
             est.absolute
         );
