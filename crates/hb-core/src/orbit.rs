@@ -108,26 +108,33 @@ impl Orbit {
     /// `(min, max)` of every dof over one period: one scan of the series at `64 max(H, 8)`
     /// times for all dofs together, then a golden-section refinement per dof and side (the
     /// same values as [`Orbit::peak`] and [`Orbit::trough`], at a fraction of the cost).
+    ///
+    /// The scan is one inverse FFT per dof; the values at the best samples are evaluated again
+    /// by the series, as [`Orbit::peak`] does.
     pub fn extremes(&self) -> Vec<(f64, f64)> {
         let nd = self.layout.ndof;
         let n = 64 * self.layout.harmonics.max(8);
         let dt = self.duration() / n as f64;
-        let (mut q, mut qd) = (vec![0.0; nd], vec![0.0; nd]);
-        let mut best = vec![(f64::INFINITY, 0usize, f64::NEG_INFINITY, 0usize); nd];
-        for i in 0..n {
-            self.eval(i as f64 * dt, &mut q, &mut qd);
-            for (d, b) in best.iter_mut().enumerate() {
-                if q[d] < b.0 {
-                    (b.0, b.1) = (q[d], i);
-                }
-                if q[d] > b.2 {
-                    (b.2, b.3) = (q[d], i);
-                }
-            }
-        }
+        let bl = self.layout.block();
+        let mut plan = crate::AftPlan::new(1, self.layout.harmonics, n)
+            .expect("64 max(H, 8) samples exceed 2H");
+        let mut values = vec![0.0; n];
         (0..nd)
             .map(|d| {
-                let (lo, ilo, hi, ihi) = best[d];
+                plan.to_time(&self.coeffs[d * bl..(d + 1) * bl], &mut values);
+                let (mut ilo, mut ihi) = (0, 0);
+                for (i, v) in values.iter().enumerate() {
+                    if *v < values[ilo] {
+                        ilo = i;
+                    }
+                    if *v > values[ihi] {
+                        ihi = i;
+                    }
+                }
+                let (lo, hi) = (
+                    self.position(d, ilo as f64 * dt),
+                    self.position(d, ihi as f64 * dt),
+                );
                 (
                     -self.refine(d, -1.0, -lo, ilo, dt),
                     self.refine(d, 1.0, hi, ihi, dt),
