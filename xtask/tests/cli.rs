@@ -1419,3 +1419,66 @@ fn solve_with_the_event_driven_aft() {
         "{msg}"
     );
 }
+
+/// A diagram says where its stability changes unexplained: with the event-driven AFT the
+/// period-2 branch's leading multiplier crosses +1 between two consecutive points next to pd-1
+/// with no special point located between them, and diagram.json's notes name that interval;
+/// the branch file's multipliers at its ends lie on both sides of the unit circle.
+#[test]
+fn unexplained_stability_changes_are_noted() {
+    let dir = std::env::temp_dir().join(format!("hbcont-note-{}", std::process::id()));
+    let o = xtask(&[
+        "branches",
+        "--aft",
+        "events",
+        "--no-plots",
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let read = |f: &str| -> serde_json::Value {
+        serde_json::from_slice(&std::fs::read(dir.join(f)).unwrap()).unwrap()
+    };
+    let d = read("diagram.json");
+    assert_eq!(d["settings"]["aft"], "events");
+    let notes: Vec<String> = d["notes"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|n| n.as_str().unwrap().to_string())
+        .collect();
+    let note = notes
+        .iter()
+        .find(|n| n.starts_with("p2-a: the number of multipliers outside"))
+        .unwrap_or_else(|| panic!("{notes:?}"));
+    let between: Vec<f64> = note
+        .split("parameter = ")
+        .nth(1)
+        .unwrap()
+        .split(" (")
+        .next()
+        .unwrap()
+        .split(" and ")
+        .map(|v| v.parse().unwrap())
+        .collect();
+    let b = read("p2-a.json");
+    let leading = |w: f64| -> f64 {
+        let p = b["points"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|p| p["omega"].as_f64().unwrap() == w)
+            .expect("a branch point at the noted parameter");
+        let m = &p["multipliers"][0];
+        m["re"].as_f64().unwrap().hypot(m["im"].as_f64().unwrap())
+    };
+    let (a, z) = (leading(between[0]), leading(between[1]));
+    assert!((a - 1.0) * (z - 1.0) < 0.0, "{a} and {z}");
+    let specials = d["special_points"].as_array().unwrap();
+    let (lo, hi) = (between[0].min(between[1]), between[0].max(between[1]));
+    assert!(specials.iter().all(|s| {
+        let w = s["omega"].as_f64().unwrap();
+        w < lo || w > hi
+    }));
+    std::fs::remove_dir_all(&dir).ok();
+}

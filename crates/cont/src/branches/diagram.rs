@@ -423,6 +423,16 @@ pub fn diagram<S: System + Clone>(
             ));
         }
     }
+    for b in &out.branches {
+        let unexplained = unexplained_stability_changes(&b.branch);
+        if let Some(&(a, z)) = unexplained.first() {
+            out.notes.push(format!(
+                "{}: the number of multipliers outside the unit circle changes between consecutive points with no special point located between them {} time(s), first between parameter = {a} and {z} (two special points within one step, or one the test functions miss)",
+                b.id,
+                unexplained.len()
+            ));
+        }
+    }
     for (a, z) in out.period_one_gaps(lo, hi, settings.omega_tolerance) {
         out.problems.push(Problem {
             branch: None,
@@ -432,6 +442,32 @@ pub fn diagram<S: System + Clone>(
         });
     }
     Ok(out)
+}
+
+/// Consecutive points of `branch` (both with converged multipliers) between which the number of
+/// multipliers outside the unit circle (by more than 1e-6) changes while no special point was
+/// located between them: their parameters.
+fn unexplained_stability_changes(branch: &super::Branch) -> Vec<(f64, f64)> {
+    let outside = |p: &super::BranchPoint| {
+        p.stability
+            .multipliers
+            .values
+            .iter()
+            .filter(|m| m.norm() > 1.0 + 1e-6)
+            .count()
+    };
+    branch
+        .points
+        .windows(2)
+        .enumerate()
+        .filter(|(i, w)| {
+            w[0].stability.converged
+                && w[1].stability.converged
+                && outside(&w[0]) != outside(&w[1])
+                && !branch.specials.iter().any(|s| s.after == *i)
+        })
+        .map(|(_, w)| (w[0].parameter(), w[1].parameter()))
+        .collect()
 }
 
 /// The hidden PD points on the parent-period branch segment that holds the orbit a switched
