@@ -20,7 +20,9 @@ pub enum Aft {
     Sampled,
     /// The event-driven AFT ([`crate::events`]): Gauss-Legendre quadrature on the pieces
     /// between the switching instants of the current orbit, exact to round-off for forces that
-    /// are smooth between them. A model without switching functions keeps the sampled AFT.
+    /// are smooth between them and continuous across them (every law of the element library;
+    /// a force that jumps at an instant would need the instants' dependence in the Jacobian).
+    /// A model without switching functions keeps the sampled AFT.
     Events,
 }
 
