@@ -218,6 +218,7 @@ impl<S: System> HarmonicBalance<S> {
         let ns = disc.samples;
         let phi_step = system.phase_period() * period as f64 / ns as f64;
         let h = disc.harmonics;
+        let pairs = pairs_of(&system);
         let mut hb = Self {
             period,
             phases: (0..ns).map(|i| i as f64 * phi_step).collect(),
@@ -241,9 +242,9 @@ impl<S: System> HarmonicBalance<S> {
             plan,
             excitation: Vec::new(),
             excitation2: Vec::new(),
-            mirror: mirror_of(&pairs_of(&system)),
+            mirror: mirror_of(&pairs),
             pair_ab: Vec::new(),
-            pairs: pairs_of(&system),
+            pairs,
             aft: disc.aft,
             events: (disc.aft == Aft::Events && system.switching_count() > 0).then(|| {
                 EventPlan::new(Layout {
@@ -280,10 +281,10 @@ impl<S: System> HarmonicBalance<S> {
         if self.events.is_some() {
             let (bl, ns) = (self.plan.layout().block(), self.phases.len());
             let mut coeffs = |table: &[f64]| {
-                let mut out = vec![0.0; n * bl];
                 if table.is_empty() {
                     return Vec::new();
                 }
+                let mut out = vec![0.0; n * bl];
                 for d in 0..n {
                     for i in 0..ns {
                         self.block2[i] = table[i * n + d];

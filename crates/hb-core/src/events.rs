@@ -230,8 +230,6 @@ fn shared_rule(n: usize) -> Rule {
 #[derive(Debug, Clone)]
 pub struct EventPlan {
     layout: Layout,
-    /// Gauss-Legendre rules on `[0, 1]` by node count (from the process-wide table).
-    rules: Vec<Option<Rule>>,
     events: Vec<f64>,
     tau: Vec<f64>,
     weight: Vec<f64>,
@@ -242,6 +240,9 @@ pub struct EventPlan {
     scan_q: Vec<f64>,
     table: Vec<f64>,
     q: Vec<f64>,
+    /// The current series as an orbit of unit fundamental (`t = tau`), for the roots.
+    series: crate::Orbit,
+    qd: Vec<f64>,
     weighted: Vec<f64>,
 }
 
@@ -254,7 +255,6 @@ impl EventPlan {
         let scan = 4 * layout.harmonics.max(8);
         Self {
             layout,
-            rules: Vec::new(),
             events: Vec::new(),
             tau: Vec::new(),
             weight: Vec::new(),
@@ -265,6 +265,14 @@ impl EventPlan {
             scan_q: vec![0.0; layout.ndof * scan],
             table: Vec::new(),
             q: vec![0.0; layout.ndof],
+            series: crate::Orbit {
+                omega: 1.0,
+                period: 1,
+                layout,
+                coeffs: vec![0.0; layout.len()],
+                rho: 1.0,
+            },
+            qd: vec![0.0; layout.ndof],
             weighted: Vec::new(),
         }
     }
@@ -288,22 +296,6 @@ impl EventPlan {
     /// Never true after [`EventPlan::place`].
     pub fn is_empty(&self) -> bool {
         self.tau.is_empty()
-    }
-
-    /// The series `coeffs` (every dof, in the layout) at `tau`, into `q`.
-    fn series_at(layout: Layout, coeffs: &[f64], tau: f64, q: &mut [f64]) {
-        let (s1, c1) = tau.sin_cos();
-        let bl = layout.block();
-        for (d, qd) in q.iter_mut().enumerate().take(layout.ndof) {
-            *qd = coeffs[d * bl];
-        }
-        let (mut c, mut s) = (c1, s1);
-        for k in 1..=layout.harmonics {
-            for (d, qd) in q.iter_mut().enumerate().take(layout.ndof) {
-                *qd += coeffs[d * bl + 2 * k - 1] * c + coeffs[d * bl + 2 * k] * s;
-            }
-            (c, s) = (c * c1 - s * s1, s * c1 + c * s1);
-        }
     }
 
     /// Finds the switching instants of `system` along the series `p` (phase
@@ -333,10 +325,11 @@ impl EventPlan {
                 &mut self.table[i * count..(i + 1) * count],
             );
         }
-        let q = &mut self.q;
+        self.series.coeffs.copy_from_slice(p);
+        let (series, q, qd) = (&self.series, &mut self.q, &mut self.qd);
         let mut events =
             switching_roots(count, tau_period, scan, scale, &self.table, |tau, out| {
-                Self::series_at(lay, p, tau, q);
+                series.eval(tau, q, qd);
                 system.switching(phase_per_tau * tau, q, out);
             });
         events.retain(|t| t.is_finite());
@@ -386,10 +379,7 @@ impl EventPlan {
                     continue;
                 }
                 let n = self.nodes_for(len);
-                if self.rules.len() <= n {
-                    self.rules.resize(n + 1, None);
-                }
-                let rule = self.rules[n].get_or_insert_with(|| shared_rule(n));
+                let rule = shared_rule(n);
                 let (x, w) = (&rule.0, &rule.1);
                 for (&u, &wu) in x.iter().zip(w.iter()) {
                     let t = a + len * u * u * (3.0 - 2.0 * u);
