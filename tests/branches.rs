@@ -268,3 +268,80 @@ fn a_failed_switch_is_recorded_and_uses_no_id() {
         2
     );
 }
+
+/// The bearing's diagram over 480..1000 rad/s with the event-driven AFT at `h` harmonics of
+/// the period-1 orbits (`2h` on period 2).
+fn events_diagram(h: usize, aft: hb_core::Aft) -> cont::branches::Diagram {
+    let disc = move |p: usize| hb_core::Discretisation::sampled(p * h, p * 64 * h).with_aft(aft);
+    let model = bearing();
+    let x0 = model.static_deflection();
+    let mut hb = hb_core::HarmonicBalance::new(model, 1, disc(1)).unwrap();
+    let mut u = vec![0.0; hb.layout().len()];
+    u[hb.layout().mean(0)] = x0;
+    hb_core::newton::solve(&mut hb, &mut u, 480.0, &Default::default()).unwrap();
+    diagram(
+        cont::branches::HbProblem::in_omega(hb),
+        &u,
+        disc,
+        2,
+        &BranchSettings::new(480.0, 1000.0),
+        &mut |_, _| {},
+    )
+    .unwrap()
+}
+
+/// Every special point's stated discretisation error predicts how far it moves when the
+/// harmonics are doubled: with the event-driven AFT (no sampling error, so the truncation is
+/// all), the H = 16 points lie within their error bar of the H = 32 points (twice the bar plus
+/// both location tolerances), and the bars are not vacuous (at most three times the distance).
+/// Measured: the ratios lie between 0.55 and 1.0; pd-1's bar is 1.0e-4 rad/s. With the sampled
+/// AFT at the preset's 1024 samples, the fold the sampling adds next to pd-1 (absent at 2048
+/// samples and with events) has an error bar larger than its distance to pd-1.
+#[test]
+fn special_point_error_bars_predict_the_refined_locations() {
+    let (coarse, fine) = (
+        events_diagram(16, hb_core::Aft::Events),
+        events_diagram(32, hb_core::Aft::Events),
+    );
+    let ids = |d: &cont::branches::Diagram| {
+        d.specials
+            .iter()
+            .map(|s| (s.id.clone(), s.special.kind))
+            .collect::<Vec<_>>()
+    };
+    assert_eq!(ids(&coarse), ids(&fine));
+    assert_eq!(coarse.specials.len(), 9, "{:?}", ids(&coarse));
+    for (c, f) in coarse.specials.iter().zip(&fine.specials) {
+        let moved = (c.special.omega - f.special.omega).abs();
+        let bar = c
+            .special
+            .error
+            .expect("every fold, PD and NS point has an error bar");
+        let slack = c.special.tolerance + f.special.tolerance;
+        assert!(
+            moved <= 2.0 * bar + slack,
+            "{}: moved {moved:e}, bar {bar:e}",
+            c.id
+        );
+        assert!(
+            bar <= 3.0 * moved + slack,
+            "{}: moved {moved:e}, bar {bar:e}",
+            c.id
+        );
+    }
+    let sampled = events_diagram(16, hb_core::Aft::Sampled);
+    let pd1 = sampled.specials.iter().find(|s| s.id == "pd-1").unwrap();
+    let artefact = sampled
+        .specials
+        .iter()
+        .find(|s| {
+            s.special.kind == cont::branches::SpecialKind::Fold
+                && (s.special.omega - pd1.special.omega).abs() < 0.01
+        })
+        .expect("the sampled AFT's fold next to pd-1");
+    let bar = artefact.special.error.unwrap();
+    assert!(
+        bar > (artefact.special.omega - pd1.special.omega).abs(),
+        "bar {bar:e}"
+    );
+}

@@ -1420,10 +1420,14 @@ fn solve_with_the_event_driven_aft() {
     );
 }
 
-/// A diagram says where its stability changes unexplained: with the event-driven AFT the
-/// period-2 branch's leading multiplier crosses +1 between two consecutive points next to pd-1
-/// with no special point located between them, and diagram.json's notes name that interval;
-/// the branch file's multipliers at its ends lie on both sides of the unit circle.
+/// A diagram says where its stability changes with no special point to explain it: with the
+/// event-driven AFT the period-2 branch's leading multiplier crosses +1 between two consecutive
+/// points next to pd-1 with no special point located between them, and diagram.json's notes
+/// name that interval; the branch file's multipliers at its ends lie on both sides of the unit
+/// circle. The first of the two points is 2.4e-4 rad/s from pd-1, whose error bar is 1e-4
+/// rad/s: its odd harmonics are smaller than their error (relative error 0.67), and with twice
+/// the harmonics its leading multiplier moves outside the circle (0.9999983 to 1.0000056), so
+/// the note says the change lies within the discretisation error.
 #[test]
 fn unexplained_stability_changes_are_noted() {
     let dir = std::env::temp_dir().join(format!("hbcont-note-{}", std::process::id()));
@@ -1451,6 +1455,15 @@ fn unexplained_stability_changes_are_noted() {
         .iter()
         .find(|n| n.starts_with("p2-a: the number of multipliers outside"))
         .unwrap_or_else(|| panic!("{notes:?}"));
+    assert!(note.contains("(within the discretisation error"), "{note}");
+    let pd1 = d["special_points"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|s| s["id"] == "pd-1")
+        .unwrap();
+    let bar = pd1["parameter_error"].as_f64().unwrap();
+    assert!(bar > 5e-5 && bar < 2e-4, "{bar}");
     let between: Vec<f64> = note
         .split("parameter = ")
         .nth(1)

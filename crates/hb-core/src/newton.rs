@@ -221,11 +221,68 @@ pub fn error_estimate_on<B: Balance + ?Sized>(
     p: &[f64],
     omega: f64,
 ) -> Result<ErrorEstimate, HbError> {
+    refined_solution_on(fine, lay, p, omega).map(|(_, e)| e)
+}
+
+/// A coarse solution written in a refined layout, with the refined residual, `dR/dOmega` and
+/// Jacobian there.
+struct Refined {
+    pf: Vec<f64>,
+    r: Vec<f64>,
+    drw: Vec<f64>,
+    jac: DMatrix<f64>,
+}
+
+impl Refined {
+    fn at<B: Balance + ?Sized>(
+        fine: &mut B,
+        lay: crate::Layout,
+        p: &[f64],
+        omega: f64,
+    ) -> Result<Self, HbError> {
+        let flay = fine.layout();
+        let pf = crate::layout::rebase(p, lay, flay, 1);
+        let n = flay.len();
+        let (mut r, mut drw, mut jac) = (vec![0.0; n], vec![0.0; n], DMatrix::zeros(n, n));
+        fine.try_residual_and_jacobian(&pf, omega, &mut r, &mut jac, &mut drw)?;
+        Ok(Self { pf, r, drw, jac })
+    }
+}
+
+/// The refined harmonic balance with twice the harmonics and twice the samples, whatever the
+/// AFT: one correction on it estimates the whole discretisation error, truncation and
+/// sampling (the special points' error bars; [`refined`] keeps the harmonics of a sampled
+/// discretisation, whose error the samples dominate).
+///
+/// # Errors
+/// As [`HarmonicBalance::new`].
+pub fn refined_fully<S: System + Clone>(
+    hb: &HarmonicBalance<S>,
+) -> Result<HarmonicBalance<S>, HbError> {
+    let disc = hb.discretisation();
+    hb.with(
+        hb.period(),
+        crate::Discretisation {
+            harmonics: 2 * disc.harmonics,
+            samples: 2 * disc.samples,
+            ..disc
+        },
+    )
+}
+
+/// [`error_estimate_on`] with the corrected solution: `p` written in the refined layout minus
+/// the refined Newton correction (one step towards the refined solution), and the estimate.
+///
+/// # Errors
+/// [`HbError::SingularJacobian`] when the refined Jacobian cannot be factorised.
+pub fn refined_solution_on<B: Balance + ?Sized>(
+    fine: &mut B,
+    lay: crate::Layout,
+    p: &[f64],
+    omega: f64,
+) -> Result<(Vec<f64>, ErrorEstimate), HbError> {
     let flay = fine.layout();
-    let pf = crate::layout::rebase(p, lay, flay, 1);
-    let n = flay.len();
-    let (mut r, mut drw, mut jac) = (vec![0.0; n], vec![0.0; n], DMatrix::zeros(n, n));
-    fine.try_residual_and_jacobian(&pf, omega, &mut r, &mut jac, &mut drw)?;
+    let Refined { pf, r, jac, .. } = Refined::at(fine, lay, p, omega)?;
     let singular = HbError::SingularJacobian {
         omega,
         iteration: 0,
@@ -249,11 +306,61 @@ pub fn error_estimate_on<B: Balance + ?Sized>(
             first = first.max(delta[flay.cos(d, 1)].hypot(delta[flay.sin(d, 1)]) / a);
         }
     }
-    Ok(ErrorEstimate {
+    let estimate = ErrorEstimate {
         mean,
         first_harmonic: first,
         absolute: delta.amax(),
-    })
+    };
+    let corrected = pf.iter().zip(delta.iter()).map(|(a, d)| a - d).collect();
+    Ok((corrected, estimate))
+}
+
+/// The first-order shift of a fold of the coarse system under refinement: at the coarse fold
+/// `p` (written in the refined layout), `dOmega = -psi . R / (psi . dR/dOmega)` with `R` the
+/// refined residual and `psi` the refined Jacobian's left singular vector of the smallest
+/// singular value (inverse iteration on the LU of `J^T`). The fold of `R(P, Omega) + e r`
+/// moves by this to first order in `e`: only the component of the perturbation on the left
+/// null vector moves a fold.
+///
+/// # Errors
+/// [`HbError::SingularJacobian`] when the refined Jacobian cannot be factorised, or when
+/// `dR/dOmega` has no component on the null vector (not a fold).
+pub fn fold_shift_on<B: Balance + ?Sized>(
+    fine: &mut B,
+    lay: crate::Layout,
+    p: &[f64],
+    omega: f64,
+) -> Result<f64, HbError> {
+    let n = fine.layout().len();
+    let Refined { r, drw, jac, .. } = Refined::at(fine, lay, p, omega)?;
+    let singular = HbError::SingularJacobian {
+        omega,
+        iteration: 0,
+    };
+    let lu = jac.transpose().lu();
+    // Inverse iteration on J^T from a vector with every component: the gap between the
+    // smallest singular value (zero at the coarse fold, the discretisation error at the
+    // refined one) and the next makes a few steps enough.
+    let mut psi = DVector::from_fn(n, |i, _| 1.0 + (i % 7) as f64 / 7.0);
+    for _ in 0..4 {
+        let mut next = psi.clone();
+        if !lu.solve_mut(&mut next) {
+            return Err(singular);
+        }
+        let norm = next.norm();
+        if !(norm.is_finite() && norm > 0.0) {
+            return Err(singular);
+        }
+        psi = next / norm;
+    }
+    let (pr, pw) = psi
+        .iter()
+        .zip(r.iter().zip(&drw))
+        .fold((0.0, 0.0), |(a, b), (s, (ri, wi))| (a + s * ri, b + s * wi));
+    if pw == 0.0 || !pw.is_finite() {
+        return Err(singular);
+    }
+    Ok(-pr / pw)
 }
 
 /// The refined Newton correction `J^-1 R` when the refinement adds harmonics, by one block

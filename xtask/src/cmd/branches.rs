@@ -429,6 +429,7 @@ pub fn documents(
                 angle: s.special.angle.map(Num),
                 located: s.special.located,
                 omega_tolerance: Num(s.special.tolerance),
+                parameter_error: s.special.error.map(Num),
                 peak: peaks(dofs, &s.special.at.orbit),
                 child: s.child.clone(),
                 switch_error: s.switch_error.clone(),

@@ -324,6 +324,11 @@ pub struct SpecialJson {
     pub located: bool,
     /// Location tolerance in Omega (rad/s).
     pub omega_tolerance: Num,
+    /// The discretisation error of `parameter`: its first-order shift when the orbit is
+    /// refined to twice the harmonics and twice the samples (absent for branch points and for
+    /// folds in a model parameter).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub parameter_error: Option<Num>,
     /// Peak per dof at the point.
     pub peak: Named<Num>,
     /// Branch switched onto from this point, if any.

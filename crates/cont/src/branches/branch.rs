@@ -76,6 +76,10 @@ pub struct SpecialPoint {
     pub located: bool,
     /// Location tolerance in the continuation parameter.
     pub tolerance: f64,
+    /// The discretisation error of `parameter`: its first-order shift under twice the
+    /// harmonics and twice the samples (`None` for branch points, folds in a model parameter,
+    /// without error estimates, or when the refined system fails).
+    pub error: Option<f64>,
     /// The special point lies between `points[after]` and `points[after + 1]` of its branch.
     pub after: usize,
     /// The located point.
@@ -167,7 +171,8 @@ pub struct BranchSettings {
     /// only at special points; every point carries the accurate method's own error estimate).
     pub cross_check_every_point: bool,
     /// Give every point an a-posteriori discretisation error (one Newton correction on the
-    /// grid with twice the samples).
+    /// refined discretisation, [`hb_core::newton::refined`]) and every located fold, PD and NS
+    /// point its error bar ([`SpecialPoint::error`]).
     pub error_estimates: bool,
 }
 

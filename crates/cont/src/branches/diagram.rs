@@ -423,16 +423,38 @@ pub fn diagram<S: System + Clone>(
             ));
         }
     }
+    let mut notes = Vec::new();
     for b in &out.branches {
-        let unexplained = unexplained_stability_changes(&b.branch);
-        if let Some(&(a, z)) = unexplained.first() {
-            out.notes.push(format!(
+        let (mut missed, mut resolved) = (Vec::new(), Vec::new());
+        for i in unexplained_stability_changes(&b.branch) {
+            let pts = &b.branch.points;
+            let (a, z) = (pts[i].parameter(), pts[i + 1].parameter());
+            let mut problem = hb1.with(b.branch.period, b.branch.discretisation)?;
+            match within_discretisation_error(&mut problem, &pts[i], &pts[i + 1], settings) {
+                Ok(true) => resolved.push((a, z)),
+                Ok(false) => missed.push((a, z)),
+                Err(e) => {
+                    log::warn!("{}: no refined multipliers between {a} and {z}: {e}", b.id);
+                    missed.push((a, z));
+                }
+            }
+        }
+        if let Some(&(a, z)) = missed.first() {
+            notes.push(format!(
                 "{}: the number of multipliers outside the unit circle changes between consecutive points with no special point located between them {} time(s), first between parameter = {a} and {z} (two special points within one step, or one the test functions miss)",
                 b.id,
-                unexplained.len()
+                missed.len()
+            ));
+        }
+        if let Some(&(a, z)) = resolved.first() {
+            notes.push(format!(
+                "{}: the number of multipliers outside the unit circle changes between consecutive points with no special point located between them {} time(s), first between parameter = {a} and {z} (within the discretisation error: with twice the harmonics and samples, one of the two points has as many multipliers outside the circle as the other)",
+                b.id,
+                resolved.len()
             ));
         }
     }
+    out.notes.extend(notes);
     for (a, z) in out.period_one_gaps(lo, hi, settings.omega_tolerance) {
         out.problems.push(Problem {
             branch: None,
@@ -444,18 +466,47 @@ pub fn diagram<S: System + Clone>(
     Ok(out)
 }
 
+/// How many multipliers lie outside the unit circle by more than 1e-6.
+fn outside(m: &floquet::Multipliers) -> usize {
+    m.values.iter().filter(|m| m.norm() > 1.0 + 1e-6).count()
+}
+
+/// Whether the change in the number of multipliers outside the unit circle between the
+/// consecutive points `a` and `b` of a branch of `problem` lies within the discretisation
+/// error: corrected once on twice the harmonics and samples
+/// ([`hb_core::newton::refined_fully`]), the multipliers of one of the points have as many
+/// outside the circle as the other point's.
+fn within_discretisation_error<S: System + Clone>(
+    problem: &mut HbProblem<S>,
+    a: &BranchPoint,
+    b: &BranchPoint,
+    settings: &BranchSettings,
+) -> Result<bool, ContError> {
+    let stability = crate::stability::StabilitySettings {
+        cross_check: false,
+        ..settings.stability
+    };
+    let lay = problem.hb.layout();
+    let mut refined_count = |p: &BranchPoint| -> Result<usize, ContError> {
+        problem.prepare(p.parameter())?;
+        let mut full = hb_core::newton::refined_fully(&problem.hb)?;
+        let (u, _) = hb_core::newton::refined_solution_on(&mut full, lay, &p.point.u, p.omega())?;
+        let orbit = hb_core::newton::orbit(&full, &u, p.omega());
+        let s = crate::stability::orbit_stability(full.system(), &orbit, &stability)?;
+        Ok(outside(&s.multipliers))
+    };
+    let (na, nb) = (
+        outside(&a.stability.multipliers),
+        outside(&b.stability.multipliers),
+    );
+    Ok(refined_count(a)? == nb || refined_count(b)? == na)
+}
+
 /// Consecutive points of `branch` (both with converged multipliers) between which the number of
 /// multipliers outside the unit circle (by more than 1e-6) changes while no special point was
-/// located between them: their parameters.
-fn unexplained_stability_changes(branch: &super::Branch) -> Vec<(f64, f64)> {
-    let outside = |p: &super::BranchPoint| {
-        p.stability
-            .multipliers
-            .values
-            .iter()
-            .filter(|m| m.norm() > 1.0 + 1e-6)
-            .count()
-    };
+/// located between them: the index of the first of the two.
+fn unexplained_stability_changes(branch: &super::Branch) -> Vec<usize> {
+    let outside = |p: &super::BranchPoint| outside(&p.stability.multipliers);
     branch
         .points
         .windows(2)
@@ -466,7 +517,7 @@ fn unexplained_stability_changes(branch: &super::Branch) -> Vec<(f64, f64)> {
                 && outside(&w[0]) != outside(&w[1])
                 && !branch.specials.iter().any(|s| s.after == *i)
         })
-        .map(|(_, w)| (w[0].parameter(), w[1].parameter()))
+        .map(|(i, _)| i)
         .collect()
 }
 

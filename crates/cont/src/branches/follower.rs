@@ -27,6 +27,9 @@ pub(super) struct Follower<'a, S: System + Clone> {
     pub(super) timings: Timings,
     /// The refined system of the error estimates, built on first use.
     pub(super) fine: Option<HarmonicBalance<S>>,
+    /// The system with twice the harmonics and twice the samples of the special points' error
+    /// bars, built on first use.
+    pub(super) full: Option<HarmonicBalance<S>>,
 }
 
 impl<S: System + Clone> Follower<'_, S> {
@@ -110,10 +113,13 @@ impl<S: System + Clone> Follower<'_, S> {
         };
         let stab = self.settings.stability;
         let tol = self.settings.omega_tolerance;
+        // Every test value evaluated, with its parameter: the final bracket gives the test
+        // function's slope at the root (for the error bar).
+        let mut seen = vec![(a.parameter(), pick(&ta)), (b.parameter(), pick(&tb))];
         let (p, value, located) =
             self.cont
                 .locate(&a.point, &b.point, pick(&ta), pick(&tb), tol, |c, p| {
-                    Ok::<f64, ContError>(match kind {
+                    let value = match kind {
                         SpecialKind::Fold => p.tangent_lambda(),
                         SpecialKind::BranchPoint => p.det_sign,
                         _ => {
@@ -134,10 +140,23 @@ impl<S: System + Clone> Follower<'_, S> {
                                 ns
                             }
                         }
-                    })
+                    };
+                    seen.push((p.lambda, value));
+                    Ok::<f64, ContError>(value)
                 })?;
         let at = self.analyse_with(p, true)?;
         let multiplier = critical(kind, &at.stability.multipliers);
+        let error = match self.location_error(kind, &at, &seen) {
+            Ok(e) => e,
+            Err(e) => {
+                log::warn!(
+                    "no discretisation error for the {} point at {}: {e}",
+                    kind.label(),
+                    at.parameter()
+                );
+                None
+            }
+        };
         Ok(SpecialPoint {
             kind,
             omega: at.omega(),
@@ -146,10 +165,89 @@ impl<S: System + Clone> Follower<'_, S> {
             angle: (kind == SpecialKind::NeimarkSacker).then(|| multiplier.arg()),
             located,
             tolerance: tol,
+            error,
             after,
             at,
             test_value: value,
         })
+    }
+
+    /// The system of the error bars ([`hb_core::newton::refined_fully`]) holding the model at
+    /// the current parameter.
+    fn full(&mut self) -> Result<&mut HarmonicBalance<S>, ContError> {
+        let hb = &self.cont.problem().hb;
+        if self.full.is_none() {
+            self.full = Some(hb_core::newton::refined_fully(hb)?);
+        }
+        let full = self.full.as_mut().expect("built above");
+        if let Parameter::Model { .. } = self.cont.problem().param {
+            full.set_system(hb.system().clone());
+        }
+        Ok(full)
+    }
+
+    /// The discretisation error of the parameter of the special point `at`: its first-order
+    /// shift when the discretisation is refined to twice the harmonics and twice the samples
+    /// ([`hb_core::newton::refined_fully`]).
+    ///
+    /// - PD and NS: the orbit is corrected once on the refined system at the same parameter;
+    ///   the change of the located test function divided by its slope is the shift. The slope
+    ///   is the secant over the location's final bracket, the nearest values `seen` on either
+    ///   side of the root (a secant over the whole step can follow another multiplier).
+    /// - Fold (in `Omega`): the fold's shift under the refined residual,
+    ///   [`hb_core::newton::fold_shift_on`].
+    /// - Branch points, folds in a model parameter, and every point when the settings turn the
+    ///   error estimates off: none.
+    fn location_error(
+        &mut self,
+        kind: SpecialKind,
+        at: &BranchPoint,
+        seen: &[(f64, f64)],
+    ) -> Result<Option<f64>, ContError> {
+        let lay = self.cont.problem().hb.layout();
+        let in_omega = matches!(self.cont.problem().param, Parameter::Omega);
+        let stability = StabilitySettings {
+            cross_check: false,
+            ..self.settings.stability
+        };
+        let omega = at.omega();
+        match kind {
+            _ if !self.settings.error_estimates => Ok(None),
+            SpecialKind::BranchPoint => Ok(None),
+            SpecialKind::Fold if !in_omega => Ok(None),
+            SpecialKind::Fold => {
+                let full = self.full()?;
+                let shift = hb_core::newton::fold_shift_on(full, lay, &at.point.u, omega)?;
+                Ok(Some(shift.abs()))
+            }
+            SpecialKind::PeriodDoubling | SpecialKind::NeimarkSacker => {
+                let test = |m: &floquet::Multipliers| {
+                    let (pd, ns) = multiplier_tests(m);
+                    if kind == SpecialKind::PeriodDoubling {
+                        pd
+                    } else {
+                        ns
+                    }
+                };
+                let (lambda, g_at) = (at.parameter(), test(&at.stability.multipliers));
+                let nearest = |below: bool| {
+                    seen.iter()
+                        .filter(|(l, _)| (*l < lambda) == below && *l != lambda)
+                        .min_by(|x, y| (x.0 - lambda).abs().total_cmp(&(y.0 - lambda).abs()))
+                        .copied()
+                };
+                let (Some(lo), Some(hi)) = (nearest(true), nearest(false)) else {
+                    return Ok(None);
+                };
+                let slope = (hi.1 - lo.1) / (hi.0 - lo.0);
+                let full = self.full()?;
+                let (u, _) = hb_core::newton::refined_solution_on(full, lay, &at.point.u, omega)?;
+                let orbit = hb_core::newton::orbit(full, &u, omega);
+                let refined = orbit_stability(full.system(), &orbit, &stability)?;
+                let shift = (test(&refined.multipliers) - g_at) / slope;
+                Ok(shift.is_finite().then_some(shift.abs()))
+            }
+        }
     }
 
     /// Special points between two consecutive analysed points.
@@ -385,6 +483,7 @@ pub fn follow<S: System + Clone>(
         progress,
         timings: Timings::default(),
         fine: None,
+        full: None,
     }
     .run(None, first)
 }
@@ -419,6 +518,7 @@ pub fn hidden_period_doublings<S: System + Clone>(
         progress: &mut quiet,
         timings: Timings::default(),
         fine: None,
+        full: None,
     };
     let length = b.point.arclength - a.point.arclength;
     let mut prev = a.clone();

@@ -120,6 +120,7 @@ pub fn switch_period_doubling<S: System + Clone>(
         progress,
         timings,
         fine: None,
+        full: None,
     };
     let birth = follower.junction_point(&base, omega, &first);
     follower.run(Some(birth), first)
