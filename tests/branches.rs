@@ -74,8 +74,10 @@ fn default_bearing_diagram() {
     for end in [&p2.branch.points[0], p2.branch.points.last().unwrap()] {
         assert!(hb_core::layout::odd_fraction(&end.point.u, lay) == 0.0);
     }
-    // The PD is subcritical-looking: the branch first folds back just above pd-1, then runs down
-    // to a fold near 492.8 rad/s before climbing to pd-2.
+    // The PD is subcritical: the branch runs down from pd-1 to a fold near 492.8 rad/s before
+    // climbing to pd-2. (The sampled AFT at the preset's 1024 samples adds a second fold 1.5e-3
+    // rad/s above pd-1, which 2048 samples and the event-driven AFT do not have:
+    // `special_point_error_bars_predict_the_refined_locations`.)
     let kinds: Vec<(&str, f64)> = d
         .specials
         .iter()
@@ -87,8 +89,8 @@ fn default_bearing_diagram() {
         .filter(|k| k.0 == "fold")
         .map(|k| k.1)
         .collect();
-    assert_eq!(folds.len(), 2, "{kinds:?}");
-    assert!((folds[1] - 492.79).abs() < 0.05, "{kinds:?}");
+    assert_eq!(folds.len(), 1, "{kinds:?}");
+    assert!((folds[0] - 492.79).abs() < 0.05, "{kinds:?}");
     assert_eq!(kinds.iter().filter(|k| k.0 == "pd").count(), 2, "{kinds:?}");
     assert_eq!(kinds.iter().filter(|k| k.0 == "ns").count(), 4, "{kinds:?}");
 }
@@ -293,8 +295,8 @@ fn events_diagram(h: usize, aft: hb_core::Aft) -> cont::branches::Diagram {
 /// Every special point's stated discretisation error predicts how far it moves when the
 /// harmonics are doubled: with the event-driven AFT (no sampling error, so the truncation is
 /// all), the H = 16 points lie within their error bar of the H = 32 points (twice the bar plus
-/// both location tolerances), and the bars are not vacuous (at most three times the distance).
-/// Measured: the ratios lie between 0.55 and 1.0; pd-1's bar is 1.0e-4 rad/s. With the sampled
+/// both location tolerances), and the bars are not vacuous (at most twice the distance).
+/// Measured: distance over bar from 0.94 to 1.05; pd-1's bar is 9.7e-5 rad/s. With the sampled
 /// AFT at the preset's 1024 samples, the fold the sampling adds next to pd-1 (absent at 2048
 /// samples and with events) has an error bar larger than its distance to pd-1.
 #[test]
@@ -324,7 +326,7 @@ fn special_point_error_bars_predict_the_refined_locations() {
             c.id
         );
         assert!(
-            bar <= 3.0 * moved + slack,
+            bar <= 2.0 * moved + slack,
             "{}: moved {moved:e}, bar {bar:e}",
             c.id
         );

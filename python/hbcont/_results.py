@@ -102,7 +102,8 @@ class Branch(_Document):
 
 class SpecialPoint:
     """A fold, branch, period-doubling (pd) or Neimark-Sacker (ns) point of a diagram:
-    ``id``, ``kind``, ``branch``, ``omega``, ``parameter``, ``multiplier`` (complex), ``peak``,
+    ``id``, ``kind``, ``branch``, ``omega``, ``parameter``, ``parameter_error`` (its
+    discretisation error, ``None`` for branch points), ``multiplier`` (complex), ``peak``,
     ``child`` (the branch switched onto, for a pd point) and the whole entry as ``json``."""
 
     def __init__(self, entry: dict) -> None:
@@ -112,6 +113,7 @@ class SpecialPoint:
         self.branch: str = entry["branch"]
         self.omega: float = entry["omega"]
         self.parameter: float = entry["parameter"]
+        self.parameter_error: Optional[float] = entry.get("parameter_error")
         self.multiplier = complex(entry["multiplier"]["re"], entry["multiplier"]["im"])
         self.peak: Dict[str, float] = dict(entry["peak"])
         self.child = entry.get("child")

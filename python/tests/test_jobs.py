@@ -27,9 +27,10 @@ def test_default_diagram_equals_the_cli(cli, tmp_path):
     assert d.complete
     assert list(d.branches) == ["p1", "p2-a"]
     # The flagship's special points as the README's table gives them.
-    assert d.special("pd-1").omega == pytest.approx(697.5034303771329, abs=1e-9)
-    assert d.special("ns-4").omega == pytest.approx(926.5033251420532, abs=1e-9)
+    assert d.special("pd-1").omega == pytest.approx(697.503430247288, abs=1e-9)
+    assert d.special("ns-4").omega == pytest.approx(926.5033274984341, abs=1e-9)
     assert d.special("pd-1").child == "p2-a"
+    assert 5e-5 < d.special("pd-1").parameter_error < 2e-4
     assert abs(d.special("pd-1").multiplier + 1) < 1e-6
 
 

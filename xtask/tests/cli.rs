@@ -1315,7 +1315,7 @@ fn zones_cover_the_range_and_agree_with_the_branches() {
     assert_eq!(
         danger,
         [
-            (at("fold-1"), at("ns-2")),
+            (at("pd-1"), at("ns-2")),
             (at("pd-3"), at("pd-4")),
             (at("ns-3"), at("ns-4"))
         ]
@@ -1370,10 +1370,11 @@ fn a_parameter_that_cannot_vary_says_why() {
     assert!(!out.exists());
 }
 
-/// `--aft events`: the point says so, its coefficients are closer to the sampled AFT at 16
-/// times the preset's samples than the preset's own (the event-driven AFT is exact between
-/// contact instants, the sampled one converges as N^-5/2 towards it), and an unknown AFT is
-/// refused with the allowed values.
+/// The converged preset's event-driven AFT (the default, and `--aft events`): the point says
+/// so, its coefficients are closer to the sampled AFT at 16 times the preset's samples than
+/// `--aft sampled`'s at the preset's samples (the event-driven AFT is exact between contact
+/// instants, the sampled one converges as N^-5/2 towards it), and an unknown AFT is refused
+/// with the allowed values.
 #[test]
 fn solve_with_the_event_driven_aft() {
     let coefficients = |extra: &[&str]| -> (serde_json::Value, Vec<f64>) {
@@ -1395,9 +1396,12 @@ fn solve_with_the_event_driven_aft() {
     let (ev, events) = coefficients(&["--aft", "events"]);
     assert_eq!(ev["aft"], "events");
     assert_eq!(ev["harmonics"], 16);
-    let (sv, preset) = coefficients(&[]);
+    let (dv, default) = coefficients(&[]);
+    assert_eq!(dv["aft"], "events");
+    assert_eq!(default, events);
+    let (sv, preset) = coefficients(&["--aft", "sampled"]);
     assert_eq!(sv["aft"], "sampled");
-    let (_, fine) = coefficients(&["--samples", "16384"]);
+    let (_, fine) = coefficients(&["--aft", "sampled", "--samples", "16384"]);
     let size = fine.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
     let gap = |a: &[f64]| {
         a.iter()

@@ -63,7 +63,7 @@ fn a_chain_of_one_mass_is_the_default_bearing() {
             .collect()
     };
     let (sa, sb) = (omegas(&a), omegas(&b));
-    assert_eq!(sa.len(), 10);
+    assert_eq!(sa.len(), 9);
     assert_eq!(sa, sb);
 }
 

@@ -1079,7 +1079,7 @@ pub fn trace_floquet<S: System + Clone>(
                     .flatten();
                 break CurveEnd::Failed(match kink {
                     Some(jump) => format!(
-                        "{e}: the test function has a kink within a difference step of the last point (its one-sided slopes differ by {:.0} %), so the corrector's differences are no derivative there (the sampled AFT is not smooth where a contact transition crosses a sample time)",
+                        "{e}: the test function has a kink within a difference step of the last point (its one-sided slopes differ by {:.0} %), so the corrector's differences are no derivative there (with the sampled AFT, a contact transition crossing a sample time; with either AFT, one where a contact appears or vanishes, a grazing)",
                         100.0 * jump
                     ),
                     None => e.to_string(),

@@ -20,7 +20,7 @@
 //! pieces cancel), so the analytic Jacobian is the integral of the tangent alone.
 //!
 //! The rule on a piece of length `L` (of the period `2 pi`) has
-//! `BASE_NODES + ceil(NODES_PER_HARMONIC K L / (2 pi))` nodes rounded up to a multiple of 4,
+//! `BASE_NODES + ceil(NODES_PER_HARMONIC K L / (2 pi))` nodes rounded up by [`rule_size`],
 //! `K = 2H` the highest frequency
 //! the Jacobian projects; an orbit without switching is integrated by the trapezoidal rule.
 
@@ -205,6 +205,18 @@ pub fn gauss_legendre(n: usize) -> (Vec<f64>, Vec<f64>) {
     (x, w)
 }
 
+/// The rule size used for `n` nodes: `n` rounded up to a multiple of 4 up to 32, and above to
+/// a multiple of an eighth of the power of two below it (at most 1/8 more nodes). Each size is
+/// computed once per process at `O(n^2)`; the refined systems of the error estimates need
+/// pieces of several hundred nodes, whose sizes this ladder keeps to a few dozen.
+pub fn rule_size(n: usize) -> usize {
+    if n <= 32 {
+        return n.next_multiple_of(4);
+    }
+    let step = (1usize << (usize::BITS - 1 - n.leading_zeros())) / 8;
+    n.next_multiple_of(step)
+}
+
 /// A Gauss-Legendre rule on `[0, 1]`: nodes and weights.
 type Rule = std::sync::Arc<(Vec<f64>, Vec<f64>)>;
 
@@ -349,8 +361,7 @@ impl EventPlan {
         let k = 2 * self.layout.harmonics;
         let n = BASE_NODES
             + (NODES_PER_HARMONIC * k as f64 * length / std::f64::consts::TAU).ceil() as usize;
-        // Rounded up to a multiple of 4: fewer distinct rules to compute.
-        n.next_multiple_of(4)
+        rule_size(n)
     }
 
     fn lay_out_nodes(&mut self) {
@@ -509,6 +520,22 @@ impl EventPlan {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The rule sizes cover every node count with at most 1/8 (or 3 nodes) more, are multiples
+    /// of 4 and never decrease; up to 2000 nodes there are 56 of them (against 500 multiples of 4).
+    #[test]
+    fn rule_sizes_are_a_coarse_ladder() {
+        let mut sizes = std::collections::BTreeSet::new();
+        let mut last = 0;
+        for n in 1..=2000 {
+            let r = rule_size(n);
+            assert!(r >= n && r.is_multiple_of(4) && r >= last, "{n} -> {r}");
+            assert!(r <= n + 3 || (r as f64) <= 1.125 * n as f64, "{n} -> {r}");
+            sizes.insert(r);
+            last = r;
+        }
+        assert_eq!(sizes.len(), 56);
+    }
 
     /// The rule integrates polynomials up to degree `2n - 1` exactly, and its weights sum to 1.
     #[test]

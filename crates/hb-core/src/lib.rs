@@ -58,8 +58,9 @@ pub use preset::{Aft, Discretisation, Preset};
 /// and then they cost nothing). The force and its tangent matrices are filled in place at one
 /// time sample; the harmonic balance never knows which model it runs. `f_2` is the part of the
 /// excitation that scales with `Omega^2` (unbalance); `G` is the gyroscopic matrix, multiplied
-/// by `Omega` (rotordynamics). Both enter `dR/dOmega` exactly.
-pub trait System {
+/// by `Omega` (rotordynamics). Both enter `dR/dOmega` exactly. A model is `Send + Sync`: the
+/// continuation evaluates copies of it on several threads.
+pub trait System: Send + Sync {
     /// Number of degrees of freedom `n`.
     fn ndof(&self) -> usize;
     /// Mass matrix `M`, row-major `n x n` (kg).

@@ -259,15 +259,17 @@ impl Refined {
 pub fn refined_fully<S: System + Clone>(
     hb: &HarmonicBalance<S>,
 ) -> Result<HarmonicBalance<S>, HbError> {
+    hb.with(hb.period(), fully_refined(hb))
+}
+
+/// The discretisation of [`refined_fully`]: twice the harmonics and twice the samples.
+pub fn fully_refined<S: System>(hb: &HarmonicBalance<S>) -> crate::Discretisation {
     let disc = hb.discretisation();
-    hb.with(
-        hb.period(),
-        crate::Discretisation {
-            harmonics: 2 * disc.harmonics,
-            samples: 2 * disc.samples,
-            ..disc
-        },
-    )
+    crate::Discretisation {
+        harmonics: 2 * disc.harmonics,
+        samples: 2 * disc.samples,
+        ..disc
+    }
 }
 
 /// [`error_estimate_on`] with the corrected solution: `p` written in the refined layout minus

@@ -2,10 +2,14 @@
 //!
 //! * `paper`: the published discretisation, `H = 4` harmonics and `N = 16` samples per orbit
 //!   period for period 1 and (as published, not embedding period 1) for period 2.
-//! * `converged`: `H = 16` harmonics and `N = 1024` samples per ball-passage period for
-//!   period 1, chosen from the convergence study in `docs/convergence.md` (mean and first harmonic
-//!   converged to about 1e-7 relative (x), 1e-6 (y mean)); period `nu` uses `nu H` and `nu N` so that period 1 embeds
-//!   exactly.
+//! * `converged`: `H = 16` harmonics per ball-passage period for period 1 with the event-driven
+//!   AFT (exact quadrature between the contact instants: the truncation is the only error, 5e-11
+//!   relative on the bearing's orbits, and the special points' error bars are 1e-4 rad/s or
+//!   less; `docs/convergence.md`); `N = 1024` samples carry the excitation and the error
+//!   estimates of a model without switching functions, which keeps the sampled AFT. Period
+//!   `nu` uses `nu H` and `nu N` so that period 1 embeds exactly. With `N = 1024` samples the
+//!   sampled AFT costs about as much per Newton step and adds a fold next to pd-1 that is not
+//!   there (docs/convergence.md).
 
 /// How the Fourier coefficients of the nonlinear force are computed.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
@@ -102,6 +106,7 @@ impl Preset {
             Preset::Paper => Discretisation::sampled(4, 16),
             Preset::Converged => {
                 Discretisation::sampled(CONVERGED_HARMONICS * period, CONVERGED_SAMPLES * period)
+                    .with_aft(Aft::Events)
             }
         }
     }

@@ -17,7 +17,8 @@ fn events(h: usize) -> Discretisation {
 
 /// The converged preset's solution of the bearing at `omega` (sampled AFT).
 fn solved(omega: f64) -> Vec<f64> {
-    let mut hb = HarmonicBalance::new(bearing(), 1, Preset::Converged.discretisation(1)).unwrap();
+    let disc = Preset::Converged.discretisation(1).with_aft(Aft::Sampled);
+    let mut hb = HarmonicBalance::new(bearing(), 1, disc).unwrap();
     let mut p = vec![0.0; hb.layout().len()];
     p[0] = Bearing::new(BearingParams::default())
         .unwrap()

@@ -49,9 +49,10 @@ pub struct BranchesArgs {
     #[arg(long, default_value = "converged")]
     pub preset: String,
     /// Fourier coefficients of the force: `sampled` (FFT on the preset's samples) or `events`
-    /// (quadrature between the contact instants, exact to round-off; see docs/convergence.md).
-    #[arg(long, default_value = "sampled")]
-    pub aft: String,
+    /// (quadrature between the contact instants, exact to round-off; see docs/convergence.md);
+    /// default: the preset's (`events` for `converged`, `sampled` for `paper`).
+    #[arg(long)]
+    pub aft: Option<String>,
     /// Highest period followed (1, 2, 4, ...; 2 follows the period-2 branches born on period 1).
     #[arg(long, default_value_t = 2, value_parser = super::count, allow_negative_numbers = true)]
     pub max_period: usize,
@@ -88,7 +89,7 @@ impl BranchesArgs {
             omega: None,
             plot_dof: None,
             preset: "converged".into(),
-            aft: "sampled".into(),
+            aft: None,
             max_period: 2,
             cage_multipliers: false,
             no_plots: false,
@@ -215,7 +216,7 @@ fn request(args: &BranchesArgs, loaded: crate::io::Loaded) -> Result<(Request, u
         range,
         param: args.param.clone(),
         max_period: args.max_period,
-        aft: args.aft.parse()?,
+        aft: args.aft.as_deref().map(str::parse).transpose()?,
     };
     Ok((req, plot_dof))
 }
@@ -280,17 +281,22 @@ fn print_summary(c: &Computed) {
         Some(p) => p.clone(),
     };
     println!(
-        "{:<8} {:<5} {:<7} {:>16} {:>14} {:>14} {:>10}",
-        "id", "kind", "branch", head, "mu re", "mu im", "|mu|"
+        "{:<8} {:<5} {:<7} {:>16} {:>9} {:>14} {:>14} {:>10}",
+        "id", "kind", "branch", head, "+-", "mu re", "mu im", "|mu|"
     );
     for s in &c.diagram.specials {
         let m = s.special.multiplier;
+        let error = s
+            .special
+            .error
+            .map_or_else(|| "-".to_string(), |e| format!("{e:.1e}"));
         println!(
-            "{:<8} {:<5} {:<7} {:>16.7} {:>14.9} {:>14.9} {:>10.7}",
+            "{:<8} {:<5} {:<7} {:>16.7} {:>9} {:>14.9} {:>14.9} {:>10.7}",
             s.id,
             s.special.kind.label(),
             s.branch,
             s.special.parameter,
+            error,
             m.re,
             m.im,
             m.norm()

@@ -42,9 +42,10 @@ pub struct SolveArgs {
     #[arg(long, value_parser = super::count, allow_negative_numbers = true)]
     pub samples: Option<usize>,
     /// Fourier coefficients of the force: `sampled` (FFT on the samples) or `events`
-    /// (quadrature between the contact instants, exact to round-off; see docs/convergence.md).
-    #[arg(long, default_value = "sampled")]
-    pub aft: String,
+    /// (quadrature between the contact instants, exact to round-off; see docs/convergence.md);
+    /// default: the preset's (`events` for `converged`, `sampled` for `paper`).
+    #[arg(long)]
+    pub aft: Option<String>,
 }
 
 /// Checks the options against the model before any work: the preset.
@@ -143,7 +144,7 @@ pub fn solution(args: &SolveArgs, model: Model, preset: Preset) -> Result<Soluti
         preset,
         harmonics: args.harmonics,
         samples: args.samples,
-        aft: args.aft.parse()?,
+        aft: args.aft.as_deref().map(str::parse).transpose()?,
     })?;
     let Solved {
         model,

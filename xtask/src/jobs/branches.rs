@@ -50,8 +50,8 @@ pub struct Request {
     pub param: Option<String>,
     /// Highest period followed.
     pub max_period: usize,
-    /// The AFT (the sampled one unless asked).
-    pub aft: hb_core::Aft,
+    /// The AFT instead of the discretisation's (the preset's or the automatic choice's).
+    pub aft: Option<hb_core::Aft>,
 }
 
 /// Computes the diagram: the start, the branches, and, for a chosen discretisation, the
@@ -98,8 +98,10 @@ pub fn compute(req: Request, progress: &mut dyn FnMut(&str, f64)) -> Result<Comp
     let (lo, hi) = (range.min.min(range.max), range.min.max(range.max));
     let omega_start = range.omega.unwrap_or(range.min);
     let mut choice = discretisation_for(&model, preset, omega_start)
-        .with_context(|| format!("choosing the discretisation at Omega = {omega_start}"))?
-        .with_aft(aft);
+        .with_context(|| format!("choosing the discretisation at Omega = {omega_start}"))?;
+    if let Some(aft) = aft {
+        choice = choice.with_aft(aft);
+    }
     // With a chosen discretisation, the diagram is computed again with a finer one wherever
     // along its branches the error estimate grows beyond the target (a contact that starts
     // part-way), up to the limits.

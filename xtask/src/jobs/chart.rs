@@ -137,7 +137,7 @@ fn diagram(req: &Request, loaded: Loaded, progress: &mut dyn FnMut(&str, f64)) -
             },
             param: None,
             max_period: req.max_period,
-            aft: hb_core::Aft::Sampled,
+            aft: None,
         },
         progress,
     )

@@ -23,8 +23,8 @@ pub struct Request {
     pub harmonics: Option<usize>,
     /// Period-1 samples instead of the preset's (period 2 uses twice as many).
     pub samples: Option<usize>,
-    /// The AFT.
-    pub aft: hb_core::Aft,
+    /// The AFT instead of the discretisation's.
+    pub aft: Option<hb_core::Aft>,
 }
 
 /// Models with more dofs than this take the large-model path: the balance condensed onto the
@@ -66,9 +66,11 @@ pub fn solve(req: &Request) -> Result<Solved> {
         return solve_large(req);
     }
     let omega = req.omega;
-    let choice = discretisation_for(&req.model, req.preset, omega)
-        .with_context(|| format!("choosing the discretisation at Omega = {omega}"))?
-        .with_aft(req.aft);
+    let mut choice = discretisation_for(&req.model, req.preset, omega)
+        .with_context(|| format!("choosing the discretisation at Omega = {omega}"))?;
+    if let Some(aft) = req.aft {
+        choice = choice.with_aft(aft);
+    }
     let mut disc1 = choice.period1();
     disc1.harmonics = req.harmonics.unwrap_or(disc1.harmonics);
     disc1.samples = req.samples.unwrap_or(disc1.samples);
@@ -122,8 +124,9 @@ pub fn solve(req: &Request) -> Result<Solved> {
 /// The large-model path of [`solve`] (period 1, the preset's discretisation or the one asked
 /// for): Newton on the condensed balance from its static cold start, the whole model's orbit
 /// expanded, the leading multipliers by Arnoldi under the acceptance rule, and the error
-/// estimate on the condensed balance with the samples doubled (the nonlinear dofs'
-/// coefficients; the linear ones follow from them exactly).
+/// estimate on the condensed balance with the samples doubled, or the harmonics with the
+/// event-driven AFT (the nonlinear dofs' coefficients; the linear ones follow from them
+/// exactly).
 fn solve_large(req: &Request) -> Result<Solved> {
     let omega = req.omega;
     if req.period != 1 {
@@ -135,6 +138,9 @@ fn solve_large(req: &Request) -> Result<Solved> {
         );
     }
     let mut disc = req.preset.discretisation(1);
+    if let Some(aft) = req.aft {
+        disc = disc.with_aft(aft);
+    }
     disc.harmonics = req.harmonics.unwrap_or(disc.harmonics);
     disc.samples = req.samples.unwrap_or(disc.samples);
     let mut cond = hb_core::Condensed::new(&req.model, 1, disc)?;
@@ -160,11 +166,14 @@ fn solve_large(req: &Request) -> Result<Solved> {
         ..Default::default()
     };
     let lead = cont::large::leading_multipliers(&cond, &p, omega, &settings)?;
+    // As `newton::refined`: twice the samples, or with the event-driven AFT (exact quadrature)
+    // twice the harmonics.
+    let events = disc.aft == hb_core::Aft::Events;
     let mut fine = hb_core::Condensed::new(
         &req.model,
         1,
         Discretisation {
-            harmonics: disc.harmonics,
+            harmonics: if events { 2 } else { 1 } * disc.harmonics,
             samples: 2 * disc.samples,
             ..disc
         },

@@ -448,7 +448,7 @@ pub fn diagram<S: System + Clone>(
         }
         if let Some(&(a, z)) = resolved.first() {
             notes.push(format!(
-                "{}: the number of multipliers outside the unit circle changes between consecutive points with no special point located between them {} time(s), first between parameter = {a} and {z} (within the discretisation error: with twice the harmonics and samples, one of the two points has as many multipliers outside the circle as the other)",
+                "{}: the number of multipliers outside the unit circle changes between consecutive points with no special point located between them {} time(s), first between parameter = {a} and {z} (within the discretisation error: one of the two points has its first harmonic uncertain by more than 10 %, or with twice the harmonics and samples as many multipliers outside the circle as the other)",
                 b.id,
                 resolved.len()
             ));
@@ -466,6 +466,10 @@ pub fn diagram<S: System + Clone>(
     Ok(out)
 }
 
+/// The relative error estimate of a point's first harmonic above which its orbit is not
+/// resolved by the discretisation (nor, then, its stability).
+const UNRESOLVED_FIRST_HARMONIC: f64 = 0.1;
+
 /// How many multipliers lie outside the unit circle by more than 1e-6.
 fn outside(m: &floquet::Multipliers) -> usize {
     m.values.iter().filter(|m| m.norm() > 1.0 + 1e-6).count()
@@ -473,15 +477,24 @@ fn outside(m: &floquet::Multipliers) -> usize {
 
 /// Whether the change in the number of multipliers outside the unit circle between the
 /// consecutive points `a` and `b` of a branch of `problem` lies within the discretisation
-/// error: corrected once on twice the harmonics and samples
-/// ([`hb_core::newton::refined_fully`]), the multipliers of one of the points have as many
-/// outside the circle as the other point's.
+/// error: the first harmonic of one of the points is uncertain by more than
+/// [`UNRESOLVED_FIRST_HARMONIC`] (its error estimate; next to a junction the switched branch's
+/// odd harmonics can be smaller than their error), or, corrected once on twice the harmonics
+/// and samples ([`hb_core::newton::refined_fully`]), the multipliers of one of the points have
+/// as many outside the circle as the other point's.
 fn within_discretisation_error<S: System + Clone>(
     problem: &mut HbProblem<S>,
     a: &BranchPoint,
     b: &BranchPoint,
     settings: &BranchSettings,
 ) -> Result<bool, ContError> {
+    let unresolved = |p: &BranchPoint| {
+        p.error
+            .is_some_and(|e| e.first_harmonic > UNRESOLVED_FIRST_HARMONIC)
+    };
+    if unresolved(a) || unresolved(b) {
+        return Ok(true);
+    }
     let stability = crate::stability::StabilitySettings {
         cross_check: false,
         ..settings.stability

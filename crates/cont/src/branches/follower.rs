@@ -33,8 +33,15 @@ pub(super) struct Follower<'a, S: System + Clone> {
 }
 
 impl<S: System + Clone> Follower<'_, S> {
-    /// Orbit and multipliers of a point; the Hsu cross-check only where `cross_check`.
-    fn analyse_with(&mut self, point: Point, cross_check: bool) -> Result<BranchPoint, ContError> {
+    /// Orbit and multipliers of a point; the Hsu cross-check only where `cross_check`; the
+    /// error estimate too where `estimate` (the branch's points get theirs at its end, in
+    /// parallel: [`Self::estimate_all`]).
+    fn analyse_with(
+        &mut self,
+        point: Point,
+        cross_check: bool,
+        estimate: bool,
+    ) -> Result<BranchPoint, ContError> {
         let orbit = self.cont.problem_mut().orbit(&point.u, point.lambda)?;
         let hb = &self.cont.problem().hb;
         let settings = StabilitySettings {
@@ -44,7 +51,7 @@ impl<S: System + Clone> Follower<'_, S> {
         let t0 = std::time::Instant::now();
         let stability = orbit_stability(hb.system(), &orbit, &settings)?;
         self.timings.floquet += t0.elapsed();
-        let error = if self.settings.error_estimates {
+        let error = if estimate && self.settings.error_estimates {
             let t1 = std::time::Instant::now();
             let lay = hb.layout();
             if self.fine.is_none() {
@@ -70,7 +77,54 @@ impl<S: System + Clone> Follower<'_, S> {
 
     fn analyse(&mut self, point: Point) -> Result<BranchPoint, ContError> {
         let all = self.settings.cross_check_every_point;
-        self.analyse_with(point, all)
+        self.analyse_with(point, all, false)
+    }
+
+    /// The error estimates of the points that have none, on the two cores: each one Newton
+    /// correction on the refined system ([`hb_core::newton::refined`]) with the model at the
+    /// point's parameter, independent of the others (the same numbers as one at a time). An
+    /// estimate that fails (a singular refined Jacobian) is left out with a warning.
+    fn estimate_all(&mut self, points: &mut [BranchPoint]) -> Result<(), ContError> {
+        use rayon::prelude::*;
+        if !self.settings.error_estimates {
+            return Ok(());
+        }
+        let t0 = std::time::Instant::now();
+        let problem = self.cont.problem();
+        if self.fine.is_none() {
+            self.fine = Some(hb_core::newton::refined(&problem.hb)?);
+        }
+        let fine = self.fine.as_ref().expect("built above");
+        let lay = problem.hb.layout();
+        let in_model = matches!(problem.param, Parameter::Model { .. });
+        points
+            .par_iter_mut()
+            .filter(|p| p.error.is_none())
+            .for_each_init(
+                || (fine.clone(), problem.clone()),
+                |(fine, problem), p| {
+                    let estimate = (|| -> Result<_, ContError> {
+                        if in_model {
+                            problem.prepare(p.parameter())?;
+                            fine.set_system(problem.hb.system().clone());
+                        }
+                        Ok(hb_core::newton::error_estimate_on(
+                            fine,
+                            lay,
+                            &p.point.u,
+                            p.orbit.omega,
+                        )?)
+                    })();
+                    match estimate {
+                        Ok(e) => p.error = Some(e),
+                        Err(e) => {
+                            log::warn!("no error estimate at parameter = {}: {e}", p.parameter())
+                        }
+                    }
+                },
+            );
+        self.timings.estimates += t0.elapsed();
+        Ok(())
     }
 
     /// A point at a junction with the parent branch (odd harmonics zero), with the tangent and
@@ -144,7 +198,7 @@ impl<S: System + Clone> Follower<'_, S> {
                     seen.push((p.lambda, value));
                     Ok::<f64, ContError>(value)
                 })?;
-        let at = self.analyse_with(p, true)?;
+        let at = self.analyse_with(p, true, true)?;
         let multiplier = critical(kind, &at.stability.multipliers);
         let error = match self.location_error(kind, &at, &seen) {
             Ok(e) => e,
@@ -177,7 +231,15 @@ impl<S: System + Clone> Follower<'_, S> {
     fn full(&mut self) -> Result<&mut HarmonicBalance<S>, ContError> {
         let hb = &self.cont.problem().hb;
         if self.full.is_none() {
-            self.full = Some(hb_core::newton::refined_fully(hb)?);
+            // With the event-driven AFT the error estimates' refined system is this one.
+            let same = self
+                .fine
+                .as_ref()
+                .filter(|f| f.discretisation() == hb_core::newton::fully_refined(hb));
+            self.full = Some(match same {
+                Some(f) => f.clone(),
+                None => hb_core::newton::refined_fully(hb)?,
+            });
         }
         let full = self.full.as_mut().expect("built above");
         if let Parameter::Model { .. } = self.cont.problem().param {
@@ -192,8 +254,9 @@ impl<S: System + Clone> Follower<'_, S> {
     ///
     /// - PD and NS: the orbit is corrected once on the refined system at the same parameter;
     ///   the change of the located test function divided by its slope is the shift. The slope
-    ///   is the secant over the location's final bracket, the nearest values `seen` on either
-    ///   side of the root (a secant over the whole step can follow another multiplier).
+    ///   is the secant between the nearest values `seen` by the location on either side of the
+    ///   root at least a thousandth of the step from it (a secant over the whole step can
+    ///   follow another multiplier; one over the last bracket, the test values' own error).
     /// - Fold (in `Omega`): the fold's shift under the refined residual,
     ///   [`hb_core::newton::fold_shift_on`].
     /// - Branch points, folds in a model parameter, and every point when the settings turn the
@@ -230,10 +293,23 @@ impl<S: System + Clone> Follower<'_, S> {
                     }
                 };
                 let (lambda, g_at) = (at.parameter(), test(&at.stability.multipliers));
+                // At least a thousandth of the step from the root: nearer, the test values'
+                // own error (the multipliers' 1e-10) shows in the slope.
+                let step = seen.iter().map(|s| s.0).fold(f64::NEG_INFINITY, f64::max)
+                    - seen.iter().map(|s| s.0).fold(f64::INFINITY, f64::min);
                 let nearest = |below: bool| {
-                    seen.iter()
-                        .filter(|(l, _)| (*l < lambda) == below && *l != lambda)
+                    let side = || {
+                        seen.iter()
+                            .filter(|(l, _)| (*l < lambda) == below && *l != lambda)
+                    };
+                    side()
+                        .filter(|(l, _)| (l - lambda).abs() >= 1e-3 * step)
                         .min_by(|x, y| (x.0 - lambda).abs().total_cmp(&(y.0 - lambda).abs()))
+                        .or_else(|| {
+                            side().max_by(|x, y| {
+                                (x.0 - lambda).abs().total_cmp(&(y.0 - lambda).abs())
+                            })
+                        })
                         .copied()
                 };
                 let (Some(lo), Some(hi)) = (nearest(true), nearest(false)) else {
@@ -431,6 +507,7 @@ impl<S: System + Clone> Follower<'_, S> {
                 Err(e) => break BranchEnd::Failed(e),
             }
         };
+        self.estimate_all(&mut points)?;
         Ok(Branch {
             timings: self.timings,
             period,
