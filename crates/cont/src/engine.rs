@@ -246,7 +246,7 @@ pub enum StepOutcome {
 }
 
 /// A pseudo-arclength continuation in progress: a value you step.
-#[derive(Debug)]
+#[derive(Debug, Clone)]
 pub struct Continuation<P> {
     problem: P,
     settings: Settings,

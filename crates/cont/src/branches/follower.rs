@@ -326,6 +326,59 @@ impl<S: System + Clone> Follower<'_, S> {
         }
     }
 
+    /// The special points between `points[i]` and `points[i + 1]` for every `i` of `pending`
+    /// (the steps of the branch), in order: each step's location independent of the others,
+    /// on the two cores, by a copy of this follower (the same numbers as one at a time). On a
+    /// failure: the first failing step, the points found before it, and the error.
+    fn detect_all(
+        &mut self,
+        pending: &[usize],
+        points: &[BranchPoint],
+    ) -> Result<Vec<SpecialPoint>, (usize, Vec<SpecialPoint>, ContError)> {
+        use rayon::prelude::*;
+        let t0 = std::time::Instant::now();
+        let changes = |a: &BranchPoint, b: &BranchPoint| {
+            let (ta, tb) = (tests_of(a), tests_of(b));
+            ta.fold * tb.fold < 0.0
+                || ta.bp * tb.bp < 0.0
+                || ta.pd * tb.pd < 0.0
+                || ta.ns * tb.ns < 0.0
+        };
+        let steps: Vec<usize> = pending
+            .iter()
+            .copied()
+            .filter(|&i| changes(&points[i], &points[i + 1]))
+            .collect();
+        let (settings, cont, fine, full) = (self.settings, &self.cont, &self.fine, &self.full);
+        let switched = self.switched;
+        let found: Vec<Result<Vec<SpecialPoint>, ContError>> = steps
+            .par_iter()
+            .map(|&i| {
+                let mut quiet = |_: f64| {};
+                let mut copy = Follower {
+                    settings,
+                    cont: cont.clone(),
+                    switched,
+                    junctions: vec![],
+                    progress: &mut quiet,
+                    timings: Timings::default(),
+                    fine: fine.clone(),
+                    full: full.clone(),
+                };
+                copy.detect_untimed(&points[i], &points[i + 1], i)
+            })
+            .collect();
+        self.timings.location += t0.elapsed();
+        let mut specials = Vec::new();
+        for (&i, f) in steps.iter().zip(found) {
+            match f {
+                Ok(f) => specials.extend(f),
+                Err(e) => return Err((i, specials, e)),
+            }
+        }
+        Ok(specials)
+    }
+
     /// Special points between two consecutive analysed points.
     fn detect(
         &mut self,
@@ -407,7 +460,7 @@ impl<S: System + Clone> Follower<'_, S> {
             points.push(self.analyse(b)?);
         }
         points.push(self.analyse(first)?);
-        let mut specials = Vec::new();
+        let mut pending = Vec::new();
         (self.progress)(points[0].parameter());
         let end = loop {
             let t0 = std::time::Instant::now();
@@ -488,11 +541,8 @@ impl<S: System + Clone> Follower<'_, S> {
                         }
                         break BranchEnd::Returned(omega_c);
                     }
-                    let found = match self.detect(&a, &b, points.len() - 1) {
-                        Ok(f) => f,
-                        Err(e) => break BranchEnd::Failed(e),
-                    };
-                    specials.extend(found);
+                    // Special points are detected and located at the end, on both cores.
+                    pending.push(points.len() - 1);
                     points.push(b);
                 }
                 Ok(StepOutcome::Done(reason)) => {
@@ -505,6 +555,14 @@ impl<S: System + Clone> Follower<'_, S> {
                     }
                 }
                 Err(e) => break BranchEnd::Failed(e),
+            }
+        };
+        let (specials, end) = match self.detect_all(&pending, &points) {
+            Ok(specials) => (specials, end),
+            Err((i, specials, e)) => {
+                // As if the branch had ended at the step whose location failed.
+                points.truncate(i + 1);
+                (specials, BranchEnd::Failed(e))
             }
         };
         self.estimate_all(&mut points)?;
@@ -619,5 +677,6 @@ pub fn hidden_period_doublings<S: System + Clone>(
         }
         prev = next;
     }
+    f.estimate_all(&mut inside)?;
     Ok((inside, found))
 }
