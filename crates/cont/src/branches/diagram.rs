@@ -500,12 +500,17 @@ fn within_discretisation_error<S: System + Clone>(
         ..settings.stability
     };
     let lay = problem.hb.layout();
+    let mut full = hb_core::newton::refined_fully(&problem.hb)?;
     let mut refined_count = |p: &BranchPoint| -> Result<usize, ContError> {
         problem.prepare(p.parameter())?;
-        let mut full = hb_core::newton::refined_fully(&problem.hb)?;
-        let (u, _) = hb_core::newton::refined_solution_on(&mut full, lay, &p.point.u, p.omega())?;
-        let orbit = hb_core::newton::orbit(&full, &u, p.omega());
-        let s = crate::stability::orbit_stability(full.system(), &orbit, &stability)?;
+        full.set_system(problem.hb.system().clone());
+        let s = super::test_functions::refined_stability(
+            &mut full,
+            lay,
+            &p.point.u,
+            p.omega(),
+            &stability,
+        )?;
         Ok(outside(&s.multipliers))
     };
     let (na, nb) = (

@@ -3,7 +3,9 @@
 
 use hb_core::{HarmonicBalance, System};
 
-use super::test_functions::{critical, multiplier_tests, off_circle, tests_of, Tests};
+use super::test_functions::{
+    critical, multiplier_tests, off_circle, refined_stability, tests_of, Tests,
+};
 use super::{
     odd_fraction, odd_indices, Branch, BranchEnd, BranchPoint, BranchSettings, HbProblem,
     Parameter, SpecialKind, SpecialPoint, Timings,
@@ -317,9 +319,7 @@ impl<S: System + Clone> Follower<'_, S> {
                 };
                 let slope = (hi.1 - lo.1) / (hi.0 - lo.0);
                 let full = self.full()?;
-                let (u, _) = hb_core::newton::refined_solution_on(full, lay, &at.point.u, omega)?;
-                let orbit = hb_core::newton::orbit(full, &u, omega);
-                let refined = orbit_stability(full.system(), &orbit, &stability)?;
+                let refined = refined_stability(full, lay, &at.point.u, omega, &stability)?;
                 let shift = (test(&refined.multipliers) - g_at) / slope;
                 Ok(shift.is_finite().then_some(shift.abs()))
             }
@@ -337,17 +337,10 @@ impl<S: System + Clone> Follower<'_, S> {
     ) -> Result<Vec<SpecialPoint>, (usize, Vec<SpecialPoint>, ContError)> {
         use rayon::prelude::*;
         let t0 = std::time::Instant::now();
-        let changes = |a: &BranchPoint, b: &BranchPoint| {
-            let (ta, tb) = (tests_of(a), tests_of(b));
-            ta.fold * tb.fold < 0.0
-                || ta.bp * tb.bp < 0.0
-                || ta.pd * tb.pd < 0.0
-                || ta.ns * tb.ns < 0.0
-        };
         let steps: Vec<usize> = pending
             .iter()
             .copied()
-            .filter(|&i| changes(&points[i], &points[i + 1]))
+            .filter(|&i| tests_of(&points[i]).any_sign_change(&tests_of(&points[i + 1])))
             .collect();
         let (settings, cont, fine, full) = (self.settings, &self.cont, &self.fine, &self.full);
         let switched = self.switched;

@@ -43,6 +43,32 @@ pub(super) fn off_circle(m: &Multipliers) -> f64 {
         .fold(f64::INFINITY, f64::min)
 }
 
+impl Tests {
+    /// Whether any test function changes sign between `self` and `other` (a step that may hold
+    /// a special point).
+    pub(super) fn any_sign_change(&self, other: &Tests) -> bool {
+        self.fold * other.fold < 0.0
+            || self.bp * other.bp < 0.0
+            || self.pd * other.pd < 0.0
+            || self.ns * other.ns < 0.0
+    }
+}
+
+/// The orbit of `u` (layout `lay`) corrected once on the refined system `full` at `omega`
+/// ([`hb_core::newton::refined_solution_on`]), and its stability: the multipliers with
+/// twice the harmonics and samples that the error bars and the stability notes compare with.
+pub(super) fn refined_stability<S: hb_core::System>(
+    full: &mut hb_core::HarmonicBalance<S>,
+    lay: hb_core::Layout,
+    u: &[f64],
+    omega: f64,
+    settings: &crate::stability::StabilitySettings,
+) -> Result<crate::stability::StabilityReport, crate::ContError> {
+    let (refined, _) = hb_core::newton::refined_solution_on(full, lay, u, omega)?;
+    let orbit = hb_core::newton::orbit(full, &refined, omega);
+    crate::stability::orbit_stability(full.system(), &orbit, settings)
+}
+
 pub(super) fn tests_of(p: &BranchPoint) -> Tests {
     let (pd, ns) = multiplier_tests(&p.stability.multipliers);
     Tests {
