@@ -187,27 +187,27 @@ pub fn error_estimate<S: System + Clone>(
 /// # Errors
 /// As [`HarmonicBalance::new`].
 pub fn refined<S: System + Clone>(hb: &HarmonicBalance<S>) -> Result<HarmonicBalance<S>, HbError> {
-    let disc = hb.discretisation();
-    if disc.aft == crate::Aft::Events && hb.event_quadrature().is_some() {
-        // The quadrature is exact to round-off: what is left is the truncation, estimated with
-        // twice the harmonics.
-        return hb.with(
-            hb.period(),
-            crate::Discretisation {
-                harmonics: 2 * disc.harmonics,
-                samples: 2 * disc.samples,
-                ..disc
-            },
-        );
-    }
+    let events = hb.event_quadrature().is_some();
     hb.with(
         hb.period(),
-        crate::Discretisation {
-            harmonics: disc.harmonics,
-            samples: 2 * disc.samples,
-            ..disc
-        },
+        refined_discretisation(hb.discretisation(), events),
     )
+}
+
+/// The discretisation of [`refined`] for `disc`: twice the samples, or, with the event-driven
+/// AFT on a model with switching functions (`events`: the quadrature is exact to round-off,
+/// what is left is the truncation), twice the harmonics as well.
+pub fn refined_discretisation(disc: crate::Discretisation, events: bool) -> crate::Discretisation {
+    let harmonics = if disc.aft == crate::Aft::Events && events {
+        2 * disc.harmonics
+    } else {
+        disc.harmonics
+    };
+    crate::Discretisation {
+        harmonics,
+        samples: 2 * disc.samples,
+        ..disc
+    }
 }
 
 /// [`error_estimate`] with a prepared refined system `fine` (see [`refined`]); `lay` is the

@@ -166,18 +166,9 @@ fn solve_large(req: &Request) -> Result<Solved> {
         ..Default::default()
     };
     let lead = cont::large::leading_multipliers(&cond, &p, omega, &settings)?;
-    // As `newton::refined`: twice the samples, or with the event-driven AFT (exact quadrature)
-    // twice the harmonics.
-    let events = disc.aft == hb_core::Aft::Events;
-    let mut fine = hb_core::Condensed::new(
-        &req.model,
-        1,
-        Discretisation {
-            harmonics: if events { 2 } else { 1 } * disc.harmonics,
-            samples: 2 * disc.samples,
-            ..disc
-        },
-    )?;
+    let events = cond.local().event_quadrature().is_some();
+    let mut fine =
+        hb_core::Condensed::new(&req.model, 1, newton::refined_discretisation(disc, events))?;
     let error = newton::error_estimate_on(&mut fine, cond.layout(), &p, omega)?;
     Ok(Solved {
         model: req.model.clone(),
