@@ -91,7 +91,7 @@ fn switching_direction_is_the_floquet_eigenvector_of_minus_one() {
     let (hb, orbit) = bearing_p1(Preset::Converged, omega);
     let mut hb2 = hb.with(2, Preset::Converged.discretisation(2)).unwrap();
     let base = hb_core::layout::rebase(&orbit.coeffs, hb.layout(), hb2.layout(), 2);
-    let (dir, sigma) = cont::branches::odd_null_direction(&mut hb2, &base, omega);
+    let (dir, sigma) = cont::branches::odd_null_direction(&mut hb2, &base, omega).unwrap();
     assert!(
         sigma < 1e-6,
         "odd block nearly singular at the PD: {sigma:e}"

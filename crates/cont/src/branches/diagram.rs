@@ -2,14 +2,14 @@
 //! with ids for the branches and special points.
 
 use hb_core::newton::{NewtonReport, NewtonSettings};
-use hb_core::{Discretisation, System};
+use hb_core::Discretisation;
 
 use super::follower::hidden_period_doublings;
 use super::{
     follow, odd_fraction, solve_with_fallback, switch_period_doubling, Branch, BranchEnd,
-    BranchPoint, BranchSettings, HbProblem, SpecialKind, SpecialPoint, Timings,
+    BranchPoint, BranchProblem, BranchSettings, SpecialKind, SpecialPoint, Timings,
 };
-use crate::stability::{orbit_stability, StabilitySettings};
+use crate::stability::StabilitySettings;
 use crate::ContError;
 
 /// A branch of the diagram with its id and origin.
@@ -153,8 +153,8 @@ fn joins(a: &Branch, b: &Branch, cont: &crate::engine::Settings, tol: f64) -> Op
 /// # Errors
 /// When the period-1 branch cannot start. Failures later end the affected branch (kept, with
 /// [`BranchEnd::Failed`]).
-pub fn diagram<S: System + Clone>(
-    hb1: HbProblem<S>,
+pub fn diagram<P: BranchProblem>(
+    hb1: P,
     u0: &[f64],
     disc: impl Fn(usize) -> Discretisation,
     max_period: usize,
@@ -243,7 +243,7 @@ pub fn diagram<S: System + Clone>(
         }
         let parent_hb = hbs
             .iter()
-            .find(|h| h.hb.period() == period)
+            .find(|h| h.period() == period)
             .expect("parent system")
             .clone();
         let letter = letters.entry(2 * period).or_insert(b'a');
@@ -294,7 +294,7 @@ pub fn diagram<S: System + Clone>(
             }
         };
         *letters.get_mut(&(2 * period)).expect("letter") += 1;
-        if !hbs.iter().any(|h| h.hb.period() == 2 * period) {
+        if !hbs.iter().any(|h| h.period() == 2 * period) {
             hbs.push(parent_hb.with(2 * period, disc(2 * period))?);
         }
         out.specials[idx].child = Some(id.clone());
@@ -482,8 +482,8 @@ fn outside(m: &floquet::Multipliers) -> usize {
 /// odd harmonics can be smaller than their error), or, corrected once on twice the harmonics
 /// and samples ([`hb_core::newton::refined_fully`]), the multipliers of one of the points have
 /// as many outside the circle as the other point's.
-fn within_discretisation_error<S: System + Clone>(
-    problem: &mut HbProblem<S>,
+fn within_discretisation_error<P: BranchProblem>(
+    problem: &mut P,
     a: &BranchPoint,
     b: &BranchPoint,
     settings: &BranchSettings,
@@ -499,18 +499,9 @@ fn within_discretisation_error<S: System + Clone>(
         cross_check: false,
         ..settings.stability
     };
-    let lay = problem.hb.layout();
-    let mut full = hb_core::newton::refined_fully(&problem.hb)?;
+    let mut full = problem.refined_fully(None)?;
     let mut refined_count = |p: &BranchPoint| -> Result<usize, ContError> {
-        problem.prepare(p.parameter())?;
-        full.set_system(problem.hb.system().clone());
-        let s = super::test_functions::refined_stability(
-            &mut full,
-            lay,
-            &p.point.u,
-            p.omega(),
-            &stability,
-        )?;
+        let s = problem.refined_stability(&mut full, &p.point.u, p.parameter(), &stability)?;
         Ok(outside(&s.multipliers))
     };
     let (na, nb) = (
@@ -544,9 +535,9 @@ fn unexplained_stability_changes(branch: &super::Branch) -> Vec<usize> {
 /// are nearest to those of the switched branch's last point: the branch, the segment's first
 /// index, the analysed points inside it and the PD points found. `None` when no segment
 /// brackets `w` or none is found there.
-fn hidden_junction<S: System + Clone>(
+fn hidden_junction<P: BranchProblem>(
     out: &Diagram,
-    parent: &HbProblem<S>,
+    parent: &P,
     settings: &BranchSettings,
     period: usize,
     w: f64,
@@ -624,13 +615,13 @@ pub struct OrbitOnBranch {
 ///
 /// # Errors
 /// A stability error of a corrected orbit (a failed correction only drops its start).
-pub fn orbits_at<S: System + Clone>(
+pub fn orbits_at<P: BranchProblem>(
     diagram: &Diagram,
-    problem: &mut HbProblem<S>,
+    problem: &mut P,
     lambda: f64,
     stability: &StabilitySettings,
 ) -> Result<Vec<OrbitOnBranch>, ContError> {
-    let period = problem.hb.period();
+    let period = problem.period();
     let settings = StabilitySettings {
         cross_check: false,
         ..*stability
@@ -657,7 +648,7 @@ pub fn orbits_at<S: System + Clone>(
             let Ok(report) = problem.solve(&mut u, lambda, &NewtonSettings::default()) else {
                 continue;
             };
-            let lay = problem.hb.layout();
+            let lay = problem.layout();
             if period > 1 {
                 if odd_fraction(&u, lay) < 1e-8 {
                     continue;
@@ -674,7 +665,7 @@ pub fn orbits_at<S: System + Clone>(
                 continue;
             }
             let orbit = problem.orbit(&u, lambda)?;
-            let stable = orbit_stability(problem.hb.system(), &orbit, &settings)?.stable();
+            let stable = problem.stability(&u, &orbit, &settings)?.stable();
             found.push(OrbitOnBranch {
                 branch: b.id.clone(),
                 u,

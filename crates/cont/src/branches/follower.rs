@@ -1,25 +1,21 @@
 //! The branch follower: continuation step by step, every point analysed (multipliers, error
 //! estimate), special points detected and located, the branch's end decided.
 
-use hb_core::{HarmonicBalance, System};
-
-use super::test_functions::{
-    critical, multiplier_tests, off_circle, refined_stability, tests_of, Tests,
-};
+use super::test_functions::{critical, multiplier_tests, off_circle, tests_of, Tests};
 use super::{
-    odd_fraction, odd_indices, Branch, BranchEnd, BranchPoint, BranchSettings, HbProblem,
-    Parameter, SpecialKind, SpecialPoint, Timings,
+    odd_fraction, odd_indices, Branch, BranchEnd, BranchPoint, BranchProblem, BranchSettings,
+    SpecialKind, SpecialPoint, Timings,
 };
 use crate::engine::{self, Continuation, Point, StepOutcome, TerminationReason};
-use crate::stability::{orbit_stability, StabilitySettings};
+use crate::stability::StabilitySettings;
 use crate::ContError;
 
 /// Continues one branch from a converged point, analysing every point (multipliers, error
 /// estimate) and detecting and locating special points. A switched branch ends where its odd
 /// harmonics vanish, at the nearest of `junctions` (the parent's PD points).
-pub(super) struct Follower<'a, S: System + Clone> {
+pub(super) struct Follower<'a, P: BranchProblem> {
     pub(super) settings: &'a BranchSettings,
-    pub(super) cont: Continuation<HbProblem<S>>,
+    pub(super) cont: Continuation<P>,
     pub(super) switched: bool,
     /// For a switched branch: the parent's PD points written in this branch's layout
     /// (`Omega`, odd-free solution). A branch whose odd harmonics pass through zero ends at the
@@ -28,13 +24,13 @@ pub(super) struct Follower<'a, S: System + Clone> {
     pub(super) progress: &'a mut dyn FnMut(f64),
     pub(super) timings: Timings,
     /// The refined system of the error estimates, built on first use.
-    pub(super) fine: Option<HarmonicBalance<S>>,
+    pub(super) fine: Option<P::Refined>,
     /// The system with twice the harmonics and twice the samples of the special points' error
     /// bars, built on first use.
-    pub(super) full: Option<HarmonicBalance<S>>,
+    pub(super) full: Option<P::Refined>,
 }
 
-impl<S: System + Clone> Follower<'_, S> {
+impl<P: BranchProblem> Follower<'_, P> {
     /// Orbit and multipliers of a point; the Hsu cross-check only where `cross_check`; the
     /// error estimate too where `estimate` (the branch's points get theirs at its end, in
     /// parallel: [`Self::estimate_all`]).
@@ -45,25 +41,23 @@ impl<S: System + Clone> Follower<'_, S> {
         estimate: bool,
     ) -> Result<BranchPoint, ContError> {
         let orbit = self.cont.problem_mut().orbit(&point.u, point.lambda)?;
-        let hb = &self.cont.problem().hb;
         let settings = StabilitySettings {
             cross_check: cross_check && self.settings.stability.cross_check,
             ..self.settings.stability
         };
         let t0 = std::time::Instant::now();
-        let stability = orbit_stability(hb.system(), &orbit, &settings)?;
+        let stability = self.cont.problem().stability(&point.u, &orbit, &settings)?;
         self.timings.floquet += t0.elapsed();
         let error = if estimate && self.settings.error_estimates {
             let t1 = std::time::Instant::now();
-            let lay = hb.layout();
             if self.fine.is_none() {
-                self.fine = Some(hb_core::newton::refined(hb)?);
+                self.fine = Some(self.cont.problem().refined()?);
             }
             let fine = self.fine.as_mut().expect("built above");
-            if let Parameter::Model { .. } = self.cont.problem().param {
-                fine.set_system(hb.system().clone());
-            }
-            let e = hb_core::newton::error_estimate_on(fine, lay, &point.u, orbit.omega)?;
+            let e = self
+                .cont
+                .problem_mut()
+                .estimate(fine, &point.u, point.lambda)?;
             self.timings.estimates += t1.elapsed();
             Some(e)
         } else {
@@ -94,29 +88,16 @@ impl<S: System + Clone> Follower<'_, S> {
         let t0 = std::time::Instant::now();
         let problem = self.cont.problem();
         if self.fine.is_none() {
-            self.fine = Some(hb_core::newton::refined(&problem.hb)?);
+            self.fine = Some(problem.refined()?);
         }
         let fine = self.fine.as_ref().expect("built above");
-        let lay = problem.hb.layout();
-        let in_model = matches!(problem.param, Parameter::Model { .. });
         points
             .par_iter_mut()
             .filter(|p| p.error.is_none())
             .for_each_init(
                 || (fine.clone(), problem.clone()),
                 |(fine, problem), p| {
-                    let estimate = (|| -> Result<_, ContError> {
-                        if in_model {
-                            problem.prepare(p.parameter())?;
-                            fine.set_system(problem.hb.system().clone());
-                        }
-                        Ok(hb_core::newton::error_estimate_on(
-                            fine,
-                            lay,
-                            &p.point.u,
-                            p.orbit.omega,
-                        )?)
-                    })();
+                    let estimate = problem.estimate(fine, &p.point.u, p.point.lambda);
                     match estimate {
                         Ok(e) => p.error = Some(e),
                         Err(e) => {
@@ -147,7 +128,7 @@ impl<S: System + Clone> Follower<'_, S> {
     }
 
     fn odd_dot(&self, a: &[f64], b: &[f64]) -> f64 {
-        odd_indices(self.cont.problem().hb.layout())
+        odd_indices(self.cont.problem().layout())
             .iter()
             .map(|&i| a[i] * b[i])
             .sum()
@@ -180,9 +161,8 @@ impl<S: System + Clone> Follower<'_, S> {
                         SpecialKind::BranchPoint => p.det_sign,
                         _ => {
                             let orbit = c.problem_mut().orbit(&p.u, p.lambda)?;
-                            let hb = &c.problem().hb;
-                            let s = orbit_stability(
-                                hb.system(),
+                            let s = c.problem().stability(
+                                &p.u,
                                 &orbit,
                                 &StabilitySettings {
                                     cross_check: false,
@@ -228,26 +208,13 @@ impl<S: System + Clone> Follower<'_, S> {
         })
     }
 
-    /// The system of the error bars ([`hb_core::newton::refined_fully`]) holding the model at
-    /// the current parameter.
-    fn full(&mut self) -> Result<&mut HarmonicBalance<S>, ContError> {
-        let hb = &self.cont.problem().hb;
+    /// The system of the error bars ([`BranchProblem::refined_fully`]) and the problem.
+    fn full(&mut self) -> Result<(&mut P::Refined, &mut P), ContError> {
         if self.full.is_none() {
-            // With the event-driven AFT the error estimates' refined system is this one.
-            let same = self
-                .fine
-                .as_ref()
-                .filter(|f| f.discretisation() == hb_core::newton::fully_refined(hb));
-            self.full = Some(match same {
-                Some(f) => f.clone(),
-                None => hb_core::newton::refined_fully(hb)?,
-            });
+            self.full = Some(self.cont.problem().refined_fully(self.fine.as_ref())?);
         }
         let full = self.full.as_mut().expect("built above");
-        if let Parameter::Model { .. } = self.cont.problem().param {
-            full.set_system(hb.system().clone());
-        }
-        Ok(full)
+        Ok((full, self.cont.problem_mut()))
     }
 
     /// The discretisation error of the parameter of the special point `at`: its first-order
@@ -269,20 +236,19 @@ impl<S: System + Clone> Follower<'_, S> {
         at: &BranchPoint,
         seen: &[(f64, f64)],
     ) -> Result<Option<f64>, ContError> {
-        let lay = self.cont.problem().hb.layout();
-        let in_omega = matches!(self.cont.problem().param, Parameter::Omega);
+        let in_omega = self.cont.problem().in_omega();
         let stability = StabilitySettings {
             cross_check: false,
             ..self.settings.stability
         };
-        let omega = at.omega();
+        let (u, lambda) = (&at.point.u, at.parameter());
         match kind {
             _ if !self.settings.error_estimates => Ok(None),
             SpecialKind::BranchPoint => Ok(None),
             SpecialKind::Fold if !in_omega => Ok(None),
             SpecialKind::Fold => {
-                let full = self.full()?;
-                let shift = hb_core::newton::fold_shift_on(full, lay, &at.point.u, omega)?;
+                let (full, problem) = self.full()?;
+                let shift = problem.fold_shift(full, u, lambda)?;
                 Ok(Some(shift.abs()))
             }
             SpecialKind::PeriodDoubling | SpecialKind::NeimarkSacker => {
@@ -318,8 +284,8 @@ impl<S: System + Clone> Follower<'_, S> {
                     return Ok(None);
                 };
                 let slope = (hi.1 - lo.1) / (hi.0 - lo.0);
-                let full = self.full()?;
-                let refined = refined_stability(full, lay, &at.point.u, omega, &stability)?;
+                let (full, problem) = self.full()?;
+                let refined = problem.refined_stability(full, u, lambda, &stability)?;
                 let shift = (test(&refined.multipliers) - g_at) / slope;
                 Ok(shift.is_finite().then_some(shift.abs()))
             }
@@ -446,8 +412,8 @@ impl<S: System + Clone> Follower<'_, S> {
     }
 
     pub(super) fn run(mut self, birth: Option<Point>, first: Point) -> Result<Branch, ContError> {
-        let hb = &self.cont.problem().hb;
-        let (period, discretisation) = (hb.period(), hb.discretisation());
+        let problem = self.cont.problem();
+        let (period, discretisation) = (problem.period(), problem.discretisation());
         let mut points = Vec::new();
         if let Some(b) = birth {
             points.push(self.analyse(b)?);
@@ -476,7 +442,7 @@ impl<S: System + Clone> Follower<'_, S> {
                         self.odd_dot(&a.point.u, &b.point.u),
                         b.point.iterations,
                         self.cont.step_length(),
-                        odd_fraction(&b.point.u, self.cont.problem().hb.layout()),
+                        odd_fraction(&b.point.u, self.cont.problem().layout()),
                         b.stability.multipliers.leading().norm()
                     );
                     (self.progress)(b.parameter());
@@ -593,8 +559,8 @@ impl<S: System + Clone> Follower<'_, S> {
 /// let folds = b.specials.iter().filter(|s| s.kind == SpecialKind::Fold).count();
 /// assert_eq!(folds, 2);
 /// ```
-pub fn follow<S: System + Clone>(
-    problem: HbProblem<S>,
+pub fn follow<P: BranchProblem>(
+    problem: P,
     u0: &[f64],
     omega0: f64,
     direction: f64,
@@ -628,8 +594,8 @@ pub fn follow<S: System + Clone>(
 ///
 /// # Errors
 /// When a sub-point cannot be corrected or analysed.
-pub fn hidden_period_doublings<S: System + Clone>(
-    problem: HbProblem<S>,
+pub fn hidden_period_doublings<P: BranchProblem>(
+    problem: P,
     settings: &BranchSettings,
     a: &BranchPoint,
     b: &BranchPoint,

@@ -1,14 +1,122 @@
-//! The continuation problem: the harmonic balance of a system with the continuation parameter
-//! as a lens ([`Parameter`]: `Omega`, or a number of the model rebuilt at every value), and a
-//! robust first solution.
+//! The continuation problem: what a branch needs of the balance it follows ([`BranchProblem`]:
+//! orbits, multipliers, error estimates and the refined systems of the error bars), the
+//! harmonic balance of a system with the continuation parameter as a lens ([`HbProblem`],
+//! [`Parameter`]: `Omega`, or a number of the model rebuilt at every value), and a robust first
+//! solution.
 
-use hb_core::newton::{self, NewtonReport, NewtonSettings};
-use hb_core::{Discretisation, HarmonicBalance, HbError, Orbit, System};
+use hb_core::newton::{self, ErrorEstimate, NewtonReport, NewtonSettings};
+use hb_core::{Balance, Discretisation, HarmonicBalance, HbError, Layout, Orbit, System};
 use nalgebra::DMatrix;
 
 use super::BranchSettings;
 use crate::engine::{self, Continuation, StepOutcome, TerminationReason};
+use crate::stability::{orbit_stability, StabilityReport, StabilitySettings};
 use crate::ContError;
+
+/// What the branch follower, the period-doubling switch and the diagram need of the balance
+/// they continue, beyond the engine's `R`, `R_u`, `R_lambda`: its orbits and their multipliers,
+/// the error estimates and the refined systems of the special points' error bars. The dense
+/// harmonic balance ([`HbProblem`], the full monodromy matrix) and a large model's condensed
+/// balance ([`crate::large::LargeProblem`], the leading multipliers by Arnoldi) implement it,
+/// so detection, location, switching and the diagram's checks are one code for both.
+pub trait BranchProblem: engine::Problem + Clone + Send + Sync {
+    /// The refined balance of the error estimates and error bars (built once per branch).
+    type Refined: Clone + Send + Sync;
+    /// Layout of the unknowns.
+    fn layout(&self) -> Layout;
+    /// The orbits' period in excitation periods.
+    fn period(&self) -> usize;
+    /// The discretisation.
+    fn discretisation(&self) -> Discretisation;
+    /// Whether the continuation parameter is `Omega`.
+    fn in_omega(&self) -> bool;
+    /// `Omega` at the parameter value `lambda`.
+    fn omega(&self, lambda: f64) -> f64;
+    /// Puts the problem at `lambda` (a model rebuilt in a model parameter).
+    ///
+    /// # Errors
+    /// The rebuild's error.
+    fn prepare(&mut self, lambda: f64) -> Result<(), HbError>;
+    /// The orbit (every dof) of the solution `u` at `lambda`.
+    ///
+    /// # Errors
+    /// As [`BranchProblem::prepare`].
+    fn orbit(&mut self, u: &[f64], lambda: f64) -> Result<Orbit, HbError>;
+    /// The multipliers of the solution `u`, whose orbit is `orbit`, under `settings`.
+    ///
+    /// # Errors
+    /// The stability layer's.
+    fn stability(
+        &self,
+        u: &[f64],
+        orbit: &Orbit,
+        settings: &StabilitySettings,
+    ) -> Result<StabilityReport, ContError>;
+    /// The same problem for another period and discretisation.
+    ///
+    /// # Errors
+    /// When the balance cannot be built.
+    fn with(&self, period: usize, disc: Discretisation) -> Result<Self, HbError>;
+    /// Newton at fixed `lambda`.
+    ///
+    /// # Errors
+    /// Newton's.
+    fn solve(
+        &mut self,
+        u: &mut [f64],
+        lambda: f64,
+        settings: &NewtonSettings,
+    ) -> Result<NewtonReport, HbError>;
+    /// The balance at `lambda` (for its Jacobian).
+    ///
+    /// # Errors
+    /// As [`BranchProblem::prepare`].
+    fn balance_at(&mut self, lambda: f64) -> Result<&mut dyn Balance, HbError>;
+    /// The refined balance of the points' error estimates ([`newton::refined_discretisation`]).
+    ///
+    /// # Errors
+    /// When it cannot be built.
+    fn refined(&self) -> Result<Self::Refined, HbError>;
+    /// The balance with twice the harmonics and twice the samples of the special points' error
+    /// bars ([`newton::fully_refined`]); a copy of `estimates` when that is the same one.
+    ///
+    /// # Errors
+    /// When it cannot be built.
+    fn refined_fully(&self, estimates: Option<&Self::Refined>) -> Result<Self::Refined, HbError>;
+    /// The error estimate of the solution `u` at `lambda` on `fine`, a [`BranchProblem::refined`].
+    ///
+    /// # Errors
+    /// A singular refined Jacobian, a failed rebuild.
+    fn estimate(
+        &mut self,
+        fine: &mut Self::Refined,
+        u: &[f64],
+        lambda: f64,
+    ) -> Result<ErrorEstimate, ContError>;
+    /// The first-order shift of the fold `u` at `lambda` on `full`, a
+    /// [`BranchProblem::refined_fully`] ([`newton::fold_shift_on`]).
+    ///
+    /// # Errors
+    /// As [`newton::fold_shift_on`].
+    fn fold_shift(
+        &mut self,
+        full: &mut Self::Refined,
+        u: &[f64],
+        lambda: f64,
+    ) -> Result<f64, ContError>;
+    /// The multipliers of `u` at `lambda` corrected once on `full`
+    /// ([`newton::refined_solution_on`]): what the error bars and the stability notes compare.
+    ///
+    /// # Errors
+    /// A singular refined Jacobian, the stability layer's.
+    fn refined_stability(
+        &mut self,
+        full: &mut Self::Refined,
+        u: &[f64],
+        lambda: f64,
+        settings: &StabilitySettings,
+    ) -> Result<StabilityReport, ContError>;
+}
 
 /// A model rebuilt at a value of its parameter (continuation in a model parameter).
 pub type Rebuild<S> = std::sync::Arc<dyn Fn(f64) -> Result<S, HbError> + Send + Sync>;
@@ -192,6 +300,108 @@ impl<S: System + Clone> engine::Problem for HbProblem<S> {
     }
 }
 
+impl<S: System + Clone> HbProblem<S> {
+    /// `full` holding the model at `lambda`.
+    fn hold(&mut self, full: &mut HarmonicBalance<S>, lambda: f64) -> Result<(), HbError> {
+        self.prepare(lambda)?;
+        if let Parameter::Model { .. } = self.param {
+            full.set_system(self.hb.system().clone());
+        }
+        Ok(())
+    }
+}
+
+impl<S: System + Clone> BranchProblem for HbProblem<S> {
+    type Refined = HarmonicBalance<S>;
+    fn layout(&self) -> Layout {
+        self.hb.layout()
+    }
+    fn period(&self) -> usize {
+        self.hb.period()
+    }
+    fn discretisation(&self) -> Discretisation {
+        self.hb.discretisation()
+    }
+    fn in_omega(&self) -> bool {
+        matches!(self.param, Parameter::Omega)
+    }
+    fn omega(&self, lambda: f64) -> f64 {
+        HbProblem::omega(self, lambda)
+    }
+    fn prepare(&mut self, lambda: f64) -> Result<(), HbError> {
+        HbProblem::prepare(self, lambda)
+    }
+    fn orbit(&mut self, u: &[f64], lambda: f64) -> Result<Orbit, HbError> {
+        HbProblem::orbit(self, u, lambda)
+    }
+    fn stability(
+        &self,
+        _u: &[f64],
+        orbit: &Orbit,
+        settings: &StabilitySettings,
+    ) -> Result<StabilityReport, ContError> {
+        orbit_stability(self.hb.system(), orbit, settings)
+    }
+    fn with(&self, period: usize, disc: Discretisation) -> Result<Self, HbError> {
+        HbProblem::with(self, period, disc)
+    }
+    fn solve(
+        &mut self,
+        u: &mut [f64],
+        lambda: f64,
+        settings: &NewtonSettings,
+    ) -> Result<NewtonReport, HbError> {
+        HbProblem::solve(self, u, lambda, settings)
+    }
+    fn balance_at(&mut self, lambda: f64) -> Result<&mut dyn Balance, HbError> {
+        HbProblem::prepare(self, lambda)?;
+        Ok(&mut self.hb)
+    }
+    fn refined(&self) -> Result<Self::Refined, HbError> {
+        newton::refined(&self.hb)
+    }
+    fn refined_fully(&self, estimates: Option<&Self::Refined>) -> Result<Self::Refined, HbError> {
+        // With the event-driven AFT the error estimates' refined system is this one.
+        match estimates.filter(|f| f.discretisation() == newton::fully_refined(&self.hb)) {
+            Some(f) => Ok(f.clone()),
+            None => newton::refined_fully(&self.hb),
+        }
+    }
+    fn estimate(
+        &mut self,
+        fine: &mut Self::Refined,
+        u: &[f64],
+        lambda: f64,
+    ) -> Result<ErrorEstimate, ContError> {
+        self.hold(fine, lambda)?;
+        let omega = HbProblem::omega(self, lambda);
+        Ok(newton::error_estimate_on(fine, self.hb.layout(), u, omega)?)
+    }
+    fn fold_shift(
+        &mut self,
+        full: &mut Self::Refined,
+        u: &[f64],
+        lambda: f64,
+    ) -> Result<f64, ContError> {
+        self.hold(full, lambda)?;
+        let omega = HbProblem::omega(self, lambda);
+        Ok(newton::fold_shift_on(full, self.hb.layout(), u, omega)?)
+    }
+    fn refined_stability(
+        &mut self,
+        full: &mut Self::Refined,
+        u: &[f64],
+        lambda: f64,
+        settings: &StabilitySettings,
+    ) -> Result<StabilityReport, ContError> {
+        self.hold(full, lambda)?;
+        let omega = HbProblem::omega(self, lambda);
+        let (refined, _) = newton::refined_solution_on(full, self.hb.layout(), u, omega)?;
+        let orbit = newton::orbit(full, &refined, omega);
+        orbit_stability(full.system(), &orbit, settings)
+    }
+}
+
 /// A converged period-`nu` solution at `omega` from a cold start `cold`. When Newton fails
 /// there (for example next to a resonance, far from the cold start), cold starts are tried at
 /// speeds stepping away from `omega` (by 2% of `omega`, alternately above and below, within
@@ -200,8 +410,8 @@ impl<S: System + Clone> engine::Problem for HbProblem<S> {
 ///
 /// # Errors
 /// The Newton error at `omega` when no start converges or no continuation reaches `omega`.
-pub fn solve_with_fallback<S: System + Clone>(
-    hb: &mut HbProblem<S>,
+pub fn solve_with_fallback<P: BranchProblem>(
+    hb: &mut P,
     cold: &[f64],
     omega: f64,
     settings: &BranchSettings,

@@ -2,11 +2,11 @@
 //! direction of the doubled system and the first corrected point off the doubled orbit.
 
 use hb_core::newton::NewtonSettings;
-use hb_core::{Discretisation, HarmonicBalance, System};
+use hb_core::{Balance, Discretisation, HbError};
 use nalgebra::DMatrix;
 
 use super::follower::Follower;
-use super::{odd_indices, rebase, Branch, BranchSettings, HbProblem, SpecialPoint, Timings};
+use super::{odd_indices, rebase, Branch, BranchProblem, BranchSettings, SpecialPoint, Timings};
 use crate::engine::{self, Continuation, Point};
 use crate::ContError;
 
@@ -15,15 +15,18 @@ use crate::ContError;
 /// value, scattered into the full vector (unit max-norm). At a period-doubling point this
 /// block is singular and the vector is the Floquet eigenvector of `-1` in the doubled
 /// harmonics. Returns the vector and the block's smallest singular value relative to its largest.
-pub fn odd_null_direction<S: System>(
-    hb: &mut HarmonicBalance<S>,
+///
+/// # Errors
+/// When the balance cannot be evaluated at `omega`.
+pub fn odd_null_direction<B: Balance + ?Sized>(
+    hb: &mut B,
     p2: &[f64],
     omega: f64,
-) -> (Vec<f64>, f64) {
+) -> Result<(Vec<f64>, f64), HbError> {
     let lay = hb.layout();
     let n = lay.len();
     let (mut r, mut dw, mut jac) = (vec![0.0; n], vec![0.0; n], DMatrix::zeros(n, n));
-    hb.residual_and_jacobian(p2, omega, &mut r, &mut jac, &mut dw);
+    hb.try_residual_and_jacobian(p2, omega, &mut r, &mut jac, &mut dw)?;
     let odd = odd_indices(lay);
     let block = DMatrix::from_fn(odd.len(), odd.len(), |i, j| jac[(odd[i], odd[j])]);
     let svd = block.svd(false, true);
@@ -37,7 +40,7 @@ pub fn odd_null_direction<S: System>(
     }
     let m = v.iter().fold(0.0_f64, |m, x| m.max(x.abs()));
     v.iter_mut().for_each(|x| *x /= m);
-    (v, sv[imin] / smax)
+    Ok((v, sv[imin] / smax))
 }
 
 /// Switches at the period-doubling point `pd` of a period-`nu` branch onto the period-`2 nu`
@@ -52,8 +55,8 @@ pub fn odd_null_direction<S: System>(
 ///
 /// # Errors
 /// When the corrector fails at the first point.
-pub fn switch_period_doubling<S: System + Clone>(
-    parent: &HbProblem<S>,
+pub fn switch_period_doubling<P: BranchProblem>(
+    parent: &P,
     pd: &SpecialPoint,
     parent_pds: &[&SpecialPoint],
     disc2: Discretisation,
@@ -61,7 +64,7 @@ pub fn switch_period_doubling<S: System + Clone>(
     progress: &mut dyn FnMut(f64),
 ) -> Result<Branch, ContError> {
     let t_switch = std::time::Instant::now();
-    let mut p2 = parent.with(2 * parent.hb.period(), disc2)?;
+    let mut p2 = parent.with(2 * parent.period(), disc2)?;
     let lambda = pd.parameter;
     let base = doubled_solution(parent, &mut p2, &pd.at.point.u, lambda)?;
     let mut junctions = Vec::new();
@@ -71,8 +74,7 @@ pub fn switch_period_doubling<S: System + Clone>(
             doubled_solution(parent, &mut p2, &other.at.point.u, other.parameter)?,
         ));
     }
-    p2.prepare(lambda)?;
-    let (dir, _) = odd_null_direction(&mut p2.hb, &base, pd.omega);
+    let (dir, _) = odd_null_direction(p2.balance_at(lambda)?, &base, pd.omega)?;
     let omega = lambda;
     let eps = settings.switch_amplitude;
     let careful = engine::Settings {
@@ -130,14 +132,14 @@ pub fn switch_period_doubling<S: System + Clone>(
 /// system `hb2`. Where the doubled discretisation embeds the parent (converged preset) this is
 /// exact; otherwise (paper preset) the doubled system is first solved on its odd-free subspace,
 /// which the half-period shift leaves invariant.
-fn doubled_solution<S: System + Clone>(
-    parent: &HbProblem<S>,
-    p2: &mut HbProblem<S>,
+fn doubled_solution<P: BranchProblem>(
+    parent: &P,
+    p2: &mut P,
     u: &[f64],
     lambda: f64,
 ) -> Result<Vec<f64>, ContError> {
-    let mut base = rebase(u, parent.hb.layout(), p2.hb.layout(), 2);
-    let (d1, d2) = (parent.hb.discretisation(), p2.hb.discretisation());
+    let mut base = rebase(u, parent.layout(), p2.layout(), 2);
+    let (d1, d2) = (parent.discretisation(), p2.discretisation());
     if d2.harmonics < 2 * d1.harmonics || d2.samples != 2 * d1.samples {
         p2.solve(&mut base, lambda, &NewtonSettings::default())?;
     }

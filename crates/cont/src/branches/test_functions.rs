@@ -54,21 +54,6 @@ impl Tests {
     }
 }
 
-/// The orbit of `u` (layout `lay`) corrected once on the refined system `full` at `omega`
-/// ([`hb_core::newton::refined_solution_on`]), and its stability: the multipliers with
-/// twice the harmonics and samples that the error bars and the stability notes compare with.
-pub(super) fn refined_stability<S: hb_core::System>(
-    full: &mut hb_core::HarmonicBalance<S>,
-    lay: hb_core::Layout,
-    u: &[f64],
-    omega: f64,
-    settings: &crate::stability::StabilitySettings,
-) -> Result<crate::stability::StabilityReport, crate::ContError> {
-    let (refined, _) = hb_core::newton::refined_solution_on(full, lay, u, omega)?;
-    let orbit = hb_core::newton::orbit(full, &refined, omega);
-    crate::stability::orbit_stability(full.system(), &orbit, settings)
-}
-
 pub(super) fn tests_of(p: &BranchPoint) -> Tests {
     let (pd, ns) = multiplier_tests(&p.stability.multipliers);
     Tests {
