@@ -7,7 +7,7 @@
 //! is measured once by `branch-50-with-multipliers/1000` under `--profile-time`).
 
 use cont::engine::{Continuation, Settings, StepOutcome};
-use cont::large::{leading_multipliers, CondensedInOmega, LargeStability};
+use cont::large::{leading_multipliers, LargeProblem, LargeStability};
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
 use hb_core::models::Chain;
 use hb_core::{newton, Condensed, Preset};
@@ -43,7 +43,7 @@ fn bench(c: &mut Criterion) {
                 u_scale: scale,
                 ..Settings::default()
             };
-            let problem = CondensedInOmega { cond: cond.clone() };
+            let problem = LargeProblem::new(cond.clone());
             let mut c = Continuation::new(problem, &p, 600.0, 1.0, engine).unwrap();
             let mut points = 0;
             while points < 50 {

@@ -31,9 +31,12 @@
 use floquet::arnoldi::{self, Arnoldi};
 use floquet::{Multipliers, Stability};
 use hb_core::banded::{reverse_cuthill_mckee, BandLu, BandMatrix};
-use hb_core::{Condensed, Orbit, System};
+use hb_core::newton::{self, ErrorEstimate, NewtonReport, NewtonSettings};
+use hb_core::{Balance, Condensed, Discretisation, HbError, Layout, Orbit, System};
 use nalgebra::DMatrix;
 
+use crate::branches::BranchProblem;
+use crate::stability::{StabilityReport, StabilitySettings};
 use crate::ContError;
 
 /// Settings of the large-model stability.
@@ -107,17 +110,51 @@ impl LeadingMultipliers {
     }
 }
 
-/// A condensed balance in Omega as a continuation problem of the engine: the condensed
-/// unknowns are the engine's, so its bordered systems have the nonlinear dofs' size. Where the
-/// linear part is singular at some Omega the residual is not finite there (the corrector
-/// fails and the step is shortened).
+/// A condensed balance in Omega as a continuation problem of the engine and a
+/// [`BranchProblem`]: the condensed unknowns are the engine's, so its bordered systems have the
+/// nonlinear dofs' size; the orbits are expanded to every dof; the multipliers are the leading
+/// ones by Arnoldi ([`leading_multipliers`] under `stability`, with the acceptance tolerance of
+/// the branch's stability settings); the error estimates and error bars are computed on
+/// condensed balances with the refined discretisations. Where the linear part is singular at
+/// some Omega the residual is not finite there (the corrector fails and the step is shortened).
 #[derive(Debug, Clone)]
-pub struct CondensedInOmega {
+pub struct LargeProblem {
     /// The condensed balance.
     pub cond: Condensed,
+    /// The leading multipliers' settings (the tolerance is the branch's).
+    pub stability: LargeStability,
 }
 
-impl crate::engine::Problem for CondensedInOmega {
+impl LargeProblem {
+    /// Continuation of `cond` in Omega with the default leading-multiplier settings.
+    pub fn new(cond: Condensed) -> Self {
+        Self {
+            cond,
+            stability: LargeStability::default(),
+        }
+    }
+
+    /// A condensed balance of the same model with the discretisation `disc`.
+    fn rebuilt(&self, disc: Discretisation) -> Result<Condensed, HbError> {
+        Condensed::new(self.cond.model(), self.cond.local().period(), disc)
+    }
+
+    fn leading(
+        &self,
+        cond: &Condensed,
+        u: &[f64],
+        omega: f64,
+        settings: &StabilitySettings,
+    ) -> Result<StabilityReport, ContError> {
+        let s = LargeStability {
+            tolerance: settings.multiplier_tolerance,
+            ..self.stability
+        };
+        Ok(leading_multipliers(cond, u, omega, &s)?.report())
+    }
+}
+
+impl crate::engine::Problem for LargeProblem {
     fn dim(&self) -> usize {
         self.cond.layout().len()
     }
@@ -141,6 +178,109 @@ impl crate::engine::Problem for CondensedInOmega {
         {
             r.fill(f64::NAN);
         }
+    }
+}
+
+impl BranchProblem for LargeProblem {
+    type Refined = Condensed;
+    fn layout(&self) -> Layout {
+        self.cond.layout()
+    }
+    fn period(&self) -> usize {
+        self.cond.local().period()
+    }
+    fn discretisation(&self) -> Discretisation {
+        self.cond.local().discretisation()
+    }
+    fn in_omega(&self) -> bool {
+        true
+    }
+    fn omega(&self, lambda: f64) -> f64 {
+        lambda
+    }
+    fn prepare(&mut self, _lambda: f64) -> Result<(), HbError> {
+        Ok(())
+    }
+    fn orbit(&mut self, u: &[f64], lambda: f64) -> Result<Orbit, HbError> {
+        let coeffs = self.cond.expand(u, lambda)?;
+        Ok(Orbit {
+            omega: lambda,
+            period: self.cond.local().period(),
+            layout: self.cond.full_layout(),
+            coeffs,
+            rho: self.cond.local().rho(),
+        })
+    }
+    fn stability(
+        &self,
+        u: &[f64],
+        orbit: &Orbit,
+        settings: &StabilitySettings,
+    ) -> Result<StabilityReport, ContError> {
+        self.leading(&self.cond, u, orbit.omega, settings)
+    }
+    fn with(&self, period: usize, disc: Discretisation) -> Result<Self, HbError> {
+        Ok(Self {
+            cond: Condensed::new(self.cond.model(), period, disc)?,
+            stability: self.stability,
+        })
+    }
+    fn solve(
+        &mut self,
+        u: &mut [f64],
+        lambda: f64,
+        settings: &NewtonSettings,
+    ) -> Result<NewtonReport, HbError> {
+        newton::solve(&mut self.cond, u, lambda, settings)
+    }
+    fn balance_at(&mut self, _lambda: f64) -> Result<&mut dyn Balance, HbError> {
+        Ok(&mut self.cond)
+    }
+    fn refined(&self) -> Result<Self::Refined, HbError> {
+        let local = self.cond.local();
+        let events = local.event_quadrature().is_some();
+        self.rebuilt(newton::refined_discretisation(
+            local.discretisation(),
+            events,
+        ))
+    }
+    fn refined_fully(&self, estimates: Option<&Self::Refined>) -> Result<Self::Refined, HbError> {
+        let full = newton::fully_refined(self.cond.local());
+        match estimates.filter(|f| f.local().discretisation() == full) {
+            Some(f) => Ok(f.clone()),
+            None => self.rebuilt(full),
+        }
+    }
+    fn estimate(
+        &mut self,
+        fine: &mut Self::Refined,
+        u: &[f64],
+        lambda: f64,
+    ) -> Result<ErrorEstimate, ContError> {
+        Ok(newton::error_estimate_on(
+            fine,
+            self.cond.layout(),
+            u,
+            lambda,
+        )?)
+    }
+    fn fold_shift(
+        &mut self,
+        full: &mut Self::Refined,
+        u: &[f64],
+        lambda: f64,
+    ) -> Result<f64, ContError> {
+        Ok(newton::fold_shift_on(full, self.cond.layout(), u, lambda)?)
+    }
+    fn refined_stability(
+        &mut self,
+        full: &mut Self::Refined,
+        u: &[f64],
+        lambda: f64,
+        settings: &StabilitySettings,
+    ) -> Result<StabilityReport, ContError> {
+        let (refined, _) = newton::refined_solution_on(full, self.cond.layout(), u, lambda)?;
+        self.leading(full, &refined, lambda, settings)
     }
 }
 
@@ -455,10 +595,13 @@ pub fn leading_multipliers(
             return Ok(got);
         }
         log::debug!(
-            "leading multipliers at Omega = {omega}: error {:.3e} > {:.3e} with {} steps, doubling",
+            "leading multipliers at Omega = {omega}: error {:.3e} > {:.3e} with {} steps (integration {:.3e}, Arnoldi {:.3e} after {} actions), doubling",
             got.error,
             settings.tolerance,
-            attempt.steps
+            attempt.steps,
+            got.integration_error,
+            got.arnoldi_error,
+            got.actions
         );
         attempt.steps *= 2;
     }
@@ -601,7 +744,7 @@ mod tests {
             ..Settings::default()
         };
         let mut c = Continuation::new(
-            CondensedInOmega { cond: cond.clone() },
+            LargeProblem::new(cond.clone()),
             &p,
             600.0,
             1.0,

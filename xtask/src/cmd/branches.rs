@@ -194,7 +194,13 @@ pub fn outputs(
 /// Invalid options, an unreadable model file.
 fn request(args: &BranchesArgs, loaded: crate::io::Loaded) -> Result<(Request, usize)> {
     let preset = validate(args)?;
-    super::within_dense_path("branches", &loaded.model)?;
+    let (ndof, large) = (loaded.model.dofs.len(), crate::jobs::solve::LARGE_DOFS);
+    if args.zones && ndof > large {
+        anyhow::bail!(
+            "invalid --zones for a model of {ndof} dofs: the time-domain samples of the zones \
+             run on the dense path (up to {large} dofs) so far"
+        );
+    }
     let plot_dof = match &args.plot_dof {
         None => 0,
         Some(d) => loaded

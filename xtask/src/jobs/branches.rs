@@ -1,12 +1,15 @@
 //! The branch diagram of a model: typed results, no files.
 
 use anyhow::{Context, Result};
-use cont::branches::{diagram, BranchEnd, BranchSettings, Diagram, HbProblem, Parameter};
+use cont::branches::{
+    diagram, BranchEnd, BranchProblem, BranchSettings, Diagram, HbProblem, Parameter,
+};
 use cont::discretisation::{discretisation_for, DiscretisationChoice};
 use cont::stability::StabilitySettings;
 use hb_core::{HarmonicBalance, Preset};
 
 use super::model::Loaded;
+use super::solve::LARGE_DOFS;
 
 /// The continuation range: `(lambda_min, lambda_max, fixed Omega)`.
 #[derive(Debug, Clone, Copy)]
@@ -95,8 +98,41 @@ pub fn compute(req: Request, progress: &mut dyn FnMut(&str, f64)) -> Result<Comp
         }
         _ => Parameter::Omega,
     };
-    let (lo, hi) = (range.min.min(range.max), range.min.max(range.max));
     let omega_start = range.omega.unwrap_or(range.min);
+    let ndof = model.dofs.len();
+    if ndof > LARGE_DOFS {
+        // The large-model path: the preset's discretisation, the condensed balance, the
+        // leading multipliers by Arnoldi.
+        if let Some(ptr) = &param_pointer {
+            anyhow::bail!(
+                "invalid --param {ptr} for a model of {ndof} dofs: the large-model path (more \
+                 than {LARGE_DOFS} dofs) follows branches in Omega only so far"
+            );
+        }
+        let mut choice = DiscretisationChoice::Preset(preset.discretisation(1));
+        if let Some(aft) = aft {
+            choice = choice.with_aft(aft);
+        }
+        let mut cond = hb_core::Condensed::new(&model, 1, choice.period1())?;
+        log::info!(
+            "large-model path: {ndof} dofs condensed onto {} (bandwidths {:?})",
+            cond.dofs().len(),
+            cond.bandwidths()
+        );
+        let cold = cond.cold_start()?;
+        let problem = cont::large::LargeProblem::new(cond);
+        let (diagram, settings) =
+            diagram_of(problem, &cold, range, preset, &choice, max_period, progress)?;
+        return Ok(Computed {
+            loaded,
+            range,
+            preset,
+            diagram,
+            settings,
+            param: param_pointer,
+            choice,
+        });
+    }
     let mut choice = discretisation_for(&model, preset, omega_start)
         .with_context(|| format!("choosing the discretisation at Omega = {omega_start}"))?;
     if let Some(aft) = aft {
@@ -108,27 +144,9 @@ pub fn compute(req: Request, progress: &mut dyn FnMut(&str, f64)) -> Result<Comp
     let (d, settings) = loop {
         let hb1 = HarmonicBalance::new(model.clone(), 1, choice.period1())?;
         let cold = hb1.system().cold_start(hb1.layout());
-        let problem_layout = hb1.layout();
-        let mut problem = HbProblem::new(hb1, param.clone());
-        let u0 = cont::branches::solve_with_fallback(
-            &mut problem,
-            &cold,
-            range.min,
-            &BranchSettings::new(lo, hi),
-        )
-        .with_context(|| format!("period-1 orbit at the start, parameter = {}", range.min))?;
-        let mut settings = BranchSettings::new(lo, hi).scales_for(&u0, problem_layout);
-        if preset == Preset::Paper {
-            settings.stability = StabilitySettings::paper();
-        }
-        let d = diagram(
-            problem,
-            &u0,
-            |p| choice.period(p, preset),
-            max_period,
-            &settings,
-            progress,
-        )?;
+        let problem = HbProblem::new(hb1, param.clone());
+        let (d, settings) =
+            diagram_of(problem, &cold, range, preset, &choice, max_period, progress)?;
         let omega_mode = matches!(param, Parameter::Omega);
         match choice.refined(&d, omega_mode.then_some(&model)) {
             Some(finer) if finer.period1() == choice.period1() => {
@@ -157,6 +175,40 @@ pub fn compute(req: Request, progress: &mut dyn FnMut(&str, f64)) -> Result<Comp
         param: param_pointer,
         choice,
     })
+}
+
+/// The diagram of `problem` over `range` from the cold start `cold`: the first orbit (robust
+/// start), the settings with the scales of that orbit, the branches.
+fn diagram_of<P: BranchProblem>(
+    mut problem: P,
+    cold: &[f64],
+    range: Range,
+    preset: Preset,
+    choice: &DiscretisationChoice,
+    max_period: usize,
+    progress: &mut dyn FnMut(&str, f64),
+) -> Result<(Diagram, BranchSettings)> {
+    let (lo, hi) = (range.min.min(range.max), range.min.max(range.max));
+    let u0 = cont::branches::solve_with_fallback(
+        &mut problem,
+        cold,
+        range.min,
+        &BranchSettings::new(lo, hi),
+    )
+    .with_context(|| format!("period-1 orbit at the start, parameter = {}", range.min))?;
+    let mut settings = BranchSettings::new(lo, hi).scales_for(&u0, problem.layout());
+    if preset == Preset::Paper {
+        settings.stability = StabilitySettings::paper();
+    }
+    let d = diagram(
+        problem,
+        &u0,
+        |p| choice.period(p, preset),
+        max_period,
+        &settings,
+        progress,
+    )?;
+    Ok((d, settings))
 }
 
 impl Computed {

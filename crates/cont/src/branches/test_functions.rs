@@ -22,12 +22,15 @@ pub(super) fn multiplier_tests(m: &Multipliers) -> (f64, f64) {
         .iter()
         .fold(Complex::new(1.0, 0.0), |p, mu| p * (mu + 1.0))
         .re;
-    // Bialternate product prod_{i<j} (mu_i mu_j - 1): vanishes when a pair has unit product,
-    // in particular when a complex pair crosses the unit circle.
+    // The bialternate product up to sign, prod_{i<j} (1 - mu_i mu_j): vanishes when a pair has
+    // unit product, in particular when a complex pair crosses the unit circle. Written with
+    // `1 - mu_i mu_j`, a multiplier of small modulus adds factors near 1, so the sign does not
+    // depend on how many of the small ones are in the set (the leading multipliers of a large
+    // model: a trailing conjugate pair is never cut, so their count varies).
     let mut ns = Complex::new(1.0, 0.0);
     for i in 0..m.values.len() {
         for j in i + 1..m.values.len() {
-            ns *= m.values[i] * m.values[j] - 1.0;
+            ns *= 1.0 - m.values[i] * m.values[j];
         }
     }
     (pd, ns.re)
