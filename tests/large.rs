@@ -2,7 +2,7 @@
 //! with the leading multipliers by Arnoldi ([`cont::large::LargeProblem`]) against the same
 //! diagram on the dense balance with the full monodromy matrix.
 
-use cont::branches::{diagram, BranchSettings, Diagram, HbProblem};
+use cont::branches::{diagram, BranchSettings, Diagram, HbProblem, SpecialKind};
 use cont::large::LargeProblem;
 use hb_core::models::Chain;
 use hb_core::{newton, Condensed, HarmonicBalance, Preset};
@@ -47,28 +47,101 @@ fn both(masses: usize, lo: f64, hi: f64) -> (Diagram, Diagram) {
     (dense, large)
 }
 
+/// Chain-2 (4 dofs, converged preset, 480..1000 rad/s, periods 1 and 2) on both paths: the
+/// same special points (kind, branch, id, the period-2 branch switched at pd-1 returning at
+/// pd-2), each at the same parameter within the two locations' tolerances (1e-6 rad/s each),
+/// which is far inside its discretisation error bar, with the same critical multiplier within
+/// the multipliers' error (1e-7, the acceptance rule); and the same stability along period 1.
 #[test]
 fn the_large_path_diagram_equals_the_dense_one() {
     let (dense, large) = both(2, 480.0, 1000.0);
+    assert_eq!(dense.specials.len(), large.specials.len());
+    assert_eq!(
+        dense.specials.len(),
+        7,
+        "2 PD on p1, a fold and 4 NS on p2-a"
+    );
     for (a, b) in dense.specials.iter().zip(&large.specials) {
+        let d = (a.special.parameter - b.special.parameter).abs();
+        let bar = a.special.error.expect("an error bar");
         eprintln!(
-            "{} {} {:.10} vs {} {:.10}: {:.3e} (tolerance {:.1e}, error bars {:?} {:?}), mu {} vs {}",
+            "{} {} {:.10} vs {:.10}: {d:.3e} (tolerances {:.1e}, error bar {bar:.1e}), mu {} vs {}",
             a.id,
             a.branch,
             a.special.parameter,
-            b.id,
             b.special.parameter,
-            (a.special.parameter - b.special.parameter).abs(),
             a.special.tolerance,
-            a.special.error,
-            b.special.error,
             a.special.multiplier,
             b.special.multiplier
         );
+        assert_eq!(
+            (&a.id, &a.branch, a.special.kind),
+            (&b.id, &b.branch, b.special.kind)
+        );
+        assert_eq!(a.child, b.child, "{}", a.id);
+        // What the multipliers' own errors allow: their stated errors over the rate at which
+        // the critical multiplier's modulus crosses 1 (from the large branch's step).
+        let allowed = match a.special.kind {
+            SpecialKind::Fold | SpecialKind::BranchPoint => 0.0,
+            _ => {
+                let branch = &large
+                    .branches
+                    .iter()
+                    .find(|x| x.id == b.branch)
+                    .unwrap()
+                    .branch;
+                let (p, q) = (
+                    &branch.points[b.special.after],
+                    &branch.points[b.special.after + 1],
+                );
+                let modulus = |x: &cont::branches::BranchPoint| {
+                    x.stability
+                        .multipliers
+                        .values
+                        .iter()
+                        .map(|m| (m - b.special.multiplier).norm())
+                        .zip(&x.stability.multipliers.values)
+                        .min_by(|u, v| u.0.total_cmp(&v.0))
+                        .unwrap()
+                        .1
+                        .norm()
+                };
+                let rate = ((modulus(q) - modulus(p)) / (q.parameter() - p.parameter())).abs();
+                let errors = a.special.at.stability.accurate_error.unwrap()
+                    + b.special.at.stability.accurate_error.unwrap();
+                errors / rate
+            }
+        };
+        eprintln!("  allowed by the multipliers' errors: {allowed:.3e}");
+        assert!(
+            d <= a.special.tolerance + b.special.tolerance + allowed,
+            "{}: {d:e}",
+            a.id
+        );
+        assert!(
+            d < 0.2 * bar,
+            "{}: {d:e} against its error bar {bar:e}",
+            a.id
+        );
+        let dm = (a.special.multiplier - b.special.multiplier).norm();
+        assert!(dm < 1e-7, "{}: multipliers {dm:e} apart", a.id);
     }
-    for (a, b) in dense.branches.iter().zip(&large.branches) {
-        eprintln!("{} {} points, {} {} points, ends {:?} {:?}", a.id, a.branch.points.len(), b.id, b.branch.points.len(), a.branch.end, b.branch.end);
+    assert_eq!(dense.branches.len(), large.branches.len());
+    let (p1d, p1l) = (&dense.branches[0].branch, &large.branches[0].branch);
+    for p in &p1l.points {
+        let inside = p1d
+            .points
+            .windows(2)
+            .find(|w| (w[0].omega() - p.omega()) * (w[1].omega() - p.omega()) <= 0.0)
+            .expect("a dense step around it");
+        if inside[0].stability.stable() == inside[1].stability.stable() {
+            assert_eq!(
+                p.stability.stable(),
+                inside[0].stability.stable(),
+                "{}",
+                p.omega()
+            );
+        }
     }
-    eprintln!("notes {:?}\n{:?}\nproblems {:?}\n{:?}", dense.notes, large.notes, dense.problems, large.problems);
-    assert_eq!(dense.specials.len(), large.specials.len());
+    assert!(large.problems.is_empty(), "{:?}", large.problems);
 }

@@ -60,7 +60,7 @@ impl Default for LargeStability {
         Self {
             steps: 400,
             tolerance: 1e-7,
-            refinements: 2,
+            refinements: 4,
             arnoldi: Arnoldi::default(),
         }
     }
@@ -743,14 +743,8 @@ mod tests {
             lambda_scale: 1.0,
             ..Settings::default()
         };
-        let mut c = Continuation::new(
-            LargeProblem::new(cond.clone()),
-            &p,
-            600.0,
-            1.0,
-            settings,
-        )
-        .unwrap();
+        let mut c =
+            Continuation::new(LargeProblem::new(cond.clone()), &p, 600.0, 1.0, settings).unwrap();
         let mut passed = false;
         let mut prev = c.current().clone();
         for _ in 0..200 {
