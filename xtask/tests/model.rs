@@ -192,8 +192,8 @@ fn matrix_market_files_equal_the_same_chain_as_triplets() {
 /// Above 10 dofs `solve` takes the large-model path: on a chain of 6 masses (12 dofs) it
 /// reports the leading multipliers by Arnoldi (method `arnoldi-sdirk3`, converged, stable, at
 /// least the four that decide stability), and its orbit solves the whole model's dense
-/// balance, a check that does not go through the condensation. `--period 2` is refused with
-/// its reason.
+/// balance, a check that does not go through the condensation. The commands and options not
+/// on the large path are refused with their reasons.
 #[test]
 fn solve_takes_the_large_model_path_above_ten_dofs() {
     let tmp = tempfile::tempdir().unwrap();
@@ -229,31 +229,40 @@ fn solve_takes_the_large_model_path_above_ten_dofs() {
     }
     let residual = hb.residual_norm(&u, 600.0);
     assert!(residual < 1e-9, "dense residual {residual:e} N");
-    let two = xtask(&[
-        "solve",
-        "--model",
-        file.to_str().unwrap(),
-        "--omega",
-        "600",
-        "--period",
-        "2",
-    ]);
-    assert!(!two.status.success());
-    let err = String::from_utf8_lossy(&two.stderr);
-    assert!(err.contains("period 1 only"), "{err}");
-    // `branches` and `chart` are not on the large path yet: refused at once, no output.
+    // `chart`, `branches --param` and `branches --zones` are not on the large path yet:
+    // refused at once with their reasons, no output.
     let out = tmp.path().join("out");
-    for args in [
-        vec!["branches", "--no-plots"],
-        vec![
-            "chart",
-            "--param",
-            "/excitation/constant/x1",
-            "--param-min",
-            "2",
-            "--param-max",
-            "8",
-        ],
+    for (args, reason) in [
+        (
+            vec![
+                "branches",
+                "--param",
+                "/excitation/constant/x1",
+                "--param-min",
+                "2",
+                "--param-max",
+                "8",
+                "--omega",
+                "600",
+            ],
+            "in Omega only",
+        ),
+        (
+            vec!["branches", "--zones"],
+            "--zones for a model of 12 dofs",
+        ),
+        (
+            vec![
+                "chart",
+                "--param",
+                "/excitation/constant/x1",
+                "--param-min",
+                "2",
+                "--param-max",
+                "8",
+            ],
+            "up to 10 dofs",
+        ),
     ] {
         let mut all = args.clone();
         all.extend([
@@ -265,10 +274,122 @@ fn solve_takes_the_large_model_path_above_ten_dofs() {
         let o = xtask(&all);
         assert!(!o.status.success());
         let err = String::from_utf8_lossy(&o.stderr);
-        assert!(
-            err.contains("12 dofs") && err.contains("up to 10 dofs"),
-            "{err}"
-        );
+        assert!(err.contains("12 dofs") && err.contains(reason), "{err}");
         assert!(!out.exists());
     }
+}
+
+/// The point's coefficients (`dofs` of a point object) in the layout `lay` of `model`.
+fn coefficients(
+    point: &serde_json::Value,
+    model: &hb_core::models::Model,
+    lay: hb_core::Layout,
+) -> Vec<f64> {
+    let mut u = vec![0.0; lay.len()];
+    for (d, name) in model.dofs.iter().enumerate() {
+        let s = &point["dofs"][name];
+        u[lay.mean(d)] = s["mean"].as_f64().unwrap();
+        for k in 1..=lay.harmonics {
+            u[lay.cos(d, k)] = s["cos"][k - 1].as_f64().unwrap();
+            u[lay.sin(d, k)] = s["sin"][k - 1].as_f64().unwrap();
+        }
+    }
+    u
+}
+
+/// Above 10 dofs `branches` takes the large-model path (condensed balance, leading multipliers
+/// by Arnoldi): chain-6's diagram has the special points of the chain family (two PD points on
+/// period 1, the period-2 branch born at the first returning at the second, with a fold and
+/// four NS points), every multiplier by `arnoldi-sdirk3` and converged, and the orbits of
+/// every point of both branches solve the whole model's dense balance of their period, a check
+/// that does not go through the condensation.
+#[test]
+fn branches_take_the_large_model_path_above_ten_dofs() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("chain");
+    ok(&xtask(&[
+        "model",
+        "chain",
+        "--n",
+        "6",
+        "--out",
+        dir.to_str().unwrap(),
+    ]));
+    let file = dir.join("chain-6.json");
+    let out = tmp.path().join("out");
+    let table = ok(&xtask(&[
+        "branches",
+        "--model",
+        file.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--no-plots",
+    ]));
+    let d = read(&out.join("diagram.json"));
+    let specials = d["special_points"].as_array().unwrap();
+    let ids: Vec<&str> = specials.iter().map(|s| s["id"].as_str().unwrap()).collect();
+    assert_eq!(
+        ids,
+        ["pd-1", "pd-2", "fold-1", "ns-1", "ns-2", "ns-3", "ns-4"],
+        "{table}"
+    );
+    for s in specials {
+        assert!(table.contains(s["id"].as_str().unwrap()), "{table}");
+    }
+    let branches = d["branches"].as_array().unwrap();
+    assert_eq!(branches.len(), 2);
+    assert_eq!(branches[1]["parent"], "pd-1");
+    let model = xtask::io::read_model(&file).unwrap().model;
+    for (name, period) in [("p1", 1), ("p2-a", 2)] {
+        let b = read(&out.join(format!("{name}.json")));
+        let disc = hb_core::Preset::Converged.discretisation(period);
+        let mut hb = hb_core::HarmonicBalance::new(model.clone(), period, disc).unwrap();
+        let lay = hb.layout();
+        for p in b["points"].as_array().unwrap() {
+            assert_eq!(p["floquet"]["method"], "arnoldi-sdirk3");
+            assert_eq!(p["floquet"]["converged"], true, "{name} at {}", p["omega"]);
+            let u = coefficients(p, &model, lay);
+            let omega = p["omega"].as_f64().unwrap();
+            let r = hb.residual_norm(&u, omega);
+            assert!(r < 1e-9, "{name} at {omega}: dense residual {r:e} N");
+        }
+    }
+    // `solve --period 2` on the large path: the orbit on p2-a at 800 rad/s, solving the dense
+    // period-2 balance, with the stability of the branch's points around it.
+    let text = ok(&xtask(&[
+        "solve",
+        "--model",
+        file.to_str().unwrap(),
+        "--omega",
+        "800",
+        "--period",
+        "2",
+        "--json",
+    ]));
+    let v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    assert_eq!(v["floquet"]["method"], "arnoldi-sdirk3");
+    let disc = hb_core::Preset::Converged.discretisation(2);
+    let mut hb = hb_core::HarmonicBalance::new(model.clone(), 2, disc).unwrap();
+    let lay = hb.layout();
+    let u = coefficients(&v, &model, lay);
+    let r = hb.residual_norm(&u, 800.0);
+    assert!(r < 1e-9, "period 2 at 800 rad/s: dense residual {r:e} N");
+    assert!(
+        hb_core::layout::odd_fraction(&u, lay) > 1e-3,
+        "a period-2 orbit"
+    );
+    let p2 = read(&out.join("p2-a.json"));
+    let pts = p2["points"].as_array().unwrap();
+    let around = pts
+        .windows(2)
+        .find(|w| {
+            let (a, b) = (
+                w[0]["omega"].as_f64().unwrap(),
+                w[1]["omega"].as_f64().unwrap(),
+            );
+            (a - 800.0) * (b - 800.0) <= 0.0
+        })
+        .expect("p2-a passes 800 rad/s");
+    assert_eq!(around[0]["stable"], around[1]["stable"]);
+    assert_eq!(v["stable"], around[0]["stable"]);
 }

@@ -38,6 +38,14 @@ pub trait Problem {
         ju: &mut DMatrix<f64>,
         jl: &mut [f64],
     );
+    /// The scaled corrector step below which a corrector that has stopped contracting counts
+    /// as converged (its step at least half the previous one, twice running): for a residual
+    /// whose round-off floor lies above what [`Settings::tolerance`] asks of the step (a large
+    /// model condensed onto a few dofs, whose linear part is ill-conditioned between its dense
+    /// resonances). Zero (the default): only the tolerance converges.
+    fn stall_tolerance(&self) -> f64 {
+        0.0
+    }
 }
 
 /// Continuation settings (scaled arclength units unless stated).
@@ -388,6 +396,8 @@ impl<P: Problem> Continuation<P> {
             iterations: it,
             residual_norm: res,
         };
+        let stall = self.problem.stall_tolerance();
+        let (mut previous, mut before) = (f64::INFINITY, f64::INFINITY);
         for it in 1..=self.settings.max_corrector_iterations {
             for i in 0..n {
                 u[i] = w[i] * su;
@@ -429,7 +439,9 @@ impl<P: Problem> Continuation<P> {
             if !step.is_finite() {
                 return Err(fail(lambda, it, res));
             }
-            if step <= self.settings.tolerance && !damped {
+            let stalled = step <= stall && step >= 0.5 * previous && previous >= 0.5 * before;
+            (before, previous) = (previous, step);
+            if (step <= self.settings.tolerance || stalled) && !damped {
                 let mut e = DVector::zeros(n + 1);
                 e[n] = 1.0;
                 let z = lu.solve(&e).ok_or(ContError::Singular { lambda })?;

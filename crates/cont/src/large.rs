@@ -179,6 +179,14 @@ impl crate::engine::Problem for LargeProblem {
             r.fill(f64::NAN);
         }
     }
+    /// The condensed residual's round-off floor can lie above the engine's tolerance: the
+    /// linear dofs' solve is as ill-conditioned as the structure is near a resonance of its
+    /// own, and the 1000-dof chain's period-2 residual stays at 1e-9 N (period 1: 1e-11 N),
+    /// the corrector's scaled step at about 1e-8. A point there is still accurate to 1e-6 of
+    /// the scale of its coefficients, far inside its discretisation error.
+    fn stall_tolerance(&self) -> f64 {
+        1e-6
+    }
 }
 
 impl BranchProblem for LargeProblem {

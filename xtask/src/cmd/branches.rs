@@ -216,7 +216,22 @@ fn request(args: &BranchesArgs, loaded: crate::io::Loaded) -> Result<(Request, u
             })?,
     };
     let range = range(args, &loaded.model)?;
+    let large_refinements = if ndof > large {
+        let disc = preset.discretisation(args.max_period.max(1));
+        super::large_refinements(
+            &format!(
+                "--max-period {} for {ndof} dofs (large-model path)",
+                args.max_period
+            ),
+            &loaded.model,
+            disc,
+            super::refined_condensed(&loaded.model, disc),
+        )?
+    } else {
+        0
+    };
     let req = Request {
+        large_refinements,
         loaded,
         preset,
         range,

@@ -33,6 +33,53 @@ pub fn within_dense_path(command: &str, model: &hb_core::models::Model) -> Resul
     Ok(())
 }
 
+/// The step doublings the large-model path's leading multipliers may take (up to the default
+/// of [`cont::large::LargeStability`]) within the memory share: the most whose integration
+/// meshes fit for `model` with `disc` (the largest discretisation of the job) beside `extra`
+/// bytes (the refined systems of the error estimates).
+///
+/// # Errors
+/// Naming `what`, when not even the first attempt fits.
+pub fn large_refinements(
+    what: &str,
+    model: &hb_core::models::Model,
+    disc: hb_core::Discretisation,
+    extra: f64,
+) -> Result<usize> {
+    let s = cont::large::LargeStability::default();
+    let need = |r: usize| hb_core::condensed::memory_estimate(model, disc, s.steps << r) + extra;
+    let avail = MEMORY_SHARE * crate::io::available_memory();
+    match (0..=s.refinements).rev().find(|&r| need(r) <= avail) {
+        Some(r) => {
+            if r < s.refinements {
+                log::info!(
+                    "the leading multipliers may double their steps {r} times (not {}) in the memory available",
+                    s.refinements
+                );
+            }
+            Ok(r)
+        }
+        None => {
+            check_fits(what, need(0))?;
+            Ok(0)
+        }
+    }
+}
+
+/// Bytes of the condensed balance with twice the harmonics and samples of `disc` (the error
+/// estimates' and error bars' refined systems), without its integration.
+pub fn refined_condensed(model: &hb_core::models::Model, disc: hb_core::Discretisation) -> f64 {
+    hb_core::condensed::memory_estimate(
+        model,
+        hb_core::Discretisation {
+            harmonics: 2 * disc.harmonics,
+            samples: 2 * disc.samples,
+            ..disc
+        },
+        0,
+    )
+}
+
 /// Fails, naming the options in `what`, unless `need` bytes fit in the memory this machine has
 /// available; checked before anything is allocated.
 pub fn check_fits(what: &str, need: f64) -> Result<()> {

@@ -73,25 +73,7 @@ pub fn check(args: &SolveArgs, loaded: &Loaded) -> Result<Preset> {
     let nu = args.period as f64;
     let ndof = loaded.model.dofs.len();
     if ndof > crate::jobs::solve::LARGE_DOFS {
-        let disc = hb_core::Discretisation::sampled(
-            h.min(usize::MAX as f64) as usize,
-            n.min(usize::MAX as f64) as usize,
-        );
-        // The condensed balance, its error estimate (samples doubled) and the stability with
-        // up to two step doublings.
-        let need = hb_core::condensed::memory_estimate(&loaded.model, disc, 4 * 400)
-            + hb_core::condensed::memory_estimate(
-                &loaded.model,
-                hb_core::Discretisation {
-                    samples: 2 * disc.samples,
-                    ..disc
-                },
-                0,
-            );
-        super::check_fits(
-            &format!("--harmonics {h} / --samples {n} for {ndof} dofs (large-model path)"),
-            need,
-        )?;
+        large_refinements(args, &loaded.model, preset)?;
         return Ok(preset);
     }
     let size = |h: f64, n: f64| {
@@ -112,6 +94,31 @@ pub fn check(args: &SolveArgs, loaded: &Loaded) -> Result<Preset> {
         need,
     )?;
     Ok(preset)
+}
+
+/// The step doublings of the large-model path's multipliers for `args` on `model` (see
+/// [`super::large_refinements`]).
+///
+/// # Errors
+/// When not even the first attempt fits in memory.
+fn large_refinements(args: &SolveArgs, model: &Model, preset: Preset) -> Result<usize> {
+    let base = preset.discretisation(1);
+    let disc = hb_core::Discretisation {
+        harmonics: args.period * args.harmonics.unwrap_or(base.harmonics),
+        samples: args.period * args.samples.unwrap_or(base.samples),
+        ..base
+    };
+    super::large_refinements(
+        &format!(
+            "--harmonics {} / --samples {} for {} dofs (large-model path)",
+            disc.harmonics,
+            disc.samples,
+            model.dofs.len()
+        ),
+        model,
+        disc,
+        super::refined_condensed(model, disc),
+    )
 }
 
 /// One solved orbit with its point object (what `--json` prints).
@@ -137,7 +144,13 @@ impl Solution {
 /// # Errors
 /// Newton failure with its numbers, or no period-2 orbit at Omega.
 pub fn solution(args: &SolveArgs, model: Model, preset: Preset) -> Result<Solution> {
+    let large_refinements = if model.dofs.len() > crate::jobs::solve::LARGE_DOFS {
+        large_refinements(args, &model, preset)?
+    } else {
+        0
+    };
     let solved = solve(&Request {
+        large_refinements,
         model,
         omega: args.omega,
         period: args.period,

@@ -55,6 +55,9 @@ pub struct Request {
     pub max_period: usize,
     /// The AFT instead of the discretisation's (the preset's or the automatic choice's).
     pub aft: Option<hb_core::Aft>,
+    /// On the large-model path: the step doublings the leading multipliers may take (as the
+    /// memory allows; [`cont::large::LargeStability::refinements`]).
+    pub large_refinements: usize,
 }
 
 /// Computes the diagram: the start, the branches, and, for a chosen discretisation, the
@@ -70,6 +73,7 @@ pub fn compute(req: Request, progress: &mut dyn FnMut(&str, f64)) -> Result<Comp
         param: param_pointer,
         max_period,
         aft,
+        large_refinements,
     } = req;
     let mut model = loaded.model.clone();
     let param = match (&param_pointer, range.omega) {
@@ -120,7 +124,8 @@ pub fn compute(req: Request, progress: &mut dyn FnMut(&str, f64)) -> Result<Comp
             cond.bandwidths()
         );
         let cold = cond.cold_start()?;
-        let problem = cont::large::LargeProblem::new(cond);
+        let mut problem = cont::large::LargeProblem::new(cond);
+        problem.stability.refinements = large_refinements;
         let (diagram, settings) =
             diagram_of(problem, &cold, range, preset, &choice, max_period, progress)?;
         return Ok(Computed {

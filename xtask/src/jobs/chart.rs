@@ -138,6 +138,7 @@ fn diagram(req: &Request, loaded: Loaded, progress: &mut dyn FnMut(&str, f64)) -
             param: None,
             max_period: req.max_period,
             aft: None,
+            large_refinements: 0,
         },
         progress,
     )

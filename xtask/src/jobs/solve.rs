@@ -1,11 +1,14 @@
 //! One periodic orbit at one Omega: typed results, no files.
 
 use anyhow::{Context, Result};
-use cont::branches::{orbits_at, solve_with_fallback, BranchSettings, HbProblem, OrbitOnBranch};
-use cont::discretisation::discretisation_for;
-use cont::stability::{orbit_stability, StabilityReport, StabilitySettings};
+use cont::branches::{
+    orbits_at, solve_with_fallback, BranchProblem, BranchSettings, HbProblem, OrbitOnBranch,
+};
+use cont::discretisation::{discretisation_for, DiscretisationChoice};
+use cont::large::LargeProblem;
+use cont::stability::{StabilityReport, StabilitySettings};
 use hb_core::models::Model;
-use hb_core::newton::{self, ErrorEstimate, NewtonReport};
+use hb_core::newton::{ErrorEstimate, NewtonReport};
 use hb_core::{Discretisation, HarmonicBalance, Orbit, Preset};
 
 /// What to solve.
@@ -25,6 +28,9 @@ pub struct Request {
     pub samples: Option<usize>,
     /// The AFT instead of the discretisation's.
     pub aft: Option<hb_core::Aft>,
+    /// On the large-model path: the step doublings the leading multipliers may take (as the
+    /// memory allows; [`cont::large::LargeStability::refinements`]).
+    pub large_refinements: usize,
 }
 
 /// Models with more dofs than this take the large-model path: the balance condensed onto the
@@ -57,17 +63,22 @@ pub struct Solved {
 
 /// Solves the orbit: period 1 from the cold start (by continuation from nearby speeds when
 /// Newton fails there); period 2 from the period-2 branches switched at the period-1 PD points
-/// of a diagram over a range that contains `omega` (the model's range, widened by 10 %).
+/// of a diagram over a range that contains `omega` (the model's range, widened by 10 %). Above
+/// [`LARGE_DOFS`] on the large-model path (the condensed balance, the leading multipliers by
+/// Arnoldi, the preset's discretisation), the same steps.
 ///
 /// # Errors
 /// Newton failure with its numbers, or no period-2 orbit at `omega`.
 pub fn solve(req: &Request) -> Result<Solved> {
-    if req.model.dofs.len() > LARGE_DOFS {
-        return solve_large(req);
-    }
     let omega = req.omega;
-    let mut choice = discretisation_for(&req.model, req.preset, omega)
-        .with_context(|| format!("choosing the discretisation at Omega = {omega}"))?;
+    let ndof = req.model.dofs.len();
+    let large = ndof > LARGE_DOFS;
+    let mut choice = if large {
+        DiscretisationChoice::Preset(req.preset.discretisation(1))
+    } else {
+        discretisation_for(&req.model, req.preset, omega)
+            .with_context(|| format!("choosing the discretisation at Omega = {omega}"))?
+    };
     if let Some(aft) = req.aft {
         choice = choice.with_aft(aft);
     }
@@ -87,32 +98,58 @@ pub fn solve(req: &Request) -> Result<Solved> {
         Preset::Paper => StabilitySettings::paper(),
         Preset::Converged => StabilitySettings::accurate(),
     };
-    let hb1 = HarmonicBalance::new(req.model.clone(), 1, disc1)?;
-    let cold = hb1.system().cold_start(hb1.layout());
-    let mut problem = HbProblem::in_omega(hb1);
+    if large {
+        let mut cond = hb_core::Condensed::new(&req.model, 1, disc1)?;
+        log::info!(
+            "large-model path: {ndof} dofs condensed onto {} (bandwidths {:?})",
+            cond.dofs().len(),
+            cond.bandwidths()
+        );
+        let cold = cond.cold_start()?;
+        let mut problem = LargeProblem::new(cond);
+        problem.stability.refinements = req.large_refinements;
+        solve_on(problem, &cold, req, disc2, &stability)
+    } else {
+        let hb1 = HarmonicBalance::new(req.model.clone(), 1, disc1)?;
+        let cold = hb1.system().cold_start(hb1.layout());
+        solve_on(HbProblem::in_omega(hb1), &cold, req, disc2, &stability)
+    }
+}
+
+/// [`solve`] on the period-1 problem `problem` from its cold start `cold`: the orbit, its
+/// multipliers under `settings` and its error estimate.
+fn solve_on<P: BranchProblem>(
+    mut problem: P,
+    cold: &[f64],
+    req: &Request,
+    disc2: Discretisation,
+    settings: &StabilitySettings,
+) -> Result<Solved> {
+    let omega = req.omega;
     let mut u1 = solve_with_fallback(
         &mut problem,
-        &cold,
+        cold,
         omega,
         &BranchSettings::new(omega / 2.0, omega * 2.0),
     )
     .context("period-1 orbit")?;
-    let mut hb1 = problem.hb;
-    let report1 =
-        newton::solve(&mut hb1, &mut u1, omega, &Default::default()).context("period-1 orbit")?;
-    let (hb, u, report, coexisting) = if req.period == 1 {
-        (hb1, u1, report1, (1, 0))
+    let report1 = problem
+        .solve(&mut u1, omega, &Default::default())
+        .context("period-1 orbit")?;
+    let (mut problem, u, report, coexisting) = if req.period == 1 {
+        (problem, u1, report1, (1, 0))
     } else {
-        let (hb2, o, coexisting) = period_two(&hb1, omega, disc2, req.preset)?;
-        (hb2, o.u, o.report, coexisting)
+        let (p2, o, coexisting) = period_two(&problem, cold, &req.model, omega, disc2, req.preset)?;
+        (p2, o.u, o.report, coexisting)
     };
-    let orbit = newton::orbit(&hb, &u, omega);
-    let stability = orbit_stability(hb.system(), &orbit, &stability)?;
-    let error = newton::error_estimate(&hb, &u, omega)?;
+    let orbit = problem.orbit(&u, omega)?;
+    let stability = problem.stability(&u, &orbit, settings)?;
+    let mut fine = problem.refined()?;
+    let error = problem.estimate(&mut fine, &u, omega)?;
     Ok(Solved {
-        period: hb.period(),
-        disc: hb.discretisation(),
-        model: hb.system().clone(),
+        period: problem.period(),
+        disc: problem.discretisation(),
+        model: req.model.clone(),
         report,
         orbit,
         stability,
@@ -121,93 +158,36 @@ pub fn solve(req: &Request) -> Result<Solved> {
     })
 }
 
-/// The large-model path of [`solve`] (period 1, the preset's discretisation or the one asked
-/// for): Newton on the condensed balance from its static cold start, the whole model's orbit
-/// expanded, the leading multipliers by Arnoldi under the acceptance rule, and the error
-/// estimate on the condensed balance with the samples doubled, or the harmonics with the
-/// event-driven AFT (the nonlinear dofs' coefficients; the linear ones follow from them
-/// exactly).
-fn solve_large(req: &Request) -> Result<Solved> {
-    let omega = req.omega;
-    if req.period != 1 {
-        anyhow::bail!(
-            "--period {} for a model of {} dofs: the large-model path (more than {LARGE_DOFS} \
-             dofs) solves period 1 only so far",
-            req.period,
-            req.model.dofs.len()
-        );
-    }
-    let mut disc = req.preset.discretisation(1);
-    if let Some(aft) = req.aft {
-        disc = disc.with_aft(aft);
-    }
-    disc.harmonics = req.harmonics.unwrap_or(disc.harmonics);
-    disc.samples = req.samples.unwrap_or(disc.samples);
-    let mut cond = hb_core::Condensed::new(&req.model, 1, disc)?;
-    log::info!(
-        "large-model path: {} dofs condensed onto {} (bandwidths {:?})",
-        req.model.dofs.len(),
-        cond.dofs().len(),
-        cond.bandwidths()
-    );
-    let mut p = cond.cold_start()?;
-    let report = newton::solve(&mut cond, &mut p, omega, &Default::default())
-        .context("period-1 orbit (condensed)")?;
-    let coeffs = cond.expand(&p, omega)?;
-    let orbit = Orbit {
-        omega,
-        period: 1,
-        layout: cond.full_layout(),
-        coeffs,
-        rho: cond.local().rho(),
-    };
-    let settings = cont::large::LargeStability {
-        tolerance: StabilitySettings::accurate().multiplier_tolerance,
-        ..Default::default()
-    };
-    let lead = cont::large::leading_multipliers(&cond, &p, omega, &settings)?;
-    let events = cond.local().event_quadrature().is_some();
-    let mut fine =
-        hb_core::Condensed::new(&req.model, 1, newton::refined_discretisation(disc, events))?;
-    let error = newton::error_estimate_on(&mut fine, cond.layout(), &p, omega)?;
-    Ok(Solved {
-        model: req.model.clone(),
-        period: 1,
-        disc,
-        report,
-        orbit,
-        stability: lead.report(),
-        error,
-        coexisting: (1, 0),
-    })
-}
-
 /// The period-2 orbits at `omega` on the diagram's period-2 branches; the first stable one.
-fn period_two(
-    hb1: &HarmonicBalance<Model>,
+fn period_two<P: BranchProblem>(
+    p1: &P,
+    cold: &[f64],
+    model: &Model,
     omega: f64,
     disc2: Discretisation,
     preset: Preset,
-) -> Result<(HarmonicBalance<Model>, OrbitOnBranch, (usize, usize))> {
-    let (d0, d1) = hb1.system().omega_range.unwrap_or((480.0, 1000.0));
+) -> Result<(P, OrbitOnBranch, (usize, usize))> {
+    let (d0, d1) = model.omega_range.unwrap_or((480.0, 1000.0));
     let (w0, w1) = ((0.9 * omega).min(d0), (1.1 * omega).max(d1));
-    let mut hb = hb1.clone();
-    let mut u0 = hb.system().cold_start(hb.layout());
-    newton::solve(&mut hb, &mut u0, w0, &Default::default())
+    let mut start = p1.clone();
+    let mut u0 = cold.to_vec();
+    start
+        .solve(&mut u0, w0, &Default::default())
         .with_context(|| format!("period-1 orbit at Omega = {w0} rad/s, the diagram's start"))?;
-    let mut settings = BranchSettings::new(w0, w1).scales_for(&u0, hb.layout());
+    let mut settings = BranchSettings::new(w0, w1).scales_for(&u0, start.layout());
     if preset == Preset::Paper {
         settings.stability = StabilitySettings::paper();
     }
+    let disc1 = p1.discretisation();
     let diagram = cont::branches::diagram(
-        HbProblem::in_omega(hb),
+        start,
         &u0,
-        |p| if p == 1 { hb1.discretisation() } else { disc2 },
+        |p| if p == 1 { disc1 } else { disc2 },
         2,
         &settings,
         &mut |_, _| {},
     )?;
-    let mut p2 = HbProblem::in_omega(hb1.with(2, disc2)?);
+    let mut p2 = p1.with(2, disc2)?;
     let mut found = orbits_at(&diagram, &mut p2, omega, &settings.stability)?;
     let stable = found.iter().filter(|f| f.stable).count();
     log::info!(
@@ -222,5 +202,5 @@ fn period_two(
     }
     let count = found.len();
     let pick = found.iter().position(|f| f.stable).unwrap_or(0);
-    Ok((p2.hb, found.swap_remove(pick), (count, stable)))
+    Ok((p2, found.swap_remove(pick), (count, stable)))
 }
