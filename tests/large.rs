@@ -145,3 +145,19 @@ fn the_large_path_diagram_equals_the_dense_one() {
     }
     assert!(large.problems.is_empty(), "{:?}", large.problems);
 }
+
+/// The timings behind the switch between the paths (`jobs::solve::LARGE_DOFS`): the same
+/// diagram on both for chains of 3 to 5 masses (6 to 10 dofs). Run by hand (`--ignored`); the
+/// numbers are in the README.
+#[test]
+#[ignore]
+fn crossover_timings() {
+    for masses in 1..=5 {
+        let (dense, large) = both(masses, 480.0, 1000.0);
+        eprintln!(
+            "{masses} masses: {} / {} special points",
+            dense.specials.len(),
+            large.specials.len()
+        );
+    }
+}

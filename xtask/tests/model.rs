@@ -179,7 +179,9 @@ fn matrix_market_files_equal_the_same_chain_as_triplets() {
             .collect()
     };
     let (ma, mb) = (mults(&a), mults(&b));
-    assert_eq!(ma.len(), 12);
+    // Six dofs with one bearing: the large-model path, the 6 leading multipliers.
+    assert_eq!(a["floquet"]["method"], "arnoldi-sdirk3");
+    assert_eq!((ma.len(), mb.len()), (6, 6));
     for (x, y) in ma.iter().zip(&mb) {
         assert!((x.0 - y.0).hypot(x.1 - y.1) < 1e-9, "{x:?} vs {y:?}");
     }

@@ -216,7 +216,7 @@ fn request(args: &BranchesArgs, loaded: crate::io::Loaded) -> Result<(Request, u
             })?,
     };
     let range = range(args, &loaded.model)?;
-    let large_refinements = if ndof > large {
+    let large_refinements = if ndof > crate::jobs::solve::FASTER_LARGE_DOFS {
         let disc = preset.discretisation(args.max_period.max(1));
         super::large_refinements(
             &format!(

@@ -144,7 +144,7 @@ impl Solution {
 /// # Errors
 /// Newton failure with its numbers, or no period-2 orbit at Omega.
 pub fn solution(args: &SolveArgs, model: Model, preset: Preset) -> Result<Solution> {
-    let large_refinements = if model.dofs.len() > crate::jobs::solve::LARGE_DOFS {
+    let large_refinements = if model.dofs.len() > crate::jobs::solve::FASTER_LARGE_DOFS {
         large_refinements(args, &model, preset)?
     } else {
         0

@@ -9,7 +9,7 @@ use cont::stability::StabilitySettings;
 use hb_core::{HarmonicBalance, Preset};
 
 use super::model::Loaded;
-use super::solve::LARGE_DOFS;
+use super::solve::{large_path, LARGE_DOFS};
 
 /// The continuation range: `(lambda_min, lambda_max, fixed Omega)`.
 #[derive(Debug, Clone, Copy)]
@@ -104,7 +104,7 @@ pub fn compute(req: Request, progress: &mut dyn FnMut(&str, f64)) -> Result<Comp
     };
     let omega_start = range.omega.unwrap_or(range.min);
     let ndof = model.dofs.len();
-    if ndof > LARGE_DOFS {
+    if large_path(&model, preset, param_pointer.is_none()) {
         // The large-model path: the preset's discretisation, the condensed balance, the
         // leading multipliers by Arnoldi.
         if let Some(ptr) = &param_pointer {

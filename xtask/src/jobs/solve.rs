@@ -39,6 +39,34 @@ pub struct Request {
 /// (fixed-size Magnus and Hsu, which stop at 10 dofs).
 pub const LARGE_DOFS: usize = 10;
 
+/// Above this many dofs, and up to [`LARGE_DOFS`], `branches` and `solve` take the large-model
+/// path where it gives the same answer and is faster ([`large_path`]). Measured on the chain,
+/// the whole default diagram (`tests/large.rs`, `crossover_timings`): 2 masses (4 dofs) 2.4 s
+/// dense against 3.7 s large; 3 masses 5.8 s against 5.5 s; 4 masses 16.3 s against 6.5 s;
+/// 5 masses 35.6 s against 6.5 s.
+pub const FASTER_LARGE_DOFS: usize = 4;
+
+/// Whether `model` takes the large-model path: above [`LARGE_DOFS`] always; above
+/// [`FASTER_LARGE_DOFS`] when the answer is the same on both paths and the condensation pays:
+/// the `converged` preset's discretisation (a model with a ball bearing; the automatic choice
+/// and the paper preset's Hsu multipliers stay dense), continuation in Omega (`in_omega`), and
+/// at most half of the dofs touched by the elements.
+pub fn large_path(model: &Model, preset: Preset, in_omega: bool) -> bool {
+    let n = model.dofs.len();
+    let bearing = || {
+        model
+            .elements()
+            .iter()
+            .any(|e| matches!(e, hb_core::models::Element::BallBearing { .. }))
+    };
+    n > LARGE_DOFS
+        || (n > FASTER_LARGE_DOFS
+            && in_omega
+            && preset == Preset::Converged
+            && bearing()
+            && 2 * model.element_dofs().len() <= n)
+}
+
 /// The orbit with its stability and error estimate.
 pub struct Solved {
     /// The model.
@@ -72,7 +100,7 @@ pub struct Solved {
 pub fn solve(req: &Request) -> Result<Solved> {
     let omega = req.omega;
     let ndof = req.model.dofs.len();
-    let large = ndof > LARGE_DOFS;
+    let large = large_path(&req.model, req.preset, true);
     let mut choice = if large {
         DiscretisationChoice::Preset(req.preset.discretisation(1))
     } else {
