@@ -161,3 +161,30 @@ fn crossover_timings() {
         );
     }
 }
+
+/// The large-model path never stores a model matrix dense: a chain of 20 masses (40 dofs) read
+/// as a model stores `M`, `C`, `K` sparse, and after a condensed Newton solve, the leading
+/// multipliers, the error estimate on the refined condensed balance and the orbit expanded to
+/// every dof, neither the model nor the condensed balance's copy of it has built a dense form
+/// (the dense path builds it on first use: checked on the same model).
+#[test]
+fn the_large_path_keeps_the_matrices_sparse() {
+    let model = Chain { n: 20 }.model();
+    let sparse = |m: &hb_core::models::Model| m.matrices().iter().flatten().all(|a| !a.has_dense());
+    assert!(sparse(&model));
+    let disc = Preset::Converged.discretisation(1);
+    let mut cond = Condensed::new(&model, 1, disc).unwrap();
+    let mut p = cond.cold_start().unwrap();
+    newton::solve(&mut cond, &mut p, 600.0, &Default::default()).unwrap();
+    let lead = cont::large::leading_multipliers(&cond, &p, 600.0, &Default::default()).unwrap();
+    assert!(lead.converged);
+    let mut problem = LargeProblem::new(cond);
+    let mut fine = cont::branches::BranchProblem::refined(&problem).unwrap();
+    cont::branches::BranchProblem::estimate(&mut problem, &mut fine, &p, 600.0).unwrap();
+    let orbit = cont::branches::BranchProblem::orbit(&mut problem, &p, 600.0).unwrap();
+    assert_eq!(orbit.layout.ndof, 40);
+    assert!(sparse(&model) && sparse(problem.cond.model()) && sparse(fine.model()));
+    use hb_core::System;
+    assert_eq!(model.mass()[0], Chain::MASS / 20.0);
+    assert!(model.matrices()[0].unwrap().has_dense());
+}

@@ -380,8 +380,8 @@ mod tests {
         let gap = 0.999;
         let model = Model::new(ModelParts {
             dofs: vec!["q".into()],
-            mass: vec![1.0],
-            damping: vec![0.1],
+            mass: vec![1.0].into(),
+            damping: vec![0.1].into(),
             constant: vec![0.0],
             harmonics: vec![hb_core::models::general::Harmonic {
                 k: 1,

@@ -888,10 +888,16 @@ mod tests {
         use crate::models::general::{Element, Harmonic, Law, Model, ModelParts};
         let model = Model::new(ModelParts {
             dofs: vec!["x".into(), "y".into(), "z".into()],
-            mass: vec![2.0, 0.1, 0.0, 0.1, 1.0, 0.0, 0.0, 0.0, 1.5],
-            damping: vec![0.05, 0.0, 0.0, 0.0, 0.08, 0.01, 0.0, 0.01, 0.03],
-            stiffness: Some(vec![3.0, -1.0, 0.0, -1.0, 2.0, -0.5, 0.0, -0.5, 1.0]),
-            gyroscopic: Some(vec![0.0, 0.4, 0.0, -0.4, 0.0, 0.0, 0.0, 0.0, 0.0]),
+            mass: crate::models::Matrix::from(vec![2.0, 0.1, 0.0, 0.1, 1.0, 0.0, 0.0, 0.0, 1.5]),
+            damping: crate::models::Matrix::from(vec![
+                0.05, 0.0, 0.0, 0.0, 0.08, 0.01, 0.0, 0.01, 0.03,
+            ]),
+            stiffness: Some(crate::models::Matrix::from(vec![
+                3.0, -1.0, 0.0, -1.0, 2.0, -0.5, 0.0, -0.5, 1.0,
+            ])),
+            gyroscopic: Some(crate::models::Matrix::from(vec![
+                0.0, 0.4, 0.0, -0.4, 0.0, 0.0, 0.0, 0.0, 0.0,
+            ])),
             constant: vec![0.1, 0.0, -0.2],
             harmonics: vec![
                 Harmonic {

@@ -27,7 +27,7 @@
 //! bandwidth, and the condensed Jacobian has the size of the nonlinear dofs' coefficients.
 
 use nalgebra::{Complex, DMatrix};
-use nalgebra_sparse::{CooMatrix, CsrMatrix};
+use nalgebra_sparse::CsrMatrix;
 
 use crate::aft::AftPlan;
 use crate::balance::Balance;
@@ -102,28 +102,13 @@ pub struct Condensed {
     matrices: [CsrMatrix<f64>; 4],
 }
 
-/// The linear matrices of `model` as CSR, in the order `M`, `C`, `K`, `G` (zero ones empty).
+/// The linear matrices of `model` as CSR, in the order `M`, `C`, `K`, `G` (zero ones empty):
+/// the model's own storage, never a dense `n x n`.
 pub fn sparse_matrices(model: &Model) -> [CsrMatrix<f64>; 4] {
     let n = model.ndof();
-    let csr = |a: Option<&[f64]>| {
-        let mut coo = CooMatrix::new(n, n);
-        if let Some(a) = a {
-            for i in 0..n {
-                for j in 0..n {
-                    if a[i * n + j] != 0.0 {
-                        coo.push(i, j, a[i * n + j]);
-                    }
-                }
-            }
-        }
-        CsrMatrix::from(&coo)
-    };
-    [
-        csr(Some(model.mass())),
-        csr(Some(model.damping())),
-        csr(model.stiffness()),
-        csr(model.gyroscopic()),
-    ]
+    model
+        .matrices()
+        .map(|a| a.map_or_else(|| CsrMatrix::zeros(n, n), |a| a.csr().clone()))
 }
 
 /// The bandwidth `max |pos(i) - pos(j)|` of the pattern of `model`'s matrices restricted to
@@ -686,10 +671,10 @@ mod tests {
         let last = 2 * (masses - 1);
         Model::new(ModelParts {
             dofs: (0..n).map(|d| format!("q{d}")).collect(),
-            mass: m,
-            damping: c,
-            stiffness: Some(k),
-            gyroscopic: Some(g),
+            mass: crate::models::Matrix::from(m),
+            damping: crate::models::Matrix::from(c),
+            stiffness: Some(crate::models::Matrix::from(k)),
+            gyroscopic: Some(crate::models::Matrix::from(g)),
             constant: load,
             harmonics: vec![Harmonic {
                 k: 9,

@@ -44,9 +44,9 @@ fn residual<S: System>(hb: &mut HarmonicBalance<S>, p: &[f64], omega: f64) -> Ve
 fn contacts() -> (Model, Vec<f64>) {
     let model = Model::new(ModelParts {
         dofs: vec!["x".into(), "y".into()],
-        mass: vec![1.0, 0.1, 0.1, 2.0],
-        damping: vec![0.05, 0.0, 0.0, 0.08],
-        stiffness: Some(vec![1.0, -0.2, -0.2, 1.5]),
+        mass: vec![1.0, 0.1, 0.1, 2.0].into(),
+        damping: vec![0.05, 0.0, 0.0, 0.08].into(),
+        stiffness: Some(vec![1.0, -0.2, -0.2, 1.5].into()),
         constant: vec![0.1, 0.0],
         harmonics: vec![Harmonic {
             k: 1,

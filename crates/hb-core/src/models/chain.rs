@@ -2,6 +2,7 @@
 //! (`cargo xtask model chain --n N` writes it as a model file with Matrix Market matrices).
 
 use super::general::{Element, Model, ModelParts};
+use super::matrix::Matrix;
 use super::BearingParams;
 
 /// The chain's physical constants: the default bearing's rotor (0.6 kg, 200 N s/m to ground,
@@ -80,21 +81,18 @@ impl Chain {
     }
 
     /// The chain as a [`Model`] (the matrices from their triangles, as a file's reader fills
-    /// them).
+    /// them, stored sparse).
     pub fn model(&self) -> Model {
         let n = 2 * self.n;
         let full = |lower: Vec<(usize, usize, f64)>| {
-            let mut a = vec![0.0; n * n];
+            let mut entries = std::collections::BTreeMap::new();
             for (r, c, v) in lower {
-                a[r * n + c] = v;
-                a[c * n + r] = v;
+                entries.insert((r, c), v);
+                entries.insert((c, r), v);
             }
-            a
+            Matrix::from_entries(n, entries)
         };
-        let mut mass = vec![0.0; n * n];
-        for d in 0..n {
-            mass[d * n + d] = Self::MASS / self.n as f64;
-        }
+        let mass = Matrix::from_entries(n, (0..n).map(|d| ((d, d), Self::MASS / self.n as f64)));
         let mut constant = vec![0.0; n];
         constant[0] = Self::LOAD;
         let b = self.bearing();

@@ -11,6 +11,7 @@ use serde::{Deserialize, Serialize};
 use serde_json::Value;
 
 use super::general::{Element, Harmonic, Law, Model, ModelParts};
+use super::matrix::Matrix;
 use super::BearingParams;
 use crate::HbError;
 
@@ -581,10 +582,15 @@ fn matrix(
     spec: &MatrixSpec,
     n: usize,
     read: &dyn Fn(&str) -> Result<String, String>,
-) -> Result<Vec<f64>, HbError> {
-    let mut out = vec![0.0; n * n];
+) -> Result<Matrix, HbError> {
+    // Dense and diagonal specs are held dense (small by nature); triplets and Matrix Market
+    // files sparse, their duplicates summed in the file's order (as a dense accumulation
+    // would sum them).
+    let mut out = Vec::new();
+    let mut entries: BTreeMap<(usize, usize), f64> = BTreeMap::new();
     match spec {
         MatrixSpec::Dense(rows) => {
+            out = vec![0.0; n * n];
             if rows.len() != n {
                 return Err(err(
                     format!("{pointer}/dense"),
@@ -604,6 +610,7 @@ fn matrix(
             }
         }
         MatrixSpec::Diagonal(d) => {
+            out = vec![0.0; n * n];
             if d.len() != n {
                 return Err(err(
                     format!("{pointer}/diagonal"),
@@ -628,7 +635,7 @@ fn matrix(
                     }
                 };
                 let (i, j) = (idx(i, 0)?, idx(j, 1)?);
-                out[i * n + j] += finite(&format!("{p}/2"), v)?;
+                *entries.entry((i, j)).or_insert(0.0) += finite(&format!("{p}/2"), v)?;
             }
         }
         MatrixSpec::MatrixMarket(path) => {
@@ -645,11 +652,14 @@ fn matrix(
                 ));
             }
             for (i, j, &v) in coo.triplet_iter() {
-                out[i * n + j] += finite(&p, v)?;
+                *entries.entry((i, j)).or_insert(0.0) += finite(&p, v)?;
             }
         }
     }
-    Ok(out)
+    Ok(match spec {
+        MatrixSpec::Dense(_) | MatrixSpec::Diagonal(_) => Matrix::from_dense(out),
+        MatrixSpec::Triplets(_) | MatrixSpec::MatrixMarket(_) => Matrix::from_entries(n, entries),
+    })
 }
 
 fn dof_map(
@@ -744,18 +754,22 @@ fn build(
         }
     }
     let mass = matrix("/mass", &spec.mass, n, read)?;
-    let diagonal = (0..n).all(|i| (0..n).all(|j| i == j || mass[i * n + j] == 0.0));
-    let (smax, smin) = if diagonal {
+    let (smax, smin) = if mass.is_diagonal() {
         // The singular values of a diagonal matrix are its entries' moduli (no O(n^3) SVD
         // for a lumped mass of thousands of dofs).
         (0..n)
-            .map(|i| mass[i * n + i].abs())
+            .map(|i| mass.get(i, i).abs())
             .fold((0.0_f64, f64::INFINITY), |(a, b), v| {
                 let nan = v.is_nan() || b.is_nan();
                 (a.max(v), if nan { f64::NAN } else { b.min(v) })
             })
     } else {
-        let svd = nalgebra::DMatrix::from_row_slice(n, n, &mass).svd(false, false);
+        // A consistent mass: the SVD of a transient dense copy (the model keeps the CSR).
+        let mut dense = nalgebra::DMatrix::zeros(n, n);
+        for (i, j, v) in mass.csr().triplet_iter() {
+            dense[(i, j)] = *v;
+        }
+        let svd = dense.svd(false, false);
         (svd.singular_values.max(), svd.singular_values.min())
     };
     if smin.is_nan() || smin <= 1e-13 * smax {
@@ -764,12 +778,12 @@ fn build(
             format!("singular (smallest singular value {smin:e} of largest {smax:e}): must be invertible"),
         ));
     }
-    let opt = |name: &str, s: &Option<MatrixSpec>| -> Result<Option<Vec<f64>>, HbError> {
+    let opt = |name: &str, s: &Option<MatrixSpec>| -> Result<Option<Matrix>, HbError> {
         s.as_ref()
             .map(|s| matrix(&format!("/{name}"), s, n, read))
             .transpose()
     };
-    let damping = opt("damping", &spec.damping)?.unwrap_or_else(|| vec![0.0; n * n]);
+    let damping = opt("damping", &spec.damping)?.unwrap_or_else(|| Matrix::zeros(n));
     let stiffness = opt("stiffness", &spec.stiffness)?;
     let gyroscopic = opt("gyroscopic", &spec.gyroscopic)?;
     let constant = dof_map("/excitation/constant", &spec.excitation.constant, &index, n)?;

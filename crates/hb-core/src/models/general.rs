@@ -15,6 +15,7 @@
 //! The smallest period in `phi` is `2 pi / p`, `p` the greatest common divisor of every
 //! harmonic order of the excitation, every modulation order and every bearing's ball count.
 
+use super::matrix::Matrix;
 use crate::System;
 
 /// A force law along one direction, `g(u, u', phi)`.
@@ -230,10 +231,10 @@ pub struct Model {
     pub name: String,
     /// Names of the dofs.
     pub dofs: Vec<String>,
-    mass: Vec<f64>,
-    damping: Vec<f64>,
-    stiffness: Option<Vec<f64>>,
-    gyroscopic: Option<Vec<f64>>,
+    mass: Matrix,
+    damping: Matrix,
+    stiffness: Option<Matrix>,
+    gyroscopic: Option<Matrix>,
     constant: Vec<f64>,
     harmonics: Vec<Harmonic>,
     elements: Vec<Element>,
@@ -264,14 +265,14 @@ pub struct ModelParts {
     pub name: String,
     /// Dof names.
     pub dofs: Vec<String>,
-    /// `M`, row-major.
-    pub mass: Vec<f64>,
-    /// `C`, row-major.
-    pub damping: Vec<f64>,
-    /// `K`, row-major (`None`: zero).
-    pub stiffness: Option<Vec<f64>>,
-    /// `G`, row-major (`None`: zero).
-    pub gyroscopic: Option<Vec<f64>>,
+    /// `M` (a dense row-major `Vec<f64>` converts with `.into()`).
+    pub mass: Matrix,
+    /// `C`.
+    pub damping: Matrix,
+    /// `K` (`None`: zero).
+    pub stiffness: Option<Matrix>,
+    /// `G` (`None`: zero).
+    pub gyroscopic: Option<Matrix>,
     /// Static force per dof.
     pub constant: Vec<f64>,
     /// Harmonic excitation.
@@ -365,8 +366,8 @@ impl Model {
         Self::new(ModelParts {
             name: "Rigid rotor in a ball bearing".into(),
             dofs: vec!["x".into(), "y".into()],
-            mass: vec![m, 0.0, 0.0, m],
-            damping: vec![c, 0.0, 0.0, c],
+            mass: vec![m, 0.0, 0.0, m].into(),
+            damping: vec![c, 0.0, 0.0, c].into(),
             stiffness: None,
             gyroscopic: None,
             constant: vec![p.load, 0.0],
@@ -399,15 +400,9 @@ impl Model {
     /// # Panics
     /// If an element acts on a dof outside `dofs`.
     pub fn restricted(&self, dofs: &[usize]) -> Model {
-        let n = self.dofs.len();
         let at = |d: usize| {
             dofs.binary_search(&d)
                 .expect("the kept dofs hold every element's dofs")
-        };
-        let block = |a: &[f64]| -> Vec<f64> {
-            dofs.iter()
-                .flat_map(|&i| dofs.iter().map(move |&j| a[i * n + j]))
-                .collect()
         };
         let pick = |v: &[f64]| -> Vec<f64> { dofs.iter().map(|&i| v[i]).collect() };
         let elements = self
@@ -445,10 +440,10 @@ impl Model {
         Model::new(ModelParts {
             name: self.name.clone(),
             dofs: dofs.iter().map(|&i| self.dofs[i].clone()).collect(),
-            mass: block(&self.mass),
-            damping: block(&self.damping),
-            stiffness: self.stiffness.as_deref().map(block),
-            gyroscopic: self.gyroscopic.as_deref().map(block),
+            mass: self.mass.restricted(dofs),
+            damping: self.damping.restricted(dofs),
+            stiffness: self.stiffness.as_ref().map(|a| a.restricted(dofs)),
+            gyroscopic: self.gyroscopic.as_ref().map(|a| a.restricted(dofs)),
             constant: pick(&self.constant),
             harmonics: self
                 .harmonics
@@ -466,10 +461,20 @@ impl Model {
         .expect("the same periodic terms as the whole model")
     }
 
+    /// The linear matrices `M`, `C`, `K`, `G` (`None`: zero), stored sparse.
+    pub fn matrices(&self) -> [Option<&Matrix>; 4] {
+        [
+            Some(&self.mass),
+            Some(&self.damping),
+            self.stiffness.as_ref(),
+            self.gyroscopic.as_ref(),
+        ]
+    }
+
     /// The same model with another linear stiffness and static force (the static condensed
     /// form of a restricted model).
     pub(crate) fn with_statics(mut self, stiffness: Vec<f64>, constant: Vec<f64>) -> Model {
-        self.stiffness = Some(stiffness);
+        self.stiffness = Some(stiffness.into());
         self.constant = constant;
         self
     }
@@ -503,7 +508,7 @@ impl Model {
     fn linear_support(&self, x: usize, y: usize, k: f64) -> Option<(f64, f64, Vec<f64>)> {
         let n = self.dofs.len();
         let mut a = nalgebra::DMatrix::from_fn(n, n, |i, j| {
-            self.stiffness.as_ref().map_or(0.0, |s| s[i * n + j])
+            self.stiffness.as_ref().map_or(0.0, |s| s.get(i, j))
         });
         a[(x, x)] += k;
         a[(y, y)] += k;
@@ -597,6 +602,7 @@ impl Model {
         let residual = |q: &[f64], f: &mut [f64], kq: &mut [f64], kqd: &mut [f64]| {
             self.force_and_tangents(0.0, q, &zero, f, kq, kqd);
             if let Some(k) = &self.stiffness {
+                let k = k.dense();
                 for i in 0..n {
                     for j in 0..n {
                         f[i] += k[i * n + j] * q[j];
@@ -779,19 +785,19 @@ impl System for Model {
     }
     #[inline]
     fn mass(&self) -> &[f64] {
-        &self.mass
+        self.mass.dense()
     }
     #[inline]
     fn damping(&self) -> &[f64] {
-        &self.damping
+        self.damping.dense()
     }
     #[inline]
     fn stiffness(&self) -> Option<&[f64]> {
-        self.stiffness.as_deref()
+        self.stiffness.as_ref().map(Matrix::dense)
     }
     #[inline]
     fn gyroscopic(&self) -> Option<&[f64]> {
-        self.gyroscopic.as_deref()
+        self.gyroscopic.as_ref().map(Matrix::dense)
     }
     #[inline]
     fn phase_period(&self) -> f64 {
@@ -990,8 +996,8 @@ mod tests {
             .collect();
         let model = Model::new(ModelParts {
             dofs: vec!["a".into(), "b".into(), "c".into()],
-            mass: vec![1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0],
-            damping: vec![0.0; 9],
+            mass: crate::models::Matrix::from(vec![1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0]),
+            damping: crate::models::Matrix::from(vec![0.0; 9]),
             constant: vec![0.0; 3],
             elements,
             ..Default::default()

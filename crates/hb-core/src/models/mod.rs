@@ -7,8 +7,10 @@ pub mod chain;
 pub mod duffing;
 pub mod file;
 pub mod general;
+pub mod matrix;
 
 pub use bearing::{Bearing, BearingParams};
 pub use chain::Chain;
 pub use duffing::{Duffing, DuffingParams};
 pub use general::{Element, Law, Model, ModelParts};
+pub use matrix::Matrix;
