@@ -179,3 +179,29 @@ def test_chart_equals_the_cli(cli, tmp_path):
     assert abs(k.at_parameter[i4] - 4.0) < 1e-6 and abs(k.at_parameter[i9] - 9.0) < 1e-6
     assert "pd-1" in k.through
     assert k.at_omega[i4] < d.special("pd-1").omega < k.at_omega[i9]
+
+
+def test_a_large_model_from_sparse_arrays_equals_the_cli(cli, tmp_path):
+    """A chain of 8 masses (16 dofs, above the dense path's 10) given as scipy.sparse arrays
+    takes the large-model path like its model file does: the same `solve --json` point,
+    with the leading multipliers by Arnoldi."""
+    out = tmp_path / "chain"
+    cli("model", "chain", "--n", "8", "--out", str(out))
+    path = out / "chain-8.json"
+    ref = cli("solve", "--model", str(path), "--omega", "600", "--json").stdout
+    d = json.loads(path.read_text())
+    k = scipy.sparse.csr_matrix(scipy.io.mmread(str(out / "chain-8-K.mtx")))
+    c = scipy.sparse.csr_matrix(scipy.io.mmread(str(out / "chain-8-C.mtx")))
+    m = hbcont.Model(
+        mass=np.array(d["mass"]["diagonal"]),
+        damping=c,
+        stiffness=k,
+        dofs=d["dofs"],
+        elements=d["elements"],
+        excitation=d["excitation"],
+        omega=(480.0, 1000.0),
+    )
+    o = hbcont.solve(m, omega=600.0)
+    assert json.loads(o.to_json())["floquet"]["method"] == "arnoldi-sdirk3"
+    assert o.to_json() == ref
+    assert o.multipliers.shape[0] >= 4 and o.stable

@@ -16,8 +16,8 @@ use anyhow::{bail, Result};
 const MEMORY_SHARE: f64 = 0.8;
 
 /// Refuses a model above the dense path's size for a command the large-model path does not
-/// serve yet (`branches`, `chart`), before any work: with thousands of dofs the dense static
-/// start alone would take minutes.
+/// serve yet (`chart`), before any work: with thousands of dofs the dense static start alone
+/// would take minutes.
 ///
 /// # Errors
 /// When the model has more than [`crate::jobs::solve::LARGE_DOFS`] dofs.
@@ -26,8 +26,8 @@ pub fn within_dense_path(command: &str, model: &hb_core::models::Model) -> Resul
     if n > max {
         bail!(
             "invalid --model: {n} dofs; `{command}` supports models of up to {max} dofs so far \
-             (the full monodromy); above that only `solve` (period 1) takes the large-model \
-             path"
+             (the full monodromy); above that `branches` (in Omega) and `solve` take the \
+             large-model path"
         );
     }
     Ok(())
