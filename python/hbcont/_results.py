@@ -208,8 +208,11 @@ class Sweep(_Document):
 
 
 class Curve:
-    """A fold or period-doubling curve of a chart: ``id``, ``kind`` (``"fold"``, ``"pd"``),
-    ``period``, ``through`` (the diagram's special points on it), arrays ``omega``,
+    """A fold, period-doubling or Neimark-Sacker curve of a chart: ``id``, ``kind``
+    (``"fold"``, ``"pd"``, ``"ns"``), ``period``, ``through`` (the diagram's special points on
+    it; empty for an instability absent at the model's value), ``start`` (``(parameter,
+    omega)`` where it was started: a special point of the diagram at the model's value or of a
+    region level's diagram), arrays ``omega``,
     ``parameter``, ``multiplier`` (complex, the one nearest the critical value) along it,
     ``ends``, and ``at`` (its points exactly at the requested values: arrays ``omega``,
     ``parameter``)."""
@@ -220,6 +223,7 @@ class Curve:
         self.kind: str = entry["kind"]
         self.period: int = entry["period"]
         self.through: List[str] = list(entry["through"])
+        self.start = (float(entry["start"]["parameter"]), float(entry["start"]["omega"]))
         pts = entry["points"]
         self.omega = np.array([p["omega"] for p in pts], dtype=float)
         self.parameter = np.array([p["parameter"] for p in pts], dtype=float)

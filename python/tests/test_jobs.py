@@ -165,7 +165,11 @@ def test_chart_equals_the_cli(cli, tmp_path):
         "--at", "4.0,9.0", "--no-plots", "--out", str(out))
     c = hbcont.chart(**args)
     assert c.to_json() == (out / "chart.json").read_text()
-    assert set(c.curves) == {"pd-c1", "pd-c2"}
+    # The two PD curves through the diagram's points at 6 N; the curves of instabilities absent
+    # there (period 1's NS and a fold) start at region levels, with no point of that diagram.
+    assert {i for i, k in c.curves.items() if k.through} == {"pd-c1", "pd-c2"}
+    seeded = sorted((k.kind, k.start[0]) for k in c.curves.values() if not k.through)
+    assert [kind for kind, _ in seeded] == ["fold", "ns"] and all(p != 6.0 for _, p in seeded)
     k = c.curves["pd-c1"]
     assert k.omega.dtype == np.float64 and k.multiplier.dtype == np.complex128
     assert k.omega.shape == k.parameter.shape == k.multiplier.shape
@@ -177,7 +181,7 @@ def test_chart_equals_the_cli(cli, tmp_path):
     i4 = int(np.argmin(abs(k.at_parameter - 4.0)))
     i9 = int(np.argmin(abs(k.at_parameter - 9.0)))
     assert abs(k.at_parameter[i4] - 4.0) < 1e-6 and abs(k.at_parameter[i9] - 9.0) < 1e-6
-    assert "pd-1" in k.through
+    assert "pd-1" in k.through and k.start == (6.0, d.special("pd-1").omega)
     assert k.at_omega[i4] < d.special("pd-1").omega < k.at_omega[i9]
 
 

@@ -996,12 +996,19 @@ pub fn chart_plots(
                     .map_err(e)?
             };
             drawn
-                .label(format!(
-                    "{} (period {}, through {})",
-                    k.id,
-                    k.period,
-                    k.through.join(", ")
-                ))
+                .label(if k.through.is_empty() {
+                    format!(
+                        "{} (period {}, from {param} = {})",
+                        k.id, k.period, k.start.0
+                    )
+                } else {
+                    format!(
+                        "{} (period {}, through {})",
+                        k.id,
+                        k.period,
+                        k.through.join(", ")
+                    )
+                })
                 .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], col.stroke_width(2)));
             for t in &k.turning {
                 chart

@@ -80,8 +80,25 @@ fn branches_finds_its_pd_points_on_the_load_chart() {
         read(&Path::new(env!("CARGO_MANIFEST_DIR")).join("../docs/schema/chart.schema.json"));
     let validator = jsonschema::validator_for(&schema).unwrap();
     assert!(validator.is_valid(&c), "chart.json violates its schema");
-    let curves = c["curves"].as_array().unwrap();
+    let all = c["curves"].as_array().unwrap();
+    let curves: Vec<&serde_json::Value> = all.iter().filter(|k| k["kind"] == "pd").collect();
     assert_eq!(curves.len(), 2, "the two PD points of p1 lie on two curves");
+    // Instabilities absent at the model's 6 N start curves at the region levels where they
+    // appear: period 1's NS (from 8.75 N) and a fold (17.75 N), with no special point of the
+    // model's diagram on them.
+    let seeded: Vec<(&str, f64)> = all
+        .iter()
+        .filter(|k| k["through"].as_array().unwrap().is_empty())
+        .map(|k| {
+            (
+                k["kind"].as_str().unwrap(),
+                k["start"]["parameter"].as_f64().unwrap(),
+            )
+        })
+        .collect();
+    assert_eq!(seeded, [("ns", 8.75), ("fold", 17.75)], "{all:?}");
+    let ns_curves: Vec<&serde_json::Value> = all.iter().filter(|k| k["kind"] == "ns").collect();
+    let mut ns_matched = 0;
     let mut matched = 0;
     for load in [3.0, 4.0, 9.0, 15.0] {
         let d = diagram_of(
@@ -115,11 +132,38 @@ fn branches_finds_its_pd_points_on_the_load_chart() {
             );
             matched += 1;
         }
+        // Period 1's NS points (none at 3 and 4 N; at 9 and 15 N) on the seeded NS curve.
+        let ns: Vec<f64> = d["special_points"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .filter(|s| s["kind"] == "ns")
+            .map(|s| s["omega"].as_f64().unwrap())
+            .collect();
+        let ns_on_chart: Vec<f64> = ns_curves
+            .iter()
+            .flat_map(|k| k["at"].as_array().unwrap().iter())
+            .filter(|p| (p["parameter"].as_f64().unwrap() - load).abs() < 1e-6)
+            .map(|p| p["omega"].as_f64().unwrap())
+            .collect();
+        assert_eq!(
+            ns.len(),
+            ns_on_chart.len(),
+            "load {load}: {ns:?} against {ns_on_chart:?}"
+        );
+        for w in &ns {
+            assert!(
+                ns_on_chart.iter().any(|x| (x - w).abs() < 1e-4),
+                "load {load}: ns at {w} not on the chart {ns_on_chart:?}"
+            );
+            ns_matched += 1;
+        }
     }
+    assert_eq!(ns_matched, 2);
     // Two at 3 and 4 N, one at 9 N, none at 15 N (pd-1 leaves the window above 13.5 N).
     assert_eq!(matched, 5);
-    // The critical multiplier is -1 along the curves.
-    for k in curves {
+    // The critical multiplier is -1 along the PD curves.
+    for k in &curves {
         for p in k["points"].as_array().unwrap() {
             let re = p["multiplier"]["re"].as_f64().unwrap();
             assert!((re + 1.0).abs() < 1e-6, "{}: {re}", k["id"]);
@@ -127,7 +171,7 @@ fn branches_finds_its_pd_points_on_the_load_chart() {
     }
     // The stability regions: at each level the period-1 orbit changes stability at every
     // period-1 PD curve's point there, so each such point ends an interval with no stable
-    // period-1 orbit (other ends are Neimark-Sacker points, whose curves are not followed).
+    // period-1 orbit (other ends are Neimark-Sacker points).
     let regions = c["regions"].as_array().unwrap();
     assert_eq!(regions.len(), 4);
     let mut ends_checked = 0;

@@ -116,6 +116,10 @@ pub fn document(args: &ChartArgs, c: &Chart) -> Result<Vec<u8>> {
                 kind: k.kind.label(),
                 period: k.period,
                 through: k.through.clone(),
+                start: CurveStartJson {
+                    parameter: Num(k.start.0),
+                    omega: Num(k.start.1),
+                },
                 points: k.points.iter().map(point_json).collect(),
                 ends: [
                     end_label(&k.ends[0], &args.param),
@@ -250,7 +254,11 @@ pub fn run(args: &ChartArgs) -> Result<()> {
             k.kind.label(),
             k.period,
             k.points.len(),
-            k.through.join(","),
+            if k.through.is_empty() {
+                format!("(from {})", k.start.0)
+            } else {
+                k.through.join(",")
+            },
             end_label(&k.ends[0], &args.param),
             end_label(&k.ends[1], &args.param)
         );

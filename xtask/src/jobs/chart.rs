@@ -73,6 +73,9 @@ pub struct Curve {
     pub period: usize,
     /// The special points of the diagram at the model's value that lie on it.
     pub through: Vec<String>,
+    /// Where it was started, `(parameter, Omega)`: a special point of the diagram at the
+    /// model's value, or, for an instability absent there, of a region level's diagram.
+    pub start: (f64, f64),
     /// Its points, by increasing arclength.
     pub points: Vec<Point>,
     /// Its turning points in the parameter.
@@ -158,16 +161,17 @@ fn merged(mut v: Vec<(f64, f64)>) -> Vec<(f64, f64)> {
 }
 
 /// The regions at `levels` evenly spread levels of the parameter (band centres), each from
-/// the diagram's zones there; a level whose diagram fails is left out with a warning.
-fn regions(req: &Request) -> Vec<Region> {
+/// the diagram's zones there, with that diagram; a level whose diagram fails is left out with
+/// a warning.
+fn regions(req: &Request) -> Vec<(Region, Computed)> {
     let (pmin, pmax) = req.range;
     let n = req.regions;
     let height = (pmax - pmin) / n.max(1) as f64;
-    let levels: Vec<Option<Region>> = (0..n)
+    let levels: Vec<Option<(Region, Computed)>> = (0..n)
         .into_par_iter()
         .map(|j| {
             let p = pmin + (j as f64 + 0.5) * height;
-            let run = || -> Result<Region> {
+            let run = || -> Result<(Region, Computed)> {
                 let loaded = at_value(&req.loaded, &req.param, p)?;
                 let c = diagram(req, loaded, &mut |_, _| {})?;
                 let zones = super::zones::zones(
@@ -191,12 +195,13 @@ fn regions(req: &Request) -> Vec<Region> {
                     .filter(|z| z.stable.is_empty())
                     .map(|z| (z.from, z.to))
                     .collect();
-                Ok(Region {
+                let region = Region {
                     parameter: p,
                     height,
                     no_stable_period_1: merged(p1),
                     no_stable: merged(none),
-                })
+                };
+                Ok((region, c))
             };
             run()
                 .map_err(|e| log::warn!("stability regions at {} = {p}: {e:#}", req.param))
@@ -275,6 +280,7 @@ pub fn chart(req: Request, progress: &mut dyn FnMut(&str, f64, f64)) -> Result<C
 }
 
 /// What every curve of one chart shares.
+#[derive(Clone)]
 struct Tracer<'a> {
     req: &'a Request,
     build: cont::branches::Rebuild<hb_core::models::Model>,
@@ -453,6 +459,7 @@ impl Tracer<'_> {
             kind,
             period,
             through: vec![special.to_string()],
+            start: (self.value, omega),
             points,
             turning: joined(&down.turning, &up.turning, false),
             resonances: joined(&down.resonances, &up.resonances, false),
@@ -569,6 +576,7 @@ impl Tracer<'_> {
             kind,
             period,
             through: vec![special.to_string()],
+            start: (self.value, omega),
             points,
             turning: joined(&down.turning, &up.turning, false),
             ends: [down.end, up.end],
@@ -593,12 +601,22 @@ fn charted(req: Request, report: Report<'_>) -> Result<Chart> {
     let (base_and_curves, regions) = rayon::join(
         || -> Result<_> {
             let base = diagram(&req, req.loaded.clone(), &mut |id, w| report(id, value, w))?;
-            let (curves, problems) = curves(&req, &base, value, build, report)?;
+            let tracer = tracer(&req, &base, value, build.clone(), report);
+            let (curves, problems) = curves(&tracer, &base)?;
             Ok((base, curves, problems))
         },
         || regions(&req),
     );
-    let (base, curves, problems) = base_and_curves?;
+    let (base, mut curves, mut problems) = base_and_curves?;
+    let (regions, levels): (Vec<Region>, Vec<(f64, Computed)>) = regions
+        .into_iter()
+        .map(|(r, c)| {
+            let p = r.parameter;
+            (r, (p, c))
+        })
+        .unzip();
+    let tracer = tracer(&req, &base, value, build, report);
+    seeded(&tracer, &levels, &mut curves, &mut problems)?;
     Ok(Chart {
         base,
         value,
@@ -609,15 +627,14 @@ fn charted(req: Request, report: Report<'_>) -> Result<Chart> {
     })
 }
 
-/// The curves through every special point of `base`, with the special points whose curve did
-/// not start and why.
-fn curves(
-    req: &Request,
+/// What the curves of a chart of `base` (the diagram at the model's `value`) share.
+fn tracer<'a>(
+    req: &'a Request,
     base: &Computed,
     value: f64,
     build: cont::branches::Rebuild<hb_core::models::Model>,
-    report: Report<'_>,
-) -> Result<Curves> {
+    report: Report<'a>,
+) -> Tracer<'a> {
     let (pmin, pmax) = req.range;
     let p_scale = power_of_ten(((pmax - pmin) / 50.0).log10().round());
     let mut settings = base.settings.cont;
@@ -631,7 +648,7 @@ fn curves(
     let mut marks = req.marks.clone();
     let height = (pmax - pmin) / req.regions.max(1) as f64;
     marks.extend((0..req.regions).map(|j| pmin + (j as f64 + 0.5) * height));
-    let tracer = Tracer {
+    Tracer {
         req,
         build,
         value,
@@ -645,19 +662,20 @@ fn curves(
         p_scale,
         marks,
         report,
-    };
-    // The special points by (kind, period), each group in the diagram's order: a point on a
-    // curve of its group already traced joins that curve (two folds joined at a cusp, a PD
-    // point reached from both sides). Groups are independent and run in parallel.
+    }
+}
+
+/// The special points of `d` by (kind, period), each group in the diagram's order.
+fn special_groups(d: &Computed) -> Vec<((CurveKind, usize), Vec<usize>)> {
     let mut groups: Vec<((CurveKind, usize), Vec<usize>)> = Vec::new();
-    for (i, s) in base.diagram.specials.iter().enumerate() {
+    for (i, s) in d.diagram.specials.iter().enumerate() {
         let kind = match s.special.kind.label() {
             "fold" => CurveKind::Fold,
             "pd" => CurveKind::PeriodDoubling,
             "ns" => CurveKind::NeimarkSacker,
             _ => continue,
         };
-        let period = base
+        let period = d
             .diagram
             .branches
             .iter()
@@ -670,6 +688,98 @@ fn curves(
             None => groups.push(((kind, period), vec![i])),
         }
     }
+    groups
+}
+
+/// The curves of the instabilities absent at the model's value: every fold, PD and NS point
+/// of a region level's diagram (`levels`, in the order of the parameter) that no curve of its
+/// kind and period crosses at that level (within the tolerance that joins a diagram's points
+/// to one curve) starts a curve there; a curve started at one level takes the points of the
+/// later levels it crosses. Their `through` is empty, their crossings are those at the
+/// model's value; a curve that does not start is a problem named by its point and level.
+fn seeded(
+    tracer: &Tracer,
+    levels: &[(f64, Computed)],
+    curves: &mut Vec<Curve>,
+    problems: &mut Vec<(String, String)>,
+) -> Result<()> {
+    let tol = 1e-4 * (tracer.window.1 - tracer.window.0);
+    for (p, level) in levels {
+        let p = *p;
+        let at = Tracer {
+            value: p,
+            ..tracer.clone()
+        };
+        // A curve crosses the level at `w`: at its point located exactly there (`marks`), or,
+        // where that location failed, within the Omega span of the step that brackets it.
+        let crosses = |c: &Curve, w: f64| {
+            let at_level = |q: &Point| (q.parameter - p).abs() <= 1e-9 * p.abs().max(1.0);
+            if c.marked.iter().any(at_level) {
+                return c
+                    .marked
+                    .iter()
+                    .any(|q| at_level(q) && (q.omega - w).abs() <= tol);
+            }
+            c.points.windows(2).any(|s| {
+                let (a, b) = (&s[0], &s[1]);
+                (a.parameter - p) * (b.parameter - p) <= 0.0
+                    && w >= a.omega.min(b.omega) - tol
+                    && w <= a.omega.max(b.omega) + tol
+            })
+        };
+        let fresh: Vec<((CurveKind, usize), Vec<usize>)> = special_groups(level)
+            .into_iter()
+            .map(|(key, members)| {
+                let members: Vec<usize> = members
+                    .into_iter()
+                    .filter(|&i| {
+                        let w = level.diagram.specials[i].special.omega;
+                        !curves
+                            .iter()
+                            .any(|c| (c.kind, c.period) == key && crosses(c, w))
+                    })
+                    .collect();
+                (key, members)
+            })
+            .filter(|(_, members)| !members.is_empty())
+            .collect();
+        let traced: Vec<Vec<(usize, Traced)>> = fresh
+            .par_iter()
+            .map(|&((kind, period), ref members)| at.group(level, kind, period, members))
+            .collect::<Result<_>>()?;
+        let mut outcomes: Vec<(usize, Traced)> = traced.into_iter().flatten().collect();
+        outcomes.sort_by_key(|o| o.0);
+        for (i, outcome) in outcomes {
+            let label = format!(
+                "{} at {} = {p}",
+                level.diagram.specials[i].id, tracer.req.param
+            );
+            match outcome {
+                Traced::New(c) => {
+                    let mut c = *c;
+                    log::info!("{label}, absent at the model's value: a new curve");
+                    c.id = format!("{}-c{}", c.kind.label(), curves.len() + 1);
+                    c.through.clear();
+                    let path: Vec<(f64, f64)> =
+                        c.points.iter().map(|q| (q.parameter, q.omega)).collect();
+                    c.crossings = crossings_of(&path, tracer.value);
+                    curves.push(c);
+                }
+                Traced::On(_) => {}
+                Traced::Failed(reason) => problems.push((label, reason)),
+            }
+        }
+    }
+    Ok(())
+}
+
+/// The curves through every special point of `base`, with the special points whose curve did
+/// not start and why.
+fn curves(tracer: &Tracer, base: &Computed) -> Result<Curves> {
+    // The special points by (kind, period), each group in the diagram's order: a point on a
+    // curve of its group already traced joins that curve (two folds joined at a cusp, a PD
+    // point reached from both sides). Groups are independent and run in parallel.
+    let groups = special_groups(base);
     let traced: Vec<Vec<(usize, Traced)>> = groups
         .par_iter()
         .map(|&((kind, period), ref members)| tracer.group(base, kind, period, members))

@@ -648,14 +648,27 @@ pub struct CurveJson {
     pub kind: &'static str,
     /// The period of its orbits (ball passages).
     pub period: usize,
-    /// The special points of the diagram at the model's value on this curve.
+    /// The special points of the diagram at the model's value on this curve (empty for an
+    /// instability absent there).
     pub through: Vec<String>,
+    /// Where it was started: a special point of the diagram at the model's value, or, for an
+    /// instability absent there, of the diagram at a region level.
+    pub start: CurveStartJson,
     /// Its points in order along the curve.
     pub points: Vec<CurvePointJson>,
     /// Why its two ends ended.
     pub ends: [String; 2],
     /// Its points located exactly at the `--at` values, in order along the curve.
     pub at: Vec<CurvePointJson>,
+}
+
+/// Where a curve was started.
+#[derive(Debug, Clone, Serialize, JsonSchema)]
+pub struct CurveStartJson {
+    /// The parameter.
+    pub parameter: Num,
+    /// Omega (rad/s).
+    pub omega: Num,
 }
 
 /// A point of a curve.
