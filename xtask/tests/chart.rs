@@ -97,9 +97,38 @@ fn branches_finds_its_pd_points_on_the_load_chart() {
         })
         .collect();
     assert_eq!(seeded, [("ns", 8.75), ("fold", 17.75)], "{all:?}");
-    let ns_curves: Vec<&serde_json::Value> = all.iter().filter(|k| k["kind"] == "ns").collect();
-    let mut ns_matched = 0;
-    let mut matched = 0;
+    // At one load: the special points of `kind` that `branches` finds there each lie on one of
+    // the chart's `kind` curves at their points located exactly at that load, as many as
+    // those; how many.
+    let matches = |d: &serde_json::Value, kind: &str, load: f64| -> usize {
+        let found: Vec<f64> = d["special_points"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .filter(|s| s["kind"] == kind)
+            .map(|s| s["omega"].as_f64().unwrap())
+            .collect();
+        let on_chart: Vec<f64> = all
+            .iter()
+            .filter(|k| k["kind"] == kind)
+            .flat_map(|k| k["at"].as_array().unwrap().iter())
+            .filter(|p| (p["parameter"].as_f64().unwrap() - load).abs() < 1e-6)
+            .map(|p| p["omega"].as_f64().unwrap())
+            .collect();
+        assert_eq!(
+            found.len(),
+            on_chart.len(),
+            "load {load}: {kind} {found:?} against {on_chart:?}"
+        );
+        for w in &found {
+            assert!(
+                on_chart.iter().any(|x| (x - w).abs() < 1e-4),
+                "load {load}: {kind} at {w} not on the chart {on_chart:?}"
+            );
+        }
+        found.len()
+    };
+    let (mut matched, mut ns_matched) = (0, 0);
     for load in [3.0, 4.0, 9.0, 15.0] {
         let d = diagram_of(
             tmp.path(),
@@ -107,57 +136,9 @@ fn branches_finds_its_pd_points_on_the_load_chart() {
             &bearing_with("load", load),
             &["--max-period", "1"],
         );
-        let pds: Vec<f64> = d["special_points"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .filter(|s| s["kind"] == "pd")
-            .map(|s| s["omega"].as_f64().unwrap())
-            .collect();
-        let on_chart: Vec<f64> = curves
-            .iter()
-            .flat_map(|k| k["at"].as_array().unwrap().iter())
-            .filter(|p| (p["parameter"].as_f64().unwrap() - load).abs() < 1e-6)
-            .map(|p| p["omega"].as_f64().unwrap())
-            .collect();
-        assert_eq!(
-            pds.len(),
-            on_chart.len(),
-            "load {load}: {pds:?} against {on_chart:?}"
-        );
-        for w in &pds {
-            assert!(
-                on_chart.iter().any(|x| (x - w).abs() < 1e-4),
-                "load {load}: pd at {w} not on the chart {on_chart:?}"
-            );
-            matched += 1;
-        }
+        matched += matches(&d, "pd", load);
         // Period 1's NS points (none at 3 and 4 N; at 9 and 15 N) on the seeded NS curve.
-        let ns: Vec<f64> = d["special_points"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .filter(|s| s["kind"] == "ns")
-            .map(|s| s["omega"].as_f64().unwrap())
-            .collect();
-        let ns_on_chart: Vec<f64> = ns_curves
-            .iter()
-            .flat_map(|k| k["at"].as_array().unwrap().iter())
-            .filter(|p| (p["parameter"].as_f64().unwrap() - load).abs() < 1e-6)
-            .map(|p| p["omega"].as_f64().unwrap())
-            .collect();
-        assert_eq!(
-            ns.len(),
-            ns_on_chart.len(),
-            "load {load}: {ns:?} against {ns_on_chart:?}"
-        );
-        for w in &ns {
-            assert!(
-                ns_on_chart.iter().any(|x| (x - w).abs() < 1e-4),
-                "load {load}: ns at {w} not on the chart {ns_on_chart:?}"
-            );
-            ns_matched += 1;
-        }
+        ns_matched += matches(&d, "ns", load);
     }
     assert_eq!(ns_matched, 2);
     // Two at 3 and 4 N, one at 9 N, none at 15 N (pd-1 leaves the window above 13.5 N).
