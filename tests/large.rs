@@ -2,48 +2,39 @@
 //! with the leading multipliers by Arnoldi ([`cont::large::LargeProblem`]) against the same
 //! diagram on the dense balance with the full monodromy matrix.
 
-use cont::branches::{diagram, BranchSettings, Diagram, HbProblem, SpecialKind};
+use cont::branches::{diagram, BranchProblem, BranchSettings, Diagram, HbProblem, SpecialKind};
 use cont::large::LargeProblem;
 use hb_core::models::Chain;
 use hb_core::{newton, Condensed, HarmonicBalance, Preset};
 
-fn both(masses: usize, lo: f64, hi: f64) -> (Diagram, Diagram) {
+/// The diagram of `problem` over `lo..hi` (periods 1 and 2, converged preset) from its cold
+/// start `cold`.
+fn diagram_of<P: BranchProblem>(mut problem: P, cold: &[f64], lo: f64, hi: f64) -> Diagram {
     let preset = Preset::Converged;
-    let model = Chain { n: masses }.model();
-    let disc = preset.discretisation(1);
-    let mut hb = HarmonicBalance::new(model.clone(), 1, disc).unwrap();
-    let mut u = hb.system().cold_start(hb.layout());
-    newton::solve(&mut hb, &mut u, lo, &Default::default()).unwrap();
-    let settings = BranchSettings::new(lo, hi).scales_for(&u, hb.layout());
-    let t0 = std::time::Instant::now();
-    let dense = diagram(
-        HbProblem::in_omega(hb),
+    let mut u = cold.to_vec();
+    problem.solve(&mut u, lo, &Default::default()).unwrap();
+    let settings = BranchSettings::new(lo, hi).scales_for(&u, problem.layout());
+    diagram(
+        problem,
         &u,
         |p| preset.discretisation(p),
         2,
         &settings,
         &mut |_, _| {},
     )
-    .unwrap();
-    let t1 = std::time::Instant::now();
+    .unwrap()
+}
+
+/// A chain's diagram on the dense and on the large-model path.
+fn both(masses: usize, lo: f64, hi: f64) -> (Diagram, Diagram) {
+    let model = Chain { n: masses }.model();
+    let disc = Preset::Converged.discretisation(1);
+    let hb = HarmonicBalance::new(model.clone(), 1, disc).unwrap();
+    let cold = hb.system().cold_start(hb.layout());
+    let dense = diagram_of(HbProblem::in_omega(hb), &cold, lo, hi);
     let mut cond = Condensed::new(&model, 1, disc).unwrap();
-    let mut p = cond.cold_start().unwrap();
-    newton::solve(&mut cond, &mut p, lo, &Default::default()).unwrap();
-    let settings = BranchSettings::new(lo, hi).scales_for(&p, cond.layout());
-    let large = diagram(
-        LargeProblem::new(cond),
-        &p,
-        |p| preset.discretisation(p),
-        2,
-        &settings,
-        &mut |_, _| {},
-    )
-    .unwrap();
-    eprintln!(
-        "dense {:.2} s, large {:.2} s",
-        (t1 - t0).as_secs_f64(),
-        t1.elapsed().as_secs_f64()
-    );
+    let cold = cond.cold_start().unwrap();
+    let large = diagram_of(LargeProblem::new(cond), &cold, lo, hi);
     (dense, large)
 }
 
@@ -146,22 +137,6 @@ fn the_large_path_diagram_equals_the_dense_one() {
     assert!(large.problems.is_empty(), "{:?}", large.problems);
 }
 
-/// The timings behind the switch between the paths (`jobs::solve::LARGE_DOFS`): the same
-/// diagram on both for chains of 3 to 5 masses (6 to 10 dofs). Run by hand (`--ignored`); the
-/// numbers are in the README.
-#[test]
-#[ignore]
-fn crossover_timings() {
-    for masses in 1..=5 {
-        let (dense, large) = both(masses, 480.0, 1000.0);
-        eprintln!(
-            "{masses} masses: {} / {} special points",
-            dense.specials.len(),
-            large.specials.len()
-        );
-    }
-}
-
 /// The large-model path never stores a model matrix dense: a chain of 20 masses (40 dofs) read
 /// as a model stores `M`, `C`, `K` sparse, and after a condensed Newton solve, the leading
 /// multipliers, the error estimate on the refined condensed balance and the orbit expanded to
@@ -179,9 +154,9 @@ fn the_large_path_keeps_the_matrices_sparse() {
     let lead = cont::large::leading_multipliers(&cond, &p, 600.0, &Default::default()).unwrap();
     assert!(lead.converged);
     let mut problem = LargeProblem::new(cond);
-    let mut fine = cont::branches::BranchProblem::refined(&problem).unwrap();
-    cont::branches::BranchProblem::estimate(&mut problem, &mut fine, &p, 600.0).unwrap();
-    let orbit = cont::branches::BranchProblem::orbit(&mut problem, &p, 600.0).unwrap();
+    let mut fine = problem.refined().unwrap();
+    problem.estimate(&mut fine, &p, 600.0).unwrap();
+    let orbit = problem.orbit(&p, 600.0).unwrap();
     assert_eq!(orbit.layout.ndof, 40);
     assert!(sparse(&model) && sparse(problem.cond.model()) && sparse(fine.model()));
     use hb_core::System;

@@ -9,7 +9,7 @@ use cont::stability::StabilitySettings;
 use hb_core::{HarmonicBalance, Preset};
 
 use super::model::Loaded;
-use super::solve::{large_path, LARGE_DOFS};
+use super::solve::{large_path, large_problem, LARGE_DOFS};
 
 /// The continuation range: `(lambda_min, lambda_max, fixed Omega)`.
 #[derive(Debug, Clone, Copy)]
@@ -117,15 +117,7 @@ pub fn compute(req: Request, progress: &mut dyn FnMut(&str, f64)) -> Result<Comp
         if let Some(aft) = aft {
             choice = choice.with_aft(aft);
         }
-        let mut cond = hb_core::Condensed::new(&model, 1, choice.period1())?;
-        log::info!(
-            "large-model path: {ndof} dofs condensed onto {} (bandwidths {:?})",
-            cond.dofs().len(),
-            cond.bandwidths()
-        );
-        let cold = cond.cold_start()?;
-        let mut problem = cont::large::LargeProblem::new(cond);
-        problem.stability.refinements = large_refinements;
+        let (problem, cold) = large_problem(&model, choice.period1(), large_refinements)?;
         let (diagram, settings) =
             diagram_of(problem, &cold, range, preset, &choice, max_period, progress)?;
         return Ok(Computed {

@@ -41,7 +41,7 @@ pub const LARGE_DOFS: usize = 10;
 
 /// Above this many dofs, and up to [`LARGE_DOFS`], `branches` and `solve` take the large-model
 /// path where it gives the same answer and is faster ([`large_path`]). Measured on the chain,
-/// the whole default diagram (`tests/large.rs`, `crossover_timings`): 2 masses (4 dofs) 2.4 s
+/// the whole default diagram (`cargo run --release -p hbcont-examples --example path_crossover`): 2 masses (4 dofs) 2.4 s
 /// dense against 3.7 s large; 3 masses 5.8 s against 5.5 s; 4 masses 16.3 s against 6.5 s;
 /// 5 masses 35.6 s against 6.5 s.
 pub const FASTER_LARGE_DOFS: usize = 4;
@@ -99,7 +99,6 @@ pub struct Solved {
 /// Newton failure with its numbers, or no period-2 orbit at `omega`.
 pub fn solve(req: &Request) -> Result<Solved> {
     let omega = req.omega;
-    let ndof = req.model.dofs.len();
     let large = large_path(&req.model, req.preset, true);
     let mut choice = if large {
         DiscretisationChoice::Preset(req.preset.discretisation(1))
@@ -127,21 +126,36 @@ pub fn solve(req: &Request) -> Result<Solved> {
         Preset::Converged => StabilitySettings::accurate(),
     };
     if large {
-        let mut cond = hb_core::Condensed::new(&req.model, 1, disc1)?;
-        log::info!(
-            "large-model path: {ndof} dofs condensed onto {} (bandwidths {:?})",
-            cond.dofs().len(),
-            cond.bandwidths()
-        );
-        let cold = cond.cold_start()?;
-        let mut problem = LargeProblem::new(cond);
-        problem.stability.refinements = req.large_refinements;
+        let (problem, cold) = large_problem(&req.model, disc1, req.large_refinements)?;
         solve_on(problem, &cold, req, disc2, &stability)
     } else {
         let hb1 = HarmonicBalance::new(req.model.clone(), 1, disc1)?;
         let cold = hb1.system().cold_start(hb1.layout());
         solve_on(HbProblem::in_omega(hb1), &cold, req, disc2, &stability)
     }
+}
+
+/// The large-model path's period-1 problem of `model` with `disc` (the condensed balance, its
+/// multipliers' steps doubled up to `refinements` times) and its static cold start.
+///
+/// # Errors
+/// When the condensed balance cannot be built or the static start fails.
+pub fn large_problem(
+    model: &Model,
+    disc: Discretisation,
+    refinements: usize,
+) -> Result<(LargeProblem, Vec<f64>)> {
+    let mut cond = hb_core::Condensed::new(model, 1, disc)?;
+    log::info!(
+        "large-model path: {} dofs condensed onto {} (bandwidths {:?})",
+        model.dofs.len(),
+        cond.dofs().len(),
+        cond.bandwidths()
+    );
+    let cold = cond.cold_start()?;
+    let mut problem = LargeProblem::new(cond);
+    problem.stability.refinements = refinements;
+    Ok((problem, cold))
 }
 
 /// [`solve`] on the period-1 problem `problem` from its cold start `cold`: the orbit, its
