@@ -93,9 +93,9 @@ fn bordered(
     big.view_mut((m, 0), (1, m)).copy_from(&c.transpose());
     let mut rhs = DVector::zeros(m + 1);
     rhs[m] = 1.0;
-    let lu = big.clone().lu();
+    let lu = hb_core::dense::Lu::new(big.clone());
     let x = lu.solve(&rhs)?;
-    let y = big.transpose().lu().solve(&rhs)?;
+    let y = hb_core::dense::Lu::new(big.transpose()).solve(&rhs)?;
     Some((x[m], x.rows(0, m).into_owned(), y.rows(0, m).into_owned()))
 }
 
@@ -722,13 +722,15 @@ impl<S: System + Clone> FloquetCurve<S> {
         let mut rw = vec![0.0; n];
         self.hb
             .residual_and_jacobian(u, omega, &mut r, &mut jac, &mut rw);
-        let lu = jac.lu();
+        let lu = hb_core::dense::Lu::new(jac);
         let mut rhs = DMatrix::zeros(n, 2);
         for i in 0..n {
             rhs[(i, 0)] = -rw[i];
             rhs[(i, 1)] = -(rp[i] - rm[i]) / (2.0 * hp);
         }
-        let d = lu.solve(&rhs).ok_or(ContError::Singular { lambda: p })?;
+        let d = lu
+            .solve_matrix(&rhs)
+            .ok_or(ContError::Singular { lambda: p })?;
         self.anchor = Some(Anchor {
             omega,
             p,

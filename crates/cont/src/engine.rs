@@ -423,7 +423,7 @@ impl<P: Problem> Continuation<P> {
                 rhs[i] = self.r[i];
             }
             rhs[n] = normal.iter().zip(&w).map(|(a, x)| a * x).sum::<f64>() - c;
-            let lu = b.clone().lu();
+            let lu = hb_core::dense::Lu::new(b.clone());
             let Some(mut dw) = lu.solve(&rhs) else {
                 return Err(ContError::Singular { lambda });
             };
@@ -447,8 +447,7 @@ impl<P: Problem> Continuation<P> {
                 let z = lu.solve(&e).ok_or(ContError::Singular { lambda })?;
                 let norm = z.norm();
                 let tangent: Vec<f64> = z.iter().map(|v| v / norm).collect();
-                let diag_sign = lu.u().diagonal().iter().fold(1.0, |s, d| s * d.signum());
-                let det_sign = diag_sign * lu.p().determinant::<f64>();
+                let det_sign = lu.det_sign();
                 for i in 0..n {
                     u[i] = w[i] * su;
                 }

@@ -62,5 +62,21 @@ fn bench_general(c: &mut Criterion) {
     });
 }
 
-criterion_group!(benches, bench, bench_general);
+/// LU of the bordered corrector systems' sizes (period 1 and 2 of the converged bearing, and
+/// the refined period-2 system): `hb_core::dense::Lu` against nalgebra's `LU` (the same bits).
+fn bench_lu(c: &mut Criterion) {
+    for n in [67usize, 131, 259] {
+        let m = DMatrix::from_fn(n, n, |i, j| {
+            ((i * 31 + j * 17) % 23) as f64 - 11.0 + if i == j { 40.0 } else { 0.0 }
+        });
+        c.bench_function(&format!("lu/{n}/nalgebra"), |b| {
+            b.iter(|| black_box(m.clone()).lu())
+        });
+        c.bench_function(&format!("lu/{n}/blocked"), |b| {
+            b.iter(|| hb_core::dense::Lu::new(black_box(m.clone())))
+        });
+    }
+}
+
+criterion_group!(benches, bench, bench_general, bench_lu);
 criterion_main!(benches);

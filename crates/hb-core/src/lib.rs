@@ -20,6 +20,7 @@ pub mod aft;
 pub mod balance;
 pub mod banded;
 pub mod condensed;
+pub mod dense;
 pub mod events;
 pub mod first_order;
 pub mod layout;

@@ -78,7 +78,7 @@ pub fn solve<B: Balance + ?Sized>(
         if r.iter().any(|v| !v.is_finite()) {
             return Err(HbError::NonFinite { omega });
         }
-        let lu = jac.clone().lu();
+        let lu = crate::dense::Lu::new(jac.clone());
         let dp = lu
             .solve(&DVector::from_column_slice(&r))
             .ok_or(HbError::SingularJacobian {
@@ -292,7 +292,7 @@ pub fn refined_solution_on<B: Balance + ?Sized>(
     let delta = if flay.harmonics > lay.harmonics {
         tail_first_correction(&jac, &r, lay, flay).ok_or(singular)?
     } else {
-        jac.lu()
+        crate::dense::Lu::new(jac)
             .solve(&DVector::from_column_slice(&r))
             .ok_or(singular)?
     };
@@ -339,7 +339,7 @@ pub fn fold_shift_on<B: Balance + ?Sized>(
         omega,
         iteration: 0,
     };
-    let lu = jac.transpose().lu();
+    let lu = crate::dense::Lu::new(jac.transpose());
     // Inverse iteration on J^T from a vector with every component: the gap between the
     // smallest singular value (zero at the coarse fold, the discretisation error at the
     // refined one) and the next makes a few steps enough.
@@ -388,13 +388,13 @@ fn tail_first_correction(
         DMatrix::from_fn(rows.len(), cols.len(), |i, j| jac[(rows[i], cols[j])])
     };
     let rt = DVector::from_iterator(added.len(), added.iter().map(|&i| r[i]));
-    let dt = block(&added, &added).lu().solve(&rt)?;
+    let dt = crate::dense::Lu::new(block(&added, &added)).solve(&rt)?;
     let bdt = block(&kept, &added) * &dt;
     let rc = DVector::from_iterator(
         kept.len(),
         kept.iter().enumerate().map(|(k, &i)| r[i] - bdt[k]),
     );
-    let dc = block(&kept, &kept).lu().solve(&rc)?;
+    let dc = crate::dense::Lu::new(block(&kept, &kept)).solve(&rc)?;
     let mut delta = DVector::zeros(flay.len());
     for (k, &i) in kept.iter().enumerate() {
         delta[i] = dc[k];
