@@ -21,8 +21,10 @@ pub struct BenchArgs {
 /// Runs the benchmark and prints a Markdown table row per run and a summary.
 pub fn run(args: &BenchArgs) -> Result<()> {
     let mut total = Vec::new();
-    println!("| run | total (s) | continuation (s) | Floquet (s) | location (s) | switching (s) | error estimates (s) | writing (s) |");
-    println!("|---|---|---|---|---|---|---|---|");
+    // Floquet and the error estimates of the branch points run on a second thread alongside
+    // the continuation: their columns are that thread's time, the wait for it is its own column.
+    println!("| run | total (s) | continuation (s) | waiting for the analysis (s) | location (s) | switching and rest (s) | Floquet, alongside (s) | error estimates, alongside (s) | writing (s) |");
+    println!("|---|---|---|---|---|---|---|---|---|");
     for i in 0..args.runs.max(1) {
         let b = BranchesArgs {
             out: args.out.clone(),
@@ -40,15 +42,16 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         let all = t0.elapsed().as_secs_f64();
         total.push(all);
         println!(
-            "| {} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} |",
+            "| {} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} |",
             i + 1,
             all,
             t.continuation.as_secs_f64(),
-            t.floquet.as_secs_f64(),
+            t.waiting.as_secs_f64(),
             t.location.as_secs_f64(),
             t.switching.as_secs_f64()
-                + (tc - t.continuation - t.floquet - t.location - t.switching - t.estimates)
+                + tc.saturating_sub(t.continuation + t.waiting + t.location + t.switching)
                     .as_secs_f64(),
+            t.floquet.as_secs_f64(),
             t.estimates.as_secs_f64(),
             tw.as_secs_f64()
         );

@@ -264,14 +264,17 @@ pub fn run(args: &BranchesArgs) -> Result<()> {
     write_outputs(args, &computed, plot_dof, &zones, staging)?;
     let t = computed.diagram.timings;
     log::info!(
-        "time: total {:.3} s = continuation (HB) {:.3} s + Floquet {:.3} s + location {:.3} s + switching {:.3} s + error estimates {:.3} s + start and rest {:.3} s; writing {:.3} s",
+        "time: total {:.3} s = continuation (HB) {:.3} s + waiting for the points' analysis {:.3} s + location {:.3} s + switching {:.3} s + start and rest {:.3} s (alongside the continuation: Floquet {:.3} s, error estimates {:.3} s); writing {:.3} s",
         t_compute.as_secs_f64(),
         t.continuation.as_secs_f64(),
-        t.floquet.as_secs_f64(),
+        t.waiting.as_secs_f64(),
         t.location.as_secs_f64(),
         t.switching.as_secs_f64(),
+        t_compute
+            .saturating_sub(t.continuation + t.waiting + t.location + t.switching)
+            .as_secs_f64(),
+        t.floquet.as_secs_f64(),
         t.estimates.as_secs_f64(),
-        (t_compute - t.continuation - t.floquet - t.location - t.switching - t.estimates).as_secs_f64(),
         t1.elapsed().as_secs_f64()
     );
     print_summary(&computed);

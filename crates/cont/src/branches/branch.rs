@@ -116,14 +116,19 @@ pub enum BranchEnd {
 pub struct Timings {
     /// Predictor-corrector steps (HB residuals, Jacobians, factorisations).
     pub continuation: std::time::Duration,
-    /// Floquet multipliers of the branch points.
+    /// Floquet multipliers of the branch points (on the analysis thread, alongside the
+    /// continuation: not part of the wall time except through `waiting`).
     pub floquet: std::time::Duration,
     /// Location of special points (correctors and multipliers inside the bracket).
     pub location: std::time::Duration,
     /// Branch switching (doubled systems, null vectors, first corrector).
     pub switching: std::time::Duration,
-    /// A-posteriori error estimates of the points.
+    /// A-posteriori error estimates of the points (on the analysis thread, alongside the
+    /// continuation, like `floquet`).
     pub estimates: std::time::Duration,
+    /// Waiting for the analysis thread after the continuation ended: with `continuation`,
+    /// `location` and `switching`, the wall time.
+    pub waiting: std::time::Duration,
 }
 
 impl std::ops::AddAssign for Timings {
@@ -133,6 +138,7 @@ impl std::ops::AddAssign for Timings {
         self.location += o.location;
         self.switching += o.switching;
         self.estimates += o.estimates;
+        self.waiting += o.waiting;
     }
 }
 

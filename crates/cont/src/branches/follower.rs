@@ -30,6 +30,99 @@ pub(super) struct Follower<'a, P: BranchProblem> {
     pub(super) full: Option<P::Refined>,
 }
 
+/// Orbit and multipliers of a point on `problem`; the Hsu cross-check only where
+/// `cross_check`; the error estimate too where `estimate` (on `fine`, built on first use).
+fn analysed<P: BranchProblem>(
+    problem: &mut P,
+    fine: &mut Option<P::Refined>,
+    settings: &BranchSettings,
+    timings: &mut Timings,
+    point: Point,
+    cross_check: bool,
+    estimate: bool,
+) -> Result<BranchPoint, ContError> {
+    let orbit = problem.orbit(&point.u, point.lambda)?;
+    let stability_settings = StabilitySettings {
+        cross_check: cross_check && settings.stability.cross_check,
+        ..settings.stability
+    };
+    let t0 = std::time::Instant::now();
+    let stability = problem.stability(&point.u, &orbit, &stability_settings)?;
+    timings.floquet += t0.elapsed();
+    let error = if estimate && settings.error_estimates {
+        let t1 = std::time::Instant::now();
+        if fine.is_none() {
+            *fine = Some(problem.refined()?);
+        }
+        let fine = fine.as_mut().expect("built above");
+        let e = problem.estimate(fine, &point.u, point.lambda)?;
+        timings.estimates += t1.elapsed();
+        Some(e)
+    } else {
+        None
+    };
+    Ok(BranchPoint {
+        point,
+        orbit,
+        stability,
+        error,
+    })
+}
+
+/// What a point sent to the analysis is to the branch.
+#[derive(Clone, Copy, PartialEq)]
+enum Role {
+    /// The birth or the first point: its failure is the branch's.
+    Start,
+    /// A continuation step: kept, and the step before it searched for special points.
+    Step,
+    /// The step across the parent branch of a switched branch: analysed (its failure ends the
+    /// branch) but replaced by the junction.
+    Crossing,
+    /// The junction a switched branch ends at.
+    Junction,
+}
+
+/// The analysis of the points of a branch on a second thread, while the continuation goes
+/// on: each point's orbit, multipliers and error estimate (an estimate that fails is left out
+/// with a warning), in the order the points come, on a copy of the problem (the same numbers
+/// as on the follower's own).
+fn analyst<P: BranchProblem>(
+    mut problem: P,
+    mut fine: Option<P::Refined>,
+    settings: &BranchSettings,
+    points: std::sync::mpsc::Receiver<Point>,
+) -> (
+    Vec<Result<BranchPoint, ContError>>,
+    Option<P::Refined>,
+    Timings,
+) {
+    let mut timings = Timings::default();
+    let all = settings.cross_check_every_point;
+    let mut done = Vec::new();
+    for point in points {
+        let mut b = analysed(
+            &mut problem,
+            &mut fine,
+            settings,
+            &mut timings,
+            point,
+            all,
+            false,
+        );
+        if let (Ok(b), Some(fine)) = (&mut b, fine.as_mut()) {
+            let t0 = std::time::Instant::now();
+            match problem.estimate(fine, &b.point.u, b.point.lambda) {
+                Ok(e) => b.error = Some(e),
+                Err(e) => log::warn!("no error estimate at parameter = {}: {e}", b.parameter()),
+            }
+            timings.estimates += t0.elapsed();
+        }
+        done.push(b);
+    }
+    (done, fine, timings)
+}
+
 impl<P: BranchProblem> Follower<'_, P> {
     /// Orbit and multipliers of a point; the Hsu cross-check only where `cross_check`; the
     /// error estimate too where `estimate` (the branch's points get theirs at its end, in
@@ -40,35 +133,15 @@ impl<P: BranchProblem> Follower<'_, P> {
         cross_check: bool,
         estimate: bool,
     ) -> Result<BranchPoint, ContError> {
-        let orbit = self.cont.problem_mut().orbit(&point.u, point.lambda)?;
-        let settings = StabilitySettings {
-            cross_check: cross_check && self.settings.stability.cross_check,
-            ..self.settings.stability
-        };
-        let t0 = std::time::Instant::now();
-        let stability = self.cont.problem().stability(&point.u, &orbit, &settings)?;
-        self.timings.floquet += t0.elapsed();
-        let error = if estimate && self.settings.error_estimates {
-            let t1 = std::time::Instant::now();
-            if self.fine.is_none() {
-                self.fine = Some(self.cont.problem().refined()?);
-            }
-            let fine = self.fine.as_mut().expect("built above");
-            let e = self
-                .cont
-                .problem_mut()
-                .estimate(fine, &point.u, point.lambda)?;
-            self.timings.estimates += t1.elapsed();
-            Some(e)
-        } else {
-            None
-        };
-        Ok(BranchPoint {
+        analysed(
+            self.cont.problem_mut(),
+            &mut self.fine,
+            self.settings,
+            &mut self.timings,
             point,
-            orbit,
-            stability,
-            error,
-        })
+            cross_check,
+            estimate,
+        )
     }
 
     fn analyse(&mut self, point: Point) -> Result<BranchPoint, ContError> {
@@ -411,111 +484,66 @@ impl<P: BranchProblem> Follower<'_, P> {
         Ok(found)
     }
 
+    /// Follows the branch: the continuation steps on this thread while a second one analyses
+    /// the points ([`analyst`]); then the special points are detected and located on both
+    /// cores. A point whose analysis fails ends the branch there, as if the continuation had
+    /// stopped at it (the steps taken beyond it are dropped).
     pub(super) fn run(mut self, birth: Option<Point>, first: Point) -> Result<Branch, ContError> {
         let problem = self.cont.problem();
         let (period, discretisation) = (problem.period(), problem.discretisation());
-        let mut points = Vec::new();
-        if let Some(b) = birth {
-            points.push(self.analyse(b)?);
-        }
-        points.push(self.analyse(first)?);
-        let mut pending = Vec::new();
-        (self.progress)(points[0].parameter());
-        let end = loop {
+        if self.settings.error_estimates && self.fine.is_none() {
             let t0 = std::time::Instant::now();
-            let stepped = self.cont.step();
-            self.timings.continuation += t0.elapsed();
-            match stepped {
-                Ok(StepOutcome::Point(p)) => {
-                    // A point whose analysis fails (multipliers not converged, ...) ends the
-                    // branch with the error; the points so far are kept.
-                    let b = match self.analyse(p) {
-                        Ok(b) => b,
-                        Err(e) => break BranchEnd::Failed(e),
-                    };
-                    let a = points.last().expect("first point").clone();
-                    log::debug!(
-                        "period {period}: tau_lambda {:.3e} -> {:.3e}, Omega {:.6}, odd-harmonic product {:.3e}, {} corrector iterations, ds {:.3e}, odd fraction {:.3e}, leading |mu| {:.6}",
-                        a.point.tangent_lambda(),
-                        b.point.tangent_lambda(),
-                        b.omega(),
-                        self.odd_dot(&a.point.u, &b.point.u),
-                        b.point.iterations,
-                        self.cont.step_length(),
-                        odd_fraction(&b.point.u, self.cont.problem().layout()),
-                        b.stability.multipliers.leading().norm()
-                    );
-                    (self.progress)(b.parameter());
-                    if self.switched && self.odd_dot(&a.point.u, &b.point.u) < 0.0 {
-                        // Odd harmonics passed through zero: back on the parent branch, at one of
-                        // its period-doubling points (a branch point of this system, where the
-                        // corrector is singular). End exactly on the nearest parent PD point.
-                        let (oa, ob) = (
-                            self.odd_dot(&a.point.u, &a.point.u),
-                            self.odd_dot(&a.point.u, &b.point.u),
-                        );
-                        let omega_c =
-                            a.parameter() + (b.parameter() - a.parameter()) * oa / (oa - ob);
-                        // The parent's PD point the branch passed through: the junction nearest
-                        // to the crossing in the scaled coordinates of the continuation, no
-                        // farther from `a` than twice the step. (Not by the parameter alone:
-                        // at a PD the period-2 branch is a parabola touching the parent, both
-                        // points of the crossing step lie on one side of the junction and the
-                        // interpolated parameter is off by the parabola's height.)
-                        let (wa, wb) = (self.cont.w(&a.point), self.cont.w(&b.point));
-                        let t = oa / (oa - ob);
-                        let wc: Vec<f64> =
-                            wa.iter().zip(&wb).map(|(x, y)| x + t * (y - x)).collect();
-                        let dist = |x: &[f64], y: &[f64]| {
-                            x.iter()
-                                .zip(y)
-                                .map(|(p, q)| (p - q) * (p - q))
-                                .sum::<f64>()
-                                .sqrt()
-                        };
-                        let step = dist(&wa, &wb);
-                        let near = self
-                            .junctions
-                            .iter()
-                            .map(|j| (self.cont.scaled(&j.1, j.0), j))
-                            .min_by(|x, y| dist(&x.0, &wc).total_cmp(&dist(&y.0, &wc)))
-                            .filter(|(wj, _)| dist(wj, &wa) <= 2.0 * step)
-                            .map(|(_, j)| j.clone());
-                        if let Some((w, u)) = near {
-                            let mut end = self.junction_point(&u, w, &a.point);
-                            end.arclength = a.point.arclength
-                                + (self
-                                    .cont
-                                    .w(&end)
-                                    .iter()
-                                    .zip(self.cont.w(&a.point))
-                                    .map(|(x, y)| (x - y) * (x - y))
-                                    .sum::<f64>())
-                                .sqrt();
-                            match self.analyse(end) {
-                                Ok(e) => points.push(e),
-                                Err(e) => break BranchEnd::Failed(e),
-                            }
-                            break BranchEnd::Returned(w);
-                        }
-                        break BranchEnd::Returned(omega_c);
-                    }
+            self.fine = Some(problem.refined()?);
+            self.timings.estimates += t0.elapsed();
+        }
+        let (worker_problem, worker_fine) = (problem.clone(), self.fine.take());
+        let settings = self.settings;
+        let (end, roles, (analysed, fine, timings)) = std::thread::scope(|scope| {
+            let (send, receive) = std::sync::mpsc::channel();
+            let worker =
+                scope.spawn(move || analyst(worker_problem, worker_fine, settings, receive));
+            let mut roles = Vec::new();
+            let mut give = |p: Point, role: Role| {
+                roles.push(role);
+                // The receiver lives until the channel is closed below.
+                let _ = send.send(p);
+            };
+            if let Some(b) = birth {
+                give(b, Role::Start);
+            }
+            let mut a = first.clone();
+            give(first, Role::Start);
+            let end = self.steps(&mut a, &mut give);
+            // Closing the channel ends the analysis once it has taken every point.
+            drop(send);
+            let t0 = std::time::Instant::now();
+            let done = worker
+                .join()
+                .unwrap_or_else(|e| std::panic::resume_unwind(e));
+            self.timings.waiting += t0.elapsed();
+            (end, roles, done)
+        });
+        self.fine = fine;
+        self.timings += timings;
+        let mut points = Vec::new();
+        let mut pending = Vec::new();
+        let mut end = end;
+        for (role, analysed) in roles.into_iter().zip(analysed) {
+            match (role, analysed) {
+                (Role::Start, Err(e)) => return Err(e),
+                (_, Err(e)) => {
+                    end = BranchEnd::Failed(e);
+                    break;
+                }
+                (Role::Step, Ok(b)) => {
                     // Special points are detected and located at the end, on both cores.
                     pending.push(points.len() - 1);
                     points.push(b);
                 }
-                Ok(StepOutcome::Done(reason)) => {
-                    break match reason {
-                        TerminationReason::LambdaBound { lambda } => BranchEnd::Range(lambda),
-                        TerminationReason::MaxSteps => BranchEnd::MaxSteps,
-                        TerminationReason::ClosedLoop => BranchEnd::ClosedLoop,
-                        TerminationReason::Stopped => BranchEnd::Stopped,
-                        TerminationReason::Failed => BranchEnd::Stopped,
-                    }
-                }
-                Err(e) => break BranchEnd::Failed(e),
+                (Role::Crossing, Ok(_)) => {}
+                (Role::Start | Role::Junction, Ok(b)) => points.push(b),
             }
-        };
+        }
         let (specials, end) = match self.detect_all(&pending, &points) {
             Ok(specials) => (specials, end),
             Err((i, specials, e)) => {
@@ -524,7 +552,6 @@ impl<P: BranchProblem> Follower<'_, P> {
                 (specials, BranchEnd::Failed(e))
             }
         };
-        self.estimate_all(&mut points)?;
         Ok(Branch {
             timings: self.timings,
             period,
@@ -533,6 +560,100 @@ impl<P: BranchProblem> Follower<'_, P> {
             specials,
             end,
         })
+    }
+
+    /// The continuation from `a` until the branch ends, each point given to the analysis
+    /// with its role.
+    fn steps(&mut self, a: &mut Point, give: &mut impl FnMut(Point, Role)) -> BranchEnd {
+        let period = self.cont.problem().period();
+        (self.progress)(a.lambda);
+        loop {
+            let t0 = std::time::Instant::now();
+            let stepped = self.cont.step();
+            self.timings.continuation += t0.elapsed();
+            match stepped {
+                Ok(StepOutcome::Point(b)) => {
+                    log::debug!(
+                        "period {period}: tau_lambda {:.3e} -> {:.3e}, Omega {:.6}, odd-harmonic product {:.3e}, {} corrector iterations, ds {:.3e}, odd fraction {:.3e}",
+                        a.tangent_lambda(),
+                        b.tangent_lambda(),
+                        self.cont.problem().omega(b.lambda),
+                        self.odd_dot(&a.u, &b.u),
+                        b.iterations,
+                        self.cont.step_length(),
+                        odd_fraction(&b.u, self.cont.problem().layout()),
+                    );
+                    (self.progress)(b.lambda);
+                    if self.switched && self.odd_dot(&a.u, &b.u) < 0.0 {
+                        let (end, junction) = self.junction_end(a, &b);
+                        give(b, Role::Crossing);
+                        if let Some(j) = junction {
+                            give(j, Role::Junction);
+                        }
+                        return end;
+                    }
+                    *a = b.clone();
+                    give(b, Role::Step);
+                }
+                Ok(StepOutcome::Done(reason)) => {
+                    return match reason {
+                        TerminationReason::LambdaBound { lambda } => BranchEnd::Range(lambda),
+                        TerminationReason::MaxSteps => BranchEnd::MaxSteps,
+                        TerminationReason::ClosedLoop => BranchEnd::ClosedLoop,
+                        TerminationReason::Stopped => BranchEnd::Stopped,
+                        TerminationReason::Failed => BranchEnd::Stopped,
+                    }
+                }
+                Err(e) => return BranchEnd::Failed(e),
+            }
+        }
+    }
+
+    /// The end of a switched branch whose step from `a` crossed the parent (its odd harmonics
+    /// passed through zero): back on the parent branch, at one of its period-doubling points (a
+    /// branch point of this system, where the corrector is singular). It ends exactly on the
+    /// nearest parent PD point (returned) when one is near enough.
+    fn junction_end(&mut self, a: &Point, b: &Point) -> (BranchEnd, Option<Point>) {
+        let (oa, ob) = (self.odd_dot(&a.u, &a.u), self.odd_dot(&a.u, &b.u));
+        let omega_c = a.lambda + (b.lambda - a.lambda) * oa / (oa - ob);
+        // The parent's PD point the branch passed through: the junction nearest
+        // to the crossing in the scaled coordinates of the continuation, no
+        // farther from `a` than twice the step. (Not by the parameter alone:
+        // at a PD the period-2 branch is a parabola touching the parent, both
+        // points of the crossing step lie on one side of the junction and the
+        // interpolated parameter is off by the parabola's height.)
+        let (wa, wb) = (self.cont.w(a), self.cont.w(b));
+        let t = oa / (oa - ob);
+        let wc: Vec<f64> = wa.iter().zip(&wb).map(|(x, y)| x + t * (y - x)).collect();
+        let dist = |x: &[f64], y: &[f64]| {
+            x.iter()
+                .zip(y)
+                .map(|(p, q)| (p - q) * (p - q))
+                .sum::<f64>()
+                .sqrt()
+        };
+        let step = dist(&wa, &wb);
+        let near = self
+            .junctions
+            .iter()
+            .map(|j| (self.cont.scaled(&j.1, j.0), j))
+            .min_by(|x, y| dist(&x.0, &wc).total_cmp(&dist(&y.0, &wc)))
+            .filter(|(wj, _)| dist(wj, &wa) <= 2.0 * step)
+            .map(|(_, j)| j.clone());
+        if let Some((w, u)) = near {
+            let mut end = self.junction_point(&u, w, a);
+            end.arclength = a.arclength
+                + (self
+                    .cont
+                    .w(&end)
+                    .iter()
+                    .zip(self.cont.w(a))
+                    .map(|(x, y)| (x - y) * (x - y))
+                    .sum::<f64>())
+                .sqrt();
+            return (BranchEnd::Returned(w), Some(end));
+        }
+        (BranchEnd::Returned(omega_c), None)
     }
 }
 
