@@ -409,14 +409,22 @@ impl<P: Problem> Continuation<P> {
             if !res.is_finite() {
                 return Err(fail(lambda, it, res));
             }
-            for i in 0..n {
-                for j in 0..n {
-                    b[(i, j)] = self.ju[(i, j)] * su;
+            // Column by column (both column-major): the same products, written contiguously.
+            for j in 0..n {
+                let (dst, src) = (&mut b.as_mut_slice()[j * (n + 1)..(j + 1) * (n + 1)], {
+                    &self.ju.as_slice()[j * n..(j + 1) * n]
+                });
+                for (x, y) in dst[..n].iter_mut().zip(src) {
+                    *x = y * su;
                 }
-                b[(i, n)] = self.jl[i] * sl;
+                dst[n] = normal[j];
             }
-            for j in 0..=n {
-                b[(n, j)] = normal[j];
+            {
+                let last = &mut b.as_mut_slice()[n * (n + 1)..];
+                for (x, y) in last[..n].iter_mut().zip(&self.jl) {
+                    *x = y * sl;
+                }
+                last[n] = normal[n];
             }
             let mut rhs = DVector::zeros(n + 1);
             for i in 0..n {

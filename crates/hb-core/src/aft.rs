@@ -221,10 +221,73 @@ pub(crate) fn add_galerkin_block(
     }
 }
 
+/// [`add_galerkin_block`] into column-major storage: column `c` of the block is
+/// `out[c * ld..c * ld + 2h + 1]` (the same values, written down the columns).
+pub(crate) fn add_galerkin_columns(
+    a: &[f64],
+    b: &[f64],
+    h: usize,
+    scale: f64,
+    out: &mut [f64],
+    ld: usize,
+) {
+    let bl = 2 * h + 1;
+    let half = scale * 0.5;
+    {
+        let col = &mut out[..bl];
+        col[0] += half * a[0];
+        for j in 1..=h {
+            col[2 * j - 1] += scale * a[j];
+            col[2 * j] += scale * b[j];
+        }
+    }
+    for k in 1..=h {
+        let (cc, cs) = out[(2 * k - 1) * ld..].split_at_mut(ld);
+        let (cc, cs) = (&mut cc[..bl], &mut cs[..bl]);
+        cc[0] += half * a[k];
+        cs[0] += half * b[k];
+        for j in 1..=h {
+            let d = j.abs_diff(k);
+            let sgn = match j.cmp(&k) {
+                std::cmp::Ordering::Greater => 1.0,
+                std::cmp::Ordering::Less => -1.0,
+                std::cmp::Ordering::Equal => 0.0,
+            };
+            let s = j + k;
+            cc[2 * j - 1] += half * (a[d] + a[s]);
+            cc[2 * j] += half * (b[s] + sgn * b[d]);
+            cs[2 * j - 1] += half * (b[s] - sgn * b[d]);
+            cs[2 * j] += half * (a[d] - a[s]);
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::testing::lcg;
+
+    /// The column-major form writes the same bits as the general one.
+    #[test]
+    fn galerkin_columns_equal_the_general_block() {
+        let mut seed = 3;
+        let h = 5;
+        let (bl, ld) = (2 * h + 1, 2 * (2 * h + 1) + 3);
+        let a: Vec<f64> = (0..=2 * h).map(|_| lcg(&mut seed)).collect();
+        let b: Vec<f64> = (0..=2 * h).map(|_| lcg(&mut seed)).collect();
+        let start: Vec<f64> = (0..ld * ld).map(|_| lcg(&mut seed)).collect();
+        let (r0, c0) = (2, bl);
+        let mut general = start.clone();
+        add_galerkin_block(&a, &b, h, 0.7, |i, j, v| {
+            general[(c0 + j) * ld + r0 + i] += v
+        });
+        let mut columns = start;
+        add_galerkin_columns(&a, &b, h, 0.7, &mut columns[c0 * ld + r0..], ld);
+        assert!(general
+            .iter()
+            .zip(&columns)
+            .all(|(x, y)| x.to_bits() == y.to_bits()));
+    }
 
     /// Naive DFT oracle in the same convention.
     fn naive(samples: &[f64], h: usize) -> Vec<f64> {

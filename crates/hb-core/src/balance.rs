@@ -19,7 +19,7 @@
 
 use nalgebra::DMatrix;
 
-use crate::aft::{add_galerkin_block, AftPlan, Layout};
+use crate::aft::{add_galerkin_block, add_galerkin_columns, AftPlan, Layout};
 use crate::events::EventPlan;
 use crate::{Aft, Discretisation, HbError, System};
 
@@ -580,7 +580,7 @@ impl<S: System> HarmonicBalance<S> {
         let vel = self.system.velocity_dependent();
         let wf = self.omega_f(omega);
         let rho = self.rho();
-        jac.fill(0.0);
+        jac.as_mut_slice().fill(0.0);
         dr_domega.fill(0.0);
         let mm = 2 * h + 1;
         self.pair_ab.resize(2 * mm * self.pairs.len(), 0.0);
@@ -606,9 +606,14 @@ impl<S: System> HarmonicBalance<S> {
                 let ab = &mut self.pair_ab[2 * mm * k..2 * mm * (k + 1)];
                 ab[..mm].copy_from_slice(&self.a);
                 ab[mm..].copy_from_slice(&self.b);
-                add_galerkin_block(&self.a, &self.b, h, 1.0, |i, j, v| {
-                    jac[(d * bl + i, e * bl + j)] += v;
-                });
+                add_galerkin_columns(
+                    &self.a,
+                    &self.b,
+                    h,
+                    1.0,
+                    &mut jac.as_mut_slice()[e * bl * len + d * bl..],
+                    len,
+                );
                 if vel {
                     self.galerkin(Tangent::Velocity, idx);
                     self.galerkin.fill(0.0);
