@@ -410,14 +410,12 @@ impl<P: Problem> Continuation<P> {
                 return Err(fail(lambda, it, res));
             }
             // Column by column (both column-major): the same products, written contiguously.
-            for j in 0..n {
-                let (dst, src) = (&mut b.as_mut_slice()[j * (n + 1)..(j + 1) * (n + 1)], {
-                    &self.ju.as_slice()[j * n..(j + 1) * n]
-                });
+            let columns = b.as_mut_slice().chunks_exact_mut(n + 1);
+            for ((dst, src), &t) in columns.zip(self.ju.as_slice().chunks_exact(n)).zip(normal) {
                 for (x, y) in dst[..n].iter_mut().zip(src) {
                     *x = y * su;
                 }
-                dst[n] = normal[j];
+                dst[n] = t;
             }
             {
                 let last = &mut b.as_mut_slice()[n * (n + 1)..];
