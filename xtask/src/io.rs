@@ -173,13 +173,13 @@ impl Staging {
 
     /// Where the file `dest` (in the target folder) is written until the commit, for a writer
     /// that needs a path (PNG encoders).
-    pub fn temp_for(&mut self, dest: &Path) -> Result<PathBuf> {
+    pub fn temp_for(&self, dest: &Path) -> Result<PathBuf> {
         let name = dest.file_name().context("output path has no file name")?;
         Ok(self.staging.join(name))
     }
 
     /// Writes `bytes` as the file `dest` of the target folder (into the staging folder).
-    pub fn write(&mut self, dest: &Path, bytes: &[u8]) -> Result<()> {
+    pub fn write(&self, dest: &Path, bytes: &[u8]) -> Result<()> {
         let tmp = self.temp_for(dest)?;
         std::fs::write(&tmp, bytes).with_context(|| format!("cannot write `{}`", tmp.display()))
     }

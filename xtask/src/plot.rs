@@ -42,7 +42,7 @@ const SIZE: (u32, u32) = (1000, 640);
 macro_rules! both {
     ($staging:expr, $dir:expr, $stem:expr, |$root:ident| $body:block) => {{
         register_font();
-        let (staging, dir, stem): (&mut Staging, &Path, &str) = ($staging, $dir, $stem);
+        let (staging, dir, stem): (&Staging, &Path, &str) = ($staging, $dir, $stem);
         let mut svg = String::new();
         {
             let $root = SVGBackend::with_string(&mut svg, SIZE).into_drawing_area();
@@ -192,7 +192,7 @@ fn bands(zones: &[Zone]) -> Vec<(f64, f64, Band)> {
 /// # Errors
 /// A drawing failure.
 pub fn diagram_plots(
-    staging: &mut Staging,
+    staging: &Staging,
     dir: &Path,
     c: &Computed,
     dof: usize,
@@ -271,51 +271,59 @@ pub fn diagram_plots(
     } else {
         format!("peak of {dof_name} ({unit})")
     };
-    both!(staging, dir, "peaks", |root| {
-        let (lo, hi) = series
-            .iter()
-            .flat_map(|s| s.1.iter().map(|p| p.1))
-            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
-                (a.min(v), b.max(v))
-            });
-        let pad = 0.05 * (hi - lo).max(1e-3);
-        draw_branches(
-            &root,
-            &title,
-            &xlabel,
-            &ylabel,
-            (wmin, wmax),
-            (lo - pad, hi + pad),
-            &series
-                .iter()
-                .map(|s| (s.0.clone(), s.1.clone()))
-                .collect::<Vec<_>>(),
-            &specials,
-            None,
-            &bands,
-        )
-    })?;
-    both!(staging, dir, "multipliers", |root| {
-        let hi = series
-            .iter()
-            .flat_map(|s| s.2.iter().map(|p| p.1))
-            .fold(1.1_f64, f64::max);
-        draw_branches(
-            &root,
-            &title,
-            &xlabel,
-            "|leading Floquet multiplier| over the orbit's period",
-            (wmin, wmax),
-            (0.0, hi * 1.05),
-            &series
-                .iter()
-                .map(|s| (s.0.clone(), s.2.clone()))
-                .collect::<Vec<_>>(),
-            &[],
-            Some(1.0),
-            &bands,
-        )
-    })
+    // The two plots (each as SVG and PNG) on both cores.
+    let (peaks, multipliers) = rayon::join(
+        || {
+            both!(staging, dir, "peaks", |root| {
+                let (lo, hi) = series
+                    .iter()
+                    .flat_map(|s| s.1.iter().map(|p| p.1))
+                    .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+                        (a.min(v), b.max(v))
+                    });
+                let pad = 0.05 * (hi - lo).max(1e-3);
+                draw_branches(
+                    &root,
+                    &title,
+                    &xlabel,
+                    &ylabel,
+                    (wmin, wmax),
+                    (lo - pad, hi + pad),
+                    &series
+                        .iter()
+                        .map(|s| (s.0.clone(), s.1.clone()))
+                        .collect::<Vec<_>>(),
+                    &specials,
+                    None,
+                    &bands,
+                )
+            })
+        },
+        || {
+            both!(staging, dir, "multipliers", |root| {
+                let hi = series
+                    .iter()
+                    .flat_map(|s| s.2.iter().map(|p| p.1))
+                    .fold(1.1_f64, f64::max);
+                draw_branches(
+                    &root,
+                    &title,
+                    &xlabel,
+                    "|leading Floquet multiplier| over the orbit's period",
+                    (wmin, wmax),
+                    (0.0, hi * 1.05),
+                    &series
+                        .iter()
+                        .map(|s| (s.0.clone(), s.2.clone()))
+                        .collect::<Vec<_>>(),
+                    &[],
+                    Some(1.0),
+                    &bands,
+                )
+            })
+        },
+    );
+    peaks.and(multipliers)
 }
 
 #[allow(clippy::too_many_arguments)]

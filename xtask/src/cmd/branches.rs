@@ -374,14 +374,26 @@ pub fn write_outputs(
     c: &Computed,
     plot_dof: usize,
     zones: &[crate::jobs::zones::Zone],
-    mut staging: Staging,
+    staging: Staging,
 ) -> Result<()> {
-    for (path, bytes) in &documents(args, c, zones)? {
-        staging.write(path, bytes)?;
-    }
-    if !args.no_plots {
-        crate::plot::diagram_plots(&mut staging, &args.out, c, plot_dof, zones)?;
-    }
+    // The documents and the plots side by side on both cores.
+    let staged = &staging;
+    let (written, plotted) = rayon::join(
+        || {
+            for (path, bytes) in &documents(args, c, zones)? {
+                staged.write(path, bytes)?;
+            }
+            Ok::<(), anyhow::Error>(())
+        },
+        || {
+            if args.no_plots {
+                Ok(())
+            } else {
+                crate::plot::diagram_plots(staged, &args.out, c, plot_dof, zones)
+            }
+        },
+    );
+    written.and(plotted)?;
     staging.commit()
 }
 
