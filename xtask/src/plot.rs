@@ -200,41 +200,60 @@ pub fn diagram_plots(
 ) -> Result<()> {
     let bands = bands(zones);
     let dof_name = &c.loaded.model.dofs[dof];
+    // Every peak once, on both cores: each takes a fine scan of the orbit.
+    let peaks_of = |points: &[(&cont::branches::BranchPoint, bool)]| -> Vec<f64> {
+        use rayon::prelude::*;
+        points.par_iter().map(|(p, _)| p.orbit.peak(dof)).collect()
+    };
+    // The branches' points with their located special points slotted in, so that the
+    // stable/unstable changes fall where they are (marked false).
+    let slotted: Vec<Vec<(&cont::branches::BranchPoint, bool)>> = c
+        .diagram
+        .branches
+        .iter()
+        .map(|b| {
+            let mut pts = Vec::new();
+            for (i, p) in b.branch.points.iter().enumerate() {
+                pts.push((p, true));
+                let mut here: Vec<&cont::branches::SpecialPoint> =
+                    b.branch.specials.iter().filter(|s| s.after == i).collect();
+                here.sort_by(|x, y| x.at.point.arclength.total_cmp(&y.at.point.arclength));
+                pts.extend(here.into_iter().map(|s| (&s.at, false)));
+            }
+            pts
+        })
+        .collect();
+    let slotted_peaks: Vec<Vec<f64>> = slotted.iter().map(|pts| peaks_of(pts)).collect();
+    let special_points: Vec<(&cont::branches::BranchPoint, bool)> = c
+        .diagram
+        .specials
+        .iter()
+        .map(|s| (&s.special.at, false))
+        .collect();
+    let special_peaks = peaks_of(&special_points);
+    // The axis from the branches' own points (not the slotted special points).
     let (scale, unit) = dof_axis(
         c,
-        c.diagram
-            .branches
+        slotted
             .iter()
-            .flat_map(|b| b.branch.points.iter().map(|p| p.orbit.peak(dof))),
+            .zip(&slotted_peaks)
+            .flat_map(|(pts, peaks)| pts.iter().zip(peaks).filter(|(p, _)| p.1).map(|(_, v)| *v)),
     );
     let series: Vec<(String, Track, Track)> = c
         .diagram
         .branches
         .iter()
-        .map(|b| {
-            // The branch's points with its located special points slotted in, so that the
-            // stable/unstable changes fall where they are.
-            let mut pts: Vec<&cont::branches::BranchPoint> = Vec::new();
-            for (i, p) in b.branch.points.iter().enumerate() {
-                pts.push(p);
-                let mut here: Vec<&cont::branches::SpecialPoint> =
-                    b.branch.specials.iter().filter(|s| s.after == i).collect();
-                here.sort_by(|x, y| x.at.point.arclength.total_cmp(&y.at.point.arclength));
-                pts.extend(here.into_iter().map(|s| &s.at));
-            }
+        .zip(&slotted)
+        .zip(&slotted_peaks)
+        .map(|((b, pts), peak)| {
             let peaks = pts
                 .iter()
-                .map(|p| {
-                    (
-                        p.parameter(),
-                        p.orbit.peak(dof) * scale,
-                        p.stability.stable(),
-                    )
-                })
+                .zip(peak)
+                .map(|((p, _), v)| (p.parameter(), v * scale, p.stability.stable()))
                 .collect();
             let lead = pts
                 .iter()
-                .map(|p| {
+                .map(|(p, _)| {
                     (
                         p.parameter(),
                         p.stability.multipliers.leading().norm(),
@@ -249,11 +268,12 @@ pub fn diagram_plots(
         .diagram
         .specials
         .iter()
-        .map(|s| {
+        .zip(&special_peaks)
+        .map(|(s, v)| {
             (
                 s.id.clone(),
                 s.special.parameter,
-                s.special.at.orbit.peak(dof) * scale,
+                v * scale,
                 s.special.kind.label(),
             )
         })
