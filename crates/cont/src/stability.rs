@@ -197,8 +197,14 @@ impl<'a, S: System> Linearised<'a, S> {
         let mut qd = vec![0.0; n];
         let omega = self.orbit.omega;
         let mut form = FirstOrder::new(self.system, omega).expect("checked in new");
+        // A force independent of the velocities is given them as zero (the model contract).
+        let velocities = self.system.velocity_dependent();
         move |t| {
-            self.orbit.eval(t, &mut q, &mut qd);
+            if velocities {
+                self.orbit.eval(t, &mut q, &mut qd);
+            } else {
+                self.orbit.eval_positions(t, &mut q);
+            }
             form.tangents(omega * t, &q, &qd);
             let mut a = SMatrix::<f64, D, D>::zeros();
             for d in 0..n {
@@ -222,11 +228,11 @@ impl<'a, S: System> Linearised<'a, S> {
             .coeffs
             .iter()
             .fold(0.0_f64, |m, c| m.max(c.abs()));
-        let (mut q, mut qd) = (vec![0.0; n], vec![0.0; n]);
+        let mut q = vec![0.0; n];
         let (count, period) = (self.system.switching_count(), self.orbit.duration());
         let scan = 4 * self.orbit.layout.harmonics.max(8);
         let mut eval = |t: f64, out: &mut [f64]| {
-            self.orbit.eval(t, &mut q, &mut qd);
+            self.orbit.eval_positions(t, &mut q);
             self.system.switching(omega * t, &q, out);
         };
         let dt = period / scan as f64;

@@ -254,7 +254,6 @@ pub struct EventPlan {
     q: Vec<f64>,
     /// The current series as an orbit of unit fundamental (`t = tau`), for the roots.
     series: crate::Orbit,
-    qd: Vec<f64>,
     weighted: Vec<f64>,
 }
 
@@ -284,7 +283,6 @@ impl EventPlan {
                 coeffs: vec![0.0; layout.len()],
                 rho: 1.0,
             },
-            qd: vec![0.0; layout.ndof],
             weighted: Vec::new(),
         }
     }
@@ -338,10 +336,10 @@ impl EventPlan {
             );
         }
         self.series.coeffs.copy_from_slice(p);
-        let (series, q, qd) = (&self.series, &mut self.q, &mut self.qd);
+        let (series, q) = (&self.series, &mut self.q);
         let mut events =
             switching_roots(count, tau_period, scan, scale, &self.table, |tau, out| {
-                series.eval(tau, q, qd);
+                series.eval_positions(tau, q);
                 system.switching(phase_per_tau * tau, q, out);
             });
         events.retain(|t| t.is_finite());

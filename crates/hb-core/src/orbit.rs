@@ -49,18 +49,30 @@ impl Orbit {
     /// # Panics
     /// If `q` or `qd` is shorter than `ndof`.
     pub fn eval(&self, t: f64, q: &mut [f64], qd: &mut [f64]) {
-        self.eval_dofs(t, 0..self.layout.ndof, q, qd);
+        self.eval_dofs::<true>(t, 0..self.layout.ndof, q, qd);
+    }
+
+    /// `q(t)` alone (the same values as [`Orbit::eval`], without the velocities' cost).
+    pub fn eval_positions(&self, t: f64, q: &mut [f64]) {
+        self.eval_dofs::<false>(t, 0..self.layout.ndof, q, &mut []);
     }
 
     /// `q_dof(t)` alone (the same arithmetic as [`Orbit::eval`]).
     pub fn position(&self, dof: usize, t: f64) -> f64 {
         let (mut q, mut qd) = ([0.0], [0.0]);
-        self.eval_dofs(t, dof..dof + 1, &mut q, &mut qd);
+        self.eval_dofs::<false>(t, dof..dof + 1, &mut q, &mut qd);
         q[0]
     }
 
-    /// [`Orbit::eval`] for the dofs `dofs` only, written from index 0 of `q` and `qd`.
-    fn eval_dofs(&self, t: f64, dofs: std::ops::Range<usize>, q: &mut [f64], qd: &mut [f64]) {
+    /// [`Orbit::eval`] for the dofs `dofs` only, written from index 0 of `q` and (with `VEL`)
+    /// `qd`.
+    fn eval_dofs<const VEL: bool>(
+        &self,
+        t: f64,
+        dofs: std::ops::Range<usize>,
+        q: &mut [f64],
+        qd: &mut [f64],
+    ) {
         let wf = self.omega_f();
         let (s1, c1) = (wf * t).sin_cos();
         let h = self.layout.harmonics;
@@ -74,7 +86,9 @@ impl Orbit {
         let (first, count) = (dofs.start, dofs.len());
         for i in 0..count {
             q[i] = self.coeffs[(first + i) * block];
-            qd[i] = 0.0;
+            if VEL {
+                qd[i] = 0.0;
+            }
         }
         let mut k = 1;
         while k <= h {
@@ -87,7 +101,9 @@ impl Orbit {
                     let base = (first + i) * block + 2 * kk - 1;
                     let (a, b) = (self.coeffs[base], self.coeffs[base + 1]);
                     q[i] += a * ck + b * sk;
-                    qd[i] += kk as f64 * (b * ck - a * sk);
+                    if VEL {
+                        qd[i] += kk as f64 * (b * ck - a * sk);
+                    }
                 }
             }
             for x in cs.iter_mut() {
@@ -95,8 +111,10 @@ impl Orbit {
             }
             k += 4;
         }
-        for v in qd.iter_mut().take(count) {
-            *v *= wf;
+        if VEL {
+            for v in qd.iter_mut().take(count) {
+                *v *= wf;
+            }
         }
     }
 
