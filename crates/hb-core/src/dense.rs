@@ -15,7 +15,7 @@
 use nalgebra::{DMatrix, DVector};
 
 /// Pivots whose updates a trailing column takes in one pass.
-pub const GROUP: usize = 4;
+pub const GROUP: usize = 8;
 
 /// An LU factorisation `P A = L U` of a square matrix (column-major storage; `L` unit lower
 /// below the diagonal, `U` on and above it).
@@ -131,6 +131,7 @@ fn factorise(n: usize, a: &mut [f64]) -> Vec<(usize, usize)> {
         // The group's columns, right-looking among themselves; `live[p]` for a pivot with a
         // non-zero diagonal (nalgebra skips a column whose largest entry is zero).
         let mut live = [false; GROUP];
+        let first_swap = swaps.len();
         for k in k0..k1 {
             let col = &a[k * n..(k + 1) * n];
             let mut piv = k;
@@ -147,8 +148,10 @@ fn factorise(n: usize, a: &mut [f64]) -> Vec<(usize, usize)> {
             }
             live[k - k0] = true;
             if piv != k {
+                // The group's own columns now; the others take the group's exchanges in order
+                // below, before anything else touches them (the same data moves).
                 swaps.push((k, piv));
-                for j in 0..n {
+                for j in k0..k1 {
                     a.swap(j * n + k, j * n + piv);
                 }
             }
@@ -166,11 +169,20 @@ fn factorise(n: usize, a: &mut [f64]) -> Vec<(usize, usize)> {
                 }
             }
         }
-        // The trailing columns: each takes the group's updates in one pass.
+        let group_swaps = &swaps[first_swap..];
+        for col in a[..k0 * n].chunks_exact_mut(n) {
+            for &(i, p) in group_swaps {
+                col.swap(i, p);
+            }
+        }
+        // The trailing columns: each takes the group's exchanges, then its updates in one pass.
         let (left, right) = a.split_at_mut(k1 * n);
         let panel = &left[k0 * n..];
         let all_live = live[..k1 - k0].iter().all(|&x| x);
         for col in right.chunks_exact_mut(n) {
+            for &(i, p) in group_swaps {
+                col.swap(i, p);
+            }
             // The rows of the group itself: row k's value is final once the earlier pivots of
             // the group have updated it.
             let mut u = [0.0; GROUP];
@@ -186,11 +198,13 @@ fn factorise(n: usize, a: &mut [f64]) -> Vec<(usize, usize)> {
             }
             let below = &mut col[k1..];
             if all_live && k1 - k0 == GROUP {
-                let l = |p: usize| &panel[p * n + k1..(p + 1) * n];
-                let (l0, l1, l2, l3) = (l(0), l(1), l(2), l(3));
-                let [u0, u1, u2, u3] = u;
-                for ((((y, a0), a1), a2), a3) in below.iter_mut().zip(l0).zip(l1).zip(l2).zip(l3) {
-                    *y = (((*y - a0 * u0) - a1 * u1) - a2 * u2) - a3 * u3;
+                let l: [&[f64]; GROUP] = std::array::from_fn(|p| &panel[p * n + k1..(p + 1) * n]);
+                for (i, y) in below.iter_mut().enumerate() {
+                    let mut v = *y;
+                    for p in 0..GROUP {
+                        v -= l[p][i] * u[p];
+                    }
+                    *y = v;
                 }
             } else {
                 for k in k0..k1 {
