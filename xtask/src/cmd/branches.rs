@@ -528,13 +528,15 @@ pub fn documents(
             })
             .collect(),
     };
+    use rayon::prelude::*;
     let mut files: Vec<(PathBuf, Vec<u8>)> =
         vec![(args.out.join("diagram.json"), to_json(&diagram)?)];
-    for b in &c.diagram.branches {
+    // The branch files, their points on both cores (in order).
+    let branch_file = |b: &cont::branches::DiagramBranch| -> Result<(PathBuf, Vec<u8>)> {
         let points = b
             .branch
             .points
-            .iter()
+            .par_iter()
             .map(|bp| {
                 let mut pj = point_json(
                     model,
@@ -566,7 +568,14 @@ pub fn documents(
             termination: end_label(&b.branch.end, c.parameter_name()),
             points,
         };
-        files.push((args.out.join(format!("{}.json", b.id)), to_json(&json)?));
-    }
+        Ok((args.out.join(format!("{}.json", b.id)), to_json(&json)?))
+    };
+    let branch_files: Vec<(PathBuf, Vec<u8>)> = c
+        .diagram
+        .branches
+        .par_iter()
+        .map(branch_file)
+        .collect::<Result<_>>()?;
+    files.extend(branch_files);
     Ok(files)
 }
