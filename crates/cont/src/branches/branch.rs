@@ -126,8 +126,8 @@ pub struct Timings {
     /// A-posteriori error estimates of the points (on the analysis thread, alongside the
     /// continuation, like `floquet`).
     pub estimates: std::time::Duration,
-    /// Waiting for the analysis thread after the continuation ended: with `continuation`,
-    /// `location` and `switching`, the wall time.
+    /// The analysis of the points left when the continuation ended, on both threads: with
+    /// `continuation`, `location` and `switching`, the wall time.
     pub waiting: std::time::Duration,
 }
 

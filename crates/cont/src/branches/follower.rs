@@ -83,33 +83,73 @@ enum Role {
     Junction,
 }
 
-/// The analysis of the points of a branch on a second thread, while the continuation goes
-/// on: each point's orbit, multipliers and error estimate (an estimate that fails is left out
-/// with a warning), in the order the points come, on a copy of the problem (the same numbers
-/// as on the follower's own).
-fn analyst<P: BranchProblem>(
-    mut problem: P,
-    mut fine: Option<P::Refined>,
-    settings: &BranchSettings,
-    points: std::sync::mpsc::Receiver<Point>,
-) -> (
-    Vec<Result<BranchPoint, ContError>>,
-    Option<P::Refined>,
-    Timings,
-) {
-    let mut timings = Timings::default();
-    let all = settings.cross_check_every_point;
-    let mut done = Vec::new();
-    for point in points {
-        let mut b = analysed(
-            &mut problem,
-            &mut fine,
-            settings,
-            &mut timings,
-            point,
-            all,
-            false,
-        );
+/// The points waiting for their analysis, by index, and whether more will come.
+#[derive(Default)]
+struct Queue {
+    points: std::collections::VecDeque<(usize, Point)>,
+    closed: bool,
+}
+
+/// The queue of points to analyse, shared by the continuation (which fills it) and the
+/// analysis thread (which takes from its front); once the continuation has ended, its thread
+/// takes from the back too.
+#[derive(Default)]
+struct Shared {
+    queue: std::sync::Mutex<Queue>,
+    ready: std::sync::Condvar,
+}
+
+impl Shared {
+    fn lock(&self) -> std::sync::MutexGuard<'_, Queue> {
+        self.queue
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner)
+    }
+    fn push(&self, i: usize, p: Point) {
+        self.lock().points.push_back((i, p));
+        self.ready.notify_one();
+    }
+    fn close(&self) {
+        self.lock().closed = true;
+        self.ready.notify_all();
+    }
+    /// The next point from the front, waiting for one until the queue is closed.
+    fn front(&self) -> Option<(usize, Point)> {
+        let mut q = self.lock();
+        loop {
+            if let Some(x) = q.points.pop_front() {
+                return Some(x);
+            }
+            if q.closed {
+                return None;
+            }
+            q = self
+                .ready
+                .wait(q)
+                .unwrap_or_else(std::sync::PoisonError::into_inner);
+        }
+    }
+    fn back(&self) -> Option<(usize, Point)> {
+        self.lock().points.pop_back()
+    }
+}
+
+/// One analyst of the points of a branch: orbit, multipliers and error estimate (an estimate
+/// that fails is left out with a warning), on its own copy of the problem and of the refined
+/// system (the same numbers whichever copy analyses a point).
+struct Analyst<'a, P: BranchProblem> {
+    problem: P,
+    fine: Option<P::Refined>,
+    settings: &'a BranchSettings,
+    timings: Timings,
+    done: Vec<(usize, Result<BranchPoint, ContError>)>,
+}
+
+impl<P: BranchProblem> Analyst<'_, P> {
+    fn take(&mut self, (i, point): (usize, Point)) {
+        let all = self.settings.cross_check_every_point;
+        let (problem, fine, timings) = (&mut self.problem, &mut self.fine, &mut self.timings);
+        let mut b = analysed(problem, fine, self.settings, timings, point, all, false);
         if let (Ok(b), Some(fine)) = (&mut b, fine.as_mut()) {
             let t0 = std::time::Instant::now();
             match problem.estimate(fine, &b.point.u, b.point.lambda) {
@@ -118,9 +158,8 @@ fn analyst<P: BranchProblem>(
             }
             timings.estimates += t0.elapsed();
         }
-        done.push(b);
+        self.done.push((i, b));
     }
-    (done, fine, timings)
 }
 
 impl<P: BranchProblem> Follower<'_, P> {
@@ -485,8 +524,9 @@ impl<P: BranchProblem> Follower<'_, P> {
     }
 
     /// Follows the branch: the continuation steps on this thread while a second one analyses
-    /// the points ([`analyst`]); then the special points are detected and located on both
-    /// cores. A point whose analysis fails ends the branch there, as if the continuation had
+    /// the points ([`Analyst`]) in order; when the continuation ends, this thread takes the
+    /// points still waiting from the back of the queue. Then the special points are detected
+    /// and located on both cores. A point whose analysis fails ends the branch there, as if the continuation had
     /// stopped at it (the steps taken beyond it are dropped).
     pub(super) fn run(mut self, birth: Option<Point>, first: Point) -> Result<Branch, ContError> {
         let problem = self.cont.problem();
@@ -496,17 +536,25 @@ impl<P: BranchProblem> Follower<'_, P> {
             self.fine = Some(problem.refined()?);
             self.timings.estimates += t0.elapsed();
         }
-        let (worker_problem, worker_fine) = (problem.clone(), self.fine.take());
-        let settings = self.settings;
-        let (end, roles, (analysed, fine, timings)) = std::thread::scope(|scope| {
-            let (send, receive) = std::sync::mpsc::channel();
-            let worker =
-                scope.spawn(move || analyst(worker_problem, worker_fine, settings, receive));
+        let analyst = |settings| Analyst {
+            problem: problem.clone(),
+            fine: self.fine.clone(),
+            settings,
+            timings: Timings::default(),
+            done: Vec::new(),
+        };
+        let (mut second, mut own) = (analyst(self.settings), analyst(self.settings));
+        let shared = Shared::default();
+        let (end, roles) = std::thread::scope(|scope| {
+            let worker = scope.spawn(|| {
+                while let Some(x) = shared.front() {
+                    second.take(x);
+                }
+            });
             let mut roles = Vec::new();
             let mut give = |p: Point, role: Role| {
+                shared.push(roles.len(), p);
                 roles.push(role);
-                // The receiver lives until the channel is closed below.
-                let _ = send.send(p);
             };
             if let Some(b) = birth {
                 give(b, Role::Start);
@@ -514,17 +562,28 @@ impl<P: BranchProblem> Follower<'_, P> {
             let mut a = first.clone();
             give(first, Role::Start);
             let end = self.steps(&mut a, &mut give);
-            // Closing the channel ends the analysis once it has taken every point.
-            drop(send);
+            // The rest of the queue on both threads: this one from the back.
+            shared.close();
             let t0 = std::time::Instant::now();
-            let done = worker
+            while let Some(x) = shared.back() {
+                own.take(x);
+            }
+            worker
                 .join()
                 .unwrap_or_else(|e| std::panic::resume_unwind(e));
             self.timings.waiting += t0.elapsed();
-            (end, roles, done)
+            (end, roles)
         });
-        self.fine = fine;
-        self.timings += timings;
+        self.timings += second.timings;
+        self.timings += own.timings;
+        let mut analysed: Vec<Option<Result<BranchPoint, ContError>>> =
+            std::iter::repeat_with(|| None).take(roles.len()).collect();
+        for (i, b) in second.done.into_iter().chain(own.done) {
+            analysed[i] = Some(b);
+        }
+        let analysed = analysed
+            .into_iter()
+            .map(|b| b.expect("every point given is analysed"));
         let mut points = Vec::new();
         let mut pending = Vec::new();
         let mut end = end;
