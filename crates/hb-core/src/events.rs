@@ -224,15 +224,22 @@ type Rule = std::sync::Arc<(Vec<f64>, Vec<f64>)>;
 /// once: a plan is built for every harmonic balance, refined ones included).
 fn shared_rule(n: usize) -> Rule {
     static TABLE: std::sync::Mutex<Vec<Option<Rule>>> = std::sync::Mutex::new(Vec::new());
-    let mut table = TABLE
-        .lock()
-        .unwrap_or_else(std::sync::PoisonError::into_inner);
+    let table = || {
+        TABLE
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner)
+    };
+    if let Some(Some(rule)) = table().get(n) {
+        return rule.clone();
+    }
+    // Computed outside the lock (other threads go on with the rules they have); a rule two
+    // threads computed at once is the same either way, the first one stored is kept.
+    let rule = std::sync::Arc::new(gauss_legendre(n));
+    let mut table = table();
     if table.len() <= n {
         table.resize(n + 1, None);
     }
-    table[n]
-        .get_or_insert_with(|| std::sync::Arc::new(gauss_legendre(n)))
-        .clone()
+    table[n].get_or_insert(rule).clone()
 }
 
 /// A quadrature of one period `tau in [0, 2 pi)` split at the switching instants of the current
