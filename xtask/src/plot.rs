@@ -200,10 +200,13 @@ pub fn diagram_plots(
 ) -> Result<()> {
     let bands = bands(zones);
     let dof_name = &c.loaded.model.dofs[dof];
-    // Every peak once, on both cores: each takes a fine scan of the orbit.
+    // Every peak once, on both cores (the scan by an inverse FFT, `Orbit::extremes`).
     let peaks_of = |points: &[(&cont::branches::BranchPoint, bool)]| -> Vec<f64> {
         use rayon::prelude::*;
-        points.par_iter().map(|(p, _)| p.orbit.peak(dof)).collect()
+        points
+            .par_iter()
+            .map(|(p, _)| p.orbit.extremes()[dof].1)
+            .collect()
     };
     // The branches' points with their located special points slotted in, so that the
     // stable/unstable changes fall where they are (marked false).
