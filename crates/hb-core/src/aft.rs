@@ -185,44 +185,10 @@ impl AftPlan {
 }
 
 /// Adds the Galerkin block of a sampled scalar coefficient `K(tau)` (given by its
-/// [`AftPlan::galerkin_coefficients`] `a`, `b`) to `jac[row0.., col0..]`, scaled by `scale`:
+/// [`AftPlan::galerkin_coefficients`] `a`, `b`), scaled by `scale`, to column-major storage:
 /// the derivative of the Fourier coefficients of `K(tau) q(tau)` with respect to those of `q`.
-pub(crate) fn add_galerkin_block(
-    a: &[f64],
-    b: &[f64],
-    h: usize,
-    scale: f64,
-    mut add: impl FnMut(usize, usize, f64),
-) {
-    // Row/column 0 is the mean, 2k-1 the cosine, 2k the sine of harmonic k.
-    add(0, 0, scale * 0.5 * a[0]);
-    for k in 1..=h {
-        add(0, 2 * k - 1, scale * 0.5 * a[k]);
-        add(0, 2 * k, scale * 0.5 * b[k]);
-    }
-    for j in 1..=h {
-        let (rc, rs) = (2 * j - 1, 2 * j);
-        add(rc, 0, scale * a[j]);
-        add(rs, 0, scale * b[j]);
-        for k in 1..=h {
-            let (cc, cs) = (2 * k - 1, 2 * k);
-            let d = j.abs_diff(k);
-            let sgn = match j.cmp(&k) {
-                std::cmp::Ordering::Greater => 1.0,
-                std::cmp::Ordering::Less => -1.0,
-                std::cmp::Ordering::Equal => 0.0,
-            };
-            let s = j + k;
-            add(rc, cc, scale * 0.5 * (a[d] + a[s]));
-            add(rc, cs, scale * 0.5 * (b[s] - sgn * b[d]));
-            add(rs, cc, scale * 0.5 * (b[s] + sgn * b[d]));
-            add(rs, cs, scale * 0.5 * (a[d] - a[s]));
-        }
-    }
-}
-
-/// [`add_galerkin_block`] into column-major storage: column `c` of the block is
-/// `out[c * ld..c * ld + 2h + 1]` (the same values, written down the columns).
+/// Row/column 0 is the mean, `2k - 1` the cosine, `2k` the sine of harmonic `k`; column `c` of
+/// the block is `out[c * ld..c * ld + 2h + 1]`.
 pub(crate) fn add_galerkin_columns(
     a: &[f64],
     b: &[f64],
@@ -267,26 +233,45 @@ mod tests {
     use super::*;
     use crate::testing::lcg;
 
-    /// The column-major form writes the same bits as the general one.
+    /// Each column of the block is the Fourier series of `K(tau)` times that column's basis
+    /// function, projected by the plan (`K` a random series of harmonics up to `H`, so that
+    /// the product is exact on the samples); added to what the storage held, scaled.
     #[test]
-    fn galerkin_columns_equal_the_general_block() {
+    fn galerkin_columns_are_the_projected_products() {
         let mut seed = 3;
-        let h = 5;
+        let (h, n) = (5, 64);
         let (bl, ld) = (2 * h + 1, 2 * (2 * h + 1) + 3);
-        let a: Vec<f64> = (0..=2 * h).map(|_| lcg(&mut seed)).collect();
-        let b: Vec<f64> = (0..=2 * h).map(|_| lcg(&mut seed)).collect();
+        let mut plan = AftPlan::new(1, h, n).unwrap();
+        let kc: Vec<f64> = (0..bl).map(|_| lcg(&mut seed)).collect();
+        let mut k = vec![0.0; n];
+        plan.to_time(&kc, &mut k);
+        let (mut a, mut b) = (vec![0.0; 2 * h + 1], vec![0.0; 2 * h + 1]);
+        plan.galerkin_coefficients(&k, &mut a, &mut b);
         let start: Vec<f64> = (0..ld * ld).map(|_| lcg(&mut seed)).collect();
-        let (r0, c0) = (2, bl);
-        let mut general = start.clone();
-        add_galerkin_block(&a, &b, h, 0.7, |i, j, v| {
-            general[(c0 + j) * ld + r0 + i] += v
-        });
-        let mut columns = start;
-        add_galerkin_columns(&a, &b, h, 0.7, &mut columns[c0 * ld + r0..], ld);
-        assert!(general
-            .iter()
-            .zip(&columns)
-            .all(|(x, y)| x.to_bits() == y.to_bits()));
+        let (r0, c0, scale) = (2, bl, 0.7);
+        let mut out = start.clone();
+        add_galerkin_columns(&a, &b, h, scale, &mut out[c0 * ld + r0..], ld);
+        for c in 0..bl {
+            let mut basis = vec![0.0; bl];
+            basis[c] = 1.0;
+            let mut q = vec![0.0; n];
+            plan.to_time(&basis, &mut q);
+            let kq: Vec<f64> = k.iter().zip(&q).map(|(x, y)| x * y).collect();
+            let mut col = vec![0.0; bl];
+            plan.to_freq(&kq, &mut col);
+            for (r, want) in col.iter().enumerate() {
+                let at = (c0 + c) * ld + r0 + r;
+                let got = (out[at] - start[at]) / scale;
+                assert!((got - want).abs() < 1e-13, "({r}, {c}): {got} vs {want}");
+            }
+        }
+        // Outside the block, nothing changed.
+        for (i, (x, y)) in out.iter().zip(&start).enumerate() {
+            let (r, c) = (i % ld, i / ld);
+            if !(r0..r0 + bl).contains(&r) || !(c0..c0 + bl).contains(&c) {
+                assert_eq!(x.to_bits(), y.to_bits());
+            }
+        }
     }
 
     /// Naive DFT oracle in the same convention.

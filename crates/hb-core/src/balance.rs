@@ -19,7 +19,7 @@
 
 use nalgebra::DMatrix;
 
-use crate::aft::{add_galerkin_block, add_galerkin_columns, AftPlan, Layout};
+use crate::aft::{add_galerkin_columns, AftPlan, Layout};
 use crate::events::EventPlan;
 use crate::{Aft, Discretisation, HbError, System};
 
@@ -618,13 +618,14 @@ impl<S: System> HarmonicBalance<S> {
                     self.galerkin(Tangent::Velocity, idx);
                     self.galerkin.fill(0.0);
                     let g = &mut self.galerkin;
-                    add_galerkin_block(&self.a, &self.b, h, 1.0, |i, j, v| g[i * bl + j] += v);
+                    // G_v column-major: entry (i, j) at g[j * bl + i].
+                    add_galerkin_columns(&self.a, &self.b, h, 1.0, g, bl);
                     // Columns of G_v D: D maps qc_k -> -k w_f e_{s_k}, qs_k -> k w_f e_{c_k}.
                     for i in 0..bl {
                         for k in 1..=h {
                             let w = k as f64 * wf;
-                            jac[(d * bl + i, e * bl + 2 * k - 1)] += -w * g[i * bl + 2 * k];
-                            jac[(d * bl + i, e * bl + 2 * k)] += w * g[i * bl + 2 * k - 1];
+                            jac[(d * bl + i, e * bl + 2 * k - 1)] += -w * g[2 * k * bl + i];
+                            jac[(d * bl + i, e * bl + 2 * k)] += w * g[(2 * k - 1) * bl + i];
                         }
                     }
                 }
