@@ -370,3 +370,99 @@ fn floquet_acceptance_refines_then_marks() {
         d.notes
     );
 }
+
+/// A panic on the continuation's thread (here from the model, after a number of force
+/// evaluations on that thread) propagates out of `follow` instead of leaving the analysis
+/// thread waiting for points that never come (which would hang the scope).
+#[test]
+fn a_panic_in_the_continuation_ends_the_analysis_thread() {
+    use hb_core::System;
+    use std::sync::atomic::{AtomicUsize, Ordering};
+    use std::sync::Arc;
+    #[derive(Clone)]
+    struct Panicky {
+        inner: Duffing,
+        calls: Arc<AtomicUsize>,
+    }
+    impl Panicky {
+        fn count(&self) {
+            // The test's own thread is named; the analysis thread is not.
+            if std::thread::current().name().is_some()
+                && self.calls.fetch_add(1, Ordering::Relaxed) > 1_500
+            {
+                panic!("planned failure of the model");
+            }
+        }
+    }
+    impl System for Panicky {
+        fn ndof(&self) -> usize {
+            self.inner.ndof()
+        }
+        fn mass(&self) -> &[f64] {
+            self.inner.mass()
+        }
+        fn damping(&self) -> &[f64] {
+            self.inner.damping()
+        }
+        fn phase_period(&self) -> f64 {
+            self.inner.phase_period()
+        }
+        fn force(&self, phi: f64, q: &[f64], qd: &[f64], f: &mut [f64]) {
+            self.count();
+            self.inner.force(phi, q, qd, f);
+        }
+        fn excitation(&self, phi: f64, f: &mut [f64]) {
+            self.inner.excitation(phi, f);
+        }
+        fn force_and_tangents(
+            &self,
+            phi: f64,
+            q: &[f64],
+            qd: &[f64],
+            f: &mut [f64],
+            kq: &mut [f64],
+            kqd: &mut [f64],
+        ) {
+            self.count();
+            self.inner.force_and_tangents(phi, q, qd, f, kq, kqd);
+        }
+    }
+    let p = DuffingParams {
+        mass: 1.0,
+        damping: 0.05,
+        stiffness: 1.0,
+        cubic: 0.1,
+        force: 0.1,
+    };
+    let calls = Arc::new(AtomicUsize::new(0));
+    let model = Panicky {
+        inner: Duffing::new(p).unwrap(),
+        calls: calls.clone(),
+    };
+    let mut hb = HarmonicBalance::new(model, 1, Discretisation::sampled(3, 16)).unwrap();
+    let mut u = vec![0.0; hb.layout().len()];
+    newton::solve(&mut hb, &mut u, 0.5, &Default::default()).unwrap();
+    let settings = BranchSettings::new(0.5, 2.0).scales_for(&u, hb.layout());
+    let (done, wait) = std::sync::mpsc::channel();
+    std::thread::Builder::new()
+        .name("follower".into())
+        .spawn(move || {
+            let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                cont::branches::follow(
+                    cont::branches::HbProblem::in_omega(hb),
+                    &u,
+                    0.5,
+                    1.0,
+                    &settings,
+                    &mut |_| {},
+                )
+            }));
+            let _ = done.send(r.is_err());
+        })
+        .unwrap();
+    let panicked = wait
+        .recv_timeout(std::time::Duration::from_secs(60))
+        .expect("follow returned or panicked within a minute");
+    assert!(panicked, "the planned panic reached the caller");
+    assert!(calls.load(Ordering::Relaxed) > 1_500);
+}

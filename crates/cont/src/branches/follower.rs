@@ -134,6 +134,16 @@ impl Shared {
     }
 }
 
+/// Closes the queue when dropped: also when the continuation's thread unwinds, so that the
+/// analysis thread, and with it the scope, ends.
+struct CloseOnDrop<'a>(&'a Shared);
+
+impl Drop for CloseOnDrop<'_> {
+    fn drop(&mut self) {
+        self.0.close();
+    }
+}
+
 /// One analyst of the points of a branch: orbit, multipliers and error estimate (an estimate
 /// that fails is left out with a warning), on its own copy of the problem and of the refined
 /// system (the same numbers whichever copy analyses a point).
@@ -551,6 +561,7 @@ impl<P: BranchProblem> Follower<'_, P> {
                     second.take(x);
                 }
             });
+            let closing = CloseOnDrop(&shared);
             let mut roles = Vec::new();
             let mut give = |p: Point, role: Role| {
                 shared.push(roles.len(), p);
@@ -563,7 +574,7 @@ impl<P: BranchProblem> Follower<'_, P> {
             give(first, Role::Start);
             let end = self.steps(&mut a, &mut give);
             // The rest of the queue on both threads: this one from the back.
-            shared.close();
+            drop(closing);
             let t0 = std::time::Instant::now();
             while let Some(x) = shared.back() {
                 own.take(x);
