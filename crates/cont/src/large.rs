@@ -191,6 +191,11 @@ impl crate::engine::Problem for LargeProblem {
 
 impl BranchProblem for LargeProblem {
     type Refined = Condensed;
+    /// The leading multipliers already take both cores (the three step counts of each
+    /// action) and most of the memory: one point at a time, right after its step.
+    fn analysis_alongside(&self) -> bool {
+        false
+    }
     fn layout(&self) -> Layout {
         self.cond.layout()
     }

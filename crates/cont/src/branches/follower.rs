@@ -97,6 +97,8 @@ struct Queue {
 struct Shared {
     queue: std::sync::Mutex<Queue>,
     ready: std::sync::Condvar,
+    /// Set when an analysis failed: the branch ends at that point, so the continuation stops.
+    failed: std::sync::atomic::AtomicBool,
 }
 
 impl Shared {
@@ -156,7 +158,7 @@ struct Analyst<'a, P: BranchProblem> {
 }
 
 impl<P: BranchProblem> Analyst<'_, P> {
-    fn take(&mut self, (i, point): (usize, Point)) {
+    fn take(&mut self, (i, point): (usize, Point), shared: &Shared) {
         let all = self.settings.cross_check_every_point;
         let (problem, fine, timings) = (&mut self.problem, &mut self.fine, &mut self.timings);
         let mut b = analysed(problem, fine, self.settings, timings, point, all, false);
@@ -167,6 +169,11 @@ impl<P: BranchProblem> Analyst<'_, P> {
                 Err(e) => log::warn!("no error estimate at parameter = {}: {e}", b.parameter()),
             }
             timings.estimates += t0.elapsed();
+        }
+        if b.is_err() {
+            shared
+                .failed
+                .store(true, std::sync::atomic::Ordering::Relaxed);
         }
         self.done.push((i, b));
     }
@@ -535,8 +542,9 @@ impl<P: BranchProblem> Follower<'_, P> {
 
     /// Follows the branch: the continuation steps on this thread while a second one analyses
     /// the points ([`Analyst`]) in order; when the continuation ends, this thread takes the
-    /// points still waiting from the back of the queue. Then the special points are detected
-    /// and located on both cores. A point whose analysis fails ends the branch there, as if the continuation had
+    /// points still waiting from the back of the queue (where the problem asks for it,
+    /// [`BranchProblem::analysis_alongside`]; else each point right after its step, on this
+    /// thread). Then the special points are detected and located on both cores. A point whose analysis fails ends the branch there, as if the continuation had
     /// stopped at it (the steps taken beyond it are dropped).
     pub(super) fn run(mut self, birth: Option<Point>, first: Point) -> Result<Branch, ContError> {
         let problem = self.cont.problem();
@@ -555,33 +563,46 @@ impl<P: BranchProblem> Follower<'_, P> {
         };
         let (mut second, mut own) = (analyst(self.settings), analyst(self.settings));
         let shared = Shared::default();
+        let alongside = problem.analysis_alongside();
         let (end, roles) = std::thread::scope(|scope| {
-            let worker = scope.spawn(|| {
-                while let Some(x) = shared.front() {
-                    second.take(x);
-                }
+            let worker = alongside.then(|| {
+                scope.spawn(|| {
+                    while let Some(x) = shared.front() {
+                        second.take(x, &shared);
+                    }
+                })
             });
             let closing = CloseOnDrop(&shared);
             let mut roles = Vec::new();
+            // Whether the continuation goes on: not past a point whose analysis failed.
             let mut give = |p: Point, role: Role| {
                 shared.push(roles.len(), p);
                 roles.push(role);
+                if !alongside {
+                    let x = shared.back().expect("just pushed");
+                    own.take(x, &shared);
+                }
+                !shared.failed.load(std::sync::atomic::Ordering::Relaxed)
             };
-            if let Some(b) = birth {
-                give(b, Role::Start);
-            }
+            let mut going = birth.is_none_or(|b| give(b, Role::Start));
             let mut a = first.clone();
-            give(first, Role::Start);
-            let end = self.steps(&mut a, &mut give);
+            going &= give(first, Role::Start);
+            let end = if going {
+                self.steps(&mut a, &mut give)
+            } else {
+                BranchEnd::Stopped
+            };
             // The rest of the queue on both threads: this one from the back.
             drop(closing);
             let t0 = std::time::Instant::now();
             while let Some(x) = shared.back() {
-                own.take(x);
+                own.take(x, &shared);
             }
-            worker
-                .join()
-                .unwrap_or_else(|e| std::panic::resume_unwind(e));
+            if let Some(worker) = worker {
+                worker
+                    .join()
+                    .unwrap_or_else(|e| std::panic::resume_unwind(e));
+            }
             self.timings.waiting += t0.elapsed();
             (end, roles)
         });
@@ -634,7 +655,7 @@ impl<P: BranchProblem> Follower<'_, P> {
 
     /// The continuation from `a` until the branch ends, each point given to the analysis
     /// with its role.
-    fn steps(&mut self, a: &mut Point, give: &mut impl FnMut(Point, Role)) -> BranchEnd {
+    fn steps(&mut self, a: &mut Point, give: &mut impl FnMut(Point, Role) -> bool) -> BranchEnd {
         let period = self.cont.problem().period();
         (self.progress)(a.lambda);
         loop {
@@ -656,14 +677,18 @@ impl<P: BranchProblem> Follower<'_, P> {
                     (self.progress)(b.lambda);
                     if self.switched && self.odd_dot(&a.u, &b.u) < 0.0 {
                         let (end, junction) = self.junction_end(a, &b);
-                        give(b, Role::Crossing);
-                        if let Some(j) = junction {
-                            give(j, Role::Junction);
+                        if give(b, Role::Crossing) {
+                            if let Some(j) = junction {
+                                give(j, Role::Junction);
+                            }
                         }
                         return end;
                     }
                     *a = b.clone();
-                    give(b, Role::Step);
+                    if !give(b, Role::Step) {
+                        // An analysis failed: the branch ends there (its error replaces this).
+                        return BranchEnd::Stopped;
+                    }
                 }
                 Ok(StepOutcome::Done(reason)) => {
                     return match reason {

@@ -116,6 +116,12 @@ pub trait BranchProblem: engine::Problem + Clone + Send + Sync {
         lambda: f64,
         settings: &StabilitySettings,
     ) -> Result<StabilityReport, ContError>;
+    /// Whether the follower analyses the points (multipliers, error estimates) on a second
+    /// thread while the continuation steps: true unless the analysis itself already uses both
+    /// cores and most of the memory (the large-model path's Arnoldi).
+    fn analysis_alongside(&self) -> bool {
+        true
+    }
 }
 
 /// A model rebuilt at a value of its parameter (continuation in a model parameter).
