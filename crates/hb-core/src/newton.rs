@@ -384,8 +384,18 @@ fn tail_first_correction(
     let added: Vec<usize> = (0..flay.ndof)
         .flat_map(|d| (lay.block()..flay.block()).map(move |i| d * flay.block() + i))
         .collect();
+    // Column by column from the Jacobian's contiguous columns (the same entries).
     let block = |rows: &[usize], cols: &[usize]| {
-        DMatrix::from_fn(rows.len(), cols.len(), |i, j| jac[(rows[i], cols[j])])
+        let mut m = DMatrix::zeros(rows.len(), cols.len());
+        let src = jac.as_slice();
+        let ld = jac.nrows();
+        for (dst, &c) in m.as_mut_slice().chunks_exact_mut(rows.len()).zip(cols) {
+            let col = &src[c * ld..(c + 1) * ld];
+            for (x, &r) in dst.iter_mut().zip(rows) {
+                *x = col[r];
+            }
+        }
+        m
     };
     let rt = DVector::from_iterator(added.len(), added.iter().map(|&i| r[i]));
     let dt = crate::dense::Lu::new(block(&added, &added)).solve(&rt)?;

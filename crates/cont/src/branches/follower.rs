@@ -561,11 +561,12 @@ impl<P: BranchProblem> Follower<'_, P> {
             timings: Timings::default(),
             done: Vec::new(),
         };
-        let (mut second, mut own) = (analyst(self.settings), analyst(self.settings));
-        let shared = Shared::default();
         let alongside = problem.analysis_alongside();
+        let mut second = alongside.then(|| analyst(self.settings));
+        let mut own = analyst(self.settings);
+        let shared = Shared::default();
         let (end, roles) = std::thread::scope(|scope| {
-            let worker = alongside.then(|| {
+            let worker = second.as_mut().map(|second| {
                 scope.spawn(|| {
                     while let Some(x) = shared.front() {
                         second.take(x, &shared);
@@ -606,11 +607,17 @@ impl<P: BranchProblem> Follower<'_, P> {
             self.timings.waiting += t0.elapsed();
             (end, roles)
         });
-        self.timings += second.timings;
+        let second_done = match second {
+            Some(second) => {
+                self.timings += second.timings;
+                second.done
+            }
+            None => Vec::new(),
+        };
         self.timings += own.timings;
         let mut analysed: Vec<Option<Result<BranchPoint, ContError>>> =
             std::iter::repeat_with(|| None).take(roles.len()).collect();
-        for (i, b) in second.done.into_iter().chain(own.done) {
+        for (i, b) in second_done.into_iter().chain(own.done) {
             analysed[i] = Some(b);
         }
         let analysed = analysed
