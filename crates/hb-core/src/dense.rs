@@ -266,31 +266,34 @@ mod tests {
                     );
                 }
             }
+            // The same bits, or both singular.
+            let same = |x: Option<&[f64]>, y: Option<&[f64]>| match (x, y) {
+                (Some(x), Some(y)) => x.iter().zip(y).all(|(a, b)| a.to_bits() == b.to_bits()),
+                (x, y) => x.is_none() && y.is_none(),
+            };
             let b = DVector::from_fn(n, |i, _| 1.0 + i as f64 * 0.25);
-            match (reference.solve(&b), ours.solve(&b)) {
-                (Some(x), Some(y)) => {
-                    assert!(x
-                        .iter()
-                        .zip(y.iter())
-                        .all(|(a, b)| a.to_bits() == b.to_bits()));
-                    // And it solves the system.
-                    let res = (&m * &y - &b).amax();
-                    assert!(res < 1e-9 * (1.0 + y.amax()), "n {n}: residual {res}");
-                }
-                (None, None) => {}
-                (x, y) => panic!("n {n}: solvable {} against {}", x.is_some(), y.is_some()),
+            let (x, y) = (reference.solve(&b), ours.solve(&b));
+            assert!(
+                same(
+                    x.as_ref().map(|v| v.as_slice()),
+                    y.as_ref().map(|v| v.as_slice())
+                ),
+                "n {n}"
+            );
+            if let Some(y) = &y {
+                // And it solves the system.
+                let res = (&m * y - &b).amax();
+                assert!(res < 1e-9 * (1.0 + y.amax()), "n {n}: residual {res}");
             }
             let bm = DMatrix::from_fn(n, 2, |i, j| (i as f64 - j as f64 * 3.0).sin());
-            match (reference.solve(&bm), ours.solve_matrix(&bm)) {
-                (Some(x), Some(y)) => {
-                    assert!(x
-                        .iter()
-                        .zip(y.iter())
-                        .all(|(a, b)| a.to_bits() == b.to_bits()));
-                }
-                (None, None) => {}
-                (x, y) => panic!("n {n}: solvable {} against {}", x.is_some(), y.is_some()),
-            }
+            let (x, y) = (reference.solve(&bm), ours.solve_matrix(&bm));
+            assert!(
+                same(
+                    x.as_ref().map(|v| v.as_slice()),
+                    y.as_ref().map(|v| v.as_slice())
+                ),
+                "n {n}"
+            );
             let sign = reference
                 .u()
                 .diagonal()

@@ -48,9 +48,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
             t.continuation.as_secs_f64(),
             t.waiting.as_secs_f64(),
             t.location.as_secs_f64(),
-            t.switching.as_secs_f64()
-                + tc.saturating_sub(t.continuation + t.waiting + t.location + t.switching)
-                    .as_secs_f64(),
+            t.switching.as_secs_f64() + tc.saturating_sub(t.wall()).as_secs_f64(),
             t.floquet.as_secs_f64(),
             t.estimates.as_secs_f64(),
             tw.as_secs_f64()

@@ -270,9 +270,7 @@ pub fn run(args: &BranchesArgs) -> Result<()> {
         t.waiting.as_secs_f64(),
         t.location.as_secs_f64(),
         t.switching.as_secs_f64(),
-        t_compute
-            .saturating_sub(t.continuation + t.waiting + t.location + t.switching)
-            .as_secs_f64(),
+        t_compute.saturating_sub(t.wall()).as_secs_f64(),
         t.floquet.as_secs_f64(),
         t.estimates.as_secs_f64(),
         t1.elapsed().as_secs_f64()

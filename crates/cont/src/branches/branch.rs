@@ -131,6 +131,14 @@ pub struct Timings {
     pub waiting: std::time::Duration,
 }
 
+impl Timings {
+    /// The parts of the wall time it accounts for: continuation, waiting, location and
+    /// switching (Floquet and the estimates run alongside).
+    pub fn wall(&self) -> std::time::Duration {
+        self.continuation + self.waiting + self.location + self.switching
+    }
+}
+
 impl std::ops::AddAssign for Timings {
     fn add_assign(&mut self, o: Self) {
         self.continuation += o.continuation;

@@ -69,6 +69,15 @@ fn analysed<P: BranchProblem>(
     })
 }
 
+/// The error estimate of an analysed point `b` on `fine`; one that fails (a singular refined
+/// Jacobian) is left out with a warning.
+fn estimate_or_warn<P: BranchProblem>(problem: &mut P, fine: &mut P::Refined, b: &mut BranchPoint) {
+    match problem.estimate(fine, &b.point.u, b.point.lambda) {
+        Ok(e) => b.error = Some(e),
+        Err(e) => log::warn!("no error estimate at parameter = {}: {e}", b.parameter()),
+    }
+}
+
 /// What a point sent to the analysis is to the branch.
 #[derive(Clone, Copy, PartialEq)]
 enum Role {
@@ -164,10 +173,7 @@ impl<P: BranchProblem> Analyst<'_, P> {
         let mut b = analysed(problem, fine, self.settings, timings, point, all, false);
         if let (Ok(b), Some(fine)) = (&mut b, fine.as_mut()) {
             let t0 = std::time::Instant::now();
-            match problem.estimate(fine, &b.point.u, b.point.lambda) {
-                Ok(e) => b.error = Some(e),
-                Err(e) => log::warn!("no error estimate at parameter = {}: {e}", b.parameter()),
-            }
+            estimate_or_warn(problem, fine, b);
             timings.estimates += t0.elapsed();
         }
         if b.is_err() {
@@ -225,15 +231,7 @@ impl<P: BranchProblem> Follower<'_, P> {
             .filter(|p| p.error.is_none())
             .for_each_init(
                 || (fine.clone(), problem.clone()),
-                |(fine, problem), p| {
-                    let estimate = problem.estimate(fine, &p.point.u, p.point.lambda);
-                    match estimate {
-                        Ok(e) => p.error = Some(e),
-                        Err(e) => {
-                            log::warn!("no error estimate at parameter = {}: {e}", p.parameter())
-                        }
-                    }
-                },
+                |(fine, problem), p| estimate_or_warn(problem, fine, p),
             );
         self.timings.estimates += t0.elapsed();
         Ok(())
@@ -544,8 +542,9 @@ impl<P: BranchProblem> Follower<'_, P> {
     /// the points ([`Analyst`]) in order; when the continuation ends, this thread takes the
     /// points still waiting from the back of the queue (where the problem asks for it,
     /// [`BranchProblem::analysis_alongside`]; else each point right after its step, on this
-    /// thread). Then the special points are detected and located on both cores. A point whose analysis fails ends the branch there, as if the continuation had
-    /// stopped at it (the steps taken beyond it are dropped).
+    /// thread). Then the special points are detected and located on both cores. A point whose
+    /// analysis fails ends the branch there, as if the continuation had stopped at it (the
+    /// steps taken beyond it are dropped).
     pub(super) fn run(mut self, birth: Option<Point>, first: Point) -> Result<Branch, ContError> {
         let problem = self.cont.problem();
         let (period, discretisation) = (problem.period(), problem.discretisation());
