@@ -392,3 +392,73 @@ fn the_tangent_pattern_equals_the_dense_projection() {
         assert!(a.1.iter().any(|v| *v != 0.0));
     }
 }
+
+/// The automatic discretisation of a model with a gap: where the sampled force's kinks keep the
+/// sampling error above the target, the event-driven AFT is taken (it has none). At 0.6 the
+/// two-mass chain's unilateral spring closes and opens once per period: the chosen
+/// discretisation uses the event quadrature; its orbit equals the sampled AFT's at the same
+/// harmonics and 2^16 samples (the sampled error there is far below the target); and the
+/// sampled AFT, its samples doubled until its own estimate meets the target, needs more
+/// samples than the event quadrature costs in samples ([`hb_core::preset::event_work`], whose
+/// weights `cargo bench -p hb-core --bench hb -- aft-choice` measures). A smooth model and an
+/// orbit whose gap never opens keep the sampled AFT.
+#[test]
+fn the_automatic_discretisation_takes_the_aft_that_costs_less() {
+    use hb_core::preset::{event_work, AutoDiscretisation};
+    use hb_core::Aft;
+    let auto = AutoDiscretisation::default();
+    let m = load("two-mass-unilateral.json");
+    let omega = 0.6;
+    let c = auto.choose(&m, omega, &m.static_guess()).unwrap();
+    let disc = c.discretisation;
+    assert_eq!(disc.aft, Aft::Events, "{disc:?}");
+    let lay = hb_core::Layout {
+        ndof: 2,
+        harmonics: disc.harmonics,
+    };
+    let scale = c.solution.iter().fold(0.0_f64, |a, v| a.max(v.abs()));
+    let mut hb = HarmonicBalance::new(m.clone(), 1, disc).unwrap();
+    let mut r = vec![0.0; lay.len()];
+    hb.residual(&c.solution, omega, &mut r);
+    let (events, nodes) = hb.event_quadrature().map(|(e, n)| (e.len(), n)).unwrap();
+    assert_eq!(events, 2, "the gap closes and opens once");
+    let fine = Discretisation::sampled(disc.harmonics, 1 << 16);
+    let mut reference = HarmonicBalance::new(m.clone(), 1, fine).unwrap();
+    let mut u = c.solution.clone();
+    newton::solve(&mut reference, &mut u, omega, &Default::default()).unwrap();
+    let diff = u
+        .iter()
+        .zip(&c.solution)
+        .fold(0.0_f64, |a, (x, y)| a.max((x - y).abs()));
+    assert!(diff < 1e-3 * auto.target * scale, "{diff:e} of {scale:e}");
+    // The samples the sampled AFT needs at the target, by its own estimate.
+    let mut samples = 8 * disc.harmonics;
+    loop {
+        let mut hb = HarmonicBalance::new(
+            m.clone(),
+            1,
+            Discretisation::sampled(disc.harmonics, samples),
+        )
+        .unwrap();
+        let mut v = c.solution.clone();
+        newton::solve(&mut hb, &mut v, omega, &Default::default()).unwrap();
+        let e = newton::error_estimate(&hb, &v, omega).unwrap();
+        if e.absolute <= auto.target * scale || samples >= 1 << 16 {
+            break;
+        }
+        samples *= 2;
+    }
+    let work = event_work(nodes, disc.harmonics);
+    eprintln!(
+        "H = {}: {nodes} nodes, {work:.0} samples' work, sampled needs {samples}",
+        disc.harmonics
+    );
+    assert!(work < samples as f64, "{work} vs {samples}");
+    // No switching functions, or a gap that stays shut along the orbit: sampled.
+    let smooth = load("duffing.json");
+    let c = auto.choose(&smooth, 1.0, &smooth.static_guess()).unwrap();
+    assert_eq!(c.discretisation.aft, Aft::Sampled);
+    let gear = load("gear-pair.json");
+    let c = auto.choose(&gear, 0.9, &gear.static_guess()).unwrap();
+    assert_eq!(c.discretisation.aft, Aft::Sampled);
+}

@@ -665,6 +665,70 @@ fn discretisation_is_chosen_and_raised_along_the_branch() {
     );
 }
 
+/// The gear pair's backlash opens near its folds: the chosen discretisation's sampling error is
+/// above the target there, and the event-driven AFT, exact between the contact instants, meets
+/// it at the first samples' cost (`--aft sampled` stops at the 4096 samples' limit without
+/// meeting it). The two AFTs' folds agree within the folds' error bars.
+#[test]
+fn the_automatic_discretisation_takes_the_event_driven_aft_at_a_gap() {
+    let m = "data/models/gear-pair.json";
+    let tmp = tempfile::tempdir().unwrap();
+    let run = |name: &str, extra: &[&str]| -> serde_json::Value {
+        let out = tmp.path().join(name);
+        let mut args = vec![
+            "branches",
+            "--model",
+            m,
+            "--no-plots",
+            "--out",
+            out.to_str().unwrap(),
+        ];
+        args.extend_from_slice(extra);
+        let o = xtask(&args);
+        assert!(o.status.success(), "{}", stderr(&o));
+        serde_json::from_str(&std::fs::read_to_string(out.join("diagram.json")).unwrap()).unwrap()
+    };
+    let events = run("e", &[]);
+    let sampled = run("s", &["--aft", "sampled"]);
+    let settings = |d: &serde_json::Value| {
+        (
+            d["settings"]["discretisation"]
+                .as_str()
+                .unwrap()
+                .to_string(),
+            d["settings"]["aft"].as_str().unwrap().to_string(),
+            d["settings"]["samples_p1"].as_u64().unwrap(),
+        )
+    };
+    assert_eq!(settings(&events), ("auto".into(), "events".into(), 32));
+    assert_eq!(
+        settings(&sampled),
+        ("auto-target-not-met".into(), "sampled".into(), 4096)
+    );
+    let folds = |d: &serde_json::Value| -> Vec<(f64, f64)> {
+        d["special_points"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .filter(|p| p["kind"] == "fold")
+            .map(|p| {
+                (
+                    p["omega"].as_f64().unwrap(),
+                    p["parameter_error"].as_f64().unwrap(),
+                )
+            })
+            .collect()
+    };
+    let (fe, fs) = (folds(&events), folds(&sampled));
+    assert_eq!((fe.len(), fs.len()), (2, 2), "{fe:?} {fs:?}");
+    for ((we, ee), (ws, _)) in fe.iter().zip(&fs) {
+        assert!(
+            (we - ws).abs() <= *ee,
+            "fold {we} vs {ws} (error bar {ee:e})"
+        );
+    }
+}
+
 /// Orbit and simulation plots for models of one and three dofs (the first two dofs, or the
 /// phase plane of one), without panics.
 #[test]

@@ -26,12 +26,31 @@ pub enum DiscretisationChoice {
 }
 
 impl DiscretisationChoice {
-    /// For a chosen discretisation whose sampling error estimate exceeds the target somewhere
-    /// in the diagram (a contact that starts part-way): the same harmonics with twice the
-    /// samples, within the limits; `None` when the target is met everywhere or the
-    /// discretisation is a preset's. At the limits the same discretisation comes back, marked
-    /// `met: false`.
-    pub fn refined(&self, d: &Diagram, model: Option<&Model>) -> Option<Self> {
+    /// For a chosen discretisation whose error exceeds the target somewhere in the diagram (a
+    /// contact that starts part-way): the next one to try, within the limits; `None` when the
+    /// target is met everywhere or the discretisation is a preset's. At the limits the same
+    /// discretisation comes back, marked `met: false`.
+    ///
+    /// * Sampling error above the target (the largest of the points' estimates): twice the
+    ///   samples, or, for a model with switching functions where it costs less at the target
+    ///   ([`hb_core::preset::AutoDiscretisation::prefers_events`], judged at the point of the
+    ///   largest sampling error), the event-driven AFT, which has none. With the event-driven
+    ///   AFT the points' estimates refine the harmonics, so they are not a sampling error.
+    /// * Truncation above the target (the means and first harmonics move by more than the
+    ///   target when the harmonics are doubled, at the period-1 point with the largest upper
+    ///   half of the harmonics): twice the harmonics; at their limit, the same discretisation
+    ///   marked `met: false`.
+    ///
+    /// Both need the model at the points: `model` is, in a continuation in Omega
+    /// (`omega_mode`); in another parameter only the samples are refined. With `keep_aft` (the
+    /// user chose the AFT) the samples are refined, never the AFT.
+    pub fn refined(
+        &self,
+        d: &Diagram,
+        model: &Model,
+        omega_mode: bool,
+        keep_aft: bool,
+    ) -> Option<Self> {
         let Self::Auto {
             discretisation: disc,
             target,
@@ -40,16 +59,26 @@ impl DiscretisationChoice {
         else {
             return None;
         };
-        let limits = hb_core::preset::AutoDiscretisation::default();
-        let mut sampled = 0.0_f64;
-        // The period-1 point whose upper half of the harmonics is largest: where the
-        // truncation matters most.
+        let limits = hb_core::preset::AutoDiscretisation {
+            target,
+            ..Default::default()
+        };
+        let exact = disc.aft == hb_core::Aft::Events && hb_core::System::switching_count(model) > 0;
+        let model = omega_mode.then_some(model);
+        // The period-1 point with the largest sampling error, and the one whose upper half of
+        // the harmonics is largest: where the truncation matters most.
+        let (mut sampled, mut sampled_at) = (0.0_f64, None);
         let (mut tail, mut worst) = (0.0_f64, None);
         for b in &d.branches {
             for p in &b.branch.points {
                 let scale = p.point.u.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
-                if let (Some(e), true) = (&p.error, scale > 0.0) {
-                    sampled = sampled.max(e.absolute / scale);
+                if let (Some(e), true, false) = (&p.error, scale > 0.0, exact) {
+                    if e.absolute / scale > sampled {
+                        sampled = e.absolute / scale;
+                        if b.branch.period == 1 {
+                            sampled_at = Some(p);
+                        }
+                    }
                 }
                 let lay = p.orbit.layout;
                 if b.branch.period == 1 && scale > 0.0 {
@@ -67,32 +96,39 @@ impl DiscretisationChoice {
             }
         }
         // The harmonics, at that point (continuation in Omega only: the model there is known).
-        let truncated = match (model, worst) {
-            (Some(m), Some(p)) if 2 * disc.harmonics <= limits.max_harmonics => {
+        // Also at the limit of the harmonics, where it decides whether the target was met.
+        let truncation_above = match (model, worst) {
+            (Some(m), Some(p)) => {
                 hb_core::preset::AutoDiscretisation::truncation(m, disc, p.omega(), &p.point.u)
                     .map(|(t, _)| t > target)
                     .unwrap_or(false)
             }
             _ => false,
         };
-        if sampled <= target && !truncated {
+        if sampled <= target && !truncation_above {
             return None;
         }
-        let finer = if truncated {
-            hb_core::Discretisation {
-                harmonics: 2 * disc.harmonics,
-                samples: disc.samples.max(16 * disc.harmonics),
-                ..disc
+        let truncated = truncation_above && 2 * disc.harmonics <= limits.max_harmonics;
+        let events = match (model, sampled_at) {
+            (Some(m), Some(p))
+                if sampled > target && disc.aft == hb_core::Aft::Sampled && !keep_aft =>
+            {
+                limits
+                    .prefers_events(m, disc, p.omega(), &p.point.u, sampled)
+                    .unwrap_or(false)
             }
-        } else if 2 * disc.samples <= limits.max_samples {
-            hb_core::Discretisation {
-                harmonics: disc.harmonics,
-                samples: 2 * disc.samples,
-                ..disc
-            }
-        } else {
-            disc
+            _ => false,
         };
+        let mut finer = disc;
+        if events {
+            finer.aft = hb_core::Aft::Events;
+        }
+        if truncated {
+            finer.harmonics *= 2;
+            finer.samples = disc.samples.max(16 * disc.harmonics);
+        } else if sampled > target && !events && 2 * disc.samples <= limits.max_samples {
+            finer.samples *= 2;
+        }
         Some(Self::Auto {
             discretisation: finer,
             target,
@@ -177,9 +213,10 @@ pub fn discretisation_for(
         );
     }
     log::info!(
-        "discretisation chosen for this model: H = {}, N = {}",
+        "discretisation chosen for this model: H = {}, N = {}, {} AFT",
         c.discretisation.harmonics,
-        c.discretisation.samples
+        c.discretisation.samples,
+        c.discretisation.aft.name()
     );
     Ok(DiscretisationChoice::Auto {
         discretisation: c.discretisation,

@@ -78,5 +78,61 @@ fn bench_lu(c: &mut Criterion) {
     }
 }
 
-criterion_group!(benches, bench, bench_general, bench_lu);
+/// The weights of `hb_core::preset::event_work`: residual plus Jacobian with the event-driven
+/// AFT against the sampled AFT at 1024 samples, at H = 4 to 32, on orbits whose contacts open
+/// and close (the bearing at 500 rad/s, the two-mass chain's unilateral spring at 0.6). The
+/// quadrature's node count is printed; a node's cost in samples is
+/// `(events time / nodes) / (sampled time / 1024)`.
+fn bench_aft_choice(c: &mut Criterion) {
+    use hb_core::models::{file::model_from_str, Model};
+    use hb_core::{Aft, Discretisation};
+    let load = |name: &str| -> Model {
+        let path = format!("{}/../../data/models/{name}", env!("CARGO_MANIFEST_DIR"));
+        model_from_str(&std::fs::read_to_string(path).unwrap(), &|_| {
+            Err("no files".into())
+        })
+        .unwrap()
+    };
+    for (name, omega) in [("bearing.json", 500.0), ("two-mass-unilateral.json", 0.6)] {
+        let model = load(name);
+        let reference = Discretisation::sampled(32, 256).with_aft(Aft::Events);
+        let mut hb = HarmonicBalance::new(model.clone(), 1, reference).unwrap();
+        let mut u = model.cold_start(hb.layout());
+        newton::solve(&mut hb, &mut u, omega, &Default::default()).unwrap();
+        for h in [4usize, 8, 16, 32] {
+            for disc in [
+                Discretisation::sampled(h, 1024),
+                Discretisation::sampled(h, 8 * h).with_aft(Aft::Events),
+            ] {
+                let mut hb = HarmonicBalance::new(model.clone(), 1, disc).unwrap();
+                let p = hb_core::layout::rebase(&u, reference_layout(&model, 32), hb.layout(), 1);
+                let n = p.len();
+                let (mut r, mut dw, mut j) = (vec![0.0; n], vec![0.0; n], DMatrix::zeros(n, n));
+                hb.residual_and_jacobian(&p, omega, &mut r, &mut j, &mut dw);
+                let nodes = hb.event_quadrature().map_or(disc.samples, |(_, m)| m);
+                eprintln!(
+                    "aft-choice {name} H = {h} {}: {nodes} points",
+                    disc.aft.name()
+                );
+                c.bench_function(
+                    &format!("aft-choice/{name}/H{h}/{}", disc.aft.name()),
+                    |b| {
+                        b.iter(|| {
+                            hb.residual_and_jacobian(black_box(&p), omega, &mut r, &mut j, &mut dw)
+                        })
+                    },
+                );
+            }
+        }
+    }
+}
+
+fn reference_layout(model: &hb_core::models::Model, harmonics: usize) -> hb_core::Layout {
+    hb_core::Layout {
+        ndof: hb_core::System::ndof(model),
+        harmonics,
+    }
+}
+
+criterion_group!(benches, bench, bench_general, bench_lu, bench_aft_choice);
 criterion_main!(benches);

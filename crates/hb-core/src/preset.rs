@@ -149,6 +149,11 @@ impl std::str::FromStr for Preset {
 ///   contact force decay only algebraically and would never meet a tail criterion);
 ///
 /// up to `max_harmonics` and `max_samples`.
+///
+/// For a model with switching functions the samples are not the only way to the target: the
+/// event-driven AFT ([`Aft::Events`]) has no sampling error at all. Where the sampling error
+/// exceeds the target, the AFT that costs less per residual and Jacobian at the target is taken
+/// ([`AutoDiscretisation::prefers_events`]); with it, the harmonics alone are chosen.
 #[derive(Debug, Clone, Copy, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct AutoDiscretisation {
@@ -200,7 +205,59 @@ fn solve_at<S: crate::System + Clone>(
     Ok((hb, u))
 }
 
+/// The cost of one residual and Jacobian with the event-driven AFT on `nodes` quadrature nodes
+/// and `harmonics` harmonics, in samples of the sampled AFT at the same harmonics (whose cost is
+/// close to proportional to `N`). Each node costs `2.2 + H / 20` samples: the direct sums over
+/// `2H + 1` frequencies at every node and the trigonometric tables, against a real FFT per
+/// signal. Measured by `cargo bench -p hb-core --bench hb -- aft-choice` (against 1024
+/// samples) on the bearing at 500 rad/s and on the two-mass chain's unilateral spring at 0.6:
+/// a node cost 2.3 and 2.7 samples at H = 4, 2.5 at H = 8, 3.0 at H = 16, 3.9 and 4.1 at
+/// H = 32 (the rule: 2.4, 2.6, 3.0, 3.8).
+pub fn event_work(nodes: usize, harmonics: usize) -> f64 {
+    nodes as f64 * (2.2 + harmonics as f64 / 20.0)
+}
+
+/// The samples the sampled AFT needs to bring the relative sampling error `error` at `samples`
+/// down to `target`: `samples` doubled while the error, falling at least as `N^-2` (a force with a
+/// kink: a unilateral spring, a gap; Hertz contact falls as `N^-5/2`), stays above the target,
+/// up to `max_samples`.
+pub fn samples_needed(samples: usize, error: f64, target: f64, max_samples: usize) -> usize {
+    let (mut n, mut e) = (samples, error);
+    while e > target && 2 * n <= max_samples {
+        n *= 2;
+        e /= 4.0;
+    }
+    n
+}
+
 impl AutoDiscretisation {
+    /// Whether the event-driven AFT at the harmonics of `disc` costs less than the sampled AFT
+    /// at the samples its relative sampling error `error` (at `disc.samples`) calls for
+    /// ([`samples_needed`]): the event quadrature's nodes are counted along the period-1
+    /// solution `u` (layout of `disc`) of `system` at `omega` and weighed by [`event_work`].
+    /// False for a model without switching functions (it has no event-driven AFT).
+    ///
+    /// # Errors
+    /// As [`crate::HarmonicBalance::new`].
+    pub fn prefers_events<S: crate::System + Clone>(
+        &self,
+        system: &S,
+        disc: Discretisation,
+        omega: f64,
+        u: &[f64],
+        error: f64,
+    ) -> Result<bool, crate::HbError> {
+        if system.switching_count() == 0 {
+            return Ok(false);
+        }
+        let mut hb = crate::HarmonicBalance::new(system.clone(), 1, disc.with_aft(Aft::Events))?;
+        let mut r = vec![0.0; hb.layout().len()];
+        hb.residual(u, omega, &mut r);
+        let nodes = hb.event_quadrature().map_or(0, |(_, n)| n);
+        let sampled = samples_needed(disc.samples, error, self.target, self.max_samples);
+        Ok(event_work(nodes, disc.harmonics) <= sampled as f64)
+    }
+
     /// The relative change of the means and first harmonics of the period-1 solution `u`
     /// (layout `lay`, discretisation `disc`) of `system` at `omega` when the harmonics are
     /// doubled, with the solution at the doubled discretisation.
@@ -257,23 +314,33 @@ impl AutoDiscretisation {
             let scale = u.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
             let relative = |x: f64| if scale > 0.0 { x / scale } else { 0.0 };
             let estimate = crate::newton::error_estimate(&hb, &u, omega)?;
-            if relative(estimate.absolute) > self.target && 2 * disc.samples <= self.max_samples {
+            // With the event quadrature there is no sampling error (its estimate refines the
+            // harmonics: the truncation, judged below on the coefficients that matter).
+            let exact = disc.aft == Aft::Events && system.switching_count() > 0;
+            let sampling = if exact {
+                0.0
+            } else {
+                relative(estimate.absolute)
+            };
+            if sampling > self.target && self.prefers_events(system, disc, omega, &u, sampling)? {
+                disc = disc.with_aft(Aft::Events);
+                (hb, u) = solve_at(system, disc, omega, &u, lay)?;
+                continue;
+            }
+            if sampling > self.target && 2 * disc.samples <= self.max_samples {
                 disc.samples *= 2;
                 (hb, u) = solve_at(system, disc, omega, &u, lay)?;
                 continue;
             }
-            // Harmonics doubled: the change of the means and first harmonics.
-            let mut truncation = 0.0;
-            if 2 * disc.harmonics <= self.max_harmonics {
-                let (t, wide) = Self::truncation(system, disc, omega, &u)?;
-                truncation = t;
-                if truncation > self.target {
-                    disc = wide;
-                    (hb, u) = solve_at(system, disc, omega, &u, lay)?;
-                    continue;
-                }
+            // Harmonics doubled: the change of the means and first harmonics (also at the
+            // limit, where it decides whether the target was met).
+            let (truncation, wide) = Self::truncation(system, disc, omega, &u)?;
+            if truncation > self.target && wide.harmonics <= self.max_harmonics {
+                disc = wide;
+                (hb, u) = solve_at(system, disc, omega, &u, lay)?;
+                continue;
             }
-            let met = relative(estimate.absolute) <= self.target && truncation <= self.target;
+            let met = sampling <= self.target && truncation <= self.target;
             return Ok(Chosen {
                 discretisation: disc,
                 solution: u,

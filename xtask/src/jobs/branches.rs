@@ -145,18 +145,20 @@ pub fn compute(req: Request, progress: &mut dyn FnMut(&str, f64)) -> Result<Comp
         let (d, settings) =
             diagram_of(problem, &cold, range, preset, &choice, max_period, progress)?;
         let omega_mode = matches!(param, Parameter::Omega);
-        match choice.refined(&d, omega_mode.then_some(&model)) {
+        match choice.refined(&d, &model, omega_mode, aft.is_some()) {
             Some(finer) if finer.period1() == choice.period1() => {
                 choice = finer;
                 break (d, settings);
             }
             Some(finer) => {
                 log::info!(
-                    "error estimate above the target along the branches: H = {}, N = {} -> H = {}, N = {}",
+                    "error estimate above the target along the branches: H = {}, N = {}, {} AFT -> H = {}, N = {}, {} AFT",
                     choice.period1().harmonics,
                     choice.period1().samples,
+                    choice.period1().aft.name(),
                     finer.period1().harmonics,
-                    finer.period1().samples
+                    finer.period1().samples,
+                    finer.period1().aft.name()
                 );
                 choice = finer;
             }
