@@ -183,6 +183,21 @@ fn duffing_response_passes_both_folds() {
     for s in &branch.specials {
         assert!(s.located);
     }
+    // Each point's residual norm (the steps' evaluated on the analysis thread) is that of the
+    // balance at the point, bit for bit, and within the corrector's reach of zero.
+    let mut check =
+        HarmonicBalance::new(Duffing::new(p).unwrap(), 1, Discretisation::sampled(1, 8)).unwrap();
+    for b in &branch.points {
+        let norm = check.residual_norm(&b.point.u, b.omega());
+        assert_eq!(
+            b.point.residual_norm.to_bits(),
+            norm.to_bits(),
+            "at {}: {} vs {norm}",
+            b.omega(),
+            b.point.residual_norm
+        );
+        assert!(norm < 1e-8, "at {}: {norm}", b.omega());
+    }
 }
 
 /// The Magnus step limit reached part-way (going down in Omega the period grows, and with it

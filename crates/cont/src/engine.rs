@@ -210,7 +210,8 @@ pub struct Point {
     pub tangent: Vec<f64>,
     /// Corrector iterations.
     pub iterations: usize,
-    /// Max-norm of the residual at the point.
+    /// Max-norm of the residual at the point (NaN on a step's point while the continuation
+    /// defers it to its caller: [`Continuation::defer_residual_norm`]).
     pub residual_norm: f64,
     /// Sign of `det [R_w; tau^T]` (changes at a simple branch point).
     pub det_sign: f64,
@@ -266,6 +267,7 @@ pub struct Continuation<P> {
     r: Vec<f64>,
     jl: Vec<f64>,
     ju: DMatrix<f64>,
+    defer: bool,
 }
 
 impl<P: Problem> Continuation<P> {
@@ -333,7 +335,16 @@ impl<P: Problem> Continuation<P> {
             r: vec![0.0; n],
             jl: vec![0.0; n],
             ju: DMatrix::zeros(n, n),
+            defer: false,
         }
+    }
+
+    /// With `on`, the points of [`Continuation::step`] come without their residual norm
+    /// (`residual_norm` NaN): one residual evaluation per step less on the continuation's
+    /// thread, for a caller that evaluates it elsewhere (the follower's analysis thread, on its
+    /// own copy of the problem: the same number). Every other correction computes it.
+    pub fn defer_residual_norm(&mut self, on: bool) {
+        self.defer = on;
     }
 
     /// The problem.
@@ -386,6 +397,17 @@ impl<P: Problem> Continuation<P> {
     /// [`ContError::CorrectorFailed`] after `max_corrector_iterations`, or on a non-finite or
     /// singular system.
     pub fn correct(&mut self, w0: &[f64], normal: &[f64], c: f64) -> Result<Point, ContError> {
+        self.correct_with(w0, normal, c, false)
+    }
+
+    /// [`Continuation::correct`], without the residual norm of the result where `defer`.
+    fn correct_with(
+        &mut self,
+        w0: &[f64],
+        normal: &[f64],
+        c: f64,
+        defer: bool,
+    ) -> Result<Point, ContError> {
         let n = self.problem.dim();
         let (su, sl) = (self.settings.u_scale, self.settings.lambda_scale);
         let mut w = w0.to_vec();
@@ -458,8 +480,12 @@ impl<P: Problem> Continuation<P> {
                     u[i] = w[i] * su;
                 }
                 let lambda = w[n] * sl;
-                self.problem.residual(&u, lambda, &mut self.r);
-                let residual_norm = self.r.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
+                let residual_norm = if defer {
+                    f64::NAN
+                } else {
+                    self.problem.residual(&u, lambda, &mut self.r);
+                    self.r.iter().fold(0.0_f64, |m, v| m.max(v.abs()))
+                };
                 return Ok(Point {
                     u,
                     lambda,
@@ -486,6 +512,11 @@ impl<P: Problem> Continuation<P> {
     /// # Errors
     /// As [`correct`](Self::correct).
     pub fn point_at(&mut self, from: &Point, s: f64) -> Result<Point, ContError> {
+        self.point_at_with(from, s, false)
+    }
+
+    /// [`Continuation::point_at`], without the residual norm where `defer`.
+    fn point_at_with(&mut self, from: &Point, s: f64, defer: bool) -> Result<Point, ContError> {
         let w0 = self.w(from);
         let pred: Vec<f64> = w0
             .iter()
@@ -494,7 +525,7 @@ impl<P: Problem> Continuation<P> {
             .collect();
         let c: f64 = from.tangent.iter().zip(&pred).map(|(t, w)| t * w).sum();
         let tangent = from.tangent.clone();
-        let mut p = self.correct(&pred, &tangent, c)?;
+        let mut p = self.correct_with(&pred, &tangent, c, defer)?;
         p.arclength = from.arclength + s;
         Ok(p)
     }
@@ -542,7 +573,7 @@ impl<P: Problem> Continuation<P> {
         let cos_max = s.max_angle.cos();
         let last = self.last.clone();
         let point = loop {
-            match self.point_at(&last, self.ds) {
+            match self.point_at_with(&last, self.ds, self.defer) {
                 Ok(mut p) => {
                     let dot: f64 = p
                         .tangent

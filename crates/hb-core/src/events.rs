@@ -478,47 +478,87 @@ impl EventPlan {
         }
     }
 
-    fn dot(a: &[f64], b: &[f64]) -> f64 {
-        // Four partial sums: independent chains the compiler vectorises.
-        let mut acc = [0.0; 4];
-        let (ca, cb) = (a.chunks_exact(4), b.chunks_exact(4));
-        let (ra, rb) = (ca.remainder(), cb.remainder());
-        for (x, y) in ca.zip(cb) {
-            for j in 0..4 {
-                acc[j] += x[j] * y[j];
+    /// The dot products of `a` with each of `R` rows at once, each as four partial sums (every
+    /// fourth term) added pairwise, then the remainder in order: `4 R` independent chains, so
+    /// that the additions' latency overlaps.
+    fn dots<const R: usize>(a: &[f64], rows: [&[f64]; R]) -> [f64; R] {
+        let mut acc = [[0.0; 4]; R];
+        let n = a.len() / 4 * 4;
+        for i in (0..n).step_by(4) {
+            let x = &a[i..i + 4];
+            for r in 0..R {
+                let y = &rows[r][i..i + 4];
+                for j in 0..4 {
+                    acc[r][j] += x[j] * y[j];
+                }
             }
         }
-        let mut s = (acc[0] + acc[1]) + (acc[2] + acc[3]);
-        for (x, y) in ra.iter().zip(rb) {
-            s += x * y;
+        let mut out = [0.0; R];
+        for r in 0..R {
+            let mut s = (acc[r][0] + acc[r][1]) + (acc[r][2] + acc[r][3]);
+            for (x, y) in a[n..].iter().zip(&rows[r][n..a.len()]) {
+                s += x * y;
+            }
+            out[r] = s;
         }
-        s
+        out
+    }
+
+    /// `2 <w cos k tau>` and `2 <w sin k tau>` for `k` in `ks` (the weighted values `wv`), by
+    /// two harmonics at a time, into `put(k, cos, sin)`.
+    fn cos_sin_sums(
+        &self,
+        wv: &[f64],
+        ks: std::ops::RangeInclusive<usize>,
+        mut put: impl FnMut(usize, f64, f64),
+    ) {
+        let m = self.tau.len();
+        let (lo, hi) = (*ks.start(), *ks.end());
+        let mut k = lo;
+        while k < hi {
+            let [c0, s0, c1, s1] = Self::dots(
+                wv,
+                [
+                    Self::row(&self.cos, k, m),
+                    Self::row(&self.sin, k, m),
+                    Self::row(&self.cos, k + 1, m),
+                    Self::row(&self.sin, k + 1, m),
+                ],
+            );
+            put(k, 2.0 * c0, 2.0 * s0);
+            put(k + 1, 2.0 * c1, 2.0 * s1);
+            k += 2;
+        }
+        if k == hi {
+            let [c, s] = Self::dots(wv, [Self::row(&self.cos, k, m), Self::row(&self.sin, k, m)]);
+            put(k, 2.0 * c, 2.0 * s);
+        }
     }
 
     /// Fourier coefficients of harmonics `0..H` of `values` (at the nodes), in the layout's
     /// convention (mean; `2 <f cos>`, `2 <f sin>`), into `coeffs`.
     pub fn to_freq(&mut self, values: &[f64], coeffs: &mut [f64]) {
-        let m = self.tau.len();
         self.weigh(values);
-        let wv = &self.weighted;
+        let wv = std::mem::take(&mut self.weighted);
         coeffs[0] = wv.iter().sum();
-        for k in 1..=self.layout.harmonics {
-            coeffs[2 * k - 1] = 2.0 * Self::dot(wv, Self::row(&self.cos, k, m));
-            coeffs[2 * k] = 2.0 * Self::dot(wv, Self::row(&self.sin, k, m));
-        }
+        self.cos_sin_sums(&wv, 1..=self.layout.harmonics, |k, c, s| {
+            coeffs[2 * k - 1] = c;
+            coeffs[2 * k] = s;
+        });
+        self.weighted = wv;
     }
 
     /// The doubled cosine/sine coefficients `a_m = 2 <K cos m tau>`, `b_m = 2 <K sin m tau>` of
     /// `values` for `m = 0..=2H` (what [`crate::aft::AftPlan::galerkin_coefficients`] gives on
     /// samples).
     pub fn galerkin_coefficients(&mut self, values: &[f64], a: &mut [f64], b: &mut [f64]) {
-        let m = self.tau.len();
         self.weigh(values);
-        let wv = &self.weighted;
-        for k in 0..=2 * self.layout.harmonics {
-            a[k] = 2.0 * Self::dot(wv, Self::row(&self.cos, k, m));
-            b[k] = 2.0 * Self::dot(wv, Self::row(&self.sin, k, m));
-        }
+        let wv = std::mem::take(&mut self.weighted);
+        self.cos_sin_sums(&wv, 0..=2 * self.layout.harmonics, |k, c, s| {
+            a[k] = c;
+            b[k] = s;
+        });
+        self.weighted = wv;
     }
 }
 

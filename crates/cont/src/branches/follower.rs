@@ -37,10 +37,17 @@ fn analysed<P: BranchProblem>(
     fine: &mut Option<P::Refined>,
     settings: &BranchSettings,
     timings: &mut Timings,
-    point: Point,
+    mut point: Point,
     cross_check: bool,
     estimate: bool,
 ) -> Result<BranchPoint, ContError> {
+    if point.residual_norm.is_nan() {
+        // Deferred by the continuation (`Continuation::defer_residual_norm`): the same
+        // residual on this copy of the problem.
+        let mut r = vec![0.0; point.u.len()];
+        engine::Problem::residual(problem, &point.u, point.lambda, &mut r);
+        point.residual_norm = r.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
+    }
     let orbit = problem.orbit(&point.u, point.lambda)?;
     let stability_settings = StabilitySettings {
         cross_check: cross_check && settings.stability.cross_check,
@@ -563,6 +570,8 @@ impl<P: BranchProblem> Follower<'_, P> {
         let alongside = problem.analysis_alongside();
         let mut second = alongside.then(|| analyst(self.settings));
         let mut own = analyst(self.settings);
+        // The steps' residual norms are the analysis thread's too.
+        self.cont.defer_residual_norm(alongside);
         let shared = Shared::default();
         let (end, roles) = std::thread::scope(|scope| {
             let worker = second.as_mut().map(|second| {
@@ -606,6 +615,7 @@ impl<P: BranchProblem> Follower<'_, P> {
             self.timings.waiting += t0.elapsed();
             (end, roles)
         });
+        self.cont.defer_residual_norm(false);
         let second_done = match second {
             Some(second) => {
                 self.timings += second.timings;
