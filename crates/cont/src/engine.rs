@@ -451,7 +451,8 @@ impl<P: Problem> Continuation<P> {
                 rhs[i] = self.r[i];
             }
             rhs[n] = normal.iter().zip(&w).map(|(a, x)| a * x).sum::<f64>() - c;
-            let lu = hb_core::dense::Lu::new(b.clone());
+            // The factors' storage is the next iteration's matrix.
+            let lu = hb_core::dense::Lu::new(std::mem::replace(&mut b, DMatrix::zeros(0, 0)));
             let Some(mut dw) = lu.solve(&rhs) else {
                 return Err(ContError::Singular { lambda });
             };
@@ -496,6 +497,7 @@ impl<P: Problem> Continuation<P> {
                     arclength: 0.0,
                 });
             }
+            b = lu.into_matrix();
         }
         let lambda = w[n] * sl;
         for i in 0..n {

@@ -40,6 +40,12 @@ impl Lu {
         Self { n, lu, swaps }
     }
 
+    /// The factors' storage as a matrix of the same shape (its entries are the factors), to be
+    /// overwritten with the next matrix to factorise instead of allocating another.
+    pub fn into_matrix(self) -> DMatrix<f64> {
+        DMatrix::from_vec(self.n, self.n, self.lu)
+    }
+
     /// The dimension.
     pub fn dim(&self) -> usize {
         self.n
