@@ -88,3 +88,17 @@ fn settings_read_back_and_a_failed_end_is_its_message() {
         serde_json::json!({ "Failed": "singular bordered system at lambda = 2.5" })
     );
 }
+
+/// A branch's timings read back, and those written before `waiting` existed read with it zero.
+#[test]
+fn timings_read_back_with_or_without_waiting() {
+    let t = branch().timings;
+    let v = serde_json::to_value(t).unwrap();
+    let back: cont::branches::Timings = serde_json::from_value(v.clone()).unwrap();
+    assert_eq!(back, t);
+    let mut old = v;
+    old.as_object_mut().unwrap().remove("waiting").unwrap();
+    let back: cont::branches::Timings = serde_json::from_value(old).unwrap();
+    assert_eq!(back.waiting, std::time::Duration::ZERO);
+    assert_eq!(back.continuation, t.continuation);
+}

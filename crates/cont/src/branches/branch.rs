@@ -127,7 +127,9 @@ pub struct Timings {
     /// continuation, like `floquet`).
     pub estimates: std::time::Duration,
     /// The analysis of the points left when the continuation ended, on both threads: with
-    /// `continuation`, `location` and `switching`, the wall time.
+    /// `continuation`, `location` and `switching`, the wall time (zero when read from a
+    /// result written before it existed).
+    #[cfg_attr(feature = "serde", serde(default))]
     pub waiting: std::time::Duration,
 }
 
