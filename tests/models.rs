@@ -462,3 +462,25 @@ fn the_automatic_discretisation_takes_the_aft_that_costs_less() {
     let c = auto.choose(&gear, 0.9, &gear.static_guess()).unwrap();
     assert_eq!(c.discretisation.aft, Aft::Sampled);
 }
+
+/// A model replaced in an event-driven balance after an evaluation (continuation in a model
+/// parameter, as `chart` and `branches --param` do): the quadrature's nodes outnumber the
+/// excitation's samples, and the excitation is tabulated again on the samples alone; the
+/// residual after the replacement by the same model is the same, bit for bit.
+#[test]
+fn an_event_driven_balance_takes_a_new_model_after_an_evaluation() {
+    let m = load("gear-pair.json");
+    let disc = Discretisation::sampled(4, 32).with_aft(hb_core::Aft::Events);
+    let mut hb = HarmonicBalance::new(m.clone(), 1, disc).unwrap();
+    let u = m.cold_start(hb.layout());
+    let mut before = vec![0.0; u.len()];
+    hb.residual(&u, 0.9, &mut before);
+    assert!(hb.event_quadrature().unwrap().1 > disc.samples);
+    hb.set_system(m);
+    let mut after = vec![0.0; u.len()];
+    hb.residual(&u, 0.9, &mut after);
+    assert!(before
+        .iter()
+        .zip(&after)
+        .all(|(a, b)| a.to_bits() == b.to_bits()));
+}

@@ -289,8 +289,9 @@ impl<S: System> HarmonicBalance<S> {
                     for i in 0..ns {
                         self.block2[i] = table[i * n + d];
                     }
+                    // The event quadrature may have left the scratch longer than the samples.
                     self.plan
-                        .to_freq(&self.block2, &mut out[d * bl..(d + 1) * bl]);
+                        .to_freq(&self.block2[..ns], &mut out[d * bl..(d + 1) * bl]);
                 }
                 out
             };
