@@ -202,14 +202,20 @@ pub fn discretisation_for(
     let c = auto.choose(model, omega, &model.static_guess())?;
     if !c.met {
         log::warn!(
-            "discretisation target {:e} not met within H <= {}, N <= {}: truncation {:.2e}, sampling error {:.2e} (H = {}, N = {})",
+            "discretisation target {:e} not met within H <= {}, N <= {}: truncation {:.2e}, {} {:.2e} (H = {}, N = {}, {} AFT)",
             auto.target,
             auto.max_harmonics,
             auto.max_samples,
             c.truncation,
+            if c.discretisation.aft == hb_core::Aft::Events {
+                "estimate with twice the harmonics (every coefficient)"
+            } else {
+                "sampling error"
+            },
             c.estimate.absolute,
             c.discretisation.harmonics,
-            c.discretisation.samples
+            c.discretisation.samples,
+            c.discretisation.aft.name()
         );
     }
     log::info!(
