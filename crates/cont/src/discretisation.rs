@@ -33,8 +33,9 @@ impl DiscretisationChoice {
     ///
     /// * Sampling error above the target (the largest of the points' estimates): twice the
     ///   samples, or, for a model with switching functions where it costs less at the target
-    ///   ([`hb_core::preset::AutoDiscretisation::prefers_events`], judged at the point of the
-    ///   largest sampling error), the event-driven AFT, which has none. With the event-driven
+    ///   ([`hb_core::preset::AutoDiscretisation::prefers_events`]: its nodes counted at the
+    ///   period-1 point of the largest sampling error, against the samples the diagram's
+    ///   largest one calls for), the event-driven AFT, which has none. With the event-driven
     ///   AFT the points' estimates refine the harmonics, so they are not a sampling error.
     /// * Truncation above the target (the means and first harmonics move by more than the
     ///   target when the harmonics are doubled, at the period-1 point with the largest upper
@@ -67,17 +68,16 @@ impl DiscretisationChoice {
         let model = omega_mode.then_some(model);
         // The period-1 point with the largest sampling error, and the one whose upper half of
         // the harmonics is largest: where the truncation matters most.
-        let (mut sampled, mut sampled_at) = (0.0_f64, None);
+        let (mut sampled, mut sampled_p1, mut sampled_at) = (0.0_f64, 0.0_f64, None);
         let (mut tail, mut worst) = (0.0_f64, None);
         for b in &d.branches {
             for p in &b.branch.points {
                 let scale = p.point.u.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
                 if let (Some(e), true, false) = (&p.error, scale > 0.0, exact) {
-                    if e.absolute / scale > sampled {
-                        sampled = e.absolute / scale;
-                        if b.branch.period == 1 {
-                            sampled_at = Some(p);
-                        }
+                    let relative = e.absolute / scale;
+                    sampled = sampled.max(relative);
+                    if b.branch.period == 1 && relative > sampled_p1 {
+                        (sampled_p1, sampled_at) = (relative, Some(p));
                     }
                 }
                 let lay = p.orbit.layout;
@@ -113,6 +113,8 @@ impl DiscretisationChoice {
             (Some(m), Some(p))
                 if sampled > target && disc.aft == hb_core::Aft::Sampled && !keep_aft =>
             {
+                // The nodes counted along the worst period-1 orbit, the samples needed for the
+                // worst error of the diagram.
                 limits
                     .prefers_events(m, disc, p.omega(), &p.point.u, sampled)
                     .unwrap_or(false)
