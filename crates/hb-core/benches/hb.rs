@@ -99,13 +99,14 @@ fn bench_aft_choice(c: &mut Criterion) {
         let mut hb = HarmonicBalance::new(model.clone(), 1, reference).unwrap();
         let mut u = model.cold_start(hb.layout());
         newton::solve(&mut hb, &mut u, omega, &Default::default()).unwrap();
+        let lay = hb.layout();
         for h in [4usize, 8, 16, 32] {
             for disc in [
                 Discretisation::sampled(h, 1024),
                 Discretisation::sampled(h, 8 * h).with_aft(Aft::Events),
             ] {
                 let mut hb = HarmonicBalance::new(model.clone(), 1, disc).unwrap();
-                let p = hb_core::layout::rebase(&u, reference_layout(&model, 32), hb.layout(), 1);
+                let p = hb_core::layout::rebase(&u, lay, hb.layout(), 1);
                 let n = p.len();
                 let (mut r, mut dw, mut j) = (vec![0.0; n], vec![0.0; n], DMatrix::zeros(n, n));
                 hb.residual_and_jacobian(&p, omega, &mut r, &mut j, &mut dw);
@@ -124,13 +125,6 @@ fn bench_aft_choice(c: &mut Criterion) {
                 );
             }
         }
-    }
-}
-
-fn reference_layout(model: &hb_core::models::Model, harmonics: usize) -> hb_core::Layout {
-    hb_core::Layout {
-        ndof: hb_core::System::ndof(model),
-        harmonics,
     }
 }
 
