@@ -799,13 +799,29 @@ impl<S: System + Clone> FloquetCurve<S> {
         self.evaluate(omega, p, true).map_or(f64::NAN, |x| x.0)
     }
 
+    /// The radius (scaled by `scales`, the continuation's `(u_scale, lambda_scale)`) of the
+    /// circle on which [`trace_floquet`] finds the curve again beyond a kink at `p`: ten
+    /// times the larger of [`kink`](Self::kink)'s difference steps, within which the kink
+    /// lies.
+    fn kink_radius(&self, p: f64, scales: (f64, f64)) -> f64 {
+        let (h, hp) = self.kink_steps(p);
+        10.0 * (h / scales.0).max(hp / scales.1)
+    }
+
+    /// [`kink`](Self::kink)'s difference steps in Omega and p: a tenth of the corrector's.
+    fn kink_steps(&self, p: f64) -> (f64, f64) {
+        (
+            0.1 * self.omega_step,
+            0.1 * f64::EPSILON.cbrt() * p.abs().max(self.p_scale),
+        )
+    }
+
     /// The larger relative difference of `psi`'s one-sided slopes at `(omega, p)` in Omega and
     /// in p, over the corrector's difference steps, when it exceeds a tenth (a kink within a
     /// step, where the differences are no derivative); `None` otherwise or when an analysis
     /// fails.
     pub fn kink(&mut self, omega: f64, p: f64) -> Option<f64> {
-        let h = 0.1 * self.omega_step;
-        let hp = 0.1 * f64::EPSILON.cbrt() * p.abs().max(self.p_scale);
+        let (h, hp) = self.kink_steps(p);
         let mut at = |w: f64, q: f64| self.evaluate(w, q, false).ok().map(|x| x.0);
         let mid = at(omega, p)?;
         let (wm, wp) = (at(omega - h, p)?, at(omega + h, p)?);
@@ -945,8 +961,216 @@ pub struct FloquetHalf {
     pub resonances: Vec<Resonance>,
     /// Points exactly at the requested parameter values.
     pub marked: Vec<FloquetPoint>,
+    /// The kinks of the test function it stepped across.
+    pub corners: Vec<Corner>,
     /// Why it ended.
     pub end: CurveEnd,
+}
+
+/// A corner of a Floquet curve: a kink of its test function (where a contact appears or
+/// vanishes along the orbit, a grazing, the multipliers are not differentiable in Omega and
+/// p) at which the continuation's difference derivatives failed and the curve was found again
+/// beyond it on a circle round its last point ([`trace_floquet`]).
+#[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
+pub struct Corner {
+    /// The parameter at the last point before the kink (within a tenth of the Omega
+    /// difference step of the kink).
+    pub parameter: f64,
+    /// Omega there.
+    pub omega: f64,
+    /// The angle between the curve's directions before and after it (degrees, in the scaled
+    /// (Omega, p) plane of the continuation).
+    pub angle: f64,
+    /// Whether the curve turns back in the parameter there (a turning point at a corner:
+    /// beyond it the instability does not exist).
+    pub turns: bool,
+    /// The relative difference of the test function's one-sided slopes at the last point.
+    pub jump: f64,
+}
+
+/// Samples of the test function on the circle round a kink.
+const CIRCLE_SAMPLES: usize = 48;
+
+/// Kinks one half of a Floquet curve steps across before it ends there.
+const MAX_CORNERS: usize = 4;
+
+/// Where the zero set of `problem`'s test function leaves the circle of scaled radius
+/// `radius` round `centre = (Omega, p)`, a point of the curve next to a kink, other than where
+/// it came in, at the scaled angle `way_in` (where the traced path crosses the circle):
+/// `(Omega, p)` there. `scales` are the continuation's `(u_scale, lambda_scale)`.
+///
+/// The circle is sampled at [`CIRCLE_SAMPLES`] angles, offset so that the way in lies midway
+/// between two; round every sample where `|psi|` dips (below both neighbours, all three of one
+/// sign) the extremum is sought by golden section, since two crossings closer than the samples
+/// (a thin wedge of the instability's region at a corner) show no sign change between them.
+/// The sign change nearest the way in is the way in; exactly one other must remain, which is
+/// located on the circle by the Illinois iteration.
+///
+/// # Errors
+/// Why the curve was not found beyond the kink (no way in, or several ways out).
+fn across_kink<S: System + Clone>(
+    problem: &mut FloquetCurve<S>,
+    centre: (f64, f64),
+    way_in: f64,
+    radius: f64,
+    scales: (f64, f64),
+) -> Result<(f64, f64), String> {
+    use std::f64::consts::{PI, TAU};
+    let at = |theta: f64| {
+        (
+            centre.0 + radius * theta.cos() * scales.0,
+            centre.1 + radius * theta.sin() * scales.1,
+        )
+    };
+    let mut psi = |theta: f64| {
+        let (w, p) = at(theta);
+        problem.evaluate(w, p, false).map_or(f64::NAN, |x| x.0)
+    };
+    let step = TAU / CIRCLE_SAMPLES as f64;
+    let start = way_in + 0.5 * step;
+    let mut samples: Vec<(f64, f64)> = (0..CIRCLE_SAMPLES)
+        .map(|k| {
+            let theta = start + k as f64 * step;
+            (theta, psi(theta))
+        })
+        .collect();
+    log::debug!(
+        "circle of scaled radius {radius:e} round {centre:?}, the way in at {way_in}: psi {:?}",
+        samples.iter().map(|x| x.1).collect::<Vec<_>>()
+    );
+    let m = CIRCLE_SAMPLES;
+    let dips: Vec<usize> = (0..m)
+        .filter(|&k| {
+            let (a, b, c) = (
+                samples[(k + m - 1) % m].1,
+                samples[k].1,
+                samples[(k + 1) % m].1,
+            );
+            a * b > 0.0 && b * c > 0.0 && b.abs() < a.abs() && b.abs() < c.abs()
+        })
+        .collect();
+    for k in dips {
+        // Golden section for the extremum of psi towards zero on the two intervals round it.
+        let sign = samples[k].1.signum();
+        let (mut lo, mut hi) = (samples[k].0 - step, samples[k].0 + step);
+        let g = 0.5 * (5f64.sqrt() - 1.0);
+        let (mut x1, mut x2) = (hi - g * (hi - lo), lo + g * (hi - lo));
+        let (mut f1, mut f2) = (sign * psi(x1), sign * psi(x2));
+        let mut found = Vec::new();
+        for _ in 0..40 {
+            if !(f1.is_finite() && f2.is_finite()) || f1 < 0.0 || f2 < 0.0 {
+                break;
+            }
+            if radius * (hi - lo) < 1e-9 {
+                break;
+            }
+            if f1 < f2 {
+                (hi, x2, f2) = (x2, x1, f1);
+                x1 = hi - g * (hi - lo);
+                f1 = sign * psi(x1);
+            } else {
+                (lo, x1, f1) = (x1, x2, f2);
+                x2 = lo + g * (hi - lo);
+                f2 = sign * psi(x2);
+            }
+        }
+        found.push((x1, sign * f1));
+        found.push((x2, sign * f2));
+        samples.extend(
+            found
+                .into_iter()
+                .filter(|x| x.1.is_finite())
+                .map(|(t, v)| (start + (t - start).rem_euclid(TAU), v)),
+        );
+    }
+    samples.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let n = samples.len();
+    // Sign changes between consecutive samples round the circle: (lower end, upper end).
+    let mut changes: Vec<((f64, f64), (f64, f64))> = (0..n)
+        .filter(|&k| samples[k].1 * samples[(k + 1) % n].1 < 0.0)
+        .map(|k| {
+            let (a, b) = (samples[k], samples[(k + 1) % n]);
+            (a, if k + 1 == n { (b.0 + TAU, b.1) } else { b })
+        })
+        .collect();
+    let off = |c: &((f64, f64), (f64, f64))| {
+        let mid = 0.5 * (c.0 .0 + c.1 .0) - way_in;
+        (mid - TAU * (mid / TAU).round()).abs()
+    };
+    let nearest = changes
+        .iter()
+        .enumerate()
+        .min_by(|a, b| off(a.1).total_cmp(&off(b.1)))
+        .map(|(i, c)| (i, off(c)));
+    match nearest {
+        Some((i, d)) if d < PI / 4.0 => {
+            changes.remove(i);
+        }
+        _ => {
+            return Err(format!(
+                "on a circle of scaled radius {radius:.1e} round the last point the test function does not change sign where the curve came in"
+            ))
+        }
+    }
+    let [(a, b)] = changes[..] else {
+        return Err(format!(
+            "on a circle of scaled radius {radius:.1e} round the last point the test function changes sign {} times besides where the curve came in (1 expected)",
+            changes.len()
+        ));
+    };
+    let end = |x: (f64, f64)| hb_core::roots::End {
+        s: x.0,
+        g: x.1,
+        at: (),
+    };
+    let found = hb_core::roots::illinois(
+        end(a),
+        end(b),
+        60,
+        |lo, hi| radius * (lo.s - hi.s).abs() < 1e-10,
+        |s, _, _| {
+            let g = psi(s);
+            Ok::<_, ()>(g.is_finite().then_some((g, ())))
+        },
+    )
+    .map_err(|()| "the location on the circle failed".to_string())?;
+    let theta = match found {
+        hb_core::roots::Located::Exact(e) => e.s,
+        hb_core::roots::Located::Bracket { lo, hi } => {
+            if lo.g.abs() <= hi.g.abs() {
+                lo.s
+            } else {
+                hi.s
+            }
+        }
+    };
+    Ok(at(theta))
+}
+
+/// The scaled angle at which the path `points` (the last one `centre`) crosses the circle of
+/// scaled radius `radius` round its last point, coming in; `None` when the whole path lies
+/// inside it.
+fn way_in(points: &[FloquetPoint], radius: f64, scales: (f64, f64)) -> Option<f64> {
+    let c = points.last()?;
+    let off = |q: &FloquetPoint| {
+        (
+            (q.omega - c.omega) / scales.0,
+            (q.parameter - c.parameter) / scales.1,
+        )
+    };
+    let mut inner = (0.0_f64, 0.0_f64);
+    for q in points.iter().rev().skip(1) {
+        let o = off(q);
+        let (d, di) = (o.0.hypot(o.1), inner.0.hypot(inner.1));
+        if d >= radius {
+            let t = (radius - di) / (d - di);
+            let x = (inner.0 + t * (o.0 - inner.0), inner.1 + t * (o.1 - inner.1));
+            return Some(x.1.atan2(x.0));
+        }
+        inner = o;
+    }
+    None
 }
 
 /// Traces a [`FloquetCurve`] from `(omega0, p0)` in `direction` of p, as [`trace`] does.
@@ -986,6 +1210,7 @@ pub fn trace_floquet<S: System + Clone>(
         .anchor_at(first.omega, first.parameter, &first.u)?;
     let mut points = vec![first];
     let (mut turning, mut resonances, mut marked) = (Vec::new(), Vec::new(), Vec::new());
+    let mut corners: Vec<Corner> = Vec::new();
     let end = loop {
         match c.step() {
             Ok(StepOutcome::Point(q)) => {
@@ -1074,18 +1299,91 @@ pub fn trace_floquet<S: System + Clone>(
             }
             Ok(StepOutcome::Done(reason)) => break curve_end(reason).unwrap_or(CurveEnd::MaxSteps),
             Err(e) => {
-                // Where the steps shrank to nothing, say whether psi has a kink there.
-                let lp = points.last().expect("a point");
+                // Where the steps shrank to nothing, say whether psi has a kink there; if so,
+                // find the curve again beyond it on a circle round the last point.
+                let lp = points.last().expect("a point").clone();
                 let kink = matches!(e, ContError::StepTooSmall { .. })
                     .then(|| c.problem_mut().kink(lp.omega, lp.parameter))
                     .flatten();
-                break CurveEnd::Failed(match kink {
-                    Some(jump) => format!(
-                        "{e}: the test function has a kink within a difference step of the last point (its one-sided slopes differ by {:.0} %), so the corrector's differences are no derivative there (with the sampled AFT, a contact transition crossing a sample time; with either AFT, one where a contact appears or vanishes, a grazing)",
+                let Some(jump) = kink else {
+                    break CurveEnd::Failed(e.to_string());
+                };
+                let failed = |why: &str| {
+                    CurveEnd::Failed(format!(
+                        "{e}: the test function has a kink within a difference step of the last point (its one-sided slopes differ by {:.0} %), so the corrector's differences are no derivative there (with the sampled AFT, a contact transition crossing a sample time; with either AFT, one where a contact appears or vanishes, a grazing); {why}",
                         100.0 * jump
-                    ),
-                    None => e.to_string(),
-                });
+                    ))
+                };
+                if corners.len() == MAX_CORNERS {
+                    break failed("the curve was not followed across it");
+                }
+                let scales = (settings.u_scale, settings.lambda_scale);
+                let radius = c.problem().kink_radius(lp.parameter, scales);
+                let Some(way_in) = way_in(&points, radius, scales) else {
+                    break failed("the curve is shorter than the circle round the kink");
+                };
+                let incoming = (-way_in.cos(), -way_in.sin());
+                let (w, p) = match across_kink(
+                    c.problem_mut(),
+                    (lp.omega, lp.parameter),
+                    way_in,
+                    radius,
+                    scales,
+                ) {
+                    Ok(x) => x,
+                    Err(why) => break failed(&why),
+                };
+                c = match Continuation::new(c.into_problem(), &[w], p, 1.0, settings) {
+                    Ok(c) => c,
+                    Err(e2) => break failed(&format!("the curve beyond it did not start: {e2}")),
+                };
+                let q = c.current().clone();
+                let out = (
+                    (q.u[0] - lp.omega) / scales.0,
+                    (q.lambda - lp.parameter) / scales.1,
+                );
+                c.orient(&[out.0, out.1]);
+                let Some(fp) = point(&mut c, &q) else {
+                    break failed("the test function failed beyond it");
+                };
+                if let Err(e2) = c.problem_mut().anchor_at(fp.omega, fp.parameter, &fp.u) {
+                    break failed(&e2.to_string());
+                }
+                let cos = (incoming.0 * out.0 + incoming.1 * out.1)
+                    / (incoming.0.hypot(incoming.1) * out.0.hypot(out.1));
+                let corner = Corner {
+                    parameter: lp.parameter,
+                    omega: lp.omega,
+                    angle: cos.clamp(-1.0, 1.0).acos().to_degrees(),
+                    turns: incoming.1 * out.1 < 0.0,
+                    jump,
+                };
+                log::info!(
+                    "Floquet curve: across a kink at p = {}, Omega = {} (the direction turns by {:.1} degrees), on at p = {}, Omega = {}",
+                    corner.parameter,
+                    corner.omega,
+                    corner.angle,
+                    fp.parameter,
+                    fp.omega
+                );
+                // A turning point located within the circle comes from differences that
+                // straddle the kink; the corner is the curve's turn there.
+                let near = |t: &TurningPoint| {
+                    ((t.omega - lp.omega) / scales.0).hypot((t.parameter - lp.parameter) / scales.1)
+                        <= radius
+                };
+                turning.retain(|t| !near(t));
+                if corner.turns {
+                    turning.push(TurningPoint {
+                        parameter: corner.parameter,
+                        omega: corner.omega,
+                        located: false,
+                    });
+                }
+                corners.push(corner);
+                progress(fp.parameter, fp.omega);
+                points.push(fp);
+                last = c.current().clone();
             }
         }
     };
@@ -1094,6 +1392,7 @@ pub fn trace_floquet<S: System + Clone>(
         turning,
         resonances,
         marked,
+        corners,
         end,
     })
 }

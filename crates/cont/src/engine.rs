@@ -355,6 +355,28 @@ impl<P: Problem> Continuation<P> {
     pub fn problem_mut(&mut self) -> &mut P {
         &mut self.problem
     }
+    /// The problem, ending the continuation (to start another on it elsewhere).
+    pub fn into_problem(self) -> P {
+        self.problem
+    }
+    /// Turns the current point's tangent round (with its determinant's sign) when it points
+    /// against `along` (scaled, `n + 1` entries): the next step then moves along `along`.
+    pub fn orient(&mut self, along: &[f64]) {
+        let dot: f64 = self
+            .last
+            .tangent
+            .iter()
+            .zip(along)
+            .map(|(a, b)| a * b)
+            .sum();
+        if dot < 0.0 {
+            self.last.tangent.iter_mut().for_each(|t| *t = -*t);
+            self.last.det_sign = -self.last.det_sign;
+            if self.steps == 0 {
+                self.first = self.last.clone();
+            }
+        }
+    }
     /// The settings.
     pub fn settings(&self) -> &Settings {
         &self.settings
