@@ -237,8 +237,10 @@ class Curve:
 
 
 class Chart(_Document):
-    """A design chart (``chart``): ``curves`` (id -> :class:`Curve`), ``codim2`` (the turning
-    points: dicts with ``curve``, ``omega``, ``parameter``), ``parameter`` (the pointer) and its
+    """A design chart (``chart``): ``curves`` (id -> :class:`Curve`), ``codim2`` (the
+    codimension-2 points: dicts with ``kind`` (``turning``, ``fold-flip``, ``resonance-1:k``,
+    ``corner``), ``curve``, ``omega``, ``parameter``, ``located`` and ``multipliers``, the
+    critical multipliers as dicts with ``re`` and ``im``), ``parameter`` (the pointer) and its
     ``value`` in the model."""
 
     def __init__(self, text: str) -> None:

@@ -347,3 +347,119 @@ fn the_pd_points_of_one_parameter_runs_merge_at_the_clearance_charts_turn() {
         "midpoints tend to {mid0}, turn at {w_turn}"
     );
 }
+
+/// The period-2 PD curves of the load chart end at a corner: where the period-2 orbit's
+/// test function has a kink (a contact appears or vanishes), the two PD points pd-3 and pd-4
+/// of a one-parameter run merge, and the chart follows the curve across it (one curve through
+/// both, with a `corner` that is also a `turning` point, not two curves that stop). A corner,
+/// not a smooth turn: the distance between the two points of `branches` closes linearly in
+/// the load towards it (at a smooth turning point it would close like a square root).
+#[test]
+fn the_period_two_pd_points_merge_at_a_corner_of_their_curve() {
+    let tmp = tempfile::tempdir().unwrap();
+    let model = tmp.path().join("bearing-8.json");
+    std::fs::write(
+        &model,
+        serde_json::to_vec(&bearing_with("load", 8.0)).unwrap(),
+    )
+    .unwrap();
+    let out = tmp.path().join("chart");
+    let window = ["--omega-min", "780", "--omega-max", "1000"];
+    let mut args = vec![
+        "chart",
+        "--model",
+        model.to_str().unwrap(),
+        "--param",
+        "/load",
+        "--param-min",
+        "7.5",
+        "--param-max",
+        "8.5",
+        "--at",
+        "7.8,7.9",
+        "--regions",
+        "0",
+        "--no-plots",
+        "--out",
+        out.to_str().unwrap(),
+    ];
+    args.extend_from_slice(&window);
+    let o = xtask(&args);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let c = read(&out.join("chart.json"));
+    let pd2: Vec<&serde_json::Value> = c["curves"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|k| k["kind"] == "pd" && k["period"] == 2)
+        .collect();
+    assert_eq!(pd2.len(), 1, "one period-2 PD curve");
+    let curve = pd2[0];
+    assert_eq!(curve["through"], serde_json::json!(["pd-3", "pd-4"]));
+    for end in curve["ends"].as_array().unwrap() {
+        assert!(!end.as_str().unwrap().contains("failed"), "{end}");
+    }
+    let on_curve = |kind: &str| -> Vec<&serde_json::Value> {
+        c["codim2"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .filter(|p| p["curve"] == curve["id"] && p["kind"] == kind)
+            .collect()
+    };
+    let (corner, turning) = (on_curve("corner"), on_curve("turning"));
+    assert_eq!(
+        (corner.len(), turning.len()),
+        (1, 1),
+        "{corner:?} {turning:?}"
+    );
+    let p_corner = corner[0]["parameter"].as_f64().unwrap();
+    assert_eq!(turning[0]["parameter"].as_f64().unwrap(), p_corner);
+    assert!((8.12..8.14).contains(&p_corner), "corner at {p_corner}");
+    let mu = &corner[0]["multipliers"][0];
+    assert!((mu["re"].as_f64().unwrap() + 1.0).abs() < 1e-6, "{mu}");
+    // One-parameter runs below the corner: both PD points on the curve.
+    let mut widths = Vec::new();
+    for load in [7.8, 7.9] {
+        let d = diagram_of(
+            tmp.path(),
+            &format!("load-{load}"),
+            &bearing_with("load", load),
+            &window,
+        );
+        let pd: Vec<f64> = d["special_points"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .filter(|s| s["kind"] == "pd" && s["branch"].as_str().unwrap().starts_with("p2"))
+            .map(|s| s["omega"].as_f64().unwrap())
+            .collect();
+        assert_eq!(pd.len(), 2, "load {load}: {pd:?}");
+        let at: Vec<f64> = curve["at"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .filter(|p| (p["parameter"].as_f64().unwrap() - load).abs() < 1e-9)
+            .map(|p| p["omega"].as_f64().unwrap())
+            .collect();
+        for w in &pd {
+            assert!(
+                at.iter().any(|x| (x - w).abs() < 1e-4),
+                "load {load}: PD at {w} not on the curve {at:?}"
+            );
+        }
+        widths.push((pd[0] - pd[1]).abs());
+    }
+    // Extrapolated to zero width: linearly, at the corner; like a square root, far from it.
+    let linear = 7.9 + widths[1] * 0.1 / (widths[0] - widths[1]);
+    let (s0, s1) = (widths[0].powi(2), widths[1].powi(2));
+    let square_root = 7.9 + s1 * 0.1 / (s0 - s1);
+    assert!(
+        (linear - p_corner).abs() < 0.01,
+        "linear closing at {linear}, corner at {p_corner}"
+    );
+    assert!(
+        (square_root - p_corner).abs() > 0.05,
+        "square-root closing at {square_root}, corner at {p_corner}"
+    );
+}

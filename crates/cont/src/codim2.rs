@@ -448,6 +448,8 @@ pub struct TurningPoint {
     pub omega: f64,
     /// Whether the location met the tolerance.
     pub located: bool,
+    /// The HB coefficients of the orbit there (empty where the orbit was not computed).
+    pub orbit: Vec<f64>,
 }
 
 /// One half of a curve traced from its start in one direction of the parameter.
@@ -572,10 +574,12 @@ pub fn trace<S: System + Clone>(
                     }
                 }
                 if let Some((at, ok)) = turning_point(&mut c, &last, &q, p_tolerance) {
+                    let n = at.u.len() - 1;
                     turning.push(TurningPoint {
                         parameter: at.lambda,
                         omega: c.problem().omega(&at.u),
                         located: ok,
+                        orbit: at.u[..n].to_vec(),
                     });
                 }
                 let cp = point(&c, &q);
@@ -794,6 +798,13 @@ impl<S: System + Clone> FloquetCurve<S> {
         Ok(found)
     }
 
+    /// The orbit at `(omega, p)` (solved from the warm start; empty where that fails).
+    pub fn orbit_at(&mut self, omega: f64, p: f64) -> Vec<f64> {
+        self.analysed(omega, p, false)
+            .map(|a| a.u)
+            .unwrap_or_default()
+    }
+
     /// The corrector's residual at `(omega, p)`: `psi` (NaN where it fails).
     fn residual_at(&mut self, omega: f64, p: f64) -> f64 {
         self.evaluate(omega, p, true).map_or(f64::NAN, |x| x.0)
@@ -947,6 +958,8 @@ pub struct Resonance {
     /// Whether it was located to the tolerance (the ends at 1:1 and 1:2 are the last point
     /// where the pair is complex).
     pub located: bool,
+    /// The HB coefficients of the orbit there (empty where the orbit was not computed).
+    pub orbit: Vec<f64>,
 }
 
 /// One half of a Floquet curve.
@@ -987,6 +1000,8 @@ pub struct Corner {
     pub turns: bool,
     /// The relative difference of the test function's one-sided slopes at the last point.
     pub jump: f64,
+    /// The HB coefficients of the orbit at the last point.
+    pub orbit: Vec<f64>,
 }
 
 /// Samples of the test function on the circle round a kink.
@@ -1224,17 +1239,20 @@ pub fn trace_floquet<S: System + Clone>(
                             parameter: lp.parameter,
                             omega: lp.omega,
                             located: false,
+                            orbit: lp.u.clone(),
                         });
                     }
                     break CurveEnd::Failed("the critical multiplier left its kind".into());
                 };
-                turning.extend(
-                    turning_point(&mut c, &last, &q, p_tolerance).map(|(at, ok)| TurningPoint {
+                if let Some((at, ok)) = turning_point(&mut c, &last, &q, p_tolerance) {
+                    let orbit = c.problem_mut().orbit_at(at.u[0], at.lambda);
+                    turning.push(TurningPoint {
                         parameter: at.lambda,
                         omega: at.u[0],
                         located: ok,
-                    }),
-                );
+                        orbit,
+                    });
+                }
                 let prev = points.last().expect("a point").clone();
                 if ns {
                     for order in [3u32, 4] {
@@ -1251,11 +1269,13 @@ pub fn trace_floquet<S: System + Clone>(
                                     Ok(angle(&m) - target)
                                 });
                             if let Ok((at, _, ok)) = located {
+                                let orbit = c.problem_mut().orbit_at(at.u[0], at.lambda);
                                 resonances.push(Resonance {
                                     order,
                                     parameter: at.lambda,
                                     omega: at.u[0],
                                     located: ok,
+                                    orbit,
                                 });
                             }
                         }
@@ -1357,6 +1377,7 @@ pub fn trace_floquet<S: System + Clone>(
                     angle: cos.clamp(-1.0, 1.0).acos().to_degrees(),
                     turns: incoming.1 * out.1 < 0.0,
                     jump,
+                    orbit: lp.u.clone(),
                 };
                 log::info!(
                     "Floquet curve: across a kink at p = {}, Omega = {} (the direction turns by {:.1} degrees), on at p = {}, Omega = {}",
@@ -1378,6 +1399,7 @@ pub fn trace_floquet<S: System + Clone>(
                         parameter: corner.parameter,
                         omega: corner.omega,
                         located: false,
+                        orbit: corner.orbit.clone(),
                     });
                 }
                 corners.push(corner);

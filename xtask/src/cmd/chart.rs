@@ -146,25 +146,14 @@ pub fn document(args: &ChartArgs, c: &Chart) -> Result<Vec<u8>> {
             .curves
             .iter()
             .flat_map(|k| {
-                let turning = k.turning.iter().map(|t| Codim2Json {
-                    kind: "turning".into(),
+                k.codim2.iter().map(|p| Codim2Json {
+                    kind: p.kind.clone(),
                     curve: k.id.clone(),
-                    omega: Num(t.omega),
-                    parameter: Num(t.parameter),
-                    located: t.located,
-                });
-                let resonances = k.resonances.iter().map(|r| Codim2Json {
-                    kind: if r.order == 0 {
-                        "fold-flip".to_string()
-                    } else {
-                        format!("resonance-1:{}", r.order)
-                    },
-                    curve: k.id.clone(),
-                    omega: Num(r.omega),
-                    parameter: Num(r.parameter),
-                    located: r.located,
-                });
-                turning.chain(resonances).collect::<Vec<_>>()
+                    omega: Num(p.omega),
+                    parameter: Num(p.parameter),
+                    located: p.located,
+                    multipliers: complexes(&p.multipliers),
+                })
             })
             .collect(),
     };
@@ -271,6 +260,16 @@ pub fn run(args: &ChartArgs) -> Result<()> {
             println!(
                 "         {what} at {} = {:.9} (Omega {:.6})",
                 args.param, r.parameter, r.omega
+            );
+        }
+        for c in &k.corners {
+            println!(
+                "         corner at {} = {:.9} (Omega {:.6}): its direction turns by {:.1} degrees{}",
+                args.param,
+                c.parameter,
+                c.omega,
+                c.angle,
+                if c.turns { ", back in the parameter" } else { "" }
             );
         }
         for t in &k.turning {

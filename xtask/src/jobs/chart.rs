@@ -4,8 +4,8 @@
 
 use anyhow::{bail, Context, Result};
 use cont::codim2::{
-    trace, trace_floquet, CurveEnd, CurveKind, CurveProblem, FloquetCondition, FloquetCurve,
-    FloquetHalf, HalfCurve, Resonance, TurningPoint,
+    trace, trace_floquet, Corner, CurveEnd, CurveKind, CurveProblem, FloquetCondition,
+    FloquetCurve, FloquetHalf, HalfCurve, Resonance, TurningPoint,
 };
 use cont::stability::{orbit_stability, StabilitySettings};
 use hb_core::{HarmonicBalance, Preset};
@@ -85,10 +85,62 @@ pub struct Curve {
     pub resonances: Vec<Resonance>,
     /// Why each end ended: `[first, last]`.
     pub ends: [CurveEnd; 2],
+    /// The kinks of a Floquet curve's test function it was followed across.
+    pub corners: Vec<Corner>,
+    /// Its codimension-2 points (turning points, resonances, fold-flips, corners) with
+    /// their critical multipliers.
+    pub codim2: Vec<Codim2>,
     /// Omega wherever the curve crosses the model's own value of the parameter.
     pub crossings: Vec<f64>,
     /// Its points exactly at the requested parameter values.
     pub marked: Vec<Point>,
+}
+
+/// A codimension-2 point of a curve.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Codim2 {
+    /// `turning`, `fold-flip`, `resonance-1:1` .. `resonance-1:4` or `corner`.
+    pub kind: String,
+    /// Omega (rad/s).
+    pub omega: f64,
+    /// The parameter.
+    pub parameter: f64,
+    /// Whether its location met the tolerance.
+    pub located: bool,
+    /// The critical multipliers of the orbit there: nearest `+1` on a fold curve, nearest
+    /// `-1` on a PD curve, the complex pair nearest the unit circle on an NS curve; at a
+    /// fold-flip both the one nearest `+1` and the one nearest `-1`. Empty where the orbit
+    /// was not computed.
+    pub multipliers: Vec<Complex<f64>>,
+}
+
+/// The multiplier of `values` nearest `target`.
+fn nearest(values: &[Complex<f64>], target: f64) -> Option<Complex<f64>> {
+    values
+        .iter()
+        .copied()
+        .min_by(|a, b| (*a - target).norm().total_cmp(&(*b - target).norm()))
+}
+
+/// The critical multipliers of `values` at a codimension-2 point of kind `what` on a curve of
+/// `kind` ([`Codim2::multipliers`]).
+fn critical(values: &[Complex<f64>], kind: CurveKind, what: &str) -> Vec<Complex<f64>> {
+    if what == "fold-flip" {
+        return nearest(values, 1.0)
+            .into_iter()
+            .chain(nearest(values, -1.0))
+            .collect();
+    }
+    match kind {
+        CurveKind::Fold => nearest(values, 1.0).into_iter().collect(),
+        CurveKind::PeriodDoubling => nearest(values, -1.0).into_iter().collect(),
+        CurveKind::NeimarkSacker => values
+            .iter()
+            .filter(|m| m.im > 0.0)
+            .min_by(|a, b| (a.norm() - 1.0).abs().total_cmp(&(b.norm() - 1.0).abs()))
+            .map(|m| vec![*m, m.conj()])
+            .unwrap_or_default(),
+    }
 }
 
 impl Curve {
@@ -383,6 +435,74 @@ impl Tracer<'_> {
         Ok(out)
     }
 
+    /// The codimension-2 points of a curve of `kind` (orbits of `hb`'s period and
+    /// discretisation) with their critical multipliers: its turning points, resonances (and
+    /// fold-flips) and corners, in that order.
+    ///
+    /// # Errors
+    /// A model that does not rebuild, or multipliers that fail.
+    fn codim2(
+        &self,
+        hb: &HarmonicBalance<hb_core::models::Model>,
+        kind: CurveKind,
+        turning: &[TurningPoint],
+        resonances: &[Resonance],
+        corners: &[Corner],
+    ) -> Result<Vec<Codim2>> {
+        let mut hb_at = hb.clone();
+        let mut point = |what: String, omega: f64, p: f64, located: bool, orbit: &[f64]| {
+            let multipliers = if orbit.is_empty() {
+                Vec::new()
+            } else {
+                hb_at.set_system((self.build)(p)?);
+                let o = hb_core::newton::orbit(&hb_at, orbit, omega);
+                let st =
+                    orbit_stability(hb_at.system(), &o, &self.stability).with_context(|| {
+                        format!(
+                            "multipliers at the {what} point at {} = {p}",
+                            self.req.param
+                        )
+                    })?;
+                critical(&st.multipliers.values, kind, &what)
+            };
+            Ok::<_, anyhow::Error>(Codim2 {
+                kind: what,
+                omega,
+                parameter: p,
+                located,
+                multipliers,
+            })
+        };
+        let mut out = Vec::new();
+        for t in turning {
+            out.push(point(
+                "turning".into(),
+                t.omega,
+                t.parameter,
+                t.located,
+                &t.orbit,
+            )?);
+        }
+        for r in resonances {
+            let what = if r.order == 0 {
+                "fold-flip".to_string()
+            } else {
+                format!("resonance-1:{}", r.order)
+            };
+            out.push(point(what, r.omega, r.parameter, r.located, &r.orbit)?);
+        }
+        for c in corners {
+            out.push(point(
+                "corner".into(),
+                c.omega,
+                c.parameter,
+                false,
+                &c.orbit,
+            )?);
+        }
+        Ok(out)
+    }
+
     fn what(kind: CurveKind, special: &str, omega: f64) -> String {
         format!(
             "the {} curve through {special} at Omega = {omega}",
@@ -454,6 +574,12 @@ impl Tracer<'_> {
             .map(conv)
             .collect();
         let path: Vec<(f64, f64)> = points.iter().map(|p| (p.parameter, p.omega)).collect();
+        let turning = joined(&down.turning, &up.turning, false);
+        let resonances = joined(&down.resonances, &up.resonances, false);
+        let corners = joined(&down.corners, &up.corners, false);
+        let codim2 = self
+            .codim2(hb, kind, &turning, &resonances, &corners)
+            .map_err(|e| format!("{}: {e:#}", Self::what(kind, special, omega)))?;
         Ok(Curve {
             id,
             kind,
@@ -461,8 +587,10 @@ impl Tracer<'_> {
             through: vec![special.to_string()],
             start: (self.value, omega),
             points,
-            turning: joined(&down.turning, &up.turning, false),
-            resonances: joined(&down.resonances, &up.resonances, false),
+            turning,
+            resonances,
+            corners,
+            codim2,
             ends: [down.end, up.end],
             crossings: crossings_of(&path, self.value),
             marked,
@@ -567,10 +695,14 @@ impl Tracer<'_> {
                     parameter: a.parameter + t * (b.parameter - a.parameter),
                     omega: a.omega + t * (b.omega - a.omega),
                     located: false,
+                    // Interpolated, not located: the multipliers are the nearer point's.
+                    orbit: pts[if t < 0.5 { i } else { i + 1 }].u.clone(),
                 }
             })
             .collect();
         let path: Vec<(f64, f64)> = pts.iter().map(|p| (p.parameter, p.omega)).collect();
+        let turning = joined(&down.turning, &up.turning, false);
+        let codim2 = self.codim2(hb, kind, &turning, &fold_flips, &[])?;
         Ok(Ok(Curve {
             id,
             kind,
@@ -578,7 +710,9 @@ impl Tracer<'_> {
             through: vec![special.to_string()],
             start: (self.value, omega),
             points,
-            turning: joined(&down.turning, &up.turning, false),
+            turning,
+            corners: Vec::new(),
+            codim2,
             ends: [down.end, up.end],
             crossings: crossings_of(&path, self.value),
             marked,

@@ -598,10 +598,11 @@ pub struct ChartJson {
     /// diagram each): at each level, the Omega intervals where no period-1 orbit is stable and
     /// where no followed orbit (period 1 or 2) is.
     pub regions: Vec<RegionJson>,
-    /// The codimension-2 points found on the curves: `turning` (a curve turns in the
-    /// parameter: beyond it, in the direction it turns from, the curve's instability does not
-    /// exist at any Omega of the window; on a fold curve where two folds merge: the cusp of a
-    /// hysteresis).
+    /// The codimension-2 points found on the curves, with their critical multipliers:
+    /// `turning` (a curve turns in the parameter: beyond it, in the direction it turns from,
+    /// the curve's instability does not exist at any Omega of the window; on a fold curve
+    /// where two folds merge: the cusp of a hysteresis), the resonances, fold-flips and
+    /// corners (see `kind`).
     pub codim2: Vec<Codim2Json>,
 }
 
@@ -692,7 +693,11 @@ pub struct Codim2Json {
     /// `turning`; `resonance-1:1` .. `resonance-1:4` (a strong resonance on an NS curve:
     /// the pair's angle passes 2 pi / 3 or pi / 2, or the pair becomes real at +1 or -1,
     /// which ends the curve); `fold-flip` (a multiplier crosses -1 on a fold curve,
-    /// interpolated between its neighbouring points: `located` false).
+    /// interpolated between its neighbouring points: `located` false); `corner` (a PD or NS
+    /// curve crosses a kink of its test function, where a contact appears or vanishes along
+    /// the orbit, a grazing, and its direction jumps; given at the last point before the
+    /// kink, `located` false; a corner where the curve turns back in the parameter is also a
+    /// `turning` point).
     pub kind: String,
     /// The curve it lies on.
     pub curve: String,
@@ -702,4 +707,9 @@ pub struct Codim2Json {
     pub parameter: Num,
     /// Whether its location met the tolerance.
     pub located: bool,
+    /// The critical multipliers of the orbit there: nearest `+1` on a fold curve, nearest
+    /// `-1` on a PD curve, the complex pair nearest the unit circle on an NS curve; at a
+    /// fold-flip the one nearest `+1` and the one nearest `-1` (of the neighbouring curve
+    /// point nearer to it, as it is interpolated).
+    pub multipliers: Vec<ComplexJson>,
 }
