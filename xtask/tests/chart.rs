@@ -349,7 +349,8 @@ fn the_pd_points_of_one_parameter_runs_merge_at_the_clearance_charts_turn() {
 }
 
 /// The period-2 PD curves of the load chart end at a corner: where the period-2 orbit's
-/// test function has a kink (a contact appears or vanishes), the two PD points pd-3 and pd-4
+/// test function has a kink (a contact appears or vanishes: the orbits on its two sides
+/// have different numbers of switching instants), the two PD points pd-3 and pd-4
 /// of a one-parameter run merge, and the chart follows the curve across it (one curve through
 /// both, with a `corner` that is also a `turning` point, not two curves that stop). A corner,
 /// not a smooth turn: the distance between the two points of `branches` closes linearly in
@@ -418,6 +419,13 @@ fn the_period_two_pd_points_merge_at_a_corner_of_their_curve() {
     assert!((8.12..8.14).contains(&p_corner), "corner at {p_corner}");
     let mu = &corner[0]["multipliers"][0];
     assert!((mu["re"].as_f64().unwrap() + 1.0).abs() < 1e-6, "{mu}");
+    // A grazing: the orbit's contact instants differ in number on the two sides.
+    let sw = &corner[0]["switching_instants"];
+    assert!(
+        sw[0].as_u64().unwrap() > 0 && sw[1].as_u64().unwrap() > 0,
+        "{sw}"
+    );
+    assert_ne!(sw[0], sw[1], "the corner's switching instants {sw}");
     // One-parameter runs below the corner: both PD points on the curve.
     let mut widths = Vec::new();
     for load in [7.8, 7.9] {

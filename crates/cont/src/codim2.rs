@@ -798,6 +798,16 @@ impl<S: System + Clone> FloquetCurve<S> {
         Ok(found)
     }
 
+    /// The number of switching instants (contacts gained or lost) along the orbit `u` at
+    /// `(omega, p)`, with the event-driven AFT; `None` with the sampled one or where the
+    /// model does not rebuild.
+    pub fn switching_instants(&mut self, omega: f64, p: f64, u: &[f64]) -> Option<usize> {
+        self.prepare(p).ok()?;
+        let mut r = vec![0.0; u.len()];
+        self.hb.residual(u, omega, &mut r);
+        self.hb.event_quadrature().map(|(e, _)| e.len())
+    }
+
     /// The orbit at `(omega, p)` (solved from the warm start; empty where that fails).
     pub fn orbit_at(&mut self, omega: f64, p: f64) -> Vec<f64> {
         self.analysed(omega, p, false)
@@ -1000,6 +1010,10 @@ pub struct Corner {
     pub turns: bool,
     /// The relative difference of the test function's one-sided slopes at the last point.
     pub jump: f64,
+    /// With the event-driven AFT, the number of switching instants along the orbit before
+    /// and after the corner (at the last point before it and the first beyond): different
+    /// where a contact appears or vanishes (a grazing).
+    pub switching: Option<[usize; 2]>,
     /// The HB coefficients of the orbit at the last point.
     pub orbit: Vec<f64>,
 }
@@ -1371,12 +1385,19 @@ pub fn trace_floquet<S: System + Clone>(
                 }
                 let cos = (incoming.0 * out.0 + incoming.1 * out.1)
                     / (incoming.0.hypot(incoming.1) * out.0.hypot(out.1));
+                let before = c
+                    .problem_mut()
+                    .switching_instants(lp.omega, lp.parameter, &lp.u);
+                let after = c
+                    .problem_mut()
+                    .switching_instants(fp.omega, fp.parameter, &fp.u);
                 let corner = Corner {
                     parameter: lp.parameter,
                     omega: lp.omega,
                     angle: cos.clamp(-1.0, 1.0).acos().to_degrees(),
                     turns: incoming.1 * out.1 < 0.0,
                     jump,
+                    switching: before.zip(after).map(|(a, b)| [a, b]),
                     orbit: lp.u.clone(),
                 };
                 log::info!(

@@ -153,6 +153,7 @@ pub fn document(args: &ChartArgs, c: &Chart) -> Result<Vec<u8>> {
                     parameter: Num(p.parameter),
                     located: p.located,
                     multipliers: complexes(&p.multipliers),
+                    switching_instants: p.switching,
                 })
             })
             .collect(),
@@ -264,12 +265,18 @@ pub fn run(args: &ChartArgs) -> Result<()> {
         }
         for c in &k.corners {
             println!(
-                "         corner at {} = {:.9} (Omega {:.6}): its direction turns by {:.1} degrees{}",
+                "         corner at {} = {:.9} (Omega {:.6}): its direction turns by {:.1} degrees{}{}",
                 args.param,
                 c.parameter,
                 c.omega,
                 c.angle,
-                if c.turns { ", back in the parameter" } else { "" }
+                if c.turns { ", back in the parameter" } else { "" },
+                match c.switching {
+                    Some([a, b]) if a != b =>
+                        format!("; switching instants {a} -> {b} along the orbit: a grazing"),
+                    Some([a, _]) => format!("; {a} switching instants on both sides"),
+                    None => String::new(),
+                }
             );
         }
         for t in &k.turning {

@@ -112,6 +112,9 @@ pub struct Codim2 {
     /// fold-flip both the one nearest `+1` and the one nearest `-1`. Empty where the orbit
     /// was not computed.
     pub multipliers: Vec<Complex<f64>>,
+    /// At a corner, with the event-driven AFT: the switching instants along the orbit before
+    /// and after it.
+    pub switching: Option<[usize; 2]>,
 }
 
 /// The multiplier of `values` nearest `target`.
@@ -450,7 +453,12 @@ impl Tracer<'_> {
         corners: &[Corner],
     ) -> Result<Vec<Codim2>> {
         let mut hb_at = hb.clone();
-        let mut point = |what: String, omega: f64, p: f64, located: bool, orbit: &[f64]| {
+        let mut point = |what: String,
+                         omega: f64,
+                         p: f64,
+                         located: bool,
+                         orbit: &[f64],
+                         switching: Option<[usize; 2]>| {
             let multipliers = if orbit.is_empty() {
                 Vec::new()
             } else {
@@ -471,6 +479,7 @@ impl Tracer<'_> {
                 parameter: p,
                 located,
                 multipliers,
+                switching,
             })
         };
         let mut out = Vec::new();
@@ -481,6 +490,7 @@ impl Tracer<'_> {
                 t.parameter,
                 t.located,
                 &t.orbit,
+                None,
             )?);
         }
         for r in resonances {
@@ -489,7 +499,14 @@ impl Tracer<'_> {
             } else {
                 format!("resonance-1:{}", r.order)
             };
-            out.push(point(what, r.omega, r.parameter, r.located, &r.orbit)?);
+            out.push(point(
+                what,
+                r.omega,
+                r.parameter,
+                r.located,
+                &r.orbit,
+                None,
+            )?);
         }
         for c in corners {
             out.push(point(
@@ -498,6 +515,7 @@ impl Tracer<'_> {
                 c.parameter,
                 false,
                 &c.orbit,
+                c.switching,
             )?);
         }
         Ok(out)

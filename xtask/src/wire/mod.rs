@@ -712,4 +712,9 @@ pub struct Codim2Json {
     /// fold-flip the one nearest `+1` and the one nearest `-1` (of the neighbouring curve
     /// point nearer to it, as it is interpolated).
     pub multipliers: Vec<ComplexJson>,
+    /// At a `corner`, with the event-driven AFT: the number of switching instants (contacts
+    /// gained or lost) along the orbit at the last point before it and at the first point
+    /// beyond it; they differ where a contact appears or vanishes (a grazing).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub switching_instants: Option<[usize; 2]>,
 }
