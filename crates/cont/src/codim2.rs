@@ -902,6 +902,15 @@ impl<S: System + Clone> engine::Problem for FloquetCurve<S> {
         1
     }
 
+    /// `psi` carries the multipliers' error (about 1e-10 to 1e-9): where it crosses zero
+    /// slowly (the bearing's period-1 PD point at 8 N: `dpsi/dOmega = 0.0086` per rad/s) the
+    /// corrector's steps wander by that noise over the slope, a few 1e-8 rad/s, above the
+    /// engine's tolerance of 1e-8 rad/s, without contracting. Such a point is on the curve to
+    /// within its noise; 1e-6 scaled (1e-5 rad/s on the bearing's charts) bounds it.
+    fn stall_tolerance(&self) -> f64 {
+        1e-6
+    }
+
     fn residual(&mut self, z: &[f64], p: f64, r: &mut [f64]) {
         r[0] = self.residual_at(z[0], p);
     }
@@ -1011,8 +1020,9 @@ pub struct Corner {
     /// The relative difference of the test function's one-sided slopes at the last point.
     pub jump: f64,
     /// With the event-driven AFT, the number of switching instants along the orbit before
-    /// and after the corner (at the last point before it and the first beyond): different
-    /// where a contact appears or vanishes (a grazing).
+    /// and after the corner (at the last point of the curve outside the circle round it, and
+    /// at the first beyond it, on the circle): different where a contact appears or vanishes
+    /// (a grazing).
     pub switching: Option<[usize; 2]>,
     /// The HB coefficients of the orbit at the last point.
     pub orbit: Vec<f64>,
@@ -1177,10 +1187,10 @@ fn across_kink<S: System + Clone>(
     Ok(at(theta))
 }
 
-/// The scaled angle at which the path `points` (the last one `centre`) crosses the circle of
-/// scaled radius `radius` round its last point, coming in; `None` when the whole path lies
-/// inside it.
-fn way_in(points: &[FloquetPoint], radius: f64, scales: (f64, f64)) -> Option<f64> {
+/// The scaled angle at which the path `points` crosses the circle of scaled radius `radius`
+/// round its last point, coming in, with the index of the last point outside the circle;
+/// `None` when the whole path lies inside it.
+fn way_in(points: &[FloquetPoint], radius: f64, scales: (f64, f64)) -> Option<(f64, usize)> {
     let c = points.last()?;
     let off = |q: &FloquetPoint| {
         (
@@ -1189,13 +1199,13 @@ fn way_in(points: &[FloquetPoint], radius: f64, scales: (f64, f64)) -> Option<f6
         )
     };
     let mut inner = (0.0_f64, 0.0_f64);
-    for q in points.iter().rev().skip(1) {
+    for (i, q) in points.iter().enumerate().rev().skip(1) {
         let o = off(q);
         let (d, di) = (o.0.hypot(o.1), inner.0.hypot(inner.1));
         if d >= radius {
             let t = (radius - di) / (d - di);
             let x = (inner.0 + t * (o.0 - inner.0), inner.1 + t * (o.1 - inner.1));
-            return Some(x.1.atan2(x.0));
+            return Some((x.1.atan2(x.0), i));
         }
         inner = o;
     }
@@ -1353,7 +1363,7 @@ pub fn trace_floquet<S: System + Clone>(
                 }
                 let scales = (settings.u_scale, settings.lambda_scale);
                 let radius = c.problem().kink_radius(lp.parameter, scales);
-                let Some(way_in) = way_in(&points, radius, scales) else {
+                let Some((way_in, outside)) = way_in(&points, radius, scales) else {
                     break failed("the curve is shorter than the circle round the kink");
                 };
                 let incoming = (-way_in.cos(), -way_in.sin());
@@ -1385,9 +1395,12 @@ pub fn trace_floquet<S: System + Clone>(
                 }
                 let cos = (incoming.0 * out.0 + incoming.1 * out.1)
                     / (incoming.0.hypot(incoming.1) * out.0.hypot(out.1));
+                // The contacts on the two sides: at the last point outside the circle (the
+                // kink lies within a tenth of its radius from the last point) and beyond.
+                let q0 = &points[outside];
                 let before = c
                     .problem_mut()
-                    .switching_instants(lp.omega, lp.parameter, &lp.u);
+                    .switching_instants(q0.omega, q0.parameter, &q0.u);
                 let after = c
                     .problem_mut()
                     .switching_instants(fp.omega, fp.parameter, &fp.u);
