@@ -521,6 +521,44 @@ impl Tracer<'_> {
         Ok(out)
     }
 
+    /// The parameter values at which a curve gets a point exactly: the requested marks and
+    /// the tracer's own value (where the group's later special points are matched against
+    /// the curve's exact crossings).
+    fn curve_marks(&self) -> Vec<f64> {
+        let mut marks = self.marks.clone();
+        if !marks.contains(&self.value) {
+            marks.push(self.value);
+        }
+        marks
+    }
+
+    /// The curve's marked points without those at the tracer's value that were not asked
+    /// for, and the curve's crossings of that value: its start `omega`, its points located
+    /// exactly there, and, where such a location failed, the crossings of `path` (`(p,
+    /// Omega)`) interpolated between its points.
+    fn split_crossings(
+        &self,
+        marked: Vec<Point>,
+        omega: f64,
+        path: &[(f64, f64)],
+    ) -> (Vec<Point>, Vec<f64>) {
+        let at_value =
+            |q: &Point| (q.parameter - self.value).abs() <= 1e-9 * self.value.abs().max(1.0);
+        let mut crossings = vec![omega];
+        crossings.extend(marked.iter().filter(|q| at_value(q)).map(|q| q.omega));
+        crossings.extend(crossings_of(path, self.value));
+        let asked = self
+            .marks
+            .iter()
+            .any(|m| (m - self.value).abs() <= 1e-9 * self.value.abs().max(1.0));
+        let marked = if asked {
+            marked
+        } else {
+            marked.into_iter().filter(|q| !at_value(q)).collect()
+        };
+        (marked, crossings)
+    }
+
     fn what(kind: CurveKind, special: &str, omega: f64) -> String {
         format!(
             "the {} curve through {special} at Omega = {omega}",
@@ -545,6 +583,7 @@ impl Tracer<'_> {
         } else {
             FloquetCondition::NeimarkSacker
         };
+        let marks = self.curve_marks();
         let [down, up]: [FloquetHalf; 2] = both_ways(
             |dir| {
                 let problem = FloquetCurve::new(
@@ -572,7 +611,7 @@ impl Tracer<'_> {
                     fs,
                     self.window,
                     1e-7 * self.p_scale,
-                    &self.marks,
+                    &marks,
                     &mut |p, w| (self.report)(&id, p, w),
                 )
             },
@@ -592,6 +631,7 @@ impl Tracer<'_> {
             .map(conv)
             .collect();
         let path: Vec<(f64, f64)> = points.iter().map(|p| (p.parameter, p.omega)).collect();
+        let (marked, crossings) = self.split_crossings(marked, omega, &path);
         let turning = joined(&down.turning, &up.turning, false);
         let resonances = joined(&down.resonances, &up.resonances, false);
         let corners = joined(&down.corners, &up.corners, false);
@@ -610,7 +650,7 @@ impl Tracer<'_> {
             corners,
             codim2,
             ends: [down.end, up.end],
-            crossings: crossings_of(&path, self.value),
+            crossings,
             marked,
         })
     }
@@ -628,6 +668,7 @@ impl Tracer<'_> {
         } = *start;
         let kind = CurveKind::Fold;
         let (pmin, pmax) = self.req.range;
+        let marks = self.curve_marks();
         let traced = both_ways(
             |dir| {
                 let problem = CurveProblem::new(
@@ -650,7 +691,7 @@ impl Tracer<'_> {
                     self.settings,
                     self.window,
                     1e-7 * self.p_scale,
-                    &self.marks,
+                    &marks,
                     &mut |p, w| (self.report)(&id, p, w),
                 )
             },
@@ -703,6 +744,8 @@ impl Tracer<'_> {
             .iter()
             .map(&mut with_multiplier)
             .collect::<Result<Vec<_>>>()?;
+        let path: Vec<(f64, f64)> = pts.iter().map(|p| (p.parameter, p.omega)).collect();
+        let (marked, crossings) = self.split_crossings(marked, omega, &path);
         let fold_flips: Vec<Resonance> = (0..points.len().saturating_sub(1))
             .filter(|&i| pd_tests[i] * pd_tests[i + 1] < 0.0)
             .map(|i| {
@@ -718,7 +761,6 @@ impl Tracer<'_> {
                 }
             })
             .collect();
-        let path: Vec<(f64, f64)> = pts.iter().map(|p| (p.parameter, p.omega)).collect();
         let turning = joined(&down.turning, &up.turning, false);
         let codim2 = self.codim2(hb, kind, &turning, &fold_flips, &[])?;
         Ok(Ok(Curve {
@@ -732,7 +774,7 @@ impl Tracer<'_> {
             corners: Vec::new(),
             codim2,
             ends: [down.end, up.end],
-            crossings: crossings_of(&path, self.value),
+            crossings,
             marked,
             resonances: fold_flips,
         }))
