@@ -88,6 +88,7 @@ fn duffing_fold_curve_is_the_amplitude_equations_and_turns_at_its_cusp() {
                 (0.3, 3.0),
                 1e-10,
                 &[],
+                None,
                 &mut |_, _| {},
             )
             .unwrap();
@@ -224,6 +225,7 @@ fn mathieu_period_doubling_curves_are_the_transition_curves() {
                 (1.0, 3.0),
                 1e-10,
                 &[],
+                None,
                 &mut |_, _| {},
             )
             .unwrap();

@@ -471,3 +471,114 @@ fn the_period_two_pd_points_merge_at_a_corner_of_their_curve() {
         "square-root closing at {square_root}, corner at {p_corner}"
     );
 }
+
+/// A fold-flip point where the answer is known: a forced Duffing oscillator `x` beside an
+/// unforced damped Mathieu oscillator `y` (uncoupled). The period-doubling points are the
+/// tongue edges of `y`'s rest position, independent of the forcing `F`; the folds are `x`'s.
+/// The chart in `F` locates two fold-flips on the upper fold's curve, exactly where that fold
+/// crosses the tongue edges that `branches` locates at `F = 0.1`, with the multipliers `+1`
+/// and `-1`; and `branches` at a fold-flip's `F` finds its fold and a PD point there together.
+#[test]
+fn fold_flips_lie_where_the_fold_curve_crosses_the_period_doubling_points() {
+    let tmp = tempfile::tempdir().unwrap();
+    let model = |force: f64| {
+        serde_json::json!({
+            "schema": "hbcont.model", "schema_version": 1,
+            "dofs": ["x", "y"],
+            "mass": { "diagonal": [1.0, 1.0] },
+            "damping": { "diagonal": [0.05, 0.01] },
+            "stiffness": { "diagonal": [1.0, 0.0] },
+            "excitation": { "harmonics": [ { "k": 1, "cos": { "x": force } } ] },
+            "elements": [
+                { "type": "cubic_spring", "direction": { "x": 1.0 }, "stiffness": 0.5 },
+                { "type": "linear_spring", "direction": { "y": 1.0 }, "stiffness": 0.5256,
+                  "modulation": [ { "k": 1, "cos": 0.2 } ] }
+            ],
+            "omega": { "min": 0.5, "max": 2.0 }
+        })
+    };
+    let specials = |force: f64, kind: &str| -> Vec<f64> {
+        diagram_of(
+            tmp.path(),
+            &format!("f-{force}"),
+            &model(force),
+            &["--max-period", "1"],
+        )["special_points"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .filter(|s| s["kind"] == kind)
+            .map(|s| s["omega"].as_f64().unwrap())
+            .collect()
+    };
+    let edges = specials(0.1, "pd");
+    assert_eq!(edges.len(), 2, "{edges:?}");
+    let file = tmp.path().join("model.json");
+    std::fs::write(&file, serde_json::to_vec(&model(0.1)).unwrap()).unwrap();
+    let out = tmp.path().join("chart");
+    let o = xtask(&[
+        "chart",
+        "--model",
+        file.to_str().unwrap(),
+        "--param",
+        "/excitation/harmonics/0/cos/x",
+        "--param-min",
+        "0.05",
+        "--param-max",
+        "0.2",
+        "--max-period",
+        "1",
+        "--regions",
+        "0",
+        "--no-plots",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let c = read(&out.join("chart.json"));
+    let flips: Vec<&serde_json::Value> = c["codim2"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|p| p["kind"] == "fold-flip")
+        .collect();
+    assert_eq!(flips.len(), 2, "{flips:?}");
+    for (flip, edge) in flips.iter().zip(&edges) {
+        assert_eq!(flip["located"], true);
+        let w = flip["omega"].as_f64().unwrap();
+        assert!(
+            (w - edge).abs() < 1e-7,
+            "fold-flip at {w}, tongue edge at {edge}"
+        );
+        let mu = flip["multipliers"].as_array().unwrap();
+        let re = |i: usize| mu[i]["re"].as_f64().unwrap();
+        assert!(
+            (re(0) - 1.0).abs() < 1e-6 && (re(1) + 1.0).abs() < 1e-9,
+            "{mu:?}"
+        );
+    }
+    // The PD curves are the tongue edges at every F.
+    for k in c["curves"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|k| k["kind"] == "pd")
+    {
+        for p in k["points"].as_array().unwrap() {
+            let w = p["omega"].as_f64().unwrap();
+            assert!(
+                edges.iter().any(|e| (w - e).abs() < 1e-7),
+                "PD curve at {w}"
+            );
+        }
+    }
+    // A one-parameter run at the first fold-flip's forcing: a fold on the PD point.
+    let f = flips[0]["parameter"].as_f64().unwrap();
+    let (folds, pds) = (specials(f, "fold"), specials(f, "pd"));
+    assert!(
+        folds.iter().any(|x| (x - edges[0]).abs() < 1e-4),
+        "folds {folds:?} at F = {f}, tongue edge {}",
+        edges[0]
+    );
+    assert!(pds.iter().any(|x| (x - edges[0]).abs() < 1e-7), "{pds:?}");
+}

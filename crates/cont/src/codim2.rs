@@ -462,9 +462,16 @@ pub struct HalfCurve {
     pub turning: Vec<TurningPoint>,
     /// Its points located exactly at the requested parameter values (`marks`), in order.
     pub marked: Vec<CurvePoint>,
+    /// Where the caller's test function changes sign along it, located to the parameter
+    /// tolerance (on a fold curve with `det(M + I)`: its fold-flip points).
+    pub flips: Vec<TurningPoint>,
     /// Why it ended.
     pub end: CurveEnd,
 }
+
+/// A test function of a curve's points, `(p, Omega, u) -> value` (`None` where it cannot be
+/// evaluated), whose sign changes [`trace`] locates.
+pub type PointTest<'a> = &'a mut dyn FnMut(f64, f64, &[f64]) -> Option<f64>;
 
 /// How a curve ends when the continuation stops for `reason` (`None`: it did not stop by
 /// itself).
@@ -511,8 +518,9 @@ fn passes(a: &Point, b: &Point, v: f64) -> bool {
 
 /// Traces the curve of `problem` from `(u0, omega0)` at `p0` in the direction `direction`
 /// (`+1` or `-1` in p) within `settings`' parameter bounds and the Omega window
-/// `[omega_min, omega_max]`, locating its turning points in p to `p_tolerance`, and a point
-/// exactly at each value of `marks` it passes (to `p_tolerance`).
+/// `[omega_min, omega_max]`, locating its turning points in p to `p_tolerance`, a point
+/// exactly at each value of `marks` it passes (to `p_tolerance`), and, with `test`, the sign
+/// changes of `test` between its points (to `p_tolerance`; [`HalfCurve::flips`]).
 ///
 /// # Errors
 /// The start does not converge on the defining system.
@@ -527,6 +535,7 @@ pub fn trace<S: System + Clone>(
     omega_window: (f64, f64),
     p_tolerance: f64,
     marks: &[f64],
+    mut test: Option<PointTest<'_>>,
     progress: &mut dyn FnMut(f64, f64),
 ) -> Result<HalfCurve, ContError> {
     let z0 = problem.unknowns(u0, omega0);
@@ -556,6 +565,13 @@ pub fn trace<S: System + Clone>(
     let mut points = vec![point(&c, &last)];
     let mut turning = Vec::new();
     let mut marked = Vec::new();
+    let mut flips = Vec::new();
+    let tested = |t: &mut Option<PointTest<'_>>, cp: &CurvePoint| -> f64 {
+        t.as_mut()
+            .and_then(|f| f(cp.parameter, cp.omega, &cp.u))
+            .unwrap_or(f64::NAN)
+    };
+    let mut g_last = tested(&mut test, &points[0]);
     let end = loop {
         match c.step() {
             Ok(StepOutcome::Point(q)) => {
@@ -583,6 +599,24 @@ pub fn trace<S: System + Clone>(
                     });
                 }
                 let cp = point(&c, &q);
+                let g = tested(&mut test, &cp);
+                if g * g_last < 0.0 {
+                    let located =
+                        c.locate::<ContError>(&last, &q, g_last, g, p_tolerance, |c, x| {
+                            let xp = point(c, x);
+                            Ok(tested(&mut test, &xp))
+                        });
+                    if let Ok((at, _, ok)) = located {
+                        let xp = point(&c, &at);
+                        flips.push(TurningPoint {
+                            parameter: xp.parameter,
+                            omega: xp.omega,
+                            located: ok,
+                            orbit: xp.u,
+                        });
+                    }
+                }
+                g_last = g;
                 progress(cp.parameter, cp.omega);
                 let outside = cp.omega < omega_window.0 || cp.omega > omega_window.1;
                 points.push(cp);
@@ -604,6 +638,7 @@ pub fn trace<S: System + Clone>(
         points,
         turning,
         marked,
+        flips,
         end,
     })
 }

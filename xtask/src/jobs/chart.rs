@@ -81,7 +81,7 @@ pub struct Curve {
     /// Its turning points in the parameter.
     pub turning: Vec<TurningPoint>,
     /// Strong resonances on an NS curve; on a fold curve, its fold-flip points (`order` 0:
-    /// where a multiplier crosses -1, interpolated between the curve's neighbouring points).
+    /// where a multiplier crosses -1, located where `det(M + I)` changes sign).
     pub resonances: Vec<Resonance>,
     /// Why each end ended: `[first, last]`.
     pub ends: [CurveEnd; 2],
@@ -669,8 +669,44 @@ impl Tracer<'_> {
         let kind = CurveKind::Fold;
         let (pmin, pmax) = self.req.range;
         let marks = self.curve_marks();
+        // The multipliers of every point, computed once by the fold-flip test as the curve
+        // is traced: `(p, Omega)` bits -> (the multiplier nearest +1, det(M + I)).
+        type Analysed = std::collections::HashMap<(u64, u64), (Complex<f64>, f64)>;
+        let analysed: std::sync::Mutex<Analysed> = Default::default();
+        let analyse = |hb_at: &mut HarmonicBalance<hb_core::models::Model>,
+                       p: f64,
+                       w: f64,
+                       u: &[f64]|
+         -> Result<(Complex<f64>, f64)> {
+            if let Some(found) = analysed
+                .lock()
+                .ok()
+                .and_then(|m| m.get(&(p.to_bits(), w.to_bits())).copied())
+            {
+                return Ok(found);
+            }
+            hb_at.set_system((self.build)(p)?);
+            let orbit = hb_core::newton::orbit(hb_at, u, w);
+            let st = orbit_stability(hb_at.system(), &orbit, &self.stability)
+                .with_context(|| format!("multipliers on {id} at {} = {p}", self.req.param))?;
+            let values = &st.multipliers.values;
+            let multiplier = nearest(values, 1.0).expect("multipliers");
+            // det(M + I): changes sign where a real multiplier crosses -1 (a fold-flip point
+            // when it happens on a fold curve).
+            let pd_test = values
+                .iter()
+                .fold(Complex::new(1.0, 0.0), |acc, m| acc * (m + 1.0))
+                .re;
+            if let Ok(mut m) = analysed.lock() {
+                m.insert((p.to_bits(), w.to_bits()), (multiplier, pd_test));
+            }
+            Ok((multiplier, pd_test))
+        };
         let traced = both_ways(
             |dir| {
+                let mut hb_t = hb.clone();
+                let mut flip_test =
+                    |p: f64, w: f64, u: &[f64]| analyse(&mut hb_t, p, w, u).ok().map(|x| x.1);
                 let problem = CurveProblem::new(
                     kind,
                     hb.clone(),
@@ -692,6 +728,7 @@ impl Tracer<'_> {
                     self.window,
                     1e-7 * self.p_scale,
                     &marks,
+                    Some(&mut flip_test),
                     &mut |p, w| (self.report)(&id, p, w),
                 )
             },
@@ -703,33 +740,8 @@ impl Tracer<'_> {
         };
         let pts = joined(&down.points, &up.points, true);
         let mut hb_at = hb.clone();
-        let mut pd_tests: Vec<f64> = Vec::new();
         let mut with_multiplier = |p: &cont::codim2::CurvePoint| -> Result<Point> {
-            let m = (self.build)(p.parameter)?;
-            hb_at.set_system(m);
-            let orbit = hb_core::newton::orbit(&hb_at, &p.u, p.omega);
-            let st =
-                orbit_stability(hb_at.system(), &orbit, &self.stability).with_context(|| {
-                    format!(
-                        "multipliers on {id} at {} = {}",
-                        self.req.param, p.parameter
-                    )
-                })?;
-            let multiplier = *st
-                .multipliers
-                .values
-                .iter()
-                .min_by(|a, b| (*a - 1.0).norm().total_cmp(&(*b - 1.0).norm()))
-                .expect("multipliers");
-            // det(M + I): changes sign where a real multiplier crosses -1 (a fold-flip point
-            // when it happens on a fold curve).
-            let pd_test = st
-                .multipliers
-                .values
-                .iter()
-                .fold(Complex::new(1.0, 0.0), |acc, m| acc * (m + 1.0))
-                .re;
-            pd_tests.push(pd_test);
+            let (multiplier, _) = analyse(&mut hb_at, p.parameter, p.omega, &p.u)?;
             Ok(Point {
                 omega: p.omega,
                 parameter: p.parameter,
@@ -746,19 +758,14 @@ impl Tracer<'_> {
             .collect::<Result<Vec<_>>>()?;
         let path: Vec<(f64, f64)> = pts.iter().map(|p| (p.parameter, p.omega)).collect();
         let (marked, crossings) = self.split_crossings(marked, omega, &path);
-        let fold_flips: Vec<Resonance> = (0..points.len().saturating_sub(1))
-            .filter(|&i| pd_tests[i] * pd_tests[i + 1] < 0.0)
-            .map(|i| {
-                let t = pd_tests[i] / (pd_tests[i] - pd_tests[i + 1]);
-                let (a, b) = (&points[i], &points[i + 1]);
-                Resonance {
-                    order: 0,
-                    parameter: a.parameter + t * (b.parameter - a.parameter),
-                    omega: a.omega + t * (b.omega - a.omega),
-                    located: false,
-                    // Interpolated, not located: the multipliers are the nearer point's.
-                    orbit: pts[if t < 0.5 { i } else { i + 1 }].u.clone(),
-                }
+        let fold_flips: Vec<Resonance> = joined(&down.flips, &up.flips, false)
+            .into_iter()
+            .map(|f| Resonance {
+                order: 0,
+                parameter: f.parameter,
+                omega: f.omega,
+                located: f.located,
+                orbit: f.orbit,
             })
             .collect();
         let turning = joined(&down.turning, &up.turning, false);
