@@ -354,7 +354,9 @@ fn the_pd_points_of_one_parameter_runs_merge_at_the_clearance_charts_turn() {
 /// of a one-parameter run merge, and the chart follows the curve across it (one curve through
 /// both, with a `corner` that is also a `turning` point, not two curves that stop). A corner,
 /// not a smooth turn: the distance between the two points of `branches` closes linearly in
-/// the load towards it (at a smooth turning point it would close like a square root).
+/// the load towards it (at a smooth turning point it would close like a square root). On the
+/// same chart, the 1:4 resonance of an NS curve is where `branches` finds an NS point with the
+/// angle pi / 2.
 #[test]
 fn the_period_two_pd_points_merge_at_a_corner_of_their_curve() {
     let tmp = tempfile::tempdir().unwrap();
@@ -469,6 +471,49 @@ fn the_period_two_pd_points_merge_at_a_corner_of_their_curve() {
     assert!(
         (square_root - p_corner).abs() > 0.05,
         "square-root closing at {square_root}, corner at {p_corner}"
+    );
+    // The same chart's 1:4 resonance on an NS curve: its pair at +-i, and `branches` at its
+    // load finds an NS point there with the angle pi / 2.
+    let r14 = c["codim2"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|p| p["kind"] == "resonance-1:4")
+        .expect("a 1:4 resonance");
+    assert_eq!(r14["located"], true);
+    for (m, im) in r14["multipliers"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .zip([1.0, -1.0])
+    {
+        assert!(m["re"].as_f64().unwrap().abs() < 1e-8, "{m}");
+        assert!((m["im"].as_f64().unwrap() - im).abs() < 1e-8, "{m}");
+    }
+    let (load, w) = (
+        r14["parameter"].as_f64().unwrap(),
+        r14["omega"].as_f64().unwrap(),
+    );
+    let d = diagram_of(
+        tmp.path(),
+        "resonance",
+        &bearing_with("load", load),
+        &["--omega-min", "780", "--omega-max", "1010"],
+    );
+    let ns = d["special_points"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|s| s["kind"] == "ns")
+        .find(|s| (s["omega"].as_f64().unwrap() - w).abs() < 1e-4)
+        .unwrap_or_else(|| panic!("no NS point at {w} for load {load}"));
+    let (re, im) = (
+        ns["multiplier"]["re"].as_f64().unwrap(),
+        ns["multiplier"]["im"].as_f64().unwrap(),
+    );
+    assert!(
+        (im.atan2(re).abs() - std::f64::consts::FRAC_PI_2).abs() < 1e-6,
+        "{re} {im}"
     );
 }
 

@@ -941,9 +941,11 @@ impl<S: System + Clone> engine::Problem for FloquetCurve<S> {
     /// slowly (the bearing's period-1 PD point at 8 N: `dpsi/dOmega = 0.0086` per rad/s) the
     /// corrector's steps wander by that noise over the slope, a few 1e-8 rad/s, above the
     /// engine's tolerance of 1e-8 rad/s, without contracting. Such a point is on the curve to
-    /// within its noise; 1e-6 scaled (1e-5 rad/s on the bearing's charts) bounds it.
+    /// within its noise; 1e-8 scaled (1e-7 rad/s on the bearing's charts) takes slopes down
+    /// to a fifth of that one. Not more: next to a kink of `psi` the differences are no
+    /// derivative, the steps stall at 1e-6 scaled with `psi` at 1e-6, off the curve.
     fn stall_tolerance(&self) -> f64 {
-        1e-6
+        1e-8
     }
 
     fn residual(&mut self, z: &[f64], p: f64, r: &mut [f64]) {
