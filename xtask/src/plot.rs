@@ -1041,16 +1041,31 @@ pub fn chart_plots(
                     )
                 })
                 .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], col.stroke_width(2)));
-            for t in &k.turning {
-                chart
-                    .draw_series([EmptyElement::at((t.omega, t.parameter))
+            // The codimension-2 points: turning points (discs, labelled with the curve and
+            // the parameter), corners (squares), strong resonances (triangles, labelled 1:k)
+            // and fold-flips (crosses). A corner that turns is drawn once, as its turn.
+            for t in &k.codim2 {
+                let at = EmptyElement::at((t.omega, t.parameter));
+                let font = ("sans-serif", 14).into_font();
+                let drawn = match t.kind.as_str() {
+                    "turning" => chart.draw_series([at
                         + Circle::new((0, 0), 6, BLACK.filled())
+                        + Text::new(format!("{} {}", k.id, number(t.parameter)), (9, -16), font)]),
+                    "corner" => chart.draw_series([
+                        at + Rectangle::new([(-5, -5), (5, 5)], BLACK.stroke_width(2))
+                    ]),
+                    "fold-flip" => chart.draw_series([at
+                        + Cross::new((0, 0), 6, BLACK.stroke_width(2))
+                        + Text::new("fold-flip".to_string(), (9, 4), font)]),
+                    resonance => chart.draw_series([at
+                        + TriangleMarker::new((0, 0), 7, BLACK.filled())
                         + Text::new(
-                            format!("{} {}", k.id, number(t.parameter)),
-                            (9, -16),
-                            ("sans-serif", 14).into_font(),
-                        )])
-                    .map_err(e)?;
+                            resonance.trim_start_matches("resonance-").to_string(),
+                            (9, 4),
+                            font,
+                        )]),
+                };
+                drawn.map_err(e)?;
             }
         }
         legend!(chart);
