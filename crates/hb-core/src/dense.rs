@@ -205,13 +205,7 @@ fn factorise(n: usize, a: &mut [f64]) -> Vec<(usize, usize)> {
             let below = &mut col[k1..];
             if all_live && k1 - k0 == GROUP {
                 let l: [&[f64]; GROUP] = std::array::from_fn(|p| &panel[p * n + k1..(p + 1) * n]);
-                for (i, y) in below.iter_mut().enumerate() {
-                    let mut v = *y;
-                    for p in 0..GROUP {
-                        v -= l[p][i] * u[p];
-                    }
-                    *y = v;
-                }
+                group_update(below, &l, &u);
             } else {
                 for k in k0..k1 {
                     if !live[k - k0] {
@@ -227,6 +221,37 @@ fn factorise(n: usize, a: &mut [f64]) -> Vec<(usize, usize)> {
         k0 = k1;
     }
     swaps
+}
+
+/// `y[i] -= l[0][i] u[0]`, then `l[1][i] u[1]`, ... for every row `i` of `y`: each entry takes
+/// the group's updates in pivot order, each rounded as `a - l u`. Four rows at a time, so that
+/// their chains of dependent updates overlap (`lu/131` 250 us against 273 us one row at a
+/// time, measured alongside; eight rows gain nothing more).
+#[inline]
+fn group_update(y: &mut [f64], l: &[&[f64]; GROUP], u: &[f64; GROUP]) {
+    const ROWS: usize = 4;
+    let m = y.len();
+    let l: [&[f64]; GROUP] = std::array::from_fn(|p| &l[p][..m]);
+    let mut chunks = y.chunks_exact_mut(ROWS);
+    let mut i = 0;
+    for c in &mut chunks {
+        let mut v: [f64; ROWS] = std::array::from_fn(|j| c[j]);
+        for p in 0..GROUP {
+            let (lp, up) = (&l[p][i..i + ROWS], u[p]);
+            for j in 0..ROWS {
+                v[j] -= lp[j] * up;
+            }
+        }
+        c.copy_from_slice(&v);
+        i += ROWS;
+    }
+    for (k, y) in chunks.into_remainder().iter_mut().enumerate() {
+        let mut v = *y;
+        for p in 0..GROUP {
+            v -= l[p][i + k] * u[p];
+        }
+        *y = v;
+    }
 }
 
 #[cfg(test)]
