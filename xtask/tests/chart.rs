@@ -30,6 +30,32 @@ fn bearing_with(field: &str, value: f64) -> serde_json::Value {
     m
 }
 
+/// chart.json of `chart` with `args`, without region levels or plots, written to `out`.
+fn chart_of(out: &Path, args: &[&str]) -> serde_json::Value {
+    let mut all = vec!["chart"];
+    all.extend_from_slice(args);
+    all.extend_from_slice(&[
+        "--regions",
+        "0",
+        "--no-plots",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let o = xtask(&all);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    read(&out.join("chart.json"))
+}
+
+/// The codimension-2 points of `kind` in the chart document `c`.
+fn codim2<'a>(c: &'a serde_json::Value, kind: &str) -> Vec<&'a serde_json::Value> {
+    c["codim2"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|p| p["kind"] == kind)
+        .collect()
+}
+
 /// diagram.json of `branches` on `model` with the extra flags `flags`, run in `tmp`.
 fn diagram_of(
     tmp: &Path,
@@ -295,12 +321,7 @@ fn the_pd_points_of_one_parameter_runs_merge_at_the_clearance_charts_turn() {
     ]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let c = read(&out.join("chart.json"));
-    let turns: Vec<&serde_json::Value> = c["codim2"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .filter(|p| p["kind"] == "turning")
-        .collect();
+    let turns = codim2(&c, "turning");
     assert_eq!(turns.len(), 1, "one turning point: {turns:?}");
     let (p_turn, w_turn) = (
         turns[0]["parameter"].as_f64().unwrap(),
@@ -366,10 +387,8 @@ fn the_period_two_pd_points_merge_at_a_corner_of_their_curve() {
         serde_json::to_vec(&bearing_with("load", 8.0)).unwrap(),
     )
     .unwrap();
-    let out = tmp.path().join("chart");
     let window = ["--omega-min", "780", "--omega-max", "1000"];
     let mut args = vec![
-        "chart",
         "--model",
         model.to_str().unwrap(),
         "--param",
@@ -380,16 +399,9 @@ fn the_period_two_pd_points_merge_at_a_corner_of_their_curve() {
         "8.5",
         "--at",
         "7.8,7.9",
-        "--regions",
-        "0",
-        "--no-plots",
-        "--out",
-        out.to_str().unwrap(),
     ];
     args.extend_from_slice(&window);
-    let o = xtask(&args);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let c = read(&out.join("chart.json"));
+    let c = chart_of(&tmp.path().join("chart"), &args);
     let pd2: Vec<&serde_json::Value> = c["curves"]
         .as_array()
         .unwrap()
@@ -403,11 +415,9 @@ fn the_period_two_pd_points_merge_at_a_corner_of_their_curve() {
         assert!(!end.as_str().unwrap().contains("failed"), "{end}");
     }
     let on_curve = |kind: &str| -> Vec<&serde_json::Value> {
-        c["codim2"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .filter(|p| p["curve"] == curve["id"] && p["kind"] == kind)
+        codim2(&c, kind)
+            .into_iter()
+            .filter(|p| p["curve"] == curve["id"])
             .collect()
     };
     let (corner, turning) = (on_curve("corner"), on_curve("turning"));
@@ -474,11 +484,8 @@ fn the_period_two_pd_points_merge_at_a_corner_of_their_curve() {
     );
     // The same chart's 1:4 resonance on an NS curve: its pair at +-i, and `branches` at its
     // load finds an NS point there with the angle pi / 2.
-    let r14 = c["codim2"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .find(|p| p["kind"] == "resonance-1:4")
+    let r14 = *codim2(&c, "resonance-1:4")
+        .first()
         .expect("a 1:4 resonance");
     assert_eq!(r14["located"], true);
     for (m, im) in r14["multipliers"]
@@ -560,33 +567,22 @@ fn fold_flips_lie_where_the_fold_curve_crosses_the_period_doubling_points() {
     assert_eq!(edges.len(), 2, "{edges:?}");
     let file = tmp.path().join("model.json");
     std::fs::write(&file, serde_json::to_vec(&model(0.1)).unwrap()).unwrap();
-    let out = tmp.path().join("chart");
-    let o = xtask(&[
-        "chart",
-        "--model",
-        file.to_str().unwrap(),
-        "--param",
-        "/excitation/harmonics/0/cos/x",
-        "--param-min",
-        "0.05",
-        "--param-max",
-        "0.2",
-        "--max-period",
-        "1",
-        "--regions",
-        "0",
-        "--no-plots",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let c = read(&out.join("chart.json"));
-    let flips: Vec<&serde_json::Value> = c["codim2"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .filter(|p| p["kind"] == "fold-flip")
-        .collect();
+    let c = chart_of(
+        &tmp.path().join("chart"),
+        &[
+            "--model",
+            file.to_str().unwrap(),
+            "--param",
+            "/excitation/harmonics/0/cos/x",
+            "--param-min",
+            "0.05",
+            "--param-max",
+            "0.2",
+            "--max-period",
+            "1",
+        ],
+    );
+    let flips = codim2(&c, "fold-flip");
     assert_eq!(flips.len(), 2, "{flips:?}");
     for (flip, edge) in flips.iter().zip(&edges) {
         assert_eq!(flip["located"], true);
