@@ -623,3 +623,141 @@ fn fold_flips_lie_where_the_fold_curve_crosses_the_period_doubling_points() {
     );
     assert!(pds.iter().any(|x| (x - edges[0]).abs() < 1e-7), "{pds:?}");
 }
+
+/// Strong resonances on the NS curves of a self-excited rotor (cross-coupled stiffness,
+/// cubic springs) forced at Omega, charted in the forcing: the 1:3 and 1:4 points are where
+/// `branches` finds NS points with the angles 2 pi / 3 and pi / 2, and an NS curve ends at a
+/// 1:1 resonance (its pair at +1, where it becomes real) lying on a fold curve of the same
+/// chart: the double multiplier +1 of such a point is a fold of the orbits.
+#[test]
+fn ns_curves_have_their_strong_resonances_where_one_parameter_runs_find_them() {
+    let tmp = tempfile::tempdir().unwrap();
+    let model = |force: f64| {
+        serde_json::json!({
+            "schema": "hbcont.model", "schema_version": 1,
+            "dofs": ["x", "y"],
+            "mass": { "diagonal": [1.0, 1.0] },
+            "damping": { "diagonal": [0.05, 0.05] },
+            "stiffness": { "dense": [[1.0, 0.1], [-0.1, 1.0]] },
+            "excitation": { "harmonics": [ { "k": 1, "cos": { "x": force } } ] },
+            "elements": [
+                { "type": "cubic_spring", "direction": { "x": 1.0 }, "stiffness": 1.0 },
+                { "type": "cubic_spring", "direction": { "y": 1.0 }, "stiffness": 1.0 }
+            ],
+            "omega": { "min": 0.5, "max": 2.5 }
+        })
+    };
+    let file = tmp.path().join("rotor.json");
+    std::fs::write(&file, serde_json::to_vec(&model(0.3)).unwrap()).unwrap();
+    let c = chart_of(
+        &tmp.path().join("chart"),
+        &[
+            "--model",
+            file.to_str().unwrap(),
+            "--param",
+            "/excitation/harmonics/0/cos/x",
+            "--param-min",
+            "0.01",
+            "--param-max",
+            "1.0",
+            "--max-period",
+            "1",
+        ],
+    );
+    let curves = c["curves"].as_array().unwrap();
+    // Those of the NS curve through ns-1 inside the Omega window (which a one-parameter run
+    // from the window's start reaches; the other NS curve's 1:3 lies on orbits it does not).
+    let first = curves
+        .iter()
+        .find(|k| k["kind"] == "ns" && k["through"][0] == "ns-1")
+        .expect("the NS curve through ns-1");
+    let mut seen = 0;
+    for (order, angle) in [
+        (3, std::f64::consts::TAU / 3.0),
+        (4, std::f64::consts::FRAC_PI_2),
+    ] {
+        for r in codim2(&c, &format!("resonance-1:{order}")) {
+            let (f, w) = (
+                r["parameter"].as_f64().unwrap(),
+                r["omega"].as_f64().unwrap(),
+            );
+            if r["curve"] != first["id"] || !(0.5..2.5).contains(&w) {
+                continue;
+            }
+            seen += 1;
+            assert_eq!(r["located"], true);
+            let d = diagram_of(
+                tmp.path(),
+                &format!("r{seen}"),
+                &model(f),
+                &["--max-period", "1"],
+            );
+            let ns = d["special_points"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .filter(|s| s["kind"] == "ns")
+                .find(|s| (s["omega"].as_f64().unwrap() - w).abs() < 1e-4)
+                .unwrap_or_else(|| panic!("1:{order}: no NS point at {w} for F = {f}"));
+            let (re, im) = (
+                ns["multiplier"]["re"].as_f64().unwrap(),
+                ns["multiplier"]["im"].as_f64().unwrap(),
+            );
+            assert!(
+                (im.atan2(re).abs() - angle).abs() < 1e-6,
+                "1:{order}: {re} {im}"
+            );
+        }
+    }
+    assert_eq!(seen, 4, "two 1:3 and two 1:4 resonances inside the window");
+    let ones = codim2(&c, "resonance-1:1");
+    assert_eq!(ones.len(), 1, "{ones:?}");
+    let one = ones[0];
+    let ends: Vec<&str> = curves
+        .iter()
+        .filter(|k| k["id"] == one["curve"])
+        .flat_map(|k| k["ends"].as_array().unwrap().iter())
+        .map(|e| e.as_str().unwrap())
+        .collect();
+    assert!(
+        ends.iter().any(|e| e.starts_with("a 1:1 resonance")),
+        "{ends:?}"
+    );
+    for m in one["multipliers"].as_array().unwrap() {
+        let (re, im) = (m["re"].as_f64().unwrap(), m["im"].as_f64().unwrap());
+        assert!((re - 1.0).abs() < 1e-3 && im.abs() < 0.05, "{m}");
+    }
+    // On a fold curve: the fold curves' Omega at its forcing, interpolated between points.
+    let (f, w) = (
+        one["parameter"].as_f64().unwrap(),
+        one["omega"].as_f64().unwrap(),
+    );
+    let off = curves
+        .iter()
+        .filter(|k| k["kind"] == "fold")
+        .flat_map(|k| {
+            let pts: Vec<(f64, f64)> = k["points"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|p| {
+                    (
+                        p["parameter"].as_f64().unwrap(),
+                        p["omega"].as_f64().unwrap(),
+                    )
+                })
+                .collect();
+            pts.windows(2)
+                .filter(|s| (s[0].0 - f) * (s[1].0 - f) <= 0.0 && s[0].0 != s[1].0)
+                .map(|s| {
+                    let t = (f - s[0].0) / (s[1].0 - s[0].0);
+                    (s[0].1 + t * (s[1].1 - s[0].1) - w).abs()
+                })
+                .collect::<Vec<_>>()
+        })
+        .fold(f64::INFINITY, f64::min);
+    assert!(
+        off < 1e-3,
+        "the 1:1 point is {off} from the nearest fold curve"
+    );
+}

@@ -433,6 +433,14 @@ pub enum CurveEnd {
     Closed,
     /// The step limit.
     MaxSteps,
+    /// An NS curve's pair reached +1 (`order` 1) or -1 (`order` 2), where it becomes real:
+    /// the curve stopped with the pair's angle `angle` (rad) at its last point.
+    Resonance {
+        /// 1 or 2.
+        order: u32,
+        /// The pair's angle at the last point.
+        angle: f64,
+    },
     /// The continuation failed (with its message).
     Failed(String),
 }
@@ -678,6 +686,11 @@ pub struct FloquetCurve<S> {
     /// solve starts from its linear prediction, which keeps it on the curve's own branch of
     /// orbits where another branch is near (close to a fold of the balance).
     anchor: Option<Anchor>,
+    /// The difference steps' scale (1, shrunk where psi curves within a step).
+    fd_scale: f64,
+    /// The last Jacobian's `[Omega, p, psi, dpsi/dOmega, dpsi/dp]`: the next Jacobian's
+    /// `psi`, after a Newton step, says how well the differences predicted it.
+    last_newton: Option<[f64; 5]>,
 }
 
 /// An orbit of a [`FloquetCurve`] with its tangents.
@@ -736,6 +749,8 @@ impl<S: System + Clone> FloquetCurve<S> {
             stability,
             kept: Vec::new(),
             anchor: None,
+            fd_scale: 1.0,
+            last_newton: None,
         };
         c.prepare(p0)?;
         Ok(c)
@@ -751,6 +766,7 @@ impl<S: System + Clone> FloquetCurve<S> {
         let n = u.len();
         let hp = f64::EPSILON.cbrt() * p.abs().max(self.p_scale);
         let (mut rp, mut rm) = (vec![0.0; n], vec![0.0; n]);
+        self.last_newton = None;
         self.prepare(p + hp)?;
         self.hb.residual(u, omega, &mut rp);
         self.prepare(p - hp)?;
@@ -877,7 +893,13 @@ impl<S: System + Clone> FloquetCurve<S> {
     /// step, where the differences are no derivative); `None` otherwise or when an analysis
     /// fails.
     pub fn kink(&mut self, omega: f64, p: f64) -> Option<f64> {
+        self.kink_within(omega, p, 1.0)
+    }
+
+    /// [`kink`](Self::kink) with its difference steps scaled by `scale`.
+    fn kink_within(&mut self, omega: f64, p: f64, scale: f64) -> Option<f64> {
         let (h, hp) = self.kink_steps(p);
+        let (h, hp) = (scale * h, scale * hp);
         let mut at = |w: f64, q: f64| self.evaluate(w, q, false).ok().map(|x| x.0);
         let mid = at(omega, p)?;
         let (wm, wp) = (at(omega - h, p)?, at(omega + h, p)?);
@@ -967,14 +989,50 @@ impl<S: System + Clone> engine::Problem for FloquetCurve<S> {
         // differences' own error; psi's noise, the multipliers' error of about 1e-9, is 1e-6 of
         // the differences): two analyses per Jacobian instead of four.
         let base = self.evaluate(w, p, true).map_or(f64::NAN, |x| x.0);
-        let h = 0.1 * self.omega_step;
-        let hp = 0.1 * f64::EPSILON.cbrt() * p.abs().max(self.p_scale);
+        // Where psi curves strongly within a difference step, the differences' bias (half a
+        // step times psi'') slows the corrector to linear convergence: a Newton step no longer
+        // than ten difference steps (a longer one fails by psi's own nonlinearity) that
+        // removed less than four fifths of psi shrinks the steps tenfold for the rest of the
+        // curve (down to 1e-4, and not where psi's noise would be a hundredth of the
+        // differences; back to 1 beyond a kink, whose corrections contract poorly for another
+        // reason).
+        let (h0, hp0) = (
+            0.1 * self.omega_step * self.fd_scale,
+            0.1 * f64::EPSILON.cbrt() * p.abs().max(self.p_scale) * self.fd_scale,
+        );
+        if let Some([w0, p0, psi_last, gw, gp]) = self.last_newton {
+            // A Newton step from the last Jacobian's point lands where its linear model of
+            // psi vanishes (a new predictor does not).
+            let model = psi_last + gw * (w - w0) + gp * (p - p0);
+            if model.abs() < 0.1 * psi_last.abs()
+                && (w - w0).abs() <= 10.0 * h0
+                && (p - p0).abs() <= 10.0 * hp0
+                && base.abs() > 0.2 * psi_last.abs()
+                && psi_last.abs() > 1e-8
+                && self.fd_scale > 1e-4
+                // Not into psi's noise (1e-9) over the step: a tenth of the slope at least.
+                && 0.1 * h0 * gw.abs() > 1e-7
+                // Not at a kink (a grazing), which the continuation steps across instead: the
+                // one-sided slopes still differ over a tenth of the kink test's steps there,
+                // where a curvature's difference has fallen tenfold.
+                && self.kink_within(w, p, 0.1).is_none()
+            {
+                self.fd_scale *= 0.1;
+                log::debug!(
+                    "Floquet curve: psi {base:e} after a Newton step from {psi_last:e}: difference steps scaled by {}",
+                    self.fd_scale
+                );
+            }
+        }
+        let h = 0.1 * self.omega_step * self.fd_scale;
+        let hp = 0.1 * f64::EPSILON.cbrt() * p.abs().max(self.p_scale) * self.fd_scale;
         let d = |s: &mut Self, a: f64, pa: f64, step: f64| -> f64 {
             s.evaluate(a, pa, false)
                 .map_or(f64::NAN, |x| (x.0 - base) / step)
         };
         ju[(0, 0)] = d(self, w + h, p, h);
         jl[0] = d(self, w, p + hp, hp);
+        self.last_newton = Some([w, p, base, ju[(0, 0)], jl[0]]);
         log::trace!(
             "psi at Omega = {w}, p = {p}: {} d/dOmega {} d/dp {}",
             r[0],
@@ -1064,6 +1122,10 @@ pub struct Corner {
     /// The HB coefficients of the orbit at the last point.
     pub orbit: Vec<f64>,
 }
+
+/// An NS curve that stops with its pair's angle within this of 0 or pi (rad) ends at a 1:1 or
+/// 1:2 resonance.
+const STRONG_END: f64 = 0.05;
 
 /// Samples of the test function on the circle round a kink.
 const CIRCLE_SAMPLES: usize = 48;
@@ -1414,7 +1476,10 @@ pub fn trace_floquet<S: System + Clone>(
                     Ok(x) => x,
                     Err(why) => break failed(&why),
                 };
-                c = match Continuation::new(c.into_problem(), &[w], p, 1.0, settings) {
+                let mut problem = c.into_problem();
+                problem.fd_scale = 1.0;
+                problem.last_newton = None;
+                c = match Continuation::new(problem, &[w], p, 1.0, settings) {
                     Ok(c) => c,
                     Err(e2) => break failed(&format!("the curve beyond it did not start: {e2}")),
                 };
@@ -1479,6 +1544,44 @@ pub fn trace_floquet<S: System + Clone>(
                 last = c.current().clone();
             }
         }
+    };
+    // An NS curve that stops with its pair next to +1 or -1 ends at a 1:1 or 1:2 resonance:
+    // there the pair becomes real (at +1 on a fold curve of the orbits, where the multipliers
+    // change like a square root and the steps shrink to nothing).
+    let end = match end {
+        CurveEnd::Failed(_) | CurveEnd::MaxSteps if ns => {
+            let lp = points.last().expect("a point");
+            let a = angle(&lp.multiplier).abs();
+            let order = if a < STRONG_END {
+                Some(1)
+            } else if std::f64::consts::PI - a < STRONG_END {
+                Some(2)
+            } else {
+                resonances
+                    .last()
+                    .filter(|r| r.order <= 2 && r.parameter == lp.parameter)
+                    .map(|r| r.order)
+            };
+            match order {
+                Some(order) => {
+                    if !resonances
+                        .iter()
+                        .any(|r| r.order == order && r.parameter == lp.parameter)
+                    {
+                        resonances.push(Resonance {
+                            order,
+                            parameter: lp.parameter,
+                            omega: lp.omega,
+                            located: false,
+                            orbit: lp.u.clone(),
+                        });
+                    }
+                    CurveEnd::Resonance { order, angle: a }
+                }
+                None => end,
+            }
+        }
+        e => e,
     };
     Ok(FloquetHalf {
         points,

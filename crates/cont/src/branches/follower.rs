@@ -314,7 +314,14 @@ impl<P: BranchProblem> Follower<'_, P> {
                     seen.push((p.lambda, value));
                     Ok::<f64, ContError>(value)
                 })?;
-        log::debug!("{} located at {} after {} evaluations (bracket {} .. {})", kind.label(), p.lambda, seen.len() - 2, a.parameter(), b.parameter());
+        log::debug!(
+            "{} located at {} after {} evaluations (bracket {} .. {})",
+            kind.label(),
+            p.lambda,
+            seen.len() - 2,
+            a.parameter(),
+            b.parameter()
+        );
         let at = self.analyse_with(p, true, true)?;
         let multiplier = critical(kind, &at.stability.multipliers);
         let error = match self.location_error(kind, &at, &seen) {
