@@ -46,6 +46,43 @@ fn chart_of(out: &Path, args: &[&str]) -> serde_json::Value {
     read(&out.join("chart.json"))
 }
 
+/// The angle `|arg mu|` of the NS point of the diagram `d` within 1e-4 rad/s of `omega`.
+fn ns_angle_at(d: &serde_json::Value, omega: f64) -> Option<f64> {
+    let ns = d["special_points"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|s| s["kind"] == "ns")
+        .find(|s| (s["omega"].as_f64().unwrap() - omega).abs() < 1e-4)?;
+    let (re, im) = (
+        ns["multiplier"]["re"].as_f64().unwrap(),
+        ns["multiplier"]["im"].as_f64().unwrap(),
+    );
+    Some(im.atan2(re).abs())
+}
+
+/// The period-1 chart of `model` (written to `tmp`) in the amplitude of its first excitation
+/// harmonic on `x`, from `min` to `max`.
+fn forcing_chart(tmp: &Path, model: &serde_json::Value, min: &str, max: &str) -> serde_json::Value {
+    let file = tmp.join("forced.json");
+    std::fs::write(&file, serde_json::to_vec(model).unwrap()).unwrap();
+    chart_of(
+        &tmp.join("chart"),
+        &[
+            "--model",
+            file.to_str().unwrap(),
+            "--param",
+            "/excitation/harmonics/0/cos/x",
+            "--param-min",
+            min,
+            "--param-max",
+            max,
+            "--max-period",
+            "1",
+        ],
+    )
+}
+
 /// The codimension-2 points of `kind` in the chart document `c`.
 fn codim2<'a>(c: &'a serde_json::Value, kind: &str) -> Vec<&'a serde_json::Value> {
     c["codim2"]
@@ -507,21 +544,8 @@ fn the_period_two_pd_points_merge_at_a_corner_of_their_curve() {
         &bearing_with("load", load),
         &["--omega-min", "780", "--omega-max", "1010"],
     );
-    let ns = d["special_points"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .filter(|s| s["kind"] == "ns")
-        .find(|s| (s["omega"].as_f64().unwrap() - w).abs() < 1e-4)
-        .unwrap_or_else(|| panic!("no NS point at {w} for load {load}"));
-    let (re, im) = (
-        ns["multiplier"]["re"].as_f64().unwrap(),
-        ns["multiplier"]["im"].as_f64().unwrap(),
-    );
-    assert!(
-        (im.atan2(re).abs() - std::f64::consts::FRAC_PI_2).abs() < 1e-6,
-        "{re} {im}"
-    );
+    let a = ns_angle_at(&d, w).unwrap_or_else(|| panic!("no NS point at {w} for load {load}"));
+    assert!((a - std::f64::consts::FRAC_PI_2).abs() < 1e-6, "angle {a}");
 }
 
 /// A fold-flip point where the answer is known: a forced Duffing oscillator `x` beside an
@@ -565,23 +589,7 @@ fn fold_flips_lie_where_the_fold_curve_crosses_the_period_doubling_points() {
     };
     let edges = specials(0.1, "pd");
     assert_eq!(edges.len(), 2, "{edges:?}");
-    let file = tmp.path().join("model.json");
-    std::fs::write(&file, serde_json::to_vec(&model(0.1)).unwrap()).unwrap();
-    let c = chart_of(
-        &tmp.path().join("chart"),
-        &[
-            "--model",
-            file.to_str().unwrap(),
-            "--param",
-            "/excitation/harmonics/0/cos/x",
-            "--param-min",
-            "0.05",
-            "--param-max",
-            "0.2",
-            "--max-period",
-            "1",
-        ],
-    );
+    let c = forcing_chart(tmp.path(), &model(0.1), "0.05", "0.2");
     let flips = codim2(&c, "fold-flip");
     assert_eq!(flips.len(), 2, "{flips:?}");
     for (flip, edge) in flips.iter().zip(&edges) {
@@ -647,23 +655,7 @@ fn ns_curves_have_their_strong_resonances_where_one_parameter_runs_find_them() {
             "omega": { "min": 0.5, "max": 2.5 }
         })
     };
-    let file = tmp.path().join("rotor.json");
-    std::fs::write(&file, serde_json::to_vec(&model(0.3)).unwrap()).unwrap();
-    let c = chart_of(
-        &tmp.path().join("chart"),
-        &[
-            "--model",
-            file.to_str().unwrap(),
-            "--param",
-            "/excitation/harmonics/0/cos/x",
-            "--param-min",
-            "0.01",
-            "--param-max",
-            "1.0",
-            "--max-period",
-            "1",
-        ],
-    );
+    let c = forcing_chart(tmp.path(), &model(0.3), "0.01", "1.0");
     let curves = c["curves"].as_array().unwrap();
     // Those of the NS curve through ns-1 inside the Omega window (which a one-parameter run
     // from the window's start reaches; the other NS curve's 1:3 lies on orbits it does not).
@@ -692,21 +684,9 @@ fn ns_curves_have_their_strong_resonances_where_one_parameter_runs_find_them() {
                 &model(f),
                 &["--max-period", "1"],
             );
-            let ns = d["special_points"]
-                .as_array()
-                .unwrap()
-                .iter()
-                .filter(|s| s["kind"] == "ns")
-                .find(|s| (s["omega"].as_f64().unwrap() - w).abs() < 1e-4)
+            let a = ns_angle_at(&d, w)
                 .unwrap_or_else(|| panic!("1:{order}: no NS point at {w} for F = {f}"));
-            let (re, im) = (
-                ns["multiplier"]["re"].as_f64().unwrap(),
-                ns["multiplier"]["im"].as_f64().unwrap(),
-            );
-            assert!(
-                (im.atan2(re).abs() - angle).abs() < 1e-6,
-                "1:{order}: {re} {im}"
-            );
+            assert!((a - angle).abs() < 1e-6, "1:{order}: angle {a}");
         }
     }
     assert_eq!(seen, 4, "two 1:3 and two 1:4 resonances inside the window");

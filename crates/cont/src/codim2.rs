@@ -1076,6 +1076,19 @@ pub struct Resonance {
     pub orbit: Vec<f64>,
 }
 
+impl Resonance {
+    /// A 1:1 or 1:2 resonance where an NS curve ends, at its last point `lp` (not located).
+    fn at_end(order: u32, lp: &FloquetPoint) -> Self {
+        Self {
+            order,
+            parameter: lp.parameter,
+            omega: lp.omega,
+            located: false,
+            orbit: lp.u.clone(),
+        }
+    }
+}
+
 /// One half of a Floquet curve.
 #[derive(Debug, Clone, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize))]
@@ -1357,13 +1370,7 @@ pub fn trace_floquet<S: System + Clone>(
                         // The pair became real: a 1:1 or 1:2 resonance at the last point.
                         let lp = points.last().expect("a point");
                         let order = if lp.multiplier.re > 0.0 { 1 } else { 2 };
-                        resonances.push(Resonance {
-                            order,
-                            parameter: lp.parameter,
-                            omega: lp.omega,
-                            located: false,
-                            orbit: lp.u.clone(),
-                        });
+                        resonances.push(Resonance::at_end(order, lp));
                     }
                     break CurveEnd::Failed("the critical multiplier left its kind".into());
                 };
@@ -1568,13 +1575,7 @@ pub fn trace_floquet<S: System + Clone>(
                         .iter()
                         .any(|r| r.order == order && r.parameter == lp.parameter)
                     {
-                        resonances.push(Resonance {
-                            order,
-                            parameter: lp.parameter,
-                            omega: lp.omega,
-                            located: false,
-                            orbit: lp.u.clone(),
-                        });
+                        resonances.push(Resonance::at_end(order, lp));
                     }
                     CurveEnd::Resonance { order, angle: a }
                 }
