@@ -880,12 +880,20 @@ impl<S: System + Clone> FloquetCurve<S> {
         10.0 * (h / scales.0).max(hp / scales.1)
     }
 
-    /// [`kink`](Self::kink)'s difference steps in Omega and p: a tenth of the corrector's.
+    /// [`kink`](Self::kink)'s difference steps in Omega and p: a tenth of the central
+    /// differences' (the corrector's forward differences before any shrinking).
     fn kink_steps(&self, p: f64) -> (f64, f64) {
         (
             0.1 * self.omega_step,
             0.1 * f64::EPSILON.cbrt() * p.abs().max(self.p_scale),
         )
+    }
+
+    /// The corrector's forward-difference steps in Omega and p: [`kink_steps`](Self::kink_steps)
+    /// scaled by `fd_scale`.
+    fn difference_steps(&self, p: f64) -> (f64, f64) {
+        let (h, hp) = self.kink_steps(p);
+        (h * self.fd_scale, hp * self.fd_scale)
     }
 
     /// The larger relative difference of `psi`'s one-sided slopes at `(omega, p)` in Omega and
@@ -996,10 +1004,7 @@ impl<S: System + Clone> engine::Problem for FloquetCurve<S> {
         // curve (down to 1e-4, and not where psi's noise would be a hundredth of the
         // differences; back to 1 beyond a kink, whose corrections contract poorly for another
         // reason).
-        let (h0, hp0) = (
-            0.1 * self.omega_step * self.fd_scale,
-            0.1 * f64::EPSILON.cbrt() * p.abs().max(self.p_scale) * self.fd_scale,
-        );
+        let (h0, hp0) = self.difference_steps(p);
         if let Some([w0, p0, psi_last, gw, gp]) = self.last_newton {
             // A Newton step from the last Jacobian's point lands where its linear model of
             // psi vanishes (a new predictor does not).
@@ -1024,8 +1029,7 @@ impl<S: System + Clone> engine::Problem for FloquetCurve<S> {
                 );
             }
         }
-        let h = 0.1 * self.omega_step * self.fd_scale;
-        let hp = 0.1 * f64::EPSILON.cbrt() * p.abs().max(self.p_scale) * self.fd_scale;
+        let (h, hp) = self.difference_steps(p);
         let d = |s: &mut Self, a: f64, pa: f64, step: f64| -> f64 {
             s.evaluate(a, pa, false)
                 .map_or(f64::NAN, |x| (x.0 - base) / step)

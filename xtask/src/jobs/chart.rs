@@ -3,11 +3,13 @@
 //! system (`cont::codim2`), with the curves' turning points in the parameter.
 
 use anyhow::{bail, Context, Result};
+use cont::branches::SpecialKind;
 use cont::codim2::{
     trace, trace_floquet, Corner, CurveEnd, CurveKind, CurveProblem, FloquetCondition,
     FloquetCurve, FloquetHalf, HalfCurve, Resonance, TurningPoint,
 };
 use cont::stability::{orbit_stability, StabilitySettings};
+use floquet::Multipliers;
 use hb_core::{HarmonicBalance, Preset};
 use nalgebra::Complex;
 use rayon::prelude::*;
@@ -117,32 +119,21 @@ pub struct Codim2 {
     pub switching: Option<[usize; 2]>,
 }
 
-/// The multiplier of `values` nearest `target`.
-fn nearest(values: &[Complex<f64>], target: f64) -> Option<Complex<f64>> {
-    values
-        .iter()
-        .copied()
-        .min_by(|a, b| (*a - target).norm().total_cmp(&(*b - target).norm()))
-}
-
-/// The critical multipliers of `values` at a codimension-2 point of kind `what` on a curve of
-/// `kind` ([`Codim2::multipliers`]).
-fn critical(values: &[Complex<f64>], kind: CurveKind, what: &str) -> Vec<Complex<f64>> {
+/// The critical multipliers of `m` at a codimension-2 point of kind `what` on a curve of
+/// `kind` ([`Codim2::multipliers`]), as `branches` picks them at its special points.
+fn critical(m: &Multipliers, kind: CurveKind, what: &str) -> Vec<Complex<f64>> {
+    let of = |k: SpecialKind| cont::branches::critical(k, m);
     if what == "fold-flip" {
-        return nearest(values, 1.0)
-            .into_iter()
-            .chain(nearest(values, -1.0))
-            .collect();
+        return vec![of(SpecialKind::Fold), of(SpecialKind::PeriodDoubling)];
     }
     match kind {
-        CurveKind::Fold => nearest(values, 1.0).into_iter().collect(),
-        CurveKind::PeriodDoubling => nearest(values, -1.0).into_iter().collect(),
-        CurveKind::NeimarkSacker => values
-            .iter()
-            .filter(|m| m.im > 0.0)
-            .min_by(|a, b| (a.norm() - 1.0).abs().total_cmp(&(b.norm() - 1.0).abs()))
-            .map(|m| vec![*m, m.conj()])
-            .unwrap_or_default(),
+        CurveKind::Fold => vec![of(SpecialKind::Fold)],
+        CurveKind::PeriodDoubling => vec![of(SpecialKind::PeriodDoubling)],
+        CurveKind::NeimarkSacker if m.values.iter().any(|v| v.im > 0.0) => {
+            let pair = of(SpecialKind::NeimarkSacker);
+            vec![pair, pair.conj()]
+        }
+        CurveKind::NeimarkSacker => Vec::new(),
     }
 }
 
@@ -471,7 +462,7 @@ impl Tracer<'_> {
                             self.req.param
                         )
                     })?;
-                critical(&st.multipliers.values, kind, &what)
+                critical(&st.multipliers, kind, &what)
             };
             Ok::<_, anyhow::Error>(Codim2 {
                 kind: what,
@@ -690,7 +681,7 @@ impl Tracer<'_> {
             let st = orbit_stability(hb_at.system(), &orbit, &self.stability)
                 .with_context(|| format!("multipliers on {id} at {} = {p}", self.req.param))?;
             let values = &st.multipliers.values;
-            let multiplier = nearest(values, 1.0).expect("multipliers");
+            let multiplier = cont::branches::critical(SpecialKind::Fold, &st.multipliers);
             // det(M + I): changes sign where a real multiplier crosses -1 (a fold-flip point
             // when it happens on a fold curve).
             let pd_test = values

@@ -24,5 +24,6 @@ pub use diagram::*;
 pub use follower::follow;
 pub use problem::*;
 pub use switching::*;
+pub use test_functions::critical;
 
 use hb_core::layout::{odd_fraction, odd_indices, rebase};

@@ -67,8 +67,10 @@ pub(super) fn tests_of(p: &BranchPoint) -> Tests {
     }
 }
 
-/// The critical multiplier of a special point.
-pub(super) fn critical(kind: SpecialKind, m: &Multipliers) -> Complex<f64> {
+/// The critical multiplier of a special point: nearest `-1` (PD), nearest `+1` (fold, branch
+/// point), the upper one of the complex pair nearest the unit circle (NS; the first
+/// multiplier when none is complex).
+pub fn critical(kind: SpecialKind, m: &Multipliers) -> Complex<f64> {
     let target = match kind {
         SpecialKind::PeriodDoubling => Complex::new(-1.0, 0.0),
         SpecialKind::Fold | SpecialKind::BranchPoint => Complex::new(1.0, 0.0),
