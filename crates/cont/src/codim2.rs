@@ -434,12 +434,15 @@ pub enum CurveEnd {
     /// The step limit.
     MaxSteps,
     /// An NS curve's pair reached +1 (`order` 1) or -1 (`order` 2), where it becomes real:
-    /// the curve stopped with the pair's angle `angle` (rad) at its last point.
+    /// located there (the curve's last point, beyond which it is a neutral saddle), or, where
+    /// the steps stopped short of it, the pair's angle `angle` (rad) at the last point.
     Resonance {
         /// 1 or 2.
         order: u32,
         /// The pair's angle at the last point.
         angle: f64,
+        /// Whether the last point is the resonance, located to the parameter tolerance.
+        located: bool,
     },
     /// The continuation failed (with its message).
     Failed(String),
@@ -654,11 +657,95 @@ pub fn trace<S: System + Clone>(
 /// Which Floquet condition a [`FloquetCurve`] follows.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum FloquetCondition {
-    /// A real multiplier at `-1`: `psi = mu + 1` for the real multiplier nearest `-1`.
+    /// A real multiplier at `-1`: `psi = det(M + I)` ([`pd_test`]).
     PeriodDoubling,
-    /// A complex pair on the unit circle: `psi = |mu|^2 - 1` for the complex multiplier (upper
-    /// half plane) nearest the circle.
+    /// A pair of multipliers whose product is 1: a complex pair on the unit circle, or a real
+    /// pair `mu, 1/mu` (a neutral saddle, beyond a 1:1 or 1:2 resonance): `psi = mu1 mu2 - 1`
+    /// ([`ns_test`]).
     NeimarkSacker,
+}
+
+/// Multipliers with `|Im| <= REAL` are real to the tests of [`FloquetCurve`] (a double
+/// multiplier, at a 1:1 or 1:2 resonance, comes out of the eigenvalue solver as a pair with
+/// an imaginary part of the order of the square root of its error).
+const REAL: f64 = 1e-6;
+
+/// The PD curve's test function, `det(M + I) = prod (mu_i + 1)`, with the critical pair: the
+/// multiplier nearest `-1` and the next nearest (its conjugate when it is complex).
+///
+/// `det(M + I)` is smooth in `(Omega, p)` wherever `M` is, also where two multipliers meet at
+/// `-1` (a 1:2 resonance, where each multiplier alone behaves like a square root and the
+/// curve of `mu + 1 = 0` for the multiplier nearest `-1` has a kink); its zero set is the
+/// same. `None` without multipliers.
+fn pd_test(values: &[nalgebra::Complex<f64>]) -> Option<(f64, [nalgebra::Complex<f64>; 2])> {
+    let pair = nearest_two(values, -1.0)?;
+    let det = values
+        .iter()
+        .fold(nalgebra::Complex::new(1.0, 0.0), |acc, m| acc * (m + 1.0));
+    Some((det.re, pair))
+}
+
+/// The two multipliers nearest `target` (the nearer first; a complex one's conjugate second),
+/// or `None` when there are fewer than two.
+fn nearest_two(
+    values: &[nalgebra::Complex<f64>],
+    target: f64,
+) -> Option<[nalgebra::Complex<f64>; 2]> {
+    let distance = |m: &nalgebra::Complex<f64>| (m - target).norm();
+    let (i, first) = values
+        .iter()
+        .enumerate()
+        .min_by(|a, b| distance(a.1).total_cmp(&distance(b.1)))?;
+    if first.im.abs() > REAL {
+        return Some([*first, first.conj()]);
+    }
+    let second = values
+        .iter()
+        .enumerate()
+        .filter(|(j, _)| *j != i)
+        .map(|(_, m)| m)
+        .min_by(|a, b| distance(a).total_cmp(&distance(b)))?;
+    Some([*first, *second])
+}
+
+/// The NS curve's test function `psi = mu1 mu2 - 1` with its pair: the complex multiplier
+/// (upper half plane) nearest the unit circle with its conjugate, or, where it is nearer
+/// (in `|sqrt(mu1 mu2) - 1|`), a real pair of one sign within a factor `e^(1/2)` of the
+/// circle.
+///
+/// `mu1 mu2` is the determinant of `M` on the pair's invariant plane, smooth through the
+/// points where the pair meets on the real axis: the curve continues as a neutral saddle
+/// beyond a 1:2 (at `-1`) or 1:1 (at `+1`) resonance, where `(mu1 + mu2) / 2` crosses `-1`
+/// or `+1` ([`trace_floquet`] locates them there). `None` without such a pair.
+fn ns_test(values: &[nalgebra::Complex<f64>]) -> Option<(f64, [nalgebra::Complex<f64>; 2])> {
+    let complex = values
+        .iter()
+        .filter(|m| m.im > REAL)
+        .min_by(|a, b| (a.norm() - 1.0).abs().total_cmp(&(b.norm() - 1.0).abs()))
+        .map(|m| ((m.norm() - 1.0).abs(), m.norm_sqr(), [*m, m.conj()]));
+    let real: Vec<f64> = values
+        .iter()
+        .filter(|m| m.im.abs() <= REAL && m.re.abs().ln().abs() < 0.5)
+        .map(|m| m.re)
+        .collect();
+    let mut best = complex;
+    for (i, a) in real.iter().enumerate() {
+        for b in &real[i + 1..] {
+            let q = a * b;
+            if q > 0.0 && best.as_ref().is_none_or(|x| (q.sqrt() - 1.0).abs() < x.0) {
+                let (big, small) = if a.abs() >= b.abs() { (a, b) } else { (b, a) };
+                best = Some((
+                    (q.sqrt() - 1.0).abs(),
+                    q,
+                    [
+                        nalgebra::Complex::new(*big, 0.0),
+                        nalgebra::Complex::new(*small, 0.0),
+                    ],
+                ));
+            }
+        }
+    }
+    best.map(|(_, q, pair)| (q - 1.0, pair))
 }
 
 /// A curve of PD or NS points as the zero set of one scalar function of `(Omega, p)`: at each
@@ -716,6 +803,8 @@ struct Kept {
 struct Analysed {
     psi: f64,
     multiplier: nalgebra::Complex<f64>,
+    /// The critical pair (see [`pd_test`], [`ns_test`]).
+    pair: [nalgebra::Complex<f64>; 2],
     u: Vec<f64>,
 }
 
@@ -944,21 +1033,18 @@ impl<S: System + Clone> FloquetCurve<S> {
         let values = &st.multipliers.values;
         log::trace!("multipliers at Omega = {omega}, p = {p}: {values:?}");
         let found = match self.condition {
-            FloquetCondition::PeriodDoubling => values
-                .iter()
-                .filter(|m| m.im.abs() <= 1e-9 * m.norm().max(1.0))
-                .min_by(|a, b| (**a + 1.0).norm().total_cmp(&(**b + 1.0).norm()))
-                .map(|m| (m.re + 1.0, *m)),
-            FloquetCondition::NeimarkSacker => values
-                .iter()
-                .filter(|m| m.im > 1e-6)
-                .min_by(|a, b| (a.norm() - 1.0).abs().total_cmp(&(b.norm() - 1.0).abs()))
-                .map(|m| (m.norm_sqr() - 1.0, *m)),
+            FloquetCondition::PeriodDoubling => pd_test(values),
+            FloquetCondition::NeimarkSacker => ns_test(values),
         };
-        let Some((psi, multiplier)) = found else {
+        let Some((psi, pair)) = found else {
             return Err(ContError::Singular { lambda: p });
         };
-        Ok(Analysed { psi, multiplier, u })
+        Ok(Analysed {
+            psi,
+            multiplier: pair[0],
+            pair,
+            u,
+        })
     }
 }
 
@@ -1057,6 +1143,9 @@ pub struct FloquetPoint {
     pub omega: f64,
     /// The critical multiplier.
     pub multiplier: nalgebra::Complex<f64>,
+    /// The critical pair: the multiplier nearest `-1` and the next nearest (PD), the pair
+    /// whose product is 1 (NS).
+    pub pair: [nalgebra::Complex<f64>; 2],
     /// The orbit's coefficients.
     pub u: Vec<f64>,
 }
@@ -1143,6 +1232,11 @@ pub struct Corner {
 /// An NS curve that stops with its pair's angle within this of 0 or pi (rad) ends at a 1:1 or
 /// 1:2 resonance.
 const STRONG_END: f64 = 0.05;
+
+/// Within this of each other's point (`-1` or `+1`), two multipliers are a double one (a
+/// 1:2 or 1:1 resonance): a double multiplier's error is about the square root of a simple
+/// one's, some 1e-5.
+const DOUBLE: f64 = 1e-3;
 
 /// Samples of the test function on the circle round a kink.
 const CIRCLE_SAMPLES: usize = 48;
@@ -1348,14 +1442,17 @@ pub fn trace_floquet<S: System + Clone>(
     let mut c = Continuation::new(problem, &[omega0], p0, direction, settings)?;
     let point = |c: &mut Continuation<FloquetCurve<S>>, q: &Point| -> Option<FloquetPoint> {
         let (w, p) = (q.u[0], q.lambda);
-        let (_, m) = c.problem_mut().evaluate(w, p, true).ok()?;
+        let a = c.problem_mut().analysed(w, p, true).ok()?;
         Some(FloquetPoint {
             parameter: p,
             omega: w,
-            multiplier: m,
-            u: c.problem().u.clone(),
+            multiplier: a.multiplier,
+            pair: a.pair,
+            u: a.u,
         })
     };
+    // Half the trace of M on the critical pair's plane: +1 at a 1:1 resonance, -1 at 1:2.
+    let kappa = |pair: &[nalgebra::Complex<f64>; 2]| 0.5 * (pair[0] + pair[1]).re;
     let mut last = c.current().clone();
     let Some(first) = point(&mut c, &last) else {
         return Err(ContError::Singular { lambda: p0 });
@@ -1378,6 +1475,69 @@ pub fn trace_floquet<S: System + Clone>(
                     }
                     break CurveEnd::Failed("the critical multiplier left its kind".into());
                 };
+                // A 1:1 or 1:2 resonance on an NS curve: half the pair's trace crosses +1 or
+                // -1, and beyond it the pair is real (a neutral saddle, no NS point). The
+                // curve ends there: the rest of this step is cut at the located point.
+                let (mut q, mut fp) = (q, fp);
+                let mut strong = None;
+                if ns {
+                    let before = kappa(&points.last().expect("a point").pair);
+                    for (order, target) in [(1u32, 1.0), (2, -1.0)] {
+                        let (ga, gb) = (before - target, kappa(&fp.pair) - target);
+                        if ga * gb >= 0.0 {
+                            continue;
+                        }
+                        let located =
+                            c.locate::<ContError>(&last, &q, ga, gb, p_tolerance, |c, x| {
+                                let a = c.problem_mut().analysed(x.u[0], x.lambda, false)?;
+                                Ok(kappa(&a.pair) - target)
+                            });
+                        let Some((at, ok, afp)) = located
+                            .ok()
+                            .and_then(|(at, _, ok)| point(&mut c, &at).map(|f| (at, ok, f)))
+                        else {
+                            break;
+                        };
+                        resonances.push(Resonance {
+                            order,
+                            parameter: afp.parameter,
+                            omega: afp.omega,
+                            located: ok,
+                            orbit: afp.u.clone(),
+                        });
+                        strong = Some((order, ok, angle(&afp.multiplier).abs()));
+                        (q, fp) = (at, afp);
+                        break;
+                    }
+                } else {
+                    // A 1:2 resonance on a PD curve: the next multiplier crosses -1 there too
+                    // (the pair's product passes 1); the curve goes on.
+                    let g = |pair: &[nalgebra::Complex<f64>; 2]| (pair[0] * pair[1]).re - 1.0;
+                    let (ga, gb) = (g(&points.last().expect("a point").pair), g(&fp.pair));
+                    if ga * gb < 0.0 {
+                        let located =
+                            c.locate::<ContError>(&last, &q, ga, gb, p_tolerance, |c, x| {
+                                let a = c.problem_mut().analysed(x.u[0], x.lambda, false)?;
+                                Ok(g(&a.pair))
+                            });
+                        if let Ok((at, _, ok)) = located {
+                            let found = c.problem_mut().analysed(at.u[0], at.lambda, false);
+                            // Not where the next nearest multiplier merely changed (two
+                            // others equally far from -1 on either side of it).
+                            if let Some(a) = found.ok().filter(|a| {
+                                a.pair.iter().all(|m| (m + 1.0).norm() < DOUBLE)
+                            }) {
+                                resonances.push(Resonance {
+                                    order: 2,
+                                    parameter: at.lambda,
+                                    omega: at.u[0],
+                                    located: ok,
+                                    orbit: a.u,
+                                });
+                            }
+                        }
+                    }
+                }
                 if let Some((at, ok)) = turning_point(&mut c, &last, &q, p_tolerance) {
                     let orbit = c.problem_mut().orbit_at(at.u[0], at.lambda);
                     turning.push(TurningPoint {
@@ -1445,6 +1605,13 @@ pub fn trace_floquet<S: System + Clone>(
                 if outside {
                     break CurveEnd::LeftWindow {
                         omega: points.last().expect("a point").omega,
+                    };
+                }
+                if let Some((order, located, angle)) = strong {
+                    break CurveEnd::Resonance {
+                        order,
+                        angle,
+                        located,
                     };
                 }
                 if let Some(end) = c.termination().and_then(curve_end) {
@@ -1581,7 +1748,11 @@ pub fn trace_floquet<S: System + Clone>(
                     {
                         resonances.push(Resonance::at_end(order, lp));
                     }
-                    CurveEnd::Resonance { order, angle: a }
+                    CurveEnd::Resonance {
+                        order,
+                        angle: a,
+                        located: false,
+                    }
                 }
                 None => end,
             }

@@ -63,7 +63,12 @@ fn end_label(e: &CurveEnd, param: &str) -> String {
         CurveEnd::ParameterBound { parameter } => format!("reached {param} = {parameter}"),
         CurveEnd::Closed => "closed".into(),
         CurveEnd::MaxSteps => "step limit".into(),
-        CurveEnd::Resonance { order, angle } => format!(
+        CurveEnd::Resonance {
+            order,
+            located: true,
+            ..
+        } => format!("a 1:{order} resonance (beyond it the pair is real: a neutral saddle)"),
+        CurveEnd::Resonance { order, angle, .. } => format!(
             "a 1:{order} resonance (the pair's angle {angle:.4} rad at the last point, where the steps stopped)"
         ),
         CurveEnd::Failed(m) => format!("failed: {m}"),

@@ -123,8 +123,18 @@ pub struct Codim2 {
 /// `kind` ([`Codim2::multipliers`]), as `branches` picks them at its special points.
 fn critical(m: &Multipliers, kind: CurveKind, what: &str) -> Vec<Complex<f64>> {
     let of = |k: SpecialKind| cont::branches::critical(k, m);
-    if what == "fold-flip" {
-        return vec![of(SpecialKind::Fold), of(SpecialKind::PeriodDoubling)];
+    // The two multipliers nearest `target` (a double one at a 1:1 or 1:2 resonance).
+    let double = |target: f64| {
+        let mut v = m.values.clone();
+        v.sort_by(|a, b| (a - target).norm().total_cmp(&(b - target).norm()));
+        v.truncate(2);
+        v
+    };
+    match what {
+        "fold-flip" => return vec![of(SpecialKind::Fold), of(SpecialKind::PeriodDoubling)],
+        "resonance-1:1" => return double(1.0),
+        "resonance-1:2" => return double(-1.0),
+        _ => {}
     }
     match kind {
         CurveKind::Fold => vec![of(SpecialKind::Fold)],
