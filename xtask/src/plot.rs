@@ -1043,7 +1043,7 @@ pub fn chart_plots(
                 .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], col.stroke_width(2)));
             // The codimension-2 points: turning points (discs, labelled with the curve and
             // the parameter), corners (squares), strong resonances (triangles, labelled 1:k)
-            // and fold-flips (crosses). A corner that turns is drawn once, as its turn.
+            // fold-flips (crosses) and degenerate PDs (circles, "GPD"). A corner that turns is drawn once, as its turn.
             for t in &k.codim2 {
                 let at = EmptyElement::at((t.omega, t.parameter));
                 let font = ("sans-serif", 14).into_font();
@@ -1057,6 +1057,9 @@ pub fn chart_plots(
                     "fold-flip" => chart.draw_series([at
                         + Cross::new((0, 0), 6, BLACK.stroke_width(2))
                         + Text::new("fold-flip".to_string(), (9, 4), font)]),
+                    "degenerate-pd" => chart.draw_series([at
+                        + Circle::new((0, 0), 6, BLACK.stroke_width(2))
+                        + Text::new("GPD".to_string(), (9, 4), font)]),
                     resonance => chart.draw_series([at
                         + TriangleMarker::new((0, 0), 7, BLACK.filled())
                         + Text::new(

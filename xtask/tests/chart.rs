@@ -690,7 +690,14 @@ fn ns_curves_have_their_strong_resonances_where_one_parameter_runs_find_them() {
         }
     }
     assert_eq!(seen, 4, "two 1:3 and two 1:4 resonances inside the window");
-    let ones = codim2(&c, "resonance-1:1");
+    let ns_ids: Vec<&serde_json::Value> = curves
+        .iter()
+        .filter(|k| k["kind"] == "ns")
+        .map(|k| &k["id"])
+        .collect();
+    let all_ones = codim2(&c, "resonance-1:1");
+    let (ones, on_folds): (Vec<&serde_json::Value>, Vec<&serde_json::Value>) =
+        all_ones.iter().partition(|r| ns_ids.contains(&&r["curve"]));
     assert_eq!(ones.len(), 1, "{ones:?}");
     let one = ones[0];
     let ends: Vec<&str> = curves
@@ -739,5 +746,241 @@ fn ns_curves_have_their_strong_resonances_where_one_parameter_runs_find_them() {
     assert!(
         off < 1e-3,
         "the 1:1 point is {off} from the nearest fold curve"
+    );
+    // The fold curve locates it, where a second multiplier crosses +1: next to the NS
+    // curve's end, with a double +1.
+    let twin = on_folds
+        .iter()
+        .find(|r| {
+            (r["parameter"].as_f64().unwrap() - f).abs() < 1e-4
+                && (r["omega"].as_f64().unwrap() - w).abs() < 1e-4
+        })
+        .unwrap_or_else(|| panic!("no 1:1 on a fold curve next to ({f}, {w}): {on_folds:?}"));
+    assert_eq!(twin["located"], true);
+    for m in twin["multipliers"].as_array().unwrap() {
+        let (re, im) = (m["re"].as_f64().unwrap(), m["im"].as_f64().unwrap());
+        assert!((re - 1.0).abs() < 1e-5 && im.abs() < 1e-5, "{m}");
+    }
+}
+
+/// The Omega of the special points of `kind` on the branches of period `period` of the
+/// diagram `d`.
+fn specials_of(d: &serde_json::Value, kind: &str, period: u64) -> Vec<f64> {
+    let periods: std::collections::HashMap<&str, u64> = d["branches"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|b| (b["id"].as_str().unwrap(), b["period"].as_u64().unwrap()))
+        .collect();
+    d["special_points"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|s| s["kind"] == kind && periods[s["branch"].as_str().unwrap()] == period)
+        .map(|s| s["omega"].as_f64().unwrap())
+        .collect()
+}
+
+/// 1:2 resonances where NS curves meet PD curves, on a linear 2-dof system with a circulatory
+/// (follower) stiffness and a parametric spring, charted in a damping: the trivial orbit
+/// loses stability by flutter (NS) outside the principal parametric tongue and by PD inside
+/// it. Each NS curve ends at a located 1:2 point, with the pair at -1 double, and the PD
+/// curve it meets is followed through it and finds the same point as the place where a
+/// second multiplier crosses -1. Before, the NS curves ended at their last point with the
+/// pair complex, and the PD curves crawled to the step limit short of it (the multiplier
+/// nearest -1 alone behaves like a square root there).
+#[test]
+fn ns_curves_end_at_one_to_two_resonances_on_the_pd_curves() {
+    let tmp = tempfile::tempdir().unwrap();
+    let model = serde_json::json!({
+        "schema": "hbcont.model", "schema_version": 1,
+        "dofs": ["x", "y"],
+        "mass": { "diagonal": [1.0, 1.0] },
+        "damping": { "diagonal": [0.1005, 0.1] },
+        "stiffness": { "dense": [[0.8, 0.1], [-0.1, 1.0]] },
+        "elements": [
+            { "type": "linear_spring", "direction": { "x": 1.0 }, "stiffness": 0.2,
+              "modulation": [ { "k": 1, "cos": 0.5 } ] }
+        ],
+        "omega": { "min": 1.5, "max": 2.5 }
+    });
+    let file = tmp.path().join("flutter.json");
+    std::fs::write(&file, serde_json::to_vec(&model).unwrap()).unwrap();
+    let c = chart_of(
+        &tmp.path().join("chart"),
+        &[
+            "--model",
+            file.to_str().unwrap(),
+            "--param",
+            "/damping/diagonal/0",
+            "--param-min",
+            "0.09",
+            "--param-max",
+            "0.12",
+            "--max-period",
+            "1",
+        ],
+    );
+    let curves = c["curves"].as_array().unwrap();
+    let kind_of = |id: &serde_json::Value| {
+        curves.iter().find(|k| &k["id"] == id).unwrap()["kind"]
+            .as_str()
+            .unwrap()
+            .to_string()
+    };
+    let ones = codim2(&c, "resonance-1:2");
+    let on_ns: Vec<_> = ones
+        .iter()
+        .filter(|r| kind_of(&r["curve"]) == "ns")
+        .collect();
+    let on_pd: Vec<_> = ones
+        .iter()
+        .filter(|r| kind_of(&r["curve"]) == "pd")
+        .collect();
+    assert_eq!(on_ns.len(), 2, "{ones:?}");
+    assert_eq!(on_pd.len(), 2, "{ones:?}");
+    for r in &on_ns {
+        assert_eq!(r["located"], true);
+        let (p, w) = (
+            r["parameter"].as_f64().unwrap(),
+            r["omega"].as_f64().unwrap(),
+        );
+        // The NS curve ends there.
+        let k = curves.iter().find(|k| k["id"] == r["curve"]).unwrap();
+        let ends: Vec<&str> = k["ends"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|e| e.as_str().unwrap())
+            .collect();
+        assert!(
+            ends.iter()
+                .any(|e| e.starts_with("a 1:2 resonance (beyond")),
+            "{ends:?}"
+        );
+        // The same point on a PD curve, found by a different test function.
+        let twin = on_pd
+            .iter()
+            .find(|q| (q["omega"].as_f64().unwrap() - w).abs() < 1e-6)
+            .unwrap_or_else(|| panic!("no 1:2 on a PD curve at Omega = {w}: {on_pd:?}"));
+        assert!(
+            (twin["parameter"].as_f64().unwrap() - p).abs() < 1e-8,
+            "{r} {twin}"
+        );
+        for q in [*r, *twin] {
+            for m in q["multipliers"].as_array().unwrap() {
+                let (re, im) = (m["re"].as_f64().unwrap(), m["im"].as_f64().unwrap());
+                assert!((re + 1.0).abs() < 1e-4 && im.abs() < 1e-4, "{m}");
+            }
+        }
+        // One-parameter runs short of it: their NS and PD points next to it close in on
+        // each other, linearly (the curves cross), at the located point.
+        let mut gaps = Vec::new();
+        let offsets = [4e-4, 1e-4];
+        for (i, d) in offsets.into_iter().enumerate() {
+            let mut m = model.clone();
+            m["damping"]["diagonal"][0] = serde_json::json!(p - d);
+            let (lo, hi) = (format!("{}", w - 0.03), format!("{}", w + 0.03));
+            let dg = diagram_of(
+                tmp.path(),
+                &format!("near-{w:.3}-{i}"),
+                &m,
+                &["--max-period", "1", "--omega-min", &lo, "--omega-max", &hi],
+            );
+            let nearest = |kind: &str| {
+                specials_of(&dg, kind, 1)
+                    .into_iter()
+                    .min_by(|a, b| (a - w).abs().total_cmp(&(b - w).abs()))
+                    .unwrap_or_else(|| panic!("no {kind} point near {w} at {}", p - d))
+            };
+            gaps.push((nearest("ns") - nearest("pd")).abs());
+        }
+        let merge = p - offsets[0] + (offsets[0] - offsets[1]) * gaps[0] / (gaps[0] - gaps[1]);
+        assert!(
+            (merge - p).abs() < 5e-5,
+            "gaps {gaps:?}: they close at {merge}, the 1:2 point at {p}"
+        );
+    }
+}
+
+/// A degenerate period doubling (GPD) on the bearing's clearance chart: the fold curve of the
+/// period-2 orbits born at the period-1 PD near 915 rad/s ends where their odd harmonics
+/// vanish, on the period-1 PD curve, where that PD changes from sub- to supercritical. A
+/// one-parameter run short of it finds the period-2 fold next to the PD point, closer by the
+/// square of the distance (the fold of a subcritical PD's branch shrinks onto it like that).
+/// Before, the curve went on through that point onto the orbits shifted by half their
+/// period and traced itself a second time.
+#[test]
+fn the_period_two_fold_curve_ends_at_a_degenerate_period_doubling() {
+    let tmp = tempfile::tempdir().unwrap();
+    let file = tmp.path().join("b.json");
+    std::fs::write(
+        &file,
+        serde_json::to_vec(&bearing_with("clearance", 1.155e-5)).unwrap(),
+    )
+    .unwrap();
+    let c = chart_of(
+        &tmp.path().join("chart"),
+        &[
+            "--model",
+            file.to_str().unwrap(),
+            "--param",
+            "/clearance",
+            "--param-min",
+            "1.14e-5",
+            "--param-max",
+            "1.17e-5",
+            "--omega-min",
+            "880",
+            "--omega-max",
+            "950",
+        ],
+    );
+    let gpd = codim2(&c, "degenerate-pd");
+    assert_eq!(gpd.len(), 1, "{gpd:?}");
+    let (p, w) = (
+        gpd[0]["parameter"].as_f64().unwrap(),
+        gpd[0]["omega"].as_f64().unwrap(),
+    );
+    let k = c["curves"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|k| k["id"] == gpd[0]["curve"])
+        .unwrap();
+    assert_eq!(k["kind"], "fold");
+    assert_eq!(k["period"], 2);
+    assert!(
+        k["ends"].as_array().unwrap().iter().any(|e| e
+            .as_str()
+            .unwrap()
+            .starts_with("a degenerate period doubling")),
+        "{k}"
+    );
+    let mut gaps = Vec::new();
+    let offsets = [3e-8, 1e-8];
+    for (i, d) in offsets.into_iter().enumerate() {
+        let dg = diagram_of(
+            tmp.path(),
+            &format!("short-{i}"),
+            &bearing_with("clearance", p - d),
+            &["--omega-min", "880", "--omega-max", "950"],
+        );
+        let nearest = |kind: &str, period: u64| {
+            specials_of(&dg, kind, period)
+                .into_iter()
+                .min_by(|a, b| (a - w).abs().total_cmp(&(b - w).abs()))
+                .unwrap_or_else(|| panic!("no {kind} point near {w} at {}", p - d))
+        };
+        gaps.push((nearest("fold", 2) - nearest("pd", 1)).abs());
+    }
+    // The order of the closing, and where it closes.
+    let order = (gaps[0] / gaps[1]).ln() / (offsets[0] / offsets[1]).ln();
+    assert!((order - 2.0).abs() < 0.2, "gaps {gaps:?}: order {order}");
+    let (r0, r1) = (gaps[0].sqrt(), gaps[1].sqrt());
+    let merge = p - offsets[0] + (offsets[0] - offsets[1]) * r0 / (r0 - r1);
+    assert!(
+        (merge - p).abs() < 1e-9,
+        "gaps {gaps:?}: they close at {merge}, the GPD at {p}"
     );
 }

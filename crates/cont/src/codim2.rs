@@ -444,6 +444,14 @@ pub enum CurveEnd {
         /// Whether the last point is the resonance, located to the parameter tolerance.
         located: bool,
     },
+    /// The orbits' odd harmonics vanished: the period-`nu` orbits became orbits of period
+    /// `nu / 2` at a degenerate period doubling of those (a GPD point, where the PD changes
+    /// from super- to subcritical and the period-`nu` fold curve ends on their PD curve);
+    /// beyond it the curve would retrace itself on the orbits shifted by half their period.
+    PeriodHalved {
+        /// Whether the point was located to the parameter tolerance.
+        located: bool,
+    },
     /// The continuation failed (with its message).
     Failed(String),
 }
@@ -473,16 +481,29 @@ pub struct HalfCurve {
     pub turning: Vec<TurningPoint>,
     /// Its points located exactly at the requested parameter values (`marks`), in order.
     pub marked: Vec<CurvePoint>,
-    /// Where the caller's test function changes sign along it, located to the parameter
-    /// tolerance (on a fold curve with `det(M + I)`: its fold-flip points).
-    pub flips: Vec<TurningPoint>,
+    /// Where the caller's test functions change sign along it, located to the parameter
+    /// tolerance (on a fold curve: its fold-flip and 1:1 points).
+    pub sign_changes: Vec<SignChange>,
+    /// Where it ended at a degenerate period doubling of the orbits of half its period
+    /// ([`CurveEnd::PeriodHalved`]; its last point).
+    pub halved: Option<TurningPoint>,
     /// Why it ended.
     pub end: CurveEnd,
 }
 
-/// A test function of a curve's points, `(p, Omega, u) -> value` (`None` where it cannot be
-/// evaluated), whose sign changes [`trace`] locates.
-pub type PointTest<'a> = &'a mut dyn FnMut(f64, f64, &[f64]) -> Option<f64>;
+/// Test functions of a curve's points, `(p, Omega, u) -> values` (`None` where they cannot
+/// be evaluated), whose sign changes [`trace`] locates, each value on its own.
+pub type PointTest<'a> = &'a mut dyn FnMut(f64, f64, &[f64]) -> Option<Vec<f64>>;
+
+/// Where one of [`trace`]'s test functions changes sign.
+#[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
+pub struct SignChange {
+    /// Which value of the test.
+    pub test: usize,
+    /// The point, located to the parameter tolerance (or not: `located`).
+    pub at: TurningPoint,
+}
 
 /// How a curve ends when the continuation stops for `reason` (`None`: it did not stop by
 /// itself).
@@ -522,6 +543,87 @@ fn turning_point<P: engine::Problem>(
     .map(|(at, _, ok)| (at, ok))
 }
 
+/// Where the step to `q` (orbit `u_q` at `(p_q, Omega_q)`) of a curve of period-2 (4, ...)
+/// orbits, whose last points are `points`, passes a point where their odd harmonics
+/// (indices `odd`) vanish: the orbit became one of half the period. Their projection on the
+/// last point's odd harmonics changes sign there: beyond it the curve goes on on the orbits
+/// shifted by half the period, whose odd harmonics are the negatives.
+///
+/// There the curve crosses the curve of the half-period orbits' PD points, which also solve
+/// the fold system (their odd-harmonic block is singular): a branch point, where the
+/// corrector does not converge, so the point is not located by corrections. By the symmetry
+/// `(Omega, p, u_even)` are even functions of the odd harmonics' amplitude `n`; they are
+/// extrapolated to `n = 0` from the last point and `q` (on either side, `n^2` linear), and
+/// the extrapolation from the last two points says how accurate that is (`located` where
+/// the two agree in p to `p_tolerance`). `None` where the sign does not change or there are
+/// fewer than two points.
+fn period_halving(
+    points: &[CurvePoint],
+    q: &CurvePoint,
+    odd: &[usize],
+    p_tolerance: f64,
+) -> Option<CurvePoint> {
+    let [.., b, a] = points else { return None };
+    let dot = odd.iter().map(|&i| q.u[i] * a.u[i]).sum::<f64>();
+    if !(dot < 0.0) {
+        return None;
+    }
+    let h = odd_zero(a, q, odd);
+    let check = odd_zero(a, b, odd).parameter;
+    Some(CurvePoint {
+        tangent_parameter: if (h.parameter - check).abs() <= p_tolerance {
+            0.0
+        } else {
+            f64::NAN
+        },
+        ..h
+    })
+}
+
+/// The squared norm of the odd harmonics (indices `odd`) of a curve point's orbit.
+fn odd_norm2(x: &CurvePoint, odd: &[usize]) -> f64 {
+    odd.iter().map(|&i| x.u[i] * x.u[i]).sum()
+}
+
+/// `(p, Omega, u)` extrapolated to vanishing odd harmonics (indices `odd`) from the curve
+/// points `a` and `b`, linearly in their squared norm, with the odd harmonics set to zero.
+fn odd_zero(a: &CurvePoint, b: &CurvePoint, odd: &[usize]) -> CurvePoint {
+    let (na, nb) = (odd_norm2(a, odd), odd_norm2(b, odd));
+    let at_zero = |ya: f64, yb: f64| (ya * nb - yb * na) / (nb - na);
+    let mut u: Vec<f64> = a.u.iter().zip(&b.u).map(|(&x, &y)| at_zero(x, y)).collect();
+    for &i in odd {
+        u[i] = 0.0;
+    }
+    CurvePoint {
+        parameter: at_zero(a.parameter, b.parameter),
+        omega: at_zero(a.omega, b.omega),
+        u,
+        tangent_parameter: f64::NAN,
+    }
+}
+
+/// Where a curve of period-2 (4, ...) orbits whose last points are `points` stopped short of
+/// the point where their odd harmonics (indices `odd`) vanish (the corrector fails next to
+/// that branch point, see [`period_halving`]): their squared norm at the last point below a
+/// hundredth of its largest along the curve, and falling; that point extrapolated from the
+/// last point and the last where the squared norm was four times larger (not located).
+fn halving_short_of(points: &[CurvePoint], odd: &[usize]) -> Option<CurvePoint> {
+    let [.., a] = points else { return None };
+    let largest = points.iter().map(|x| odd_norm2(x, odd)).fold(0.0, f64::max);
+    let na = odd_norm2(a, odd);
+    if !(na < 1e-2 * largest) {
+        return None;
+    }
+    // The extrapolation from the last point where the squared norm was four times larger
+    // (the last few points may lie within the shrinking steps' noise of each other): the
+    // norm fell on the way to the end.
+    let b = points
+        .iter()
+        .rev()
+        .find(|x| odd_norm2(x, odd) >= 4.0 * na)?;
+    Some(odd_zero(a, b, odd))
+}
+
 /// Whether the step from `a` to `b` passes the parameter value `v` (or ends on it).
 fn passes(a: &Point, b: &Point, v: f64) -> bool {
     (a.lambda - v) * (b.lambda - v) < 0.0 || b.lambda == v
@@ -531,7 +633,8 @@ fn passes(a: &Point, b: &Point, v: f64) -> bool {
 /// (`+1` or `-1` in p) within `settings`' parameter bounds and the Omega window
 /// `[omega_min, omega_max]`, locating its turning points in p to `p_tolerance`, a point
 /// exactly at each value of `marks` it passes (to `p_tolerance`), and, with `test`, the sign
-/// changes of `test` between its points (to `p_tolerance`; [`HalfCurve::flips`]).
+/// changes of `test`'s values between its points (to `p_tolerance`;
+/// [`HalfCurve::sign_changes`]).
 ///
 /// # Errors
 /// The start does not converge on the defining system.
@@ -576,16 +679,43 @@ pub fn trace<S: System + Clone>(
     let mut points = vec![point(&c, &last)];
     let mut turning = Vec::new();
     let mut marked = Vec::new();
-    let mut flips = Vec::new();
-    let tested = |t: &mut Option<PointTest<'_>>, cp: &CurvePoint| -> f64 {
+    let mut sign_changes = Vec::new();
+    let tested = |t: &mut Option<PointTest<'_>>, cp: &CurvePoint| -> Vec<f64> {
         t.as_mut()
             .and_then(|f| f(cp.parameter, cp.omega, &cp.u))
-            .unwrap_or(f64::NAN)
+            .unwrap_or_default()
     };
     let mut g_last = tested(&mut test, &points[0]);
+    // The odd harmonics of period-2 (4, ...) orbits, which vanish where they become orbits of
+    // half the period.
+    let odd = (c.problem().hb.period() > 1).then(|| odd_indices(c.problem().hb.layout()));
+    let mut halved = None;
     let end = loop {
         match c.step() {
             Ok(StepOutcome::Point(q)) => {
+                let halving = odd
+                    .as_ref()
+                    .and_then(|odd| period_halving(&points, &point(&c, &q), odd, p_tolerance));
+                if let Some(h) = halving {
+                    let located = h.tangent_parameter == 0.0;
+                    log::info!(
+                        "curve: the orbits' odd harmonics vanish at p = {}, Omega = {} (located: {located})",
+                        h.parameter,
+                        h.omega
+                    );
+                    halved = Some(TurningPoint {
+                        parameter: h.parameter,
+                        omega: h.omega,
+                        located,
+                        orbit: h.u.clone(),
+                    });
+                    points.push(CurvePoint {
+                        tangent_parameter: 0.0,
+                        ..h
+                    });
+                    break CurveEnd::PeriodHalved { located };
+                }
+
                 log::debug!(
                     "curve point p = {}, Omega = {}: {} corrector iterations, next ds {:.3e}",
                     q.lambda,
@@ -611,19 +741,24 @@ pub fn trace<S: System + Clone>(
                 }
                 let cp = point(&c, &q);
                 let g = tested(&mut test, &cp);
-                if g * g_last < 0.0 {
-                    let located =
-                        c.locate::<ContError>(&last, &q, g_last, g, p_tolerance, |c, x| {
-                            let xp = point(c, x);
-                            Ok(tested(&mut test, &xp))
-                        });
+                for (i, (&ga, &gb)) in g_last.iter().zip(&g).enumerate() {
+                    if ga * gb >= 0.0 {
+                        continue;
+                    }
+                    let located = c.locate::<ContError>(&last, &q, ga, gb, p_tolerance, |c, x| {
+                        let xp = point(c, x);
+                        Ok(tested(&mut test, &xp).get(i).copied().unwrap_or(f64::NAN))
+                    });
                     if let Ok((at, _, ok)) = located {
                         let xp = point(&c, &at);
-                        flips.push(TurningPoint {
-                            parameter: xp.parameter,
-                            omega: xp.omega,
-                            located: ok,
-                            orbit: xp.u,
+                        sign_changes.push(SignChange {
+                            test: i,
+                            at: TurningPoint {
+                                parameter: xp.parameter,
+                                omega: xp.omega,
+                                located: ok,
+                                orbit: xp.u,
+                            },
                         });
                     }
                 }
@@ -642,14 +777,35 @@ pub fn trace<S: System + Clone>(
                 }
             }
             Ok(StepOutcome::Done(reason)) => break curve_end(reason).unwrap_or(CurveEnd::MaxSteps),
-            Err(e) => break CurveEnd::Failed(e.to_string()),
+            Err(e) => {
+                if let Some(h) = odd.as_ref().and_then(|odd| halving_short_of(&points, odd)) {
+                    log::info!(
+                        "curve: stopped short of where the orbits' odd harmonics vanish, extrapolated to p = {}, Omega = {} ({e})",
+                        h.parameter,
+                        h.omega
+                    );
+                    halved = Some(TurningPoint {
+                        parameter: h.parameter,
+                        omega: h.omega,
+                        located: false,
+                        orbit: h.u.clone(),
+                    });
+                    points.push(CurvePoint {
+                        tangent_parameter: 0.0,
+                        ..h
+                    });
+                    break CurveEnd::PeriodHalved { located: false };
+                }
+                break CurveEnd::Failed(e.to_string());
+            }
         }
     };
     Ok(HalfCurve {
         points,
         turning,
         marked,
-        flips,
+        sign_changes,
+        halved,
         end,
     })
 }
@@ -687,7 +843,7 @@ fn pd_test(values: &[nalgebra::Complex<f64>]) -> Option<(f64, [nalgebra::Complex
 
 /// The two multipliers nearest `target` (the nearer first; a complex one's conjugate second),
 /// or `None` when there are fewer than two.
-fn nearest_two(
+pub fn nearest_two(
     values: &[nalgebra::Complex<f64>],
     target: f64,
 ) -> Option<[nalgebra::Complex<f64>; 2]> {
@@ -1236,7 +1392,7 @@ const STRONG_END: f64 = 0.05;
 /// Within this of each other's point (`-1` or `+1`), two multipliers are a double one (a
 /// 1:2 or 1:1 resonance): a double multiplier's error is about the square root of a simple
 /// one's, some 1e-5.
-const DOUBLE: f64 = 1e-3;
+pub const DOUBLE: f64 = 1e-3;
 
 /// Samples of the test function on the circle round a kink.
 const CIRCLE_SAMPLES: usize = 48;
@@ -1524,9 +1680,10 @@ pub fn trace_floquet<S: System + Clone>(
                             let found = c.problem_mut().analysed(at.u[0], at.lambda, false);
                             // Not where the next nearest multiplier merely changed (two
                             // others equally far from -1 on either side of it).
-                            if let Some(a) = found.ok().filter(|a| {
-                                a.pair.iter().all(|m| (m + 1.0).norm() < DOUBLE)
-                            }) {
+                            if let Some(a) = found
+                                .ok()
+                                .filter(|a| a.pair.iter().all(|m| (m + 1.0).norm() < DOUBLE))
+                            {
                                 resonances.push(Resonance {
                                     order: 2,
                                     parameter: at.lambda,

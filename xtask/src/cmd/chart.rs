@@ -71,6 +71,10 @@ fn end_label(e: &CurveEnd, param: &str) -> String {
         CurveEnd::Resonance { order, angle, .. } => format!(
             "a 1:{order} resonance (the pair's angle {angle:.4} rad at the last point, where the steps stopped)"
         ),
+        CurveEnd::PeriodHalved { located } => format!(
+            "a degenerate period doubling{} (the orbits' odd harmonics vanish: they become orbits of half the period, whose PD changes from super- to subcritical there)",
+            if *located { "" } else { " (not located)" }
+        ),
         CurveEnd::Failed(m) => format!("failed: {m}"),
     }
 }

@@ -5,8 +5,8 @@
 use anyhow::{bail, Context, Result};
 use cont::branches::SpecialKind;
 use cont::codim2::{
-    trace, trace_floquet, Corner, CurveEnd, CurveKind, CurveProblem, FloquetCondition,
-    FloquetCurve, FloquetHalf, HalfCurve, Resonance, TurningPoint,
+    nearest_two, trace, trace_floquet, Corner, CurveEnd, CurveKind, CurveProblem, FloquetCondition,
+    FloquetCurve, FloquetHalf, HalfCurve, Resonance, TurningPoint, DOUBLE,
 };
 use cont::stability::{orbit_stability, StabilitySettings};
 use floquet::Multipliers;
@@ -121,6 +121,15 @@ pub struct Codim2 {
 
 /// The critical multipliers of `m` at a codimension-2 point of kind `what` on a curve of
 /// `kind` ([`Codim2::multipliers`]), as `branches` picks them at its special points.
+/// The tests of a fold curve's point: `det(M + I)` (fold-flips), the product of the two
+/// multipliers nearest +1 less 1 (1:1 resonances), and those two.
+#[derive(Debug, Clone, Copy)]
+struct FoldTests {
+    flip: f64,
+    double: f64,
+    pair: [Complex<f64>; 2],
+}
+
 fn critical(m: &Multipliers, kind: CurveKind, what: &str) -> Vec<Complex<f64>> {
     let of = |k: SpecialKind| cont::branches::critical(k, m);
     // The two multipliers nearest `target` (a double one at a 1:1 or 1:2 resonance).
@@ -441,7 +450,8 @@ impl Tracer<'_> {
 
     /// The codimension-2 points of a curve of `kind` (orbits of `hb`'s period and
     /// discretisation) with their critical multipliers: its turning points, resonances (and
-    /// fold-flips) and corners, in that order.
+    /// fold-flips), degenerate period doublings of the orbits of half the period (where a fold
+    /// curve of period-2 orbits ends) and corners, in that order.
     ///
     /// # Errors
     /// A model that does not rebuild, or multipliers that fail.
@@ -452,6 +462,7 @@ impl Tracer<'_> {
         turning: &[TurningPoint],
         resonances: &[Resonance],
         corners: &[Corner],
+        halved: &[TurningPoint],
     ) -> Result<Vec<Codim2>> {
         let mut hb_at = hb.clone();
         let mut point = |what: String,
@@ -506,6 +517,16 @@ impl Tracer<'_> {
                 r.parameter,
                 r.located,
                 &r.orbit,
+                None,
+            )?);
+        }
+        for h in halved {
+            out.push(point(
+                "degenerate-pd".into(),
+                h.omega,
+                h.parameter,
+                h.located,
+                &h.orbit,
                 None,
             )?);
         }
@@ -637,7 +658,7 @@ impl Tracer<'_> {
         let resonances = joined(&down.resonances, &up.resonances, false);
         let corners = joined(&down.corners, &up.corners, false);
         let codim2 = self
-            .codim2(hb, kind, &turning, &resonances, &corners)
+            .codim2(hb, kind, &turning, &resonances, &corners, &[])
             .map_err(|e| format!("{}: {e:#}", Self::what(kind, special, omega)))?;
         Ok(Curve {
             id,
@@ -670,15 +691,15 @@ impl Tracer<'_> {
         let kind = CurveKind::Fold;
         let (pmin, pmax) = self.req.range;
         let marks = self.curve_marks();
-        // The multipliers of every point, computed once by the fold-flip test as the curve
-        // is traced: `(p, Omega)` bits -> (the multiplier nearest +1, det(M + I)).
-        type Analysed = std::collections::HashMap<(u64, u64), (Complex<f64>, f64)>;
+        // The multipliers of every point, computed once by the tests as the curve is traced:
+        // `(p, Omega)` bits -> (the multiplier nearest +1, the tests).
+        type Analysed = std::collections::HashMap<(u64, u64), (Complex<f64>, FoldTests)>;
         let analysed: std::sync::Mutex<Analysed> = Default::default();
         let analyse = |hb_at: &mut HarmonicBalance<hb_core::models::Model>,
                        p: f64,
                        w: f64,
                        u: &[f64]|
-         -> Result<(Complex<f64>, f64)> {
+         -> Result<(Complex<f64>, FoldTests)> {
             if let Some(found) = analysed
                 .lock()
                 .ok()
@@ -698,16 +719,28 @@ impl Tracer<'_> {
                 .iter()
                 .fold(Complex::new(1.0, 0.0), |acc, m| acc * (m + 1.0))
                 .re;
+            // The product of the two multipliers nearest +1, less 1: on a fold curve (one of
+            // them +1) it changes sign where the other crosses +1 too, a 1:1 resonance (a
+            // double +1, where an NS curve ends), and where the next nearest merely changes.
+            let pair = nearest_two(values, 1.0).unwrap_or([Complex::new(f64::NAN, 0.0); 2]);
+            let tests = FoldTests {
+                flip: pd_test,
+                double: (pair[0] * pair[1]).re - 1.0,
+                pair,
+            };
             if let Ok(mut m) = analysed.lock() {
-                m.insert((p.to_bits(), w.to_bits()), (multiplier, pd_test));
+                m.insert((p.to_bits(), w.to_bits()), (multiplier, tests));
             }
-            Ok((multiplier, pd_test))
+            Ok((multiplier, tests))
         };
         let traced = both_ways(
             |dir| {
                 let mut hb_t = hb.clone();
-                let mut flip_test =
-                    |p: f64, w: f64, u: &[f64]| analyse(&mut hb_t, p, w, u).ok().map(|x| x.1);
+                let mut flip_test = |p: f64, w: f64, u: &[f64]| {
+                    analyse(&mut hb_t, p, w, u)
+                        .ok()
+                        .map(|(_, t)| vec![t.flip, t.double])
+                };
                 let problem = CurveProblem::new(
                     kind,
                     hb.clone(),
@@ -759,18 +792,31 @@ impl Tracer<'_> {
             .collect::<Result<Vec<_>>>()?;
         let path: Vec<(f64, f64)> = pts.iter().map(|p| (p.parameter, p.omega)).collect();
         let (marked, crossings) = self.split_crossings(marked, omega, &path);
-        let fold_flips: Vec<Resonance> = joined(&down.flips, &up.flips, false)
-            .into_iter()
-            .map(|f| Resonance {
-                order: 0,
+        // Fold-flips (order 0) and 1:1 resonances, where the pair nearest +1 is a double +1.
+        let mut fold_flips: Vec<Resonance> = Vec::new();
+        for c in joined(&down.sign_changes, &up.sign_changes, false) {
+            let f = c.at;
+            if c.test == 1 {
+                let (_, t) = analyse(&mut hb_at, f.parameter, f.omega, &f.orbit)?;
+                if !t.pair.iter().all(|m| (m - 1.0).norm() < DOUBLE) {
+                    continue;
+                }
+            }
+            fold_flips.push(Resonance {
+                order: c.test as u32,
                 parameter: f.parameter,
                 omega: f.omega,
                 located: f.located,
                 orbit: f.orbit,
-            })
-            .collect();
+            });
+        }
         let turning = joined(&down.turning, &up.turning, false);
-        let codim2 = self.codim2(hb, kind, &turning, &fold_flips, &[])?;
+        let halved: Vec<TurningPoint> = [&down.halved, &up.halved]
+            .into_iter()
+            .flatten()
+            .cloned()
+            .collect();
+        let codim2 = self.codim2(hb, kind, &turning, &fold_flips, &[], &halved)?;
         Ok(Ok(Curve {
             id,
             kind,

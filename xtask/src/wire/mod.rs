@@ -692,8 +692,13 @@ pub struct CurvePointJson {
 pub struct Codim2Json {
     /// `turning`; `resonance-1:1` .. `resonance-1:4` (a strong resonance on an NS curve:
     /// the pair's angle passes 2 pi / 3 or pi / 2, or the pair becomes real at +1 or -1,
-    /// which ends the curve); `fold-flip` (a multiplier crosses -1 on a fold curve:
-    /// where `det(M + I)` changes sign, located on the curve); `corner` (a PD or NS
+    /// which ends the curve, located where half the pair's trace crosses +1 or -1; a 1:2
+    /// also on the PD curve it meets, where a second multiplier crosses -1; a 1:1 also on a
+    /// fold curve, where a second multiplier crosses +1); `fold-flip` (a multiplier crosses
+    /// -1 on a fold curve: where `det(M + I)` changes sign, located on the curve);
+    /// `degenerate-pd` (a GPD point: the orbits of a period-2 fold curve become period-1
+    /// orbits at a PD of those, which changes there from super- to subcritical; the fold
+    /// curve ends there); `corner` (a PD or NS
     /// curve crosses a kink of its test function, where a contact appears or vanishes along
     /// the orbit, a grazing, and its direction jumps; given at the last point before the
     /// kink, `located` false; a corner where the curve turns back in the parameter is also a
@@ -709,7 +714,8 @@ pub struct Codim2Json {
     pub located: bool,
     /// The critical multipliers of the orbit there: nearest `+1` on a fold curve, nearest
     /// `-1` on a PD curve, the complex pair nearest the unit circle on an NS curve; at a
-    /// fold-flip the one nearest `+1` and the one nearest `-1`.
+    /// fold-flip the one nearest `+1` and the one nearest `-1`; at a 1:1 or 1:2 resonance
+    /// the two nearest `+1` or `-1`.
     pub multipliers: Vec<ComplexJson>,
     /// At a `corner`, with the event-driven AFT: the number of switching instants (contacts
     /// gained or lost) along the orbit at the last point before it and at the first point
