@@ -565,7 +565,7 @@ fn period_halving(
 ) -> Option<CurvePoint> {
     let [.., b, a] = points else { return None };
     let dot = odd.iter().map(|&i| q.u[i] * a.u[i]).sum::<f64>();
-    if !(dot < 0.0) {
+    if dot.is_nan() || dot >= 0.0 {
         return None;
     }
     let h = odd_zero(a, q, odd);
@@ -611,7 +611,7 @@ fn halving_short_of(points: &[CurvePoint], odd: &[usize]) -> Option<CurvePoint> 
     let [.., a] = points else { return None };
     let largest = points.iter().map(|x| odd_norm2(x, odd)).fold(0.0, f64::max);
     let na = odd_norm2(a, odd);
-    if !(na < 1e-2 * largest) {
+    if na.is_nan() || na >= 1e-2 * largest {
         return None;
     }
     // The extrapolation from the last point where the squared norm was four times larger
