@@ -957,6 +957,33 @@ fn the_period_two_fold_curve_ends_at_a_degenerate_period_doubling() {
             .starts_with("a degenerate period doubling")),
         "{k}"
     );
+    // On the period-1 PD curve through both PD points of the model's diagram (which did not
+    // start before: its corrector wandered in the multipliers' noise over the slow crossing),
+    // interpolated between its points (0.7 rad/s apart there).
+    let pd = c["curves"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|k| k["kind"] == "pd" && k["period"] == 1)
+        .expect("the period-1 PD curve");
+    assert_eq!(pd["through"], serde_json::json!(["pd-1", "pd-2"]));
+    let pts: Vec<(f64, f64)> = pd["points"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|q| {
+            (
+                q["parameter"].as_f64().unwrap(),
+                q["omega"].as_f64().unwrap(),
+            )
+        })
+        .collect();
+    let off = pts
+        .windows(2)
+        .filter(|s| (s[0].0 - p) * (s[1].0 - p) <= 0.0 && s[0].0 != s[1].0)
+        .map(|s| (s[0].1 + (p - s[0].0) / (s[1].0 - s[0].0) * (s[1].1 - s[0].1) - w).abs())
+        .fold(f64::INFINITY, f64::min);
+    assert!(off < 0.02, "the GPD is {off} rad/s from the PD curve");
     let mut gaps = Vec::new();
     let offsets = [3e-8, 1e-8];
     for (i, d) in offsets.into_iter().enumerate() {

@@ -826,6 +826,11 @@ pub enum FloquetCondition {
 /// an imaginary part of the order of the square root of its error).
 const REAL: f64 = 1e-6;
 
+/// The multipliers' scatter between nearby orbits (each solved by Newton to its tolerance),
+/// about 1e-10 on the bearing's orbits whatever the Floquet method's own error estimate: the
+/// floor of a Floquet curve's noise ([`FloquetCurve`]'s stall tolerance).
+const MULTIPLIER_NOISE: f64 = 1e-10;
+
 /// The PD curve's test function, `det(M + I) = prod (mu_i + 1)`, with the critical pair: the
 /// multiplier nearest `-1` and the next nearest (its conjugate when it is complex).
 ///
@@ -934,6 +939,8 @@ pub struct FloquetCurve<S> {
     /// The last Jacobian's `[Omega, p, psi, dpsi/dOmega, dpsi/dp]`: the next Jacobian's
     /// `psi`, after a Newton step, says how well the differences predicted it.
     last_newton: Option<[f64; 5]>,
+    /// The estimated error of the last Jacobian's `psi`.
+    last_noise: f64,
 }
 
 /// An orbit of a [`FloquetCurve`] with its tangents.
@@ -961,6 +968,8 @@ struct Analysed {
     multiplier: nalgebra::Complex<f64>,
     /// The critical pair (see [`pd_test`], [`ns_test`]).
     pair: [nalgebra::Complex<f64>; 2],
+    /// `psi`'s error from the multipliers' estimated error.
+    noise: f64,
     u: Vec<f64>,
 }
 
@@ -996,6 +1005,7 @@ impl<S: System + Clone> FloquetCurve<S> {
             anchor: None,
             fd_scale: 1.0,
             last_newton: None,
+            last_noise: 0.0,
         };
         c.prepare(p0)?;
         Ok(c)
@@ -1195,10 +1205,27 @@ impl<S: System + Clone> FloquetCurve<S> {
         let Some((psi, pair)) = found else {
             return Err(ContError::Singular { lambda: p });
         };
+        // d psi / d mu: the other factors of det(M + I) (PD), twice the pair's modulus (NS).
+        let sensitivity = match self.condition {
+            FloquetCondition::PeriodDoubling => {
+                let nearest = values
+                    .iter()
+                    .position(|m| *m == pair[0])
+                    .unwrap_or(usize::MAX);
+                values
+                    .iter()
+                    .enumerate()
+                    .filter(|(i, _)| *i != nearest)
+                    .map(|(_, m)| (m + 1.0).norm())
+                    .product::<f64>()
+            }
+            FloquetCondition::NeimarkSacker => 2.0 * pair[0].norm().max(pair[1].norm()),
+        };
         Ok(Analysed {
             psi,
             multiplier: pair[0],
             pair,
+            noise: st.accurate_error.unwrap_or(0.0).max(MULTIPLIER_NOISE) * sensitivity,
             u,
         })
     }
@@ -1216,8 +1243,32 @@ impl<S: System + Clone> engine::Problem for FloquetCurve<S> {
     /// within its noise; 1e-8 scaled (1e-7 rad/s on the bearing's charts) takes slopes down
     /// to a fifth of that one. Not more: next to a kink of `psi` the differences are no
     /// derivative, the steps stall at 1e-6 scaled with `psi` at 1e-6, off the curve.
-    fn stall_tolerance(&self) -> f64 {
-        1e-8
+    ///
+    /// Where the last Jacobian's `psi` is within four times its estimated error (the
+    /// multipliers' estimated error times `psi`'s sensitivity to them), the point is on the
+    /// curve to within that noise over the scaled gradient of `psi`, which may be more: the
+    /// tolerance is four times that, so a slower crossing still converges (the bearing's
+    /// period-1 PD points at 11.55 um: slope 5.7e-4 per rad/s, noise 1e-10, 2e-7 rad/s; and
+    /// next to a turning point of a curve, where `dpsi/dOmega` vanishes).
+    fn stall_tolerance(&self, u_scale: f64, lambda_scale: f64) -> f64 {
+        const FLOOR: f64 = 1e-8;
+        match self.last_newton {
+            Some([_, _, _, gw, gp]) if self.at_noise_floor() => {
+                let gradient = (gw * u_scale).hypot(gp * lambda_scale);
+                if gradient > 0.0 {
+                    FLOOR.max(4.0 * self.last_noise / gradient)
+                } else {
+                    FLOOR
+                }
+            }
+            _ => FLOOR,
+        }
+    }
+
+    /// `psi` at the last Jacobian within four times its estimated error.
+    fn at_noise_floor(&self) -> bool {
+        self.last_newton
+            .is_some_and(|[_, _, psi, _, _]| psi.abs() <= 4.0 * self.last_noise)
     }
 
     fn residual(&mut self, z: &[f64], p: f64, r: &mut [f64]) {
@@ -1238,7 +1289,10 @@ impl<S: System + Clone> engine::Problem for FloquetCurve<S> {
         // differences' (their bias, half a step times psi'', is then below the central
         // differences' own error; psi's noise, the multipliers' error of about 1e-9, is 1e-6 of
         // the differences): two analyses per Jacobian instead of four.
-        let base = self.evaluate(w, p, true).map_or(f64::NAN, |x| x.0);
+        let (base, noise) = self
+            .analysed(w, p, true)
+            .map_or((f64::NAN, 0.0), |a| (a.psi, a.noise));
+        self.last_noise = noise;
         // Where psi curves strongly within a difference step, the differences' bias (half a
         // step times psi'') slows the corrector to linear convergence: a Newton step no longer
         // than ten difference steps (a longer one fails by psi's own nonlinearity) that

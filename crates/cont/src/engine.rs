@@ -42,9 +42,16 @@ pub trait Problem {
     /// as converged (its step at least half the previous one, twice running): for a residual
     /// whose round-off floor lies above what [`Settings::tolerance`] asks of the step (a large
     /// model condensed onto a few dofs, whose linear part is ill-conditioned between its dense
-    /// resonances). Zero (the default): only the tolerance converges.
-    fn stall_tolerance(&self) -> f64 {
+    /// resonances). Zero (the default): only the tolerance converges. Asked after each
+    /// Jacobian, with the continuation's scales of the unknowns and of lambda.
+    fn stall_tolerance(&self, _u_scale: f64, _lambda_scale: f64) -> f64 {
         0.0
+    }
+    /// Whether the residual at the last Jacobian is at the problem's noise floor (a test
+    /// function computed to a known error): a step below [`stall_tolerance`](Self::stall_tolerance)
+    /// then converges at once, without waiting for the corrector to stop contracting.
+    fn at_noise_floor(&self) -> bool {
+        false
     }
 }
 
@@ -440,7 +447,6 @@ impl<P: Problem> Continuation<P> {
             iterations: it,
             residual_norm: res,
         };
-        let stall = self.problem.stall_tolerance();
         let (mut previous, mut before) = (f64::INFINITY, f64::INFINITY);
         for it in 1..=self.settings.max_corrector_iterations {
             for i in 0..n {
@@ -490,7 +496,11 @@ impl<P: Problem> Continuation<P> {
             if !step.is_finite() {
                 return Err(fail(lambda, it, res));
             }
-            let stalled = step <= stall && step >= 0.5 * previous && previous >= 0.5 * before;
+            // After the Jacobian at this iterate: a problem's tolerance may follow its noise.
+            let stall = self.problem.stall_tolerance(su, sl);
+            let stalled = step <= stall
+                && (self.problem.at_noise_floor()
+                    || (step >= 0.5 * previous && previous >= 0.5 * before));
             (before, previous) = (previous, step);
             if (step <= self.settings.tolerance || stalled) && !damped {
                 let mut e = DVector::zeros(n + 1);

@@ -184,7 +184,7 @@ impl crate::engine::Problem for LargeProblem {
     /// own, and the 1000-dof chain's period-2 residual stays at 1e-9 N (period 1: 1e-11 N),
     /// the corrector's scaled step at about 1e-8. A point there is still accurate to 1e-6 of
     /// the scale of its coefficients, far inside its discretisation error.
-    fn stall_tolerance(&self) -> f64 {
+    fn stall_tolerance(&self, _u_scale: f64, _lambda_scale: f64) -> f64 {
         1e-6
     }
 }
