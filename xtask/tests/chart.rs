@@ -30,6 +30,37 @@ fn bearing_with(field: &str, value: f64) -> serde_json::Value {
     m
 }
 
+/// How far `omega` is from the Omega of the curve `k` at the parameter `p`, interpolated
+/// linearly between its points (the nearest of its crossings of `p`; infinite without one).
+fn off_curve(k: &serde_json::Value, p: f64, omega: f64) -> f64 {
+    let pts: Vec<(f64, f64)> = k["points"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|q| {
+            (
+                q["parameter"].as_f64().unwrap(),
+                q["omega"].as_f64().unwrap(),
+            )
+        })
+        .collect();
+    pts.windows(2)
+        .filter(|s| (s[0].0 - p) * (s[1].0 - p) <= 0.0 && s[0].0 != s[1].0)
+        .map(|s| (s[0].1 + (p - s[0].0) / (s[1].0 - s[0].0) * (s[1].1 - s[0].1) - omega).abs())
+        .fold(f64::INFINITY, f64::min)
+}
+
+/// [`bearing_with`] written to a file in `dir`.
+fn bearing_file(dir: &Path, field: &str, value: f64) -> std::path::PathBuf {
+    let file = dir.join(format!("bearing-{field}-{value}.json"));
+    std::fs::write(
+        &file,
+        serde_json::to_vec(&bearing_with(field, value)).unwrap(),
+    )
+    .unwrap();
+    file
+}
+
 /// chart.json of `chart` with `args`, without region levels or plots, written to `out`.
 fn chart_of(out: &Path, args: &[&str]) -> serde_json::Value {
     let mut all = vec!["chart"];
@@ -418,12 +449,7 @@ fn the_pd_points_of_one_parameter_runs_merge_at_the_clearance_charts_turn() {
 #[test]
 fn the_period_two_pd_points_merge_at_a_corner_of_their_curve() {
     let tmp = tempfile::tempdir().unwrap();
-    let model = tmp.path().join("bearing-8.json");
-    std::fs::write(
-        &model,
-        serde_json::to_vec(&bearing_with("load", 8.0)).unwrap(),
-    )
-    .unwrap();
+    let model = bearing_file(tmp.path(), "load", 8.0);
     let window = ["--omega-min", "780", "--omega-max", "1000"];
     let mut args = vec![
         "--model",
@@ -722,26 +748,7 @@ fn ns_curves_have_their_strong_resonances_where_one_parameter_runs_find_them() {
     let off = curves
         .iter()
         .filter(|k| k["kind"] == "fold")
-        .flat_map(|k| {
-            let pts: Vec<(f64, f64)> = k["points"]
-                .as_array()
-                .unwrap()
-                .iter()
-                .map(|p| {
-                    (
-                        p["parameter"].as_f64().unwrap(),
-                        p["omega"].as_f64().unwrap(),
-                    )
-                })
-                .collect();
-            pts.windows(2)
-                .filter(|s| (s[0].0 - f) * (s[1].0 - f) <= 0.0 && s[0].0 != s[1].0)
-                .map(|s| {
-                    let t = (f - s[0].0) / (s[1].0 - s[0].0);
-                    (s[0].1 + t * (s[1].1 - s[0].1) - w).abs()
-                })
-                .collect::<Vec<_>>()
-        })
+        .map(|k| off_curve(k, f, w))
         .fold(f64::INFINITY, f64::min);
     assert!(
         off < 1e-3,
@@ -913,12 +920,7 @@ fn ns_curves_end_at_one_to_two_resonances_on_the_pd_curves() {
 #[test]
 fn the_period_two_fold_curve_ends_at_a_degenerate_period_doubling() {
     let tmp = tempfile::tempdir().unwrap();
-    let file = tmp.path().join("b.json");
-    std::fs::write(
-        &file,
-        serde_json::to_vec(&bearing_with("clearance", 1.155e-5)).unwrap(),
-    )
-    .unwrap();
+    let file = bearing_file(tmp.path(), "clearance", 1.155e-5);
     let c = chart_of(
         &tmp.path().join("chart"),
         &[
@@ -967,22 +969,7 @@ fn the_period_two_fold_curve_ends_at_a_degenerate_period_doubling() {
         .find(|k| k["kind"] == "pd" && k["period"] == 1)
         .expect("the period-1 PD curve");
     assert_eq!(pd["through"], serde_json::json!(["pd-1", "pd-2"]));
-    let pts: Vec<(f64, f64)> = pd["points"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|q| {
-            (
-                q["parameter"].as_f64().unwrap(),
-                q["omega"].as_f64().unwrap(),
-            )
-        })
-        .collect();
-    let off = pts
-        .windows(2)
-        .filter(|s| (s[0].0 - p) * (s[1].0 - p) <= 0.0 && s[0].0 != s[1].0)
-        .map(|s| (s[0].1 + (p - s[0].0) / (s[1].0 - s[0].0) * (s[1].1 - s[0].1) - w).abs())
-        .fold(f64::INFINITY, f64::min);
+    let off = off_curve(pd, p, w);
     assert!(off < 0.02, "the GPD is {off} rad/s from the PD curve");
     let mut gaps = Vec::new();
     let offsets = [3e-8, 1e-8];
