@@ -788,33 +788,29 @@ fn specials_of(d: &serde_json::Value, kind: &str, period: u64) -> Vec<f64> {
         .collect()
 }
 
-/// 1:2 resonances where NS curves meet PD curves, on a linear 2-dof system with a circulatory
-/// (follower) stiffness and a parametric spring, charted in a damping: the trivial orbit
-/// loses stability by flutter (NS) outside the principal parametric tongue and by PD inside
-/// it. Each NS curve ends at a located 1:2 point, with the pair at -1 double, and the PD
-/// curve it meets is followed through it and finds the same point as the place where a
-/// second multiplier crosses -1. Before, the NS curves ended at their last point with the
-/// pair complex, and the PD curves crawled to the step limit short of it (the multiplier
-/// nearest -1 alone behaves like a square root there).
-#[test]
-fn ns_curves_end_at_one_to_two_resonances_on_the_pd_curves() {
-    let tmp = tempfile::tempdir().unwrap();
-    let model = serde_json::json!({
+/// A linear 2-dof system with a follower (circulatory) stiffness and a parametric spring,
+/// with the damping `c` on `x`: it flutters (NS of its rest position) below a damping that
+/// depends little on Omega, except next to the principal parametric tongue (PD) at Omega
+/// about 2, whose edges the flutter curves meet at 1:2 points.
+fn flutter(c: f64) -> serde_json::Value {
+    serde_json::json!({
         "schema": "hbcont.model", "schema_version": 1,
         "dofs": ["x", "y"],
         "mass": { "diagonal": [1.0, 1.0] },
-        "damping": { "diagonal": [0.1005, 0.1] },
+        "damping": { "diagonal": [c, 0.1] },
         "stiffness": { "dense": [[0.8, 0.1], [-0.1, 1.0]] },
         "elements": [
             { "type": "linear_spring", "direction": { "x": 1.0 }, "stiffness": 0.2,
               "modulation": [ { "k": 1, "cos": 0.5 } ] }
         ],
         "omega": { "min": 1.5, "max": 2.5 }
-    });
-    let file = tmp.path().join("flutter.json");
-    std::fs::write(&file, serde_json::to_vec(&model).unwrap()).unwrap();
-    let c = chart_of(
-        &tmp.path().join("chart"),
+    })
+}
+
+/// The chart in the damping of the flutter model in `file`, with `omega_levels` Omega levels.
+fn flutter_chart(out: &Path, file: &Path, omega_levels: &str) -> serde_json::Value {
+    chart_of(
+        out,
         &[
             "--model",
             file.to_str().unwrap(),
@@ -826,8 +822,27 @@ fn ns_curves_end_at_one_to_two_resonances_on_the_pd_curves() {
             "0.12",
             "--max-period",
             "1",
+            "--omega-levels",
+            omega_levels,
         ],
-    );
+    )
+}
+
+/// 1:2 resonances where NS curves meet PD curves, on a linear 2-dof system with a circulatory
+/// (follower) stiffness and a parametric spring, charted in a damping: the trivial orbit
+/// loses stability by flutter (NS) outside the principal parametric tongue and by PD inside
+/// it. Each NS curve ends at a located 1:2 point, with the pair at -1 double, and the PD
+/// curve it meets is followed through it and finds the same point as the place where a
+/// second multiplier crosses -1. Before, the NS curves ended at their last point with the
+/// pair complex, and the PD curves crawled to the step limit short of it (the multiplier
+/// nearest -1 alone behaves like a square root there).
+#[test]
+fn ns_curves_end_at_one_to_two_resonances_on_the_pd_curves() {
+    let tmp = tempfile::tempdir().unwrap();
+    let model = flutter(0.1005);
+    let file = tmp.path().join("flutter.json");
+    std::fs::write(&file, serde_json::to_vec(&model).unwrap()).unwrap();
+    let c = flutter_chart(&tmp.path().join("chart"), &file, "0");
     let curves = c["curves"].as_array().unwrap();
     let kind_of = |id: &serde_json::Value| {
         curves.iter().find(|k| &k["id"] == id).unwrap()["kind"]
@@ -997,4 +1012,55 @@ fn the_period_two_fold_curve_ends_at_a_degenerate_period_doubling() {
         (merge - p).abs() < 1e-9,
         "gaps {gaps:?}: they close at {merge}, the GPD at {p}"
     );
+}
+
+/// Omega levels find the instabilities absent at the model's value that no parameter level
+/// meets: the flutter model at a damping of 0.115, above both 1:2 points, has no NS point
+/// (only the tongue's edges), and without region levels its chart has no NS curve. With four
+/// Omega levels, the continuations in the damping there find the flutter boundary and start
+/// both NS curves, which end at the same 1:2 points that the PD curves find (1e-8).
+#[test]
+fn omega_levels_find_the_flutter_curves_absent_at_the_models_value() {
+    let tmp = tempfile::tempdir().unwrap();
+    let file = tmp.path().join("flutter.json");
+    std::fs::write(&file, serde_json::to_vec(&flutter(0.115)).unwrap()).unwrap();
+    let kinds = |c: &serde_json::Value, kind: &str| {
+        c["curves"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .filter(|k| k["kind"] == kind)
+            .count()
+    };
+    let without = flutter_chart(&tmp.path().join("without"), &file, "0");
+    assert_eq!(kinds(&without, "ns"), 0);
+    assert_eq!(kinds(&without, "pd"), 2);
+    let with = flutter_chart(&tmp.path().join("with"), &file, "4");
+    assert_eq!(kinds(&with, "ns"), 2);
+    assert_eq!(with["settings"]["omega_levels"], 4);
+    let curves = with["curves"].as_array().unwrap();
+    let ones = codim2(&with, "resonance-1:2");
+    for k in curves.iter().filter(|k| k["kind"] == "ns") {
+        assert_eq!(k["through"], serde_json::json!([]));
+        // Started at an Omega level: 1.625, 1.875, 2.125 or 2.375.
+        let w0 = k["start"]["omega"].as_f64().unwrap();
+        assert!(
+            [1.625, 1.875, 2.125, 2.375]
+                .iter()
+                .any(|l| (w0 - l).abs() < 1e-12),
+            "{w0}"
+        );
+        let end = ones
+            .iter()
+            .find(|r| r["curve"] == k["id"])
+            .unwrap_or_else(|| panic!("{} has no 1:2 point", k["id"]));
+        assert_eq!(end["located"], true);
+        let on_pd = ones.iter().any(|r| {
+            r["curve"] != k["id"]
+                && (r["parameter"].as_f64().unwrap() - end["parameter"].as_f64().unwrap()).abs()
+                    < 1e-8
+                && (r["omega"].as_f64().unwrap() - end["omega"].as_f64().unwrap()).abs() < 1e-6
+        });
+        assert!(on_pd, "{end} on no PD curve: {ones:?}");
+    }
 }

@@ -52,6 +52,12 @@ pub struct ChartArgs {
     /// the plot. Every curve also gets a point exactly at each level.
     #[arg(long, default_value_t = 12, value_parser = super::count0, allow_negative_numbers = true)]
     pub regions: usize,
+    /// Levels of Omega at which the model is continued in the parameter over its window (one
+    /// continuation each; 0: none): every fold, PD and NS point there that no curve meets
+    /// starts a curve, which finds islands of instability that no parameter level (of
+    /// `--regions`) crosses.
+    #[arg(long, default_value_t = 0, value_parser = super::count0, allow_negative_numbers = true)]
+    pub omega_levels: usize,
     /// Do not draw the plot.
     #[arg(long)]
     pub no_plots: bool,
@@ -119,6 +125,7 @@ pub fn document(args: &ChartArgs, c: &Chart) -> Result<Vec<u8>> {
             max_period: args.max_period,
             parameter_tolerance: Num(1e-7 * p_scale),
             regions: args.regions,
+            omega_levels: args.omega_levels,
         },
         curves: c
             .curves
@@ -220,6 +227,7 @@ pub fn request(args: &ChartArgs, loaded: Loaded) -> Result<Request> {
         max_period: args.max_period,
         marks: args.at.clone(),
         regions: args.regions,
+        omega_levels: args.omega_levels,
     })
 }
 

@@ -36,6 +36,9 @@ pub struct Request {
     pub marks: Vec<f64>,
     /// Levels of the parameter at which the stability regions are sampled (0: none).
     pub regions: usize,
+    /// Levels of Omega at which a continuation in the parameter seeds the curves of
+    /// instabilities that no parameter level meets (0: none).
+    pub omega_levels: usize,
 }
 
 /// The stability regions at one level of the parameter, from the zones of the diagram there:
@@ -853,8 +856,9 @@ fn charted(req: Request, report: Report<'_>) -> Result<Chart> {
             let (curves, problems) = curves(&tracer, &base)?;
             Ok((base, curves, problems))
         },
-        || regions(&req),
+        || rayon::join(|| regions(&req), || omega_levels(&req)),
     );
+    let (regions, across) = regions;
     let (base, mut curves, mut problems) = base_and_curves?;
     let (regions, levels): (Vec<Region>, Vec<(f64, Computed)>) = regions
         .into_iter()
@@ -865,6 +869,7 @@ fn charted(req: Request, report: Report<'_>) -> Result<Chart> {
         .unzip();
     let tracer = tracer(&req, &base, value, build, report);
     seeded(&tracer, &levels, &mut curves, &mut problems)?;
+    seeded_across(&tracer, &across, &mut curves, &mut problems)?;
     Ok(Chart {
         base,
         value,
@@ -911,6 +916,105 @@ fn tracer<'a>(
         marks,
         report,
     }
+}
+
+/// The diagrams of the continuation in the parameter over its window at `omega_levels`
+/// evenly spread levels of Omega (band centres), each with its Omega; a level whose diagram
+/// fails is left out with a warning.
+fn omega_levels(req: &Request) -> Vec<(f64, Computed)> {
+    let (wmin, wmax) = req.omega;
+    let n = req.omega_levels;
+    let width = (wmax - wmin) / n.max(1) as f64;
+    let levels: Vec<Option<(f64, Computed)>> = (0..n)
+        .into_par_iter()
+        .map(|j| {
+            let w = wmin + (j as f64 + 0.5) * width;
+            compute(
+                DiagramRequest {
+                    loaded: req.loaded.clone(),
+                    preset: req.preset,
+                    range: Range {
+                        min: req.range.0,
+                        max: req.range.1,
+                        omega: Some(w),
+                    },
+                    param: Some(req.param.clone()),
+                    max_period: req.max_period,
+                    aft: None,
+                    large_refinements: 0,
+                },
+                &mut |_, _| {},
+            )
+            .map(|c| (w, c))
+            .map_err(|e| log::warn!("the continuation in {} at Omega = {w}: {e:#}", req.param))
+            .ok()
+        })
+        .collect();
+    levels.into_iter().flatten().collect()
+}
+
+/// The curves of instabilities that no parameter level meets (an island of instability
+/// between two levels): every fold, PD and NS point of an Omega level's continuation in the
+/// parameter (`across`, in the order of Omega) that no curve of its kind and period crosses
+/// there (within a ten-thousandth of the parameter's window between the Omega of two
+/// adjacent points) starts a curve at its parameter value; the later points join it as in
+/// [`seeded`].
+fn seeded_across(
+    tracer: &Tracer,
+    across: &[(f64, Computed)],
+    curves: &mut Vec<Curve>,
+    problems: &mut Vec<(String, String)>,
+) -> Result<()> {
+    let (pmin, pmax) = tracer.req.range;
+    let tol = 1e-4 * (pmax - pmin);
+    for (w, level) in across {
+        let w = *w;
+        let crosses = |c: &Curve, p: f64| {
+            c.points.windows(2).any(|s| {
+                let (a, b) = (&s[0], &s[1]);
+                (a.omega - w) * (b.omega - w) <= 0.0
+                    && p >= a.parameter.min(b.parameter) - tol
+                    && p <= a.parameter.max(b.parameter) + tol
+            })
+        };
+        for ((kind, period), members) in special_groups(level) {
+            for i in members {
+                let s = &level.diagram.specials[i];
+                let p = s.special.parameter;
+                if curves
+                    .iter()
+                    .any(|c| (c.kind, c.period) == (kind, period) && crosses(c, p))
+                {
+                    continue;
+                }
+                let label = format!("{} at Omega = {w}", s.id);
+                let at = Tracer {
+                    value: p,
+                    ..tracer.clone()
+                };
+                for (_, outcome) in at.group(level, kind, period, &[i])? {
+                    match outcome {
+                        Traced::New(c) => {
+                            let mut c = *c;
+                            log::info!(
+                                "{label} ({} = {p}), met by no curve: a new curve",
+                                tracer.req.param
+                            );
+                            c.id = format!("{}-c{}", c.kind.label(), curves.len() + 1);
+                            c.through.clear();
+                            let path: Vec<(f64, f64)> =
+                                c.points.iter().map(|q| (q.parameter, q.omega)).collect();
+                            c.crossings = crossings_of(&path, tracer.value);
+                            curves.push(c);
+                        }
+                        Traced::On(_) => {}
+                        Traced::Failed(reason) => problems.push((label.clone(), reason)),
+                    }
+                }
+            }
+        }
+    }
+    Ok(())
 }
 
 /// The special points of `d` by (kind, period), each group in the diagram's order.

@@ -625,6 +625,9 @@ pub struct ChartSettingsJson {
     pub parameter_tolerance: Num,
     /// Levels at which the stability regions are sampled.
     pub regions: usize,
+    /// Levels of Omega at which the model was continued in the parameter to seed curves
+    /// (`--omega-levels`).
+    pub omega_levels: usize,
 }
 
 /// The stability regions at one level of the parameter.
