@@ -233,12 +233,10 @@ fn merged(mut v: Vec<(f64, f64)>) -> Vec<(f64, f64)> {
 /// a warning.
 fn regions(req: &Request) -> Vec<(Region, Computed)> {
     let (pmin, pmax) = req.range;
-    let n = req.regions;
-    let height = (pmax - pmin) / n.max(1) as f64;
-    let levels: Vec<Option<(Region, Computed)>> = (0..n)
+    let height = (pmax - pmin) / req.regions.max(1) as f64;
+    let levels: Vec<Option<(Region, Computed)>> = level_centres(pmin, pmax, req.regions)
         .into_par_iter()
-        .map(|j| {
-            let p = pmin + (j as f64 + 0.5) * height;
+        .map(|p| {
             let run = || -> Result<(Region, Computed)> {
                 let loaded = at_value(&req.loaded, &req.param, p)?;
                 let c = diagram(req, loaded, &mut |_, _| {})?;
@@ -899,8 +897,7 @@ fn tracer<'a>(
     settings.tolerance = 1e-7;
     // Every curve also gets a point exactly at each region level (the regions' edges there).
     let mut marks = req.marks.clone();
-    let height = (pmax - pmin) / req.regions.max(1) as f64;
-    marks.extend((0..req.regions).map(|j| pmin + (j as f64 + 0.5) * height));
+    marks.extend(level_centres(pmin, pmax, req.regions));
     Tracer {
         req,
         build,
@@ -922,34 +919,31 @@ fn tracer<'a>(
 /// evenly spread levels of Omega (band centres), each with its Omega; a level whose diagram
 /// fails is left out with a warning.
 fn omega_levels(req: &Request) -> Vec<(f64, Computed)> {
-    let (wmin, wmax) = req.omega;
-    let n = req.omega_levels;
-    let width = (wmax - wmin) / n.max(1) as f64;
-    let levels: Vec<Option<(f64, Computed)>> = (0..n)
-        .into_par_iter()
-        .map(|j| {
-            let w = wmin + (j as f64 + 0.5) * width;
-            compute(
-                DiagramRequest {
-                    loaded: req.loaded.clone(),
-                    preset: req.preset,
-                    range: Range {
-                        min: req.range.0,
-                        max: req.range.1,
-                        omega: Some(w),
+    let levels: Vec<Option<(f64, Computed)>> =
+        level_centres(req.omega.0, req.omega.1, req.omega_levels)
+            .into_par_iter()
+            .map(|w| {
+                compute(
+                    DiagramRequest {
+                        loaded: req.loaded.clone(),
+                        preset: req.preset,
+                        range: Range {
+                            min: req.range.0,
+                            max: req.range.1,
+                            omega: Some(w),
+                        },
+                        param: Some(req.param.clone()),
+                        max_period: req.max_period,
+                        aft: None,
+                        large_refinements: 0,
                     },
-                    param: Some(req.param.clone()),
-                    max_period: req.max_period,
-                    aft: None,
-                    large_refinements: 0,
-                },
-                &mut |_, _| {},
-            )
-            .map(|c| (w, c))
-            .map_err(|e| log::warn!("the continuation in {} at Omega = {w}: {e:#}", req.param))
-            .ok()
-        })
-        .collect();
+                    &mut |_, _| {},
+                )
+                .map(|c| (w, c))
+                .map_err(|e| log::warn!("the continuation in {} at Omega = {w}: {e:#}", req.param))
+                .ok()
+            })
+            .collect();
     levels.into_iter().flatten().collect()
 }
 
@@ -995,17 +989,11 @@ fn seeded_across(
                 for (_, outcome) in at.group(level, kind, period, &[i])? {
                     match outcome {
                         Traced::New(c) => {
-                            let mut c = *c;
                             log::info!(
                                 "{label} ({} = {p}), met by no curve: a new curve",
                                 tracer.req.param
                             );
-                            c.id = format!("{}-c{}", c.kind.label(), curves.len() + 1);
-                            c.through.clear();
-                            let path: Vec<(f64, f64)> =
-                                c.points.iter().map(|q| (q.parameter, q.omega)).collect();
-                            c.crossings = crossings_of(&path, tracer.value);
-                            curves.push(c);
+                            curves.push(adopted(*c, tracer.value, curves.len()));
                         }
                         Traced::On(_) => {}
                         Traced::Failed(reason) => problems.push((label.clone(), reason)),
@@ -1015,6 +1003,22 @@ fn seeded_across(
         }
     }
     Ok(())
+}
+
+/// A curve seeded away from the model's value `value` as the chart's curve number `n + 1`:
+/// through none of the model's diagram's points, with its crossings of `value`.
+fn adopted(mut c: Curve, value: f64, n: usize) -> Curve {
+    c.id = format!("{}-c{}", c.kind.label(), n + 1);
+    c.through.clear();
+    let path: Vec<(f64, f64)> = c.points.iter().map(|q| (q.parameter, q.omega)).collect();
+    c.crossings = crossings_of(&path, value);
+    c
+}
+
+/// `n` levels evenly spread over `lo..hi`: the centres of its `n` equal bands.
+fn level_centres(lo: f64, hi: f64, n: usize) -> Vec<f64> {
+    let width = (hi - lo) / n.max(1) as f64;
+    (0..n).map(|j| lo + (j as f64 + 0.5) * width).collect()
 }
 
 /// The special points of `d` by (kind, period), each group in the diagram's order.
@@ -1108,14 +1112,8 @@ fn seeded(
             );
             match outcome {
                 Traced::New(c) => {
-                    let mut c = *c;
                     log::info!("{label}, absent at the model's value: a new curve");
-                    c.id = format!("{}-c{}", c.kind.label(), curves.len() + 1);
-                    c.through.clear();
-                    let path: Vec<(f64, f64)> =
-                        c.points.iter().map(|q| (q.parameter, q.omega)).collect();
-                    c.crossings = crossings_of(&path, tracer.value);
-                    curves.push(c);
+                    curves.push(adopted(*c, tracer.value, curves.len()));
                 }
                 Traced::On(_) => {}
                 Traced::Failed(reason) => problems.push((label, reason)),
