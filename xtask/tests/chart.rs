@@ -740,11 +740,25 @@ fn ns_curves_have_their_strong_resonances_where_one_parameter_runs_find_them() {
         let (re, im) = (m["re"].as_f64().unwrap(), m["im"].as_f64().unwrap());
         assert!((re - 1.0).abs() < 1e-3 && im.abs() < 0.05, "{m}");
     }
-    // On a fold curve: the fold curves' Omega at its forcing, interpolated between points.
-    let (f, w) = (
-        one["parameter"].as_f64().unwrap(),
-        one["omega"].as_f64().unwrap(),
-    );
+    // The NS curve's end (where its steps stopped) lies on a fold curve: the fold curves'
+    // Omega at its forcing, interpolated between points.
+    let ns = curves.iter().find(|k| k["id"] == one["curve"]).unwrap();
+    let pts = ns["points"].as_array().unwrap();
+    let ends = [&pts[0], &pts[pts.len() - 1]];
+    let at = |q: &serde_json::Value| {
+        (
+            q["parameter"].as_f64().unwrap(),
+            q["omega"].as_f64().unwrap(),
+        )
+    };
+    let (f, w) = ends
+        .iter()
+        .map(|q| at(q))
+        .min_by(|a, b| {
+            let d = |x: &(f64, f64)| (x.0 - at(one).0).hypot(x.1 - at(one).1);
+            d(a).total_cmp(&d(b))
+        })
+        .unwrap();
     let off = curves
         .iter()
         .filter(|k| k["kind"] == "fold")
@@ -764,6 +778,12 @@ fn ns_curves_have_their_strong_resonances_where_one_parameter_runs_find_them() {
         })
         .unwrap_or_else(|| panic!("no 1:1 on a fold curve next to ({f}, {w}): {on_folds:?}"));
     assert_eq!(twin["located"], true);
+    // The NS curve's end takes that point.
+    assert_eq!(one["located"], true);
+    assert_eq!(
+        (&one["omega"], &one["parameter"]),
+        (&twin["omega"], &twin["parameter"])
+    );
     for m in twin["multipliers"].as_array().unwrap() {
         let (re, im) = (m["re"].as_f64().unwrap(), m["im"].as_f64().unwrap());
         assert!((re - 1.0).abs() < 1e-5 && im.abs() < 1e-5, "{m}");

@@ -868,6 +868,7 @@ fn charted(req: Request, report: Report<'_>) -> Result<Chart> {
     let tracer = tracer(&req, &base, value, build, report);
     seeded(&tracer, &levels, &mut curves, &mut problems)?;
     seeded_across(&tracer, &across, &mut curves, &mut problems)?;
+    one_to_one_on_folds(&mut curves, (tracer.omega_scale, tracer.p_scale));
     Ok(Chart {
         base,
         value,
@@ -1003,6 +1004,57 @@ fn seeded_across(
         }
     }
     Ok(())
+}
+
+/// An NS curve ends at a 1:1 resonance where its steps stop short of it (it touches the fold
+/// curve there, where its orbits fold), not located; the fold curve of the same period locates
+/// the point, where a second multiplier crosses +1. Each such end within a hundredth of the
+/// chart's scales `(Omega, p)` of a located 1:1 point on a fold curve takes that point (and
+/// its multipliers), `located`.
+fn one_to_one_on_folds(curves: &mut [Curve], scales: (f64, f64)) {
+    let on_folds: Vec<(usize, Codim2)> = curves
+        .iter()
+        .filter(|c| c.kind == CurveKind::Fold)
+        .flat_map(|c| {
+            c.codim2
+                .iter()
+                .filter(|x| x.kind == "resonance-1:1" && x.located)
+                .map(move |x| (c.period, x.clone()))
+        })
+        .collect();
+    for c in curves
+        .iter_mut()
+        .filter(|c| c.kind == CurveKind::NeimarkSacker)
+    {
+        let period = c.period;
+        for x in c
+            .codim2
+            .iter_mut()
+            .filter(|x| x.kind == "resonance-1:1" && !x.located)
+        {
+            let near = on_folds.iter().find(|(q, f)| {
+                *q == period
+                    && ((f.omega - x.omega) / scales.0).abs() < 1e-2
+                    && ((f.parameter - x.parameter) / scales.1).abs() < 1e-2
+            });
+            if let Some((_, f)) = near {
+                log::info!(
+                    "the 1:1 end of {} at Omega = {}, p = {}: located on a fold curve at Omega = {}, p = {}",
+                    c.id,
+                    x.omega,
+                    x.parameter,
+                    f.omega,
+                    f.parameter
+                );
+                for r in c.resonances.iter_mut().filter(|r| {
+                    r.order == 1 && !r.located && r.omega == x.omega && r.parameter == x.parameter
+                }) {
+                    (r.omega, r.parameter, r.located) = (f.omega, f.parameter, true);
+                }
+                *x = f.clone();
+            }
+        }
+    }
 }
 
 /// A curve seeded away from the model's value `value` as the chart's curve number `n + 1`:
