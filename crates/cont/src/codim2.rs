@@ -813,11 +813,11 @@ pub fn trace<S: System + Clone>(
 /// Which Floquet condition a [`FloquetCurve`] follows.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum FloquetCondition {
-    /// A real multiplier at `-1`: `psi = det(M + I)` ([`pd_test`]).
+    /// A real multiplier at `-1`: `psi = det(M + I)` (`pd_test`).
     PeriodDoubling,
     /// A pair of multipliers whose product is 1: a complex pair on the unit circle, or a real
     /// pair `mu, 1/mu` (a neutral saddle, beyond a 1:1 or 1:2 resonance): `psi = mu1 mu2 - 1`
-    /// ([`ns_test`]).
+    /// (`ns_test`).
     NeimarkSacker,
 }
 
@@ -911,10 +911,11 @@ fn ns_test(values: &[nalgebra::Complex<f64>]) -> Option<(f64, [nalgebra::Complex
 
 /// A curve of PD or NS points as the zero set of one scalar function of `(Omega, p)`: at each
 /// `(Omega, p)` the balance is solved by Newton (warm-started from the last orbit) and the
-/// multipliers computed by the accurate method, and `psi` is the test function `branches`
-/// locates its points on. An [`engine::Problem`] of dimension 1 (unknown Omega, parameter p),
-/// its derivatives central differences (step `omega_step` in Omega, `eps^(1/3) max(|p|,
-/// p_scale)` in p). The curve is exactly where one-parameter runs find their points, and the
+/// multipliers computed by the accurate method, and `psi` (`pd_test`, `ns_test`) has the
+/// zero set of the test function `branches` locates its points on. An [`engine::Problem`] of
+/// dimension 1 (unknown Omega, parameter p), its derivatives forward differences (steps a
+/// tenth of `omega_step` in Omega and of `eps^(1/3) max(|p|, p_scale)` in p, shrunk where
+/// `psi` curves strongly). The curve is exactly where one-parameter runs find their points, and the
 /// engine passes its turning points.
 pub struct FloquetCurve<S> {
     condition: FloquetCondition,
