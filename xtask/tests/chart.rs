@@ -52,12 +52,17 @@ fn off_curve(k: &serde_json::Value, p: f64, omega: f64) -> f64 {
 
 /// [`bearing_with`] written to a file in `dir`.
 fn bearing_file(dir: &Path, field: &str, value: f64) -> std::path::PathBuf {
-    let file = dir.join(format!("bearing-{field}-{value}.json"));
-    std::fs::write(
-        &file,
-        serde_json::to_vec(&bearing_with(field, value)).unwrap(),
+    model_file(
+        dir,
+        &format!("bearing-{field}-{value}"),
+        &bearing_with(field, value),
     )
-    .unwrap();
+}
+
+/// `model` written to `dir/name.json`.
+fn model_file(dir: &Path, name: &str, model: &serde_json::Value) -> std::path::PathBuf {
+    let file = dir.join(format!("{name}.json"));
+    std::fs::write(&file, serde_json::to_vec(model).unwrap()).unwrap();
     file
 }
 
@@ -95,8 +100,7 @@ fn ns_angle_at(d: &serde_json::Value, omega: f64) -> Option<f64> {
 /// The period-1 chart of `model` (written to `tmp`) in the amplitude of its first excitation
 /// harmonic on `x`, from `min` to `max`.
 fn forcing_chart(tmp: &Path, model: &serde_json::Value, min: &str, max: &str) -> serde_json::Value {
-    let file = tmp.join("forced.json");
-    std::fs::write(&file, serde_json::to_vec(model).unwrap()).unwrap();
+    let file = model_file(tmp, "forced", model);
     chart_of(
         &tmp.join("chart"),
         &[
@@ -131,8 +135,7 @@ fn diagram_of(
     model: &serde_json::Value,
     flags: &[&str],
 ) -> serde_json::Value {
-    let file = tmp.join(format!("{name}.json"));
-    std::fs::write(&file, serde_json::to_vec(model).unwrap()).unwrap();
+    let file = model_file(tmp, name, model);
     let dir = tmp.join(format!("b-{name}"));
     let mut args = vec!["branches", "--model", file.to_str().unwrap()];
     args.extend_from_slice(flags);
@@ -848,6 +851,14 @@ fn flutter_chart(out: &Path, file: &Path, omega_levels: &str) -> serde_json::Val
     )
 }
 
+/// The Omega of the special point of `kind` on a branch of period `period` of the diagram
+/// `d` nearest `omega`.
+fn nearest_special(d: &serde_json::Value, kind: &str, period: u64, omega: f64) -> Option<f64> {
+    specials_of(d, kind, period)
+        .into_iter()
+        .min_by(|a, b| (a - omega).abs().total_cmp(&(b - omega).abs()))
+}
+
 /// 1:2 resonances where NS curves meet PD curves, on a linear 2-dof system with a circulatory
 /// (follower) stiffness and a parametric spring, charted in a damping: the trivial orbit
 /// loses stability by flutter (NS) outside the principal parametric tongue and by PD inside
@@ -860,8 +871,7 @@ fn flutter_chart(out: &Path, file: &Path, omega_levels: &str) -> serde_json::Val
 fn ns_curves_end_at_one_to_two_resonances_on_the_pd_curves() {
     let tmp = tempfile::tempdir().unwrap();
     let model = flutter(0.1005);
-    let file = tmp.path().join("flutter.json");
-    std::fs::write(&file, serde_json::to_vec(&model).unwrap()).unwrap();
+    let file = model_file(tmp.path(), "flutter", &model);
     let c = flutter_chart(&tmp.path().join("chart"), &file, "0");
     let curves = c["curves"].as_array().unwrap();
     let kind_of = |id: &serde_json::Value| {
@@ -930,9 +940,7 @@ fn ns_curves_end_at_one_to_two_resonances_on_the_pd_curves() {
                 &["--max-period", "1", "--omega-min", &lo, "--omega-max", &hi],
             );
             let nearest = |kind: &str| {
-                specials_of(&dg, kind, 1)
-                    .into_iter()
-                    .min_by(|a, b| (a - w).abs().total_cmp(&(b - w).abs()))
+                nearest_special(&dg, kind, 1, w)
                     .unwrap_or_else(|| panic!("no {kind} point near {w} at {}", p - d))
             };
             gaps.push((nearest("ns") - nearest("pd")).abs());
@@ -1016,9 +1024,7 @@ fn the_period_two_fold_curve_ends_at_a_degenerate_period_doubling() {
             &["--omega-min", "880", "--omega-max", "950"],
         );
         let nearest = |kind: &str, period: u64| {
-            specials_of(&dg, kind, period)
-                .into_iter()
-                .min_by(|a, b| (a - w).abs().total_cmp(&(b - w).abs()))
+            nearest_special(&dg, kind, period, w)
                 .unwrap_or_else(|| panic!("no {kind} point near {w} at {}", p - d))
         };
         gaps.push((nearest("fold", 2) - nearest("pd", 1)).abs());
@@ -1042,8 +1048,7 @@ fn the_period_two_fold_curve_ends_at_a_degenerate_period_doubling() {
 #[test]
 fn omega_levels_find_the_flutter_curves_absent_at_the_models_value() {
     let tmp = tempfile::tempdir().unwrap();
-    let file = tmp.path().join("flutter.json");
-    std::fs::write(&file, serde_json::to_vec(&flutter(0.115)).unwrap()).unwrap();
+    let file = model_file(tmp.path(), "flutter", &flutter(0.115));
     let kinds = |c: &serde_json::Value, kind: &str| {
         c["curves"]
             .as_array()

@@ -580,6 +580,23 @@ fn period_halving(
     })
 }
 
+/// The curve's last point `h`, where its orbits' odd harmonics vanish, pushed onto `points`
+/// (a turning of the projection: its tangent's parameter component zero), as the
+/// [`HalfCurve::halved`] point.
+fn halved_end(points: &mut Vec<CurvePoint>, h: CurvePoint, located: bool) -> TurningPoint {
+    let end = TurningPoint {
+        parameter: h.parameter,
+        omega: h.omega,
+        located,
+        orbit: h.u.clone(),
+    };
+    points.push(CurvePoint {
+        tangent_parameter: 0.0,
+        ..h
+    });
+    end
+}
+
 /// The squared norm of the odd harmonics (indices `odd`) of a curve point's orbit.
 fn odd_norm2(x: &CurvePoint, odd: &[usize]) -> f64 {
     odd.iter().map(|&i| x.u[i] * x.u[i]).sum()
@@ -703,16 +720,7 @@ pub fn trace<S: System + Clone>(
                         h.parameter,
                         h.omega
                     );
-                    halved = Some(TurningPoint {
-                        parameter: h.parameter,
-                        omega: h.omega,
-                        located,
-                        orbit: h.u.clone(),
-                    });
-                    points.push(CurvePoint {
-                        tangent_parameter: 0.0,
-                        ..h
-                    });
+                    halved = Some(halved_end(&mut points, h, located));
                     break CurveEnd::PeriodHalved { located };
                 }
 
@@ -784,16 +792,7 @@ pub fn trace<S: System + Clone>(
                         h.parameter,
                         h.omega
                     );
-                    halved = Some(TurningPoint {
-                        parameter: h.parameter,
-                        omega: h.omega,
-                        located: false,
-                        orbit: h.u.clone(),
-                    });
-                    points.push(CurvePoint {
-                        tangent_parameter: 0.0,
-                        ..h
-                    });
+                    halved = Some(halved_end(&mut points, h, false));
                     break CurveEnd::PeriodHalved { located: false };
                 }
                 break CurveEnd::Failed(e.to_string());

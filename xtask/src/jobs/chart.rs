@@ -136,12 +136,7 @@ struct FoldTests {
 fn critical(m: &Multipliers, kind: CurveKind, what: &str) -> Vec<Complex<f64>> {
     let of = |k: SpecialKind| cont::branches::critical(k, m);
     // The two multipliers nearest `target` (a double one at a 1:1 or 1:2 resonance).
-    let double = |target: f64| {
-        let mut v = m.values.clone();
-        v.sort_by(|a, b| (a - target).norm().total_cmp(&(b - target).norm()));
-        v.truncate(2);
-        v
-    };
+    let double = |target: f64| nearest_two(&m.values, target).map_or_else(Vec::new, Vec::from);
     match what {
         "fold-flip" => return vec![of(SpecialKind::Fold), of(SpecialKind::PeriodDoubling)],
         "resonance-1:1" => return double(1.0),
