@@ -23,6 +23,11 @@ use nalgebra::{DMatrix, DVector};
 use crate::roots::{illinois, End, Located};
 use crate::ContError;
 
+/// Chord iterations at most at the end of one correction ([`Problem::chord_steps`]).
+const CHORD_ITERATIONS: usize = 2;
+/// A chord step larger than this times the Newton step before it is not contracting.
+const CHORD_CONTRACTION: f64 = 0.1;
+
 /// A parametrised nonlinear system `R(u, lambda) = 0`.
 pub trait Problem {
     /// Number of unknowns `n` (and equations).
@@ -51,6 +56,15 @@ pub trait Problem {
     /// function computed to a known error): a step below [`stall_tolerance`](Self::stall_tolerance)
     /// then converges at once, without waiting for the corrector to stop contracting.
     fn at_noise_floor(&self) -> bool {
+        false
+    }
+    /// Whether a continuation step's corrector may finish with residual-only (chord)
+    /// iterations on its last factorisation once Newton converges fast enough that one more
+    /// Newton step would already meet the tolerance: for an exact residual much cheaper than
+    /// its Jacobian and factorisation. False (the default): Newton to the end. The chord steps
+    /// are verified like Newton's (the step below the tolerance); the tangent comes from the
+    /// factorisation they used, one Newton step from the solution.
+    fn chord_steps(&self) -> bool {
         false
     }
 }
@@ -426,16 +440,18 @@ impl<P: Problem> Continuation<P> {
     /// [`ContError::CorrectorFailed`] after `max_corrector_iterations`, or on a non-finite or
     /// singular system.
     pub fn correct(&mut self, w0: &[f64], normal: &[f64], c: f64) -> Result<Point, ContError> {
-        self.correct_with(w0, normal, c, false)
+        self.correct_with(w0, normal, c, false, false)
     }
 
-    /// [`Continuation::correct`], without the residual norm of the result where `defer`.
+    /// [`Continuation::correct`], without the residual norm of the result where `defer`, and
+    /// finishing with chord iterations where `chord` ([`Problem::chord_steps`]).
     fn correct_with(
         &mut self,
         w0: &[f64],
         normal: &[f64],
         c: f64,
         defer: bool,
+        chord: bool,
     ) -> Result<Point, ContError> {
         let n = self.problem.dim();
         let (su, sl) = (self.settings.u_scale, self.settings.lambda_scale);
@@ -448,7 +464,11 @@ impl<P: Problem> Continuation<P> {
             residual_norm: res,
         };
         let (mut previous, mut before) = (f64::INFINITY, f64::INFINITY);
+        let mut chord_iterations = 0;
         for it in 1..=self.settings.max_corrector_iterations {
+            if it + chord_iterations > self.settings.max_corrector_iterations {
+                break;
+            }
             for i in 0..n {
                 u[i] = w[i] * su;
             }
@@ -502,7 +522,50 @@ impl<P: Problem> Continuation<P> {
                 && (self.problem.at_noise_floor()
                     || (step >= 0.5 * previous && previous >= 0.5 * before));
             (before, previous) = (previous, step);
-            if (step <= self.settings.tolerance || stalled) && !damped {
+            // Quadratic convergence predicts the next Newton step as `step^3 / before^2` (the
+            // step before this one);
+            // where that meets the tolerance, residual-only iterations on this factorisation
+            // (contracting by about `step` times Newton's constant) finish the correction at
+            // the cost of residuals.
+            let mut converged = (step <= self.settings.tolerance || stalled) && !damped;
+            if chord
+                && !converged
+                && !damped
+                && it >= 2
+                && step < before
+                && step.powi(3) <= self.settings.tolerance * before * before
+            {
+                // Counted with Newton's against `max_corrector_iterations`.
+                let chords = CHORD_ITERATIONS.min(self.settings.max_corrector_iterations - it);
+                for _ in 0..chords {
+                    for i in 0..n {
+                        u[i] = w[i] * su;
+                    }
+                    self.problem.residual(&u, w[n] * sl, &mut self.r);
+                    let mut rhs = DVector::zeros(n + 1);
+                    for i in 0..n {
+                        rhs[i] = self.r[i];
+                    }
+                    rhs[n] = normal.iter().zip(&w).map(|(a, x)| a * x).sum::<f64>() - c;
+                    let Some(dc) = lu.solve(&rhs) else {
+                        return Err(ContError::Singular { lambda });
+                    };
+                    let chord_step = dc.amax();
+                    if !chord_step.is_finite() || chord_step > CHORD_CONTRACTION * step {
+                        // Not contracting as predicted: leave `w` and go on with Newton.
+                        break;
+                    }
+                    for i in 0..=n {
+                        w[i] -= dc[i];
+                    }
+                    chord_iterations += 1;
+                    if chord_step <= self.settings.tolerance {
+                        converged = true;
+                        break;
+                    }
+                }
+            }
+            if converged {
                 let mut e = DVector::zeros(n + 1);
                 e[n] = 1.0;
                 let z = lu.solve(&e).ok_or(ContError::Singular { lambda })?;
@@ -523,7 +586,7 @@ impl<P: Problem> Continuation<P> {
                     u,
                     lambda,
                     tangent,
-                    iterations: it,
+                    iterations: it + chord_iterations,
                     residual_norm,
                     det_sign,
                     arclength: 0.0,
@@ -546,11 +609,18 @@ impl<P: Problem> Continuation<P> {
     /// # Errors
     /// As [`correct`](Self::correct).
     pub fn point_at(&mut self, from: &Point, s: f64) -> Result<Point, ContError> {
-        self.point_at_with(from, s, false)
+        self.point_at_with(from, s, false, false)
     }
 
-    /// [`Continuation::point_at`], without the residual norm where `defer`.
-    fn point_at_with(&mut self, from: &Point, s: f64, defer: bool) -> Result<Point, ContError> {
+    /// [`Continuation::point_at`], without the residual norm where `defer` and with chord
+    /// iterations at the end where `chord`.
+    fn point_at_with(
+        &mut self,
+        from: &Point,
+        s: f64,
+        defer: bool,
+        chord: bool,
+    ) -> Result<Point, ContError> {
         let w0 = self.w(from);
         let pred: Vec<f64> = w0
             .iter()
@@ -559,7 +629,7 @@ impl<P: Problem> Continuation<P> {
             .collect();
         let c: f64 = from.tangent.iter().zip(&pred).map(|(t, w)| t * w).sum();
         let tangent = from.tangent.clone();
-        let mut p = self.correct_with(&pred, &tangent, c, defer)?;
+        let mut p = self.correct_with(&pred, &tangent, c, defer, chord)?;
         p.arclength = from.arclength + s;
         Ok(p)
     }
@@ -607,7 +677,8 @@ impl<P: Problem> Continuation<P> {
         let cos_max = s.max_angle.cos();
         let last = self.last.clone();
         let point = loop {
-            match self.point_at_with(&last, self.ds, self.defer) {
+            let chord = self.problem.chord_steps();
+            match self.point_at_with(&last, self.ds, self.defer, chord) {
                 Ok(mut p) => {
                     let dot: f64 = p
                         .tangent
@@ -740,7 +811,7 @@ impl<P: Problem> Continuation<P> {
             |lo, hi| (hi.at.lambda - lo.at.lambda).abs() < lambda_tol,
             |s, lo, hi| -> Result<Option<(f64, Point)>, E> {
                 // Exactly at a branch point the bordered system is singular: nudge off it.
-                let p = match self.point_at(a, s) {
+                let p = match self.point_between(a, s, lo, hi) {
                     Err(ContError::Singular { .. }) => {
                         let nudge = (1e-6 * (hi.s - lo.s).abs()).max(1e-9 * s_b.abs());
                         match self.point_at(a, s + nudge) {
@@ -772,6 +843,54 @@ impl<P: Problem> Continuation<P> {
 }
 
 impl<P: Problem> Continuation<P> {
+    /// The point on the plane `a.tangent . (w - w_a) = s` between the bracket ends `lo` and
+    /// `hi` of [`Continuation::locate`] (their `s` on the same plane's coordinate): the
+    /// corrector starts from the cubic Hermite interpolant of the two ends in `s` (slopes
+    /// `dw/ds = t / (a.tangent . t)`), whose error falls as the bracket's fourth power, so
+    /// that the last evaluations of a location take one or two iterations instead of the
+    /// three or four from `a`'s tangent. The same point as [`Continuation::point_at`] to the
+    /// corrector's tolerance; with a degenerate bracket, that predictor.
+    fn point_between(
+        &mut self,
+        a: &Point,
+        s: f64,
+        lo: &End<Point>,
+        hi: &End<Point>,
+    ) -> Result<Point, ContError> {
+        let h = hi.s - lo.s;
+        let slope = |p: &Point| {
+            a.tangent
+                .iter()
+                .zip(&p.tangent)
+                .map(|(x, y)| x * y)
+                .sum::<f64>()
+        };
+        let (dlo, dhi) = (slope(&lo.at), slope(&hi.at));
+        if !(h.abs() > 0.0 && dlo > 0.1 && dhi > 0.1) {
+            return self.point_at(a, s);
+        }
+        let x = (s - lo.s) / h;
+        let (h00, h10) = (
+            (1.0 + 2.0 * x) * (1.0 - x) * (1.0 - x),
+            x * (1.0 - x) * (1.0 - x),
+        );
+        let (h01, h11) = (x * x * (3.0 - 2.0 * x), x * x * (x - 1.0));
+        let (wlo, whi) = (self.w(&lo.at), self.w(&hi.at));
+        let w0: Vec<f64> = (0..wlo.len())
+            .map(|i| {
+                h00 * wlo[i]
+                    + h10 * h * lo.at.tangent[i] / dlo
+                    + h01 * whi[i]
+                    + h11 * h * hi.at.tangent[i] / dhi
+            })
+            .collect();
+        let wa = self.w(a);
+        let c: f64 = a.tangent.iter().zip(&wa).map(|(t, w)| t * w).sum::<f64>() + s;
+        let mut p = self.correct_with(&w0, &a.tangent, c, false, false)?;
+        p.arclength = a.arclength + s;
+        Ok(p)
+    }
+
     /// At a branch point `p`: the direction of the other branch, the unit vector of the kernel
     /// of `R_w` (two-dimensional at a simple branch point) orthogonal to the current tangent.
     pub fn branch_direction(&mut self, p: &Point) -> Vec<f64> {

@@ -304,6 +304,11 @@ impl<S: System + Clone> engine::Problem for HbProblem<S> {
             self.hb.residual_and_jacobian(u, lambda, r, ju, jl);
         }
     }
+    /// The balance's residual is exact and costs about a third of its residual, Jacobian and
+    /// factorisation together.
+    fn chord_steps(&self) -> bool {
+        true
+    }
 }
 
 impl<S: System + Clone> HbProblem<S> {

@@ -276,3 +276,199 @@ fn passes_a_kink_at_the_minimum_step() {
     );
     assert!((last.u[0] - 10.0).abs() < 1e-9, "{}", last.u[0]);
 }
+
+/// A 2-unknown problem on the curve `u0 = sin(lambda)`, `u1 = u0^3 + lambda^2` (strongly curved
+/// in `u1`, with a fold of `u1 - 3 u0` nowhere), counting its residuals and Jacobians, with
+/// chord steps on or off.
+struct Counted {
+    chord: bool,
+    residuals: usize,
+    jacobians: usize,
+}
+
+impl Counted {
+    fn eval(u: &[f64], l: f64) -> [f64; 2] {
+        [
+            u[0] - l.sin() - 0.3 * u[1] * u[1],
+            u[1] - u[0].powi(3) - l * l,
+        ]
+    }
+}
+
+impl Problem for Counted {
+    fn dim(&self) -> usize {
+        2
+    }
+    fn residual(&mut self, u: &[f64], lambda: f64, r: &mut [f64]) {
+        self.residuals += 1;
+        r.copy_from_slice(&Self::eval(u, lambda));
+    }
+    fn jacobian(
+        &mut self,
+        u: &[f64],
+        lambda: f64,
+        r: &mut [f64],
+        ju: &mut DMatrix<f64>,
+        jl: &mut [f64],
+    ) {
+        self.jacobians += 1;
+        r.copy_from_slice(&Self::eval(u, lambda));
+        ju[(0, 0)] = 1.0;
+        ju[(0, 1)] = -0.6 * u[1];
+        ju[(1, 0)] = -3.0 * u[0] * u[0];
+        ju[(1, 1)] = 1.0;
+        jl[0] = -lambda.cos();
+        jl[1] = -2.0 * lambda;
+    }
+    fn chord_steps(&self) -> bool {
+        self.chord
+    }
+}
+
+fn counted_run(chord: bool) -> (Vec<Point>, usize, usize) {
+    let prob = Counted {
+        chord,
+        residuals: 0,
+        jacobians: 0,
+    };
+    let s = Settings {
+        ds: 0.05,
+        ds_max: 0.1,
+        lambda_min: -1.0,
+        lambda_max: 1.0,
+        tolerance: 1e-10,
+        ..Default::default()
+    };
+    let mut c = Continuation::new(prob, &[0.0, 0.0], 0.0, 1.0, s).unwrap();
+    let mut pts = vec![c.current().clone()];
+    while let StepOutcome::Point(p) = c.step().unwrap() {
+        pts.push(p);
+    }
+    let (r, j) = (c.problem().residuals, c.problem().jacobians);
+    (pts, r, j)
+}
+
+/// Chord iterations at the end of a step reach the curve to the tolerance, as Newton does:
+/// every point's residual is at round-off and its tangent is the curve's to the size of the
+/// Newton step the chord replaced; the steps need fewer Jacobians (each replaced by a
+/// residual), and no iteration count exceeds the Newton run's by more than one.
+#[test]
+fn chord_iterations_finish_steps_on_the_curve_with_fewer_jacobians() {
+    let (newton, _, jn) = counted_run(false);
+    let (chord, rc, jc) = counted_run(true);
+    assert!(chord.len() > 10, "{} points", chord.len());
+    for p in &chord {
+        let r = Counted::eval(&p.u, p.lambda);
+        assert!(r[0].abs().max(r[1].abs()) < 1e-12, "residual {r:?}");
+        // The exact tangent: d(u, lambda) from the Jacobian's null vector.
+        let (u0, u1, l) = (p.u[0], p.u[1], p.lambda);
+        let j = nalgebra::Matrix2x3::new(1.0, -0.6 * u1, -l.cos(), -3.0 * u0 * u0, 1.0, -2.0 * l);
+        let t = j
+            .row(0)
+            .transpose()
+            .cross(&j.row(1).transpose())
+            .normalize();
+        let dot: f64 = (0..3).map(|i| t[i] * p.tangent[i]).sum();
+        assert!(
+            1.0 - dot.abs() < 1e-8,
+            "tangent off by {:.2e}",
+            1.0 - dot.abs()
+        );
+    }
+    assert!(
+        chord.iter().any(|p| p.iterations >= 3),
+        "some step finished with a chord iteration"
+    );
+    let most = |pts: &[Point]| pts.iter().map(|p| p.iterations).max().unwrap();
+    assert!(most(&chord) <= most(&newton) + 1);
+    assert!(
+        (jc as f64) < 0.8 * jn as f64 && rc > 0,
+        "Jacobians {jc} against {jn}"
+    );
+}
+
+/// Location from the cubic Hermite start between the bracket ends finds the same fold as the
+/// predictor from the bracket's first end, to the tolerance, with fewer corrector iterations.
+#[test]
+fn location_starts_between_the_bracket_ends() {
+    let prob = Scalar(|u: f64, l: f64| (u * u * u / 3.0 - u + l, u * u - 1.0, 1.0));
+    let mut c = Continuation::new(
+        prob,
+        &[-2.0],
+        2.0 / 3.0,
+        -1.0,
+        Settings {
+            ds: 0.3,
+            ds_max: 0.6,
+            lambda_min: -3.0,
+            lambda_max: 3.0,
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    let mut pts = vec![c.current().clone()];
+    while let StepOutcome::Point(p) = c.step().unwrap() {
+        pts.push(p);
+    }
+    let i = pts
+        .windows(2)
+        .position(|w| w[0].tangent_lambda() * w[1].tangent_lambda() < 0.0)
+        .expect("fold seen");
+    let (a, b) = (pts[i].clone(), pts[i + 1].clone());
+    let mut iterations = 0;
+    let (fold, _, located) = c
+        .locate::<ContError>(
+            &a,
+            &b,
+            a.tangent_lambda(),
+            b.tangent_lambda(),
+            1e-12,
+            |_, p| {
+                iterations += p.iterations;
+                Ok(p.tangent_lambda())
+            },
+        )
+        .unwrap();
+    assert!(located);
+    // The fold of u^3/3 - u + lambda at u = -1, lambda = -2/3 (or u = 1, lambda = 2/3).
+    assert!(
+        (fold.lambda.abs() - 2.0 / 3.0).abs() < 1e-10 && (fold.u[0].abs() - 1.0).abs() < 1e-5,
+        "fold at {} {}",
+        fold.lambda,
+        fold.u[0]
+    );
+    // Each evaluation from a's predictor alone takes at least as many iterations as the
+    // first; from the Hermite start the later ones take fewer.
+    let mut from_a = 0;
+    let evaluations = {
+        let mut n = 0;
+        let _ = c.locate::<ContError>(
+            &a,
+            &b,
+            a.tangent_lambda(),
+            b.tangent_lambda(),
+            1e-12,
+            |c, p| {
+                n += 1;
+                let q = c.point_at(
+                    &a,
+                    c.settings()
+                        .scaled(&p.u, p.lambda)
+                        .iter()
+                        .zip(&a.tangent)
+                        .zip(c.w(&a))
+                        .map(|((w, t), wa)| t * (w - wa))
+                        .sum(),
+                )?;
+                from_a += q.iterations;
+                Ok(p.tangent_lambda())
+            },
+        );
+        n
+    };
+    assert!(evaluations >= 3, "{evaluations} evaluations");
+    assert!(
+        iterations < from_a,
+        "Hermite start {iterations} iterations, a's predictor {from_a}"
+    );
+}
