@@ -243,10 +243,33 @@ impl Refined {
         let flay = fine.layout();
         let pf = crate::layout::rebase(p, lay, flay, 1);
         let n = flay.len();
-        let (mut r, mut drw, mut jac) = (vec![0.0; n], vec![0.0; n], DMatrix::zeros(n, n));
-        fine.try_residual_and_jacobian(&pf, omega, &mut r, &mut jac, &mut drw)?;
-        Ok(Self { pf, r, drw, jac })
+        let (mut r, mut drw) = (vec![0.0; n], vec![0.0; n]);
+        // The Jacobian overwrites every entry: the thread's storage of the last one serves.
+        let mut storage = REFINED_JACOBIAN.with(|s| std::mem::take(&mut *s.borrow_mut()));
+        storage.resize(n * n, 0.0);
+        let mut jac = DMatrix::from_vec(n, n, storage);
+        let done = fine.try_residual_and_jacobian(&pf, omega, &mut r, &mut jac, &mut drw);
+        match done {
+            Ok(()) => Ok(Self { pf, r, drw, jac }),
+            Err(e) => {
+                recycle(jac);
+                Err(e)
+            }
+        }
     }
+}
+
+/// Gives a refined Jacobian's storage back to the thread for the next refined system.
+fn recycle(jac: DMatrix<f64>) {
+    let storage: Vec<f64> = jac.data.into();
+    REFINED_JACOBIAN.with(|s| *s.borrow_mut() = storage);
+}
+
+thread_local! {
+    /// The storage of the last refined Jacobian on this thread. A refined period-2 Jacobian of
+    /// the bearing is half a megabyte: allocated and zeroed for every point's estimate, its
+    /// pages cost more than filling it.
+    static REFINED_JACOBIAN: std::cell::RefCell<Vec<f64>> = const { std::cell::RefCell::new(Vec::new()) };
 }
 
 /// The refined harmonic balance with twice the harmonics and twice the samples, whatever the
@@ -290,7 +313,9 @@ pub fn refined_solution_on<B: Balance + ?Sized>(
         iteration: 0,
     };
     let delta = if flay.harmonics > lay.harmonics {
-        tail_first_correction(&jac, &r, lay, flay).ok_or(singular)?
+        let delta = tail_first_correction(&jac, &r, lay, flay);
+        recycle(jac);
+        delta.ok_or(singular)?
     } else {
         crate::dense::Lu::new(jac)
             .solve(&DVector::from_column_slice(&r))
@@ -340,6 +365,7 @@ pub fn fold_shift_on<B: Balance + ?Sized>(
         iteration: 0,
     };
     let lu = crate::dense::Lu::new(jac.transpose());
+    recycle(jac);
     // Inverse iteration on J^T from a vector with every component: the gap between the
     // smallest singular value (zero at the coarse fold, the discretisation error at the
     // refined one) and the next makes a few steps enough.
@@ -384,18 +410,16 @@ fn tail_first_correction(
     let added: Vec<usize> = (0..flay.ndof)
         .flat_map(|d| (lay.block()..flay.block()).map(move |i| d * flay.block() + i))
         .collect();
-    // Column by column from the Jacobian's contiguous columns (the same entries).
+    // Column by column from the Jacobian's contiguous columns (the same entries), written
+    // once (no zeroing first).
     let block = |rows: &[usize], cols: &[usize]| {
-        let mut m = DMatrix::zeros(rows.len(), cols.len());
-        let src = jac.as_slice();
-        let ld = jac.nrows();
-        for (dst, &c) in m.as_mut_slice().chunks_exact_mut(rows.len()).zip(cols) {
+        let (src, ld) = (jac.as_slice(), jac.nrows());
+        let mut data = Vec::with_capacity(rows.len() * cols.len());
+        for &c in cols {
             let col = &src[c * ld..(c + 1) * ld];
-            for (x, &r) in dst.iter_mut().zip(rows) {
-                *x = col[r];
-            }
+            data.extend(rows.iter().map(|&r| col[r]));
         }
-        m
+        DMatrix::from_vec(rows.len(), cols.len(), data)
     };
     let rt = DVector::from_iterator(added.len(), added.iter().map(|&i| r[i]));
     let dt = crate::dense::Lu::new(block(&added, &added)).solve(&rt)?;
