@@ -173,34 +173,58 @@ pub fn gauss_legendre(n: usize) -> (Vec<f64>, Vec<f64>) {
     assert!(n >= 1, "at least one node");
     let (mut x, mut w) = (vec![0.0; n], vec![0.0; n]);
     let nf = n as f64;
-    for i in 0..n.div_ceil(2) {
-        // The i-th largest root of P_n on [-1, 1].
-        let mut z = (std::f64::consts::PI * (i as f64 + 0.75) / (nf + 0.5)).cos();
-        let mut dp = 1.0;
+    // Roots in groups of `LANES`, whose recurrences (a division per degree) overlap; each
+    // root's arithmetic is that of the root alone.
+    const LANES: usize = 4;
+    let half = n.div_ceil(2);
+    for first in (0..half).step_by(LANES) {
+        let lanes = (half - first).min(LANES);
+        // The i-th largest roots of P_n on [-1, 1].
+        let mut z = [0.0; LANES];
+        let mut dp = [1.0; LANES];
+        let mut done = [true; LANES];
+        for l in 0..lanes {
+            z[l] = (std::f64::consts::PI * ((first + l) as f64 + 0.75) / (nf + 0.5)).cos();
+            done[l] = false;
+        }
         for _ in 0..20 {
-            let (mut p0, mut p1) = (1.0, z);
-            for k in 2..=n {
-                let kf = k as f64;
-                let p2 = ((2.0 * kf - 1.0) * z * p1 - (kf - 1.0) * p0) / kf;
-                (p0, p1) = (p1, p2);
-            }
-            let pn = if n == 1 { z } else { p1 };
-            let pm = if n == 1 { 1.0 } else { p0 };
-            dp = nf * (z * pn - pm) / (z * z - 1.0);
-            let dz = pn / dp;
-            z -= dz;
-            // Newton from Tricomi's guess converges in a few steps; below 1e-15 the next step
-            // only moves round-off.
-            if dz.abs() <= 1e-15 {
+            if done.iter().all(|&d| d) {
                 break;
             }
+            let (mut p0, mut p1) = ([1.0; LANES], z);
+            for k in 2..=n {
+                let kf = k as f64;
+                for l in 0..LANES {
+                    let p2 = ((2.0 * kf - 1.0) * z[l] * p1[l] - (kf - 1.0) * p0[l]) / kf;
+                    (p0[l], p1[l]) = (p1[l], p2);
+                }
+            }
+            for l in 0..lanes {
+                if done[l] {
+                    continue;
+                }
+                let pn = if n == 1 { z[l] } else { p1[l] };
+                let pm = if n == 1 { 1.0 } else { p0[l] };
+                dp[l] = nf * (z[l] * pn - pm) / (z[l] * z[l] - 1.0);
+                let dz = pn / dp[l];
+                z[l] -= dz;
+                // Newton from Tricomi's guess converges in a few steps; below 1e-15 the next
+                // step only moves round-off.
+                if dz.abs() <= 1e-15 {
+                    done[l] = true;
+                }
+            }
         }
-        let wi = 1.0 / ((1.0 - z * z) * dp * dp);
-        // Map [-1, 1] to [0, 1]: x = (1 + z) / 2, weight w / 2 (the weights on [-1, 1] sum to 2).
-        x[n - 1 - i] = 0.5 * (1.0 + z);
-        x[i] = 0.5 * (1.0 - z);
-        w[n - 1 - i] = wi;
-        w[i] = wi;
+        for l in 0..lanes {
+            let (i, z, dp) = (first + l, z[l], dp[l]);
+            let wi = 1.0 / ((1.0 - z * z) * dp * dp);
+            // Map [-1, 1] to [0, 1]: x = (1 + z) / 2, weight w / 2 (the weights on [-1, 1] sum
+            // to 2).
+            x[n - 1 - i] = 0.5 * (1.0 + z);
+            x[i] = 0.5 * (1.0 - z);
+            w[n - 1 - i] = wi;
+            w[i] = wi;
+        }
     }
     (x, w)
 }
