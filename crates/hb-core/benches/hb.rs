@@ -128,5 +128,43 @@ fn bench_aft_choice(c: &mut Criterion) {
     }
 }
 
-criterion_group!(benches, bench, bench_general, bench_lu, bench_aft_choice);
+/// One evaluation of a 2-dof orbit's positions and velocities at 16 and 32 harmonics (what
+/// the Floquet layer's `A(t)` costs per time besides the model's tangents).
+fn bench_orbit(c: &mut Criterion) {
+    for h in [16usize, 32] {
+        let layout = hb_core::Layout {
+            ndof: 2,
+            harmonics: h,
+        };
+        let orbit = hb_core::Orbit {
+            omega: 700.0,
+            period: 1,
+            layout,
+            coeffs: (0..layout.len()).map(|i| 1e-6 / (1.0 + i as f64)).collect(),
+            rho: 1.0,
+        };
+        let (mut q, mut qd) = ([0.0; 2], [0.0; 2]);
+        c.bench_function(&format!("orbit-positions/H{h}"), |b| {
+            b.iter(|| {
+                orbit.eval_positions(black_box(1.234e-3), &mut q);
+                black_box(q[0])
+            })
+        });
+        c.bench_function(&format!("orbit-eval/H{h}"), |b| {
+            b.iter(|| {
+                orbit.eval(black_box(1.234e-3), &mut q, &mut qd);
+                black_box(qd[0])
+            })
+        });
+    }
+}
+
+criterion_group!(
+    benches,
+    bench,
+    bench_general,
+    bench_lu,
+    bench_aft_choice,
+    bench_orbit
+);
 criterion_main!(benches);
