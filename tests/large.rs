@@ -155,7 +155,9 @@ fn the_large_path_keeps_the_matrices_sparse() {
     assert!(lead.converged);
     let mut problem = LargeProblem::new(cond);
     let mut fine = problem.refined().unwrap();
-    problem.estimate(&mut fine, &p, 600.0).unwrap();
+    problem
+        .estimate(&mut fine, &cont::engine::Point::at(p.clone(), 600.0))
+        .unwrap();
     let orbit = problem.orbit(&p, 600.0).unwrap();
     assert_eq!(orbit.layout.ndof, 40);
     assert!(sparse(&model) && sparse(problem.cond.model()) && sparse(fine.model()));

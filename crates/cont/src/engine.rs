@@ -238,6 +238,112 @@ pub struct Point {
     pub det_sign: f64,
     /// Arclength from the first point (scaled, sum of chord lengths).
     pub arclength: f64,
+    /// The corrector's last factorisation, for solves with the point's Jacobian
+    /// ([`Point::solve_jacobian`]); `None` for a point that did not come from the corrector
+    /// (and after a [`Point`] is deserialised).
+    #[cfg_attr(feature = "serde", serde(skip))]
+    pub factors: Option<Factors>,
+}
+
+/// The factorisation of the bordered matrix `[R_u u_scale, R_lambda lambda_scale; normal^T]`
+/// that a corrector ended with: at the iterate before its point, one corrector step (below the
+/// tolerance, or a chord step's size) from it. Shared by the point's clones; a cache, not
+/// part of the point's value (points compare equal whatever their factors).
+#[derive(Clone)]
+pub struct Factors {
+    lu: std::sync::Arc<Pooled>,
+    u_scale: f64,
+}
+
+/// Storage of the corrector's bordered matrices, handed back by the factorisations that
+/// points carry once their last clone is dropped (on whichever thread), so that the
+/// corrector does not take fresh pages for every correction.
+type Pool = std::sync::Arc<std::sync::Mutex<Vec<DMatrix<f64>>>>;
+
+/// Matrices a pool keeps at most.
+const POOLED: usize = 8;
+
+/// A factorisation whose storage returns to its pool.
+struct Pooled {
+    lu: Option<hb_core::dense::Lu>,
+    pool: Pool,
+}
+
+impl Pooled {
+    fn lu(&self) -> &hb_core::dense::Lu {
+        self.lu.as_ref().expect("present until dropped")
+    }
+}
+
+impl Drop for Pooled {
+    fn drop(&mut self) {
+        if let Some(lu) = self.lu.take() {
+            let mut pool = self
+                .pool
+                .lock()
+                .unwrap_or_else(std::sync::PoisonError::into_inner);
+            if pool.len() < POOLED {
+                pool.push(lu.into_matrix());
+            }
+        }
+    }
+}
+
+impl std::fmt::Debug for Factors {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let n = self.lu.lu().dim();
+        write!(f, "Factors({n}x{n})")
+    }
+}
+
+impl PartialEq for Factors {
+    fn eq(&self, _: &Self) -> bool {
+        true
+    }
+}
+
+impl Point {
+    /// A point known by its unknowns and parameter alone (no tangent, no factorisation): a
+    /// solution found outside a continuation.
+    pub fn at(u: Vec<f64>, lambda: f64) -> Self {
+        Self {
+            u,
+            lambda,
+            tangent: Vec::new(),
+            iterations: 0,
+            residual_norm: f64::NAN,
+            det_sign: 1.0,
+            arclength: 0.0,
+            factors: None,
+        }
+    }
+
+    /// `x` with `R_u x = y` from the corrector's factorisation of the bordered matrix: the
+    /// bordered solve `[a; b]` of `[y; 0]` less `b` times the tangent's direction scaled so that
+    /// its `lambda` component cancels `b` (`R_u t_u u_scale + R_lambda t_lambda lambda_scale = 0`),
+    /// `x = u_scale (a - b t_u / t_lambda)`. `R_u` here is the Jacobian where the factorisation
+    /// was made (one corrector step from the point). `None` without factors, at a fold
+    /// (`|t_lambda| < 1e-8`, where `R_u` is singular) or on a singular factorisation.
+    pub fn solve_jacobian(&self, y: &[f64]) -> Option<Vec<f64>> {
+        let f = self.factors.as_ref()?;
+        let n = y.len();
+        let t_lambda = self.tangent_lambda();
+        let lu = f.lu.lu();
+        if lu.dim() != n + 1 || t_lambda.abs() < 1e-8 {
+            return None;
+        }
+        let mut ab: Vec<f64> = y.to_vec();
+        ab.push(0.0);
+        if !lu.solve_in_place(&mut ab) {
+            return None;
+        }
+        let ratio = ab[n] / t_lambda;
+        Some(
+            (0..n)
+                .map(|i| f.u_scale * (ab[i] - ratio * self.tangent[i]))
+                .collect(),
+        )
+    }
 }
 
 impl Point {
@@ -289,6 +395,7 @@ pub struct Continuation<P> {
     jl: Vec<f64>,
     ju: DMatrix<f64>,
     defer: bool,
+    pool: Pool,
 }
 
 impl<P: Problem> Continuation<P> {
@@ -344,6 +451,7 @@ impl<P: Problem> Continuation<P> {
             residual_norm: 0.0,
             det_sign: 1.0,
             arclength: 0.0,
+            factors: None,
         };
         Self {
             problem,
@@ -357,6 +465,7 @@ impl<P: Problem> Continuation<P> {
             jl: vec![0.0; n],
             ju: DMatrix::zeros(n, n),
             defer: false,
+            pool: Pool::default(),
         }
     }
 
@@ -457,7 +566,16 @@ impl<P: Problem> Continuation<P> {
         let (su, sl) = (self.settings.u_scale, self.settings.lambda_scale);
         let mut w = w0.to_vec();
         let mut u = vec![0.0; n];
-        let mut b = DMatrix::zeros(n + 1, n + 1);
+        // Every entry is written before the factorisation: a pooled matrix serves as it is.
+        let mut b = {
+            let mut pool = self
+                .pool
+                .lock()
+                .unwrap_or_else(std::sync::PoisonError::into_inner);
+            let found = pool.iter().position(|m| m.shape() == (n + 1, n + 1));
+            found.map(|i| pool.swap_remove(i))
+        }
+        .unwrap_or_else(|| DMatrix::zeros(n + 1, n + 1));
         let fail = |lambda: f64, it: usize, res: f64| ContError::CorrectorFailed {
             lambda,
             iterations: it,
@@ -590,6 +708,13 @@ impl<P: Problem> Continuation<P> {
                     residual_norm,
                     det_sign,
                     arclength: 0.0,
+                    factors: Some(Factors {
+                        lu: std::sync::Arc::new(Pooled {
+                            lu: Some(lu),
+                            pool: self.pool.clone(),
+                        }),
+                        u_scale: su,
+                    }),
                 });
             }
             b = lu.into_matrix();

@@ -267,14 +267,13 @@ impl BranchProblem for LargeProblem {
     fn estimate(
         &mut self,
         fine: &mut Self::Refined,
-        u: &[f64],
-        lambda: f64,
+        point: &crate::engine::Point,
     ) -> Result<ErrorEstimate, ContError> {
         Ok(newton::error_estimate_on(
             fine,
             self.cond.layout(),
-            u,
-            lambda,
+            &point.u,
+            point.lambda,
         )?)
     }
     fn fold_shift(

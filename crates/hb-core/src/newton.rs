@@ -221,7 +221,30 @@ pub fn error_estimate_on<B: Balance + ?Sized>(
     p: &[f64],
     omega: f64,
 ) -> Result<ErrorEstimate, HbError> {
-    refined_solution_on(fine, lay, p, omega).map(|(_, e)| e)
+    refined_solution_with(fine, lay, p, omega, None).map(|(_, e)| e)
+}
+
+/// Solves with the coarse Jacobian at (or next to) the estimated solution, `x` with
+/// `J x = y`, or `None` where it cannot.
+pub type CoarseSolve<'a> = &'a dyn Fn(&[f64]) -> Option<Vec<f64>>;
+
+/// [`error_estimate_on`] given a solver with the coarse Jacobian next to `p` (a continuation
+/// corrector's factorisation): when the refinement adds harmonics, the kept coefficients'
+/// system, the coarse Jacobian to round-off with the event-driven AFT, is solved by it with
+/// iterative refinement against the refined block instead of a factorisation of its own;
+/// the correction is that of [`error_estimate_on`] to `1e-10` of its size, and where the
+/// refinement does not get there, the block is factorised after all.
+///
+/// # Errors
+/// As [`error_estimate_on`].
+pub fn error_estimate_with<B: Balance + ?Sized>(
+    fine: &mut B,
+    lay: crate::Layout,
+    p: &[f64],
+    omega: f64,
+    coarse: Option<CoarseSolve<'_>>,
+) -> Result<ErrorEstimate, HbError> {
+    refined_solution_with(fine, lay, p, omega, coarse).map(|(_, e)| e)
 }
 
 /// A coarse solution written in a refined layout, with the refined residual, `dR/dOmega` and
@@ -306,6 +329,16 @@ pub fn refined_solution_on<B: Balance + ?Sized>(
     p: &[f64],
     omega: f64,
 ) -> Result<(Vec<f64>, ErrorEstimate), HbError> {
+    refined_solution_with(fine, lay, p, omega, None)
+}
+
+fn refined_solution_with<B: Balance + ?Sized>(
+    fine: &mut B,
+    lay: crate::Layout,
+    p: &[f64],
+    omega: f64,
+    coarse: Option<CoarseSolve<'_>>,
+) -> Result<(Vec<f64>, ErrorEstimate), HbError> {
     let flay = fine.layout();
     let Refined { pf, r, jac, .. } = Refined::at(fine, lay, p, omega)?;
     let singular = HbError::SingularJacobian {
@@ -313,7 +346,7 @@ pub fn refined_solution_on<B: Balance + ?Sized>(
         iteration: 0,
     };
     let delta = if flay.harmonics > lay.harmonics {
-        let delta = tail_first_correction(&jac, &r, lay, flay);
+        let delta = tail_first_correction(&jac, &r, lay, flay, coarse);
         recycle(jac);
         delta.ok_or(singular)?
     } else {
@@ -403,6 +436,7 @@ fn tail_first_correction(
     r: &[f64],
     lay: crate::Layout,
     flay: crate::Layout,
+    coarse: Option<CoarseSolve<'_>>,
 ) -> Option<DVector<f64>> {
     let kept: Vec<usize> = (0..flay.ndof)
         .flat_map(|d| (0..lay.block()).map(move |i| d * flay.block() + i))
@@ -428,7 +462,11 @@ fn tail_first_correction(
         kept.len(),
         kept.iter().enumerate().map(|(k, &i)| r[i] - bdt[k]),
     );
-    let dc = crate::dense::Lu::new(block(&kept, &kept)).solve(&rc)?;
+    let a = block(&kept, &kept);
+    let dc = match coarse.and_then(|solve| refined_solve(&a, &rc, solve)) {
+        Some(dc) => dc,
+        None => crate::dense::Lu::new(a).solve(&rc)?,
+    };
     let mut delta = DVector::zeros(flay.len());
     for (k, &i) in kept.iter().enumerate() {
         delta[i] = dc[k];
@@ -439,6 +477,30 @@ fn tail_first_correction(
     Some(delta)
 }
 
+/// `A x = b` by iterative refinement on `solve`, an approximate inverse of `A` (`A`'s coarse
+/// twin one corrector step away): `x += solve(b - A x)` until the update is below `1e-10` of
+/// `x` (at most four times); `None` when it does not get there.
+fn refined_solve(
+    a: &DMatrix<f64>,
+    b: &DVector<f64>,
+    solve: CoarseSolve<'_>,
+) -> Option<DVector<f64>> {
+    let mut x = DVector::from_vec(solve(b.as_slice())?);
+    for _ in 0..4 {
+        let res = b - a * &x;
+        let dx = DVector::from_vec(solve(res.as_slice())?);
+        x += &dx;
+        let (size, update) = (x.amax(), dx.amax());
+        if !(size.is_finite() && update.is_finite()) {
+            return None;
+        }
+        if update <= 1e-10 * size {
+            return Some(x);
+        }
+    }
+    None
+}
+
 /// The orbit of a solution vector.
 pub fn orbit<S: System>(hb: &HarmonicBalance<S>, p: &[f64], omega: f64) -> Orbit {
     Orbit {
@@ -447,5 +509,41 @@ pub fn orbit<S: System>(hb: &HarmonicBalance<S>, p: &[f64], omega: f64) -> Orbit
         layout: hb.layout(),
         coeffs: p.to_vec(),
         rho: hb.rho(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Iterative refinement on an approximate inverse reaches the exact solve: with the LU of
+    /// a matrix off by 1e-4 of its entries, the solution agrees with the exact one to 1e-12
+    /// of its size; with one off by half of them, it is refused rather than returned.
+    #[test]
+    fn refinement_on_a_nearby_factorisation_reaches_the_exact_solve() {
+        let n = 40;
+        let a = DMatrix::from_fn(n, n, |i, j| {
+            ((i * 7 + j * 3) % 11) as f64 - 5.0 + if i == j { 30.0 } else { 0.0 }
+        });
+        let b = DVector::from_fn(n, |i, _| (i as f64).sin());
+        let exact = crate::dense::Lu::new(a.clone()).solve(&b).unwrap();
+        let off = |eps: f64| {
+            DMatrix::from_fn(n, n, |i, j| {
+                a[(i, j)] * (1.0 + eps * ((i + 2 * j) % 5) as f64)
+            })
+        };
+        let near = crate::dense::Lu::new(off(1e-4));
+        let solve = |y: &[f64]| {
+            near.solve(&DVector::from_column_slice(y))
+                .map(|x| x.as_slice().to_vec())
+        };
+        let x = refined_solve(&a, &b, &solve).expect("converges");
+        assert!((&x - &exact).amax() < 1e-12 * exact.amax());
+        let far = crate::dense::Lu::new(off(0.5));
+        let solve = |y: &[f64]| {
+            far.solve(&DVector::from_column_slice(y))
+                .map(|x| x.as_slice().to_vec())
+        };
+        assert!(refined_solve(&a, &b, &solve).is_none());
     }
 }

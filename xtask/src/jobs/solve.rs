@@ -187,7 +187,7 @@ fn solve_on<P: BranchProblem>(
     let orbit = problem.orbit(&u, omega)?;
     let stability = problem.stability(&u, &orbit, settings)?;
     let mut fine = problem.refined()?;
-    let error = problem.estimate(&mut fine, &u, omega)?;
+    let error = problem.estimate(&mut fine, &cont::engine::Point::at(u.clone(), omega))?;
     Ok(Solved {
         period: problem.period(),
         disc: problem.discretisation(),

@@ -53,6 +53,10 @@ fn analysed<P: BranchProblem>(
         cross_check: cross_check && settings.stability.cross_check,
         ..settings.stability
     };
+    if !settings.error_estimates {
+        // Kept for the error estimate alone.
+        point.factors = None;
+    }
     let t0 = std::time::Instant::now();
     let stability = problem.stability(&point.u, &orbit, &stability_settings)?;
     timings.floquet += t0.elapsed();
@@ -62,7 +66,9 @@ fn analysed<P: BranchProblem>(
             *fine = Some(problem.refined()?);
         }
         let fine = fine.as_mut().expect("built above");
-        let e = problem.estimate(fine, &point.u, point.lambda)?;
+        let e = problem.estimate(fine, &point)?;
+        // The factorisation served its one use; a branch's points are kept without it.
+        point.factors = None;
         timings.estimates += t1.elapsed();
         Some(e)
     } else {
@@ -79,10 +85,12 @@ fn analysed<P: BranchProblem>(
 /// The error estimate of an analysed point `b` on `fine`; one that fails (a singular refined
 /// Jacobian) is left out with a warning.
 fn estimate_or_warn<P: BranchProblem>(problem: &mut P, fine: &mut P::Refined, b: &mut BranchPoint) {
-    match problem.estimate(fine, &b.point.u, b.point.lambda) {
+    match problem.estimate(fine, &b.point) {
         Ok(e) => b.error = Some(e),
         Err(e) => log::warn!("no error estimate at parameter = {}: {e}", b.parameter()),
     }
+    // The corrector's factorisation served its one use.
+    b.point.factors = None;
 }
 
 /// What a point sent to the analysis is to the branch.
@@ -258,6 +266,7 @@ impl<P: BranchProblem> Follower<'_, P> {
             residual_norm: r.iter().fold(0.0_f64, |m, v| m.max(v.abs())),
             det_sign: near.det_sign,
             arclength: 0.0,
+            factors: None,
         }
     }
 

@@ -9,7 +9,7 @@ use hb_core::{Balance, Discretisation, HarmonicBalance, HbError, Layout, Orbit, 
 use nalgebra::DMatrix;
 
 use super::BranchSettings;
-use crate::engine::{self, Continuation, StepOutcome, TerminationReason};
+use crate::engine::{self, Continuation, Point, StepOutcome, TerminationReason};
 use crate::stability::{orbit_stability, StabilityReport, StabilitySettings};
 use crate::ContError;
 
@@ -83,15 +83,16 @@ pub trait BranchProblem: engine::Problem + Clone + Send + Sync {
     /// # Errors
     /// When it cannot be built.
     fn refined_fully(&self, estimates: Option<&Self::Refined>) -> Result<Self::Refined, HbError>;
-    /// The error estimate of the solution `u` at `lambda` on `fine`, a [`BranchProblem::refined`].
+    /// The error estimate of the solution `point` on `fine`, a [`BranchProblem::refined`]
+    /// (with the corrector's factorisation where the point has one,
+    /// [`newton::error_estimate_with`]).
     ///
     /// # Errors
     /// A singular refined Jacobian, a failed rebuild.
     fn estimate(
         &mut self,
         fine: &mut Self::Refined,
-        u: &[f64],
-        lambda: f64,
+        point: &Point,
     ) -> Result<ErrorEstimate, ContError>;
     /// The first-order shift of the fold `u` at `lambda` on `full`, a
     /// [`BranchProblem::refined_fully`] ([`newton::fold_shift_on`]).
@@ -381,12 +382,19 @@ impl<S: System + Clone> BranchProblem for HbProblem<S> {
     fn estimate(
         &mut self,
         fine: &mut Self::Refined,
-        u: &[f64],
-        lambda: f64,
+        point: &Point,
     ) -> Result<ErrorEstimate, ContError> {
-        self.hold(fine, lambda)?;
-        let omega = HbProblem::omega(self, lambda);
-        Ok(newton::error_estimate_on(fine, self.hb.layout(), u, omega)?)
+        self.hold(fine, point.lambda)?;
+        let omega = HbProblem::omega(self, point.lambda);
+        let coarse = |y: &[f64]| point.solve_jacobian(y);
+        let coarse: Option<newton::CoarseSolve<'_>> = point.factors.is_some().then_some(&coarse);
+        Ok(newton::error_estimate_with(
+            fine,
+            self.hb.layout(),
+            &point.u,
+            omega,
+            coarse,
+        )?)
     }
     fn fold_shift(
         &mut self,

@@ -92,6 +92,7 @@ pub fn switch_period_doubling<P: BranchProblem>(
             residual_norm: 0.0,
             det_sign: 1.0,
             arclength: 0.0,
+            factors: None,
         },
         careful,
     )?;

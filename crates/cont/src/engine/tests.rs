@@ -472,3 +472,41 @@ fn location_starts_between_the_bracket_ends() {
         "Hermite start {iterations} iterations, a's predictor {from_a}"
     );
 }
+
+/// A step's point solves with its Jacobian by the corrector's factorisation of the bordered
+/// matrix, made one corrector step from the point: `R_u x = y` to 1e-2 of `y`, and as an
+/// approximate inverse it contracts the residual of the true Jacobian at the point by 1e-2 or
+/// more per refinement, for several `y`; a point without factors cannot.
+#[test]
+fn points_solve_with_their_jacobian() {
+    let (pts, _, _) = counted_run(true);
+    let mut checked = 0;
+    for p in pts.iter().skip(1) {
+        let (u0, u1, l) = (p.u[0], p.u[1], p.lambda);
+        let j = nalgebra::Matrix2::new(1.0, -0.6 * u1, -3.0 * u0 * u0, 1.0);
+        for y in [[1.0, 0.0], [0.0, 1.0], [0.3, -2.0]] {
+            let yv = nalgebra::Vector2::new(y[0], y[1]);
+            let x = p.solve_jacobian(&y).expect("factors from the corrector");
+            let x = nalgebra::Vector2::new(x[0], x[1]);
+            let r = yv - j * x;
+            assert!(
+                r.amax() < 1e-2 * yv.amax(),
+                "residual {:.2e} at lambda {l}",
+                r.amax()
+            );
+            let dx = p.solve_jacobian(r.as_slice()).unwrap();
+            let r2 = yv - j * (x + nalgebra::Vector2::new(dx[0], dx[1]));
+            assert!(
+                r2.amax() <= 1e-2 * r.amax() + 1e-14,
+                "refined residual {:.2e} after {:.2e}",
+                r2.amax(),
+                r.amax()
+            );
+            checked += 1;
+        }
+    }
+    assert!(checked > 30);
+    assert!(Point::at(vec![0.0, 0.0], 0.0)
+        .solve_jacobian(&[1.0, 0.0])
+        .is_none());
+}
