@@ -26,9 +26,13 @@ def test_default_diagram_equals_the_cli(cli, tmp_path):
     assert d.to_json() == files["diagram.json"]
     assert d.complete
     assert list(d.branches) == ["p1", "p2-a"]
-    # The flagship's special points as the README's table gives them.
-    assert d.special("pd-1").omega == pytest.approx(697.503430247288, abs=1e-9)
-    assert d.special("ns-4").omega == pytest.approx(926.5033274984341, abs=1e-9)
+    # The flagship's special points as the README's table gives them (to 7 decimals), within
+    # the location tolerance the diagram states for each (1e-6 rad/s: the location stops
+    # there, so a change of the path, such as the corrector's, moves them within it).
+    for sid, omega in [("pd-1", 697.5034302), ("ns-4", 926.5033275)]:
+        p = d.special(sid)
+        assert p.json["omega_tolerance"] <= 1e-6
+        assert p.omega == pytest.approx(omega, abs=p.json["omega_tolerance"])
     assert d.special("pd-1").child == "p2-a"
     assert 5e-5 < d.special("pd-1").parameter_error < 2e-4
     assert abs(d.special("pd-1").multiplier + 1) < 1e-6

@@ -640,11 +640,10 @@ impl<P: Problem> Continuation<P> {
                 && (self.problem.at_noise_floor()
                     || (step >= 0.5 * previous && previous >= 0.5 * before));
             (before, previous) = (previous, step);
-            // Quadratic convergence predicts the next Newton step as `step^3 / before^2` (the
-            // step before this one);
-            // where that meets the tolerance, residual-only iterations on this factorisation
-            // (contracting by about `step` times Newton's constant) finish the correction at
-            // the cost of residuals.
+            // Quadratic convergence predicts the next Newton step as `step^3 / before^2`
+            // (`before` the step before this one). Where that meets the tolerance,
+            // residual-only iterations on this factorisation (contracting by about `step`
+            // times Newton's constant) finish the correction at the cost of residuals.
             let mut converged = (step <= self.settings.tolerance || stalled) && !damped;
             if chord
                 && !converged
