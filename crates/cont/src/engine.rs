@@ -552,6 +552,16 @@ impl<P: Problem> Continuation<P> {
         self.correct_with(w0, normal, c, false, false)
     }
 
+    /// The corrector's right-hand side at `w`: the last residual (`self.r`) and the plane's
+    /// equation `normal . w - c`.
+    fn bordered_rhs(&self, normal: &[f64], w: &[f64], c: f64) -> DVector<f64> {
+        let n = self.r.len();
+        let mut rhs = DVector::zeros(n + 1);
+        rhs.as_mut_slice()[..n].copy_from_slice(&self.r);
+        rhs[n] = normal.iter().zip(w).map(|(a, x)| a * x).sum::<f64>() - c;
+        rhs
+    }
+
     /// [`Continuation::correct`], without the residual norm of the result where `defer`, and
     /// finishing with chord iterations where `chord` ([`Problem::chord_steps`]).
     fn correct_with(
@@ -612,11 +622,7 @@ impl<P: Problem> Continuation<P> {
                 }
                 last[n] = normal[n];
             }
-            let mut rhs = DVector::zeros(n + 1);
-            for i in 0..n {
-                rhs[i] = self.r[i];
-            }
-            rhs[n] = normal.iter().zip(&w).map(|(a, x)| a * x).sum::<f64>() - c;
+            let rhs = self.bordered_rhs(normal, &w, c);
             // The factors' storage is the next iteration's matrix.
             let lu = hb_core::dense::Lu::new(std::mem::replace(&mut b, DMatrix::zeros(0, 0)));
             let Some(mut dw) = lu.solve(&rhs) else {
@@ -659,11 +665,7 @@ impl<P: Problem> Continuation<P> {
                         u[i] = w[i] * su;
                     }
                     self.problem.residual(&u, w[n] * sl, &mut self.r);
-                    let mut rhs = DVector::zeros(n + 1);
-                    for i in 0..n {
-                        rhs[i] = self.r[i];
-                    }
-                    rhs[n] = normal.iter().zip(&w).map(|(a, x)| a * x).sum::<f64>() - c;
+                    let rhs = self.bordered_rhs(normal, &w, c);
                     let Some(dc) = lu.solve(&rhs) else {
                         return Err(ContError::Singular { lambda });
                     };

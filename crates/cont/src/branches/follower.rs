@@ -259,14 +259,10 @@ impl<P: BranchProblem> Follower<'_, P> {
         let mut r = vec![0.0; n];
         engine::Problem::residual(self.cont.problem_mut(), u, omega, &mut r);
         Point {
-            u: u.to_vec(),
-            lambda: omega,
             tangent: near.tangent.clone(),
-            iterations: 0,
             residual_norm: r.iter().fold(0.0_f64, |m, v| m.max(v.abs())),
             det_sign: near.det_sign,
-            arclength: 0.0,
-            factors: None,
+            ..Point::at(u.to_vec(), omega)
         }
     }
 

@@ -386,14 +386,14 @@ impl<S: System + Clone> BranchProblem for HbProblem<S> {
     ) -> Result<ErrorEstimate, ContError> {
         self.hold(fine, point.lambda)?;
         let omega = HbProblem::omega(self, point.lambda);
+        // Without factors the solve declines at once and the block is factorised.
         let coarse = |y: &[f64]| point.solve_jacobian(y);
-        let coarse: Option<newton::CoarseSolve<'_>> = point.factors.is_some().then_some(&coarse);
         Ok(newton::error_estimate_with(
             fine,
             self.hb.layout(),
             &point.u,
             omega,
-            coarse,
+            Some(&coarse),
         )?)
     }
     fn fold_shift(

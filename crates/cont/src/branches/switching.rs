@@ -85,14 +85,8 @@ pub fn switch_period_doubling<P: BranchProblem>(
     let mut cont = Continuation::from_point(
         p2,
         Point {
-            u: base.clone(),
-            lambda: omega,
-            tangent: vec![],
-            iterations: 0,
             residual_norm: 0.0,
-            det_sign: 1.0,
-            arclength: 0.0,
-            factors: None,
+            ..Point::at(base.clone(), omega)
         },
         careful,
     )?;
