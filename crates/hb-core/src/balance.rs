@@ -128,13 +128,6 @@ fn pairs_of<S: System>(system: &S) -> Vec<(usize, usize)> {
     )
 }
 
-/// Which tangent matrix a Galerkin projection reads.
-#[derive(Debug, Clone, Copy)]
-enum Tangent {
-    Position,
-    Velocity,
-}
-
 /// For each pair `(d, e)` of `pairs`, the index of `(e, d)` when it comes earlier.
 fn mirror_of(pairs: &[(usize, usize)]) -> Vec<Option<usize>> {
     pairs
@@ -473,13 +466,11 @@ impl<S: System> HarmonicBalance<S> {
         }
     }
 
-    /// Galerkin coefficients (`m = 0..=2H`) of one signal at the points into `self.a`, `self.b`.
-    fn galerkin(&mut self, which: Tangent, index: usize) {
+    /// Galerkin coefficients (`m = 0..=2H`) of the velocity tangent entry `index` at the
+    /// points into `self.a`, `self.b`.
+    fn velocity_galerkin(&mut self, index: usize) {
         let ns = self.points();
-        let values = match which {
-            Tangent::Position => &self.kq[index * ns..(index + 1) * ns],
-            Tangent::Velocity => &self.kqd[index * ns..(index + 1) * ns],
-        };
+        let values = &self.kqd[index * ns..(index + 1) * ns];
         match &mut self.events {
             Some(ev) => ev.galerkin_coefficients(values, &mut self.a, &mut self.b),
             None => self
@@ -492,11 +483,19 @@ impl<S: System> HarmonicBalance<S> {
     fn assemble_residual(&mut self, p: &[f64], omega: f64, r: &mut [f64]) {
         let lay = self.plan.layout();
         let (n, ns, bl) = (lay.ndof, self.points(), lay.block());
-        let f = std::mem::take(&mut self.f);
-        for d in 0..n {
-            self.project(&f[d * ns..(d + 1) * ns], &mut r[d * bl..(d + 1) * bl]);
+        match &mut self.events {
+            Some(ev) => {
+                let values: Vec<&[f64]> = self.f.chunks_exact(ns).take(n).collect();
+                let mut out: Vec<&mut [f64]> = r.chunks_exact_mut(bl).collect();
+                ev.to_freq_many(&values, &mut out);
+            }
+            None => {
+                for d in 0..n {
+                    self.plan
+                        .to_freq(&self.f[d * ns..(d + 1) * ns], &mut r[d * bl..(d + 1) * bl]);
+                }
+            }
         }
-        self.f = f;
         if self.events.is_some() {
             for (ri, e) in r.iter_mut().zip(&self.excitation_coeffs) {
                 *ri -= e;
@@ -584,50 +583,93 @@ impl<S: System> HarmonicBalance<S> {
         jac.as_mut_slice().fill(0.0);
         dr_domega.fill(0.0);
         let mm = 2 * h + 1;
-        self.pair_ab.resize(2 * mm * self.pairs.len(), 0.0);
-        for k in 0..self.pairs.len() {
-            let (d, e) = self.pairs[k];
-            {
-                let idx = d * n + e;
-                // A symmetric entry with the same values bit for bit: the same coefficients.
-                let same = self.mirror[k].filter(|_| {
-                    let (x, y) = (&self.kq[idx * ns..(idx + 1) * ns], {
-                        let m = e * n + d;
-                        &self.kq[m * ns..(m + 1) * ns]
-                    });
-                    x.iter().zip(y).all(|(u, v)| u.to_bits() == v.to_bits())
-                });
-                if let Some(j) = same {
-                    let ab = &self.pair_ab[2 * mm * j..2 * mm * (j + 1)];
-                    self.a.copy_from_slice(&ab[..mm]);
-                    self.b.copy_from_slice(&ab[mm..]);
-                } else {
-                    self.galerkin(Tangent::Position, idx);
+        let np = self.pairs.len();
+        self.pair_ab.resize(2 * mm * np, 0.0);
+        // A symmetric entry with the same values bit for bit as its mirror, computed earlier:
+        // the same coefficients (and, without velocity tangents, the same block).
+        let kq = &self.kq;
+        let same: Vec<Option<usize>> = (0..np)
+            .map(|k| {
+                let (d, e) = self.pairs[k];
+                self.mirror[k].filter(|_| {
+                    let (x, y) = (d * n + e, e * n + d);
+                    kq[x * ns..(x + 1) * ns]
+                        .iter()
+                        .zip(&kq[y * ns..(y + 1) * ns])
+                        .all(|(u, v)| u.to_bits() == v.to_bits())
+                })
+            })
+            .collect();
+        let own: Vec<usize> = (0..np).filter(|&k| same[k].is_none()).collect();
+        match &mut self.events {
+            Some(ev) => {
+                let values: Vec<&[f64]> = own
+                    .iter()
+                    .map(|&k| {
+                        let (d, e) = self.pairs[k];
+                        let idx = d * n + e;
+                        &kq[idx * ns..(idx + 1) * ns]
+                    })
+                    .collect();
+                let mut out: Vec<&mut [f64]> = self
+                    .pair_ab
+                    .chunks_exact_mut(2 * mm)
+                    .enumerate()
+                    .filter(|(k, _)| same[*k].is_none())
+                    .map(|(_, ab)| ab)
+                    .collect();
+                ev.galerkin_many(&values, &mut out);
+            }
+            None => {
+                for &k in &own {
+                    let (d, e) = self.pairs[k];
+                    let idx = d * n + e;
+                    let ab = &mut self.pair_ab[2 * mm * k..2 * mm * (k + 1)];
+                    let (a, b) = ab.split_at_mut(mm);
+                    self.plan
+                        .galerkin_coefficients(&kq[idx * ns..(idx + 1) * ns], a, b);
                 }
-                let ab = &mut self.pair_ab[2 * mm * k..2 * mm * (k + 1)];
-                ab[..mm].copy_from_slice(&self.a);
-                ab[mm..].copy_from_slice(&self.b);
-                add_galerkin_columns(
-                    &self.a,
-                    &self.b,
-                    h,
-                    1.0,
-                    &mut jac.as_mut_slice()[e * bl * len + d * bl..],
-                    len,
-                );
-                if vel {
-                    self.galerkin(Tangent::Velocity, idx);
-                    self.galerkin.fill(0.0);
-                    let g = &mut self.galerkin;
-                    // G_v column-major: entry (i, j) at g[j * bl + i].
-                    add_galerkin_columns(&self.a, &self.b, h, 1.0, g, bl);
-                    // Columns of G_v D: D maps qc_k -> -k w_f e_{s_k}, qs_k -> k w_f e_{c_k}.
-                    for i in 0..bl {
-                        for k in 1..=h {
-                            let w = k as f64 * wf;
-                            jac[(d * bl + i, e * bl + 2 * k - 1)] += -w * g[2 * k * bl + i];
-                            jac[(d * bl + i, e * bl + 2 * k)] += w * g[(2 * k - 1) * bl + i];
-                        }
+            }
+        }
+        for k in 0..np {
+            let (d, e) = self.pairs[k];
+            let block = e * bl * len + d * bl;
+            match same[k] {
+                Some(_) if !vel => {
+                    // Block (d, e) is block (e, d): copied column by column.
+                    let from = d * bl * len + e * bl;
+                    let jac = jac.as_mut_slice();
+                    for col in 0..bl {
+                        let at = col * len;
+                        jac.copy_within(from + at..from + at + bl, block + at);
+                    }
+                }
+                _ => {
+                    let src = same[k].unwrap_or(k);
+                    let ab = &self.pair_ab[2 * mm * src..2 * mm * (src + 1)];
+                    add_galerkin_columns(
+                        &ab[..mm],
+                        &ab[mm..],
+                        h,
+                        1.0,
+                        &mut jac.as_mut_slice()[block..],
+                        len,
+                    );
+                }
+            }
+            if vel {
+                let idx = d * n + e;
+                self.velocity_galerkin(idx);
+                self.galerkin.fill(0.0);
+                let g = &mut self.galerkin;
+                // G_v column-major: entry (i, j) at g[j * bl + i].
+                add_galerkin_columns(&self.a, &self.b, h, 1.0, g, bl);
+                // Columns of G_v D: D maps qc_k -> -k w_f e_{s_k}, qs_k -> k w_f e_{c_k}.
+                for i in 0..bl {
+                    for k in 1..=h {
+                        let w = k as f64 * wf;
+                        jac[(d * bl + i, e * bl + 2 * k - 1)] += -w * g[2 * k * bl + i];
+                        jac[(d * bl + i, e * bl + 2 * k)] += w * g[(2 * k - 1) * bl + i];
                     }
                 }
             }

@@ -285,8 +285,17 @@ pub struct EventPlan {
     q: Vec<f64>,
     /// The current series as an orbit of unit fundamental (`t = tau`), for the roots.
     series: crate::Orbit,
+    /// Scratch: up to [`GROUP`] weighted signals, one row of nodes each.
     weighted: Vec<f64>,
+    /// Rows `0..rows` of the trigonometric tables are built (harmonics `0..=H` by
+    /// [`EventPlan::place`], up to `2H` when a Galerkin projection asks).
+    rows: usize,
 }
+
+/// Signals projected together in one pass over the trigonometric tables (the tables of a
+/// converged orbit, 33 rows of some 160 nodes each, outgrow the first-level cache; each pass
+/// streams them once).
+const GROUP: usize = 3;
 
 impl EventPlan {
     /// A plan for series of `layout`.
@@ -315,6 +324,7 @@ impl EventPlan {
                 rho: 1.0,
             },
             weighted: Vec::new(),
+            rows: 0,
         }
     }
 
@@ -433,7 +443,7 @@ impl EventPlan {
         let (m, mm) = (self.tau.len(), 2 * self.layout.harmonics + 1);
         self.cos.resize(mm * m, 0.0);
         self.sin.resize(mm * m, 0.0);
-        self.weighted.resize(m, 0.0);
+        self.weighted.resize(GROUP * m, 0.0);
         let (cos, sin) = (&mut self.cos, &mut self.sin);
         cos[..m].fill(1.0);
         sin[..m].fill(0.0);
@@ -442,8 +452,16 @@ impl EventPlan {
             cos[m + i] = c1;
             sin[m + i] = s1;
         }
-        // Row k from row k - 1 and row 1 (independent across nodes: vectorised).
-        for k in 2..mm {
+        self.rows = 2;
+        self.build_rows(self.layout.harmonics + 1);
+    }
+
+    /// Extends the tables to rows `0..rows`: row `k` from row `k - 1` and row 1 (independent
+    /// across nodes: vectorised), the same whenever it is built.
+    fn build_rows(&mut self, rows: usize) {
+        let m = self.tau.len();
+        let (cos, sin) = (&mut self.cos, &mut self.sin);
+        for k in self.rows..rows {
             let (done_c, rest_c) = cos.split_at_mut(k * m);
             let (done_s, rest_s) = sin.split_at_mut(k * m);
             let (c1, prev_c) = (&done_c[m..2 * m], &done_c[(k - 1) * m..]);
@@ -459,6 +477,7 @@ impl EventPlan {
                 *os = ps * a + pc * b;
             }
         }
+        self.rows = self.rows.max(rows);
     }
 
     fn row(table: &[f64], k: usize, m: usize) -> &[f64] {
@@ -494,101 +513,234 @@ impl EventPlan {
         }
     }
 
-    /// `w_i v_i` into the scratch row.
-    fn weigh(&mut self, values: &[f64]) {
+    /// `w_i v_i` of each signal into its scratch row.
+    fn weigh(&mut self, values: &[&[f64]]) {
         let m = self.tau.len();
-        for ((o, v), w) in self.weighted.iter_mut().zip(&values[..m]).zip(&self.weight) {
-            *o = v * w;
+        for (row, v) in self.weighted.chunks_exact_mut(m).zip(values) {
+            for ((o, v), w) in row.iter_mut().zip(&v[..m]).zip(&self.weight) {
+                *o = v * w;
+            }
         }
     }
 
-    /// The dot products of `a` with each of `R` rows at once, each as four partial sums (every
-    /// fourth term) added pairwise, then the remainder in order: `4 R` independent chains, so
-    /// that the additions' latency overlaps.
-    fn dots<const R: usize>(a: &[f64], rows: [&[f64]; R]) -> [f64; R] {
-        let mut acc = [[0.0; 4]; R];
-        let n = a.len() / 4 * 4;
-        for i in (0..n).step_by(4) {
-            let x = &a[i..i + 4];
-            for r in 0..R {
-                let y = &rows[r][i..i + 4];
-                for j in 0..4 {
-                    acc[r][j] += x[j] * y[j];
-                }
-            }
-        }
-        let mut out = [0.0; R];
-        for r in 0..R {
-            let mut s = (acc[r][0] + acc[r][1]) + (acc[r][2] + acc[r][3]);
-            for (x, y) in a[n..].iter().zip(&rows[r][n..a.len()]) {
-                s += x * y;
-            }
-            out[r] = s;
-        }
-        out
-    }
-
-    /// `2 <w cos k tau>` and `2 <w sin k tau>` for `k` in `ks` (the weighted values `wv`), by
-    /// two harmonics at a time, into `put(k, cos, sin)`.
-    fn cos_sin_sums(
+    /// `2 <w cos k tau>` and `2 <w sin k tau>` of the `V` weighted signals in the scratch rows,
+    /// for `k` in `ks` (tables built that far), into `put(v, k, cos, sin)`: one signal two
+    /// harmonics at a time, several one harmonic at a time.
+    fn cos_sin_sums<const V: usize>(
         &self,
-        wv: &[f64],
         ks: std::ops::RangeInclusive<usize>,
-        mut put: impl FnMut(usize, f64, f64),
+        mut put: impl FnMut(usize, usize, f64, f64),
     ) {
         let m = self.tau.len();
+        let wv: [&[f64]; V] = std::array::from_fn(|v| &self.weighted[v * m..(v + 1) * m]);
         let (lo, hi) = (*ks.start(), *ks.end());
+        let (cos, sin) = (&self.cos, &self.sin);
         let mut k = lo;
-        while k < hi {
-            let [c0, s0, c1, s1] = Self::dots(
-                wv,
-                [
-                    Self::row(&self.cos, k, m),
-                    Self::row(&self.sin, k, m),
-                    Self::row(&self.cos, k + 1, m),
-                    Self::row(&self.sin, k + 1, m),
-                ],
-            );
-            put(k, 2.0 * c0, 2.0 * s0);
-            put(k + 1, 2.0 * c1, 2.0 * s1);
-            k += 2;
+        if V == 1 {
+            while k < hi {
+                let [[c0, s0, c1, s1]] = dots(
+                    [wv[0]],
+                    [
+                        Self::row(cos, k, m),
+                        Self::row(sin, k, m),
+                        Self::row(cos, k + 1, m),
+                        Self::row(sin, k + 1, m),
+                    ],
+                );
+                put(0, k, 2.0 * c0, 2.0 * s0);
+                put(0, k + 1, 2.0 * c1, 2.0 * s1);
+                k += 2;
+            }
         }
-        if k == hi {
-            let [c, s] = Self::dots(wv, [Self::row(&self.cos, k, m), Self::row(&self.sin, k, m)]);
-            put(k, 2.0 * c, 2.0 * s);
+        while k <= hi {
+            let sums = dots(wv, [Self::row(cos, k, m), Self::row(sin, k, m)]);
+            for (v, [c, s]) in sums.into_iter().enumerate() {
+                put(v, k, 2.0 * c, 2.0 * s);
+            }
+            k += 1;
+        }
+    }
+
+    /// [`Self::cos_sin_sums`] for 1 to [`GROUP`] signals.
+    fn group_sums(
+        &self,
+        signals: usize,
+        ks: std::ops::RangeInclusive<usize>,
+        put: impl FnMut(usize, usize, f64, f64),
+    ) {
+        match signals {
+            1 => self.cos_sin_sums::<1>(ks, put),
+            2 => self.cos_sin_sums::<2>(ks, put),
+            3 => self.cos_sin_sums::<3>(ks, put),
+            _ => unreachable!("groups of 1 to {GROUP} signals"),
         }
     }
 
     /// Fourier coefficients of harmonics `0..H` of `values` (at the nodes), in the layout's
     /// convention (mean; `2 <f cos>`, `2 <f sin>`), into `coeffs`.
     pub fn to_freq(&mut self, values: &[f64], coeffs: &mut [f64]) {
-        self.weigh(values);
-        let wv = std::mem::take(&mut self.weighted);
-        coeffs[0] = wv.iter().sum();
-        self.cos_sin_sums(&wv, 1..=self.layout.harmonics, |k, c, s| {
-            coeffs[2 * k - 1] = c;
-            coeffs[2 * k] = s;
-        });
-        self.weighted = wv;
+        self.to_freq_many(&[values], &mut [coeffs]);
+    }
+
+    /// [`Self::to_freq`] of several signals, projected [`GROUP`] at a time in one pass over
+    /// the tables (the same numbers as one at a time).
+    pub fn to_freq_many(&mut self, values: &[&[f64]], coeffs: &mut [&mut [f64]]) {
+        assert_eq!(values.len(), coeffs.len(), "one output per signal");
+        let m = self.tau.len();
+        for (values, coeffs) in values.chunks(GROUP).zip(coeffs.chunks_mut(GROUP)) {
+            self.weigh(values);
+            for (v, c) in coeffs.iter_mut().enumerate() {
+                c[0] = self.weighted[v * m..(v + 1) * m].iter().sum();
+            }
+            self.group_sums(values.len(), 1..=self.layout.harmonics, |v, k, c, s| {
+                coeffs[v][2 * k - 1] = c;
+                coeffs[v][2 * k] = s;
+            });
+        }
     }
 
     /// The doubled cosine/sine coefficients `a_m = 2 <K cos m tau>`, `b_m = 2 <K sin m tau>` of
     /// `values` for `m = 0..=2H` (what [`crate::aft::AftPlan::galerkin_coefficients`] gives on
     /// samples).
     pub fn galerkin_coefficients(&mut self, values: &[f64], a: &mut [f64], b: &mut [f64]) {
-        self.weigh(values);
-        let wv = std::mem::take(&mut self.weighted);
-        self.cos_sin_sums(&wv, 0..=2 * self.layout.harmonics, |k, c, s| {
+        self.galerkin_sums(&[values], |_, k, c, s| {
             a[k] = c;
             b[k] = s;
         });
-        self.weighted = wv;
     }
+
+    /// [`Self::galerkin_coefficients`] of several signals, projected [`GROUP`] at a time in one
+    /// pass over the tables (the same numbers as one at a time): `out[v]` holds signal `v`'s
+    /// `a_0..a_2H` and then `b_0..b_2H`.
+    pub fn galerkin_many(&mut self, values: &[&[f64]], out: &mut [&mut [f64]]) {
+        assert_eq!(values.len(), out.len(), "one output per signal");
+        let mm = 2 * self.layout.harmonics + 1;
+        self.galerkin_sums(values, |v, k, c, s| {
+            out[v][k] = c;
+            out[v][mm + k] = s;
+        });
+    }
+
+    /// `a_m`, `b_m` (`m = 0..=2H`) of each signal into `put(signal, m, a_m, b_m)`.
+    fn galerkin_sums(&mut self, values: &[&[f64]], mut put: impl FnMut(usize, usize, f64, f64)) {
+        let mm = 2 * self.layout.harmonics + 1;
+        self.build_rows(mm);
+        for (g, values) in values.chunks(GROUP).enumerate() {
+            self.weigh(values);
+            self.group_sums(values.len(), 0..=mm - 1, |v, k, c, s| {
+                put(g * GROUP + v, k, c, s)
+            });
+        }
+    }
+}
+
+/// The dot products of each of `V` vectors `a` with each of `R` rows, each as four partial
+/// sums (every fourth term) added pairwise, then the remainder in order: `4 V R` independent
+/// chains, so that the additions' latency overlaps, and each row read once for the `V`
+/// vectors. A product's bits do not depend on `V`, `R` or the instruction set: the partial
+/// sums are two-lane SSE2 vectors on x86-64 (what the compiler's own vectorisation of the
+/// scalar form does not find), plain numbers elsewhere.
+fn dots<const V: usize, const R: usize>(a: [&[f64]; V], rows: [&[f64]; R]) -> [[f64; R]; V] {
+    let len = a[0].len();
+    let n = len / 4 * 4;
+    let acc = partial_sums::<V, R>(a.map(|x| &x[..n]), rows.map(|y| &y[..n]));
+    let mut out = [[0.0; R]; V];
+    for v in 0..V {
+        for r in 0..R {
+            let c = &acc[v][r];
+            let mut s = (c[0] + c[1]) + (c[2] + c[3]);
+            for (x, y) in a[v][n..].iter().zip(&rows[r][n..len]) {
+                s += x * y;
+            }
+            out[v][r] = s;
+        }
+    }
+    out
+}
+
+/// The four partial sums of [`dots`] over vectors of a length divisible by 4, as vectors of
+/// four lanes (`j` the lane of term `4 c + j`).
+fn partial_sums<const V: usize, const R: usize>(
+    a: [&[f64]; V],
+    rows: [&[f64]; R],
+) -> [[[f64; 4]; R]; V] {
+    use wide::f64x4;
+    let quad = |s: &[f64], i: usize| f64x4::new([s[i], s[i + 1], s[i + 2], s[i + 3]]);
+    let mut acc = [[f64x4::ZERO; R]; V];
+    for c in 0..a[0].len() / 4 {
+        let i = 4 * c;
+        let y: [f64x4; R] = std::array::from_fn(|r| quad(rows[r], i));
+        for v in 0..V {
+            let x = quad(a[v], i);
+            for r in 0..R {
+                acc[v][r] += x * y[r];
+            }
+        }
+    }
+    acc.map(|row| row.map(f64x4::to_array))
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Several signals projected together give the same bits as each alone, and each alone
+    /// the plain weighted sums `2 sum w_i v_i cos(m tau_i)` to round-off; a Galerkin projection
+    /// after a residual's (the tables' upper rows built on demand) gives the same bits as on a
+    /// fresh plan.
+    #[test]
+    fn projections_in_groups_are_those_one_at_a_time() {
+        let layout = Layout {
+            ndof: 1,
+            harmonics: 7,
+        };
+        let (h, mm) = (layout.harmonics, 2 * layout.harmonics + 1);
+        let mut plan = EventPlan::new(layout);
+        plan.place_at(&[0.4, 2.0, 5.1]);
+        let m = plan.len();
+        let mut seed = 7u64;
+        let signals: Vec<Vec<f64>> = (0..5)
+            .map(|_| (0..m).map(|_| crate::testing::lcg(&mut seed)).collect())
+            .collect();
+        let views: Vec<&[f64]> = signals.iter().map(Vec::as_slice).collect();
+        let mut coeffs = vec![vec![0.0; 2 * h + 1]; 5];
+        {
+            let mut out: Vec<&mut [f64]> = coeffs.iter_mut().map(Vec::as_mut_slice).collect();
+            plan.to_freq_many(&views, &mut out);
+        }
+        let mut ab = vec![vec![0.0; 2 * mm]; 5];
+        {
+            let mut out: Vec<&mut [f64]> = ab.iter_mut().map(Vec::as_mut_slice).collect();
+            plan.galerkin_many(&views, &mut out);
+        }
+        let (tau, w) = (plan.nodes().to_vec(), plan.weights().to_vec());
+        for (v, signal) in signals.iter().enumerate() {
+            let mut fresh = EventPlan::new(layout);
+            fresh.place_at(&[0.4, 2.0, 5.1]);
+            let (mut a, mut b) = (vec![0.0; mm], vec![0.0; mm]);
+            fresh.galerkin_coefficients(signal, &mut a, &mut b);
+            let mut c = vec![0.0; 2 * h + 1];
+            fresh.to_freq(signal, &mut c);
+            let bits = |x: &[f64]| x.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            assert_eq!(bits(&c), bits(&coeffs[v]), "signal {v}: Fourier coefficients");
+            assert_eq!(bits(&a), bits(&ab[v][..mm]), "signal {v}: a");
+            assert_eq!(bits(&b), bits(&ab[v][mm..]), "signal {v}: b");
+            for k in 0..mm {
+                let sum = |f: fn(f64) -> f64| -> f64 {
+                    2.0 * (0..m)
+                        .map(|i| w[i] * signal[i] * f(k as f64 * tau[i]))
+                        .sum::<f64>()
+                };
+                let (ea, eb) = (sum(f64::cos), sum(f64::sin));
+                assert!((a[k] - ea).abs() < 1e-14, "a_{k}: {} vs {ea}", a[k]);
+                assert!((b[k] - eb).abs() < 1e-14, "b_{k}: {} vs {eb}", b[k]);
+                if (1..=h).contains(&k) {
+                    assert_eq!(c[2 * k - 1].to_bits(), a[k].to_bits());
+                    assert_eq!(c[2 * k].to_bits(), b[k].to_bits());
+                }
+            }
+        }
+    }
 
     /// The rule sizes cover every node count with at most 1/8 (or 3 nodes) more, are multiples
     /// of 4 and never decrease; up to 2000 nodes there are 56 of them (against 500 multiples of 4).
