@@ -631,10 +631,10 @@ impl<S: System> HarmonicBalance<S> {
                 }
             }
         }
-        for k in 0..np {
+        for (k, &mirrored) in same.iter().enumerate() {
             let (d, e) = self.pairs[k];
             let block = e * bl * len + d * bl;
-            match same[k] {
+            match mirrored {
                 Some(_) if !vel => {
                     // Block (d, e) is block (e, d): copied column by column.
                     let from = d * bl * len + e * bl;
@@ -645,7 +645,7 @@ impl<S: System> HarmonicBalance<S> {
                     }
                 }
                 _ => {
-                    let src = same[k].unwrap_or(k);
+                    let src = mirrored.unwrap_or(k);
                     let ab = &self.pair_ab[2 * mm * src..2 * mm * (src + 1)];
                     add_galerkin_columns(
                         &ab[..mm],

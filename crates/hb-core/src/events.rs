@@ -447,11 +447,7 @@ impl EventPlan {
         let (cos, sin) = (&mut self.cos, &mut self.sin);
         cos[..m].fill(1.0);
         sin[..m].fill(0.0);
-        for (i, &t) in self.tau.iter().enumerate() {
-            let (s1, c1) = t.sin_cos();
-            cos[m + i] = c1;
-            sin[m + i] = s1;
-        }
+        crate::trig::sin_cos_slice(&self.tau, &mut sin[m..2 * m], &mut cos[m..2 * m]);
         self.rows = 2;
         self.build_rows(self.layout.harmonics + 1);
     }
@@ -722,7 +718,11 @@ mod tests {
             let mut c = vec![0.0; 2 * h + 1];
             fresh.to_freq(signal, &mut c);
             let bits = |x: &[f64]| x.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
-            assert_eq!(bits(&c), bits(&coeffs[v]), "signal {v}: Fourier coefficients");
+            assert_eq!(
+                bits(&c),
+                bits(&coeffs[v]),
+                "signal {v}: Fourier coefficients"
+            );
             assert_eq!(bits(&a), bits(&ab[v][..mm]), "signal {v}: a");
             assert_eq!(bits(&b), bits(&ab[v][mm..]), "signal {v}: b");
             for k in 0..mm {

@@ -29,6 +29,7 @@ pub mod newton;
 pub mod orbit;
 pub mod preset;
 pub mod roots;
+pub mod trig;
 
 #[cfg(test)]
 mod testing {
