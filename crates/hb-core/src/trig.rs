@@ -12,26 +12,35 @@
 /// The largest argument magnitude the reduction serves (`|n| < 2^19`).
 pub const MAX_ARGUMENT: f64 = 8.0e5;
 
-const PIO2_1: f64 = 1.570_796_326_734_125_614_17e+00; // 0x3FF921FB_54400000
-const PIO2_2: f64 = 6.077_100_506_303_965_976_60e-11; // 0x3DD0B461_1A600000
-const PIO2_3: f64 = 2.022_266_248_711_166_455_80e-21; // 0x3BA3198A_2E000000
+// fdlibm's constants: the pieces of pi/2 by their bits, the kernels' coefficients in its
+// decimal digits (more than a double holds).
+const PIO2_1: f64 = f64::from_bits(0x3FF9_21FB_5440_0000); // 1.57079632673412561417
+const PIO2_2: f64 = f64::from_bits(0x3DD0_B461_1A60_0000); // 6.07710050630396597660e-11
+const PIO2_3: f64 = f64::from_bits(0x3BA3_198A_2E00_0000); // 2.02226624871116645580e-21
 /// `1.5 * 2^52`: adding and subtracting it rounds to the nearest integer, whose low bits are
 /// then the low bits of the sum's representation.
 const ROUNDER: f64 = 6_755_399_441_055_744.0;
 
-const S1: f64 = -1.666_666_666_666_663_243_48e-01;
-const S2: f64 = 8.333_333_333_322_489_461_24e-03;
-const S3: f64 = -1.984_126_982_985_794_931_34e-04;
-const S4: f64 = 2.755_731_370_707_006_767_89e-06;
-const S5: f64 = -2.505_076_025_340_686_341_95e-08;
-const S6: f64 = 1.589_690_995_211_550_102_21e-10;
-
-const C1: f64 = 4.166_666_666_666_660_190_37e-02;
-const C2: f64 = -1.388_888_888_887_410_957_49e-03;
-const C3: f64 = 2.480_158_728_947_672_941_78e-05;
-const C4: f64 = -2.755_731_435_139_066_330_35e-07;
-const C5: f64 = 2.087_572_321_298_174_827_90e-09;
-const C6: f64 = -1.135_964_755_778_819_482_65e-11;
+/// `sin y = y + y^3 (S[0] + y^2 (S[1] + ...))` on `|y| <= pi/4` (k_sin.c).
+#[allow(clippy::excessive_precision)]
+const S: [f64; 6] = [
+    -1.666_666_666_666_663_243_48e-01,
+    8.333_333_333_322_489_461_24e-03,
+    -1.984_126_982_985_794_931_34e-04,
+    2.755_731_370_707_006_767_89e-06,
+    -2.505_076_025_340_686_341_95e-08,
+    1.589_690_995_211_550_102_21e-10,
+];
+/// `cos y = 1 - y^2/2 + y^4 (C[0] + y^2 (C[1] + ...))` on `|y| <= pi/4` (k_cos.c).
+#[allow(clippy::excessive_precision)]
+const C: [f64; 6] = [
+    4.166_666_666_666_660_190_37e-02,
+    -1.388_888_888_887_410_957_49e-03,
+    2.480_158_728_947_672_941_78e-05,
+    -2.755_731_435_139_066_330_35e-07,
+    2.087_572_321_298_174_827_90e-09,
+    -1.135_964_755_778_819_482_65e-11,
+];
 
 /// `(sin x, cos x)`: the reduction and kernels inlined for `|x| <= MAX_ARGUMENT`, the
 /// library's `sin_cos` beyond (NaN stays NaN).
@@ -54,9 +63,9 @@ fn sin_cos_reduced(x: f64) -> (f64, f64) {
     let y = ((x - n * PIO2_1) - n * PIO2_2) - n * PIO2_3;
     let z = y * y;
     let w = z * z;
-    let r = S2 + z * (S3 + z * S4) + z * w * (S5 + z * S6);
-    let s = y + z * y * (S1 + z * r);
-    let r = z * (C1 + z * (C2 + z * C3)) + w * w * (C4 + z * (C5 + z * C6));
+    let r = S[1] + z * (S[2] + z * S[3]) + z * w * (S[4] + z * S[5]);
+    let s = y + z * y * (S[0] + z * r);
+    let r = z * (C[0] + z * (C[1] + z * C[2])) + w * w * (C[3] + z * (C[4] + z * C[5]));
     let hz = 0.5 * z;
     let one_minus = 1.0 - hz;
     let c = one_minus + (((1.0 - one_minus) - hz) + z * r);
