@@ -360,6 +360,26 @@ impl System for Dense {
     ) {
         self.0.force_and_tangents(phi, q, qd, f, kq, kqd)
     }
+    // The phase's sine and cosine as the event quadrature hands them.
+    fn switching_at(&self, phi: f64, sin_cos: (f64, f64), q: &[f64], out: &mut [f64]) {
+        self.0.switching_at(phi, sin_cos, q, out)
+    }
+    fn force_at(&self, phi: f64, sin_cos: (f64, f64), q: &[f64], qd: &[f64], f: &mut [f64]) {
+        self.0.force_at(phi, sin_cos, q, qd, f)
+    }
+    fn force_and_tangents_at(
+        &self,
+        phi: f64,
+        sin_cos: (f64, f64),
+        q: &[f64],
+        qd: &[f64],
+        f: &mut [f64],
+        kq: &mut [f64],
+        kqd: &mut [f64],
+    ) {
+        self.0
+            .force_and_tangents_at(phi, sin_cos, q, qd, f, kq, kqd)
+    }
 }
 
 /// The elements' tangent pattern (the bearing's dofs of chain-2; the unilateral spring's

@@ -365,7 +365,7 @@ impl<S: System> HarmonicBalance<S> {
             }
         }
         for i in 0..ns {
-            self.force_at(i, ns, self.phases[i], tangents);
+            self.force_at(i, ns, self.phases[i], None, tangents);
             let l = &self.local;
             let fex = &self.excitation[i * n..(i + 1) * n];
             for d in 0..n {
@@ -410,8 +410,9 @@ impl<S: System> HarmonicBalance<S> {
             }
         }
         for i in 0..ns {
-            let phi = phase_per_tau * self.events.as_ref().expect("event mode").nodes()[i];
-            self.force_at(i, ns, phi, tangents);
+            let (phi, sin, cos) = self.events.as_ref().expect("event mode").phases();
+            let (phi, sin_cos) = (phi[i], (sin[i], cos[i]));
+            self.force_at(i, ns, phi, Some(sin_cos), tangents);
             for d in 0..n {
                 self.f[d * ns + i] = self.local.f[d];
             }
@@ -421,7 +422,14 @@ impl<S: System> HarmonicBalance<S> {
     /// The force (into `self.local.f`) and, with `tangents`, the projected tangent entries at
     /// point `i` of `ns` and phase `phi`, from the states at the points.
     #[inline(always)]
-    fn force_at(&mut self, i: usize, ns: usize, phi: f64, tangents: bool) {
+    fn force_at(
+        &mut self,
+        i: usize,
+        ns: usize,
+        phi: f64,
+        sin_cos: Option<(f64, f64)>,
+        tangents: bool,
+    ) {
         let n = self.system.ndof();
         let vel = self.system.velocity_dependent();
         let l = &mut self.local;
@@ -430,8 +438,14 @@ impl<S: System> HarmonicBalance<S> {
             l.qd[d] = if vel { self.qd[d * ns + i] } else { 0.0 };
         }
         if tangents {
-            self.system
-                .force_and_tangents(phi, &l.q, &l.qd, &mut l.f, &mut l.kq, &mut l.kqd);
+            match sin_cos {
+                Some(sc) => self
+                    .system
+                    .force_and_tangents_at(phi, sc, &l.q, &l.qd, &mut l.f, &mut l.kq, &mut l.kqd),
+                None => self
+                    .system
+                    .force_and_tangents(phi, &l.q, &l.qd, &mut l.f, &mut l.kq, &mut l.kqd),
+            }
             for &(d, c) in &self.pairs {
                 let e = d * n + c;
                 self.kq[e * ns + i] = l.kq[e];
@@ -440,7 +454,10 @@ impl<S: System> HarmonicBalance<S> {
                 }
             }
         } else {
-            self.system.force(phi, &l.q, &l.qd, &mut l.f);
+            match sin_cos {
+                Some(sc) => self.system.force_at(phi, sc, &l.q, &l.qd, &mut l.f),
+                None => self.system.force(phi, &l.q, &l.qd, &mut l.f),
+            }
         }
     }
 

@@ -287,6 +287,14 @@ pub struct EventPlan {
     series: crate::Orbit,
     /// Scratch: up to [`GROUP`] weighted signals, one row of nodes each.
     weighted: Vec<f64>,
+    /// The phases `phi_i = phase_per_tau tau_i` at the nodes and their sines and cosines (by
+    /// [`EventPlan::place`]).
+    phi: Vec<f64>,
+    phi_sin: Vec<f64>,
+    phi_cos: Vec<f64>,
+    /// `phase_per_tau` and the sines and cosines of the scan's phases (the library's, as the
+    /// model's own would be), kept while `phase_per_tau` stays.
+    scan_phases: (f64, Vec<(f64, f64)>),
     /// Rows `0..rows` of the trigonometric tables are built (harmonics `0..=H` by
     /// [`EventPlan::place`], up to `2H` when a Galerkin projection asks).
     rows: usize,
@@ -324,6 +332,10 @@ impl EventPlan {
                 rho: 1.0,
             },
             weighted: Vec::new(),
+            phi: Vec::new(),
+            phi_sin: Vec::new(),
+            phi_cos: Vec::new(),
+            scan_phases: (f64::NAN, Vec::new()),
             rows: 0,
         }
     }
@@ -366,12 +378,20 @@ impl EventPlan {
         }
         self.table.resize((scan + 1) * count, 0.0);
         let dt = tau_period / scan as f64;
+        let phase = |i: usize| phase_per_tau * (i as f64 * dt);
+        if self.scan_phases.0.to_bits() != phase_per_tau.to_bits() {
+            self.scan_phases = (
+                phase_per_tau,
+                (0..=scan).map(|i| phase(i).sin_cos()).collect(),
+            );
+        }
         for i in 0..=scan {
             for d in 0..n {
                 self.q[d] = self.scan_q[d * scan + i % scan];
             }
-            system.switching(
-                phase_per_tau * (i as f64 * dt),
+            system.switching_at(
+                phase(i),
+                self.scan_phases.1[i],
                 &self.q,
                 &mut self.table[i * count..(i + 1) * count],
             );
@@ -388,6 +408,18 @@ impl EventPlan {
         events.dedup_by(|a, b| (*a - *b).abs() <= 1e-14 * tau_period);
         self.events = events;
         self.lay_out_nodes();
+        let m = self.tau.len();
+        self.phi.clear();
+        self.phi.extend(self.tau.iter().map(|t| phase_per_tau * t));
+        self.phi_sin.resize(m, 0.0);
+        self.phi_cos.resize(m, 0.0);
+        crate::trig::sin_cos_slice(&self.phi, &mut self.phi_sin, &mut self.phi_cos);
+    }
+
+    /// The phases `phi_i` of the nodes, and their sines and cosines ([`crate::trig`]), as of
+    /// the last [`EventPlan::place`].
+    pub fn phases(&self) -> (&[f64], &[f64], &[f64]) {
+        (&self.phi, &self.phi_sin, &self.phi_cos)
     }
 
     /// Uses the given switching instants (sorted, in `[0, 2 pi)`) instead of locating them.

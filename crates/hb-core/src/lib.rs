@@ -123,6 +123,36 @@ pub trait System: Send + Sync {
         kq: &mut [f64],
         kqd: &mut [f64],
     );
+    /// [`System::force`] when the caller has `sin_cos = (sin phi, cos phi)` at hand: the
+    /// event-driven quadrature computes them at all its nodes at once (vectorised, within an
+    /// ulp of the library's `phi.sin_cos()` but not always equal to it). The default ignores
+    /// them; a model whose force needs them (the ball bearing's cage angle) uses them instead
+    /// of its own.
+    fn force_at(&self, phi: f64, sin_cos: (f64, f64), q: &[f64], qd: &[f64], f: &mut [f64]) {
+        let _ = sin_cos;
+        self.force(phi, q, qd, f);
+    }
+    /// [`System::force_and_tangents`] with `(sin phi, cos phi)` at hand, as
+    /// [`System::force_at`].
+    #[allow(clippy::too_many_arguments)] // the force's arguments and the phase's sine, cosine
+    fn force_and_tangents_at(
+        &self,
+        phi: f64,
+        sin_cos: (f64, f64),
+        q: &[f64],
+        qd: &[f64],
+        f: &mut [f64],
+        kq: &mut [f64],
+        kqd: &mut [f64],
+    ) {
+        let _ = sin_cos;
+        self.force_and_tangents(phi, q, qd, f, kq, kqd);
+    }
+    /// [`System::switching`] with `(sin phi, cos phi)` at hand, as [`System::force_at`].
+    fn switching_at(&self, phi: f64, sin_cos: (f64, f64), q: &[f64], out: &mut [f64]) {
+        let _ = sin_cos;
+        self.switching(phi, q, out);
+    }
 }
 
 /// Errors of the harmonic-balance core.

@@ -212,9 +212,11 @@ impl System for Bearing {
     fn phase_period(&self) -> f64 {
         2.0 * std::f64::consts::PI / self.balls as f64
     }
-    fn force(&self, phi: f64, q: &[f64], _qd: &[f64], f: &mut [f64]) {
+    fn force(&self, phi: f64, q: &[f64], qd: &[f64], f: &mut [f64]) {
+        self.force_at(phi, phi.sin_cos(), q, qd, f);
+    }
+    fn force_at(&self, _phi: f64, (s0, c0): (f64, f64), q: &[f64], _qd: &[f64], f: &mut [f64]) {
         let (x, y) = (q[0], q[1]);
-        let (s0, c0) = phi.sin_cos();
         let (kb, d0) = (self.params.contact_stiffness, self.params.clearance);
         let (mut fx, mut fy) = (0.0, 0.0);
         for &(ca, sa) in &self.offsets {
@@ -234,7 +236,9 @@ impl System for Bearing {
     }
     /// The ball compressions `delta_i` (m): contact is gained or lost where one changes sign.
     fn switching(&self, phi: f64, q: &[f64], out: &mut [f64]) {
-        let (s0, c0) = phi.sin_cos();
+        self.switching_at(phi, phi.sin_cos(), q, out);
+    }
+    fn switching_at(&self, _phi: f64, (s0, c0): (f64, f64), q: &[f64], out: &mut [f64]) {
         for (o, &(ca, sa)) in out.iter_mut().zip(&self.offsets) {
             let (c, s) = (c0 * ca - s0 * sa, s0 * ca + c0 * sa);
             *o = q[0] * c + q[1] * s - self.params.clearance;
@@ -248,13 +252,24 @@ impl System for Bearing {
         &self,
         phi: f64,
         q: &[f64],
+        qd: &[f64],
+        f: &mut [f64],
+        kq: &mut [f64],
+        kqd: &mut [f64],
+    ) {
+        self.force_and_tangents_at(phi, phi.sin_cos(), q, qd, f, kq, kqd);
+    }
+    fn force_and_tangents_at(
+        &self,
+        _phi: f64,
+        (s0, c0): (f64, f64),
+        q: &[f64],
         _qd: &[f64],
         f: &mut [f64],
         kq: &mut [f64],
         _kqd: &mut [f64],
     ) {
         let (x, y) = (q[0], q[1]);
-        let (s0, c0) = phi.sin_cos();
         let (kb, d0) = (self.params.contact_stiffness, self.params.clearance);
         let (mut fx, mut fy, mut kxx, mut kxy, mut kyy) = (0.0, 0.0, 0.0, 0.0, 0.0);
         for &(ca, sa) in &self.offsets {

@@ -659,13 +659,47 @@ impl Model {
 }
 
 impl Model {
+    /// The switching functions, with `(sin phi, cos phi)` when the caller has them.
+    #[inline(always)]
+    fn switching_with(&self, phi: f64, sin_cos: Option<(f64, f64)>, q: &[f64], out: &mut [f64]) {
+        let mut at = 0;
+        for e in &self.elements {
+            match e {
+                Element::BallBearing {
+                    x,
+                    y,
+                    offsets,
+                    clearance,
+                    ..
+                } => {
+                    let (s0, c0) = sin_cos.unwrap_or_else(|| phi.sin_cos());
+                    for &(ca, sa) in offsets {
+                        let (c, s) = (c0 * ca - s0 * sa, s0 * ca + c0 * sa);
+                        out[at] = q[*x] * c + q[*y] * s - clearance;
+                        at += 1;
+                    }
+                }
+                Element::Directional { direction, law, .. } => {
+                    let m = law.switching_count();
+                    if m > 0 {
+                        let u: f64 = direction.iter().map(|&(i, w)| w * q[i]).sum();
+                        law.switching(u, &mut out[at..at + m]);
+                        at += m;
+                    }
+                }
+            }
+        }
+    }
+
     /// The force (and with `TANGENTS` its tangents) of every element. The first element writes
     /// its entries when it covers the whole force and tangent (a bearing on a 2-dof model, a
     /// direction over every dof), so the buffers are not cleared first; the others add.
     #[inline(always)]
+    #[allow(clippy::too_many_arguments)] // the force's arguments and the phase's sine, cosine
     fn evaluate<const TANGENTS: bool>(
         &self,
         phi: f64,
+        sin_cos: Option<(f64, f64)>,
         q: &[f64],
         qd: &[f64],
         f: &mut [f64],
@@ -677,7 +711,7 @@ impl Model {
             if TANGENTS && self.velocity_dependent {
                 kqd.iter_mut().for_each(|v| *v = 0.0);
             }
-            self.apply::<TANGENTS, true>(first, phi, q, qd, f, kq, kqd);
+            self.apply::<TANGENTS, true>(first, phi, sin_cos, q, qd, f, kq, kqd);
             rest = tail;
         } else {
             f.iter_mut().for_each(|v| *v = 0.0);
@@ -689,7 +723,7 @@ impl Model {
             }
         }
         for e in rest {
-            self.apply::<TANGENTS, false>(e, phi, q, qd, f, kq, kqd);
+            self.apply::<TANGENTS, false>(e, phi, sin_cos, q, qd, f, kq, kqd);
         }
     }
 
@@ -700,6 +734,7 @@ impl Model {
         &self,
         e: &Element,
         phi: f64,
+        sin_cos: Option<(f64, f64)>,
         q: &[f64],
         qd: &[f64],
         f: &mut [f64],
@@ -725,9 +760,10 @@ impl Model {
                 ..
             } => {
                 let (x, y) = (*x, *y);
+                let sin_cos = sin_cos.unwrap_or_else(|| phi.sin_cos());
                 let (fx, fy, kxx, kxy, kyy) = if *exponent == 1.5 {
                     bearing_sums::<true, TANGENTS>(
-                        phi,
+                        sin_cos,
                         q[x],
                         q[y],
                         offsets,
@@ -737,7 +773,7 @@ impl Model {
                     )
                 } else {
                     bearing_sums::<false, TANGENTS>(
-                        phi,
+                        sin_cos,
                         q[x],
                         q[y],
                         offsets,
@@ -817,37 +853,32 @@ impl System for Model {
     }
     #[inline]
     fn switching(&self, phi: f64, q: &[f64], out: &mut [f64]) {
-        let mut at = 0;
-        for e in &self.elements {
-            match e {
-                Element::BallBearing {
-                    x,
-                    y,
-                    offsets,
-                    clearance,
-                    ..
-                } => {
-                    let (s0, c0) = phi.sin_cos();
-                    for &(ca, sa) in offsets {
-                        let (c, s) = (c0 * ca - s0 * sa, s0 * ca + c0 * sa);
-                        out[at] = q[*x] * c + q[*y] * s - clearance;
-                        at += 1;
-                    }
-                }
-                Element::Directional { direction, law, .. } => {
-                    let m = law.switching_count();
-                    if m > 0 {
-                        let u: f64 = direction.iter().map(|&(i, w)| w * q[i]).sum();
-                        law.switching(u, &mut out[at..at + m]);
-                        at += m;
-                    }
-                }
-            }
-        }
+        self.switching_with(phi, None, q, out);
+    }
+    #[inline]
+    fn switching_at(&self, phi: f64, sin_cos: (f64, f64), q: &[f64], out: &mut [f64]) {
+        self.switching_with(phi, Some(sin_cos), q, out);
     }
     #[inline(always)]
     fn force(&self, phi: f64, q: &[f64], qd: &[f64], f: &mut [f64]) {
-        self.evaluate::<false>(phi, q, qd, f, &mut [], &mut []);
+        self.evaluate::<false>(phi, None, q, qd, f, &mut [], &mut []);
+    }
+    #[inline(always)]
+    fn force_at(&self, phi: f64, sin_cos: (f64, f64), q: &[f64], qd: &[f64], f: &mut [f64]) {
+        self.evaluate::<false>(phi, Some(sin_cos), q, qd, f, &mut [], &mut []);
+    }
+    #[inline(always)]
+    fn force_and_tangents_at(
+        &self,
+        phi: f64,
+        sin_cos: (f64, f64),
+        q: &[f64],
+        qd: &[f64],
+        f: &mut [f64],
+        kq: &mut [f64],
+        kqd: &mut [f64],
+    ) {
+        self.evaluate::<true>(phi, Some(sin_cos), q, qd, f, kq, kqd);
     }
     #[inline]
     fn excitation(&self, phi: f64, f: &mut [f64]) {
@@ -881,16 +912,17 @@ impl System for Model {
         kq: &mut [f64],
         kqd: &mut [f64],
     ) {
-        self.evaluate::<true>(phi, q, qd, f, kq, kqd);
+        self.evaluate::<true>(phi, None, q, qd, f, kq, kqd);
     }
 }
 
-/// The ball-bearing force and tangent sums `(fx, fy, kxx, kxy, kyy)` at `phi` (the kernel of
+/// The ball-bearing force and tangent sums `(fx, fy, kxx, kxy, kyy)` at the cage angle whose
+/// `(sin, cos)` is given (the kernel of
 /// [`Element::BallBearing`]; `HERTZ` selects the exponent-1.5 path `d sqrt(d)`, and without
 /// `TANGENTS` the tangent sums are zero).
 #[inline(always)]
 fn bearing_sums<const HERTZ: bool, const TANGENTS: bool>(
-    phi: f64,
+    (s0, c0): (f64, f64),
     x: f64,
     y: f64,
     offsets: &[(f64, f64)],
@@ -898,7 +930,6 @@ fn bearing_sums<const HERTZ: bool, const TANGENTS: bool>(
     kb: f64,
     exponent: f64,
 ) -> (f64, f64, f64, f64, f64) {
-    let (s0, c0) = phi.sin_cos();
     let (mut fx, mut fy, mut kxx, mut kxy, mut kyy) = (0.0, 0.0, 0.0, 0.0, 0.0);
     for &(ca, sa) in offsets {
         let (c, s) = (c0 * ca - s0 * sa, s0 * ca + c0 * sa);
