@@ -553,7 +553,8 @@ impl EventPlan {
 
     /// `2 <w cos k tau>` and `2 <w sin k tau>` of the `V` weighted signals in the scratch rows,
     /// for `k` in `ks` (tables built that far), into `put(v, k, cos, sin)`: one signal two
-    /// harmonics at a time, several one harmonic at a time.
+    /// harmonics at a time, several one row at a time (fewer live partial sums: SSE2 has 16
+    /// registers).
     fn cos_sin_sums<const V: usize>(
         &self,
         ks: std::ops::RangeInclusive<usize>,
@@ -581,9 +582,10 @@ impl EventPlan {
             }
         }
         while k <= hi {
-            let sums = dots(wv, [Self::row(cos, k, m), Self::row(sin, k, m)]);
-            for (v, [c, s]) in sums.into_iter().enumerate() {
-                put(v, k, 2.0 * c, 2.0 * s);
+            let c = dots(wv, [Self::row(cos, k, m)]);
+            let s = dots(wv, [Self::row(sin, k, m)]);
+            for v in 0..V {
+                put(v, k, 2.0 * c[v][0], 2.0 * s[v][0]);
             }
             k += 1;
         }
@@ -665,9 +667,10 @@ impl EventPlan {
 /// The dot products of each of `V` vectors `a` with each of `R` rows, each as four partial
 /// sums (every fourth term) added pairwise, then the remainder in order: `4 V R` independent
 /// chains, so that the additions' latency overlaps, and each row read once for the `V`
-/// vectors. A product's bits do not depend on `V`, `R` or the instruction set: the partial
-/// sums are two-lane SSE2 vectors on x86-64 (what the compiler's own vectorisation of the
-/// scalar form does not find), plain numbers elsewhere.
+/// vectors. A product's bits do not depend on `V`, `R` or the instruction set: the four
+/// partial sums are one vector of the `wide` crate (two SSE2 registers on baseline x86-64,
+/// one AVX register where the build enables it), which the compiler's own vectorisation of
+/// the scalar form did not find (it spilled and shuffled).
 fn dots<const V: usize, const R: usize>(a: [&[f64]; V], rows: [&[f64]; R]) -> [[f64; R]; V] {
     let len = a[0].len();
     let n = len / 4 * 4;
