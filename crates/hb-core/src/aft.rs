@@ -212,21 +212,18 @@ pub(crate) fn add_galerkin_columns(
         let (cc, cs) = (&mut cc[..bl], &mut cs[..bl]);
         cc[0] += half * a[k];
         cs[0] += half * b[k];
-        // Row j of the column pair, `d = |j - k|`, `s = j + k`, `sgn` the sign of `j - k`:
-        // the three ranges of `j` without a branch inside.
-        let mut entry = |j: usize, d: usize, sgn: f64| {
+        for j in 1..=h {
+            let d = j.abs_diff(k);
+            let sgn = match j.cmp(&k) {
+                std::cmp::Ordering::Greater => 1.0,
+                std::cmp::Ordering::Less => -1.0,
+                std::cmp::Ordering::Equal => 0.0,
+            };
             let s = j + k;
             cc[2 * j - 1] += half * (a[d] + a[s]);
             cc[2 * j] += half * (b[s] + sgn * b[d]);
             cs[2 * j - 1] += half * (b[s] - sgn * b[d]);
             cs[2 * j] += half * (a[d] - a[s]);
-        };
-        for j in 1..k {
-            entry(j, k - j, -1.0);
-        }
-        entry(k, 0, 0.0);
-        for j in k + 1..=h {
-            entry(j, j - k, 1.0);
         }
     }
 }

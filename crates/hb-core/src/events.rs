@@ -612,7 +612,7 @@ impl EventPlan {
         self.to_freq_many(&[values], &mut [coeffs]);
     }
 
-    /// [`Self::to_freq`] of several signals, projected [`GROUP`] at a time in one pass over
+    /// [`Self::to_freq`] of several signals, projected three at a time in one pass over
     /// the tables (the same numbers as one at a time).
     pub fn to_freq_many(&mut self, values: &[&[f64]], coeffs: &mut [&mut [f64]]) {
         assert_eq!(values.len(), coeffs.len(), "one output per signal");
@@ -639,7 +639,7 @@ impl EventPlan {
         });
     }
 
-    /// [`Self::galerkin_coefficients`] of several signals, projected [`GROUP`] at a time in one
+    /// [`Self::galerkin_coefficients`] of several signals, projected three at a time in one
     /// pass over the tables (the same numbers as one at a time): `out[v]` holds signal `v`'s
     /// `a_0..a_2H` and then `b_0..b_2H`.
     pub fn galerkin_many(&mut self, values: &[&[f64]], out: &mut [&mut [f64]]) {
