@@ -617,34 +617,24 @@ impl<S: System> HarmonicBalance<S> {
                 })
             })
             .collect();
-        let own: Vec<usize> = (0..np).filter(|&k| same[k].is_none()).collect();
+        // Each own (not mirrored) entry's values and the storage of its coefficients.
+        let (values, mut out): (Vec<&[f64]>, Vec<&mut [f64]>) = self
+            .pair_ab
+            .chunks_exact_mut(2 * mm)
+            .zip(&self.pairs)
+            .zip(&same)
+            .filter(|(_, mirrored)| mirrored.is_none())
+            .map(|((ab, &(d, e)), _)| {
+                let idx = d * n + e;
+                (&kq[idx * ns..(idx + 1) * ns], ab)
+            })
+            .unzip();
         match &mut self.events {
-            Some(ev) => {
-                let values: Vec<&[f64]> = own
-                    .iter()
-                    .map(|&k| {
-                        let (d, e) = self.pairs[k];
-                        let idx = d * n + e;
-                        &kq[idx * ns..(idx + 1) * ns]
-                    })
-                    .collect();
-                let mut out: Vec<&mut [f64]> = self
-                    .pair_ab
-                    .chunks_exact_mut(2 * mm)
-                    .enumerate()
-                    .filter(|(k, _)| same[*k].is_none())
-                    .map(|(_, ab)| ab)
-                    .collect();
-                ev.galerkin_many(&values, &mut out);
-            }
+            Some(ev) => ev.galerkin_many(&values, &mut out),
             None => {
-                for &k in &own {
-                    let (d, e) = self.pairs[k];
-                    let idx = d * n + e;
-                    let ab = &mut self.pair_ab[2 * mm * k..2 * mm * (k + 1)];
+                for (v, ab) in values.iter().zip(out) {
                     let (a, b) = ab.split_at_mut(mm);
-                    self.plan
-                        .galerkin_coefficients(&kq[idx * ns..(idx + 1) * ns], a, b);
+                    self.plan.galerkin_coefficients(v, a, b);
                 }
             }
         }
