@@ -207,23 +207,48 @@ pub(crate) fn add_galerkin_columns(
             col[2 * j] += scale * b[j];
         }
     }
+    // Column pairs `(2k - 1, 2k)` of rows `1..=2h` are sums of slices of the coefficients in
+    // (cosine, sine) pairs: with `d = j - k`, `t_d = sgn(d) b_|d|` and `s = j + k`,
+    //   rows (2j - 1, 2j) of column 2k - 1: (a_|d| + a_s,  t_d + b_s),
+    //   rows (2j - 1, 2j) of column 2k:     (-t_d + b_s,  a_|d| - a_s),
+    // so that each column is one contiguous loop (vectorised) over `j`; the same additions in
+    // the same order of operands as term by term.
+    // `near_*` indexed by `d + h` (`d` in `1 - h..=h - 1`), `far_*` by `s`.
+    let (mut near_c, mut near_s) = (Vec::with_capacity(4 * h), Vec::with_capacity(4 * h));
+    for i in 0..2 * h {
+        let m = i.abs_diff(h);
+        let sgn = match i.cmp(&h) {
+            std::cmp::Ordering::Greater => 1.0,
+            std::cmp::Ordering::Less => -1.0,
+            std::cmp::Ordering::Equal => 0.0,
+        };
+        let t = sgn * b[m];
+        near_c.extend([a[m], t]);
+        near_s.extend([-t, a[m]]);
+    }
+    let (mut far_c, mut far_s) = (Vec::with_capacity(2 * bl), Vec::with_capacity(2 * bl));
+    for s in 0..bl {
+        far_c.extend([a[s], b[s]]);
+        far_s.extend([b[s], -a[s]]);
+    }
     for k in 1..=h {
         let (cc, cs) = out[(2 * k - 1) * ld..].split_at_mut(ld);
         let (cc, cs) = (&mut cc[..bl], &mut cs[..bl]);
         cc[0] += half * a[k];
         cs[0] += half * b[k];
-        for j in 1..=h {
-            let d = j.abs_diff(k);
-            let sgn = match j.cmp(&k) {
-                std::cmp::Ordering::Greater => 1.0,
-                std::cmp::Ordering::Less => -1.0,
-                std::cmp::Ordering::Equal => 0.0,
-            };
-            let s = j + k;
-            cc[2 * j - 1] += half * (a[d] + a[s]);
-            cc[2 * j] += half * (b[s] + sgn * b[d]);
-            cs[2 * j - 1] += half * (b[s] - sgn * b[d]);
-            cs[2 * j] += half * (a[d] - a[s]);
+        // j = 1..=h: d + h = j - k + h from h + 1 - k, s = j + k from k + 1.
+        let (lo, hi) = (2 * (h + 1 - k), 2 * (k + 1));
+        for (o, (x, y)) in cc[1..]
+            .iter_mut()
+            .zip(near_c[lo..lo + 2 * h].iter().zip(&far_c[hi..hi + 2 * h]))
+        {
+            *o += half * (x + y);
+        }
+        for (o, (x, y)) in cs[1..]
+            .iter_mut()
+            .zip(near_s[lo..lo + 2 * h].iter().zip(&far_s[hi..hi + 2 * h]))
+        {
+            *o += half * (y + x);
         }
     }
 }

@@ -18,6 +18,7 @@
 
 use serde::Deserialize;
 
+use crate::models::general::{ball_compressions, bearing_sums};
 use crate::{check_positive, HbError, System};
 
 /// Bearing parameters (SI units), as read from a JSON configuration.
@@ -126,6 +127,26 @@ impl Bearing {
         2.0 * std::f64::consts::PI / (self.balls as f64 * omega)
     }
 
+    /// The force and tangent sums `(fx, fy, kxx, kxy, kyy)` at the cage angle's sine and
+    /// cosine (the general model's kernel, so that both give the same bits).
+    #[inline(always)]
+    fn sums<const TANGENTS: bool>(
+        &self,
+        sin_cos: (f64, f64),
+        q: &[f64],
+    ) -> (f64, f64, f64, f64, f64) {
+        let p = &self.params;
+        bearing_sums::<true, TANGENTS>(
+            sin_cos,
+            q[0],
+            q[1],
+            &self.offsets,
+            p.clearance,
+            p.contact_stiffness,
+            1.5,
+        )
+    }
+
     /// Static deflection `x` (m, `y = 0`) that balances the load with the balls at `phi = 0`:
     /// the cold-start mean of the harmonic balance.
     pub fn static_deflection(&self) -> f64 {
@@ -215,19 +236,8 @@ impl System for Bearing {
     fn force(&self, phi: f64, q: &[f64], qd: &[f64], f: &mut [f64]) {
         self.force_at(phi, phi.sin_cos(), q, qd, f);
     }
-    fn force_at(&self, _phi: f64, (s0, c0): (f64, f64), q: &[f64], _qd: &[f64], f: &mut [f64]) {
-        let (x, y) = (q[0], q[1]);
-        let (kb, d0) = (self.params.contact_stiffness, self.params.clearance);
-        let (mut fx, mut fy) = (0.0, 0.0);
-        for &(ca, sa) in &self.offsets {
-            let (c, s) = (c0 * ca - s0 * sa, s0 * ca + c0 * sa);
-            let d = x * c + y * s - d0;
-            if d > 0.0 {
-                let fi = kb * d * d.sqrt();
-                fx += fi * c;
-                fy += fi * s;
-            }
-        }
+    fn force_at(&self, _phi: f64, sin_cos: (f64, f64), q: &[f64], _qd: &[f64], f: &mut [f64]) {
+        let (fx, fy, ..) = self.sums::<false>(sin_cos, q);
         f[0] = fx;
         f[1] = fy;
     }
@@ -238,11 +248,9 @@ impl System for Bearing {
     fn switching(&self, phi: f64, q: &[f64], out: &mut [f64]) {
         self.switching_at(phi, phi.sin_cos(), q, out);
     }
-    fn switching_at(&self, _phi: f64, (s0, c0): (f64, f64), q: &[f64], out: &mut [f64]) {
-        for (o, &(ca, sa)) in out.iter_mut().zip(&self.offsets) {
-            let (c, s) = (c0 * ca - s0 * sa, s0 * ca + c0 * sa);
-            *o = q[0] * c + q[1] * s - self.params.clearance;
-        }
+    fn switching_at(&self, _phi: f64, sin_cos: (f64, f64), q: &[f64], out: &mut [f64]) {
+        let offsets = &self.offsets;
+        ball_compressions(sin_cos, q[0], q[1], offsets, self.params.clearance, out);
     }
     fn excitation(&self, _phi: f64, f: &mut [f64]) {
         f[0] = self.params.load;
@@ -262,30 +270,14 @@ impl System for Bearing {
     fn force_and_tangents_at(
         &self,
         _phi: f64,
-        (s0, c0): (f64, f64),
+        sin_cos: (f64, f64),
         q: &[f64],
         _qd: &[f64],
         f: &mut [f64],
         kq: &mut [f64],
         _kqd: &mut [f64],
     ) {
-        let (x, y) = (q[0], q[1]);
-        let (kb, d0) = (self.params.contact_stiffness, self.params.clearance);
-        let (mut fx, mut fy, mut kxx, mut kxy, mut kyy) = (0.0, 0.0, 0.0, 0.0, 0.0);
-        for &(ca, sa) in &self.offsets {
-            let (c, s) = (c0 * ca - s0 * sa, s0 * ca + c0 * sa);
-            let d = x * c + y * s - d0;
-            if d > 0.0 {
-                let g = d.sqrt();
-                let fi = kb * d * g;
-                let si = 1.5 * kb * g;
-                fx += fi * c;
-                fy += fi * s;
-                kxx += si * c * c;
-                kxy += si * s * c;
-                kyy += si * s * s;
-            }
-        }
+        let (fx, fy, kxx, kxy, kyy) = self.sums::<true>(sin_cos, q);
         f[0] = fx;
         f[1] = fy;
         kq[0] = kxx;

@@ -672,12 +672,17 @@ impl Model {
                     clearance,
                     ..
                 } => {
-                    let (s0, c0) = sin_cos.unwrap_or_else(|| phi.sin_cos());
-                    for &(ca, sa) in offsets {
-                        let (c, s) = (c0 * ca - s0 * sa, s0 * ca + c0 * sa);
-                        out[at] = q[*x] * c + q[*y] * s - clearance;
-                        at += 1;
-                    }
+                    let sin_cos = sin_cos.unwrap_or_else(|| phi.sin_cos());
+                    let m = offsets.len();
+                    ball_compressions(
+                        sin_cos,
+                        q[*x],
+                        q[*y],
+                        offsets,
+                        *clearance,
+                        &mut out[at..at + m],
+                    );
+                    at += m;
                 }
                 Element::Directional { direction, law, .. } => {
                     let m = law.switching_count();
@@ -917,11 +922,16 @@ impl System for Model {
 }
 
 /// The ball-bearing force and tangent sums `(fx, fy, kxx, kxy, kyy)` at the cage angle whose
-/// `(sin, cos)` is given (the kernel of
-/// [`Element::BallBearing`]; `HERTZ` selects the exponent-1.5 path `d sqrt(d)`, and without
+/// `(sin, cos)` is given (the kernel of [`Element::BallBearing`] and of
+/// [`crate::models::Bearing`]; `HERTZ` selects the exponent-1.5 path `d sqrt(d)`, and without
 /// `TANGENTS` the tangent sums are zero).
+///
+/// Summed in the cage's frame: the journal's displacement turned by the cage angle, `X = x c +
+/// y s`, `Y = y c - x s`, gives each ball's compression `delta_i = X cos a_i + Y sin a_i - d0`
+/// (two products per ball, whether in contact or not); the force and tangent of the balls in
+/// contact, summed along the balls' fixed directions `a_i`, are turned back once.
 #[inline(always)]
-fn bearing_sums<const HERTZ: bool, const TANGENTS: bool>(
+pub(crate) fn bearing_sums<const HERTZ: bool, const TANGENTS: bool>(
     (s0, c0): (f64, f64),
     x: f64,
     y: f64,
@@ -930,10 +940,10 @@ fn bearing_sums<const HERTZ: bool, const TANGENTS: bool>(
     kb: f64,
     exponent: f64,
 ) -> (f64, f64, f64, f64, f64) {
+    let (cx, cy) = (x * c0 + y * s0, y * c0 - x * s0);
     let (mut fx, mut fy, mut kxx, mut kxy, mut kyy) = (0.0, 0.0, 0.0, 0.0, 0.0);
     for &(ca, sa) in offsets {
-        let (c, s) = (c0 * ca - s0 * sa, s0 * ca + c0 * sa);
-        let d = x * c + y * s - d0;
+        let d = cx * ca + cy * sa - d0;
         if d > 0.0 {
             let (fi, si) = if HERTZ {
                 let g = d.sqrt();
@@ -942,16 +952,48 @@ fn bearing_sums<const HERTZ: bool, const TANGENTS: bool>(
                 let p = d.powf(exponent - 1.0);
                 (kb * p * d, exponent * kb * p)
             };
-            fx += fi * c;
-            fy += fi * s;
+            fx += fi * ca;
+            fy += fi * sa;
             if TANGENTS {
-                kxx += si * c * c;
-                kxy += si * s * c;
-                kyy += si * s * s;
+                let sc = si * ca;
+                kxx += sc * ca;
+                kxy += sc * sa;
+                kyy += si * sa * sa;
             }
         }
     }
-    (fx, fy, kxx, kxy, kyy)
+    let f = (c0 * fx - s0 * fy, s0 * fx + c0 * fy);
+    if !TANGENTS {
+        return (f.0, f.1, 0.0, 0.0, 0.0);
+    }
+    // R K R^T with R the rotation by the cage angle.
+    let (cc, ss, cs) = (c0 * c0, s0 * s0, c0 * s0);
+    let m = 2.0 * cs * kxy;
+    (
+        f.0,
+        f.1,
+        (cc * kxx + ss * kyy) - m,
+        cs * (kxx - kyy) + (cc - ss) * kxy,
+        (ss * kxx + cc * kyy) + m,
+    )
+}
+
+/// The ball compressions `delta_i = x cos(phi + a_i) + y sin(phi + a_i) - d0` (the switching
+/// functions of a ball bearing) at the cage angle whose `(sin, cos)` is given, in the cage's
+/// frame as in [`bearing_sums`].
+#[inline(always)]
+pub(crate) fn ball_compressions(
+    (s0, c0): (f64, f64),
+    x: f64,
+    y: f64,
+    offsets: &[(f64, f64)],
+    d0: f64,
+    out: &mut [f64],
+) {
+    let (cx, cy) = (x * c0 + y * s0, y * c0 - x * s0);
+    for (o, &(ca, sa)) in out.iter_mut().zip(offsets) {
+        *o = cx * ca + cy * sa - d0;
+    }
 }
 
 fn directional(direction: &[(usize, f64)], q: &[f64], qd: &[f64]) -> (f64, f64) {
