@@ -5,16 +5,17 @@
 //! algebraically in the samples `N` (`N^-5/2` for Hertz contact, whose force grows as
 //! `(t - t0)^(3/2)`). Here the switching functions of the model ([`System::switching`]) are
 //! scanned along the current series and their roots located ([`switching_roots`]); between two
-//! roots the force is smooth, and each piece `[a, b]` is integrated by Gauss-Legendre in the
-//! variable `u` of
-//!
-//! ```text
-//! tau = a + (b - a) u^2 (3 - 2 u),      dtau = 6 (b - a) u (1 - u) du,
-//! ```
-//!
-//! which clusters the nodes quadratically at both ends: `(tau - a)^(3/2)` becomes `u^3` times a
-//! smooth function, `(tau - a)` becomes `u^2`, so the integrand is smooth and the rule converges
-//! spectrally. The Jacobian's Galerkin coefficients of the tangent use the same nodes. The
+//! roots the force is smooth, and each piece `[a, b]` is integrated by Gauss-Legendre in a
+//! variable `u` of `tau = a + (b - a) psi(u)` ([`piece_rule`]) whose map is quadratic at both
+//! ends: `(tau - a)^(3/2)` becomes `u^3` times a smooth function, `(tau - a)` becomes `u^2`,
+//! so the integrand is smooth and the rule converges spectrally. Over most of the piece the
+//! map undoes Gauss-Legendre's clustering towards the ends, so that the nodes are nearly
+//! evenly spaced in `tau` where the oscillating factors `cos m tau` need them; the cubic
+//! `u^2 (3 - 2u)` of earlier versions needed 160 nodes where this map needs 108 for the same
+//! accuracy (the converged bearing at 500 rad/s: the force's coefficients and the tangents'
+//! Galerkin coefficients to round-off, against a rule five times as fine;
+//! `tests/events.rs`).
+//! The Jacobian's Galerkin coefficients of the tangent use the same nodes. The
 //! dependence of the pieces' ends on the unknowns drops out because every force the element
 //! library has is continuous at its switching instants (the boundary terms of neighbouring
 //! pieces cancel), so the analytic Jacobian is the integral of the tangent alone.
@@ -31,7 +32,10 @@ use crate::{Layout, System};
 /// Nodes per piece that do not depend on its length.
 pub const BASE_NODES: usize = 20;
 /// Nodes per harmonic of the highest projected frequency and per period.
-pub const NODES_PER_HARMONIC: f64 = 3.5;
+pub const NODES_PER_HARMONIC: f64 = 2.0;
+/// The width of the pieces' map at their ends, `e = (MAP_WIDTH / n)^2` for a rule of `n`
+/// nodes ([`piece_rule`]).
+pub const MAP_WIDTH: f64 = 12.0;
 
 /// Roots in `(0, period)` of `count` switching functions of one variable `s`, evaluated all at
 /// once by `eval(s, out)`, from their values at `scan + 1` equal steps `s_i = i period / scan`
@@ -241,7 +245,49 @@ pub fn rule_size(n: usize) -> usize {
     n.next_multiple_of(step)
 }
 
-/// A Gauss-Legendre rule on `[0, 1]`: nodes and weights.
+/// The `n`-node rule of a piece between two switching instants, on `[0, 1]`: nodes ascending
+/// and weights (summing to 1). Gauss-Legendre in `u` under the map
+///
+/// ```text
+/// x = psi(u),   psi'(u) = C v / (v + e)^(3/2),   v = u (1 - u),   e = (MAP_WIDTH / n)^2,
+/// psi(u) = 1/2 + A(u) / (2 A(1)),   A(u) = asin((2u - 1) / sqrt(1 + 4e)) - e (u - 1/2) / ((e + 1/4) sqrt(v + e)),
+/// ```
+///
+/// which is quadratic at both ends (`psi ~ u^2 / (2 e^(3/2))` for `u << e`): a force growing
+/// as `(x - a)^(3/2)` from a switching instant becomes `u^3` times a smooth function, so the
+/// integrand is smooth and the rule converges spectrally. Away from the ends `psi'` is close
+/// to `1 / sqrt(v)`, which undoes Gauss-Legendre's own clustering: the nodes are nearly
+/// evenly spaced in `x` over most of the piece, where the cubic `u^2 (3 - 2u)` left them half
+/// again as far apart in the middle as on average. The map's branch points lie a distance
+/// about `e` outside `[0, 1]`, which limits Gauss-Legendre's convergence: `e` shrinks with
+/// `n` as the rule can resolve it. With `MAP_WIDTH = 12` the map's own integral is exact to
+/// round-off from 16 nodes up (10 leaves 5e-14 at 16 nodes, 8 leaves 7e-14 at 48; tested).
+/// The nodes of the second half mirror the first.
+///
+/// # Panics
+/// If `n == 0`.
+pub fn piece_rule(n: usize) -> (Vec<f64>, Vec<f64>) {
+    let (u, w) = gauss_legendre(n);
+    let e = (MAP_WIDTH / n as f64).powi(2);
+    let (s, k) = ((1.0 + 4.0 * e).sqrt(), e / (e + 0.25));
+    let big = |u: f64| ((2.0 * u - 1.0) / s).asin() - k * (u - 0.5) / (u * (1.0 - u) + e).sqrt();
+    let c = 0.5 / big(1.0);
+    let (mut x, mut wx) = (vec![0.0; n], vec![0.0; n]);
+    for i in 0..n.div_ceil(2) {
+        let (ui, v) = (u[i], u[i] * (1.0 - u[i]));
+        let xi = if 2 * i + 1 == n {
+            0.5
+        } else {
+            (0.5 + c * big(ui)).max(0.0)
+        };
+        let wi = w[i] * c * v / ((v + e) * (v + e).sqrt());
+        (x[i], wx[i]) = (xi, wi);
+        (x[n - 1 - i], wx[n - 1 - i]) = (1.0 - xi, wi);
+    }
+    (x, wx)
+}
+
+/// A piece's rule on `[0, 1]` ([`piece_rule`]): nodes and weights.
 type Rule = std::sync::Arc<(Vec<f64>, Vec<f64>)>;
 
 /// The `n`-point rule from a table shared by every plan of the process (each rule is computed
@@ -258,7 +304,7 @@ fn shared_rule(n: usize) -> Rule {
     }
     // Computed outside the lock (other threads go on with the rules they have); a rule two
     // threads computed at once is the same either way, the first one stored is kept.
-    let rule = std::sync::Arc::new(gauss_legendre(n));
+    let rule = std::sync::Arc::new(piece_rule(n));
     let mut table = table();
     if table.len() <= n {
         table.resize(n + 1, None);
@@ -272,6 +318,8 @@ fn shared_rule(n: usize) -> Rule {
 /// so that every sum runs along contiguous memory).
 #[derive(Debug, Clone)]
 pub struct EventPlan {
+    /// Nodes per piece: a base and per harmonic of the highest frequency and per period.
+    density: (usize, f64),
     layout: Layout,
     events: Vec<f64>,
     tau: Vec<f64>,
@@ -311,8 +359,23 @@ impl EventPlan {
     /// # Panics
     /// If the layout has no dof or no harmonic.
     pub fn new(layout: Layout) -> Self {
+        Self::with_density(layout, BASE_NODES, NODES_PER_HARMONIC)
+    }
+
+    /// A plan whose pieces get `base + ceil(per_harmonic K L / (2 pi))` nodes instead of the
+    /// defaults' ([`BASE_NODES`], [`NODES_PER_HARMONIC`]): finer rules to check the defaults
+    /// against.
+    ///
+    /// # Panics
+    /// If the layout has no dof or no harmonic, or `per_harmonic` is not finite and positive.
+    pub fn with_density(layout: Layout, base: usize, per_harmonic: f64) -> Self {
+        assert!(
+            per_harmonic.is_finite() && per_harmonic > 0.0,
+            "nodes per harmonic"
+        );
         let scan = 4 * layout.harmonics.max(8);
         Self {
+            density: (base, per_harmonic),
             layout,
             events: Vec::new(),
             tau: Vec::new(),
@@ -430,8 +493,8 @@ impl EventPlan {
 
     fn nodes_for(&self, length: f64) -> usize {
         let k = 2 * self.layout.harmonics;
-        let n = BASE_NODES
-            + (NODES_PER_HARMONIC * k as f64 * length / std::f64::consts::TAU).ceil() as usize;
+        let (base, per_harmonic) = self.density;
+        let n = base + (per_harmonic * k as f64 * length / std::f64::consts::TAU).ceil() as usize;
         rule_size(n)
     }
 
@@ -463,12 +526,11 @@ impl EventPlan {
                 let n = self.nodes_for(len);
                 let rule = shared_rule(n);
                 let (x, w) = (&rule.0, &rule.1);
-                for (&u, &wu) in x.iter().zip(w.iter()) {
-                    let t = a + len * u * u * (3.0 - 2.0 * u);
+                for (&x, &w) in x.iter().zip(w.iter()) {
+                    let t = a + len * x;
                     let t = if t >= tau_period { t - tau_period } else { t };
                     self.tau.push(t);
-                    self.weight
-                        .push(6.0 * len * u * (1.0 - u) * wu / tau_period);
+                    self.weight.push(len * w / tau_period);
                 }
             }
         }
@@ -810,12 +872,42 @@ mod tests {
         }
     }
 
+    /// Every rule of the ladder from [`BASE_NODES`] up: nodes ascending in `[0, 1]`, mirrored
+    /// about 1/2, weights
+    /// positive and summing to 1 (the map's own integral: its branch points outside `[0, 1]`
+    /// resolved at every size).
+    #[test]
+    fn piece_rules_are_symmetric_and_integrate_the_map() {
+        let mut n = BASE_NODES;
+        while n <= 2048 {
+            let (x, w) = piece_rule(n);
+            assert!(x[0] >= 0.0 && x[n - 1] <= 1.0, "{n}");
+            assert!(x.windows(2).all(|p| p[0] < p[1]), "{n}: ascending");
+            assert!(w.iter().all(|w| *w > 0.0), "{n}: positive weights");
+            for i in 0..n {
+                assert!((x[i] + x[n - 1 - i] - 1.0).abs() <= 1e-16, "{n}: mirror");
+            }
+            let sum: f64 = w.iter().sum();
+            // Round-off of n weights and of their sum.
+            let tol = 1e-15 * (n as f64).sqrt();
+            assert!((sum - 1.0).abs() < tol, "n {n}: weights sum to {sum}");
+            n = rule_size(n + 1);
+        }
+    }
+
     /// The pieces' rule integrates `max(cos tau - c, 0)^(3/2) cos(m tau)`, the kink of Hertz
     /// contact, to round-off: against the same integral by adaptive Simpson on the contact
     /// arc's closed-form ends, resolved far below the rule's error.
     #[test]
     fn hertz_kinks_are_integrated_to_round_off() {
-        let c0 = 0.3_f64;
+        // A long contact arc (2.5 rad, pieces of some 40 and 30 nodes) and a short one
+        // (0.2 rad: the base rule alone, where the map is widest).
+        for c0 in [0.3, 0.995] {
+            hertz_kink(c0);
+        }
+    }
+
+    fn hertz_kink(c0: f64) {
         let layout = Layout {
             ndof: 1,
             harmonics: 16,
@@ -844,13 +936,15 @@ mod tests {
                 }
             }
             let reference = s / std::f64::consts::PI;
+            // Relative to the force's peak (0.59 on the long arc, 3.5e-4 on the short one).
+            let tol = 2e-14 * (1.0 - c0).powf(1.5);
             assert!(
-                (a[m] - reference).abs() < 1e-14,
+                (a[m] - reference).abs() < tol,
                 "m {m}: {} vs {reference} ({:.2e})",
                 a[m],
                 a[m] - reference
             );
-            assert!(b[m].abs() < 1e-14, "odd part {}", b[m]);
+            assert!(b[m].abs() < tol, "odd part {}", b[m]);
         }
     }
 }

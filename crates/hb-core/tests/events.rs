@@ -318,3 +318,120 @@ fn the_error_estimate_measures_the_truncation() {
         );
     }
 }
+
+/// The force's coefficients (harmonics `0..H`) and the tangents' Galerkin coefficients
+/// (`0..2H`, positions and velocities) of `system` along `p` on `plan`, each as one vector.
+fn projections<S: System>(
+    plan: &mut hb_core::events::EventPlan,
+    system: &S,
+    p: &[f64],
+    phase_per_tau: f64,
+    lay: hb_core::Layout,
+) -> (Vec<f64>, Vec<f64>) {
+    let (n, bl, mm) = (lay.ndof, lay.block(), 2 * lay.harmonics + 1);
+    plan.place(system, p, phase_per_tau);
+    let m = plan.len();
+    let (mut q, mut qd) = (vec![vec![0.0; m]; n], vec![vec![0.0; m]; n]);
+    for d in 0..n {
+        plan.to_nodes(&p[d * bl..(d + 1) * bl], &mut q[d]);
+        plan.derivative_to_nodes(&p[d * bl..(d + 1) * bl], 1.0, &mut qd[d]);
+    }
+    let (mut f, mut kq, mut kqd) = (
+        vec![vec![0.0; m]; n],
+        vec![vec![0.0; m]; n * n],
+        vec![vec![0.0; m]; n * n],
+    );
+    let (phi, sin, cos) = {
+        let (a, b, c) = plan.phases();
+        (a.to_vec(), b.to_vec(), c.to_vec())
+    };
+    let (mut fi, mut ki, mut kdi) = (vec![0.0; n], vec![0.0; n * n], vec![0.0; n * n]);
+    for i in 0..m {
+        let qi: Vec<f64> = q.iter().map(|v| v[i]).collect();
+        let qdi: Vec<f64> = qd.iter().map(|v| v[i]).collect();
+        system.force_and_tangents_at(
+            phi[i],
+            (sin[i], cos[i]),
+            &qi,
+            &qdi,
+            &mut fi,
+            &mut ki,
+            &mut kdi,
+        );
+        for d in 0..n {
+            f[d][i] = fi[d];
+        }
+        for e in 0..n * n {
+            kq[e][i] = ki[e];
+            kqd[e][i] = kdi[e];
+        }
+    }
+    let mut coeffs = vec![0.0; n * bl];
+    for d in 0..n {
+        plan.to_freq(&f[d], &mut coeffs[d * bl..(d + 1) * bl]);
+    }
+    let mut tangents = Vec::new();
+    for k in kq.iter().chain(&kqd) {
+        let (mut a, mut b) = (vec![0.0; mm], vec![0.0; mm]);
+        plan.galerkin_coefficients(k, &mut a, &mut b);
+        tangents.extend(a.into_iter().chain(b));
+    }
+    (coeffs, tangents)
+}
+
+/// The default rule against one four to five times as fine (80 nodes per piece plus 10 per
+/// harmonic and period instead of 20 and 2): on the converged bearing at 500 and 800 rad/s
+/// (108 nodes against 500), on a bearing state of larger amplitude, and on the model with
+/// every law (eight pieces), the force's coefficients agree to 5e-15 of the largest and the
+/// tangents' Galerkin coefficients to 5e-15 of the largest. Round-off alone: the fine rule
+/// and one finer still (120 and 14) differ by up to 2e-15 and 2.4e-15. A base of 16 nodes
+/// leaves 2.4e-14 in the tangents of the model with every law (its short pieces), and 12
+/// nodes with 1.8 per harmonic leave 7e-13 in the bearing's Jacobian.
+#[test]
+fn the_default_rule_is_converged() {
+    let mut cases: Vec<(Model, Vec<f64>, usize)> = Vec::new();
+    for omega in [500.0, 800.0] {
+        cases.push((bearing(), solved(omega), 16));
+    }
+    let mut big = solved(600.0);
+    let lay = hb_core::Layout {
+        ndof: 2,
+        harmonics: 16,
+    };
+    big[lay.cos(0, 1)] += 4e-6;
+    big[lay.sin(1, 2)] += 2e-6;
+    cases.push((bearing(), big, 16));
+    let (model, p) = contacts();
+    cases.push((model, p, 8));
+    for (model, p, h) in cases {
+        let lay = hb_core::Layout {
+            ndof: model.ndof(),
+            harmonics: h,
+        };
+        let ppt = model.phase_period() / std::f64::consts::TAU;
+        let mut coarse = hb_core::events::EventPlan::new(lay);
+        let mut fine = hb_core::events::EventPlan::with_density(lay, 80, 10.0);
+        let (fc, kc) = projections(&mut coarse, &model, &p, ppt, lay);
+        let (ff, kf) = projections(&mut fine, &model, &p, ppt, lay);
+        assert!(coarse.events().len() >= 2, "{:?}", coarse.events());
+        assert!(
+            fine.len() as f64 > 3.5 * coarse.len() as f64,
+            "{} and {} nodes",
+            coarse.len(),
+            fine.len()
+        );
+        let worst = |a: &[f64], b: &[f64]| {
+            let d = a
+                .iter()
+                .zip(b)
+                .fold(0.0_f64, |m, (x, y)| m.max((x - y).abs()));
+            d / max_abs(b)
+        };
+        let (ef, ek) = (worst(&fc, &ff), worst(&kc, &kf));
+        assert!(
+            ef < 5e-15 && ek < 5e-15,
+            "{} nodes: force {ef:.1e}, tangents {ek:.1e}",
+            coarse.len()
+        );
+    }
+}
