@@ -188,8 +188,9 @@ impl AftPlan {
 /// [`AftPlan::galerkin_coefficients`] `a`, `b`), scaled by `scale`, to column-major storage:
 /// the derivative of the Fourier coefficients of `K(tau) q(tau)` with respect to those of `q`.
 /// Row/column 0 is the mean, `2k - 1` the cosine, `2k` the sine of harmonic `k`; column `c` of
-/// the block is `out[c * ld..c * ld + 2h + 1]`.
-pub(crate) fn add_galerkin_columns(
+/// the block is `out[c * ld..c * ld + 2h + 1]`. With `ASSIGN` the block is written instead
+/// (what adding it to zeros gives).
+pub(crate) fn galerkin_columns<const ASSIGN: bool>(
     a: &[f64],
     b: &[f64],
     h: usize,
@@ -197,14 +198,21 @@ pub(crate) fn add_galerkin_columns(
     out: &mut [f64],
     ld: usize,
 ) {
+    let put = |o: &mut f64, v: f64| {
+        if ASSIGN {
+            *o = v;
+        } else {
+            *o += v;
+        }
+    };
     let bl = 2 * h + 1;
     let half = scale * 0.5;
     {
         let col = &mut out[..bl];
-        col[0] += half * a[0];
+        put(&mut col[0], half * a[0]);
         for j in 1..=h {
-            col[2 * j - 1] += scale * a[j];
-            col[2 * j] += scale * b[j];
+            put(&mut col[2 * j - 1], scale * a[j]);
+            put(&mut col[2 * j], scale * b[j]);
         }
     }
     // Column pairs `(2k - 1, 2k)` of rows `1..=2h` are sums of slices of the coefficients in
@@ -234,21 +242,21 @@ pub(crate) fn add_galerkin_columns(
     for k in 1..=h {
         let (cc, cs) = out[(2 * k - 1) * ld..].split_at_mut(ld);
         let (cc, cs) = (&mut cc[..bl], &mut cs[..bl]);
-        cc[0] += half * a[k];
-        cs[0] += half * b[k];
+        put(&mut cc[0], half * a[k]);
+        put(&mut cs[0], half * b[k]);
         // j = 1..=h: d + h = j - k + h from h + 1 - k, s = j + k from k + 1.
         let (lo, hi) = (2 * (h + 1 - k), 2 * (k + 1));
         for (o, (x, y)) in cc[1..]
             .iter_mut()
             .zip(near_c[lo..lo + 2 * h].iter().zip(&far_c[hi..hi + 2 * h]))
         {
-            *o += half * (x + y);
+            put(o, half * (x + y));
         }
         for (o, (x, y)) in cs[1..]
             .iter_mut()
             .zip(near_s[lo..lo + 2 * h].iter().zip(&far_s[hi..hi + 2 * h]))
         {
-            *o += half * (y + x);
+            put(o, half * (y + x));
         }
     }
 }
@@ -275,7 +283,7 @@ mod tests {
         let start: Vec<f64> = (0..ld * ld).map(|_| lcg(&mut seed)).collect();
         let (r0, c0, scale) = (2, bl, 0.7);
         let mut out = start.clone();
-        add_galerkin_columns(&a, &b, h, scale, &mut out[c0 * ld + r0..], ld);
+        galerkin_columns::<false>(&a, &b, h, scale, &mut out[c0 * ld + r0..], ld);
         for c in 0..bl {
             let mut basis = vec![0.0; bl];
             basis[c] = 1.0;

@@ -19,7 +19,7 @@
 
 use nalgebra::DMatrix;
 
-use crate::aft::{add_galerkin_columns, AftPlan, Layout};
+use crate::aft::{galerkin_columns, AftPlan, Layout};
 use crate::events::EventPlan;
 use crate::{Aft, Discretisation, HbError, System};
 
@@ -597,7 +597,20 @@ impl<S: System> HarmonicBalance<S> {
         let vel = self.system.velocity_dependent();
         let wf = self.omega_f(omega);
         let rho = self.rho();
-        jac.as_mut_slice().fill(0.0);
+        // The blocks of the tangent's entries are written below; the others start at zero.
+        {
+            let jac = jac.as_mut_slice();
+            for d in 0..n {
+                for e in 0..n {
+                    if !self.pairs.contains(&(d, e)) {
+                        for col in 0..bl {
+                            let at = (e * bl + col) * len + d * bl;
+                            jac[at..at + bl].fill(0.0);
+                        }
+                    }
+                }
+            }
+        }
         dr_domega.fill(0.0);
         let mm = 2 * h + 1;
         let np = self.pairs.len();
@@ -654,7 +667,7 @@ impl<S: System> HarmonicBalance<S> {
                 _ => {
                     let src = mirrored.unwrap_or(k);
                     let ab = &self.pair_ab[2 * mm * src..2 * mm * (src + 1)];
-                    add_galerkin_columns(
+                    galerkin_columns::<true>(
                         &ab[..mm],
                         &ab[mm..],
                         h,
@@ -667,10 +680,9 @@ impl<S: System> HarmonicBalance<S> {
             if vel {
                 let idx = d * n + e;
                 self.velocity_galerkin(idx);
-                self.galerkin.fill(0.0);
                 let g = &mut self.galerkin;
                 // G_v column-major: entry (i, j) at g[j * bl + i].
-                add_galerkin_columns(&self.a, &self.b, h, 1.0, g, bl);
+                galerkin_columns::<true>(&self.a, &self.b, h, 1.0, g, bl);
                 // Columns of G_v D: D maps qc_k -> -k w_f e_{s_k}, qs_k -> k w_f e_{c_k}.
                 for i in 0..bl {
                     for k in 1..=h {

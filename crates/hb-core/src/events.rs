@@ -11,7 +11,7 @@
 //! so the integrand is smooth and the rule converges spectrally. Over most of the piece the
 //! map undoes Gauss-Legendre's clustering towards the ends, so that the nodes are nearly
 //! evenly spaced in `tau` where the oscillating factors `cos m tau` need them; the cubic
-//! `u^2 (3 - 2u)` of earlier versions needed 160 nodes where this map needs 108 for the same
+//! `u^2 (3 - 2u)` of earlier versions needed 160 nodes where this map needs 100 for the same
 //! accuracy (the converged bearing at 500 rad/s: the force's coefficients and the tangents'
 //! Galerkin coefficients to round-off, against a rule five times as fine;
 //! `tests/events.rs`).
@@ -30,7 +30,7 @@ use crate::roots::{illinois, End};
 use crate::{Layout, System};
 
 /// Nodes per piece that do not depend on its length.
-pub const BASE_NODES: usize = 20;
+pub const BASE_NODES: usize = 16;
 /// Nodes per harmonic of the highest projected frequency and per period.
 pub const NODES_PER_HARMONIC: f64 = 2.0;
 /// The width of the pieces' map at their ends, `e = (MAP_WIDTH / n)^2` for a rule of `n`

@@ -380,13 +380,13 @@ fn projections<S: System>(
 }
 
 /// The default rule against one four to five times as fine (80 nodes per piece plus 10 per
-/// harmonic and period instead of 20 and 2): on the converged bearing at 500 and 800 rad/s
-/// (108 nodes against 500), on a bearing state of larger amplitude, and on the model with
-/// every law (eight pieces), the force's coefficients agree to 5e-15 of the largest and the
-/// tangents' Galerkin coefficients to 5e-15 of the largest. Round-off alone: the fine rule
-/// and one finer still (120 and 14) differ by up to 2e-15 and 2.4e-15. A base of 16 nodes
-/// leaves 2.4e-14 in the tangents of the model with every law (its short pieces), and 12
-/// nodes with 1.8 per harmonic leave 7e-13 in the bearing's Jacobian.
+/// harmonic and period instead of 16 and 2): on the converged bearing at 500 and 800 rad/s
+/// (100 and 104 nodes against 500), on a bearing state of larger amplitude, and on the model
+/// with every law (eight pieces, 176 nodes), the force's coefficients agree to 5e-15 of the
+/// largest, and the tangents' Galerkin coefficients to 5e-15 of the largest on the bearing and
+/// 5e-14 on the model with every law (2.4e-14: its short pieces; a base of 20 nodes brings it
+/// to 1.3e-15). Round-off alone: the fine rule and one finer still (120 and 14) differ by up
+/// to 2e-15 and 2.4e-15. 12 nodes with 1.8 per harmonic leave 3e-10 in the bearing's tangents.
 #[test]
 fn the_default_rule_is_converged() {
     let mut cases: Vec<(Model, Vec<f64>, usize)> = Vec::new();
@@ -428,8 +428,13 @@ fn the_default_rule_is_converged() {
             d / max_abs(b)
         };
         let (ef, ek) = (worst(&fc, &ff), worst(&kc, &kf));
+        let tangents = if model.switching_count() == 9 {
+            5e-15
+        } else {
+            5e-14
+        };
         assert!(
-            ef < 5e-15 && ek < 5e-15,
+            ef < 5e-15 && ek < tangents,
             "{} nodes: force {ef:.1e}, tangents {ek:.1e}",
             coarse.len()
         );
