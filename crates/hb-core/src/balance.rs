@@ -402,13 +402,11 @@ impl<S: System> HarmonicBalance<S> {
                 self.kqd.resize(n * n * ns, 0.0);
             }
         }
-        for d in 0..n {
-            let coeffs = &p[d * bl..(d + 1) * bl];
-            ev.to_nodes(coeffs, &mut self.q[d * ns..(d + 1) * ns]);
-            if vel {
-                ev.derivative_to_nodes(coeffs, wf, &mut self.qd[d * ns..(d + 1) * ns]);
-            }
-        }
+        ev.series_to_nodes(
+            &p[..n * bl],
+            Some(&mut self.q[..n * ns]),
+            vel.then_some((wf, &mut self.qd[..n * ns])),
+        );
         for i in 0..ns {
             let (phi, sin, cos) = self.events.as_ref().expect("event mode").phases();
             let (phi, sin_cos) = (phi[i], (sin[i], cos[i]));

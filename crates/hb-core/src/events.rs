@@ -112,21 +112,20 @@ pub fn switching_roots(
     // Short excursions between scan times: at an interior scan time whose value is a
     // local extremum towards zero, look for the other sign between its neighbours.
     for i in 1..scan {
+        let (ga, gb, gc) = (g(i - 1), g(i), g(i + 1));
         for j in 0..ns {
-            let (a, b, c) = (g(i - 1)[j], g(i)[j], g(i + 1)[j]);
-            let towards = if b < 0.0 {
-                b >= a && b >= c
-            } else {
-                b <= a && b <= c
-            };
-            if !towards || (a > 0.0) != (b > 0.0) || (b > 0.0) != (c > 0.0) {
+            let (a, b, c) = (ga[j], gb[j], gc[j]);
+            // Signed towards zero, `b` a local maximum; the tests combined without branches
+            // (most scan points are none).
+            let sign = if b < 0.0 { 1.0 } else { -1.0 };
+            let (sa, sb, sc) = (sign * a, sign * b, sign * c);
+            let same_side = ((a > 0.0) == (b > 0.0)) & ((b > 0.0) == (c > 0.0));
+            if !((sb >= sa) & (sb >= sc) & same_side) {
                 continue;
             }
-            let sign = if b < 0.0 { 1.0 } else { -1.0 };
             // The parabola through the three values peaks at `top` (signed towards zero); a
             // function the scan resolves cannot reach the other sign when even `top` plus the
             // whole local rise stays below zero, so the search is skipped.
-            let (sa, sb, sc) = (sign * a, sign * b, sign * c);
             let curvature = sa - 2.0 * sb + sc;
             let top = if curvature < 0.0 {
                 sb - (sc - sa) * (sc - sa) / (8.0 * curvature)
@@ -576,29 +575,50 @@ impl EventPlan {
 
     /// The series `coeffs` (one dof, `2H + 1` numbers) at the nodes, into `out`.
     pub fn to_nodes(&self, coeffs: &[f64], out: &mut [f64]) {
-        let m = self.tau.len();
-        let out = &mut out[..m];
-        out.fill(coeffs[0]);
-        for k in 1..=self.layout.harmonics {
-            let (a, b) = (coeffs[2 * k - 1], coeffs[2 * k]);
-            let (c, s) = (Self::row(&self.cos, k, m), Self::row(&self.sin, k, m));
-            for ((o, c), s) in out.iter_mut().zip(c).zip(s) {
-                *o += a * c + b * s;
-            }
-        }
+        self.series_to_nodes(coeffs, Some(out), None);
     }
 
     /// `d/dtau` of the series `coeffs` at the nodes, times `scale`, into `out`.
     pub fn derivative_to_nodes(&self, coeffs: &[f64], scale: f64, out: &mut [f64]) {
-        let m = self.tau.len();
-        let out = &mut out[..m];
-        out.fill(0.0);
+        self.series_to_nodes(coeffs, None, Some((scale, out)));
+    }
+
+    /// Several dofs' series (`coeffs`: blocks of `2H + 1` numbers) at the nodes, into
+    /// `positions` (one row of nodes per dof) and, with a `scale`, their `d/dtau` times `scale`
+    /// into the second rows: the tables' rows read once for every dof (each value the same as
+    /// one dof at a time, [`Self::to_nodes`], [`Self::derivative_to_nodes`]).
+    pub fn series_to_nodes(
+        &self,
+        coeffs: &[f64],
+        mut positions: Option<&mut [f64]>,
+        mut derivatives: Option<(f64, &mut [f64])>,
+    ) {
+        let (m, bl) = (self.tau.len(), self.layout.block());
+        let dofs = coeffs.len() / bl;
+        if let Some(out) = positions.as_deref_mut() {
+            for (d, row) in out[..dofs * m].chunks_exact_mut(m).enumerate() {
+                row.fill(coeffs[d * bl]);
+            }
+        }
+        if let Some((_, out)) = derivatives.as_mut() {
+            out[..dofs * m].fill(0.0);
+        }
         for k in 1..=self.layout.harmonics {
-            let kf = scale * k as f64;
-            let (a, b) = (kf * coeffs[2 * k - 1], kf * coeffs[2 * k]);
             let (c, s) = (Self::row(&self.cos, k, m), Self::row(&self.sin, k, m));
-            for ((o, c), s) in out.iter_mut().zip(c).zip(s) {
-                *o += b * c - a * s;
+            for d in 0..dofs {
+                let (a, b) = (coeffs[d * bl + 2 * k - 1], coeffs[d * bl + 2 * k]);
+                if let Some(out) = positions.as_deref_mut() {
+                    for ((o, c), s) in out[d * m..(d + 1) * m].iter_mut().zip(c).zip(s) {
+                        *o += a * c + b * s;
+                    }
+                }
+                if let Some((scale, out)) = derivatives.as_mut() {
+                    let kf = *scale * k as f64;
+                    let (a, b) = (kf * a, kf * b);
+                    for ((o, c), s) in out[d * m..(d + 1) * m].iter_mut().zip(c).zip(s) {
+                        *o += b * c - a * s;
+                    }
+                }
             }
         }
     }
@@ -835,6 +855,44 @@ mod tests {
                     assert_eq!(c[2 * k - 1].to_bits(), a[k].to_bits());
                     assert_eq!(c[2 * k].to_bits(), b[k].to_bits());
                 }
+            }
+        }
+    }
+
+    /// Several dofs' series at the nodes together give the bits of one dof at a time, and the
+    /// series and its derivative evaluated term by term at the nodes to round-off.
+    #[test]
+    fn series_of_several_dofs_are_those_one_at_a_time() {
+        let layout = Layout {
+            ndof: 3,
+            harmonics: 7,
+        };
+        let bl = layout.block();
+        let mut plan = EventPlan::new(layout);
+        plan.place_at(&[0.4, 2.0, 5.1]);
+        let m = plan.len();
+        let mut seed = 11u64;
+        let p: Vec<f64> = (0..layout.len())
+            .map(|_| crate::testing::lcg(&mut seed))
+            .collect();
+        let (mut q, mut qd) = (vec![0.0; 3 * m], vec![0.0; 3 * m]);
+        plan.series_to_nodes(&p, Some(&mut q), Some((1.7, &mut qd)));
+        let bits = |x: &[f64]| x.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        for d in 0..3 {
+            let c = &p[d * bl..(d + 1) * bl];
+            let (mut one, mut one_d) = (vec![0.0; m], vec![0.0; m]);
+            plan.to_nodes(c, &mut one);
+            plan.derivative_to_nodes(c, 1.7, &mut one_d);
+            assert_eq!(bits(&one), bits(&q[d * m..(d + 1) * m]), "dof {d}");
+            assert_eq!(bits(&one_d), bits(&qd[d * m..(d + 1) * m]), "dof {d}: d/dtau");
+            for (i, &t) in plan.nodes().iter().enumerate() {
+                let (mut v, mut dv) = (c[0], 0.0);
+                for k in 1..=7 {
+                    let (sn, cs) = (k as f64 * t).sin_cos();
+                    v += c[2 * k - 1] * cs + c[2 * k] * sn;
+                    dv += 1.7 * k as f64 * (c[2 * k] * cs - c[2 * k - 1] * sn);
+                }
+                assert!((v - one[i]).abs() < 1e-13 && (dv - one_d[i]).abs() < 1e-12);
             }
         }
     }
