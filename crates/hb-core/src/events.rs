@@ -99,68 +99,87 @@ pub fn switching_roots(
         last.get().0
     };
     let mut roots = Vec::new();
-    for i in 1..=scan {
+    // The scan points where something is to be done, flagged in one pass over the table (no
+    // branch per value: vectorised), then visited in the same order as value by value.
+    let flagged = |flags: &[bool], first: usize| {
+        flags
+            .iter()
+            .enumerate()
+            .filter(|(_, f)| **f)
+            .map(move |(k, _)| ((first + k) / ns, (first + k) % ns))
+            .collect::<Vec<_>>()
+    };
+    // A sign change between scan points `i - 1` and `i` (index `i ns + j`).
+    let mut changes = vec![false; scan * ns];
+    for ((f, a), b) in changes
+        .iter_mut()
+        .zip(&table[..scan * ns])
+        .zip(&table[ns..])
+    {
+        *f = (*a > 0.0) != (*b > 0.0);
+    }
+    for (i, j) in flagged(&changes, ns) {
         let t1 = i as f64 * dt;
         let t0 = t1 - dt;
-        for j in 0..ns {
-            let (a, b) = (g(i - 1)[j], g(i)[j]);
-            if (a > 0.0) != (b > 0.0) {
-                roots.push(root(&mut value, t0, t1, a, b, j));
-            }
-        }
+        let (a, b) = (g(i - 1)[j], g(i)[j]);
+        roots.push(root(&mut value, t0, t1, a, b, j));
     }
     // Short excursions between scan times: at an interior scan time whose value is a
-    // local extremum towards zero, look for the other sign between its neighbours.
-    for i in 1..scan {
-        let (ga, gb, gc) = (g(i - 1), g(i), g(i + 1));
-        for j in 0..ns {
-            let (a, b, c) = (ga[j], gb[j], gc[j]);
-            // Signed towards zero, `b` a local maximum; the tests combined without branches
-            // (most scan points are none).
-            let sign = if b < 0.0 { 1.0 } else { -1.0 };
-            let (sa, sb, sc) = (sign * a, sign * b, sign * c);
-            let same_side = ((a > 0.0) == (b > 0.0)) & ((b > 0.0) == (c > 0.0));
-            if !((sb >= sa) & (sb >= sc) & same_side) {
-                continue;
-            }
-            // The parabola through the three values peaks at `top` (signed towards zero); a
-            // function the scan resolves cannot reach the other sign when even `top` plus the
-            // whole local rise stays below zero, so the search is skipped.
-            let curvature = sa - 2.0 * sb + sc;
-            let top = if curvature < 0.0 {
-                sb - (sc - sa) * (sc - sa) / (8.0 * curvature)
+    // local extremum towards zero (signed towards zero, a local maximum), with its
+    // neighbours on its side, look for the other sign between them.
+    let mut extrema = vec![false; (scan - 1) * ns];
+    for (((f, &a), &b), &c) in extrema
+        .iter_mut()
+        .zip(&table[..(scan - 1) * ns])
+        .zip(&table[ns..scan * ns])
+        .zip(&table[2 * ns..])
+    {
+        let sign = if b < 0.0 { 1.0 } else { -1.0 };
+        let (sa, sb, sc) = (sign * a, sign * b, sign * c);
+        let same_side = ((a > 0.0) == (b > 0.0)) & ((b > 0.0) == (c > 0.0));
+        *f = (sb >= sa) & (sb >= sc) & same_side;
+    }
+    for (i, j) in flagged(&extrema, ns) {
+        let (a, b, c) = (g(i - 1)[j], g(i)[j], g(i + 1)[j]);
+        let sign = if b < 0.0 { 1.0 } else { -1.0 };
+        let (sa, sb, sc) = (sign * a, sign * b, sign * c);
+        // The parabola through the three values peaks at `top` (signed towards zero); a
+        // function the scan resolves cannot reach the other sign when even `top` plus the
+        // whole local rise stays below zero, so the search is skipped.
+        let curvature = sa - 2.0 * sb + sc;
+        let top = if curvature < 0.0 {
+            sb - (sc - sa) * (sc - sa) / (8.0 * curvature)
+        } else {
+            sb
+        };
+        if top + (sb - sa.min(sc)) < 0.0 {
+            continue;
+        }
+        let (mut lo, mut hi) = ((i - 1) as f64 * dt, (i + 1) as f64 * dt);
+        let r = 0.5 * (5f64.sqrt() - 1.0);
+        let (mut x1, mut x2) = (hi - r * (hi - lo), lo + r * (hi - lo));
+        let (mut f1, mut f2) = (sign * value(x1, j), sign * value(x2, j));
+        for _ in 0..80 {
+            if f1 > f2 {
+                hi = x2;
+                (x2, f2) = (x1, f1);
+                x1 = hi - r * (hi - lo);
+                f1 = sign * value(x1, j);
             } else {
-                sb
-            };
-            if top + (sb - sa.min(sc)) < 0.0 {
-                continue;
+                lo = x1;
+                (x1, f1) = (x2, f2);
+                x2 = lo + r * (hi - lo);
+                f2 = sign * value(x2, j);
             }
-            let (mut lo, mut hi) = ((i - 1) as f64 * dt, (i + 1) as f64 * dt);
-            let r = 0.5 * (5f64.sqrt() - 1.0);
-            let (mut x1, mut x2) = (hi - r * (hi - lo), lo + r * (hi - lo));
-            let (mut f1, mut f2) = (sign * value(x1, j), sign * value(x2, j));
-            for _ in 0..80 {
-                if f1 > f2 {
-                    hi = x2;
-                    (x2, f2) = (x1, f1);
-                    x1 = hi - r * (hi - lo);
-                    f1 = sign * value(x1, j);
-                } else {
-                    lo = x1;
-                    (x1, f1) = (x2, f2);
-                    x2 = lo + r * (hi - lo);
-                    f2 = sign * value(x2, j);
-                }
-                if f1.max(f2) > 0.0 || hi - lo <= 1e-13 * period {
-                    break;
-                }
+            if f1.max(f2) > 0.0 || hi - lo <= 1e-13 * period {
+                break;
             }
-            let (tm, fm) = if f1 > f2 { (x1, f1) } else { (x2, f2) };
-            if fm > 0.0 {
-                let gm = sign * fm;
-                roots.push(root(&mut value, (i - 1) as f64 * dt, tm, a, gm, j));
-                roots.push(root(&mut value, tm, (i + 1) as f64 * dt, gm, c, j));
-            }
+        }
+        let (tm, fm) = if f1 > f2 { (x1, f1) } else { (x2, f2) };
+        if fm > 0.0 {
+            let gm = sign * fm;
+            roots.push(root(&mut value, (i - 1) as f64 * dt, tm, a, gm, j));
+            roots.push(root(&mut value, tm, (i + 1) as f64 * dt, gm, c, j));
         }
     }
     roots
@@ -884,7 +903,11 @@ mod tests {
             plan.to_nodes(c, &mut one);
             plan.derivative_to_nodes(c, 1.7, &mut one_d);
             assert_eq!(bits(&one), bits(&q[d * m..(d + 1) * m]), "dof {d}");
-            assert_eq!(bits(&one_d), bits(&qd[d * m..(d + 1) * m]), "dof {d}: d/dtau");
+            assert_eq!(
+                bits(&one_d),
+                bits(&qd[d * m..(d + 1) * m]),
+                "dof {d}: d/dtau"
+            );
             for (i, &t) in plan.nodes().iter().enumerate() {
                 let (mut v, mut dv) = (c[0], 0.0);
                 for k in 1..=7 {
