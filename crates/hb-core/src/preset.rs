@@ -211,8 +211,9 @@ fn solve_at<S: crate::System + Clone>(
 /// `2H + 1` frequencies at every node and the trigonometric tables, against a real FFT per
 /// signal. Measured by `cargo bench -p hb-core --bench hb -- aft-choice` (against 1024
 /// samples) on the bearing at 500 rad/s and on the two-mass chain's unilateral spring at 0.6:
-/// a node cost 2.3 and 2.7 samples at H = 4, 2.5 at H = 8, 3.0 at H = 16, 3.9 and 4.1 at
-/// H = 32 (the rule: 2.4, 2.6, 3.0, 3.8).
+/// a node cost 2.1 and 2.4 samples at H = 4, 2.5 and 2.3 at H = 8, 3.3 and 2.8 at H = 16,
+/// 4.7 and 3.5 at H = 32 (the rule: 2.4, 2.6, 3.0, 3.8; session 16, with some 40 % fewer
+/// nodes per piece than before).
 pub fn event_work(nodes: usize, harmonics: usize) -> f64 {
     nodes as f64 * (2.2 + harmonics as f64 / 20.0)
 }
