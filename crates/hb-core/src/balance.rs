@@ -598,9 +598,13 @@ impl<S: System> HarmonicBalance<S> {
         // The blocks of the tangent's entries are written below; the others start at zero.
         {
             let jac = jac.as_mut_slice();
+            let mut written = vec![false; n * n];
+            for &(d, e) in &self.pairs {
+                written[d * n + e] = true;
+            }
             for d in 0..n {
                 for e in 0..n {
-                    if !self.pairs.contains(&(d, e)) {
+                    if !written[d * n + e] {
                         for col in 0..bl {
                             let at = (e * bl + col) * len + d * bl;
                             jac[at..at + bl].fill(0.0);

@@ -158,15 +158,10 @@ fn every_non_smooth_law_is_the_limit_of_the_sampled_aft() {
     assert!(max_abs(&d) < 1e-12 * scale, "{:.3e}", max_abs(&d) / scale);
 }
 
-/// The analytic Jacobian and `dR/dOmega` against central differences of the event-driven
-/// residual, on states where contacts are gained and lost (the bearing's orbits, a bearing
-/// state of larger amplitude with more balls switching, and the model with every law).
-#[test]
-fn jacobian_matches_central_differences() {
-    let mut cases: Vec<(Model, Vec<f64>, f64, Discretisation)> = Vec::new();
-    for omega in [500.0, 800.0] {
-        cases.push((bearing(), solved(omega), omega, events(16)));
-    }
+/// Bearing states whose contacts are gained and lost, with their Omega: the converged
+/// solutions at 500 and 800 rad/s, and the one at 600 rad/s pushed to a larger amplitude (more
+/// balls switching).
+fn bearing_states() -> Vec<(Vec<f64>, f64)> {
     let mut big = solved(600.0);
     let lay = hb_core::Layout {
         ndof: 2,
@@ -174,7 +169,18 @@ fn jacobian_matches_central_differences() {
     };
     big[lay.cos(0, 1)] += 4e-6;
     big[lay.sin(1, 2)] += 2e-6;
-    cases.push((bearing(), big, 600.0, events(16)));
+    vec![(solved(500.0), 500.0), (solved(800.0), 800.0), (big, 600.0)]
+}
+
+/// The analytic Jacobian and `dR/dOmega` against central differences of the event-driven
+/// residual, on states where contacts are gained and lost (the bearing's orbits, a bearing
+/// state of larger amplitude with more balls switching, and the model with every law).
+#[test]
+fn jacobian_matches_central_differences() {
+    let mut cases: Vec<(Model, Vec<f64>, f64, Discretisation)> = bearing_states()
+        .into_iter()
+        .map(|(p, omega)| (bearing(), p, omega, events(16)))
+        .collect();
     let (model, p) = contacts();
     cases.push((
         model,
@@ -389,18 +395,10 @@ fn projections<S: System>(
 /// to 2e-15 and 2.4e-15. 12 nodes with 1.8 per harmonic leave 3e-10 in the bearing's tangents.
 #[test]
 fn the_default_rule_is_converged() {
-    let mut cases: Vec<(Model, Vec<f64>, usize)> = Vec::new();
-    for omega in [500.0, 800.0] {
-        cases.push((bearing(), solved(omega), 16));
-    }
-    let mut big = solved(600.0);
-    let lay = hb_core::Layout {
-        ndof: 2,
-        harmonics: 16,
-    };
-    big[lay.cos(0, 1)] += 4e-6;
-    big[lay.sin(1, 2)] += 2e-6;
-    cases.push((bearing(), big, 16));
+    let mut cases: Vec<(Model, Vec<f64>, usize)> = bearing_states()
+        .into_iter()
+        .map(|(p, _)| (bearing(), p, 16))
+        .collect();
     let (model, p) = contacts();
     cases.push((model, p, 8));
     for (model, p, h) in cases {
