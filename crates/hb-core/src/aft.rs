@@ -189,7 +189,9 @@ impl AftPlan {
 /// the derivative of the Fourier coefficients of `K(tau) q(tau)` with respect to those of `q`.
 /// Row/column 0 is the mean, `2k - 1` the cosine, `2k` the sine of harmonic `k`; column `c` of
 /// the block is `out[c * ld..c * ld + 2h + 1]`. With `ASSIGN` the block is written instead
-/// (what adding it to zeros gives).
+/// (what adding it to zeros gives). `scratch` holds the coefficients rearranged (its storage
+/// is kept by the caller between calls).
+#[allow(clippy::too_many_arguments)] // the block's coefficients, place and scratch
 pub(crate) fn galerkin_columns<const ASSIGN: bool>(
     a: &[f64],
     b: &[f64],
@@ -197,6 +199,7 @@ pub(crate) fn galerkin_columns<const ASSIGN: bool>(
     scale: f64,
     out: &mut [f64],
     ld: usize,
+    scratch: &mut Vec<f64>,
 ) {
     let put = |o: &mut f64, v: f64| {
         if ASSIGN {
@@ -222,7 +225,10 @@ pub(crate) fn galerkin_columns<const ASSIGN: bool>(
     // so that each column is one contiguous loop (vectorised) over `j`; the same additions in
     // the same order of operands as term by term.
     // `near_*` indexed by `d + h` (`d` in `1 - h..=h - 1`), `far_*` by `s`.
-    let (mut near_c, mut near_s) = (Vec::with_capacity(4 * h), Vec::with_capacity(4 * h));
+    scratch.resize(8 * h + 4 * bl, 0.0);
+    let (near, far) = scratch.split_at_mut(8 * h);
+    let (near_c, near_s) = near.split_at_mut(4 * h);
+    let (far_c, far_s) = far.split_at_mut(2 * bl);
     for i in 0..2 * h {
         let m = i.abs_diff(h);
         let sgn = match i.cmp(&h) {
@@ -231,13 +237,12 @@ pub(crate) fn galerkin_columns<const ASSIGN: bool>(
             std::cmp::Ordering::Equal => 0.0,
         };
         let t = sgn * b[m];
-        near_c.extend([a[m], t]);
-        near_s.extend([-t, a[m]]);
+        near_c[2 * i..2 * i + 2].copy_from_slice(&[a[m], t]);
+        near_s[2 * i..2 * i + 2].copy_from_slice(&[-t, a[m]]);
     }
-    let (mut far_c, mut far_s) = (Vec::with_capacity(2 * bl), Vec::with_capacity(2 * bl));
     for s in 0..bl {
-        far_c.extend([a[s], b[s]]);
-        far_s.extend([b[s], -a[s]]);
+        far_c[2 * s..2 * s + 2].copy_from_slice(&[a[s], b[s]]);
+        far_s[2 * s..2 * s + 2].copy_from_slice(&[b[s], -a[s]]);
     }
     for k in 1..=h {
         let (cc, cs) = out[(2 * k - 1) * ld..].split_at_mut(ld);
@@ -283,7 +288,8 @@ mod tests {
         let start: Vec<f64> = (0..ld * ld).map(|_| lcg(&mut seed)).collect();
         let (r0, c0, scale) = (2, bl, 0.7);
         let mut out = start.clone();
-        galerkin_columns::<false>(&a, &b, h, scale, &mut out[c0 * ld + r0..], ld);
+        let mut scratch = Vec::new();
+        galerkin_columns::<false>(&a, &b, h, scale, &mut out[c0 * ld + r0..], ld, &mut scratch);
         for c in 0..bl {
             let mut basis = vec![0.0; bl];
             basis[c] = 1.0;

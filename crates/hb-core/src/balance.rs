@@ -95,6 +95,8 @@ pub struct HarmonicBalance<S> {
     a: Vec<f64>,
     b: Vec<f64>,
     galerkin: Vec<f64>,
+    /// Scratch of [`galerkin_columns`].
+    galerkin_scratch: Vec<f64>,
     local: Local,
     /// The excitation at the samples, `f_ex(phi_i)` per sample then dof (it does not depend on
     /// the unknowns or on Omega: computed once per model).
@@ -225,6 +227,7 @@ impl<S: System> HarmonicBalance<S> {
             a: vec![0.0; 2 * h + 1],
             b: vec![0.0; 2 * h + 1],
             galerkin: vec![0.0; (2 * h + 1) * (2 * h + 1)],
+            galerkin_scratch: Vec::new(),
             local: Local {
                 q: vec![0.0; n],
                 qd: vec![0.0; n],
@@ -676,6 +679,7 @@ impl<S: System> HarmonicBalance<S> {
                         1.0,
                         &mut jac.as_mut_slice()[block..],
                         len,
+                        &mut self.galerkin_scratch,
                     );
                 }
             }
@@ -684,7 +688,8 @@ impl<S: System> HarmonicBalance<S> {
                 self.velocity_galerkin(idx);
                 let g = &mut self.galerkin;
                 // G_v column-major: entry (i, j) at g[j * bl + i].
-                galerkin_columns::<true>(&self.a, &self.b, h, 1.0, g, bl);
+                let scratch = &mut self.galerkin_scratch;
+                galerkin_columns::<true>(&self.a, &self.b, h, 1.0, g, bl, scratch);
                 // Columns of G_v D: D maps qc_k -> -k w_f e_{s_k}, qs_k -> k w_f e_{c_k}.
                 for i in 0..bl {
                     for k in 1..=h {
