@@ -331,9 +331,17 @@ fn shared_rule(n: usize) -> Rule {
 }
 
 /// A quadrature of one period `tau in [0, 2 pi)` split at the switching instants of the current
-/// orbit: nodes `tau_i`, weights `w_i` (summing to 1, so `sum w_i f(tau_i)` is the mean of `f`),
-/// and the tables `cos(m tau_i)`, `sin(m tau_i)` for `m = 0..=2H` (row `m`, one column per node,
-/// so that every sum runs along contiguous memory).
+/// orbit: nodes `tau_i`, weights `w_i` (summing to 1, so `sum w_i f(tau_i)` is the mean of `f`).
+///
+/// Every piece's rule is symmetric about the piece's centre `c`, so its nodes come in pairs
+/// `c -+ s_j` of the same weight, and a harmonic splits into the piece's phase and a part even
+/// or odd in `s`: `cos m (c -+ s) = cos mc cos ms +- sin mc sin ms`. The sums over a piece are
+/// then `A_m = sum w_j (f_+ + f_-) cos m s_j` and `B_m = sum w_j (f_+ - f_-) sin m s_j`, half
+/// as many terms as the nodes for both `<f cos m tau>` (`cos mc A_m - sin mc B_m`) and `<f sin
+/// m tau>` (`sin mc A_m + cos mc B_m`); a series at the nodes the same way round. The tables
+/// hold `cos m s_j`, `sin m s_j` for `m = 0..=2H` (row `m`, one column per pair, so that every
+/// sum runs along contiguous memory) and `cos m c`, `sin m c` (one column per piece). The
+/// nodes are stored as the pairs' `c - s_j` first, then their `c + s_j` in the same order.
 #[derive(Debug, Clone)]
 pub struct EventPlan {
     /// Nodes per piece: a base and per harmonic of the highest frequency and per period.
@@ -342,8 +350,15 @@ pub struct EventPlan {
     events: Vec<f64>,
     tau: Vec<f64>,
     weight: Vec<f64>,
+    /// Each piece's pairs (`start..end` of the pair index) and its centre `c` in `[0, 2 pi)`.
+    pieces: Vec<(usize, usize)>,
+    centre: Vec<f64>,
+    /// The pairs' half-distances `s_j`.
+    half: Vec<f64>,
     cos: Vec<f64>,
     sin: Vec<f64>,
+    piece_cos: Vec<f64>,
+    piece_sin: Vec<f64>,
     /// The scan of the switching functions: a real FFT on `4 max(H, 8)` samples.
     scan: AftPlan,
     scan_q: Vec<f64>,
@@ -351,7 +366,8 @@ pub struct EventPlan {
     q: Vec<f64>,
     /// The current series as an orbit of unit fundamental (`t = tau`), for the roots.
     series: crate::Orbit,
-    /// Scratch: up to [`GROUP`] weighted signals, one row of nodes each.
+    /// Scratch: up to [`GROUP`] weighted signals, each as its even row `w_j (f_+ + f_-)` and
+    /// its odd row `w_j (f_+ - f_-)` (one column per pair).
     weighted: Vec<f64>,
     /// The phases `phi_i = phase_per_tau tau_i` at the nodes and their sines and cosines (by
     /// [`EventPlan::place`]).
@@ -367,7 +383,7 @@ pub struct EventPlan {
 }
 
 /// Signals projected together in one pass over the trigonometric tables (the tables of a
-/// converged orbit, 33 rows of some 160 nodes each, outgrow the first-level cache; each pass
+/// converged orbit, 33 rows of some 50 pairs each, fill the first-level cache; each pass
 /// streams them once).
 const GROUP: usize = 3;
 
@@ -398,8 +414,13 @@ impl EventPlan {
             events: Vec::new(),
             tau: Vec::new(),
             weight: Vec::new(),
+            pieces: Vec::new(),
+            centre: Vec::new(),
+            half: Vec::new(),
             cos: Vec::new(),
             sin: Vec::new(),
+            piece_cos: Vec::new(),
+            piece_sin: Vec::new(),
             scan: AftPlan::new(layout.ndof, layout.harmonics, scan)
                 .expect("4 max(H, 8) samples exceed 2H"),
             scan_q: vec![0.0; layout.ndof * scan],
@@ -421,7 +442,7 @@ impl EventPlan {
         }
     }
 
-    /// The nodes `tau_i` of the current quadrature.
+    /// The nodes `tau_i` of the current quadrature (the pairs' `c - s_j`, then their `c + s_j`).
     pub fn nodes(&self) -> &[f64] {
         &self.tau
     }
@@ -440,6 +461,10 @@ impl EventPlan {
     /// Never true after [`EventPlan::place`].
     pub fn is_empty(&self) -> bool {
         self.tau.is_empty()
+    }
+    /// Number of pairs of nodes (half the nodes).
+    fn pairs(&self) -> usize {
+        self.half.len()
     }
 
     /// Finds the switching instants of `system` along the series `p` (phase
@@ -516,18 +541,23 @@ impl EventPlan {
         rule_size(n)
     }
 
+    /// The pieces' pairs of nodes and the tables' rows `0..=H`.
     fn lay_out_nodes(&mut self) {
         let tau_period = std::f64::consts::TAU;
-        self.tau.clear();
+        self.pieces.clear();
+        self.centre.clear();
+        self.half.clear();
         self.weight.clear();
         if self.events.is_empty() {
-            // Smooth over the whole period: the trapezoidal rule (spectral for periodic
-            // integrands), twice the nodes of a piece as long as the period.
+            // Smooth over the whole period: the midpoint rule (spectral for periodic
+            // integrands), twice the nodes of a piece as long as the period, in pairs about 0.
             let m = 2 * self.nodes_for(tau_period);
-            for i in 0..m {
-                self.tau.push(tau_period * i as f64 / m as f64);
+            for j in 0..m / 2 {
+                self.half.push(tau_period * (j as f64 + 0.5) / m as f64);
                 self.weight.push(1.0 / m as f64);
             }
+            self.pieces.push((0, m / 2));
+            self.centre.push(0.0);
         } else {
             let ne = self.events.len();
             for e in 0..ne {
@@ -541,50 +571,65 @@ impl EventPlan {
                 if len <= 1e-14 * tau_period {
                     continue;
                 }
-                let n = self.nodes_for(len);
-                let rule = shared_rule(n);
+                // The rules have an even number of nodes, the first half mirroring the second.
+                let rule = shared_rule(self.nodes_for(len));
                 let (x, w) = (&rule.0, &rule.1);
-                for (&x, &w) in x.iter().zip(w.iter()) {
-                    let t = a + len * x;
-                    let t = if t >= tau_period { t - tau_period } else { t };
-                    self.tau.push(t);
+                let start = self.half.len();
+                for (&x, &w) in x.iter().zip(w.iter()).take(x.len() / 2) {
+                    self.half.push(len * (0.5 - x));
                     self.weight.push(len * w / tau_period);
                 }
+                self.pieces.push((start, self.half.len()));
+                let c = a + 0.5 * len;
+                self.centre
+                    .push(if c >= tau_period { c - tau_period } else { c });
             }
         }
-        let (m, mm) = (self.tau.len(), 2 * self.layout.harmonics + 1);
-        self.cos.resize(mm * m, 0.0);
-        self.sin.resize(mm * m, 0.0);
-        self.weighted.resize(GROUP * m, 0.0);
-        let (cos, sin) = (&mut self.cos, &mut self.sin);
-        cos[..m].fill(1.0);
-        sin[..m].fill(0.0);
-        crate::trig::sin_cos_slice(&self.tau, &mut sin[m..2 * m], &mut cos[m..2 * m]);
+        let p = self.half.len();
+        self.weight.extend_from_within(..p);
+        let wrap = |t: f64| {
+            if t >= tau_period {
+                t - tau_period
+            } else if t < 0.0 {
+                t + tau_period
+            } else {
+                t
+            }
+        };
+        self.tau.resize(2 * p, 0.0);
+        let (minus, plus) = self.tau.split_at_mut(p);
+        for (&(lo, hi), &c) in self.pieces.iter().zip(&self.centre) {
+            for j in lo..hi {
+                minus[j] = wrap(c - self.half[j]);
+                plus[j] = wrap(c + self.half[j]);
+            }
+        }
+        let (mm, np) = (2 * self.layout.harmonics + 1, self.pieces.len());
+        self.cos.resize(mm * p, 0.0);
+        self.sin.resize(mm * p, 0.0);
+        self.piece_cos.resize(mm * np, 0.0);
+        self.piece_sin.resize(mm * np, 0.0);
+        self.weighted.resize(2 * GROUP * p, 0.0);
+        for (cos, sin, angles) in [
+            (&mut self.cos, &mut self.sin, &self.half),
+            (&mut self.piece_cos, &mut self.piece_sin, &self.centre),
+        ] {
+            let n = angles.len();
+            cos[..n].fill(1.0);
+            sin[..n].fill(0.0);
+            crate::trig::sin_cos_slice(angles, &mut sin[n..2 * n], &mut cos[n..2 * n]);
+        }
         self.rows = 2;
         self.build_rows(self.layout.harmonics + 1);
     }
 
     /// Extends the tables to rows `0..rows`: row `k` from row `k - 1` and row 1 (independent
-    /// across nodes: vectorised), the same whenever it is built.
+    /// across columns: vectorised), the same whenever it is built.
     fn build_rows(&mut self, rows: usize) {
-        let m = self.tau.len();
-        let (cos, sin) = (&mut self.cos, &mut self.sin);
-        for k in self.rows..rows {
-            let (done_c, rest_c) = cos.split_at_mut(k * m);
-            let (done_s, rest_s) = sin.split_at_mut(k * m);
-            let (c1, prev_c) = (&done_c[m..2 * m], &done_c[(k - 1) * m..]);
-            let (s1, prev_s) = (&done_s[m..2 * m], &done_s[(k - 1) * m..]);
-            for ((((oc, os), (pc, ps)), a), b) in rest_c[..m]
-                .iter_mut()
-                .zip(&mut rest_s[..m])
-                .zip(prev_c.iter().zip(prev_s))
-                .zip(c1)
-                .zip(s1)
-            {
-                *oc = pc * a - ps * b;
-                *os = ps * a + pc * b;
-            }
-        }
+        let from = self.rows;
+        extend_rows(&mut self.cos, &mut self.sin, self.half.len(), from, rows);
+        let np = self.pieces.len();
+        extend_rows(&mut self.piece_cos, &mut self.piece_sin, np, from, rows);
         self.rows = self.rows.max(rows);
     }
 
@@ -606,87 +651,150 @@ impl EventPlan {
     /// `positions` (one row of nodes per dof) and, with a `scale`, their `d/dtau` times `scale`
     /// into the second rows: the tables' rows read once for every dof (each value the same as
     /// one dof at a time, [`Self::to_nodes`], [`Self::derivative_to_nodes`]).
+    ///
+    /// On a piece, `a cos k tau + b sin k tau` at `c -+ s` is `alpha cos ks -+ beta sin ks`
+    /// with `alpha = a cos kc + b sin kc`, `beta = b cos kc - a sin kc`: the even sums go to
+    /// the first half of a row, the odd ones to the second, and are unfolded at the end.
     pub fn series_to_nodes(
         &self,
         coeffs: &[f64],
         mut positions: Option<&mut [f64]>,
         mut derivatives: Option<(f64, &mut [f64])>,
     ) {
-        let (m, bl) = (self.tau.len(), self.layout.block());
+        let (p, bl, np) = (self.pairs(), self.layout.block(), self.pieces.len());
+        let m = 2 * p;
         let dofs = coeffs.len() / bl;
         if let Some(out) = positions.as_deref_mut() {
             for (d, row) in out[..dofs * m].chunks_exact_mut(m).enumerate() {
-                row.fill(coeffs[d * bl]);
+                row[..p].fill(coeffs[d * bl]);
+                row[p..].fill(0.0);
             }
         }
         if let Some((_, out)) = derivatives.as_mut() {
             out[..dofs * m].fill(0.0);
         }
         for k in 1..=self.layout.harmonics {
-            let (c, s) = (Self::row(&self.cos, k, m), Self::row(&self.sin, k, m));
+            let (c, s) = (Self::row(&self.cos, k, p), Self::row(&self.sin, k, p));
+            let phase = (
+                Self::row(&self.piece_cos, k, np),
+                Self::row(&self.piece_sin, k, np),
+            );
             for d in 0..dofs {
                 let (a, b) = (coeffs[d * bl + 2 * k - 1], coeffs[d * bl + 2 * k]);
                 if let Some(out) = positions.as_deref_mut() {
-                    for ((o, c), s) in out[d * m..(d + 1) * m].iter_mut().zip(c).zip(s) {
-                        *o += a * c + b * s;
-                    }
+                    let (even, odd) = out[d * m..(d + 1) * m].split_at_mut(p);
+                    self.add_folded(phase, (a, b), (c, s), even, odd);
                 }
                 if let Some((scale, out)) = derivatives.as_mut() {
                     let kf = *scale * k as f64;
-                    let (a, b) = (kf * a, kf * b);
-                    for ((o, c), s) in out[d * m..(d + 1) * m].iter_mut().zip(c).zip(s) {
-                        *o += b * c - a * s;
-                    }
+                    let (even, odd) = out[d * m..(d + 1) * m].split_at_mut(p);
+                    self.add_folded(phase, (kf * b, -kf * a), (c, s), even, odd);
+                }
+            }
+        }
+        for out in [positions, derivatives.map(|(_, out)| out)]
+            .into_iter()
+            .flatten()
+        {
+            for row in out[..dofs * m].chunks_exact_mut(m) {
+                let (minus, plus) = row.split_at_mut(p);
+                for (x, y) in minus.iter_mut().zip(plus) {
+                    let (e, o) = (*x, *y);
+                    (*x, *y) = (e - o, e + o);
                 }
             }
         }
     }
 
-    /// `w_i v_i` of each signal into its scratch row.
+    /// One harmonic `(a, b)` of a series, folded on each piece: `alpha cos ks` added to
+    /// `even`, `beta sin ks` to `odd`.
+    fn add_folded(
+        &self,
+        (pc, ps): (&[f64], &[f64]),
+        (a, b): (f64, f64),
+        (c, s): (&[f64], &[f64]),
+        even: &mut [f64],
+        odd: &mut [f64],
+    ) {
+        for (q, &(lo, hi)) in self.pieces.iter().enumerate() {
+            let (alpha, beta) = (a * pc[q] + b * ps[q], b * pc[q] - a * ps[q]);
+            for ((e, o), (c, s)) in even[lo..hi]
+                .iter_mut()
+                .zip(&mut odd[lo..hi])
+                .zip(c[lo..hi].iter().zip(&s[lo..hi]))
+            {
+                *e += alpha * c;
+                *o += beta * s;
+            }
+        }
+    }
+
+    /// The even and odd weighted rows of each signal into its scratch rows.
     fn weigh(&mut self, values: &[&[f64]]) {
-        let m = self.tau.len();
-        for (row, v) in self.weighted.chunks_exact_mut(m).zip(values) {
-            for ((o, v), w) in row.iter_mut().zip(&v[..m]).zip(&self.weight) {
-                *o = v * w;
+        let p = self.pairs();
+        for (rows, v) in self.weighted.chunks_exact_mut(2 * p).zip(values) {
+            let (even, odd) = rows.split_at_mut(p);
+            let (minus, plus) = v[..2 * p].split_at(p);
+            for ((((e, o), a), b), w) in even
+                .iter_mut()
+                .zip(odd)
+                .zip(minus)
+                .zip(plus)
+                .zip(&self.weight)
+            {
+                *e = w * (b + a);
+                *o = w * (b - a);
             }
         }
     }
 
     /// `2 <w cos k tau>` and `2 <w sin k tau>` of the `V` weighted signals in the scratch rows,
-    /// for `k` in `ks` (tables built that far), into `put(v, k, cos, sin)`: one signal two
-    /// harmonics at a time, several one row at a time (fewer live partial sums: SSE2 has 16
-    /// registers).
-    fn cos_sin_sums<const V: usize>(
-        &self,
+    /// for `k` in `ks` (tables built that far), into `put(v, k, cos, sin)`: each piece's even
+    /// and odd sums turned by its phase and added up. One signal two harmonics at a time,
+    /// several one harmonic at a time (fewer live partial sums: SSE2 has 16 registers).
+    fn cos_sin_sums<'a, const V: usize>(
+        &'a self,
         ks: std::ops::RangeInclusive<usize>,
         mut put: impl FnMut(usize, usize, f64, f64),
     ) {
-        let m = self.tau.len();
-        let wv: [&[f64]; V] = std::array::from_fn(|v| &self.weighted[v * m..(v + 1) * m]);
+        let (p, np) = (self.pairs(), self.pieces.len());
+        let even: [&[f64]; V] = std::array::from_fn(|v| &self.weighted[2 * v * p..][..p]);
+        let odd: [&[f64]; V] = std::array::from_fn(|v| &self.weighted[(2 * v + 1) * p..][..p]);
         let (lo, hi) = (*ks.start(), *ks.end());
         let (cos, sin) = (&self.cos, &self.sin);
+        let turn = |k: usize, q: usize, a: f64, b: f64| {
+            let (pc, ps) = (self.piece_cos[k * np + q], self.piece_sin[k * np + q]);
+            (pc * a - ps * b, ps * a + pc * b)
+        };
         let mut k = lo;
         if V == 1 {
             while k < hi {
-                let [[c0, s0, c1, s1]] = dots(
-                    [wv[0]],
-                    [
-                        Self::row(cos, k, m),
-                        Self::row(sin, k, m),
-                        Self::row(cos, k + 1, m),
-                        Self::row(sin, k + 1, m),
-                    ],
-                );
+                let (mut c0, mut s0, mut c1, mut s1) = (0.0, 0.0, 0.0, 0.0);
+                for (q, &(a, b)) in self.pieces.iter().enumerate() {
+                    let rows = |t: &'a [f64], k: usize| &Self::row(t, k, p)[a..b];
+                    let [[e0, e1]] = dots([&even[0][a..b]], [rows(cos, k), rows(cos, k + 1)]);
+                    let [[o0, o1]] = dots([&odd[0][a..b]], [rows(sin, k), rows(sin, k + 1)]);
+                    let (x0, y0) = turn(k, q, e0, o0);
+                    let (x1, y1) = turn(k + 1, q, e1, o1);
+                    (c0, s0, c1, s1) = (c0 + x0, s0 + y0, c1 + x1, s1 + y1);
+                }
                 put(0, k, 2.0 * c0, 2.0 * s0);
                 put(0, k + 1, 2.0 * c1, 2.0 * s1);
                 k += 2;
             }
         }
         while k <= hi {
-            let c = dots(wv, [Self::row(cos, k, m)]);
-            let s = dots(wv, [Self::row(sin, k, m)]);
+            let (mut c, mut s) = ([0.0; V], [0.0; V]);
+            for (q, &(a, b)) in self.pieces.iter().enumerate() {
+                let e = dots(even.map(|x| &x[a..b]), [&Self::row(cos, k, p)[a..b]]);
+                let o = dots(odd.map(|x| &x[a..b]), [&Self::row(sin, k, p)[a..b]]);
+                for v in 0..V {
+                    let (x, y) = turn(k, q, e[v][0], o[v][0]);
+                    (c[v], s[v]) = (c[v] + x, s[v] + y);
+                }
+            }
             for v in 0..V {
-                put(v, k, 2.0 * c[v][0], 2.0 * s[v][0]);
+                put(v, k, 2.0 * c[v], 2.0 * s[v]);
             }
             k += 1;
         }
@@ -717,11 +825,11 @@ impl EventPlan {
     /// the tables (the same numbers as one at a time).
     pub fn to_freq_many(&mut self, values: &[&[f64]], coeffs: &mut [&mut [f64]]) {
         assert_eq!(values.len(), coeffs.len(), "one output per signal");
-        let m = self.tau.len();
+        let p = self.pairs();
         for (values, coeffs) in values.chunks(GROUP).zip(coeffs.chunks_mut(GROUP)) {
             self.weigh(values);
             for (v, c) in coeffs.iter_mut().enumerate() {
-                c[0] = self.weighted[v * m..(v + 1) * m].iter().sum();
+                c[0] = self.weighted[2 * v * p..][..p].iter().sum();
             }
             self.group_sums(values.len(), 1..=self.layout.harmonics, |v, k, c, s| {
                 coeffs[v][2 * k - 1] = c;
@@ -761,6 +869,28 @@ impl EventPlan {
             self.group_sums(values.len(), 0..=mm - 1, |v, k, c, s| {
                 put(g * GROUP + v, k, c, s)
             });
+        }
+    }
+}
+
+/// Rows `from..to` of the tables `cos k x_j`, `sin k x_j` (`columns` angles `x_j`, rows 0 and
+/// 1 given): row `k` from row `k - 1` and row 1.
+fn extend_rows(cos: &mut [f64], sin: &mut [f64], columns: usize, from: usize, to: usize) {
+    let m = columns;
+    for k in from..to {
+        let (done_c, rest_c) = cos.split_at_mut(k * m);
+        let (done_s, rest_s) = sin.split_at_mut(k * m);
+        let (c1, prev_c) = (&done_c[m..2 * m], &done_c[(k - 1) * m..]);
+        let (s1, prev_s) = (&done_s[m..2 * m], &done_s[(k - 1) * m..]);
+        for ((((oc, os), (pc, ps)), a), b) in rest_c[..m]
+            .iter_mut()
+            .zip(&mut rest_s[..m])
+            .zip(prev_c.iter().zip(prev_s))
+            .zip(c1)
+            .zip(s1)
+        {
+            *oc = pc * a - ps * b;
+            *os = ps * a + pc * b;
         }
     }
 }
