@@ -20,7 +20,7 @@
 use nalgebra::DMatrix;
 
 use crate::aft::{galerkin_columns, AftPlan, Layout};
-use crate::events::EventPlan;
+use crate::events::{EventPlan, GROUP};
 use crate::{Aft, Discretisation, HbError, System};
 
 /// What Newton's method needs of a harmonic balance: the residual, its Jacobian and
@@ -109,6 +109,10 @@ pub struct HarmonicBalance<S> {
     /// For each pair `(d, e)`, the index of `(e, d)` when it comes earlier in `pairs`: a
     /// symmetric tangent's Galerkin coefficients are computed once.
     mirror: Vec<Option<usize>>,
+    /// The blocks `(d, e)` of the Jacobian without a tangent entry (cleared, never written).
+    blank: Vec<(usize, usize)>,
+    /// Scratch: for each pair, its mirror's index when the two are equal bit for bit.
+    same: Vec<Option<usize>>,
     /// The Galerkin coefficients `a`, `b` of every pair's position tangent (this evaluation).
     pair_ab: Vec<f64>,
     /// The AFT asked for.
@@ -128,6 +132,18 @@ fn pairs_of<S: System>(system: &S) -> Vec<(usize, usize)> {
         || (0..n).flat_map(|d| (0..n).map(move |e| (d, e))).collect(),
         <[(usize, usize)]>::to_vec,
     )
+}
+
+/// The blocks `(d, e)` of `n` dofs without a pair.
+fn blank_of(n: usize, pairs: &[(usize, usize)]) -> Vec<(usize, usize)> {
+    let mut written = vec![false; n * n];
+    for &(d, e) in pairs {
+        written[d * n + e] = true;
+    }
+    (0..n * n)
+        .filter(|&i| !written[i])
+        .map(|i| (i / n, i % n))
+        .collect()
 }
 
 /// For each pair `(d, e)` of `pairs`, the index of `(e, d)` when it comes earlier.
@@ -239,6 +255,8 @@ impl<S: System> HarmonicBalance<S> {
             excitation: Vec::new(),
             excitation2: Vec::new(),
             mirror: mirror_of(&pairs),
+            blank: blank_of(n, &pairs),
+            same: Vec::new(),
             pair_ab: Vec::new(),
             pairs,
             aft: disc.aft,
@@ -313,6 +331,7 @@ impl<S: System> HarmonicBalance<S> {
             self.kq.fill(0.0);
             self.kqd.fill(0.0);
             self.mirror = mirror_of(&pairs);
+            self.blank = blank_of(system.ndof(), &pairs);
             self.pairs = pairs;
         }
         self.system = system;
@@ -410,6 +429,48 @@ impl<S: System> HarmonicBalance<S> {
             Some(&mut self.q[..n * ns]),
             vel.then_some((wf, &mut self.qd[..n * ns])),
         );
+        // The model's own path over each piece's nodes at once, where it has one.
+        let ev = self.events.as_ref().expect("event mode");
+        let (phi, sin, cos) = ev.phases();
+        let mut batched = true;
+        for k in 0..ev.piece_count() {
+            let (ranges, positive) = ev.piece(k);
+            let Some(positive) = positive else {
+                batched = false;
+                break;
+            };
+            for range in ranges {
+                let at = range.start;
+                let nodes = crate::PieceNodes {
+                    positive,
+                    phi: &phi[range.clone()],
+                    sin: &sin[range.clone()],
+                    cos: &cos[range],
+                    q: &self.q[at..],
+                    qd: if vel { &self.qd[at..] } else { &[] },
+                    stride: ns,
+                };
+                let kq: &mut [f64] = if tangents {
+                    &mut self.kq[at..]
+                } else {
+                    &mut []
+                };
+                let kqd: &mut [f64] = if tangents && vel {
+                    &mut self.kqd[at..]
+                } else {
+                    &mut []
+                };
+                batched &= self
+                    .system
+                    .piece_forces(&nodes, tangents, &mut self.f[at..], kq, kqd);
+            }
+            if !batched {
+                break;
+            }
+        }
+        if batched {
+            return;
+        }
         for i in 0..ns {
             let (phi, sin, cos) = self.events.as_ref().expect("event mode").phases();
             let (phi, sin_cos) = (phi[i], (sin[i], cos[i]));
@@ -503,9 +564,13 @@ impl<S: System> HarmonicBalance<S> {
         let (n, ns, bl) = (lay.ndof, self.points(), lay.block());
         match &mut self.events {
             Some(ev) => {
-                let values: Vec<&[f64]> = self.f.chunks_exact(ns).take(n).collect();
-                let mut out: Vec<&mut [f64]> = r.chunks_exact_mut(bl).collect();
-                ev.to_freq_many(&values, &mut out);
+                for d0 in (0..n).step_by(GROUP) {
+                    let k = (n - d0).min(GROUP);
+                    let f = &self.f;
+                    let values: [&[f64]; GROUP] =
+                        std::array::from_fn(|v| &f[(d0 + v.min(k - 1)) * ns..][..ns]);
+                    ev.to_freq_group(&values[..k], |v, i, x| r[(d0 + v) * bl + i] = x);
+                }
             }
             None => {
                 for d in 0..n {
@@ -601,18 +666,10 @@ impl<S: System> HarmonicBalance<S> {
         // The blocks of the tangent's entries are written below; the others start at zero.
         {
             let jac = jac.as_mut_slice();
-            let mut written = vec![false; n * n];
-            for &(d, e) in &self.pairs {
-                written[d * n + e] = true;
-            }
-            for d in 0..n {
-                for e in 0..n {
-                    if !written[d * n + e] {
-                        for col in 0..bl {
-                            let at = (e * bl + col) * len + d * bl;
-                            jac[at..at + bl].fill(0.0);
-                        }
-                    }
+            for &(d, e) in &self.blank {
+                for col in 0..bl {
+                    let at = (e * bl + col) * len + d * bl;
+                    jac[at..at + bl].fill(0.0);
                 }
             }
         }
@@ -623,40 +680,51 @@ impl<S: System> HarmonicBalance<S> {
         // A symmetric entry with the same values bit for bit as its mirror, computed earlier:
         // the same coefficients (and, without velocity tangents, the same block).
         let kq = &self.kq;
-        let same: Vec<Option<usize>> = (0..np)
-            .map(|k| {
-                let (d, e) = self.pairs[k];
-                self.mirror[k].filter(|_| {
-                    let (x, y) = (d * n + e, e * n + d);
-                    kq[x * ns..(x + 1) * ns]
-                        .iter()
-                        .zip(&kq[y * ns..(y + 1) * ns])
-                        .all(|(u, v)| u.to_bits() == v.to_bits())
-                })
+        let entry = |k: usize| {
+            let (d, e) = self.pairs[k];
+            &kq[(d * n + e) * ns..][..ns]
+        };
+        self.same.clear();
+        self.same.extend((0..np).map(|k| {
+            self.mirror[k].filter(|&j| {
+                entry(k)
+                    .iter()
+                    .zip(entry(j))
+                    .all(|(u, v)| u.to_bits() == v.to_bits())
             })
-            .collect();
-        // Each own (not mirrored) entry's values and the storage of its coefficients.
-        let (values, mut out): (Vec<&[f64]>, Vec<&mut [f64]>) = self
-            .pair_ab
-            .chunks_exact_mut(2 * mm)
-            .zip(&self.pairs)
-            .zip(&same)
-            .filter(|(_, mirrored)| mirrored.is_none())
-            .map(|((ab, &(d, e)), _)| {
-                let idx = d * n + e;
-                (&kq[idx * ns..(idx + 1) * ns], ab)
-            })
-            .unzip();
+        }));
+        // Each own (not mirrored) entry's coefficients, projected a group at a time.
+        let own = (0..np).filter(|&k| self.same[k].is_none());
+        let pair_ab = &mut self.pair_ab;
         match &mut self.events {
-            Some(ev) => ev.galerkin_many(&values, &mut out),
+            Some(ev) => {
+                let mut group = [0; GROUP];
+                let mut filled = 0;
+                for k in own.chain(std::iter::once(usize::MAX)) {
+                    if k != usize::MAX {
+                        group[filled] = k;
+                        filled += 1;
+                    }
+                    if filled == GROUP || (k == usize::MAX && filled > 0) {
+                        let values: [&[f64]; GROUP] =
+                            std::array::from_fn(|v| entry(group[v.min(filled - 1)]));
+                        ev.galerkin_group(&values[..filled], |v, m, a, b| {
+                            let ab = &mut pair_ab[2 * mm * group[v]..];
+                            (ab[m], ab[mm + m]) = (a, b);
+                        });
+                        filled = 0;
+                    }
+                }
+            }
             None => {
-                for (v, ab) in values.iter().zip(out) {
-                    let (a, b) = ab.split_at_mut(mm);
-                    self.plan.galerkin_coefficients(v, a, b);
+                for k in own {
+                    let (a, b) = pair_ab[2 * mm * k..2 * mm * (k + 1)].split_at_mut(mm);
+                    self.plan.galerkin_coefficients(entry(k), a, b);
                 }
             }
         }
-        for (k, &mirrored) in same.iter().enumerate() {
+        for k in 0..np {
+            let mirrored = self.same[k];
             let (d, e) = self.pairs[k];
             let block = e * bl * len + d * bl;
             match mirrored {

@@ -53,18 +53,55 @@ pub fn switching_roots(
     scan: usize,
     scale: f64,
     table: &[f64],
-    mut eval: impl FnMut(f64, &mut [f64]),
+    eval: impl FnMut(f64, &mut [f64]),
 ) -> Vec<f64> {
+    let mut roots = Vec::new();
+    roots_into(
+        count,
+        (period, scan, scale),
+        table,
+        eval,
+        &mut RootScratch::default(),
+        &mut roots,
+    );
+    roots
+}
+
+/// The storage [`switching_roots`] works in, kept by a plan between calls.
+#[derive(Debug, Clone, Default)]
+struct RootScratch {
+    values: Vec<f64>,
+    changes: Vec<bool>,
+    extrema: Vec<bool>,
+    flagged: Vec<(usize, usize)>,
+}
+
+/// [`switching_roots`] into `roots` (cleared first), in `scratch`.
+fn roots_into(
+    count: usize,
+    (period, scan, scale): (f64, usize, f64),
+    table: &[f64],
+    mut eval: impl FnMut(f64, &mut [f64]),
+    scratch: &mut RootScratch,
+    roots: &mut Vec<f64>,
+) {
     let ns = count;
+    roots.clear();
     if ns == 0 {
-        return Vec::new();
+        return;
     }
     assert_eq!(table.len(), (scan + 1) * ns, "scan table size");
+    let RootScratch {
+        values: tmp,
+        changes,
+        extrema,
+        flagged: found,
+    } = scratch;
+    tmp.resize(ns, 0.0);
     let dt = period / scan as f64;
     let g = |i: usize| &table[i * ns..(i + 1) * ns];
-    let mut tmp = vec![0.0; ns];
     let mut value = |t: f64, j: usize| -> f64 {
-        eval(t, &mut tmp);
+        eval(t, tmp);
         tmp[j]
     };
     // The last evaluation is the root: the bracket is below 1e-13 T or the value below
@@ -98,19 +135,20 @@ pub fn switching_roots(
         );
         last.get().0
     };
-    let mut roots = Vec::new();
     // The scan points where something is to be done, flagged in one pass over the table (no
     // branch per value: vectorised), then visited in the same order as value by value.
-    let flagged = |flags: &[bool], first: usize| {
-        flags
-            .iter()
-            .enumerate()
-            .filter(|(_, f)| **f)
-            .map(move |(k, _)| ((first + k) / ns, (first + k) % ns))
-            .collect::<Vec<_>>()
+    let flagged = |flags: &[bool], first: usize, found: &mut Vec<(usize, usize)>| {
+        found.clear();
+        found.extend(
+            flags
+                .iter()
+                .enumerate()
+                .filter(|(_, f)| **f)
+                .map(move |(k, _)| ((first + k) / ns, (first + k) % ns)),
+        );
     };
     // A sign change between scan points `i - 1` and `i` (index `i ns + j`).
-    let mut changes = vec![false; scan * ns];
+    changes.resize(scan * ns, false);
     for ((f, a), b) in changes
         .iter_mut()
         .zip(&table[..scan * ns])
@@ -118,7 +156,8 @@ pub fn switching_roots(
     {
         *f = (*a > 0.0) != (*b > 0.0);
     }
-    for (i, j) in flagged(&changes, ns) {
+    flagged(changes, ns, found);
+    for &(i, j) in found.iter() {
         let t1 = i as f64 * dt;
         let t0 = t1 - dt;
         let (a, b) = (g(i - 1)[j], g(i)[j]);
@@ -127,7 +166,7 @@ pub fn switching_roots(
     // Short excursions between scan times: at an interior scan time whose value is a
     // local extremum towards zero (signed towards zero, a local maximum), with its
     // neighbours on its side, look for the other sign between them.
-    let mut extrema = vec![false; (scan - 1) * ns];
+    extrema.resize((scan - 1) * ns, false);
     for (((f, &a), &b), &c) in extrema
         .iter_mut()
         .zip(&table[..(scan - 1) * ns])
@@ -139,7 +178,8 @@ pub fn switching_roots(
         let same_side = ((a > 0.0) == (b > 0.0)) & ((b > 0.0) == (c > 0.0));
         *f = (sb >= sa) & (sb >= sc) & same_side;
     }
-    for (i, j) in flagged(&extrema, ns) {
+    flagged(extrema, ns, found);
+    for &(i, j) in found.iter() {
         let (a, b, c) = (g(i - 1)[j], g(i)[j], g(i + 1)[j]);
         let sign = if b < 0.0 { 1.0 } else { -1.0 };
         let (sa, sb, sc) = (sign * a, sign * b, sign * c);
@@ -182,7 +222,6 @@ pub fn switching_roots(
             roots.push(root(&mut value, tm, (i + 1) as f64 * dt, gm, c, j));
         }
     }
-    roots
 }
 
 /// The `n`-point Gauss-Legendre rule on `[0, 1]`: nodes ascending and weights (summing to 1).
@@ -350,7 +389,9 @@ pub struct EventPlan {
     events: Vec<f64>,
     tau: Vec<f64>,
     weight: Vec<f64>,
-    /// Each piece's pairs (`start..end` of the pair index) and its centre `c` in `[0, 2 pi)`.
+    /// Each piece's pairs (`start..end` of the pair index) and its centre `c` (in `[0, 4
+    /// pi)`: a piece that wraps around the period is not split, since the switching functions
+    /// are periodic in `tau` only as a set, a ball in a bearing taking the next one's place).
     pieces: Vec<(usize, usize)>,
     centre: Vec<f64>,
     /// The pairs' half-distances `s_j`.
@@ -380,12 +421,19 @@ pub struct EventPlan {
     /// Rows `0..rows` of the trigonometric tables are built (harmonics `0..=H` by
     /// [`EventPlan::place`], up to `2H` when a Galerkin projection asks).
     rows: usize,
+    /// Whether each switching function is positive on each piece (`count` per piece, at its
+    /// centre, by [`EventPlan::place`]; empty after [`EventPlan::place_at`]), and scratch for
+    /// their values.
+    positive: Vec<bool>,
+    switching: Vec<f64>,
+    root_scratch: RootScratch,
 }
 
-/// Signals projected together in one pass over the trigonometric tables (the tables of a
+/// Signals projected together in one pass over the trigonometric tables ([`EventPlan::to_freq_group`],
+/// [`EventPlan::galerkin_group`]) (the tables of a
 /// converged orbit, 33 rows of some 50 pairs each, fill the first-level cache; each pass
 /// streams them once).
-const GROUP: usize = 3;
+pub const GROUP: usize = 3;
 
 impl EventPlan {
     /// A plan for series of `layout`.
@@ -439,10 +487,15 @@ impl EventPlan {
             phi_cos: Vec::new(),
             scan_phases: (f64::NAN, Vec::new()),
             rows: 0,
+            positive: Vec::new(),
+            switching: Vec::new(),
+            root_scratch: RootScratch::default(),
         }
     }
 
-    /// The nodes `tau_i` of the current quadrature (the pairs' `c - s_j`, then their `c + s_j`).
+    /// The nodes `tau_i` of the current quadrature (the pairs' `c - s_j`, then their `c + s_j`),
+    /// in `[t_0, t_0 + 2 pi)` from the first switching instant `t_0` (in `(0, 2 pi)` without
+    /// one).
     pub fn nodes(&self) -> &[f64] {
         &self.tau
     }
@@ -504,16 +557,30 @@ impl EventPlan {
         }
         self.series.coeffs.copy_from_slice(p);
         let (series, q) = (&self.series, &mut self.q);
-        let mut events =
-            switching_roots(count, tau_period, scan, scale, &self.table, |tau, out| {
+        let events = &mut self.events;
+        roots_into(
+            count,
+            (tau_period, scan, scale),
+            &self.table,
+            |tau, out| {
                 series.eval_positions(tau, q);
                 system.switching(phase_per_tau * tau, q, out);
-            });
+            },
+            &mut self.root_scratch,
+            events,
+        );
         events.retain(|t| t.is_finite());
         events.sort_by(f64::total_cmp);
         events.dedup_by(|a, b| (*a - *b).abs() <= 1e-14 * tau_period);
-        self.events = events;
         self.lay_out_nodes();
+        self.switching.resize(count, 0.0);
+        self.positive.clear();
+        for &c in &self.centre {
+            self.series.eval_positions(c, &mut self.q);
+            system.switching(phase_per_tau * c, &self.q, &mut self.switching);
+            self.positive
+                .extend(self.switching.iter().map(|v| *v > 0.0));
+        }
         let m = self.tau.len();
         self.phi.clear();
         self.phi.extend(self.tau.iter().map(|t| phase_per_tau * t));
@@ -530,8 +597,24 @@ impl EventPlan {
 
     /// Uses the given switching instants (sorted, in `[0, 2 pi)`) instead of locating them.
     pub fn place_at(&mut self, events: &[f64]) {
-        self.events = events.to_vec();
+        self.events.clear();
+        self.events.extend_from_slice(events);
+        self.positive.clear();
         self.lay_out_nodes();
+    }
+
+    /// Number of pieces (one without switching instants).
+    pub fn piece_count(&self) -> usize {
+        self.pieces.len()
+    }
+
+    /// Piece `k`: the indices of its nodes (the pairs' `c - s_j`, and their `c + s_j`) and,
+    /// after [`EventPlan::place`], whether each switching function is positive on it.
+    pub fn piece(&self, k: usize) -> ([std::ops::Range<usize>; 2], Option<&[bool]>) {
+        let ((lo, hi), p) = (self.pieces[k], self.pairs());
+        let count = self.switching.len();
+        let positive = (!self.positive.is_empty()).then(|| &self.positive[k * count..][..count]);
+        ([lo..hi, p + lo..p + hi], positive)
     }
 
     fn nodes_for(&self, length: f64) -> usize {
@@ -550,14 +633,14 @@ impl EventPlan {
         self.weight.clear();
         if self.events.is_empty() {
             // Smooth over the whole period: the midpoint rule (spectral for periodic
-            // integrands), twice the nodes of a piece as long as the period, in pairs about 0.
+            // integrands), twice the nodes of a piece as long as the period, in pairs about pi.
             let m = 2 * self.nodes_for(tau_period);
             for j in 0..m / 2 {
                 self.half.push(tau_period * (j as f64 + 0.5) / m as f64);
                 self.weight.push(1.0 / m as f64);
             }
             self.pieces.push((0, m / 2));
-            self.centre.push(0.0);
+            self.centre.push(0.5 * tau_period);
         } else {
             let ne = self.events.len();
             for e in 0..ne {
@@ -580,28 +663,17 @@ impl EventPlan {
                     self.weight.push(len * w / tau_period);
                 }
                 self.pieces.push((start, self.half.len()));
-                let c = a + 0.5 * len;
-                self.centre
-                    .push(if c >= tau_period { c - tau_period } else { c });
+                self.centre.push(a + 0.5 * len);
             }
         }
         let p = self.half.len();
         self.weight.extend_from_within(..p);
-        let wrap = |t: f64| {
-            if t >= tau_period {
-                t - tau_period
-            } else if t < 0.0 {
-                t + tau_period
-            } else {
-                t
-            }
-        };
         self.tau.resize(2 * p, 0.0);
         let (minus, plus) = self.tau.split_at_mut(p);
         for (&(lo, hi), &c) in self.pieces.iter().zip(&self.centre) {
             for j in lo..hi {
-                minus[j] = wrap(c - self.half[j]);
-                plus[j] = wrap(c + self.half[j]);
+                minus[j] = c - self.half[j];
+                plus[j] = c + self.half[j];
             }
         }
         let (mm, np) = (2 * self.layout.harmonics + 1, self.pieces.len());
@@ -825,17 +897,27 @@ impl EventPlan {
     /// the tables (the same numbers as one at a time).
     pub fn to_freq_many(&mut self, values: &[&[f64]], coeffs: &mut [&mut [f64]]) {
         assert_eq!(values.len(), coeffs.len(), "one output per signal");
-        let p = self.pairs();
         for (values, coeffs) in values.chunks(GROUP).zip(coeffs.chunks_mut(GROUP)) {
-            self.weigh(values);
-            for (v, c) in coeffs.iter_mut().enumerate() {
-                c[0] = self.weighted[2 * v * p..][..p].iter().sum();
-            }
-            self.group_sums(values.len(), 1..=self.layout.harmonics, |v, k, c, s| {
-                coeffs[v][2 * k - 1] = c;
-                coeffs[v][2 * k] = s;
-            });
+            self.to_freq_group(values, |v, i, x| coeffs[v][i] = x);
         }
+    }
+
+    /// [`Self::to_freq`] of up to [`GROUP`] signals in one pass over the tables, coefficient
+    /// `i` (layout order) of signal `v` into `put(v, i, value)`.
+    ///
+    /// # Panics
+    /// If there are more than [`GROUP`] signals.
+    pub fn to_freq_group(&mut self, values: &[&[f64]], mut put: impl FnMut(usize, usize, f64)) {
+        assert!(values.len() <= GROUP, "at most {GROUP} signals");
+        let p = self.pairs();
+        self.weigh(values);
+        for v in 0..values.len() {
+            put(v, 0, self.weighted[2 * v * p..][..p].iter().sum());
+        }
+        self.group_sums(values.len(), 1..=self.layout.harmonics, |v, k, c, s| {
+            put(v, 2 * k - 1, c);
+            put(v, 2 * k, s);
+        });
     }
 
     /// The doubled cosine/sine coefficients `a_m = 2 <K cos m tau>`, `b_m = 2 <K sin m tau>` of
@@ -862,14 +944,22 @@ impl EventPlan {
 
     /// `a_m`, `b_m` (`m = 0..=2H`) of each signal into `put(signal, m, a_m, b_m)`.
     fn galerkin_sums(&mut self, values: &[&[f64]], mut put: impl FnMut(usize, usize, f64, f64)) {
+        for (g, values) in values.chunks(GROUP).enumerate() {
+            self.galerkin_group(values, |v, k, c, s| put(g * GROUP + v, k, c, s));
+        }
+    }
+
+    /// [`Self::galerkin_coefficients`] of up to [`GROUP`] signals in one pass over the tables,
+    /// `a_m`, `b_m` of signal `v` into `put(v, m, a_m, b_m)`.
+    ///
+    /// # Panics
+    /// If there are more than [`GROUP`] signals.
+    pub fn galerkin_group(&mut self, values: &[&[f64]], put: impl FnMut(usize, usize, f64, f64)) {
+        assert!(values.len() <= GROUP, "at most {GROUP} signals");
         let mm = 2 * self.layout.harmonics + 1;
         self.build_rows(mm);
-        for (g, values) in values.chunks(GROUP).enumerate() {
-            self.weigh(values);
-            self.group_sums(values.len(), 0..=mm - 1, |v, k, c, s| {
-                put(g * GROUP + v, k, c, s)
-            });
-        }
+        self.weigh(values);
+        self.group_sums(values.len(), 0..=mm - 1, put);
     }
 }
 

@@ -153,6 +153,57 @@ pub trait System: Send + Sync {
         let _ = sin_cos;
         self.switching(phi, q, out);
     }
+    /// The force at every node of a piece of the event-driven quadrature, dof `d` of node `i`
+    /// at `f[d * stride + i]`, and with `tangents` the entries `(d, c)` of
+    /// [`System::tangent_pattern`] of `df/dq` at `kq[(d n + c) stride + i]` (of `df/dq'` in
+    /// `kqd` the same way when [`velocity_dependent`](System::velocity_dependent)); other
+    /// tangent entries are left as they are. On a piece every switching function keeps the
+    /// sign [`PieceNodes::positive`] gives, so a model can skip the branches its switching
+    /// functions select (a ball out of contact) and evaluate many nodes at once. Returns
+    /// `false` (the default, nothing written) when the model has no such path: the nodes are
+    /// then evaluated one at a time ([`System::force_and_tangents_at`]).
+    fn piece_forces(
+        &self,
+        nodes: &PieceNodes,
+        tangents: bool,
+        f: &mut [f64],
+        kq: &mut [f64],
+        kqd: &mut [f64],
+    ) -> bool {
+        let _ = (nodes, tangents, f, kq, kqd);
+        false
+    }
+}
+
+/// Nodes of one piece of the event-driven quadrature ([`System::piece_forces`]): between two
+/// switching instants, so that every switching function keeps one sign on the piece.
+#[derive(Debug, Clone, Copy)]
+pub struct PieceNodes<'a> {
+    /// Whether each switching function is positive on the piece.
+    pub positive: &'a [bool],
+    /// The phases `phi` at the nodes.
+    pub phi: &'a [f64],
+    /// `sin phi` at the nodes.
+    pub sin: &'a [f64],
+    /// `cos phi` at the nodes.
+    pub cos: &'a [f64],
+    /// Displacements, dof `d` of node `i` at `q[d * stride + i]`.
+    pub q: &'a [f64],
+    /// Velocities as `q` (zero when the model is not velocity dependent).
+    pub qd: &'a [f64],
+    /// The distance between two dofs' rows in `q`, `qd` and the outputs.
+    pub stride: usize,
+}
+
+impl PieceNodes<'_> {
+    /// Number of nodes.
+    pub fn len(&self) -> usize {
+        self.sin.len()
+    }
+    /// Whether there is no node.
+    pub fn is_empty(&self) -> bool {
+        self.sin.is_empty()
+    }
 }
 
 /// Errors of the harmonic-balance core.

@@ -438,3 +438,103 @@ fn the_default_rule_is_converged() {
         );
     }
 }
+
+/// The ball bearing's force and tangents over each piece at once (`System::piece_forces`, the
+/// balls in contact on the piece only, vectorised) against node by node
+/// (`System::force_and_tangents_at`, every ball's compression tested): the same bits at every
+/// node of the bearing's states, for the general model and the dedicated one, with and
+/// without tangents; a model with another element has no such path.
+#[test]
+fn piece_forces_are_those_node_by_node() {
+    let lay = hb_core::Layout {
+        ndof: 2,
+        harmonics: 16,
+    };
+    let dedicated = Bearing::new(BearingParams::default()).unwrap();
+    for (p, _) in bearing_states() {
+        piece_forces_match(&bearing(), &p, lay);
+        piece_forces_match(&dedicated, &p, lay);
+    }
+    let (model, p) = contacts();
+    let mut plan = hb_core::events::EventPlan::new(hb_core::Layout {
+        ndof: 2,
+        harmonics: 8,
+    });
+    plan.place(&model, &p, model.phase_period() / std::f64::consts::TAU);
+    let (ranges, positive) = plan.piece(0);
+    let (phi, sin, cos) = plan.phases();
+    let nodes = hb_core::PieceNodes {
+        positive: positive.unwrap(),
+        phi: &phi[ranges[0].clone()],
+        sin: &sin[ranges[0].clone()],
+        cos: &cos[ranges[0].clone()],
+        q: &[],
+        qd: &[],
+        stride: 0,
+    };
+    assert!(!model.piece_forces(&nodes, true, &mut [], &mut [], &mut []));
+}
+
+fn piece_forces_match<S: System>(system: &S, p: &[f64], lay: hb_core::Layout) {
+    let ppt = system.phase_period() / std::f64::consts::TAU;
+    let mut plan = hb_core::events::EventPlan::new(lay);
+    plan.place(system, p, ppt);
+    let m = plan.len();
+    let mut q = vec![0.0; 2 * m];
+    plan.series_to_nodes(p, Some(&mut q), None);
+    let (phi, sin, cos) = plan.phases();
+    let (mut f, mut kq) = (vec![f64::NAN; 2 * m], vec![f64::NAN; 4 * m]);
+    let mut f_only = vec![f64::NAN; 2 * m];
+    assert!(plan.piece_count() >= 2, "contacts gained and lost");
+    for k in 0..plan.piece_count() {
+        let (ranges, positive) = plan.piece(k);
+        let positive = positive.expect("signs after place");
+        for range in ranges {
+            let at = range.start;
+            let nodes = hb_core::PieceNodes {
+                positive,
+                phi: &phi[range.clone()],
+                sin: &sin[range.clone()],
+                cos: &cos[range],
+                q: &q[at..],
+                qd: &[],
+                stride: m,
+            };
+            assert!(system.piece_forces(&nodes, true, &mut f[at..], &mut kq[at..], &mut []));
+            assert!(system.piece_forces(&nodes, false, &mut f_only[at..], &mut [], &mut []));
+        }
+    }
+    let (mut fi, mut ki) = ([0.0; 2], [0.0; 4]);
+    for i in 0..m {
+        let qi = [q[i], q[m + i]];
+        let (mut kd, qd) = ([0.0; 4], [0.0; 2]);
+        system.force_and_tangents_at(
+            phi[i],
+            (sin[i], cos[i]),
+            &qi,
+            &qd,
+            &mut fi,
+            &mut ki,
+            &mut kd,
+        );
+        for d in 0..2 {
+            assert_eq!(
+                f[d * m + i].to_bits(),
+                fi[d].to_bits(),
+                "node {i} force {d}"
+            );
+            assert_eq!(
+                f_only[d * m + i].to_bits(),
+                fi[d].to_bits(),
+                "node {i} force {d}"
+            );
+        }
+        for e in 0..4 {
+            assert_eq!(
+                kq[e * m + i].to_bits(),
+                ki[e].to_bits(),
+                "node {i} tangent {e}"
+            );
+        }
+    }
+}

@@ -18,8 +18,8 @@
 
 use serde::Deserialize;
 
-use crate::models::general::{ball_compressions, bearing_sums};
-use crate::{check_positive, HbError, System};
+use crate::models::general::{ball_compressions, bearing_piece, bearing_sums};
+use crate::{check_positive, HbError, PieceNodes, System};
 
 /// Bearing parameters (SI units), as read from a JSON configuration.
 #[derive(Debug, Clone, Copy, PartialEq, Deserialize, serde::Serialize)]
@@ -284,6 +284,25 @@ impl System for Bearing {
         kq[1] = kxy;
         kq[2] = kxy;
         kq[3] = kyy;
+    }
+    /// The balls in contact on the piece, many nodes at once (the general model's kernel).
+    fn piece_forces(
+        &self,
+        nodes: &PieceNodes,
+        tangents: bool,
+        f: &mut [f64],
+        kq: &mut [f64],
+        _kqd: &mut [f64],
+    ) -> bool {
+        let p = &self.params;
+        let law = (p.clearance, p.contact_stiffness, 1.5);
+        let (offsets, active) = (&self.offsets, nodes.positive);
+        if tangents {
+            bearing_piece::<true, true>(nodes, (0, 1, 2), offsets, active, law, f, kq);
+        } else {
+            bearing_piece::<true, false>(nodes, (0, 1, 2), offsets, active, law, f, kq);
+        }
+        true
     }
 }
 

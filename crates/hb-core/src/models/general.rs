@@ -16,7 +16,7 @@
 //! harmonic order of the excitation, every modulation order and every bearing's ball count.
 
 use super::matrix::Matrix;
-use crate::System;
+use crate::{PieceNodes, System};
 
 /// A force law along one direction, `g(u, u', phi)`.
 #[derive(Debug, Clone, PartialEq)]
@@ -248,6 +248,9 @@ pub struct Model {
     first_covers: bool,
     /// The tangent entries the elements can fill (`None`: all of them).
     pattern: Option<Vec<(usize, usize)>>,
+    /// Every element is a ball bearing, on dofs no other element acts on
+    /// ([`System::piece_forces`]).
+    bearings_only: bool,
 }
 
 fn gcd(a: usize, b: usize) -> usize {
@@ -338,8 +341,21 @@ impl Model {
         pattern.sort_unstable();
         pattern.dedup();
         let pattern = (pattern.len() < n * n).then_some(pattern);
+        let bearing_dofs: Vec<usize> = parts
+            .elements
+            .iter()
+            .flat_map(|e| match e {
+                Element::BallBearing { x, y, .. } => vec![*x, *y],
+                Element::Directional { .. } => vec![usize::MAX],
+            })
+            .collect();
+        let bearings_only = bearing_dofs
+            .iter()
+            .enumerate()
+            .all(|(i, d)| *d != usize::MAX && !bearing_dofs[..i].contains(d));
         Some(Self {
             pattern,
+            bearings_only,
             name: parts.name,
             dofs: parts.dofs,
             mass: parts.mass,
@@ -856,6 +872,65 @@ impl System for Model {
     fn switching_count(&self) -> usize {
         self.switching
     }
+    /// Models whose elements are all ball bearings on dofs of their own: each bearing's balls
+    /// in contact on the piece, many nodes at once ([`bearing_piece`]).
+    fn piece_forces(
+        &self,
+        nodes: &PieceNodes,
+        tangents: bool,
+        f: &mut [f64],
+        kq: &mut [f64],
+        _kqd: &mut [f64],
+    ) -> bool {
+        if !self.bearings_only {
+            return false;
+        }
+        let (n, m, st) = (self.dofs.len(), nodes.len(), nodes.stride);
+        assert_eq!(
+            nodes.positive.len(),
+            self.switching,
+            "one sign per switching function"
+        );
+        for d in 0..n {
+            if !self.elements.iter().any(|e| e.dofs(false).contains(&d)) {
+                f[d * st..][..m].fill(0.0);
+            }
+        }
+        let mut at = 0;
+        for e in &self.elements {
+            let Element::BallBearing {
+                x,
+                y,
+                offsets,
+                clearance,
+                contact_stiffness,
+                exponent,
+                ..
+            } = e
+            else {
+                unreachable!("bearings only");
+            };
+            let active = &nodes.positive[at..at + offsets.len()];
+            at += offsets.len();
+            let law = (*clearance, *contact_stiffness, *exponent);
+            let dofs = (*x, *y, n);
+            match (*exponent == 1.5, tangents) {
+                (true, true) => {
+                    bearing_piece::<true, true>(nodes, dofs, offsets, active, law, f, kq)
+                }
+                (true, false) => {
+                    bearing_piece::<true, false>(nodes, dofs, offsets, active, law, f, kq)
+                }
+                (false, true) => {
+                    bearing_piece::<false, true>(nodes, dofs, offsets, active, law, f, kq)
+                }
+                (false, false) => {
+                    bearing_piece::<false, false>(nodes, dofs, offsets, active, law, f, kq)
+                }
+            }
+        }
+        true
+    }
     #[inline]
     fn switching(&self, phi: f64, q: &[f64], out: &mut [f64]) {
         self.switching_with(phi, None, q, out);
@@ -976,6 +1051,76 @@ pub(crate) fn bearing_sums<const HERTZ: bool, const TANGENTS: bool>(
         cs * (kxx - kyy) + (cc - ss) * kxy,
         (ss * kxx + cc * kyy) + m,
     )
+}
+
+/// Nodes of a piece [`bearing_piece`] takes at once: each ball's terms for a block of them in
+/// one loop, which the compiler vectorises.
+const LANES: usize = 8;
+
+/// [`bearing_sums`] at every node of a piece of the event quadrature ([`System::piece_forces`])
+/// for the balls `active` on it (the balls in contact there; the others are skipped), written
+/// to the rows of `x` and `y`: `f[x stride + i]`, and the tangent entries `(x, x)`, `(x, y)`,
+/// `(y, x)`, `(y, y)` of an `n`-dof model in `kq`. Node by node the same operations in the
+/// same order as [`bearing_sums`], without its branch: a compression at or below zero (round-off
+/// at the piece's ends) adds signed zeros, which leave every sum as it is.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+pub(crate) fn bearing_piece<const HERTZ: bool, const TANGENTS: bool>(
+    nodes: &PieceNodes,
+    (x, y, n): (usize, usize, usize),
+    offsets: &[(f64, f64)],
+    active: &[bool],
+    (d0, kb, exponent): (f64, f64, f64),
+    f: &mut [f64],
+    kq: &mut [f64],
+) {
+    let (m, st) = (nodes.len(), nodes.stride);
+    for i0 in (0..m).step_by(LANES) {
+        let len = (m - i0).min(LANES);
+        let (mut s0, mut c0, mut cx, mut cy) =
+            ([0.0; LANES], [1.0; LANES], [0.0; LANES], [0.0; LANES]);
+        for j in 0..len {
+            let (s, c) = (nodes.sin[i0 + j], nodes.cos[i0 + j]);
+            let (qx, qy) = (nodes.q[x * st + i0 + j], nodes.q[y * st + i0 + j]);
+            (s0[j], c0[j]) = (s, c);
+            (cx[j], cy[j]) = (qx * c + qy * s, qy * c - qx * s);
+        }
+        let [mut fx, mut fy, mut kxx, mut kxy, mut kyy] = [[0.0; LANES]; 5];
+        for (&(ca, sa), _) in offsets.iter().zip(active).filter(|(_, a)| **a) {
+            for j in 0..LANES {
+                let d = cx[j] * ca + cy[j] * sa - d0;
+                let (fi, si) = if HERTZ {
+                    let g = d.max(0.0).sqrt();
+                    (kb * d * g, 1.5 * kb * g)
+                } else {
+                    let p = if d > 0.0 { d.powf(exponent - 1.0) } else { 0.0 };
+                    (kb * p * d, exponent * kb * p)
+                };
+                fx[j] += fi * ca;
+                fy[j] += fi * sa;
+                if TANGENTS {
+                    let sc = si * ca;
+                    kxx[j] += sc * ca;
+                    kxy[j] += sc * sa;
+                    kyy[j] += si * sa * sa;
+                }
+            }
+        }
+        for j in 0..len {
+            let (s0, c0) = (s0[j], c0[j]);
+            f[x * st + i0 + j] = c0 * fx[j] - s0 * fy[j];
+            f[y * st + i0 + j] = s0 * fx[j] + c0 * fy[j];
+            if TANGENTS {
+                let (cc, ss, cs) = (c0 * c0, s0 * s0, c0 * s0);
+                let mm = 2.0 * cs * kxy[j];
+                let xy = cs * (kxx[j] - kyy[j]) + (cc - ss) * kxy[j];
+                kq[(x * n + x) * st + i0 + j] = (cc * kxx[j] + ss * kyy[j]) - mm;
+                kq[(x * n + y) * st + i0 + j] = xy;
+                kq[(y * n + x) * st + i0 + j] = xy;
+                kq[(y * n + y) * st + i0 + j] = (ss * kxx[j] + cc * kyy[j]) + mm;
+            }
+        }
+    }
 }
 
 /// The ball compressions `delta_i = x cos(phi + a_i) + y sin(phi + a_i) - d0` (the switching
