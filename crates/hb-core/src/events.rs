@@ -408,8 +408,10 @@ pub struct EventPlan {
     /// The current series as an orbit of unit fundamental (`t = tau`), for the roots.
     series: crate::Orbit,
     /// Scratch: up to [`GROUP`] weighted signals, each as its even row `w_j (f_+ + f_-)` and
-    /// its odd row `w_j (f_+ - f_-)` (one column per pair).
+    /// its odd row `w_j (f_+ - f_-)` (one column per pair), and the pieces where one of them
+    /// does not vanish.
     weighted: Vec<f64>,
+    live: Vec<usize>,
     /// The phases `phi_i = phase_per_tau tau_i` at the nodes and their sines and cosines (by
     /// [`EventPlan::place`]).
     phi: Vec<f64>,
@@ -482,6 +484,7 @@ impl EventPlan {
                 rho: 1.0,
             },
             weighted: Vec::new(),
+            live: Vec::new(),
             phi: Vec::new(),
             phi_sin: Vec::new(),
             phi_cos: Vec::new(),
@@ -581,15 +584,36 @@ impl EventPlan {
             self.positive
                 .extend(self.switching.iter().map(|v| *v > 0.0));
         }
-        let m = self.tau.len();
+        let (m, p) = (self.tau.len(), self.pairs());
         self.phi.clear();
         self.phi.extend(self.tau.iter().map(|t| phase_per_tau * t));
-        self.phi_sin.resize(m, 0.0);
-        self.phi_cos.resize(m, 0.0);
-        crate::trig::sin_cos_slice(&self.phi, &mut self.phi_sin, &mut self.phi_cos);
+        // The sines and cosines of the phases `phase_per_tau (c -+ s)` from those of the
+        // pieces' and the pairs' parts (half as many evaluations).
+        let np = self.pieces.len();
+        self.phi_sin.resize(m + np, 0.0);
+        self.phi_cos.resize(m + np, 0.0);
+        let parts = &mut self.weighted[..p + np];
+        for (o, s) in parts.iter_mut().zip(self.half.iter().chain(&self.centre)) {
+            *o = phase_per_tau * s;
+        }
+        let (sin, cos) = (&mut self.phi_sin, &mut self.phi_cos);
+        crate::trig::sin_cos_slice(parts, &mut sin[m - p..], &mut cos[m - p..]);
+        let (sin_minus, sin_rest) = sin.split_at_mut(p);
+        let (cos_minus, cos_rest) = cos.split_at_mut(p);
+        for (q, &(lo, hi)) in self.pieces.iter().enumerate() {
+            let (sc, cc) = (sin_rest[p + q], cos_rest[p + q]);
+            for j in lo..hi {
+                let (ss, cs) = (sin_rest[j], cos_rest[j]);
+                (sin_minus[j], cos_minus[j]) = (sc * cs - cc * ss, cc * cs + sc * ss);
+                (sin_rest[j], cos_rest[j]) = (sc * cs + cc * ss, cc * cs - sc * ss);
+            }
+        }
+        self.phi_sin.truncate(m);
+        self.phi_cos.truncate(m);
     }
 
-    /// The phases `phi_i` of the nodes, and their sines and cosines ([`crate::trig`]), as of
+    /// The phases `phi_i` of the nodes, and their sines and cosines (within a few ulps: from
+    /// those of the pieces' centres and of the pairs' half-distances, [`crate::trig`]), as of
     /// the last [`EventPlan::place`].
     pub fn phases(&self) -> (&[f64], &[f64], &[f64]) {
         (&self.phi, &self.phi_sin, &self.phi_cos)
@@ -818,6 +842,15 @@ impl EventPlan {
                 *o = w * (b - a);
             }
         }
+        // The pieces where some signal does not vanish (a contact force off contact does):
+        // the others add nothing to any sum.
+        let rows = &self.weighted[..2 * p * values.len()];
+        self.live.clear();
+        self.live.extend((0..self.pieces.len()).filter(|&q| {
+            let (a, b) = self.pieces[q];
+            rows.chunks_exact(p)
+                .any(|row| row[a..b].iter().any(|x| *x != 0.0))
+        }));
     }
 
     /// `2 <w cos k tau>` and `2 <w sin k tau>` of the `V` weighted signals in the scratch rows,
@@ -842,7 +875,8 @@ impl EventPlan {
         if V == 1 {
             while k < hi {
                 let (mut c0, mut s0, mut c1, mut s1) = (0.0, 0.0, 0.0, 0.0);
-                for (q, &(a, b)) in self.pieces.iter().enumerate() {
+                for &q in &self.live {
+                    let (a, b) = self.pieces[q];
                     let rows = |t: &'a [f64], k: usize| &Self::row(t, k, p)[a..b];
                     let [[e0, e1]] = dots([&even[0][a..b]], [rows(cos, k), rows(cos, k + 1)]);
                     let [[o0, o1]] = dots([&odd[0][a..b]], [rows(sin, k), rows(sin, k + 1)]);
@@ -857,7 +891,8 @@ impl EventPlan {
         }
         while k <= hi {
             let (mut c, mut s) = ([0.0; V], [0.0; V]);
-            for (q, &(a, b)) in self.pieces.iter().enumerate() {
+            for &q in &self.live {
+                let (a, b) = self.pieces[q];
                 let e = dots(even.map(|x| &x[a..b]), [&Self::row(cos, k, p)[a..b]]);
                 let o = dots(odd.map(|x| &x[a..b]), [&Self::row(sin, k, p)[a..b]]);
                 for v in 0..V {
