@@ -71,8 +71,8 @@ pub fn switching_roots(
 #[derive(Debug, Clone, Default)]
 struct RootScratch {
     values: Vec<f64>,
-    changes: Vec<bool>,
-    extrema: Vec<bool>,
+    changes: Vec<u8>,
+    extrema: Vec<u8>,
     flagged: Vec<(usize, usize)>,
 }
 
@@ -137,24 +137,35 @@ fn roots_into(
     };
     // The scan points where something is to be done, flagged in one pass over the table (no
     // branch per value: vectorised), then visited in the same order as value by value.
-    let flagged = |flags: &[bool], first: usize, found: &mut Vec<(usize, usize)>| {
+    // Flags are bytes, read eight at a time: most words are zero.
+    let flagged = |flags: &[u8], first: usize, found: &mut Vec<(usize, usize)>| {
         found.clear();
+        let at = |k: usize| ((first + k) / ns, (first + k) % ns);
+        let words = flags.chunks_exact(8);
+        let tail = words.remainder();
+        for (w, word) in words.enumerate() {
+            let mut bits = u64::from_le_bytes(word.try_into().expect("eight flags"));
+            while bits != 0 {
+                let k = bits.trailing_zeros() / 8;
+                found.push(at(8 * w + k as usize));
+                bits &= !(0xff_u64 << (8 * k));
+            }
+        }
+        let start = flags.len() - tail.len();
         found.extend(
-            flags
-                .iter()
-                .enumerate()
-                .filter(|(_, f)| **f)
-                .map(move |(k, _)| ((first + k) / ns, (first + k) % ns)),
+            (0..tail.len())
+                .filter(|&k| tail[k] != 0)
+                .map(|k| at(start + k)),
         );
     };
     // A sign change between scan points `i - 1` and `i` (index `i ns + j`).
-    changes.resize(scan * ns, false);
+    changes.resize(scan * ns, 0);
     for ((f, a), b) in changes
         .iter_mut()
         .zip(&table[..scan * ns])
         .zip(&table[ns..])
     {
-        *f = (*a > 0.0) != (*b > 0.0);
+        *f = u8::from((*a > 0.0) != (*b > 0.0));
     }
     flagged(changes, ns, found);
     for &(i, j) in found.iter() {
@@ -166,7 +177,7 @@ fn roots_into(
     // Short excursions between scan times: at an interior scan time whose value is a
     // local extremum towards zero (signed towards zero, a local maximum), with its
     // neighbours on its side, look for the other sign between them.
-    extrema.resize((scan - 1) * ns, false);
+    extrema.resize((scan - 1) * ns, 0);
     for (((f, &a), &b), &c) in extrema
         .iter_mut()
         .zip(&table[..(scan - 1) * ns])
@@ -176,7 +187,7 @@ fn roots_into(
         let sign = if b < 0.0 { 1.0 } else { -1.0 };
         let (sa, sb, sc) = (sign * a, sign * b, sign * c);
         let same_side = ((a > 0.0) == (b > 0.0)) & ((b > 0.0) == (c > 0.0));
-        *f = (sb >= sa) & (sb >= sc) & same_side;
+        *f = u8::from((sb >= sa) & (sb >= sc) & same_side);
     }
     flagged(extrema, ns, found);
     for &(i, j) in found.iter() {

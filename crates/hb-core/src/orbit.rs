@@ -90,7 +90,34 @@ impl Orbit {
                 qd[i] = 0.0;
             }
         }
+        let rows = self.coeffs[first * block..(first + count) * block].chunks_exact(block);
         let mut k = 1;
+        // Whole groups of four harmonics, each dof's eight coefficients at once (the same
+        // terms in the same order as harmonic by harmonic below).
+        while k + 3 <= h {
+            for (i, row) in rows.clone().enumerate() {
+                let c: &[f64; 8] = row[2 * k - 1..2 * k + 7]
+                    .try_into()
+                    .expect("four harmonics");
+                let mut v = q[i];
+                for (j, &(ck, sk)) in cs.iter().enumerate() {
+                    v += c[2 * j] * ck + c[2 * j + 1] * sk;
+                }
+                q[i] = v;
+                if VEL {
+                    let mut v = qd[i];
+                    for (j, &(ck, sk)) in cs.iter().enumerate() {
+                        let (a, b) = (c[2 * j], c[2 * j + 1]);
+                        v += (k + j) as f64 * (b * ck - a * sk);
+                    }
+                    qd[i] = v;
+                }
+            }
+            for x in cs.iter_mut() {
+                *x = (x.0 * c4 - x.1 * s4, x.1 * c4 + x.0 * s4);
+            }
+            k += 4;
+        }
         while k <= h {
             for (j, &(ck, sk)) in cs.iter().enumerate() {
                 let kk = k + j;
