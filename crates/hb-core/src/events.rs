@@ -177,17 +177,21 @@ fn roots_into(
     // Short excursions between scan times: at an interior scan time whose value is a
     // local extremum towards zero (signed towards zero, a local maximum), with its
     // neighbours on its side, look for the other sign between them.
+    // Below zero a local maximum, above zero a local minimum (its neighbours then on its side
+    // already), at zero only between zeros.
     extrema.resize((scan - 1) * ns, 0);
-    for (((f, &a), &b), &c) in extrema
-        .iter_mut()
-        .zip(&table[..(scan - 1) * ns])
-        .zip(&table[ns..scan * ns])
-        .zip(&table[2 * ns..])
-    {
-        let sign = if b < 0.0 { 1.0 } else { -1.0 };
-        let (sa, sb, sc) = (sign * a, sign * b, sign * c);
-        let same_side = ((a > 0.0) == (b > 0.0)) & ((b > 0.0) == (c > 0.0));
-        *f = u8::from((sb >= sa) & (sb >= sc) & same_side);
+    let len = (scan - 1) * ns;
+    let (before, here, after) = (
+        &table[..len],
+        &table[ns..ns + len],
+        &table[2 * ns..2 * ns + len],
+    );
+    for (k, f) in extrema.iter_mut().enumerate() {
+        let (a, b, c) = (before[k], here[k], after[k]);
+        let below = (b < 0.0) & (b >= a) & (b >= c);
+        let above = (b > 0.0) & (b <= a) & (b <= c);
+        let zero = (b == 0.0) & (a == 0.0) & (c == 0.0);
+        *f = u8::from(below | above | zero);
     }
     flagged(extrema, ns, found);
     for &(i, j) in found.iter() {

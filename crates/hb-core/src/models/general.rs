@@ -1075,13 +1075,20 @@ pub(crate) fn bearing_piece<const HERTZ: bool, const TANGENTS: bool>(
     kq: &mut [f64],
 ) {
     let (m, st) = (nodes.len(), nodes.stride);
+    let (qx, qy) = (&nodes.q[x * st..][..m], &nodes.q[y * st..][..m]);
+    let (sin, cos) = (&nodes.sin[..m], &nodes.cos[..m]);
+    let [fx_row, fy_row] = rows_mut(f, st, m, [x, y]);
+    let [kxx_row, kxy_row, kyx_row, kyy_row] = if TANGENTS {
+        rows_mut(kq, st, m, [x * n + x, x * n + y, y * n + x, y * n + y])
+    } else {
+        [&mut [][..], &mut [], &mut [], &mut []]
+    };
     for i0 in (0..m).step_by(LANES) {
         let len = (m - i0).min(LANES);
         let (mut s0, mut c0, mut cx, mut cy) =
             ([0.0; LANES], [1.0; LANES], [0.0; LANES], [0.0; LANES]);
         for j in 0..len {
-            let (s, c) = (nodes.sin[i0 + j], nodes.cos[i0 + j]);
-            let (qx, qy) = (nodes.q[x * st + i0 + j], nodes.q[y * st + i0 + j]);
+            let (s, c, qx, qy) = (sin[i0 + j], cos[i0 + j], qx[i0 + j], qy[i0 + j]);
             (s0[j], c0[j]) = (s, c);
             (cx[j], cy[j]) = (qx * c + qy * s, qy * c - qx * s);
         }
@@ -1107,20 +1114,40 @@ pub(crate) fn bearing_piece<const HERTZ: bool, const TANGENTS: bool>(
             }
         }
         for j in 0..len {
-            let (s0, c0) = (s0[j], c0[j]);
-            f[x * st + i0 + j] = c0 * fx[j] - s0 * fy[j];
-            f[y * st + i0 + j] = s0 * fx[j] + c0 * fy[j];
+            let (s0, c0, i) = (s0[j], c0[j], i0 + j);
+            fx_row[i] = c0 * fx[j] - s0 * fy[j];
+            fy_row[i] = s0 * fx[j] + c0 * fy[j];
             if TANGENTS {
                 let (cc, ss, cs) = (c0 * c0, s0 * s0, c0 * s0);
                 let mm = 2.0 * cs * kxy[j];
                 let xy = cs * (kxx[j] - kyy[j]) + (cc - ss) * kxy[j];
-                kq[(x * n + x) * st + i0 + j] = (cc * kxx[j] + ss * kyy[j]) - mm;
-                kq[(x * n + y) * st + i0 + j] = xy;
-                kq[(y * n + x) * st + i0 + j] = xy;
-                kq[(y * n + y) * st + i0 + j] = (ss * kxx[j] + cc * kyy[j]) + mm;
+                kxx_row[i] = (cc * kxx[j] + ss * kyy[j]) - mm;
+                kxy_row[i] = xy;
+                kyx_row[i] = xy;
+                kyy_row[i] = (ss * kxx[j] + cc * kyy[j]) + mm;
             }
         }
     }
+}
+
+/// Rows `rows` (distinct) of `len` numbers from `buf` holding rows `stride` apart, each
+/// mutable on its own.
+fn rows_mut<const N: usize>(
+    buf: &mut [f64],
+    stride: usize,
+    len: usize,
+    rows: [usize; N],
+) -> [&mut [f64]; N] {
+    let mut order: [usize; N] = std::array::from_fn(|i| i);
+    order.sort_by_key(|&i| rows[i]);
+    let mut out: [Option<&mut [f64]>; N] = std::array::from_fn(|_| None);
+    let (mut rest, mut base) = (buf, 0);
+    for &i in &order {
+        let (_, tail) = std::mem::take(&mut rest).split_at_mut(rows[i] * stride - base);
+        let (row, tail) = tail.split_at_mut(len);
+        (out[i], rest, base) = (Some(row), tail, rows[i] * stride + len);
+    }
+    out.map(|row| row.expect("distinct rows"))
 }
 
 /// The ball compressions `delta_i = x cos(phi + a_i) + y sin(phi + a_i) - d0` (the switching
