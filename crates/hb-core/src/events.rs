@@ -404,6 +404,8 @@ pub struct EventPlan {
     events: Vec<f64>,
     tau: Vec<f64>,
     weight: Vec<f64>,
+    /// The pieces' starts and lengths (those given nodes).
+    bounds: Vec<(f64, f64)>,
     /// Each piece's pairs (`start..end` of the pair index) and its centre `c` (in `[0, 4
     /// pi)`: a piece that wraps around the period is not split, since the switching functions
     /// are periodic in `tau` only as a set, a ball in a bearing taking the next one's place).
@@ -479,6 +481,7 @@ impl EventPlan {
             events: Vec::new(),
             tau: Vec::new(),
             weight: Vec::new(),
+            bounds: Vec::new(),
             pieces: Vec::new(),
             centre: Vec::new(),
             half: Vec::new(),
@@ -590,15 +593,29 @@ impl EventPlan {
         events.retain(|t| t.is_finite());
         events.sort_by(f64::total_cmp);
         events.dedup_by(|a, b| (*a - *b).abs() <= 1e-14 * tau_period);
-        self.lay_out_nodes();
+        // The signs on each piece, at its centre; the pieces where the model's force and
+        // tangents vanish (every contact open) get no nodes.
+        self.find_bounds();
         self.switching.resize(count, 0.0);
         self.positive.clear();
-        for &c in &self.centre {
+        let mut kept = 0;
+        for k in 0..self.bounds.len() {
+            let (a, len) = self.bounds[k];
+            let c = a + 0.5 * len;
             self.series.eval_positions(c, &mut self.q);
             system.switching(phase_per_tau * c, &self.q, &mut self.switching);
-            self.positive
-                .extend(self.switching.iter().map(|v| *v > 0.0));
+            let signs = self.switching.iter().map(|v| *v > 0.0);
+            self.positive.extend(signs);
+            let at = self.positive.len() - count;
+            if system.vanishes_on(&self.positive[at..]) {
+                self.positive.truncate(at);
+            } else {
+                self.bounds[kept] = self.bounds[k];
+                kept += 1;
+            }
         }
+        self.bounds.truncate(kept);
+        self.lay_out_nodes();
         let (m, p) = (self.tau.len(), self.pairs());
         self.phi.clear();
         self.phi.extend(self.tau.iter().map(|t| phase_per_tau * t));
@@ -639,6 +656,7 @@ impl EventPlan {
         self.events.clear();
         self.events.extend_from_slice(events);
         self.positive.clear();
+        self.find_bounds();
         self.lay_out_nodes();
     }
 
@@ -664,46 +682,58 @@ impl EventPlan {
     }
 
     /// The pieces' pairs of nodes and the tables' rows `0..=H`.
+    /// The pieces between the switching instants, `(start, length)` (the whole period without
+    /// one), into `bounds`.
+    fn find_bounds(&mut self) {
+        let tau_period = std::f64::consts::TAU;
+        self.bounds.clear();
+        if self.events.is_empty() {
+            self.bounds.push((0.0, tau_period));
+            return;
+        }
+        let ne = self.events.len();
+        for e in 0..ne {
+            let a = self.events[e];
+            let b = if e + 1 < ne {
+                self.events[e + 1]
+            } else {
+                self.events[0] + tau_period
+            };
+            if b - a > 1e-14 * tau_period {
+                self.bounds.push((a, b - a));
+            }
+        }
+    }
+
+    /// The nodes of the pieces in `bounds`.
     fn lay_out_nodes(&mut self) {
         let tau_period = std::f64::consts::TAU;
         self.pieces.clear();
         self.centre.clear();
         self.half.clear();
         self.weight.clear();
-        if self.events.is_empty() {
-            // Smooth over the whole period: the midpoint rule (spectral for periodic
-            // integrands), twice the nodes of a piece as long as the period, in pairs about pi.
-            let m = 2 * self.nodes_for(tau_period);
-            for j in 0..m / 2 {
-                self.half.push(tau_period * (j as f64 + 0.5) / m as f64);
-                self.weight.push(1.0 / m as f64);
-            }
-            self.pieces.push((0, m / 2));
-            self.centre.push(0.5 * tau_period);
-        } else {
-            let ne = self.events.len();
-            for e in 0..ne {
-                let a = self.events[e];
-                let b = if e + 1 < ne {
-                    self.events[e + 1]
-                } else {
-                    self.events[0] + tau_period
-                };
-                let len = b - a;
-                if len <= 1e-14 * tau_period {
-                    continue;
+        for &(a, len) in &self.bounds {
+            let start = self.half.len();
+            if self.events.is_empty() {
+                // Smooth over the whole period: the midpoint rule (spectral for periodic
+                // integrands), twice the nodes of a piece as long as the period, in pairs about
+                // pi.
+                let m = 2 * self.nodes_for(tau_period);
+                for j in 0..m / 2 {
+                    self.half.push(tau_period * (j as f64 + 0.5) / m as f64);
+                    self.weight.push(1.0 / m as f64);
                 }
+            } else {
                 // The rules have an even number of nodes, the first half mirroring the second.
                 let rule = shared_rule(self.nodes_for(len));
                 let (x, w) = (&rule.0, &rule.1);
-                let start = self.half.len();
                 for (&x, &w) in x.iter().zip(w.iter()).take(x.len() / 2) {
                     self.half.push(len * (0.5 - x));
                     self.weight.push(len * w / tau_period);
                 }
-                self.pieces.push((start, self.half.len()));
-                self.centre.push(a + 0.5 * len);
             }
+            self.pieces.push((start, self.half.len()));
+            self.centre.push(a + 0.5 * len);
         }
         let p = self.half.len();
         self.weight.extend_from_within(..p);

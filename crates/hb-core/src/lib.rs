@@ -153,6 +153,14 @@ pub trait System: Send + Sync {
         let _ = sin_cos;
         self.switching(phi, q, out);
     }
+    /// Whether the force and its tangents vanish identically wherever the switching functions
+    /// have the signs `positive` (`true`: positive), as on a piece between two switching
+    /// instants where every contact is open: the event-driven quadrature then puts no nodes on
+    /// such a piece. The default, `false`, is always safe.
+    fn vanishes_on(&self, positive: &[bool]) -> bool {
+        let _ = positive;
+        false
+    }
     /// The force at every node of a piece of the event-driven quadrature, dof `d` of node `i`
     /// at `f[d * stride + i]`, and with `tangents` the entries `(d, c)` of
     /// [`System::tangent_pattern`] of `df/dq` at `kq[(d n + c) stride + i]` (of `df/dq'` in

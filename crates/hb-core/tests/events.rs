@@ -158,6 +158,59 @@ fn every_non_smooth_law_is_the_limit_of_the_sampled_aft() {
     assert!(max_abs(&d) < 1e-12 * scale, "{:.3e}", max_abs(&d) / scale);
 }
 
+/// [`contacts`] without the friction: a force that vanishes where every contact is open and
+/// the dead zone is inside its gap.
+fn frictionless() -> (Model, Vec<f64>) {
+    let (model, p) = contacts();
+    let mut parts = ModelParts {
+        dofs: model.dofs.clone(),
+        mass: vec![1.0, 0.1, 0.1, 2.0].into(),
+        damping: vec![0.05, 0.0, 0.0, 0.08].into(),
+        stiffness: Some(vec![1.0, -0.2, -0.2, 1.5].into()),
+        constant: vec![0.1, 0.0],
+        harmonics: vec![Harmonic {
+            k: 1,
+            cos: vec![0.5, 0.2],
+            sin: vec![0.0, 0.3],
+            omega_squared: false,
+        }],
+        elements: model.elements().to_vec(),
+        ..Default::default()
+    };
+    parts.elements.retain(|e| {
+        !matches!(
+            e,
+            Element::Directional {
+                law: Law::TanhFriction { .. },
+                ..
+            }
+        )
+    });
+    (Model::new(parts).unwrap(), p)
+}
+
+/// On the model without friction, the pieces where every contact is open get no nodes, and the
+/// sampled AFT still converges to the event-driven coefficients (to 1e-12 of the largest).
+#[test]
+fn open_pieces_of_a_contact_model_get_no_nodes() {
+    let (model, p) = frictionless();
+    let disc = Discretisation::sampled(8, 64).with_aft(Aft::Events);
+    let mut ev = HarmonicBalance::new(model.clone(), 1, disc).unwrap();
+    let re = residual(&mut ev, &p, 1.3);
+    let (instants, nodes) = ev.event_quadrature().unwrap();
+    let mut every = hb_core::events::EventPlan::new(hb_core::Layout {
+        ndof: 2,
+        harmonics: 8,
+    });
+    every.place_at(instants);
+    assert!(nodes < every.len(), "{nodes} of {} nodes", every.len());
+    let scale = max_abs(&re);
+    let mut hs = HarmonicBalance::new(model, 1, Discretisation::sampled(8, 1 << 21)).unwrap();
+    let rs = residual(&mut hs, &p, 1.3);
+    let d: Vec<f64> = re.iter().zip(&rs).map(|(a, b)| a - b).collect();
+    assert!(max_abs(&d) < 1e-12 * scale, "{:.3e}", max_abs(&d) / scale);
+}
+
 /// Bearing states whose contacts are gained and lost, with their Omega: the converged
 /// solutions at 500 and 800 rad/s, and the one at 600 rad/s pushed to a larger amplitude (more
 /// balls switching).
@@ -181,13 +234,14 @@ fn jacobian_matches_central_differences() {
         .into_iter()
         .map(|(p, omega)| (bearing(), p, omega, events(16)))
         .collect();
-    let (model, p) = contacts();
-    cases.push((
-        model,
-        p,
-        1.3,
-        Discretisation::sampled(8, 64).with_aft(Aft::Events),
-    ));
+    for (model, p) in [contacts(), frictionless()] {
+        cases.push((
+            model,
+            p,
+            1.3,
+            Discretisation::sampled(8, 64).with_aft(Aft::Events),
+        ));
+    }
     for (model, p, omega, disc) in cases {
         let mut hb = HarmonicBalance::new(model, 1, disc).unwrap();
         let n = p.len();
@@ -485,7 +539,7 @@ fn piece_forces_match<S: System>(system: &S, p: &[f64], lay: hb_core::Layout) {
     let (phi, sin, cos) = plan.phases();
     let (mut f, mut kq) = (vec![f64::NAN; 2 * m], vec![f64::NAN; 4 * m]);
     let mut f_only = vec![f64::NAN; 2 * m];
-    assert!(plan.piece_count() >= 2, "contacts gained and lost");
+    assert!(plan.piece_count() >= 1, "a piece in contact");
     for k in 0..plan.piece_count() {
         let (ranges, positive) = plan.piece(k);
         let positive = positive.expect("signs after place");
@@ -537,4 +591,105 @@ fn piece_forces_match<S: System>(system: &S, p: &[f64], lay: hb_core::Layout) {
             );
         }
     }
+}
+
+/// The force's coefficients (harmonics `0..H`) of `system` along `p` on the plan's nodes.
+fn force_coefficients<S: System>(
+    plan: &mut hb_core::events::EventPlan,
+    system: &S,
+    p: &[f64],
+    lay: hb_core::Layout,
+) -> Vec<f64> {
+    let (n, bl, m) = (lay.ndof, lay.block(), plan.len());
+    let mut q = vec![0.0; n * m];
+    plan.series_to_nodes(p, Some(&mut q), None);
+    let (phi, sin, cos) = plan.phases();
+    let mut f = vec![0.0; n * m];
+    let mut fi = vec![0.0; n];
+    for i in 0..m {
+        let qi: Vec<f64> = (0..n).map(|d| q[d * m + i]).collect();
+        system.force_at(phi[i], (sin[i], cos[i]), &qi, &vec![0.0; n], &mut fi);
+        for d in 0..n {
+            f[d * m + i] = fi[d];
+        }
+    }
+    let mut coeffs = vec![0.0; n * bl];
+    for d in 0..n {
+        plan.to_freq(&f[d * m..(d + 1) * m], &mut coeffs[d * bl..(d + 1) * bl]);
+    }
+    coeffs
+}
+
+/// A piece where every ball is out of contact (`System::vanishes_on`) gets no nodes: on the
+/// bearing's states the force's coefficients are those with nodes on every piece to round-off
+/// (under 1e-15 of the largest), with at least a fifth fewer nodes, and the force is zero at
+/// every node of the pieces dropped.
+#[test]
+fn pieces_without_contact_get_no_nodes() {
+    let lay = hb_core::Layout {
+        ndof: 2,
+        harmonics: 16,
+    };
+    let system = bearing();
+    let ppt = system.phase_period() / std::f64::consts::TAU;
+    for (p, omega) in bearing_states() {
+        let mut kept = hb_core::events::EventPlan::new(lay);
+        kept.place(&system, &p, ppt);
+        let mut every = hb_core::events::EventPlan::new(lay);
+        every.place_at(kept.events());
+        assert!(
+            (kept.len() as f64) < 0.8 * every.len() as f64,
+            "{omega}: {} of {} nodes",
+            kept.len(),
+            every.len()
+        );
+        let a = force_coefficients(&mut kept, &system, &p, lay);
+        let b = every_piece_coefficients(&mut every, &system, &p, lay, ppt);
+        // Round-off: the phases' sines and cosines by angle addition against the library's,
+        // and sums over other pieces.
+        let scale = max_abs(&b);
+        let diff = a
+            .iter()
+            .zip(&b)
+            .fold(0.0_f64, |m, (x, y)| m.max((x - y).abs()));
+        assert!(diff <= 2e-15 * scale, "{omega}: {diff:.2e} of {scale:.2e}");
+    }
+}
+
+/// [`force_coefficients`] on a plan laid out by `place_at` (no phases of its own): the phases
+/// `phase_per_tau tau` and their sines and cosines by the library; also checks that the force
+/// vanishes at every node of the pieces without contact.
+fn every_piece_coefficients<S: System>(
+    plan: &mut hb_core::events::EventPlan,
+    system: &S,
+    p: &[f64],
+    lay: hb_core::Layout,
+    ppt: f64,
+) -> Vec<f64> {
+    let (n, bl, m) = (lay.ndof, lay.block(), plan.len());
+    let mut q = vec![0.0; n * m];
+    plan.series_to_nodes(p, Some(&mut q), None);
+    let tau = plan.nodes().to_vec();
+    let mut f = vec![0.0; n * m];
+    let (mut fi, mut signs) = (vec![0.0; n], vec![0.0; system.switching_count()]);
+    let mut zero_nodes = 0;
+    for i in 0..m {
+        let qi: Vec<f64> = (0..n).map(|d| q[d * m + i]).collect();
+        let phi = ppt * tau[i];
+        system.force_at(phi, phi.sin_cos(), &qi, &vec![0.0; n], &mut fi);
+        system.switching(phi, &qi, &mut signs);
+        if signs.iter().all(|s| *s <= 0.0) {
+            assert!(fi.iter().all(|f| *f == 0.0), "no contact, no force");
+            zero_nodes += 1;
+        }
+        for d in 0..n {
+            f[d * m + i] = fi[d];
+        }
+    }
+    assert!(zero_nodes > 0, "nodes without contact");
+    let mut coeffs = vec![0.0; n * bl];
+    for d in 0..n {
+        plan.to_freq(&f[d * m..(d + 1) * m], &mut coeffs[d * bl..(d + 1) * bl]);
+    }
+    coeffs
 }

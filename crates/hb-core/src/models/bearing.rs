@@ -285,6 +285,10 @@ impl System for Bearing {
         kq[2] = kxy;
         kq[3] = kyy;
     }
+    /// Every ball out of contact.
+    fn vanishes_on(&self, positive: &[bool]) -> bool {
+        positive.iter().all(|p| !p)
+    }
     /// The balls in contact on the piece, many nodes at once (the general model's kernel).
     fn piece_forces(
         &self,

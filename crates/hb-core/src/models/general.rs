@@ -872,6 +872,24 @@ impl System for Model {
     fn switching_count(&self) -> usize {
         self.switching
     }
+    /// Every element off: each ball of a bearing out of contact, each contact open, a dead
+    /// zone inside its gap (elements without switching functions are never off).
+    fn vanishes_on(&self, positive: &[bool]) -> bool {
+        let mut at = 0;
+        self.elements.iter().all(|e| {
+            let count = e.switching_count();
+            let signs = &positive[at..at + count];
+            at += count;
+            match e {
+                Element::BallBearing { .. } => signs.iter().all(|p| !p),
+                Element::Directional { law, .. } => match law {
+                    Law::Unilateral { .. } | Law::Hertz { .. } => !signs[0],
+                    Law::DeadZone { .. } => !signs[0] && signs[1],
+                    Law::Linear { .. } | Law::Cubic { .. } | Law::TanhFriction { .. } => false,
+                },
+            }
+        })
+    }
     /// Models whose elements are all ball bearings on dofs of their own: each bearing's balls
     /// in contact on the piece, many nodes at once ([`bearing_piece`]).
     fn piece_forces(
