@@ -20,6 +20,12 @@
 //! library has is continuous at its switching instants (the boundary terms of neighbouring
 //! pieces cancel), so the analytic Jacobian is the integral of the tangent alone.
 //!
+//! Each piece's rule is symmetric about the piece's centre, so the projections and the series
+//! at the nodes fold each pair of nodes into an even and an odd part ([`EventPlan`]): half the
+//! products. A piece on which the model's force vanishes identically (every ball out of
+//! contact, [`System::vanishes_on`]) gets no nodes, and a model may evaluate a piece's nodes
+//! at once knowing the sign of every switching function there ([`System::piece_forces`]).
+//!
 //! The rule on a piece of length `L` (of the period `2 pi`) has
 //! `BASE_NODES + ceil(NODES_PER_HARMONIC K L / (2 pi))` nodes rounded up by [`rule_size`],
 //! `K = 2H` the highest frequency

@@ -42,7 +42,13 @@ fn residual<S: System>(hb: &mut HarmonicBalance<S>, p: &[f64], omega: f64) -> Ve
 /// under harmonic forcing, with its states: the forced linear response, large enough that every
 /// contact opens and closes within the period.
 fn contacts() -> (Model, Vec<f64>) {
-    let model = Model::new(ModelParts {
+    let (parts, p) = contact_parts();
+    (Model::new(parts).unwrap(), p)
+}
+
+/// The parts of [`contacts`]' model, and its state.
+fn contact_parts() -> (ModelParts, Vec<f64>) {
+    let parts = ModelParts {
         dofs: vec!["x".into(), "y".into()],
         mass: vec![1.0, 0.1, 0.1, 2.0].into(),
         damping: vec![0.05, 0.0, 0.0, 0.08].into(),
@@ -90,8 +96,7 @@ fn contacts() -> (Model, Vec<f64>) {
             },
         ],
         ..Default::default()
-    })
-    .unwrap();
+    };
     let lay = hb_core::Layout {
         ndof: 2,
         harmonics: 8,
@@ -103,7 +108,7 @@ fn contacts() -> (Model, Vec<f64>) {
     for (i, v) in [-0.02, 0.3, 0.5, -0.1, 0.04, 0.03].iter().enumerate() {
         p[lay.block() + i] = *v;
     }
-    (model, p)
+    (parts, p)
 }
 
 /// The event-driven coefficients are the limit of the sampled ones: at Omega = 500 and 800 rad/s
@@ -139,44 +144,43 @@ fn the_bearing_residual_is_the_limit_of_the_sampled_aft() {
     }
 }
 
-/// The same on the model with every non-smooth law and friction: the sampled AFT converges to
-/// the event-driven coefficients (to 1e-12 of the largest), at its own orders.
+/// The same on the model with every non-smooth law and friction, and on the model without
+/// the friction (where the pieces with every contact open get no nodes): the sampled AFT
+/// converges to the event-driven coefficients (to 1e-12 of the largest), at its own orders.
 #[test]
 fn every_non_smooth_law_is_the_limit_of_the_sampled_aft() {
-    let (model, p) = contacts();
-    let disc = Discretisation::sampled(8, 64).with_aft(Aft::Events);
-    let mut ev = HarmonicBalance::new(model.clone(), 1, disc).unwrap();
-    let re = residual(&mut ev, &p, 1.3);
-    let (instants, _) = ev.event_quadrature().unwrap();
-    // Hertz on and off, the unilateral contact on and off, both sides of the dead zone.
-    assert!(instants.len() >= 6, "{instants:?}");
-    let scale = max_abs(&re);
-    let mut hs = HarmonicBalance::new(model, 1, Discretisation::sampled(8, 1 << 21)).unwrap();
-    let rs = residual(&mut hs, &p, 1.3);
-    let d: Vec<f64> = re.iter().zip(&rs).map(|(a, b)| a - b).collect();
-    // The linear contact's kink converges as N^-2 only: 2^21 samples give about 1e-13.
-    assert!(max_abs(&d) < 1e-12 * scale, "{:.3e}", max_abs(&d) / scale);
+    for (friction, (model, p)) in [(true, contacts()), (false, frictionless())] {
+        let disc = Discretisation::sampled(8, 64).with_aft(Aft::Events);
+        let mut ev = HarmonicBalance::new(model.clone(), 1, disc).unwrap();
+        let re = residual(&mut ev, &p, 1.3);
+        let (instants, nodes) = ev.event_quadrature().unwrap();
+        // Hertz on and off, the unilateral contact on and off, both sides of the dead zone.
+        assert!(instants.len() >= 6, "{instants:?}");
+        let mut every = hb_core::events::EventPlan::new(hb_core::Layout {
+            ndof: 2,
+            harmonics: 8,
+        });
+        every.place_at(instants);
+        // Friction never vanishes; without it the open pieces are dropped.
+        assert_eq!(
+            nodes == every.len(),
+            friction,
+            "{nodes} of {} nodes",
+            every.len()
+        );
+        let scale = max_abs(&re);
+        let mut hs = HarmonicBalance::new(model, 1, Discretisation::sampled(8, 1 << 21)).unwrap();
+        let rs = residual(&mut hs, &p, 1.3);
+        let d: Vec<f64> = re.iter().zip(&rs).map(|(a, b)| a - b).collect();
+        // The linear contact's kink converges as N^-2 only: 2^21 samples give about 1e-13.
+        assert!(max_abs(&d) < 1e-12 * scale, "{:.3e}", max_abs(&d) / scale);
+    }
 }
 
 /// [`contacts`] without the friction: a force that vanishes where every contact is open and
 /// the dead zone is inside its gap.
 fn frictionless() -> (Model, Vec<f64>) {
-    let (model, p) = contacts();
-    let mut parts = ModelParts {
-        dofs: model.dofs.clone(),
-        mass: vec![1.0, 0.1, 0.1, 2.0].into(),
-        damping: vec![0.05, 0.0, 0.0, 0.08].into(),
-        stiffness: Some(vec![1.0, -0.2, -0.2, 1.5].into()),
-        constant: vec![0.1, 0.0],
-        harmonics: vec![Harmonic {
-            k: 1,
-            cos: vec![0.5, 0.2],
-            sin: vec![0.0, 0.3],
-            omega_squared: false,
-        }],
-        elements: model.elements().to_vec(),
-        ..Default::default()
-    };
+    let (mut parts, p) = contact_parts();
     parts.elements.retain(|e| {
         !matches!(
             e,
@@ -187,28 +191,6 @@ fn frictionless() -> (Model, Vec<f64>) {
         )
     });
     (Model::new(parts).unwrap(), p)
-}
-
-/// On the model without friction, the pieces where every contact is open get no nodes, and the
-/// sampled AFT still converges to the event-driven coefficients (to 1e-12 of the largest).
-#[test]
-fn open_pieces_of_a_contact_model_get_no_nodes() {
-    let (model, p) = frictionless();
-    let disc = Discretisation::sampled(8, 64).with_aft(Aft::Events);
-    let mut ev = HarmonicBalance::new(model.clone(), 1, disc).unwrap();
-    let re = residual(&mut ev, &p, 1.3);
-    let (instants, nodes) = ev.event_quadrature().unwrap();
-    let mut every = hb_core::events::EventPlan::new(hb_core::Layout {
-        ndof: 2,
-        harmonics: 8,
-    });
-    every.place_at(instants);
-    assert!(nodes < every.len(), "{nodes} of {} nodes", every.len());
-    let scale = max_abs(&re);
-    let mut hs = HarmonicBalance::new(model, 1, Discretisation::sampled(8, 1 << 21)).unwrap();
-    let rs = residual(&mut hs, &p, 1.3);
-    let d: Vec<f64> = re.iter().zip(&rs).map(|(a, b)| a - b).collect();
-    assert!(max_abs(&d) < 1e-12 * scale, "{:.3e}", max_abs(&d) / scale);
 }
 
 /// Bearing states whose contacts are gained and lost, with their Omega: the converged

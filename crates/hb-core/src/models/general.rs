@@ -891,7 +891,7 @@ impl System for Model {
         })
     }
     /// Models whose elements are all ball bearings on dofs of their own: each bearing's balls
-    /// in contact on the piece, many nodes at once ([`bearing_piece`]).
+    /// in contact on the piece, many nodes at once (the kernel `bearing_piece`).
     fn piece_forces(
         &self,
         nodes: &PieceNodes,
