@@ -538,7 +538,8 @@ impl EventPlan {
     pub fn len(&self) -> usize {
         self.tau.len()
     }
-    /// Never true after [`EventPlan::place`].
+    /// Whether there is no node: after [`EventPlan::place`] only where the model's force
+    /// vanishes along the whole orbit ([`System::vanishes_on`] on every piece).
     pub fn is_empty(&self) -> bool {
         self.tau.is_empty()
     }
@@ -811,6 +812,10 @@ impl EventPlan {
         let (p, bl, np) = (self.pairs(), self.layout.block(), self.pieces.len());
         let m = 2 * p;
         let dofs = coeffs.len() / bl;
+        if m == 0 {
+            // Every piece dropped (no contact anywhere): no nodes.
+            return;
+        }
         if let Some(out) = positions.as_deref_mut() {
             for (d, row) in out[..dofs * m].chunks_exact_mut(m).enumerate() {
                 row[..p].fill(coeffs[d * bl]);
@@ -879,6 +884,10 @@ impl EventPlan {
     /// The even and odd weighted rows of each signal into its scratch rows.
     fn weigh(&mut self, values: &[&[f64]]) {
         let p = self.pairs();
+        self.live.clear();
+        if p == 0 {
+            return;
+        }
         for (rows, v) in self.weighted.chunks_exact_mut(2 * p).zip(values) {
             let (even, odd) = rows.split_at_mut(p);
             let (minus, plus) = v[..2 * p].split_at(p);
@@ -896,7 +905,6 @@ impl EventPlan {
         // The pieces where some signal does not vanish (a contact force off contact does):
         // the others add nothing to any sum.
         let rows = &self.weighted[..2 * p * values.len()];
-        self.live.clear();
         self.live.extend((0..self.pieces.len()).filter(|&q| {
             let (a, b) = self.pieces[q];
             rows.chunks_exact(p)

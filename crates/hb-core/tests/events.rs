@@ -675,3 +675,25 @@ fn every_piece_coefficients<S: System>(
     }
     coeffs
 }
+
+/// A state with every ball out of contact all the time (the journal centred) has no nodes at
+/// all: the residual and Jacobian are the linear parts, as the sampled AFT gives them (to
+/// round-off of the excitation's coefficients).
+#[test]
+fn a_state_without_contact_has_no_nodes() {
+    let p = vec![0.0; 66];
+    let mut ev = HarmonicBalance::new(bearing(), 1, events(16)).unwrap();
+    let mut hs = HarmonicBalance::new(bearing(), 1, Discretisation::sampled(16, 1024)).unwrap();
+    let (mut r, mut dw, mut jac) = (vec![0.0; 66], vec![0.0; 66], DMatrix::zeros(66, 66));
+    let (mut rs, mut dws, mut jacs) = (vec![0.0; 66], vec![0.0; 66], DMatrix::zeros(66, 66));
+    ev.residual_and_jacobian(&p, 500.0, &mut r, &mut jac, &mut dw);
+    hs.residual_and_jacobian(&p, 500.0, &mut rs, &mut jacs, &mut dws);
+    assert_eq!(ev.event_quadrature().unwrap().1, 0, "no nodes");
+    let d = r
+        .iter()
+        .zip(&rs)
+        .fold(0.0_f64, |m, (a, b)| m.max((a - b).abs()));
+    assert!(d <= 1e-15 * max_abs(&rs), "residual {d:.2e}");
+    assert!((&jac - &jacs).amax() <= 1e-15 * jacs.amax(), "Jacobian");
+    assert!(jac.iter().all(|v| v.is_finite()) && max_abs(&r) > 0.0);
+}
