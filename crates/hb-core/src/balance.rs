@@ -694,26 +694,22 @@ impl<S: System> HarmonicBalance<S> {
             })
         }));
         // Each own (not mirrored) entry's coefficients, projected a group at a time.
-        let own = (0..np).filter(|&k| self.same[k].is_none());
+        let mut own = (0..np).filter(|&k| self.same[k].is_none()).peekable();
         let pair_ab = &mut self.pair_ab;
         match &mut self.events {
             Some(ev) => {
-                let mut group = [0; GROUP];
-                let mut filled = 0;
-                for k in own.chain(std::iter::once(usize::MAX)) {
-                    if k != usize::MAX {
+                while own.peek().is_some() {
+                    let (mut group, mut filled) = ([0; GROUP], 0);
+                    for k in own.by_ref().take(GROUP) {
                         group[filled] = k;
                         filled += 1;
                     }
-                    if filled == GROUP || (k == usize::MAX && filled > 0) {
-                        let values: [&[f64]; GROUP] =
-                            std::array::from_fn(|v| entry(group[v.min(filled - 1)]));
-                        ev.galerkin_group(&values[..filled], |v, m, a, b| {
-                            let ab = &mut pair_ab[2 * mm * group[v]..];
-                            (ab[m], ab[mm + m]) = (a, b);
-                        });
-                        filled = 0;
-                    }
+                    let values: [&[f64]; GROUP] =
+                        std::array::from_fn(|v| entry(group[v.min(filled - 1)]));
+                    ev.galerkin_group(&values[..filled], |v, m, a, b| {
+                        let ab = &mut pair_ab[2 * mm * group[v]..];
+                        (ab[m], ab[mm + m]) = (a, b);
+                    });
                 }
             }
             None => {

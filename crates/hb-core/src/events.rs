@@ -627,7 +627,8 @@ impl EventPlan {
         self.phi.clear();
         self.phi.extend(self.tau.iter().map(|t| phase_per_tau * t));
         // The sines and cosines of the phases `phase_per_tau (c -+ s)` from those of the
-        // pieces' and the pairs' parts (half as many evaluations).
+        // pieces' and the pairs' parts (half as many evaluations; the parts' phases in the
+        // projections' scratch, free until the next projection).
         let np = self.pieces.len();
         self.phi_sin.resize(m + np, 0.0);
         self.phi_cos.resize(m + np, 0.0);

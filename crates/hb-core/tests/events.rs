@@ -575,22 +575,41 @@ fn piece_forces_match<S: System>(system: &S, p: &[f64], lay: hb_core::Layout) {
     }
 }
 
-/// The force's coefficients (harmonics `0..H`) of `system` along `p` on the plan's nodes.
+/// The force's coefficients (harmonics `0..H`) of `system` along `p` on the plan's nodes, at
+/// the plan's phases or, with `phase_per_tau` (a plan laid out by `place_at`, without phases
+/// of its own), at `phase_per_tau tau` with the library's sines and cosines; and the number of
+/// nodes without contact, where the force is checked to vanish.
 fn force_coefficients<S: System>(
     plan: &mut hb_core::events::EventPlan,
     system: &S,
     p: &[f64],
     lay: hb_core::Layout,
-) -> Vec<f64> {
+    phase_per_tau: Option<f64>,
+) -> (Vec<f64>, usize) {
     let (n, bl, m) = (lay.ndof, lay.block(), plan.len());
     let mut q = vec![0.0; n * m];
     plan.series_to_nodes(p, Some(&mut q), None);
-    let (phi, sin, cos) = plan.phases();
     let mut f = vec![0.0; n * m];
-    let mut fi = vec![0.0; n];
+    let (mut fi, mut signs) = (vec![0.0; n], vec![0.0; system.switching_count()]);
+    let mut open = 0;
     for i in 0..m {
         let qi: Vec<f64> = (0..n).map(|d| q[d * m + i]).collect();
-        system.force_at(phi[i], (sin[i], cos[i]), &qi, &vec![0.0; n], &mut fi);
+        let (phi, sin_cos) = match phase_per_tau {
+            Some(ppt) => {
+                let phi = ppt * plan.nodes()[i];
+                (phi, phi.sin_cos())
+            }
+            None => {
+                let (phi, sin, cos) = plan.phases();
+                (phi[i], (sin[i], cos[i]))
+            }
+        };
+        system.force_at(phi, sin_cos, &qi, &vec![0.0; n], &mut fi);
+        system.switching(phi, &qi, &mut signs);
+        if signs.iter().all(|s| *s <= 0.0) {
+            assert!(fi.iter().all(|f| *f == 0.0), "no contact, no force");
+            open += 1;
+        }
         for d in 0..n {
             f[d * m + i] = fi[d];
         }
@@ -599,7 +618,7 @@ fn force_coefficients<S: System>(
     for d in 0..n {
         plan.to_freq(&f[d * m..(d + 1) * m], &mut coeffs[d * bl..(d + 1) * bl]);
     }
-    coeffs
+    (coeffs, open)
 }
 
 /// A piece where every ball is out of contact (`System::vanishes_on`) gets no nodes: on the
@@ -625,8 +644,9 @@ fn pieces_without_contact_get_no_nodes() {
             kept.len(),
             every.len()
         );
-        let a = force_coefficients(&mut kept, &system, &p, lay);
-        let b = every_piece_coefficients(&mut every, &system, &p, lay, ppt);
+        let (a, _) = force_coefficients(&mut kept, &system, &p, lay, None);
+        let (b, open) = force_coefficients(&mut every, &system, &p, lay, Some(ppt));
+        assert!(open > 0, "nodes without contact");
         // Round-off: the phases' sines and cosines by angle addition against the library's,
         // and sums over other pieces.
         let scale = max_abs(&b);
@@ -636,44 +656,6 @@ fn pieces_without_contact_get_no_nodes() {
             .fold(0.0_f64, |m, (x, y)| m.max((x - y).abs()));
         assert!(diff <= 2e-15 * scale, "{omega}: {diff:.2e} of {scale:.2e}");
     }
-}
-
-/// [`force_coefficients`] on a plan laid out by `place_at` (no phases of its own): the phases
-/// `phase_per_tau tau` and their sines and cosines by the library; also checks that the force
-/// vanishes at every node of the pieces without contact.
-fn every_piece_coefficients<S: System>(
-    plan: &mut hb_core::events::EventPlan,
-    system: &S,
-    p: &[f64],
-    lay: hb_core::Layout,
-    ppt: f64,
-) -> Vec<f64> {
-    let (n, bl, m) = (lay.ndof, lay.block(), plan.len());
-    let mut q = vec![0.0; n * m];
-    plan.series_to_nodes(p, Some(&mut q), None);
-    let tau = plan.nodes().to_vec();
-    let mut f = vec![0.0; n * m];
-    let (mut fi, mut signs) = (vec![0.0; n], vec![0.0; system.switching_count()]);
-    let mut zero_nodes = 0;
-    for i in 0..m {
-        let qi: Vec<f64> = (0..n).map(|d| q[d * m + i]).collect();
-        let phi = ppt * tau[i];
-        system.force_at(phi, phi.sin_cos(), &qi, &vec![0.0; n], &mut fi);
-        system.switching(phi, &qi, &mut signs);
-        if signs.iter().all(|s| *s <= 0.0) {
-            assert!(fi.iter().all(|f| *f == 0.0), "no contact, no force");
-            zero_nodes += 1;
-        }
-        for d in 0..n {
-            f[d * m + i] = fi[d];
-        }
-    }
-    assert!(zero_nodes > 0, "nodes without contact");
-    let mut coeffs = vec![0.0; n * bl];
-    for d in 0..n {
-        plan.to_freq(&f[d * m..(d + 1) * m], &mut coeffs[d * bl..(d + 1) * bl]);
-    }
-    coeffs
 }
 
 /// A state with every ball out of contact all the time (the journal centred) has no nodes at

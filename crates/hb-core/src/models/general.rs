@@ -341,18 +341,15 @@ impl Model {
         pattern.sort_unstable();
         pattern.dedup();
         let pattern = (pattern.len() < n * n).then_some(pattern);
-        let bearing_dofs: Vec<usize> = parts
-            .elements
-            .iter()
-            .flat_map(|e| match e {
-                Element::BallBearing { x, y, .. } => vec![*x, *y],
-                Element::Directional { .. } => vec![usize::MAX],
-            })
-            .collect();
-        let bearings_only = bearing_dofs
-            .iter()
-            .enumerate()
-            .all(|(i, d)| *d != usize::MAX && !bearing_dofs[..i].contains(d));
+        let mut taken = vec![false; n];
+        let bearings_only = parts.elements.iter().all(|e| match e {
+            Element::BallBearing { x, y, .. } => {
+                x != y
+                    && !std::mem::replace(&mut taken[*x], true)
+                    && !std::mem::replace(&mut taken[*y], true)
+            }
+            Element::Directional { .. } => false,
+        });
         Some(Self {
             pattern,
             bearings_only,
@@ -910,7 +907,9 @@ impl System for Model {
             "one sign per switching function"
         );
         for d in 0..n {
-            if !self.elements.iter().any(|e| e.dofs(false).contains(&d)) {
+            let covered =
+                |e: &Element| matches!(e, Element::BallBearing { x, y, .. } if *x == d || *y == d);
+            if !self.elements.iter().any(covered) {
                 f[d * st..][..m].fill(0.0);
             }
         }
