@@ -183,3 +183,96 @@ proptest! {
         let _ = model_from_str(&text[..end], &read);
     }
 }
+
+/// One unphysical mass of `n` dofs, well-formed, in the form `form` (0 dense, 1 triplets,
+/// 2 Matrix Market, read as `gen.mtx`): `kind` 0 a mass that is not positive on the diagonal,
+/// 1 symmetric with one negative eigenvalue (`Q diag(l1, .., l2 < 0, ..) Q^T` for a plane
+/// rotation `Q`, so the eigenvalues are known without any factorisation), 2 positive definite
+/// but not symmetric, 3 of the wrong size. Returns the mass field and the Matrix Market text.
+fn unphysical_mass(
+    n: usize,
+    kind: usize,
+    form: usize,
+    (k, angle, l1, l2, asym): (usize, f64, f64, f64, f64),
+) -> (Value, String) {
+    let size = if kind == 3 { n + 1 } else { n };
+    let mut a = vec![vec![0.0; size]; size];
+    for (i, row) in a.iter_mut().enumerate() {
+        row[i] = l1;
+    }
+    let (i, j) = (k % n, (k + 1) % n);
+    match kind {
+        0 => a[i][i] = l2,
+        1 => {
+            // Q^T diag Q in the plane (i, j), or the 1 x 1 case.
+            let (c, s) = (angle.cos(), angle.sin());
+            if i == j {
+                a[i][i] = l2;
+            } else {
+                a[i][i] = c * c * l1 + s * s * l2;
+                a[j][j] = s * s * l1 + c * c * l2;
+                a[i][j] = c * s * (l1 - l2);
+                a[j][i] = a[i][j];
+            }
+        }
+        2 => a[i][j] += asym * l1,
+        _ => {}
+    }
+    let num = |x: f64| Value::Number(Number::from_f64(x).unwrap());
+    let mut mm = format!(
+        "%%MatrixMarket matrix coordinate real general\n{size} {size} {}\n",
+        size * size
+    );
+    for (r, row) in a.iter().enumerate() {
+        for (c, &x) in row.iter().enumerate() {
+            mm.push_str(&format!("{} {} {x:e}\n", r + 1, c + 1));
+        }
+    }
+    let field = match form {
+        0 => {
+            serde_json::json!({ "dense": a.iter().map(|r| r.iter().map(|&x| num(x)).collect::<Vec<_>>()).collect::<Vec<_>>() })
+        }
+        1 => {
+            // The wrong size as an index outside the dofs.
+            let t: Vec<Value> = (0..size)
+                .flat_map(|r| (0..size).map(move |c| (r, c)))
+                .filter(|&(r, c)| a[r][c] != 0.0 || kind == 3)
+                .map(|(r, c)| serde_json::json!([r, c, num(a[r][c])]))
+                .collect();
+            serde_json::json!({ "triplets": t })
+        }
+        _ => serde_json::json!({ "matrix_market": "gen.mtx" }),
+    };
+    (field, mm)
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(1000))]
+
+    /// Unphysical but well-formed masses (negative, indefinite, asymmetric, of the wrong
+    /// size) in every form, in every example model file: refused, at the mass's pointer, with
+    /// what is wrong.
+    #[test]
+    fn unphysical_masses_are_refused_at_their_pointer(
+        which in 0usize..8, kind in 0usize..4, form in 0usize..3,
+        k in 0usize..100, angle in 0.1f64..1.4, l1 in 0.1f64..10.0, l2 in -10.0f64..-1e-3,
+        asym in 1e-6f64..1.0,
+    ) {
+        let all: Vec<Value> = examples().into_iter().filter(|v| !hb_core::models::file::is_bearing_file(v)).collect();
+        let mut v = all[which % all.len()].clone();
+        let n = v["dofs"].as_array().unwrap().len();
+        prop_assume!(kind != 2 || n >= 2);
+        let (field, mm) = unphysical_mass(n, kind, form, (k, angle, l1, l2, asym));
+        v["mass"] = field;
+        let read_gen = |rel: &str| if rel == "gen.mtx" { Ok(mm.clone()) } else { read(rel) };
+        match model_from_value(&v, &read_gen) {
+            Err(hb_core::HbError::ModelFile { pointer, message }) => {
+                prop_assert!(pointer.starts_with("/mass"), "{pointer}: {message}");
+                let words = ["positive definite", "positive definite", "not symmetric", "n = "][kind];
+                let words = if kind == 3 && form == 1 { "index" } else { words };
+                prop_assert!(message.contains(words), "kind {kind} form {form}: {pointer}: {message}");
+            }
+            other => prop_assert!(false, "kind {kind} form {form} accepted: {other:?}"),
+        }
+    }
+}

@@ -2,6 +2,7 @@
 right dtypes and shapes."""
 
 import json
+import re
 import pathlib
 import threading
 
@@ -117,12 +118,17 @@ def test_model_from_a_file_a_dict_and_arrays(cli, tmp_path, root):
             omega=(0.2, 2.5),
         )
     )
+    def without_run_id(text):
+        # The run id hashes every file of the run, diagram.json's model label included.
+        return re.sub(r'"run_id": "[0-9a-f]{16}"', '"run_id": ""', text)
+
     for d in (from_dict, from_arrays):
         got = d.files()
         assert set(got) == set(files)
+        assert len({json.loads(t)["run_id"] for t in got.values()}) == 1
         for name in files:
             if name != "diagram.json":
-                assert got[name] == files[name], name
+                assert without_run_id(got[name]) == without_run_id(files[name]), name
         a, b = json.loads(got["diagram.json"]), json.loads(files["diagram.json"])
         assert a["special_points"] == b["special_points"] and a["zones"] == b["zones"]
 

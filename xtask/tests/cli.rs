@@ -961,7 +961,7 @@ fn the_output_folder_is_replaced_as_one_unit() {
     let r = xtask(&["branches", "--out", mine.to_str().unwrap()]);
     assert!(!r.status.success());
     assert!(
-        stderr(&r).contains("holds `notes.txt`, which hbcont did not write"),
+        stderr(&r).contains("no `.hbcont-output` marker; it holds `notes.txt`"),
         "{}",
         stderr(&r)
     );

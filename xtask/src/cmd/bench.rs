@@ -31,7 +31,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
             ..BranchesArgs::defaults(crate::io::DEFAULT_CONFIG.into())
         };
         let t0 = Instant::now();
-        let staging = crate::io::Staging::claim(&b.out)?;
+        let staging = crate::io::Staging::claim(&b.out, std::slice::from_ref(&b.config))?;
         let (c, plot_dof) = computed(&b, &mut |_, _| {})?;
         let tc = t0.elapsed();
         let t1 = Instant::now();

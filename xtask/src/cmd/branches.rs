@@ -66,13 +66,13 @@ pub struct BranchesArgs {
     /// `--zone-samples` speeds and report their motion and Lyapunov exponent.
     #[arg(long)]
     pub zones: bool,
-    /// Time-domain samples per danger zone (with `--zones`).
-    #[arg(long, default_value_t = 3, value_parser = super::count, allow_negative_numbers = true)]
-    pub zone_samples: usize,
-    /// Width to which each edge of a chaotic window is bisected (with `--zones`; rad/s, or the
-    /// parameter's unit).
-    #[arg(long, default_value_t = 0.5, value_parser = super::positive, allow_negative_numbers = true)]
-    pub zone_resolution: f64,
+    /// Time-domain samples per danger zone (with `--zones`; default 3).
+    #[arg(long, value_parser = super::count, allow_negative_numbers = true)]
+    pub zone_samples: Option<usize>,
+    /// Width to which each edge of a chaotic window is bisected (with `--zones`; rad/s;
+    /// default 0.5).
+    #[arg(long, value_parser = super::positive, allow_negative_numbers = true)]
+    pub zone_resolution: Option<f64>,
 }
 
 impl BranchesArgs {
@@ -94,45 +94,71 @@ impl BranchesArgs {
             cage_multipliers: false,
             no_plots: false,
             zones: false,
-            zone_samples: 3,
-            zone_resolution: 0.5,
+            zone_samples: None,
+            zone_resolution: None,
         }
     }
 }
 
 /// The range of the run from the options and the model file.
 fn range(args: &BranchesArgs, model: &Model) -> Result<Range> {
-    if args.param.is_some() {
+    let Some(ptr) = &args.param else {
+        let given: Vec<&str> = [
+            ("--param-min", args.param_min.is_some()),
+            ("--param-max", args.param_max.is_some()),
+            ("--omega", args.omega.is_some()),
+        ]
+        .iter()
+        .filter_map(|&(n, g)| g.then_some(n))
+        .collect();
+        if !given.is_empty() {
+            bail!(
+                "{} given without --param: they belong to a continuation in a model number \
+                 (--param POINTER --param-min A --param-max B --omega W); a continuation in \
+                 Omega takes --omega-min and --omega-max (one orbit at one speed: `solve --omega`)",
+                given.join(", ")
+            );
+        }
+        let (lo, hi) = super::omega_window(model, args.omega_min, args.omega_max)?;
+        return Ok(Range {
+            min: lo,
+            max: hi,
+            omega: None,
+        });
+    };
+    if args.omega_min.is_some() || args.omega_max.is_some() {
+        bail!(
+            "--omega-min and --omega-max set the range of a continuation in Omega; with \
+             --param {ptr}, Omega is fixed by --omega"
+        );
+    }
+    if args.zones {
+        bail!(
+            "--zones maps a continuation in Omega (the time-domain samples are taken at speeds); \
+             it cannot be combined with --param {ptr}"
+        );
+    }
+    {
         let (Some(a), Some(b), Some(w)) = (args.param_min, args.param_max, args.omega) else {
             bail!("--param needs --param-min, --param-max and --omega");
         };
-        for (name, v) in [("--param-min", a), ("--param-max", b)] {
-            if !v.is_finite() {
-                bail!("invalid {name} {v}: must be a finite number");
-            }
-        }
-        if !(w.is_finite() && w > 0.0) {
-            bail!("invalid --omega {w}: must be a finite number > 0");
-        }
-        if a >= b {
-            bail!("invalid range: --param-min {a} must be less than --param-max {b}");
-        }
-        return Ok(Range {
+        super::check_value("--param-min", a)?;
+        super::check_value("--param-max", b)?;
+        super::check_omega("--omega", w)?;
+        super::check_range(("--param-min", a), ("--param-max", b))?;
+        Ok(Range {
             min: a,
             max: b,
             omega: Some(w),
-        });
+        })
     }
-    let (lo, hi) = super::omega_window(model, args.omega_min, args.omega_max)?;
-    Ok(Range {
-        min: lo,
-        max: hi,
-        omega: None,
-    })
 }
 
 /// Checks the options before any work.
 fn validate(args: &BranchesArgs) -> Result<Preset> {
+    if !args.zones && (args.zone_samples.is_some() || args.zone_resolution.is_some()) {
+        bail!("--zone-samples and --zone-resolution set the time-domain samples of --zones: give --zones too, or neither");
+    }
     if !(args.max_period >= 1 && args.max_period.is_power_of_two() && args.max_period <= 16) {
         bail!(
             "invalid --max-period {}: must be 1, 2, 4, 8 or 16",
@@ -216,6 +242,8 @@ fn request(args: &BranchesArgs, loaded: crate::io::Loaded) -> Result<(Request, u
             })?,
     };
     let range = range(args, &loaded.model)?;
+    // The parameter's pointer and the model at the range's ends, checked before any work.
+    crate::jobs::branches::parameter(&loaded, args.param.as_deref(), range)?;
     let large_refinements = if ndof > crate::jobs::solve::FASTER_LARGE_DOFS {
         let disc = preset.discretisation(args.max_period.max(1));
         super::large_refinements(
@@ -251,7 +279,7 @@ pub fn run(args: &BranchesArgs) -> Result<()> {
             .expect("progress template"),
     );
     let (req, plot_dof) = request(args, read_model(&args.config)?)?;
-    let staging = Staging::claim(&args.out)?;
+    let staging = Staging::claim(&args.out, &req.loaded.inputs)?;
     let computed = compute(req, &mut |id, w| {
         bar.set_message(id.to_string());
         bar.set_prefix(format!("{w:.3}"));
@@ -357,8 +385,8 @@ pub fn zones_of(args: &BranchesArgs, c: &Computed) -> Result<Vec<crate::jobs::zo
     let (lo, hi) = (c.range.min.min(c.range.max), c.range.min.max(c.range.max));
     let model = (args.zones && c.param.is_none()).then_some(&c.loaded.model);
     let sampling = crate::jobs::zones::Sampling {
-        samples: args.zone_samples,
-        resolution: args.zone_resolution,
+        samples: args.zone_samples.unwrap_or(3),
+        resolution: args.zone_resolution.unwrap_or(0.5),
         settings: crate::jobs::zones::SAMPLE_SETTINGS,
     };
     crate::jobs::zones::zones(&c.diagram, lo, hi, model, sampling)
@@ -421,6 +449,7 @@ pub fn documents(
     let diagram = DiagramJson {
         schema: "hbcont.diagram",
         schema_version: SCHEMA_VERSION,
+        run_id: RUN_ID_BLANK.into(),
         model: ModelJson {
             name: model.name.clone(),
             file: args.config.display().to_string(),
@@ -487,7 +516,13 @@ pub fn documents(
                 reason: p.reason.clone(),
             })
             .collect(),
-        notes: c.diagram.notes.clone(),
+        notes: c
+            .loaded
+            .notes
+            .iter()
+            .chain(&c.diagram.notes)
+            .cloned()
+            .collect(),
         zones: zones
             .iter()
             .map(|z| ZoneJson {
@@ -555,6 +590,7 @@ pub fn documents(
         let json = BranchJson {
             schema: "hbcont.branch",
             schema_version: SCHEMA_VERSION,
+            run_id: RUN_ID_BLANK.into(),
             id: b.id.clone(),
             period: b.branch.period,
             harmonics: b.branch.discretisation.harmonics,
@@ -575,5 +611,6 @@ pub fn documents(
         .map(branch_file)
         .collect::<Result<_>>()?;
     files.extend(branch_files);
+    stamp_run_id(&mut files)?;
     Ok(files)
 }

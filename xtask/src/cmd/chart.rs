@@ -186,21 +186,12 @@ pub fn document(args: &ChartArgs, c: &Chart) -> Result<Vec<u8>> {
 /// An option out of range, a pointer that is not a number of the model file.
 pub fn request(args: &ChartArgs, loaded: Loaded) -> Result<Request> {
     super::within_dense_path("chart", &loaded.model)?;
-    for (name, v) in [
+    super::check_value("--param-min", args.param_min)?;
+    super::check_value("--param-max", args.param_max)?;
+    super::check_range(
         ("--param-min", args.param_min),
         ("--param-max", args.param_max),
-    ] {
-        if !v.is_finite() {
-            bail!("invalid {name} {v}: must be a finite number");
-        }
-    }
-    if args.param_min >= args.param_max {
-        bail!(
-            "invalid range: --param-min {} must be less than --param-max {}",
-            args.param_min,
-            args.param_max
-        );
-    }
+    )?;
     if !(1..=2).contains(&args.max_period) {
         bail!("invalid --max-period {}: must be 1 or 2", args.max_period);
     }
@@ -235,7 +226,7 @@ pub fn request(args: &ChartArgs, loaded: Loaded) -> Result<Request> {
 pub fn run(args: &ChartArgs) -> Result<()> {
     let t0 = Instant::now();
     let req = request(args, read_model(&args.config)?)?;
-    let mut staging = Staging::claim(&args.out)?;
+    let mut staging = Staging::claim(&args.out, &req.loaded.inputs)?;
     let bar = ProgressBar::new_spinner();
     bar.set_style(
         ProgressStyle::with_template("{spinner} [{elapsed_precise}] {msg:>10} at {prefix}")

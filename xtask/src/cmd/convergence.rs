@@ -191,7 +191,7 @@ pub fn run(args: &ConvergenceArgs) -> Result<()> {
             );
         }
         if let Some(dir) = &args.out {
-            let mut staging = Staging::claim(dir)?;
+            let mut staging = Staging::claim(dir, std::slice::from_ref(&args.config))?;
             let series: Vec<(String, Vec<(f64, f64)>)> = [
                 (Aft::Sampled, "sampled AFT, H = 16, N = 64 .. 16384"),
                 (Aft::Events, "event-driven AFT, H = 4 .. 32"),

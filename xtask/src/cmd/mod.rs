@@ -109,15 +109,53 @@ pub fn omega_window(
 ) -> Result<(f64, f64)> {
     let (dmin, dmax) = model.omega_range.unwrap_or((480.0, 1000.0));
     let (lo, hi) = (min.unwrap_or(dmin), max.unwrap_or(dmax));
-    for (name, v) in [("--omega-min", lo), ("--omega-max", hi)] {
-        if !(v.is_finite() && v > 0.0) {
-            bail!("invalid {name} {v}: must be a finite number > 0 (rad/s)");
-        }
-    }
-    if lo >= hi {
-        bail!("invalid range: --omega-min {lo} must be less than --omega-max {hi}");
-    }
+    check_omega("--omega-min", lo)?;
+    check_omega("--omega-max", hi)?;
+    check_range(("--omega-min", lo), ("--omega-max", hi))?;
     Ok((lo, hi))
+}
+
+/// The largest modulus an Omega or a parameter value may have: squared, and times the
+/// highest harmonics' orders and a model's matrices, it stays far from overflow.
+pub const VALUE_LIMIT: f64 = hb_core::models::file::OMEGA_LIMIT;
+
+/// An Omega option: a number > 0 and at most [`VALUE_LIMIT`].
+///
+/// # Errors
+/// Naming the option `name`, when `v` is not.
+pub fn check_omega(name: &str, v: f64) -> Result<()> {
+    if !(v.is_finite() && v > 0.0 && v <= VALUE_LIMIT) {
+        bail!("invalid {name} {v}: must be a finite number > 0 (rad/s), at most {VALUE_LIMIT:e}");
+    }
+    Ok(())
+}
+
+/// A parameter value: a number of modulus at most [`VALUE_LIMIT`].
+///
+/// # Errors
+/// Naming the option `name`, when `v` is not.
+pub fn check_value(name: &str, v: f64) -> Result<()> {
+    if !(v.is_finite() && v.abs() <= VALUE_LIMIT) {
+        bail!("invalid {name} {v}: must be a finite number of modulus at most {VALUE_LIMIT:e}");
+    }
+    Ok(())
+}
+
+/// A continuation range `lo < hi` wide enough to be resolved at its values: at least `1e-9`
+/// of their modulus (a continuation steps and locates to `1e-7` of its scale).
+///
+/// # Errors
+/// Naming both options, when the range is reversed, empty or too narrow.
+pub fn check_range((lo_name, lo): (&str, f64), (hi_name, hi): (&str, f64)) -> Result<()> {
+    if lo >= hi {
+        bail!("invalid range: {lo_name} {lo} must be less than {hi_name} {hi}");
+    }
+    if hi - lo < 1e-9 * lo.abs().max(hi.abs()) {
+        bail!(
+            "invalid range: {lo_name} {lo} to {hi_name} {hi} is narrower than 1e-9 of its values, below what a continuation resolves: widen it"
+        );
+    }
+    Ok(())
 }
 
 /// A count option: an integer >= 1 (negative numbers reach this check).

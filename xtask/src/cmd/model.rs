@@ -95,7 +95,7 @@ fn chain(args: &ChainArgs) -> Result<()> {
         .unwrap_or_else(|| Path::new("data/models").join(format!("chain-{n}")));
     let chain = Chain { n };
     let (k_file, c_file) = (format!("chain-{n}-K.mtx"), format!("chain-{n}-C.mtx"));
-    let staging = Staging::claim(&out)?;
+    let staging = Staging::claim(&out, &[])?;
     let note = format!(
         "chain of {n} masses, x and y each (dofs x1, y1, x2, ...), written by `cargo xtask model chain --n {n}`"
     );

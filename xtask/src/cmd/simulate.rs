@@ -105,9 +105,7 @@ fn check_targets(absolute: f64, relative: f64) -> Result<()> {
 }
 
 fn check(name: &str, omega: f64, periods: usize, steps: usize) -> Result<()> {
-    if !(omega.is_finite() && omega > 0.0) {
-        bail!("invalid {name} {omega}: must be a finite number > 0 (rad/s)");
-    }
+    super::check_omega(name, omega)?;
     if periods == 0 {
         bail!("invalid --periods 0: must be an integer >= 1");
     }
@@ -233,8 +231,12 @@ pub fn simulation(args: &SimulateArgs, bearing: &Model) -> Result<SimulationOut>
 pub fn run(args: &SimulateArgs) -> Result<()> {
     let loaded = read_model(&args.config)?;
     check_args(args, &loaded)?;
+    let staging = args
+        .plot
+        .as_deref()
+        .map(|dir| Staging::claim(dir, &loaded.inputs))
+        .transpose()?;
     let (bearing, loaded_value) = (loaded.model, loaded.value);
-    let staging = args.plot.as_deref().map(Staging::claim).transpose()?;
     let SimulationOut {
         simulation:
             Simulation {
@@ -333,13 +335,8 @@ pub fn check_sweep(a: &SweepArgs, bearing: &Model) -> Result<Vec<f64>> {
     }
     check("--omega-min", a.omega_min, a.periods, a.steps_per_period)?;
     check_targets(a.stats.lyapunov_error, a.stats.lyapunov_relative)?;
-    if !(a.omega_max.is_finite() && a.omega_max > a.omega_min) {
-        bail!(
-            "invalid range: --omega-min {} must be less than --omega-max {}",
-            a.omega_min,
-            a.omega_max
-        );
-    }
+    super::check_omega("--omega-max", a.omega_max)?;
+    super::check_range(("--omega-min", a.omega_min), ("--omega-max", a.omega_max))?;
     let speeds = ((a.omega_max - a.omega_min) / a.step + 1e-9).floor() + 1.0;
     // Kept per speed and direction: the Poincare x values and a few numbers; meanwhile one
     // simulation per direction.
@@ -429,7 +426,8 @@ pub fn sweep_of(
 
 /// Runs `sweep`: the two directions in parallel (rayon), with a progress bar.
 pub fn run_sweep(a: &SweepArgs) -> Result<()> {
-    let bearing = read_model(&a.config)?.model;
+    let loaded = read_model(&a.config)?;
+    let bearing = loaded.model;
     let up = check_sweep(a, &bearing)?;
     let n = up.len();
     let bar = ProgressBar::new(2 * n as u64);
@@ -437,7 +435,7 @@ pub fn run_sweep(a: &SweepArgs) -> Result<()> {
         ProgressStyle::with_template("{bar:40} {pos}/{len} speeds [{elapsed_precise}, eta {eta}]")
             .expect("template"),
     );
-    let mut staging = Staging::claim(&a.out)?;
+    let mut staging = Staging::claim(&a.out, &loaded.inputs)?;
     let t0 = std::time::Instant::now();
     let SweepOut {
         up: ru,

@@ -53,12 +53,7 @@ pub struct SolveArgs {
 /// # Errors
 /// An option out of range, or a discretisation that does not fit in memory.
 pub fn check(args: &SolveArgs, loaded: &Loaded) -> Result<Preset> {
-    if !(args.omega.is_finite() && args.omega > 0.0) {
-        bail!(
-            "invalid --omega {}: must be a finite number > 0 (rad/s)",
-            args.omega
-        );
-    }
+    super::check_omega("--omega", args.omega)?;
     if !(1..=2).contains(&args.period) {
         bail!("invalid --period {}: must be 1 or 2", args.period);
     }
@@ -192,7 +187,11 @@ pub fn run(args: &SolveArgs) -> Result<()> {
     let loaded = read_model(&args.config)?;
     let preset = check(args, &loaded)?;
     let si = hb_core::models::file::is_bearing_file(&loaded.value);
-    let mut staging = args.plot.as_deref().map(Staging::claim).transpose()?;
+    let mut staging = args
+        .plot
+        .as_deref()
+        .map(|dir| Staging::claim(dir, &loaded.inputs))
+        .transpose()?;
     let solution = solution(args, loaded.model, preset)?;
     let Solved {
         model,

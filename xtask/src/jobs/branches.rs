@@ -60,6 +60,46 @@ pub struct Request {
     pub large_refinements: usize,
 }
 
+/// The model at the start of the range and the continuation parameter: Omega, or the number
+/// at the JSON pointer `pointer` of the model file, checked to give a valid model at both ends
+/// of the range and a difference step around the start (before any work).
+///
+/// # Errors
+/// A pointer that does not resolve to a number, a value the model refuses.
+pub fn parameter(
+    loaded: &Loaded,
+    pointer: Option<&str>,
+    range: Range,
+) -> Result<(hb_core::models::Model, Parameter<hb_core::models::Model>)> {
+    let (Some(ptr), Some(omega)) = (pointer, range.omega) else {
+        return Ok((loaded.model.clone(), Parameter::Omega));
+    };
+    let (value, build) = loaded.parameter(ptr)?;
+    let model = build(range.min)
+        .with_context(|| format!("--param {ptr}: the model with {ptr} = {}", range.min))?;
+    let scale = value.abs().max((range.max - range.min).abs());
+    // The continuation needs the model at the end of the range and on both sides of
+    // every point for dR/dp (the central difference's step): say so with the model's
+    // own reason rather than as a corrector that does not converge.
+    let h = f64::EPSILON.cbrt() * range.min.abs().max(scale);
+    for x in [range.min + h, range.min - h, range.max] {
+        build(x).with_context(|| {
+            format!(
+                "--param {ptr}: the model is invalid at {x}, and the continuation needs it valid across the range and {h:.3e} around each point (a parameter that varies continuously)"
+            )
+        })?;
+    }
+    Ok((
+        model,
+        Parameter::Model {
+            name: ptr.to_string(),
+            omega,
+            scale,
+            build,
+        },
+    ))
+}
+
 /// Computes the diagram: the start, the branches, and, for a chosen discretisation, the
 /// refinement wherever the error estimate exceeds its target.
 ///
@@ -75,33 +115,7 @@ pub fn compute(req: Request, progress: &mut dyn FnMut(&str, f64)) -> Result<Comp
         aft,
         large_refinements,
     } = req;
-    let mut model = loaded.model.clone();
-    let param = match (&param_pointer, range.omega) {
-        (Some(ptr), Some(omega)) => {
-            let (value, build) = loaded.parameter(ptr)?;
-            model = build(range.min)
-                .with_context(|| format!("the model with {ptr} = {}", range.min))?;
-            let scale = value.abs().max((range.max - range.min).abs());
-            // The continuation needs the model at the end of the range and on both sides of
-            // every point for dR/dp (the central difference's step): say so with the model's
-            // own reason rather than as a corrector that does not converge.
-            let h = f64::EPSILON.cbrt() * range.min.abs().max(scale);
-            for x in [range.min + h, range.min - h, range.max] {
-                build(x).with_context(|| {
-                    format!(
-                        "--param {ptr}: the model is invalid at {x}, and the continuation needs it valid across the range and {h:.3e} around each point (a parameter that varies continuously)"
-                    )
-                })?;
-            }
-            Parameter::Model {
-                name: ptr.clone(),
-                omega,
-                scale,
-                build,
-            }
-        }
-        _ => Parameter::Omega,
-    };
+    let (model, param) = parameter(&loaded, param_pointer.as_deref(), range)?;
     let omega_start = range.omega.unwrap_or(range.min);
     let ndof = model.dofs.len();
     if large_path(&model, preset, param_pointer.is_none()) {

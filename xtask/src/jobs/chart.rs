@@ -187,6 +187,8 @@ fn at_value(loaded: &Loaded, pointer: &str, value: f64) -> Result<Loaded> {
     Ok(Loaded {
         model: build(value)?,
         value: v,
+        inputs: loaded.inputs.clone(),
+        notes: loaded.notes.clone(),
     })
 }
 

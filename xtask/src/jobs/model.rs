@@ -15,6 +15,12 @@ pub struct Loaded {
     pub model: Model,
     /// The file's JSON, Matrix Market files inlined as triplets.
     pub value: Value,
+    /// The files it was read from (the model file first, then its Matrix Market files), which
+    /// no output folder may hold.
+    pub inputs: Vec<std::path::PathBuf>,
+    /// What the model file allows but a reader should know (a damping or stiffness matrix
+    /// that is not symmetric), carried into the diagram's notes.
+    pub notes: Vec<String>,
 }
 
 impl Loaded {

@@ -214,6 +214,13 @@ pub struct BranchJson {
     /// Schema version.
     #[schemars(extend("const" = 2))]
     pub schema_version: u32,
+    /// The run that wrote the file: 16 hexadecimal digits hashed from every file of the run
+    /// (diagram.json and its branch files, each with this field as 16 zeros), the same in
+    /// diagram.json and in every branch file it lists. Files of one folder with different ids
+    /// come from two runs (a reader that opened them one by one while another run replaced
+    /// the folder); the same command gives the same id.
+    #[schemars(regex(pattern = r"^[0-9a-f]{16}$"))]
+    pub run_id: String,
     /// Branch id.
     pub id: String,
     /// Period in ball passages.
@@ -417,6 +424,13 @@ pub struct DiagramJson {
     /// Schema version.
     #[schemars(extend("const" = 2))]
     pub schema_version: u32,
+    /// The run that wrote the file: 16 hexadecimal digits hashed from every file of the run
+    /// (diagram.json and its branch files, each with this field as 16 zeros), the same in
+    /// diagram.json and in every branch file it lists. Files of one folder with different ids
+    /// come from two runs (a reader that opened them one by one while another run replaced
+    /// the folder); the same command gives the same id.
+    #[schemars(regex(pattern = r"^[0-9a-f]{16}$"))]
+    pub run_id: String,
     /// The model.
     pub model: ModelJson,
     /// The dof names.
@@ -725,4 +739,32 @@ pub struct Codim2Json {
     /// beyond it; they differ where a contact appears or vanishes (a grazing).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub switching_instants: Option<[usize; 2]>,
+}
+
+/// The run id's value while the files are serialised, replaced by [`stamp_run_id`].
+pub const RUN_ID_BLANK: &str = "0000000000000000";
+
+/// Gives every file of a run (serialised with [`RUN_ID_BLANK`] as its `run_id`) the run's id:
+/// FNV-1a (64 bits) of all their bytes in order, as 16 hexadecimal digits, written in place.
+///
+/// # Errors
+/// When a file has no blank `run_id` field.
+pub fn stamp_run_id(files: &mut [(std::path::PathBuf, Vec<u8>)]) -> anyhow::Result<()> {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for (_, bytes) in files.iter() {
+        for &b in bytes {
+            h = (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3);
+        }
+    }
+    let id = format!("{h:016x}");
+    let field = format!("\"run_id\": \"{RUN_ID_BLANK}\"");
+    for (path, bytes) in files.iter_mut() {
+        let at = bytes
+            .windows(field.len())
+            .position(|w| w == field.as_bytes())
+            .ok_or_else(|| anyhow::anyhow!("`{}` has no run_id to stamp", path.display()))?;
+        let start = at + field.len() - 1 - RUN_ID_BLANK.len();
+        bytes[start..start + RUN_ID_BLANK.len()].copy_from_slice(id.as_bytes());
+    }
+    Ok(())
 }

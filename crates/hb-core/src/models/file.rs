@@ -322,6 +322,12 @@ pub fn model_from_str(
     text: &str,
     read: &dyn Fn(&str) -> Result<String, String>,
 ) -> Result<Model, HbError> {
+    if text.starts_with('\u{feff}') {
+        return Err(err(
+            "",
+            "the file starts with a byte-order mark (U+FEFF), which JSON does not allow (RFC 8259): save it as UTF-8 without a BOM",
+        ));
+    }
     let value: Value = serde_json::from_str(text).map_err(|e| {
         let pointer = pointer_at(text, e.line(), e.column()).unwrap_or_default();
         let what = if e.to_string().starts_with("number out of range") {
@@ -435,6 +441,7 @@ pub fn model_from_value(
         })?;
         return Ok(Model::from_bearing(&params));
     }
+    check_matrix_forms(value)?;
     check_elements(value)?;
     let spec: ModelSpec = deserialize(value)?;
     build(&spec, read)
@@ -453,6 +460,109 @@ fn deserialize_at<T: serde::de::DeserializeOwned>(
         let pointer = format!("{prefix}{}", pointer_of(e.path()));
         err(pointer, e.into_inner().to_string())
     })
+}
+
+/// The largest Omega a model file's range may reach (the command line's limit too).
+pub const OMEGA_LIMIT: f64 = 1e100;
+
+/// Up to this size a consistent mass's conditioning is checked by its SVD.
+const SVD_DOFS: usize = 1000;
+
+/// The mass matrix is symmetric positive definite: symmetric to round-off of its largest
+/// entry, every Cholesky pivot positive; errors name its field (a diagonal entry's own pointer
+/// where one is not positive).
+fn check_mass(mass: &Matrix, spec: &MatrixSpec, dofs: &[String]) -> Result<(), HbError> {
+    let allowed = "a mass matrix must be symmetric positive definite (every mass and inertia > 0)";
+    let diag_pointer = |i: usize| match spec {
+        MatrixSpec::Diagonal(_) => format!("/mass/diagonal/{i}"),
+        MatrixSpec::Dense(_) => format!("/mass/dense/{i}/{i}"),
+        _ => "/mass".to_string(),
+    };
+    for (i, d) in dofs.iter().enumerate() {
+        let v = mass.get(i, i);
+        if v <= 0.0 {
+            return Err(err(
+                diag_pointer(i),
+                format!("M[{i}][{i}] = {v} (dof `{d}`): {allowed}"),
+            ));
+        }
+    }
+    if let Some(((i, j), d)) = mass.asymmetry(1e-12 * mass.max_abs()) {
+        return Err(err(
+            "/mass",
+            format!(
+                "not symmetric: M[{i}][{j}] = {} but M[{j}][{i}] = {} (difference {d:e}): {allowed}",
+                mass.get(i, j),
+                mass.get(j, i)
+            ),
+        ));
+    }
+    if let Err((i, pivot)) = mass.cholesky_pivots() {
+        return Err(err(
+            "/mass",
+            format!(
+                "not positive definite (Cholesky's pivot {pivot:e} at dof `{}`): {allowed}",
+                dofs[i]
+            ),
+        ));
+    }
+    Ok(())
+}
+
+/// Notes on what a model file allows but its reader should know: a damping or stiffness
+/// matrix that is not symmetric (gyroscopic, circulatory or follower forces), read as given.
+pub fn model_notes(model: &Model) -> Vec<String> {
+    let mut notes = Vec::new();
+    for (name, symbol, m) in [
+        ("damping", "C", Some(model.damping_matrix())),
+        ("stiffness", "K", model.stiffness_matrix()),
+    ] {
+        let Some(m) = m else { continue };
+        if let Some(((i, j), d)) = m.asymmetry(1e-12 * m.max_abs()) {
+            notes.push(format!(
+                "/{name} is not symmetric ({symbol}[{i}][{j}] = {} but {symbol}[{j}][{i}] = {}, \
+                 difference {d:e}): allowed (gyroscopic, circulatory or follower forces), used as given",
+                m.get(i, j),
+                m.get(j, i)
+            ));
+        }
+    }
+    notes
+}
+
+/// The forms a matrix may take, one at a time.
+const MATRIX_FORMS: [&str; 4] = ["dense", "diagonal", "triplets", "matrix_market"];
+
+/// Each matrix gives exactly one of its forms (serde's message for two is about map lengths).
+fn check_matrix_forms(value: &Value) -> Result<(), HbError> {
+    for name in ["mass", "damping", "stiffness", "gyroscopic"] {
+        let Some(Value::Object(m)) = value.get(name) else {
+            continue;
+        };
+        let given: Vec<&str> = MATRIX_FORMS
+            .iter()
+            .copied()
+            .filter(|f| m.contains_key(*f))
+            .collect();
+        if given.len() > 1 {
+            return Err(err(
+                format!("/{name}"),
+                format!(
+                    "gives {} forms at once (`{}`): must give exactly one of `{}`",
+                    given.len(),
+                    given.join("` and `"),
+                    MATRIX_FORMS.join("`, `")
+                ),
+            ));
+        }
+        if m.is_empty() {
+            return Err(err(
+                format!("/{name}"),
+                format!("is empty: must give one of `{}`", MATRIX_FORMS.join("`, `")),
+            ));
+        }
+    }
+    Ok(())
 }
 
 /// The element types of version 1.
@@ -512,6 +622,14 @@ fn finite(pointer: &str, v: f64) -> Result<f64, HbError> {
     }
 }
 
+fn non_negative(pointer: &str, v: f64) -> Result<f64, HbError> {
+    if v.is_finite() && v >= 0.0 {
+        Ok(v)
+    } else {
+        Err(err(pointer, format!("{v}: must be a finite number >= 0")))
+    }
+}
+
 fn positive(pointer: &str, v: f64) -> Result<f64, HbError> {
     if v.is_finite() && v > 0.0 {
         Ok(v)
@@ -544,6 +662,10 @@ pub fn inline_files(
     if is_bearing_file(value) {
         return Ok(());
     }
+    let n = value
+        .get("dofs")
+        .and_then(Value::as_array)
+        .map_or(0, Vec::len);
     for name in ["mass", "damping", "stiffness", "gyroscopic"] {
         let Some(Value::Object(m)) = value.get_mut(name) else {
             continue;
@@ -552,10 +674,11 @@ pub fn inline_files(
             continue;
         };
         let pointer = format!("/{name}/matrix_market");
-        let coo = matrix_market(&pointer, &path, read)?;
-        let triplets: Vec<Value> = coo
-            .triplet_iter()
-            .map(|(i, j, v)| serde_json::json!([i, j, v]))
+        let mm = matrix_market(&pointer, &path, n, read)?;
+        let triplets: Vec<Value> = mm
+            .entries
+            .iter()
+            .map(|&(i, j, v)| serde_json::json!([i, j, v]))
             .collect();
         m.clear();
         m.insert("triplets".into(), Value::Array(triplets));
@@ -563,17 +686,22 @@ pub fn inline_files(
     Ok(())
 }
 
+/// The Matrix Market file `path` (named at `pointer`) of an `n x n` matrix; errors name the
+/// file and its line.
 fn matrix_market(
     pointer: &str,
     path: &str,
+    n: usize,
     read: &dyn Fn(&str) -> Result<String, String>,
-) -> Result<nalgebra_sparse::CooMatrix<f64>, HbError> {
+) -> Result<super::matrix_market::MatrixMarket, HbError> {
     let text = read(path).map_err(|e| err(pointer, format!("cannot read `{path}`: {e}")))?;
-    nalgebra_sparse::io::load_coo_from_matrix_market_str(&text).map_err(|e| {
-        err(
-            pointer,
-            format!("`{path}` is not a real coordinate Matrix Market file: {e}"),
-        )
+    super::matrix_market::parse(&text, n).map_err(|e| {
+        let place = if e.line == 0 {
+            format!("`{path}`")
+        } else {
+            format!("`{path}` line {}", e.line)
+        };
+        err(pointer, format!("{place}: {}", e.message))
     })
 }
 
@@ -640,19 +768,8 @@ fn matrix(
         }
         MatrixSpec::MatrixMarket(path) => {
             let p = format!("{pointer}/matrix_market");
-            let coo = matrix_market(&p, path, read)?;
-            if coo.nrows() != n || coo.ncols() != n {
-                return Err(err(
-                    p,
-                    format!(
-                        "`{path}` is {} x {}: must be n x n = {n} x {n}",
-                        coo.nrows(),
-                        coo.ncols()
-                    ),
-                ));
-            }
-            for (i, j, &v) in coo.triplet_iter() {
-                *entries.entry((i, j)).or_insert(0.0) += finite(&p, v)?;
+            for (i, j, v) in matrix_market(&p, path, n, read)?.entries {
+                *entries.entry((i, j)).or_insert(0.0) += v;
             }
         }
     }
@@ -754,6 +871,7 @@ fn build(
         }
     }
     let mass = matrix("/mass", &spec.mass, n, read)?;
+    check_mass(&mass, &spec.mass, &spec.dofs)?;
     let (smax, smin) = if mass.is_diagonal() {
         // The singular values of a diagonal matrix are its entries' moduli (no O(n^3) SVD
         // for a lumped mass of thousands of dofs).
@@ -763,6 +881,12 @@ fn build(
                 let nan = v.is_nan() || b.is_nan();
                 (a.max(v), if nan { f64::NAN } else { b.min(v) })
             })
+    } else if n > SVD_DOFS {
+        // A large consistent mass: Cholesky's pivots bound its eigenvalues (they lie between
+        // the smallest and the largest), the SVD would take minutes.
+        let smin = mass.cholesky_pivots().map_or(0.0, |(_, d)| d);
+        let smax = (0..n).map(|i| mass.get(i, i)).fold(0.0, f64::max);
+        (smax, smin)
     } else {
         // A consistent mass: the SVD of a transient dense copy (the model keeps the CSR).
         let mut dense = nalgebra::DMatrix::zeros(n, n);
@@ -835,7 +959,7 @@ fn build(
                     xy[0],
                     xy[1],
                     b as usize,
-                    finite(&f("clearance"), *clearance)?,
+                    non_negative(&f("clearance"), *clearance)?,
                     positive(&f("contact_stiffness"), *contact_stiffness)?,
                     *exponent,
                 )
@@ -944,6 +1068,12 @@ fn build(
         Some(o) => {
             let min = positive("/omega/min", o.min)?;
             let max = positive("/omega/max", o.max)?;
+            if max > OMEGA_LIMIT {
+                return Err(err(
+                    "/omega/max",
+                    format!("{max}: must be at most {OMEGA_LIMIT:e} (rad/s)"),
+                ));
+            }
             if max <= min {
                 return Err(err(
                     "/omega/max",
@@ -1127,14 +1257,51 @@ mod tests {
             ),
             (
                 edit("[[1, 0], [0, 1]]", "[[1, 0], [0, 0]]"),
-                "/mass",
-                "singular",
+                "/mass/dense/1/1",
+                "positive definite",
             ),
             (
                 edit("[[1, 0], [0, 1]]", "[[1, 1], [1, 1]]"),
                 "/mass",
+                "not positive definite",
+            ),
+            (
+                edit("[[1, 0], [0, 1]]", "[[1, 2], [2, 1]]"),
+                "/mass",
+                "not positive definite",
+            ),
+            (
+                edit("[[1, 0], [0, 1]]", "[[1, 0.5], [0.2, 1]]"),
+                "/mass",
+                "not symmetric",
+            ),
+            (
+                edit("[[1, 0], [0, 1]]", "[[1, 1e-14], [1e-14, 1e-14]]"),
+                "/mass",
                 "singular",
             ),
+            (
+                edit(
+                    r#""mass":      { "dense": [[1, 0], [0, 1]] }"#,
+                    r#""mass":      { "dense": [[1, 0], [0, 1]], "diagonal": [1, 1] }"#,
+                ),
+                "/mass",
+                "2 forms at once",
+            ),
+            (
+                edit(
+                    r#""mass":      { "dense": [[1, 0], [0, 1]] }"#,
+                    r#""mass": {}"#,
+                ),
+                "/mass",
+                "is empty",
+            ),
+            (
+                edit(r#""max": 0.8"#, r#""max": 1e308"#),
+                "/omega/max",
+                "at most",
+            ),
+            (format!("\u{feff}{TWO_MASS}"), "", "byte-order mark"),
             (
                 edit(r#""unilateral_spring""#, r#""magic_spring""#),
                 "/elements/0/type",

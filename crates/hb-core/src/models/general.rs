@@ -287,6 +287,16 @@ pub struct ModelParts {
 }
 
 impl Model {
+    /// The damping matrix `C`.
+    pub fn damping_matrix(&self) -> &Matrix {
+        &self.damping
+    }
+
+    /// The stiffness matrix `K` (`None`: zero).
+    pub fn stiffness_matrix(&self) -> Option<&Matrix> {
+        self.stiffness.as_ref()
+    }
+
     /// Assembles a model. Sizes are assumed consistent (the file reader checks them with
     /// pointers); returns `None` when nothing in the model is periodic in `phi`.
     pub fn new(parts: ModelParts) -> Option<Self> {

@@ -109,6 +109,85 @@ impl Matrix {
         self.csr.triplet_iter().all(|(i, j, _)| i == j)
     }
 
+    /// The largest entry's modulus.
+    pub fn max_abs(&self) -> f64 {
+        self.csr.values().iter().fold(0.0, |m, v| m.max(v.abs()))
+    }
+
+    /// The entry pair `(i, j)`, `i < j`, whose difference `|a_ij - a_ji|` is largest, with that
+    /// difference; `None` for a symmetric matrix (every pair within `tol` of each other).
+    pub fn asymmetry(&self, tol: f64) -> Option<((usize, usize), f64)> {
+        let mut worst: Option<((usize, usize), f64)> = None;
+        for (i, j, v) in self.csr.triplet_iter() {
+            let d = (v - self.get(j, i)).abs();
+            if d > tol && worst.is_none_or(|(_, w)| d > w) {
+                worst = Some(((i.min(j), i.max(j)), d));
+            }
+        }
+        worst
+    }
+
+    /// Cholesky's pivots `d_k` (the squares of the factor's diagonal) of the symmetric matrix
+    /// in the reverse Cuthill-McKee order of its pattern, banded (`O(n b^2)` for a bandwidth
+    /// `b`): `Ok` with the smallest pivot and its dof when every pivot is positive (the matrix
+    /// is positive definite), `Err` with the dof and the value of the first that is not.
+    /// Only the lower triangle is read.
+    pub fn cholesky_pivots(&self) -> Result<(usize, f64), (usize, f64)> {
+        let n = self.n();
+        let mut nb = vec![Vec::new(); n];
+        for (i, j, _) in self.csr.triplet_iter() {
+            if i != j {
+                nb[i].push(j);
+            }
+        }
+        for l in &mut nb {
+            l.sort_unstable();
+            l.dedup();
+        }
+        let order = crate::banded::reverse_cuthill_mckee(&nb);
+        let mut pos = vec![0; n];
+        for (new, &old) in order.iter().enumerate() {
+            pos[old] = new;
+        }
+        let b = self
+            .csr
+            .triplet_iter()
+            .map(|(i, j, _)| pos[i].abs_diff(pos[j]))
+            .max()
+            .unwrap_or(0);
+        // Row r of the factor holds columns r - b ..= r at offsets 0 ..= b.
+        let w = b + 1;
+        let mut l = vec![0.0; n * w];
+        for (i, j, &v) in self.csr.triplet_iter() {
+            let (r, c) = (pos[i], pos[j]);
+            if c <= r {
+                l[r * w + (c + b - r)] = v;
+            }
+        }
+        let mut smallest = (0, f64::INFINITY);
+        for r in 0..n {
+            for c in r.saturating_sub(b)..=r {
+                let lo = r.saturating_sub(b).max(c.saturating_sub(b));
+                let mut s = l[r * w + (c + b - r)];
+                for k in lo..c {
+                    s -= l[r * w + (k + b - r)] * l[c * w + (k + b - c)];
+                }
+                if c == r {
+                    if s.is_nan() || s <= 0.0 {
+                        return Err((order[r], s));
+                    }
+                    if s < smallest.1 {
+                        smallest = (order[r], s);
+                    }
+                    l[r * w + b] = s.sqrt();
+                } else {
+                    l[r * w + (c + b - r)] = s / l[c * w + b];
+                }
+            }
+        }
+        Ok(smallest)
+    }
+
     /// The block of the rows and columns `dofs` (in that order), dense.
     pub fn restricted(&self, dofs: &[usize]) -> Matrix {
         let mut at = vec![usize::MAX; self.n()];
@@ -176,5 +255,42 @@ mod tests {
         assert_eq!(b.restricted(&[2, 0]).dense(), &[2.0, 0.0, 0.0, 2.0][..]);
         assert_eq!(b.restricted(&[1, 2]).dense(), &[2.0, -1.0, -1.0, 2.0][..]);
         assert_eq!(Matrix::zeros(2).dense(), &[0.0; 4][..]);
+    }
+
+    /// The second-difference matrix `tridiag(-1, 2, -1)` of size `n`, shifted by `-s I`, in
+    /// a scrambled dof order (so that the reverse Cuthill-McKee order matters).
+    fn shifted_laplacian(n: usize, s: f64) -> Matrix {
+        let p = |i: usize| (i * 7) % n;
+        let mut e = std::collections::BTreeMap::new();
+        for i in 0..n {
+            e.insert((p(i), p(i)), 2.0 - s);
+            if i + 1 < n {
+                e.insert((p(i), p(i + 1)), -1.0);
+                e.insert((p(i + 1), p(i)), -1.0);
+            }
+        }
+        Matrix::from_entries(n, e)
+    }
+
+    /// Positive definite exactly below the smallest eigenvalue `2 - 2 cos(pi / (n + 1))`.
+    #[test]
+    fn cholesky_pivots_tell_definiteness_at_the_closed_form_eigenvalue() {
+        let n = 50;
+        let lmin = 2.0 - 2.0 * (std::f64::consts::PI / (n as f64 + 1.0)).cos();
+        let below = shifted_laplacian(n, lmin * (1.0 - 1e-6));
+        let above = shifted_laplacian(n, lmin * (1.0 + 1e-6));
+        let (_, d) = below
+            .cholesky_pivots()
+            .expect("positive definite below lambda_min");
+        assert!(d > 0.0 && d < 1e-3, "{d}");
+        assert!(above.cholesky_pivots().is_err());
+        assert!(below.asymmetry(0.0).is_none());
+    }
+
+    #[test]
+    fn asymmetry_finds_the_largest_difference() {
+        let m = Matrix::from_dense(vec![1.0, 2.0, 0.0, 2.5, 1.0, 3.0, 0.0, 1.0, 1.0]);
+        assert_eq!(m.asymmetry(1e-12), Some(((1, 2), 2.0)));
+        assert_eq!(m.max_abs(), 3.0);
     }
 }

@@ -8,6 +8,7 @@ pub mod duffing;
 pub mod file;
 pub mod general;
 pub mod matrix;
+pub mod matrix_market;
 
 pub use bearing::{Bearing, BearingParams};
 pub use chain::Chain;
