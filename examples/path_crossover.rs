@@ -1,5 +1,5 @@
 //! The timings behind the switch between the dense and the large-model path
-//! (`xtask::jobs::solve::large_path`, the README's table under "Large models"): the same
+//! (`hbcont::jobs::solve::large_path`, the README's table under "Large models"): the same
 //! diagram of a chain of masses (480..1000 rad/s, periods 1 and 2, converged preset) on the
 //! dense balance with the full monodromy matrix and on the condensed balance with the leading
 //! multipliers by Arnoldi. Run with

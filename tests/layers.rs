@@ -43,24 +43,50 @@ fn sources(dir: &Path, out: &mut Vec<(String, String)>) {
 
 #[test]
 fn crates_depend_only_downwards() {
-    let ours = ["hb-core", "floquet", "cont", "sim", "xtask", "hbcont-py"];
-    let allowed: [(&str, &[&str]); 6] = [
+    let ours = [
+        "hb-core",
+        "floquet",
+        "cont",
+        "sim",
+        "hbcont",
+        "xtask",
+        "hbcont-py",
+    ];
+    let allowed: [(&str, &[&str]); 7] = [
         ("crates/hb-core", &[]),
         ("crates/floquet", &[]),
         ("crates/cont", &["hb-core", "floquet"]),
         ("crates/sim", &["hb-core"]),
-        ("xtask", &["hb-core", "floquet", "cont", "sim"]),
-        ("crates/hbcont-py", &["xtask", "hb-core", "cont", "sim"]),
+        ("crates/hbcont", &["hb-core", "floquet", "cont", "sim"]),
+        ("xtask", &["hbcont", "hb-core", "floquet", "cont", "sim"]),
+        ("crates/hbcont-py", &["hbcont", "hb-core", "cont", "sim"]),
     ];
     for (krate, may) in allowed {
         for d in dependencies(krate) {
             if ours.contains(&d.as_str()) {
                 assert!(may.contains(&d.as_str()), "{krate} must not depend on {d}");
             }
-            if krate.starts_with("crates/") && krate != "crates/hbcont-py" {
+            // The application layer (`crates/hbcont`) still reports through anyhow, like the
+            // binaries it serves; its own typed error is still to come.
+            if krate.starts_with("crates/")
+                && krate != "crates/hbcont-py"
+                && krate != "crates/hbcont"
+            {
                 assert_ne!(d, "anyhow", "{krate}: library crates return typed errors");
             }
         }
+    }
+}
+
+/// What only a repository tool needs (the JSON Schema validator) stays out of the application
+/// layer and the Python extension.
+#[test]
+fn tool_dependencies_stay_in_xtask() {
+    for krate in ["crates/hbcont", "crates/hbcont-py"] {
+        assert!(
+            !dependencies(krate).iter().any(|d| d == "jsonschema"),
+            "{krate} must not depend on jsonschema"
+        );
     }
 }
 
@@ -90,8 +116,9 @@ fn library_crates_do_no_io() {
     }
 }
 
-/// The modules of `xtask` a module's code (tests aside) refers to through `crate::`.
-fn xtask_imports(text: &str) -> Vec<String> {
+/// The modules of the application layer a module's code (tests aside) refers to through
+/// `crate::`.
+fn crate_imports(text: &str) -> Vec<String> {
     let code = text.split("#[cfg(test)]").next().unwrap();
     let mut out = Vec::new();
     for (i, _) in code.match_indices("crate::") {
@@ -106,12 +133,12 @@ fn xtask_imports(text: &str) -> Vec<String> {
     out
 }
 
-/// The command line is layered commands -> jobs -> wire and plot: jobs compute typed results
+/// The application layer (`crates/hbcont`) is layered commands -> jobs -> wire and plot: jobs compute typed results
 /// and touch neither files nor the terminal; wire (JSON documents) and plot read the jobs'
 /// results; nothing below the commands imports a command, so there is no import cycle.
 #[test]
-fn xtask_is_layered() {
-    let src = root().join("xtask/src");
+fn the_application_layer_is_layered() {
+    let src = root().join("crates/hbcont/src");
     let allowed: [(&str, &[&str]); 4] = [
         ("jobs", &["jobs"]),
         ("wire", &["wire", "jobs"]),
@@ -131,7 +158,7 @@ fn xtask_is_layered() {
         }
         assert!(!files.is_empty(), "{module} has no sources");
         for (file, text) in &files {
-            for m in xtask_imports(text) {
+            for m in crate_imports(text) {
                 assert!(
                     may.contains(&m.as_str()),
                     "{file} must not import crate::{m}"

@@ -85,7 +85,7 @@ def _bar(progress: Progress, total: Optional[int] = None) -> tuple:
 
 
 def solve(model: Optional[Model] = None, *, omega: float, **options: Any) -> Orbit:
-    """One periodic orbit at the speed ``omega`` (``cargo xtask solve``): ``period`` (1 or 2),
+    """One periodic orbit at the speed ``omega`` (``hbcont solve``): ``period`` (1 or 2),
     ``preset`` (``"converged"`` or ``"paper"``), ``harmonics``, ``samples``,
     ``cage_multipliers``. Raises ``ConvergenceError`` when Newton fails (with its numbers)."""
     m = _model(model)
@@ -96,7 +96,7 @@ def solve(model: Optional[Model] = None, *, omega: float, **options: Any) -> Orb
 def branches(
     model: Optional[Model] = None, *, progress: Progress = None, **options: Any
 ) -> Diagram:
-    """The bifurcation diagram (``cargo xtask branches``): period-1 and period-2 branches,
+    """The bifurcation diagram (``hbcont branches``): period-1 and period-2 branches,
     stability at every point, fold, PD and NS points located. Options as the CLI's:
     ``omega_min``, ``omega_max``, ``param`` (a JSON pointer) with ``param_min``, ``param_max``
     and ``omega``, ``preset``, ``max_period``, ``cage_multipliers``, ``zones``,
@@ -123,7 +123,7 @@ def branches(
 
 
 def simulate(model: Optional[Model] = None, *, omega: float, **options: Any) -> Simulation:
-    """A time-domain run at ``omega`` (``cargo xtask simulate``): Poincare points, the class of
+    """A time-domain run at ``omega`` (``hbcont simulate``): Poincare points, the class of
     motion, the largest Lyapunov exponent with its error. Options: ``periods``,
     ``max_periods``, ``transient``, ``steps_per_period``, ``lyapunov_error``,
     ``lyapunov_relative``, ``max_transient``, ``max_motion_period``, ``spectrum``."""
@@ -133,7 +133,7 @@ def simulate(model: Optional[Model] = None, *, omega: float, **options: Any) -> 
 
 
 def sweep(model: Optional[Model] = None, *, progress: Progress = None, **options: Any) -> Sweep:
-    """The brute-force sweep up and down (``cargo xtask sweep``): ``omega_min``,
+    """The brute-force sweep up and down (``hbcont sweep``): ``omega_min``,
     ``omega_max``, ``step``, ``transient``, ``periods``, ``max_periods``, ...
     ``progress``: ``progress(done, total)`` per speed, or ``True`` for a tqdm bar."""
     m = _model(model)
@@ -154,7 +154,7 @@ def chart(
     progress: Progress = None,
     **options: Any,
 ) -> Chart:
-    """The design chart (``cargo xtask chart``): every fold and period-doubling point of the
+    """The design chart (``hbcont chart``): every fold and period-doubling point of the
     diagram at the model's value of ``param`` (a JSON pointer) followed as a curve in the
     (Omega, parameter) plane over ``param_min .. param_max``, with its turning points.
     Options: ``omega_min``, ``omega_max``, ``at`` (a list of values where every curve gets a

@@ -1,10 +1,5 @@
-//! The application layer of `hbcont`, shared by the command line (`cargo xtask`, `main.rs`) and
-//! the Python package (`crates/hbcont-py`): the commands' options and validation (`cmd`), the
-//! jobs with typed results (`jobs`), the JSON documents (`wire`), the plots and the files
-//! (`plot`, `io`). ARCHITECTURE.md has the layers.
+//! `cargo xtask`: what automates the repository (the test suite, the benchmark, the schema files,
+//! the convergence study, the generated example models). The commands a user runs live in the
+//! `hbcont` crate; `cargo xtask branches` and the others forward to them.
 
 pub mod cmd;
-pub mod io;
-pub mod jobs;
-pub mod plot;
-pub mod wire;

@@ -1,7 +1,8 @@
 //! `cargo xtask`: the command line of the workspace (see the README).
 
 use clap::{Parser, Subcommand};
-use xtask::cmd::{bench, branches, chart, convergence, model, schema, simulate, solve, test};
+use hbcont::cmd::{branches, chart, simulate, solve};
+use xtask::cmd::{bench, convergence, model, schema, test};
 
 /// Harmonic balance, continuation and Floquet stability of the ball-bearing rotor.
 #[derive(Debug, Parser)]

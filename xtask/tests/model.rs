@@ -216,7 +216,7 @@ fn solve_takes_the_large_model_path_above_ten_dofs() {
     assert_eq!(v["floquet"]["converged"], true);
     assert_eq!(v["stable"], true);
     assert!(v["multipliers"].as_array().unwrap().len() >= 4);
-    let model = xtask::io::read_model(&file).unwrap().model;
+    let model = hbcont::io::read_model(&file).unwrap().model;
     let disc = hb_core::Preset::Converged.discretisation(1);
     let mut hb = hb_core::HarmonicBalance::new(model.clone(), 1, disc).unwrap();
     let lay = hb.layout();
@@ -341,7 +341,7 @@ fn branches_take_the_large_model_path_above_ten_dofs() {
     let branches = d["branches"].as_array().unwrap();
     assert_eq!(branches.len(), 2);
     assert_eq!(branches[1]["parent"], "pd-1");
-    let model = xtask::io::read_model(&file).unwrap().model;
+    let model = hbcont::io::read_model(&file).unwrap().model;
     for (name, period) in [("p1", 1), ("p2-a", 2)] {
         let b = read(&out.join(format!("{name}.json")));
         let disc = hb_core::Preset::Converged.discretisation(period);

@@ -1,5 +1,5 @@
 //! `hbcont._hbcont`: the Python extension module. It runs the command line's own jobs
-//! (`xtask::cmd`) on options parsed by the command line's own parser, so that the documents it
+//! (`hbcont::cmd`) on options parsed by the command line's own parser, so that the documents it
 //! returns are the files the CLI writes, byte for byte, and a bad option gets the CLI's message.
 //! The pure-Python package (`python/hbcont`) turns them into result objects with numpy arrays.
 //!
@@ -8,12 +8,12 @@
 use std::path::{Path, PathBuf};
 
 use clap::Parser;
+use hbcont::cmd::branches::BranchesArgs;
+use hbcont::cmd::simulate::{SimulateArgs, SweepArgs};
+use hbcont::cmd::solve::SolveArgs;
+use hbcont::io::{model_from_text, read_model, Loaded};
 use pyo3::exceptions::{PyOSError, PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
-use xtask::cmd::branches::BranchesArgs;
-use xtask::cmd::simulate::{SimulateArgs, SweepArgs};
-use xtask::cmd::solve::SolveArgs;
-use xtask::io::{model_from_text, read_model, Loaded};
 
 #[derive(Parser)]
 #[command(name = "branches")]
@@ -26,7 +26,7 @@ struct Branches {
 #[command(name = "chart")]
 struct Chart {
     #[command(flatten)]
-    args: xtask::cmd::chart::ChartArgs,
+    args: hbcont::cmd::chart::ChartArgs,
 }
 
 #[derive(Parser)]
@@ -171,7 +171,7 @@ fn run(
                 if let Some(l) = label {
                     args.config = PathBuf::from(l);
                 }
-                let out = xtask::cmd::branches::outputs(&args, loaded, &mut |id, w| {
+                let out = hbcont::cmd::branches::outputs(&args, loaded, &mut |id, w| {
                     report(&progress, (id.to_string(), w))
                 })?;
                 Ok(out
@@ -193,13 +193,13 @@ fn run(
                 if let Some(l) = label {
                     args.config = PathBuf::from(l);
                 }
-                let req = xtask::cmd::chart::request(&args, loaded)?;
-                let c = xtask::jobs::chart::chart(req, &mut |id, p, w| {
+                let req = hbcont::cmd::chart::request(&args, loaded)?;
+                let c = hbcont::jobs::chart::chart(req, &mut |id, p, w| {
                     report(&progress, (id.to_string(), p, w))
                 })?;
                 Ok(vec![(
                     "chart.json".to_string(),
-                    text(xtask::cmd::chart::document(&args, &c)?),
+                    text(hbcont::cmd::chart::document(&args, &c)?),
                 )])
             })
             .map_err(to_py)
@@ -208,8 +208,8 @@ fn run(
             let args = parse::<Solve>(command, &argv)?.args;
             py.detach(|| {
                 let loaded = load(model, &args.config)?;
-                let preset = xtask::cmd::solve::check(&args, &loaded)?;
-                let s = xtask::cmd::solve::solution(&args, loaded.model, preset)?;
+                let preset = hbcont::cmd::solve::check(&args, &loaded)?;
+                let s = hbcont::cmd::solve::solution(&args, loaded.model, preset)?;
                 Ok(vec![("point.json".to_string(), s.json()?)])
             })
             .map_err(to_py)
@@ -218,11 +218,11 @@ fn run(
             let args = parse::<Simulate>(command, &argv)?.args;
             py.detach(|| {
                 let loaded = load(model, &args.config)?;
-                xtask::cmd::simulate::check_args(&args, &loaded)?;
-                let s = xtask::cmd::simulate::simulation(&args, &loaded.model)?;
+                hbcont::cmd::simulate::check_args(&args, &loaded)?;
+                let s = hbcont::cmd::simulate::simulation(&args, &loaded.model)?;
                 Ok(vec![(
                     "simulation.json".to_string(),
-                    text(xtask::io::to_json(&s.json)?),
+                    text(hbcont::io::to_json(&s.json)?),
                 )])
             })
             .map_err(to_py)
@@ -231,17 +231,17 @@ fn run(
             let args = parse::<Sweep>(command, &argv)?.args;
             py.detach(|| {
                 let loaded = load(model, &args.config)?;
-                let up = xtask::cmd::simulate::check_sweep(&args, &loaded.model)?;
+                let up = hbcont::cmd::simulate::check_sweep(&args, &loaded.model)?;
                 let total = 2 * up.len();
                 let done = std::sync::atomic::AtomicUsize::new(0);
                 let step = || {
                     let k = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
                     report(&progress, (k, total));
                 };
-                let s = xtask::cmd::simulate::sweep_of(&args, &loaded.model, up, &step)?;
+                let s = hbcont::cmd::simulate::sweep_of(&args, &loaded.model, up, &step)?;
                 Ok(vec![(
                     "sweep.json".to_string(),
-                    text(xtask::io::to_json(&s.json)?),
+                    text(hbcont::io::to_json(&s.json)?),
                 )])
             })
             .map_err(to_py)
@@ -272,6 +272,6 @@ fn _hbcont(m: &Bound<'_, PyModule>) -> PyResult<()> {
         "DEFAULT_MODEL",
         include_str!("../../../data/bearing.json").to_string(),
     )?;
-    m.add("DEFAULT_MODEL_LABEL", xtask::io::DEFAULT_CONFIG)?;
+    m.add("DEFAULT_MODEL_LABEL", hbcont::io::DEFAULT_CONFIG)?;
     Ok(())
 }

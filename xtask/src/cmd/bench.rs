@@ -5,7 +5,7 @@ use std::time::Instant;
 
 use anyhow::Result;
 
-use super::branches::{computed, write_outputs, BranchesArgs};
+use hbcont::cmd::branches::{computed, write_outputs, BranchesArgs};
 
 /// Options of `bench`.
 #[derive(Debug, clap::Args)]
@@ -28,14 +28,14 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     for i in 0..args.runs.max(1) {
         let b = BranchesArgs {
             out: args.out.clone(),
-            ..BranchesArgs::defaults(crate::io::DEFAULT_CONFIG.into())
+            ..BranchesArgs::defaults(hbcont::io::DEFAULT_CONFIG.into())
         };
         let t0 = Instant::now();
-        let staging = crate::io::Staging::claim(&b.out, std::slice::from_ref(&b.config))?;
+        let staging = hbcont::io::Staging::claim(&b.out, std::slice::from_ref(&b.config))?;
         let (c, plot_dof) = computed(&b, &mut |_, _| {})?;
         let tc = t0.elapsed();
         let t1 = Instant::now();
-        let zones = super::branches::zones_of(&b, &c)?;
+        let zones = hbcont::cmd::branches::zones_of(&b, &c)?;
         write_outputs(&b, &c, plot_dof, &zones, staging)?;
         let tw = t1.elapsed();
         let t = c.diagram.timings;

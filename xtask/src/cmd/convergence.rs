@@ -15,7 +15,7 @@ use hb_core::newton;
 use hb_core::{Aft, Discretisation, HarmonicBalance};
 use nalgebra::DMatrix;
 
-use crate::io::{read_model, Staging};
+use hbcont::io::{read_model, Staging};
 
 /// Options of `convergence`.
 #[derive(Debug, clap::Args)]
@@ -24,7 +24,7 @@ pub struct ConvergenceArgs {
     #[arg(long, default_value_t = 500.0, allow_negative_numbers = true)]
     pub omega: f64,
     /// Model file (`--config` is the old name).
-    #[arg(long = "model", alias = "config", default_value = crate::io::DEFAULT_CONFIG)]
+    #[arg(long = "model", alias = "config", default_value = hbcont::io::DEFAULT_CONFIG)]
     pub config: PathBuf,
     /// The error-against-cost study of both AFTs instead of the table of H and N.
     #[arg(long)]
@@ -206,7 +206,7 @@ pub fn run(args: &ConvergenceArgs) -> Result<()> {
                 (label.to_string(), pts)
             })
             .collect();
-            crate::plot::cost_plot(&mut staging, &series, args.omega)?;
+            hbcont::plot::cost_plot(&mut staging, &series, args.omega)?;
             staging.commit()?;
         }
         return Ok(());

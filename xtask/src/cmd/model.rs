@@ -8,7 +8,7 @@ use anyhow::{bail, Result};
 
 use hb_core::models::Chain;
 
-use crate::io::Staging;
+use hbcont::io::Staging;
 
 /// Options of `model`.
 #[derive(Debug, clap::Args)]

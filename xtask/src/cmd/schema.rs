@@ -10,8 +10,8 @@ use anyhow::{bail, Context, Result};
 use schemars::{generate::SchemaSettings, JsonSchema};
 use serde_json::Value;
 
-use crate::io::{to_json, write_file};
-use crate::wire::{BranchJson, ChartJson, DiagramJson, PointJson};
+use hbcont::io::{to_json, write_file};
+use hbcont::wire::{BranchJson, ChartJson, DiagramJson, PointJson};
 
 /// Options of `schema`.
 #[derive(Debug, clap::Args)]
@@ -123,7 +123,7 @@ pub fn validate_outputs(dir: &Path) -> Result<usize> {
     for e in std::fs::read_dir(dir).with_context(|| format!("cannot read `{}`", dir.display()))? {
         let name = e?.file_name().to_string_lossy().into_owned();
         let plot = name.ends_with(".svg") || name.ends_with(".png");
-        if !(listed.contains(&name) || plot || name == crate::io::MARKER) {
+        if !(listed.contains(&name) || plot || name == hbcont::io::MARKER) {
             errors.push(format!(
                 "{name}: not part of the diagram (a stale file of another run or a leftover temporary)"
             ));

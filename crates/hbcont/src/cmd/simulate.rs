@@ -1,4 +1,4 @@
-//! `cargo xtask simulate` (one speed in the time domain) and `cargo xtask sweep` (the
+//! `hbcont simulate` (one speed in the time domain) and `hbcont sweep` (the
 //! brute-force bifurcation diagram and the largest-Lyapunov curve, swept up and down).
 
 use std::path::PathBuf;

@@ -11,15 +11,25 @@ use hb_core::models::file::{inline_files, model_from_value};
 pub use crate::jobs::model::Loaded;
 use serde_json::Value;
 
-/// The default model file, relative to the workspace root.
+/// The default model file, relative to the workspace root: read from there when it exists
+/// (in the repository), else the built-in copy [`DEFAULT_MODEL`] is used under this name.
 pub const DEFAULT_CONFIG: &str = "data/bearing.json";
 
-/// Reads and validates a model file (`hbcont.model`) or a six-field bearing file.
+/// The default model, the published benchmark bearing (`data/bearing.json`), built in, so
+/// that every command runs from any directory.
+pub const DEFAULT_MODEL: &str = include_str!("../../../data/bearing.json");
+
+/// Reads and validates a model file (`hbcont.model`) or a six-field bearing file; the default
+/// path [`DEFAULT_CONFIG`], where no such file exists, is the built-in default bearing.
 ///
 /// # Errors
 /// Unreadable file, malformed JSON (with line and column), or any model error, naming the
 /// JSON pointer of the field and what is allowed.
 pub fn read_model(path: &Path) -> Result<Loaded> {
+    if path == Path::new(DEFAULT_CONFIG) && std::fs::symlink_metadata(path).is_err() {
+        log::info!("model: the built-in default bearing (`{DEFAULT_CONFIG}`)");
+        return model_from_text(DEFAULT_MODEL, Path::new(""), DEFAULT_CONFIG);
+    }
     let text = std::fs::read_to_string(path)
         .with_context(|| format!("cannot read config `{}`", path.display()))?;
     let base = path.parent().map(Path::to_path_buf).unwrap_or_default();

@@ -1,4 +1,4 @@
-//! `cargo xtask branches`: the period-1 / period-2 branch diagram as JSON files and plots.
+//! `hbcont branches`: the period-1 / period-2 branch diagram as JSON files and plots.
 
 use std::path::PathBuf;
 use std::time::Instant;

@@ -1,4 +1,4 @@
-//! `cargo xtask solve`: one periodic orbit at one Omega.
+//! `hbcont solve`: one periodic orbit at one Omega.
 
 use std::path::PathBuf;
 

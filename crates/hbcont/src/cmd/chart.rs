@@ -1,4 +1,4 @@
-//! `cargo xtask chart`: the design chart, fold and period-doubling curves in the (Omega,
+//! `hbcont chart`: the design chart, fold and period-doubling curves in the (Omega,
 //! parameter) plane with their turning points.
 
 use std::path::PathBuf;

@@ -1,0 +1,10 @@
+//! The application layer of `hbcont`, shared by the `hbcont` command (`main.rs`), `cargo xtask`
+//! and the Python package (`crates/hbcont-py`): the commands' options and validation (`cmd`),
+//! the jobs with typed results (`jobs`), the JSON documents (`wire`), the plots and the files
+//! (`plot`, `io`; the default bearing is built in). ARCHITECTURE.md has the layers.
+
+pub mod cmd;
+pub mod io;
+pub mod jobs;
+pub mod plot;
+pub mod wire;
