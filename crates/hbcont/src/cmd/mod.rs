@@ -5,6 +5,37 @@ pub mod chart;
 pub mod simulate;
 pub mod solve;
 
+/// The commands of `hbcont` (also `cargo xtask`'s, which flattens them in).
+#[derive(Debug, clap::Subcommand)]
+pub enum Command {
+    /// The main job: period-1 and period-2 branches, stability and special points.
+    Branches(branches::BranchesArgs),
+    /// One periodic orbit at one Omega.
+    Solve(solve::SolveArgs),
+    /// The design chart: fold and period-doubling curves in the (Omega, parameter) plane.
+    Chart(chart::ChartArgs),
+    /// Time-domain integration at one speed: Poincare points, kind of motion, largest Lyapunov exponent.
+    Simulate(simulate::SimulateArgs),
+    /// Brute-force bifurcation diagram and Lyapunov curve, swept up and down (in parallel).
+    Sweep(simulate::SweepArgs),
+}
+
+impl Command {
+    /// Runs the command.
+    ///
+    /// # Errors
+    /// The command's.
+    pub fn run(&self) -> Result<()> {
+        match self {
+            Self::Branches(a) => branches::run(a),
+            Self::Chart(a) => chart::run(a),
+            Self::Solve(a) => solve::run(a),
+            Self::Simulate(a) => simulate::run(a),
+            Self::Sweep(a) => simulate::run_sweep(a),
+        }
+    }
+}
+
 use anyhow::{bail, Result};
 
 /// The share of the available memory a job may plan to use.
