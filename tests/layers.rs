@@ -59,7 +59,7 @@ fn crates_depend_only_downwards() {
         ("crates/sim", &["hb-core"]),
         ("crates/hbcont", &["hb-core", "floquet", "cont", "sim"]),
         ("xtask", &["hbcont", "hb-core", "floquet", "cont", "sim"]),
-        ("crates/hbcont-py", &["hbcont", "hb-core", "cont", "sim"]),
+        ("crates/hbcont-py", &["hbcont"]),
     ];
     for (krate, may) in allowed {
         for d in dependencies(krate) {
@@ -139,11 +139,13 @@ fn crate_imports(text: &str) -> Vec<String> {
 #[test]
 fn the_application_layer_is_layered() {
     let src = root().join("crates/hbcont/src");
-    let allowed: [(&str, &[&str]); 4] = [
-        ("jobs", &["jobs"]),
-        ("wire", &["wire", "jobs"]),
-        ("plot.rs", &["jobs", "io"]),
-        ("io.rs", &["jobs"]),
+    // `error` is the leaf every module reports through.
+    let allowed: [(&str, &[&str]); 5] = [
+        ("error.rs", &["error"]),
+        ("jobs", &["jobs", "error"]),
+        ("wire", &["wire", "jobs", "error"]),
+        ("plot.rs", &["jobs", "io", "error"]),
+        ("io.rs", &["jobs", "error"]),
     ];
     for (module, may) in allowed {
         let path = src.join(module);

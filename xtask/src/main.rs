@@ -15,7 +15,7 @@ struct Cli {
 enum Command {
     /// The commands of `hbcont`.
     #[command(flatten)]
-    Hbcont(hbcont::cmd::Command),
+    Hbcont(Box<hbcont::cmd::Command>),
     /// End-to-end timing of the default `branches` job (repeated).
     Bench(bench::BenchArgs),
     /// Write (or check) the JSON Schema files of the outputs, or validate an output folder.
@@ -33,7 +33,7 @@ fn main() {
     env_logger::Builder::from_env(env_logger::Env::default().default_filter_or("warn")).init();
     let cli = Cli::parse();
     let result = match &cli.command {
-        Command::Hbcont(c) => c.run(),
+        Command::Hbcont(c) => c.run().map_err(anyhow::Error::from),
         Command::Bench(a) => bench::run(a),
         Command::Convergence(a) => convergence::run(a),
         Command::Model(a) => model::run(a),

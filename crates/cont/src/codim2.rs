@@ -839,10 +839,7 @@ const MULTIPLIER_NOISE: f64 = 1e-10;
 /// same. `None` without multipliers.
 fn pd_test(values: &[nalgebra::Complex<f64>]) -> Option<(f64, [nalgebra::Complex<f64>; 2])> {
     let pair = nearest_two(values, -1.0)?;
-    let det = values
-        .iter()
-        .fold(nalgebra::Complex::new(1.0, 0.0), |acc, m| acc * (m + 1.0));
-    Some((det.re, pair))
+    Some((crate::branches::det_m_plus_i(values), pair))
 }
 
 /// The two multipliers nearest `target` (the nearer first; a complex one's conjugate second),
@@ -1512,30 +1509,22 @@ fn across_kink<S: System + Clone>(
     for k in dips {
         // Golden section for the extremum of psi towards zero on the two intervals round it.
         let sign = samples[k].1.signum();
-        let (mut lo, mut hi) = (samples[k].0 - step, samples[k].0 + step);
-        let g = 0.5 * (5f64.sqrt() - 1.0);
-        let (mut x1, mut x2) = (hi - g * (hi - lo), lo + g * (hi - lo));
-        let (mut f1, mut f2) = (sign * psi(x1), sign * psi(x2));
-        let mut found = Vec::new();
-        for _ in 0..40 {
-            if !(f1.is_finite() && f2.is_finite()) || f1 < 0.0 || f2 < 0.0 {
-                break;
-            }
-            if radius * (hi - lo) < 1e-9 {
-                break;
-            }
-            if f1 < f2 {
-                (hi, x2, f2) = (x2, x1, f1);
-                x1 = hi - g * (hi - lo);
-                f1 = sign * psi(x1);
-            } else {
-                (lo, x1, f1) = (x1, x2, f2);
-                x2 = lo + g * (hi - lo);
-                f2 = sign * psi(x2);
-            }
-        }
-        found.push((x1, sign * f1));
-        found.push((x2, sign * f2));
+        // The minimum of sign psi is the maximum of its negative (negation is exact), until
+        // it crosses zero, turns non-finite or reaches the resolution (checked before every
+        // step).
+        let bracket = (samples[k].0 - step, samples[k].0 + step);
+        let [(x1, f1), (x2, f2)] = crate::roots::golden_max(
+            |t| -(sign * psi(t)),
+            bracket,
+            40,
+            |_, lo, hi, f1, f2| {
+                !(f1.is_finite() && f2.is_finite())
+                    || f1 > 0.0
+                    || f2 > 0.0
+                    || radius * (hi - lo) < 1e-9
+            },
+        );
+        let found = [(x1, -sign * f1), (x2, -sign * f2)];
         samples.extend(
             found
                 .into_iter()

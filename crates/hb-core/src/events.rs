@@ -216,26 +216,15 @@ fn roots_into(
         if top + (sb - sa.min(sc)) < 0.0 {
             continue;
         }
-        let (mut lo, mut hi) = ((i - 1) as f64 * dt, (i + 1) as f64 * dt);
-        let r = 0.5 * (5f64.sqrt() - 1.0);
-        let (mut x1, mut x2) = (hi - r * (hi - lo), lo + r * (hi - lo));
-        let (mut f1, mut f2) = (sign * value(x1, j), sign * value(x2, j));
-        for _ in 0..80 {
-            if f1 > f2 {
-                hi = x2;
-                (x2, f2) = (x1, f1);
-                x1 = hi - r * (hi - lo);
-                f1 = sign * value(x1, j);
-            } else {
-                lo = x1;
-                (x1, f1) = (x2, f2);
-                x2 = lo + r * (hi - lo);
-                f2 = sign * value(x2, j);
-            }
-            if f1.max(f2) > 0.0 || hi - lo <= 1e-13 * period {
-                break;
-            }
-        }
+        let bracket = ((i - 1) as f64 * dt, (i + 1) as f64 * dt);
+        // Until the excursion crosses zero or the bracket reaches round-off (checked after
+        // every step).
+        let [(x1, f1), (x2, f2)] = crate::roots::golden_max(
+            |t| sign * value(t, j),
+            bracket,
+            80,
+            |step, lo, hi, f1, f2| step > 0 && (f1.max(f2) > 0.0 || hi - lo <= 1e-13 * period),
+        );
         let (tm, fm) = if f1 > f2 { (x1, f1) } else { (x2, f2) };
         if fm > 0.0 {
             let gm = sign * fm;

@@ -211,33 +211,9 @@ impl Orbit {
     /// Golden-section refinement of `max sign q_dof` around the sample `ibest` of value `best`.
     fn refine(&self, dof: usize, sign: f64, best: f64, ibest: usize, dt: f64) -> f64 {
         let at = |t: f64| sign * self.position(dof, t);
-        // Golden-section search on the bracket around the best sample.
-        let (mut a, mut b) = ((ibest as f64 - 1.0) * dt, (ibest as f64 + 1.0) * dt);
-        let g = 0.5 * (5f64.sqrt() - 1.0);
-        let (mut x1, mut x2) = (b - g * (b - a), a + g * (b - a));
-        let (mut f1, mut f2) = (at(x1), at(x2));
-        for _ in 0..60 {
-            if f1 > f2 {
-                b = x2;
-                x2 = x1;
-                f2 = f1;
-                x1 = b - g * (b - a);
-                f1 = at(x1);
-            } else {
-                a = x1;
-                x1 = x2;
-                f1 = f2;
-                x2 = a + g * (b - a);
-                f2 = at(x2);
-            }
-        }
+        let bracket = ((ibest as f64 - 1.0) * dt, (ibest as f64 + 1.0) * dt);
+        let [(_, f1), (_, f2)] = crate::roots::golden_max(at, bracket, 60, |_, _, _, _, _| false);
         best.max(f1).max(f2)
-    }
-
-    /// The same orbit written on the doubled base: period `2 nu`, `2H` harmonics of
-    /// `omega_f / 2`, harmonic `k` moved to `2k`, odd harmonics zero (the embedding rule).
-    pub fn doubled(&self) -> Orbit {
-        self.repeated(2)
     }
 
     /// The same orbit seen as one of period `r nu`: `r H` harmonics of `omega_f / r`, harmonic

@@ -140,3 +140,69 @@ mod tests {
         assert_eq!(e.unwrap_err(), "no");
     }
 }
+
+/// The golden-section search for a maximum of `f` on `[lo, hi]`: before each of at most
+/// `steps` steps, `stop(step, lo, hi, f1, f2)` may end it; returns the two inner points with
+/// their values, `[(x1, f1), (x2, f2)]`, `x1 < x2`. Each step keeps the side of the larger
+/// value (`f1 > f2` keeps `[lo, x2]`; equal or unordered values keep `[x1, hi]`) and evaluates
+/// `f` once. Used for a signal's extremum between samples (the switching scan, an orbit's
+/// peak, a Floquet test function's dip towards zero on a curve).
+pub fn golden_max(
+    mut f: impl FnMut(f64) -> f64,
+    (mut lo, mut hi): (f64, f64),
+    steps: usize,
+    mut stop: impl FnMut(usize, f64, f64, f64, f64) -> bool,
+) -> [(f64, f64); 2] {
+    let g = 0.5 * (5f64.sqrt() - 1.0);
+    let (mut x1, mut x2) = (hi - g * (hi - lo), lo + g * (hi - lo));
+    let (mut f1, mut f2) = (f(x1), f(x2));
+    for step in 0..steps {
+        if stop(step, lo, hi, f1, f2) {
+            break;
+        }
+        if f1 > f2 {
+            hi = x2;
+            (x2, f2) = (x1, f1);
+            x1 = hi - g * (hi - lo);
+            f1 = f(x1);
+        } else {
+            lo = x1;
+            (x1, f1) = (x2, f2);
+            x2 = lo + g * (hi - lo);
+            f2 = f(x2);
+        }
+    }
+    [(x1, f1), (x2, f2)]
+}
+
+#[cfg(test)]
+mod golden_tests {
+    use super::golden_max;
+
+    /// Converges on the closed-form maximum of a parabola, at the golden ratio's rate.
+    #[test]
+    fn finds_a_parabola_top() {
+        let [(x1, _), (x2, f2)] = golden_max(
+            |x| -(x - 0.3) * (x - 0.3),
+            (0.0, 1.0),
+            60,
+            |_, _, _, _, _| false,
+        );
+        assert!(
+            (x1 - 0.3).abs() < 1e-8 && (x2 - 0.3).abs() < 1e-8,
+            "{x1} {x2}"
+        );
+        assert!(f2 <= 0.0 && f2 > -1e-15);
+        let mut evaluations = 0;
+        golden_max(
+            |x| {
+                evaluations += 1;
+                x
+            },
+            (0.0, 1.0),
+            10,
+            |step, _, _, _, _| step == 4,
+        );
+        assert_eq!(evaluations, 2 + 4);
+    }
+}

@@ -11,6 +11,7 @@ use clap::Parser;
 use hbcont::cmd::branches::BranchesArgs;
 use hbcont::cmd::simulate::{SimulateArgs, SweepArgs};
 use hbcont::cmd::solve::SolveArgs;
+use hbcont::error::{Error, Kind, Result};
 use hbcont::io::{model_from_text, read_model, Loaded};
 use pyo3::exceptions::{PyOSError, PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
@@ -50,41 +51,13 @@ struct Sweep {
     args: SweepArgs,
 }
 
-/// Whether an error is a failure of the numerics (rather than bad input).
-fn is_convergence(e: &anyhow::Error) -> bool {
-    e.chain().any(|c| {
-        if let Some(h) = c.downcast_ref::<hb_core::HbError>() {
-            return matches!(
-                h,
-                hb_core::HbError::NewtonDiverged { .. }
-                    | hb_core::HbError::SingularJacobian { .. }
-                    | hb_core::HbError::NonFinite { .. }
-            );
-        }
-        if let Some(c) = c.downcast_ref::<cont::ContError>() {
-            return match c {
-                cont::ContError::Hb(h) => !matches!(
-                    h,
-                    hb_core::HbError::InvalidParameter { .. } | hb_core::HbError::ModelFile { .. }
-                ),
-                cont::ContError::InvalidSetting { .. } => false,
-                _ => true,
-            };
-        }
-        if let Some(s) = c.downcast_ref::<sim::SimError>() {
-            return !matches!(s, sim::SimError::InvalidParameter { .. });
-        }
-        false
-    })
-}
-
-/// The Python exception of an error, with the CLI's message (`{:#}`: the whole chain). A
-/// numerical failure is `hbcont.ConvergenceError`, a plain Python class (so it pickles to and
-/// from worker processes).
-fn to_py(e: anyhow::Error) -> PyErr {
-    let message = format!("{e:#}");
-    if is_convergence(&e) {
-        Python::attach(|py| {
+/// The Python exception of an error, by its kind, with the CLI's message: a numerical failure
+/// is `hbcont.ConvergenceError`, a plain Python class (so it pickles to and from worker
+/// processes); bad input `ValueError`; a file that cannot be read or written `OSError`.
+fn to_py(e: Error) -> PyErr {
+    let message = e.message().to_string();
+    match e.kind() {
+        Kind::Numerics => Python::attach(|py| {
             match py
                 .import("hbcont._errors")
                 .and_then(|m| m.getattr("ConvergenceError"))
@@ -92,11 +65,9 @@ fn to_py(e: anyhow::Error) -> PyErr {
                 Ok(class) => PyErr::from_type(class.cast_into().expect("a class"), message),
                 Err(_) => PyRuntimeError::new_err(message),
             }
-        })
-    } else if e.chain().any(|c| c.is::<std::io::Error>()) && !message.contains("model `") {
-        PyOSError::new_err(message)
-    } else {
-        PyValueError::new_err(message)
+        }),
+        Kind::Io => PyOSError::new_err(message),
+        Kind::Input => PyValueError::new_err(message),
     }
 }
 
@@ -118,7 +89,7 @@ fn parse<T: Parser>(command: &str, argv: &[String]) -> PyResult<T> {
 
 /// The model: from `(text, base folder, label)` when given in memory, else the file at
 /// `config` as the CLI reads it.
-fn load(model: Option<(String, String, String)>, config: &Path) -> anyhow::Result<Loaded> {
+fn load(model: Option<(String, String, String)>, config: &Path) -> Result<Loaded> {
     match model {
         Some((text, base, label)) => model_from_text(&text, Path::new(&base), &label),
         None => read_model(config),
@@ -268,10 +239,7 @@ fn _hbcont(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     // The default bearing of the command line (`data/bearing.json`), for runs outside the
     // workspace: the same model under the same name, so the same files.
-    m.add(
-        "DEFAULT_MODEL",
-        include_str!("../../../data/bearing.json").to_string(),
-    )?;
+    m.add("DEFAULT_MODEL", hbcont::io::DEFAULT_MODEL)?;
     m.add("DEFAULT_MODEL_LABEL", hbcont::io::DEFAULT_CONFIG)?;
     Ok(())
 }

@@ -5,7 +5,7 @@ use std::fs::File;
 use std::path::{Component, Path, PathBuf};
 use std::sync::Mutex;
 
-use anyhow::{bail, Context, Result};
+use crate::error::{bail, Context, Result};
 use hb_core::models::file::{inline_files, model_from_value};
 
 pub use crate::jobs::model::Loaded;
@@ -54,7 +54,8 @@ pub fn model_from_text(text: &str, base: &Path, label: &str) -> Result<Loaded> {
         }
         Ok(text)
     };
-    let wrap = |e: hb_core::HbError| anyhow::anyhow!("model `{label}`: {e}");
+    let wrap =
+        |e: hb_core::HbError| crate::error::Error::from(e).context(format!("model `{label}`"));
     let mut value: Value = serde_json::from_str(text)
         .map_err(|_| wrap(hb_core::models::file::model_from_str(text, &read).unwrap_err()))?;
     // The model from the file as written (Matrix Market errors name the file and its line),
@@ -338,7 +339,7 @@ impl Staging {
                     .expect("a flush does not panic")
                     .with_context(|| format!("cannot flush `{}`", p.display()))?;
             }
-            Ok::<(), anyhow::Error>(())
+            Ok::<(), crate::error::Error>(())
         })?;
         sync_dir(&self.staging)?;
         fault("staged");

@@ -11,7 +11,7 @@
 use std::path::Path;
 use std::sync::Once;
 
-use anyhow::{anyhow, Result};
+use crate::error::Result;
 use hb_core::Orbit;
 use plotters::coord::Shift;
 use plotters::prelude::*;
@@ -21,6 +21,13 @@ use crate::io::Staging;
 use crate::jobs::branches::Computed;
 use crate::jobs::simulate::Sweep;
 use crate::jobs::zones::Zone;
+
+/// A failure to draw or to write a plot (an I/O error of the plotting backend).
+macro_rules! drawing {
+    ($($arg:tt)*) => {
+        $crate::error::Error::new($crate::error::Kind::Io, format!($($arg)*))
+    };
+}
 
 static FONT: Once = Once::new();
 
@@ -50,7 +57,7 @@ macro_rules! both {
             r?;
             $root
                 .present()
-                .map_err(|e| anyhow!("drawing {stem}.svg: {e}"))?;
+                .map_err(|e| drawing!("drawing {stem}.svg: {e}"))?;
         }
         staging.write(&dir.join(format!("{stem}.svg")), svg.as_bytes())?;
         let tmp = staging.temp_for(&dir.join(format!("{stem}.png")))?;
@@ -60,9 +67,9 @@ macro_rules! both {
             r?;
             $root
                 .present()
-                .map_err(|e| anyhow!("drawing {stem}.png: {e}"))?;
+                .map_err(|e| drawing!("drawing {stem}.png: {e}"))?;
         }
-        Ok::<(), anyhow::Error>(())
+        Ok::<(), crate::error::Error>(())
     }};
 }
 
@@ -77,7 +84,7 @@ macro_rules! mesh {
             .label_style(("sans-serif", 16))
             .axis_desc_style(("sans-serif", 18))
             .draw()
-            .map_err(|e| anyhow!("plot: {e:?}"))?
+            .map_err(|e| drawing!("plot: {e:?}"))?
     };
 }
 
@@ -91,7 +98,7 @@ macro_rules! legend {
             .label_font(("sans-serif", 15))
             .position(SeriesLabelPosition::UpperRight)
             .draw()
-            .map_err(|e| anyhow!("plot: {e:?}"))?
+            .map_err(|e| drawing!("plot: {e:?}"))?
     };
 }
 
@@ -365,7 +372,7 @@ fn draw_branches<DB: DrawingBackend>(
 where
     DB::ErrorType: 'static,
 {
-    let e = |e: DrawingAreaErrorKind<DB::ErrorType>| anyhow!("plot: {e:?}");
+    let e = |e: DrawingAreaErrorKind<DB::ErrorType>| drawing!("plot: {e:?}");
     root.fill(&WHITE).map_err(e)?;
     let mut chart = ChartBuilder::on(root)
         .caption(title, ("sans-serif", 24))
@@ -525,7 +532,7 @@ pub fn orbit_plots(staging: &mut Staging, orbit: &Orbit, names: &[String], si: b
         .collect();
     let title = format!("Period-{} orbit at Ω = {} rad/s", orbit.period, orbit.omega);
     both!(staging, dir, "orbit", |root| {
-        root.fill(&WHITE).map_err(|e| anyhow!("plot: {e:?}"))?;
+        root.fill(&WHITE).map_err(|e| drawing!("plot: {e:?}"))?;
         let (x0, x1) = pts
             .iter()
             .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| {
@@ -543,14 +550,14 @@ pub fn orbit_plots(staging: &mut Staging, orbit: &Orbit, names: &[String], si: b
             .x_label_area_size(50)
             .y_label_area_size(80)
             .build_cartesian_2d(x0 - px..x1 + px, y0 - py..y1 + py)
-            .map_err(|e| anyhow!("plot: {e:?}"))?;
+            .map_err(|e| drawing!("plot: {e:?}"))?;
         mesh!(chart, xlabel.as_str(), ylabel.as_str());
         chart
             .draw_series(LineSeries::new(pts.clone(), colour(0).stroke_width(2)))
-            .map_err(|e| anyhow!("plot: {e:?}"))?;
+            .map_err(|e| drawing!("plot: {e:?}"))?;
         chart
             .draw_series([Circle::new(pts[0], 5, colour(1).filled())])
-            .map_err(|e| anyhow!("plot: {e:?}"))?;
+            .map_err(|e| drawing!("plot: {e:?}"))?;
         Ok(())
     })?;
     let h = orbit.layout.harmonics;
@@ -576,7 +583,7 @@ pub fn orbit_plots(staging: &mut Staging, orbit: &Orbit, names: &[String], si: b
         orbit.omega_f()
     );
     both!(staging, dir, "spectrum", |root| {
-        root.fill(&WHITE).map_err(|e| anyhow!("plot: {e:?}"))?;
+        root.fill(&WHITE).map_err(|e| drawing!("plot: {e:?}"))?;
         let all = || amps.iter().flat_map(|a| a.1.iter().map(|p| p.1));
         let lo = all().fold(f64::INFINITY, f64::min);
         let hi = all().fold(f64::NEG_INFINITY, f64::max);
@@ -586,7 +593,7 @@ pub fn orbit_plots(staging: &mut Staging, orbit: &Orbit, names: &[String], si: b
             .x_label_area_size(50)
             .y_label_area_size(90)
             .build_cartesian_2d(0.0..(h as f64 + 1.0), (lo * 0.5..hi * 2.0).log_scale())
-            .map_err(|e| anyhow!("plot: {e:?}"))?;
+            .map_err(|e| drawing!("plot: {e:?}"))?;
         let unit = if si { "amplitude (m)" } else { "amplitude" };
         mesh!(chart, "harmonic k of ω_f", unit, &|v| format!("{v:.0e}"));
         for (i, (name, a)) in amps.iter().enumerate() {
@@ -596,7 +603,7 @@ pub fn orbit_plots(staging: &mut Staging, orbit: &Orbit, names: &[String], si: b
                     a.iter()
                         .map(|&(k, v)| Circle::new((k + 0.1 * i as f64, v), 4, col.filled())),
                 )
-                .map_err(|e| anyhow!("plot: {e:?}"))?
+                .map_err(|e| drawing!("plot: {e:?}"))?
                 .label(name.as_str())
                 .legend(move |(x, y)| Circle::new((x + 10, y), 4, col.filled()));
         }
@@ -623,7 +630,7 @@ pub fn cost_plot(
     let ((x0, x1), (y0, y1)) = (span(&|p| p.0), span(&|p| p.1));
     let title = format!("Error against cost at Ω = {omega} rad/s (period 1)");
     both!(staging, dir, "convergence", |root| {
-        root.fill(&WHITE).map_err(|e| anyhow!("plot: {e:?}"))?;
+        root.fill(&WHITE).map_err(|e| drawing!("plot: {e:?}"))?;
         let mut chart = ChartBuilder::on(&root)
             .caption(&title, ("sans-serif", 24))
             .margin(16)
@@ -633,7 +640,7 @@ pub fn cost_plot(
                 (x0 * 0.7..x1 * 1.4).log_scale(),
                 (y0 * 0.3..y1 * 3.0).log_scale(),
             )
-            .map_err(|e| anyhow!("plot: {e:?}"))?;
+            .map_err(|e| drawing!("plot: {e:?}"))?;
         mesh!(
             chart,
             "residual + Jacobian (µs)",
@@ -644,12 +651,12 @@ pub fn cost_plot(
             let col = colour(i);
             chart
                 .draw_series(LineSeries::new(pts.clone(), col.stroke_width(2)))
-                .map_err(|e| anyhow!("plot: {e:?}"))?
+                .map_err(|e| drawing!("plot: {e:?}"))?
                 .label(label.as_str())
                 .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], col));
             chart
                 .draw_series(pts.iter().map(|&p| Circle::new(p, 4, col.filled())))
-                .map_err(|e| anyhow!("plot: {e:?}"))?;
+                .map_err(|e| drawing!("plot: {e:?}"))?;
         }
         legend!(chart);
         Ok(())
@@ -727,7 +734,7 @@ pub fn simulation_plots(
         ),
     ] {
         both!(staging, dir, stem, |root| {
-            root.fill(&WHITE).map_err(|e| anyhow!("plot: {e:?}"))?;
+            root.fill(&WHITE).map_err(|e| drawing!("plot: {e:?}"))?;
             let xr = range_of(data.iter().map(|p| p.0));
             let yr = range_of(data.iter().map(|p| p.1));
             let mut chart = ChartBuilder::on(&root)
@@ -736,16 +743,16 @@ pub fn simulation_plots(
                 .x_label_area_size(50)
                 .y_label_area_size(80)
                 .build_cartesian_2d(xr.0..xr.1, yr.0..yr.1)
-                .map_err(|e| anyhow!("plot: {e:?}"))?;
+                .map_err(|e| drawing!("plot: {e:?}"))?;
             mesh!(chart, xl, yl);
             if line {
                 chart
                     .draw_series(LineSeries::new(data.clone(), colour(0).stroke_width(1)))
-                    .map_err(|e| anyhow!("plot: {e:?}"))?;
+                    .map_err(|e| drawing!("plot: {e:?}"))?;
             } else {
                 chart
                     .draw_series(data.iter().map(|&q| Circle::new(q, 3, colour(1).filled())))
-                    .map_err(|e| anyhow!("plot: {e:?}"))?;
+                    .map_err(|e| drawing!("plot: {e:?}"))?;
             }
             Ok(())
         })?;
@@ -756,7 +763,7 @@ pub fn simulation_plots(
         .map(|&(w, a)| (w / omega, a.max(1e-18)))
         .collect();
     both!(staging, dir, "spectrum", |root| {
-        root.fill(&WHITE).map_err(|e| anyhow!("plot: {e:?}"))?;
+        root.fill(&WHITE).map_err(|e| drawing!("plot: {e:?}"))?;
         let hi = spec.iter().map(|p| p.1).fold(1e-18, f64::max);
         let xmax = spec.last().map(|p| p.0).unwrap_or(1.0);
         let mut chart = ChartBuilder::on(&root)
@@ -768,7 +775,7 @@ pub fn simulation_plots(
             .x_label_area_size(50)
             .y_label_area_size(90)
             .build_cartesian_2d(0.0..xmax, (hi * 1e-9..hi * 2.0).log_scale())
-            .map_err(|e| anyhow!("plot: {e:?}"))?;
+            .map_err(|e| drawing!("plot: {e:?}"))?;
         mesh!(
             chart,
             "frequency / Ω (N_b = ball-passage frequency)",
@@ -780,7 +787,7 @@ pub fn simulation_plots(
                 spec.iter().map(|&(w, a)| (w, a.max(hi * 1e-9))),
                 colour(0).stroke_width(1),
             ))
-            .map_err(|e| anyhow!("plot: {e:?}"))?;
+            .map_err(|e| drawing!("plot: {e:?}"))?;
         Ok(())
     })?;
     Ok(())
@@ -821,7 +828,7 @@ pub fn sweep_plots(
             continue;
         }
         both!(staging, dir, stem, |root| {
-            root.fill(&WHITE).map_err(|e| anyhow!("plot: {e:?}"))?;
+            root.fill(&WHITE).map_err(|e| drawing!("plot: {e:?}"))?;
             let yr = range_of(
                 cu.iter()
                     .chain(&cd)
@@ -841,7 +848,7 @@ pub fn sweep_plots(
                 .x_label_area_size(50)
                 .y_label_area_size(80)
                 .build_cartesian_2d(xr.0..xr.1, yr.0..yr.1)
-                .map_err(|e| anyhow!("plot: {e:?}"))?;
+                .map_err(|e| drawing!("plot: {e:?}"))?;
             mesh!(
                 chart,
                 "cage speed Ω (rad/s)",
@@ -850,12 +857,12 @@ pub fn sweep_plots(
             let (c0, c1) = (colour(0), colour(1));
             chart
                 .draw_series(cu.iter().map(|&p| Circle::new(p, 1, c0.filled())))
-                .map_err(|e| anyhow!("plot: {e:?}"))?
+                .map_err(|e| drawing!("plot: {e:?}"))?
                 .label("sweep up")
                 .legend(move |(x, y)| Circle::new((x + 10, y), 3, c0.filled()));
             chart
                 .draw_series(cd.iter().map(|&p| Circle::new(p, 1, c1.filled())))
-                .map_err(|e| anyhow!("plot: {e:?}"))?
+                .map_err(|e| drawing!("plot: {e:?}"))?
                 .label("sweep down")
                 .legend(move |(x, y)| Circle::new((x + 10, y), 3, c1.filled()));
             if with_hb {
@@ -866,7 +873,7 @@ pub fn sweep_plots(
                             .filter(|p| p.2)
                             .map(|p| Circle::new((p.0, p.1), 3, BLACK.filled())),
                     )
-                    .map_err(|e| anyhow!("plot: {e:?}"))?
+                    .map_err(|e| drawing!("plot: {e:?}"))?
                     .label("HB, stable")
                     .legend(|(x, y)| Circle::new((x + 10, y), 3, BLACK.filled()));
                 chart
@@ -876,7 +883,7 @@ pub fn sweep_plots(
                             .filter(|p| !p.2)
                             .map(|p| Circle::new((p.0, p.1), 3, BLACK.stroke_width(1))),
                     )
-                    .map_err(|e| anyhow!("plot: {e:?}"))?
+                    .map_err(|e| drawing!("plot: {e:?}"))?
                     .label("HB, unstable")
                     .legend(|(x, y)| Circle::new((x + 10, y), 3, BLACK.stroke_width(1)));
             }
@@ -887,7 +894,7 @@ pub fn sweep_plots(
     let lu: Vec<(f64, f64)> = up.iter().map(|r| (r.0, r.2)).collect();
     let ld: Vec<(f64, f64)> = down.iter().map(|r| (r.0, r.2)).collect();
     both!(staging, dir, "lyapunov", |root| {
-        root.fill(&WHITE).map_err(|e| anyhow!("plot: {e:?}"))?;
+        root.fill(&WHITE).map_err(|e| drawing!("plot: {e:?}"))?;
         let yr = range_of(lu.iter().chain(&ld).map(|p| p.1).chain([0.0]));
         let mut chart = ChartBuilder::on(&root)
             .caption("Largest Lyapunov exponent", ("sans-serif", 22))
@@ -895,20 +902,20 @@ pub fn sweep_plots(
             .x_label_area_size(50)
             .y_label_area_size(80)
             .build_cartesian_2d(xr.0..xr.1, yr.0..yr.1)
-            .map_err(|e| anyhow!("plot: {e:?}"))?;
+            .map_err(|e| drawing!("plot: {e:?}"))?;
         mesh!(chart, "cage speed Ω (rad/s)", "λ_max (1/s)");
         chart
             .draw_series(LineSeries::new([(xr.0, 0.0), (xr.1, 0.0)], BLACK.mix(0.5)))
-            .map_err(|e| anyhow!("plot: {e:?}"))?;
+            .map_err(|e| drawing!("plot: {e:?}"))?;
         let (c0, c1) = (colour(0), colour(1));
         chart
             .draw_series(LineSeries::new(lu.clone(), c0.stroke_width(2)))
-            .map_err(|e| anyhow!("plot: {e:?}"))?
+            .map_err(|e| drawing!("plot: {e:?}"))?
             .label("sweep up")
             .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], c0.stroke_width(2)));
         chart
             .draw_series(LineSeries::new(ld.clone(), c1.stroke_width(2)))
-            .map_err(|e| anyhow!("plot: {e:?}"))?
+            .map_err(|e| drawing!("plot: {e:?}"))?
             .label("sweep down")
             .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], c1.stroke_width(2)));
         legend!(chart);
@@ -948,7 +955,7 @@ pub fn chart_plots(
     let title = format!("{name}: fold, period-doubling and Neimark-Sacker curves");
     let xlabel = parameter_label(&c.base);
     both!(staging, dir, "chart", |root| {
-        let e = |e| anyhow!("plot: {e:?}");
+        let e = |e| drawing!("plot: {e:?}");
         root.fill(&WHITE).map_err(e)?;
         let mut chart = ChartBuilder::on(&root)
             .caption(&title, ("sans-serif", 24))

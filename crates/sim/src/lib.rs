@@ -3,8 +3,7 @@
 //! `phi = Omega t`, in the shared first-order form of [`hb_core::first_order`]
 //! (`y = (q, q')`, the same `A(t)` as the stability layer):
 //!
-//! * fixed-step classical RK4 ([`Simulator::rk4`]) and the adaptive Dormand-Prince 5(4) pair
-//!   with the standard error control ([`Simulator::dopri`]);
+//! * fixed-step classical RK4 ([`Simulator::rk4`]);
 //! * stroboscopic Poincare samples once per period of the equations
 //!   (`T_vc = phase_period / Omega`, one ball passage for the bearing) and the largest Lyapunov
 //!   exponent from the variational equation `d' = A(t) d` integrated alongside, renormalised
@@ -13,7 +12,7 @@
 //!   motion from the Poincare points ([`classify`]).
 //!
 //! References: E. Hairer, S. P. Norsett, G. Wanner, *Solving Ordinary Differential Equations I*,
-//! Springer 1993, II.4-II.5 (Dormand-Prince); G. Benettin et al., Meccanica 15 (1980).
+//! Springer 1993, II.1 (Runge-Kutta); G. Benettin et al., Meccanica 15 (1980).
 
 use hb_core::first_order::FirstOrder;
 use hb_core::System;
@@ -40,16 +39,6 @@ pub enum SimError {
         /// Time reached (s).
         t: f64,
     },
-    /// The adaptive step fell below its minimum.
-    #[error("adaptive step too small at Omega = {omega} rad/s, t = {t} s (h = {h:.3e} s)")]
-    StepTooSmall {
-        /// Cage speed (rad/s).
-        omega: f64,
-        /// Time reached (s).
-        t: f64,
-        /// Step size (s).
-        h: f64,
-    },
 }
 
 fn positive_count(field: &'static str, v: usize) -> Result<(), SimError> {
@@ -74,15 +63,6 @@ fn positive(field: &'static str, v: f64) -> Result<(), SimError> {
             allowed: "a finite number > 0",
         })
     }
-}
-
-/// Statistics of an adaptive integration.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-pub struct DopriStats {
-    /// Accepted steps.
-    pub accepted: usize,
-    /// Rejected steps.
-    pub rejected: usize,
 }
 
 /// The result of a stroboscopic run.
@@ -433,7 +413,7 @@ pub struct Simulator<'a, S: System> {
     form: FirstOrder<'a, S>,
     a21: Vec<f64>,
     a22: Vec<f64>,
-    k: [Vec<f64>; 7],
+    k: [Vec<f64>; 4],
     tmp: Vec<f64>,
 }
 
@@ -459,7 +439,7 @@ impl<'a, S: System> Simulator<'a, S> {
             form,
             a21: vec![0.0; n * n],
             a22: vec![0.0; n * n],
-            k: [w(), w(), w(), w(), w(), w(), w()],
+            k: [w(), w(), w(), w()],
             tmp: w(),
         })
     }
@@ -541,128 +521,6 @@ impl<'a, S: System> Simulator<'a, S> {
             }
         }
         Ok(t)
-    }
-
-    /// Adaptive Dormand-Prince 5(4) from `t0` to `t1` with mixed error control
-    /// `|err_i| <= atol + rtol |y_i|` (the 5th-order solution is propagated).
-    ///
-    /// # Errors
-    /// [`SimError::InvalidParameter`], [`SimError::Diverged`], [`SimError::StepTooSmall`].
-    pub fn dopri(
-        &mut self,
-        t0: f64,
-        t1: f64,
-        y: &mut [f64],
-        rtol: f64,
-        atol: f64,
-    ) -> Result<DopriStats, SimError> {
-        positive("rtol", rtol)?;
-        positive("atol", atol)?;
-        positive("t1 - t0", t1 - t0)?;
-        const C: [f64; 7] = [0.0, 0.2, 0.3, 0.8, 8.0 / 9.0, 1.0, 1.0];
-        const A: [[f64; 6]; 7] = [
-            [0.0; 6],
-            [0.2, 0.0, 0.0, 0.0, 0.0, 0.0],
-            [3.0 / 40.0, 9.0 / 40.0, 0.0, 0.0, 0.0, 0.0],
-            [44.0 / 45.0, -56.0 / 15.0, 32.0 / 9.0, 0.0, 0.0, 0.0],
-            [
-                19372.0 / 6561.0,
-                -25360.0 / 2187.0,
-                64448.0 / 6561.0,
-                -212.0 / 729.0,
-                0.0,
-                0.0,
-            ],
-            [
-                9017.0 / 3168.0,
-                -355.0 / 33.0,
-                46732.0 / 5247.0,
-                49.0 / 176.0,
-                -5103.0 / 18656.0,
-                0.0,
-            ],
-            [
-                35.0 / 384.0,
-                0.0,
-                500.0 / 1113.0,
-                125.0 / 192.0,
-                -2187.0 / 6784.0,
-                11.0 / 84.0,
-            ],
-        ];
-        const E: [f64; 7] = [
-            71.0 / 57600.0,
-            0.0,
-            -71.0 / 16695.0,
-            71.0 / 1920.0,
-            -17253.0 / 339200.0,
-            22.0 / 525.0,
-            -1.0 / 40.0,
-        ];
-        let len = y.len();
-        let mut k = std::mem::take(&mut self.k);
-        let mut tmp = std::mem::take(&mut self.tmp);
-        let mut stats = DopriStats::default();
-        let mut t = t0;
-        let mut h = (t1 - t0).min(self.period() / 64.0);
-        let h_min = 1e-14 * (t1 - t0).abs().max(t0.abs());
-        self.rhs(t, y, &mut k[0][..len], false);
-        let result = loop {
-            if t >= t1 {
-                break Ok(stats);
-            }
-            h = h.min(t1 - t);
-            for s in 1..7 {
-                for i in 0..len {
-                    let mut acc = y[i];
-                    for (j, a) in A[s].iter().enumerate().take(s) {
-                        acc += h * a * k[j][i];
-                    }
-                    tmp[i] = acc;
-                }
-                self.rhs(t + C[s] * h, &tmp[..len], &mut k[s][..len], false);
-            }
-            // tmp holds the 5th-order solution (stage 7 is evaluated there: FSAL).
-            let mut err = 0.0_f64;
-            for i in 0..len {
-                let mut e = 0.0;
-                for (j, ej) in E.iter().enumerate() {
-                    e += h * ej * k[j][i];
-                }
-                let sc = atol + rtol * y[i].abs().max(tmp[i].abs());
-                err = err.max((e / sc).abs());
-            }
-            if !err.is_finite() {
-                break Err(SimError::Diverged {
-                    omega: self.omega,
-                    t,
-                });
-            }
-            if err <= 1.0 {
-                t += h;
-                y[..len].copy_from_slice(&tmp[..len]);
-                k.swap(0, 6);
-                stats.accepted += 1;
-            } else {
-                stats.rejected += 1;
-            }
-            let factor = if err == 0.0 {
-                5.0
-            } else {
-                (0.9 * err.powf(-0.2)).clamp(0.2, 5.0)
-            };
-            h *= factor;
-            if h < h_min {
-                break Err(SimError::StepTooSmall {
-                    omega: self.omega,
-                    t,
-                    h,
-                });
-            }
-        };
-        self.k = k;
-        self.tmp = tmp;
-        result
     }
 
     /// The monodromy matrix over `periods` periods of the equations from the state `y0` at
@@ -1022,21 +880,6 @@ mod tests {
         }
         let slope = (4.0 * sxy - sx * sy) / (4.0 * sxx - sx * sx);
         assert!((slope - 4.0).abs() < 0.15, "order {slope}: {pts:?}");
-    }
-
-    #[test]
-    fn dopri_meets_its_tolerance() {
-        let sys = linear(0.3);
-        let mut sim = Simulator::new(&sys, 1.0).unwrap();
-        let mut y = vec![1.0, 0.0];
-        let st = sim.dopri(0.0, 5.0, &mut y, 1e-10, 1e-12).unwrap();
-        assert!(
-            (y[0] - exact(0.3, 5.0)).abs() < 1e-8,
-            "{} vs {}",
-            y[0],
-            exact(0.3, 5.0)
-        );
-        assert!(st.accepted > 10 && st.accepted < 2000, "{st:?}");
     }
 
     /// The largest Lyapunov exponent of a damped linear oscillator is the real part of its

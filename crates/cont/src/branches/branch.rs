@@ -199,12 +199,7 @@ impl BranchSettings {
     /// bearing's 480..1000) and the location tolerance `1e-7 lambda_scale`. Powers of ten keep
     /// the path, and so every located point, unchanged under small changes of the inputs.
     pub fn new(omega_min: f64, omega_max: f64) -> Self {
-        let width = (omega_max - omega_min).abs();
-        let lambda_scale = if width.is_finite() && width > 0.0 {
-            power_of_ten((width / 50.0).log10().round())
-        } else {
-            1.0
-        };
+        let lambda_scale = range_scale((omega_max - omega_min).abs());
         Self {
             cont: engine::Settings {
                 ds: 0.2,
@@ -253,9 +248,21 @@ impl BranchSettings {
     }
 }
 
+/// The scale of a continuation parameter over a range of `width`:
+/// `10^round(log10(width / 50))` (10 for the bearing's 480..1000 rad/s), 1 for a width that is
+/// not finite and positive. Powers of ten keep the path, and so every located point, unchanged
+/// under small changes of the inputs.
+pub fn range_scale(width: f64) -> f64 {
+    if width.is_finite() && width > 0.0 {
+        power_of_ten((width / 50.0).log10().round())
+    } else {
+        1.0
+    }
+}
+
 /// `10^e` for an integer-valued `e`, as the nearest double (`1e-7` exactly, which
 /// `10f64.powf(-7.0)` is not).
-fn power_of_ten(e: f64) -> f64 {
+pub fn power_of_ten(e: f64) -> f64 {
     format!("1e{}", e as i32)
         .parse()
         .expect("a decimal power of ten")

@@ -24,6 +24,6 @@ pub use diagram::*;
 pub use follower::follow;
 pub use problem::*;
 pub use switching::*;
-pub use test_functions::critical;
+pub use test_functions::{critical, det_m_plus_i};
 
 use hb_core::layout::{odd_fraction, odd_indices, rebase};

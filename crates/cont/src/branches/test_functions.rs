@@ -15,13 +15,18 @@ pub(super) struct Tests {
     pub(super) ns: f64,
 }
 
-pub(super) fn multiplier_tests(m: &Multipliers) -> (f64, f64) {
-    // det(M + I) = prod (mu + 1): changes sign when a real multiplier crosses -1.
-    let pd = m
-        .values
+/// The period-doubling test function `det(M + I) = prod (mu + 1)` of the multipliers
+/// `values`: real, and it changes sign when a real multiplier crosses -1. Branches, the PD
+/// curves of `codim2` and the chart's fold-flip test all use it.
+pub fn det_m_plus_i(values: &[Complex<f64>]) -> f64 {
+    values
         .iter()
         .fold(Complex::new(1.0, 0.0), |p, mu| p * (mu + 1.0))
-        .re;
+        .re
+}
+
+pub(super) fn multiplier_tests(m: &Multipliers) -> (f64, f64) {
+    let pd = det_m_plus_i(&m.values);
     // The bialternate product up to sign, prod_{i<j} (1 - mu_i mu_j): vanishes when a pair has
     // unit product, in particular when a complex pair crosses the unit circle. Written with
     // `1 - mu_i mu_j`, a multiplier of small modulus adds factors near 1, so the sign does not

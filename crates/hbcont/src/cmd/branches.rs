@@ -3,7 +3,7 @@
 use std::path::PathBuf;
 use std::time::Instant;
 
-use anyhow::{bail, Context, Result};
+use crate::error::{bail, Context, Result};
 use cont::discretisation::DiscretisationChoice;
 use hb_core::models::Model;
 use hb_core::Preset;
@@ -222,7 +222,7 @@ fn request(args: &BranchesArgs, loaded: crate::io::Loaded) -> Result<(Request, u
     let preset = validate(args)?;
     let (ndof, large) = (loaded.model.dofs.len(), crate::jobs::solve::LARGE_DOFS);
     if args.zones && ndof > large {
-        anyhow::bail!(
+        crate::error::bail!(
             "invalid --zones for a model of {ndof} dofs: the time-domain samples of the zones \
              run on the dense path (up to {large} dofs) so far"
         );
@@ -409,7 +409,7 @@ pub fn write_outputs(
             for (path, bytes) in &documents(args, c, zones)? {
                 staged.write(path, bytes)?;
             }
-            Ok::<(), anyhow::Error>(())
+            Ok::<(), crate::error::Error>(())
         },
         || {
             if args.no_plots {

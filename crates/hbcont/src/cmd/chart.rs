@@ -4,7 +4,7 @@
 use std::path::PathBuf;
 use std::time::Instant;
 
-use anyhow::{bail, Result};
+use crate::error::{bail, Result};
 use cont::codim2::CurveEnd;
 use indicatif::{ProgressBar, ProgressStyle};
 
@@ -101,10 +101,7 @@ fn point_json(p: &crate::jobs::chart::Point) -> CurvePointJson {
 /// A non-finite number.
 pub fn document(args: &ChartArgs, c: &Chart) -> Result<Vec<u8>> {
     let p_scale = c.curves.first().map_or(1.0, |_| {
-        let w = args.param_max - args.param_min;
-        format!("1e{}", (w / 50.0).log10().round() as i32)
-            .parse::<f64>()
-            .expect("a power of ten")
+        cont::branches::range_scale(args.param_max - args.param_min)
     });
     let doc = ChartJson {
         schema: "hbcont.chart",

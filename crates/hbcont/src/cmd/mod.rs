@@ -36,7 +36,7 @@ impl Command {
     }
 }
 
-use anyhow::{bail, Result};
+use crate::error::{bail, Result};
 
 /// The share of the available memory a job may plan to use.
 const MEMORY_SHARE: f64 = 0.8;

@@ -3,7 +3,7 @@
 
 use std::path::PathBuf;
 
-use anyhow::{bail, Result};
+use crate::error::{bail, Result};
 use hb_core::System;
 use indicatif::{ProgressBar, ProgressStyle};
 

@@ -2,7 +2,7 @@
 
 use std::path::PathBuf;
 
-use anyhow::{bail, Result};
+use crate::error::{bail, Result};
 use hb_core::Preset;
 
 use crate::io::{read_model, Loaded, Staging};

@@ -1,6 +1,6 @@
 //! The branch diagram of a model: typed results, no files.
 
-use anyhow::{Context, Result};
+use crate::error::{Context, Result};
 use cont::branches::{
     diagram, BranchEnd, BranchProblem, BranchSettings, Diagram, HbProblem, Parameter,
 };
@@ -122,7 +122,7 @@ pub fn compute(req: Request, progress: &mut dyn FnMut(&str, f64)) -> Result<Comp
         // The large-model path: the preset's discretisation, the condensed balance, the
         // leading multipliers by Arnoldi.
         if let Some(ptr) = &param_pointer {
-            anyhow::bail!(
+            crate::error::bail!(
                 "invalid --param {ptr} for a model of {ndof} dofs: the large-model path (more \
                  than {LARGE_DOFS} dofs) follows branches in Omega only so far"
             );

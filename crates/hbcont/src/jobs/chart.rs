@@ -2,7 +2,7 @@
 //! value of a parameter, followed as a curve in the (Omega, parameter) plane on its defining
 //! system (`cont::codim2`), with the curves' turning points in the parameter.
 
-use anyhow::{bail, Context, Result};
+use crate::error::{bail, Context, Result};
 use cont::branches::SpecialKind;
 use cont::codim2::{
     nearest_two, trace, trace_floquet, Corner, CurveEnd, CurveKind, CurveProblem, FloquetCondition,
@@ -274,10 +274,6 @@ fn regions(req: &Request) -> Vec<(Region, Computed)> {
     levels.into_iter().flatten().collect()
 }
 
-fn power_of_ten(e: f64) -> f64 {
-    format!("1e{}", e as i32).parse().expect("a power of ten")
-}
-
 /// Where a path of `(parameter, Omega)` crosses `p0`, by linear interpolation of Omega.
 fn crossings_of(points: &[(f64, f64)], p0: f64) -> Vec<f64> {
     points
@@ -483,7 +479,7 @@ impl Tracer<'_> {
                     })?;
                 critical(&st.multipliers, kind, &what)
             };
-            Ok::<_, anyhow::Error>(Codim2 {
+            Ok::<_, crate::error::Error>(Codim2 {
                 kind: what,
                 omega,
                 parameter: p,
@@ -713,10 +709,7 @@ impl Tracer<'_> {
             let multiplier = cont::branches::critical(SpecialKind::Fold, &st.multipliers);
             // det(M + I): changes sign where a real multiplier crosses -1 (a fold-flip point
             // when it happens on a fold curve).
-            let pd_test = values
-                .iter()
-                .fold(Complex::new(1.0, 0.0), |acc, m| acc * (m + 1.0))
-                .re;
+            let pd_test = cont::branches::det_m_plus_i(values);
             // The product of the two multipliers nearest +1, less 1: on a fold curve (one of
             // them +1) it changes sign where the other crosses +1 too, a 1:1 resonance (a
             // double +1, where an NS curve ends), and where the next nearest merely changes.
@@ -885,7 +878,7 @@ fn tracer<'a>(
     report: Report<'a>,
 ) -> Tracer<'a> {
     let (pmin, pmax) = req.range;
-    let p_scale = power_of_ten(((pmax - pmin) / 50.0).log10().round());
+    let p_scale = cont::branches::range_scale(pmax - pmin);
     let mut settings = base.settings.cont;
     settings.lambda_min = pmin;
     settings.lambda_max = pmax;

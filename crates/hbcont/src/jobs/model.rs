@@ -1,7 +1,7 @@
 //! A model as the jobs see it: the `Model` with the file's JSON, for rebuilding it at other
 //! values of a parameter.
 
-use anyhow::{Context, Result};
+use crate::error::{Context, Result};
 use cont::branches::Rebuild;
 use hb_core::models::file::model_from_value;
 use hb_core::models::Model;

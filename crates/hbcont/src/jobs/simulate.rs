@@ -1,6 +1,6 @@
 //! Time-domain jobs: one speed, and the sweep up and down: typed results, no files.
 
-use anyhow::{Context, Result};
+use crate::error::{Context, Result};
 use hb_core::models::Model;
 use hb_core::System;
 use sim::{amplitude_spectrum, classify_motion, Classified, Motion, Poincare, Simulator, Until};

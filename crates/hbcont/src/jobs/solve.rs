@@ -1,6 +1,6 @@
 //! One periodic orbit at one Omega: typed results, no files.
 
-use anyhow::{Context, Result};
+use crate::error::{Context, Result};
 use cont::branches::{
     orbits_at, solve_with_fallback, BranchProblem, BranchSettings, HbProblem, OrbitOnBranch,
 };
@@ -237,7 +237,7 @@ fn period_two<P: BranchProblem>(
         found.len()
     );
     if found.is_empty() {
-        anyhow::bail!(
+        crate::error::bail!(
             "no period-2 orbit at Omega = {omega} rad/s: no period-2 branch born at a \
              period-doubling point of period 1 passes through this speed"
         );

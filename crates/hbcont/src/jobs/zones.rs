@@ -1,7 +1,7 @@
 //! The map of zones: over the whole range, where which HB orbits are stable, and inside the
 //! danger zones (no stable orbit up to the highest period followed) what the time domain does.
 
-use anyhow::Result;
+use crate::error::Result;
 use cont::branches::Diagram;
 use hb_core::models::Model;
 

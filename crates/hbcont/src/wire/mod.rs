@@ -749,7 +749,7 @@ pub const RUN_ID_BLANK: &str = "0000000000000000";
 ///
 /// # Errors
 /// When a file has no blank `run_id` field.
-pub fn stamp_run_id(files: &mut [(std::path::PathBuf, Vec<u8>)]) -> anyhow::Result<()> {
+pub fn stamp_run_id(files: &mut [(std::path::PathBuf, Vec<u8>)]) -> crate::error::Result<()> {
     let mut h: u64 = 0xcbf2_9ce4_8422_2325;
     for (_, bytes) in files.iter() {
         for &b in bytes {
@@ -762,7 +762,7 @@ pub fn stamp_run_id(files: &mut [(std::path::PathBuf, Vec<u8>)]) -> anyhow::Resu
         let at = bytes
             .windows(field.len())
             .position(|w| w == field.as_bytes())
-            .ok_or_else(|| anyhow::anyhow!("`{}` has no run_id to stamp", path.display()))?;
+            .ok_or_else(|| crate::error::input!("`{}` has no run_id to stamp", path.display()))?;
         let start = at + field.len() - 1 - RUN_ID_BLANK.len();
         bytes[start..start + RUN_ID_BLANK.len()].copy_from_slice(id.as_bytes());
     }
