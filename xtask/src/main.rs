@@ -31,6 +31,7 @@ enum Command {
 
 fn main() {
     env_logger::Builder::from_env(env_logger::Env::default().default_filter_or("warn")).init();
+    hbcont::cmd::quiet_broken_pipe();
     let cli = Cli::parse();
     let result = match &cli.command {
         Command::Hbcont(c) => c.run().map_err(anyhow::Error::from),

@@ -14,6 +14,7 @@ struct Cli {
 
 fn main() {
     env_logger::Builder::from_env(env_logger::Env::default().default_filter_or("warn")).init();
+    hbcont::cmd::quiet_broken_pipe();
     if let Err(e) = Cli::parse().command.run() {
         eprintln!("error: {e:#}");
         std::process::exit(1);

@@ -53,3 +53,20 @@ fn the_default_diagram_from_an_empty_directory() {
     let point: serde_json::Value = serde_json::from_slice(&s.stdout).unwrap();
     assert!(point["multipliers"].is_array(), "{point}");
 }
+
+/// A reader that closes the output early (`hbcont solve | head -1`) ends the command quietly,
+/// not with a panic.
+#[test]
+fn a_closed_pipe_ends_the_command_quietly() {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_hbcont"))
+        .args(["solve", "--omega", "500"])
+        .current_dir(tempfile::tempdir().unwrap().path())
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    drop(child.stdout.take());
+    let out = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success() && !err.contains("panicked"), "{err}");
+}

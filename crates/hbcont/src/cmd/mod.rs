@@ -20,6 +20,24 @@ pub enum Command {
     Sweep(simulate::SweepArgs),
 }
 
+/// Makes a closed standard output (`hbcont solve ... | head`) end the process quietly, as the
+/// default `SIGPIPE` would, instead of with the panic `println!` raises there.
+pub fn quiet_broken_pipe() {
+    let default = std::panic::take_hook();
+    std::panic::set_hook(Box::new(move |info| {
+        let text = info
+            .payload()
+            .downcast_ref::<String>()
+            .map(String::as_str)
+            .or_else(|| info.payload().downcast_ref::<&str>().copied())
+            .unwrap_or("");
+        if text.starts_with("failed printing to stdout") && text.contains("Broken pipe") {
+            std::process::exit(0);
+        }
+        default(info);
+    }));
+}
+
 impl Command {
     /// Runs the command.
     ///
