@@ -100,7 +100,8 @@ fn library_crates_do_no_io() {
     ] {
         let mut files = Vec::new();
         sources(&root().join(krate), &mut files);
-        for (path, text) in files {
+        // Test modules may print (`tests.rs` files hold a module's tests).
+        for (path, text) in files.into_iter().filter(|(p, _)| !p.ends_with("/tests.rs")) {
             for bad in [
                 "std::fs",
                 "File::",
