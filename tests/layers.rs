@@ -145,7 +145,7 @@ fn the_application_layer_is_layered() {
         ("error.rs", &["error"]),
         ("jobs", &["jobs", "error"]),
         ("wire", &["wire", "jobs", "error"]),
-        ("plot.rs", &["jobs", "io", "error"]),
+        ("plot", &["plot", "jobs", "io", "error"]),
         ("io.rs", &["jobs", "error"]),
     ];
     for (module, may) in allowed {
