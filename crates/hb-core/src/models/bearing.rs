@@ -18,7 +18,7 @@
 
 use serde::Deserialize;
 
-use crate::models::general::{ball_compressions, bearing_piece, bearing_sums};
+use crate::models::elements::{ball_compressions, bearing_piece, bearing_sums};
 use crate::{check_positive, HbError, PieceNodes, System};
 
 /// Bearing parameters (SI units), as read from a JSON configuration.

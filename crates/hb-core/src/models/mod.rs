@@ -5,6 +5,7 @@
 pub mod bearing;
 pub mod chain;
 pub mod duffing;
+pub mod elements;
 pub mod file;
 pub mod general;
 pub mod matrix;
