@@ -1,0 +1,637 @@
+//! Tracing a Floquet curve: its points, resonances, the corners where the test function
+//! kinks (a grazing), and `trace_floquet`.
+
+use super::*;
+
+/// A point of a Floquet curve.
+#[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
+pub struct FloquetPoint {
+    /// The parameter.
+    pub parameter: f64,
+    /// Omega (rad/s).
+    pub omega: f64,
+    /// The critical multiplier.
+    pub multiplier: nalgebra::Complex<f64>,
+    /// The critical pair: the multiplier nearest `-1` and the next nearest (PD), the pair
+    /// whose product is 1 (NS).
+    pub pair: [nalgebra::Complex<f64>; 2],
+    /// The orbit's coefficients.
+    pub u: Vec<f64>,
+}
+
+/// A strong resonance on an NS curve: the critical pair's angle passes `2 pi / order`
+/// (`order` 3 or 4), or the pair becomes real at `+1` (1:1) or `-1` (1:2), which ends the
+/// curve.
+#[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
+pub struct Resonance {
+    /// 1, 2, 3 or 4.
+    pub order: u32,
+    /// The parameter.
+    pub parameter: f64,
+    /// Omega there.
+    pub omega: f64,
+    /// Whether it was located to the tolerance (the ends at 1:1 and 1:2 are the last point
+    /// where the pair is complex).
+    pub located: bool,
+    /// The HB coefficients of the orbit there (empty where the orbit was not computed).
+    pub orbit: Vec<f64>,
+}
+
+impl Resonance {
+    /// A 1:1 or 1:2 resonance where an NS curve ends, at its last point `lp` (not located).
+    pub(super) fn at_end(order: u32, lp: &FloquetPoint) -> Self {
+        Self {
+            order,
+            parameter: lp.parameter,
+            omega: lp.omega,
+            located: false,
+            orbit: lp.u.clone(),
+        }
+    }
+}
+
+/// One half of a Floquet curve.
+#[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
+pub struct FloquetHalf {
+    /// Its points from the start.
+    pub points: Vec<FloquetPoint>,
+    /// Turning points in the parameter.
+    pub turning: Vec<TurningPoint>,
+    /// Strong resonances on an NS curve.
+    pub resonances: Vec<Resonance>,
+    /// Points exactly at the requested parameter values.
+    pub marked: Vec<FloquetPoint>,
+    /// The kinks of the test function it stepped across.
+    pub corners: Vec<Corner>,
+    /// Why it ended.
+    pub end: CurveEnd,
+}
+
+/// A corner of a Floquet curve: a kink of its test function (where a contact appears or
+/// vanishes along the orbit, a grazing, the multipliers are not differentiable in Omega and
+/// p) at which the continuation's difference derivatives failed and the curve was found again
+/// beyond it on a circle round its last point ([`trace_floquet`]).
+#[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
+pub struct Corner {
+    /// The parameter at the last point before the kink (within a tenth of the Omega
+    /// difference step of the kink).
+    pub parameter: f64,
+    /// Omega there.
+    pub omega: f64,
+    /// The angle between the curve's directions before and after it (degrees, in the scaled
+    /// (Omega, p) plane of the continuation).
+    pub angle: f64,
+    /// Whether the curve turns back in the parameter there (a turning point at a corner:
+    /// beyond it the instability does not exist).
+    pub turns: bool,
+    /// The relative difference of the test function's one-sided slopes at the last point.
+    pub jump: f64,
+    /// With the event-driven AFT, the number of switching instants along the orbit before
+    /// and after the corner (at the last point of the curve outside the circle round it, and
+    /// at the first beyond it, on the circle): different where a contact appears or vanishes
+    /// (a grazing).
+    pub switching: Option<[usize; 2]>,
+    /// The HB coefficients of the orbit at the last point.
+    pub orbit: Vec<f64>,
+}
+
+/// An NS curve that stops with its pair's angle within this of 0 or pi (rad) ends at a 1:1 or
+/// 1:2 resonance.
+pub(super) const STRONG_END: f64 = 0.05;
+
+/// Within this of each other's point (`-1` or `+1`), two multipliers are a double one (a
+/// 1:2 or 1:1 resonance): a double multiplier's error is about the square root of a simple
+/// one's, some 1e-5.
+pub const DOUBLE: f64 = 1e-3;
+
+/// Samples of the test function on the circle round a kink.
+pub(super) const CIRCLE_SAMPLES: usize = 48;
+
+/// Kinks one half of a Floquet curve steps across before it ends there.
+pub(super) const MAX_CORNERS: usize = 4;
+
+/// Where the zero set of `problem`'s test function leaves the circle of scaled radius
+/// `radius` round `centre = (Omega, p)`, a point of the curve next to a kink, other than where
+/// it came in, at the scaled angle `way_in` (where the traced path crosses the circle):
+/// `(Omega, p)` there. `scales` are the continuation's `(u_scale, lambda_scale)`.
+///
+/// The circle is sampled at [`CIRCLE_SAMPLES`] angles, offset so that the way in lies midway
+/// between two; round every sample where `|psi|` dips (below both neighbours, all three of one
+/// sign) the extremum is sought by golden section, since two crossings closer than the samples
+/// (a thin wedge of the instability's region at a corner) show no sign change between them.
+/// The sign change nearest the way in is the way in; exactly one other must remain, which is
+/// located on the circle by the Illinois iteration.
+///
+/// # Errors
+/// Why the curve was not found beyond the kink (no way in, or several ways out).
+pub(super) fn across_kink<S: System + Clone>(
+    problem: &mut FloquetCurve<S>,
+    centre: (f64, f64),
+    way_in: f64,
+    radius: f64,
+    scales: (f64, f64),
+) -> Result<(f64, f64), String> {
+    use std::f64::consts::{PI, TAU};
+    let at = |theta: f64| {
+        (
+            centre.0 + radius * theta.cos() * scales.0,
+            centre.1 + radius * theta.sin() * scales.1,
+        )
+    };
+    let mut psi = |theta: f64| {
+        let (w, p) = at(theta);
+        problem.evaluate(w, p, false).map_or(f64::NAN, |x| x.0)
+    };
+    let step = TAU / CIRCLE_SAMPLES as f64;
+    let start = way_in + 0.5 * step;
+    let mut samples: Vec<(f64, f64)> = (0..CIRCLE_SAMPLES)
+        .map(|k| {
+            let theta = start + k as f64 * step;
+            (theta, psi(theta))
+        })
+        .collect();
+    log::debug!(
+        "circle of scaled radius {radius:e} round {centre:?}, the way in at {way_in}: psi {:?}",
+        samples.iter().map(|x| x.1).collect::<Vec<_>>()
+    );
+    let m = CIRCLE_SAMPLES;
+    let dips: Vec<usize> = (0..m)
+        .filter(|&k| {
+            let (a, b, c) = (
+                samples[(k + m - 1) % m].1,
+                samples[k].1,
+                samples[(k + 1) % m].1,
+            );
+            a * b > 0.0 && b * c > 0.0 && b.abs() < a.abs() && b.abs() < c.abs()
+        })
+        .collect();
+    for k in dips {
+        // Golden section for the extremum of psi towards zero on the two intervals round it.
+        let sign = samples[k].1.signum();
+        // The minimum of sign psi is the maximum of its negative (negation is exact), until
+        // it crosses zero, turns non-finite or reaches the resolution (checked before every
+        // step).
+        let bracket = (samples[k].0 - step, samples[k].0 + step);
+        let [(x1, f1), (x2, f2)] = crate::roots::golden_max(
+            |t| -(sign * psi(t)),
+            bracket,
+            40,
+            |_, lo, hi, f1, f2| {
+                !(f1.is_finite() && f2.is_finite())
+                    || f1 > 0.0
+                    || f2 > 0.0
+                    || radius * (hi - lo) < 1e-9
+            },
+        );
+        let found = [(x1, -sign * f1), (x2, -sign * f2)];
+        samples.extend(
+            found
+                .into_iter()
+                .filter(|x| x.1.is_finite())
+                .map(|(t, v)| (start + (t - start).rem_euclid(TAU), v)),
+        );
+    }
+    samples.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let n = samples.len();
+    // Sign changes between consecutive samples round the circle: (lower end, upper end).
+    let mut changes: Vec<((f64, f64), (f64, f64))> = (0..n)
+        .filter(|&k| samples[k].1 * samples[(k + 1) % n].1 < 0.0)
+        .map(|k| {
+            let (a, b) = (samples[k], samples[(k + 1) % n]);
+            (a, if k + 1 == n { (b.0 + TAU, b.1) } else { b })
+        })
+        .collect();
+    let off = |c: &((f64, f64), (f64, f64))| {
+        let mid = 0.5 * (c.0 .0 + c.1 .0) - way_in;
+        (mid - TAU * (mid / TAU).round()).abs()
+    };
+    let nearest = changes
+        .iter()
+        .enumerate()
+        .min_by(|a, b| off(a.1).total_cmp(&off(b.1)))
+        .map(|(i, c)| (i, off(c)));
+    match nearest {
+        Some((i, d)) if d < PI / 4.0 => {
+            changes.remove(i);
+        }
+        _ => {
+            return Err(format!(
+                "on a circle of scaled radius {radius:.1e} round the last point the test function does not change sign where the curve came in"
+            ))
+        }
+    }
+    let [(a, b)] = changes[..] else {
+        return Err(format!(
+            "on a circle of scaled radius {radius:.1e} round the last point the test function changes sign {} times besides where the curve came in (1 expected)",
+            changes.len()
+        ));
+    };
+    let end = |x: (f64, f64)| hb_core::roots::End {
+        s: x.0,
+        g: x.1,
+        at: (),
+    };
+    let found = hb_core::roots::illinois(
+        end(a),
+        end(b),
+        60,
+        |lo, hi| radius * (lo.s - hi.s).abs() < 1e-10,
+        |s, _, _| {
+            let g = psi(s);
+            Ok::<_, ()>(g.is_finite().then_some((g, ())))
+        },
+    )
+    .map_err(|()| "the location on the circle failed".to_string())?;
+    let theta = match found {
+        hb_core::roots::Located::Exact(e) => e.s,
+        hb_core::roots::Located::Bracket { lo, hi } => {
+            if lo.g.abs() <= hi.g.abs() {
+                lo.s
+            } else {
+                hi.s
+            }
+        }
+    };
+    Ok(at(theta))
+}
+
+/// The scaled angle at which the path `points` crosses the circle of scaled radius `radius`
+/// round its last point, coming in, with the index of the last point outside the circle;
+/// `None` when the whole path lies inside it.
+pub(super) fn way_in(
+    points: &[FloquetPoint],
+    radius: f64,
+    scales: (f64, f64),
+) -> Option<(f64, usize)> {
+    let c = points.last()?;
+    let off = |q: &FloquetPoint| {
+        (
+            (q.omega - c.omega) / scales.0,
+            (q.parameter - c.parameter) / scales.1,
+        )
+    };
+    let mut inner = (0.0_f64, 0.0_f64);
+    for (i, q) in points.iter().enumerate().rev().skip(1) {
+        let o = off(q);
+        let (d, di) = (o.0.hypot(o.1), inner.0.hypot(inner.1));
+        if d >= radius {
+            let t = (radius - di) / (d - di);
+            let x = (inner.0 + t * (o.0 - inner.0), inner.1 + t * (o.1 - inner.1));
+            return Some((x.1.atan2(x.0), i));
+        }
+        inner = o;
+    }
+    None
+}
+
+/// Traces a [`FloquetCurve`] from `(omega0, p0)` in `direction` of p, as [`trace`] does.
+///
+/// # Errors
+/// The start does not converge.
+#[allow(clippy::too_many_arguments)]
+pub fn trace_floquet<S: System + Clone>(
+    problem: FloquetCurve<S>,
+    omega0: f64,
+    p0: f64,
+    direction: f64,
+    settings: engine::Settings,
+    omega_window: (f64, f64),
+    p_tolerance: f64,
+    marks: &[f64],
+    progress: &mut dyn FnMut(f64, f64),
+) -> Result<FloquetHalf, ContError> {
+    let ns = problem.condition == FloquetCondition::NeimarkSacker;
+    let mut c = Continuation::new(problem, &[omega0], p0, direction, settings)?;
+    let point = |c: &mut Continuation<FloquetCurve<S>>, q: &Point| -> Option<FloquetPoint> {
+        let (w, p) = (q.u[0], q.lambda);
+        let a = c.problem_mut().analysed(w, p, true).ok()?;
+        Some(FloquetPoint {
+            parameter: p,
+            omega: w,
+            multiplier: a.multiplier,
+            pair: a.pair,
+            u: a.u,
+        })
+    };
+    // Half the trace of M on the critical pair's plane: +1 at a 1:1 resonance, -1 at 1:2.
+    let kappa = |pair: &[nalgebra::Complex<f64>; 2]| 0.5 * (pair[0] + pair[1]).re;
+    let mut last = c.current().clone();
+    let Some(first) = point(&mut c, &last) else {
+        return Err(ContError::Singular { lambda: p0 });
+    };
+    let angle = |m: &nalgebra::Complex<f64>| m.im.atan2(m.re);
+    c.problem_mut()
+        .anchor_at(first.omega, first.parameter, &first.u)?;
+    let mut points = vec![first];
+    let (mut turning, mut resonances, mut marked) = (Vec::new(), Vec::new(), Vec::new());
+    let mut corners: Vec<Corner> = Vec::new();
+    let end = loop {
+        match c.step() {
+            Ok(StepOutcome::Point(q)) => {
+                let Some(fp) = point(&mut c, &q) else {
+                    if ns {
+                        // The pair became real: a 1:1 or 1:2 resonance at the last point.
+                        let lp = points.last().expect("a point");
+                        let order = if lp.multiplier.re > 0.0 { 1 } else { 2 };
+                        resonances.push(Resonance::at_end(order, lp));
+                    }
+                    break CurveEnd::Failed("the critical multiplier left its kind".into());
+                };
+                // A 1:1 or 1:2 resonance on an NS curve: half the pair's trace crosses +1 or
+                // -1, and beyond it the pair is real (a neutral saddle, no NS point). The
+                // curve ends there: the rest of this step is cut at the located point.
+                let (mut q, mut fp) = (q, fp);
+                let mut strong = None;
+                if ns {
+                    let before = kappa(&points.last().expect("a point").pair);
+                    for (order, target) in [(1u32, 1.0), (2, -1.0)] {
+                        let (ga, gb) = (before - target, kappa(&fp.pair) - target);
+                        if ga * gb >= 0.0 {
+                            continue;
+                        }
+                        let located =
+                            c.locate::<ContError>(&last, &q, ga, gb, p_tolerance, |c, x| {
+                                let a = c.problem_mut().analysed(x.u[0], x.lambda, false)?;
+                                Ok(kappa(&a.pair) - target)
+                            });
+                        let Some((at, ok, afp)) = located
+                            .ok()
+                            .and_then(|(at, _, ok)| point(&mut c, &at).map(|f| (at, ok, f)))
+                        else {
+                            break;
+                        };
+                        resonances.push(Resonance {
+                            order,
+                            parameter: afp.parameter,
+                            omega: afp.omega,
+                            located: ok,
+                            orbit: afp.u.clone(),
+                        });
+                        strong = Some((order, ok, angle(&afp.multiplier).abs()));
+                        (q, fp) = (at, afp);
+                        break;
+                    }
+                } else {
+                    // A 1:2 resonance on a PD curve: the next multiplier crosses -1 there too
+                    // (the pair's product passes 1); the curve goes on.
+                    let g = |pair: &[nalgebra::Complex<f64>; 2]| (pair[0] * pair[1]).re - 1.0;
+                    let (ga, gb) = (g(&points.last().expect("a point").pair), g(&fp.pair));
+                    if ga * gb < 0.0 {
+                        let located =
+                            c.locate::<ContError>(&last, &q, ga, gb, p_tolerance, |c, x| {
+                                let a = c.problem_mut().analysed(x.u[0], x.lambda, false)?;
+                                Ok(g(&a.pair))
+                            });
+                        if let Ok((at, _, ok)) = located {
+                            let found = c.problem_mut().analysed(at.u[0], at.lambda, false);
+                            // Not where the next nearest multiplier merely changed (two
+                            // others equally far from -1 on either side of it).
+                            if let Some(a) = found
+                                .ok()
+                                .filter(|a| a.pair.iter().all(|m| (m + 1.0).norm() < DOUBLE))
+                            {
+                                resonances.push(Resonance {
+                                    order: 2,
+                                    parameter: at.lambda,
+                                    omega: at.u[0],
+                                    located: ok,
+                                    orbit: a.u,
+                                });
+                            }
+                        }
+                    }
+                }
+                if let Some((at, ok)) = turning_point(&mut c, &last, &q, p_tolerance) {
+                    let orbit = c.problem_mut().orbit_at(at.u[0], at.lambda);
+                    turning.push(TurningPoint {
+                        parameter: at.lambda,
+                        omega: at.u[0],
+                        located: ok,
+                        orbit,
+                    });
+                }
+                let prev = points.last().expect("a point").clone();
+                if ns {
+                    for order in [3u32, 4] {
+                        let target = std::f64::consts::TAU / order as f64;
+                        let (ga, gb) = (
+                            angle(&prev.multiplier) - target,
+                            angle(&fp.multiplier) - target,
+                        );
+                        if ga * gb < 0.0 {
+                            let located =
+                                c.locate::<ContError>(&last, &q, ga, gb, p_tolerance, |c, x| {
+                                    let (_, m) =
+                                        c.problem_mut().evaluate(x.u[0], x.lambda, false)?;
+                                    Ok(angle(&m) - target)
+                                });
+                            if let Ok((at, _, ok)) = located {
+                                let orbit = c.problem_mut().orbit_at(at.u[0], at.lambda);
+                                resonances.push(Resonance {
+                                    order,
+                                    parameter: at.lambda,
+                                    omega: at.u[0],
+                                    located: ok,
+                                    orbit,
+                                });
+                            }
+                        }
+                    }
+                }
+                for &v in marks {
+                    if passes(&last, &q, v) {
+                        if let Ok(at) = c.point_at_parameter(&last, &q, v) {
+                            if let Some(mp) = point(&mut c, &at) {
+                                marked.push(mp);
+                            }
+                        }
+                    }
+                }
+                log::debug!(
+                    "Floquet curve point p = {}, Omega = {}: {} corrector iterations, next ds {:.3e}",
+                    fp.parameter,
+                    fp.omega,
+                    q.iterations,
+                    c.step_length()
+                );
+                // The warm start back on the newest point's orbit (a Newton solve from the
+                // last location's orbit could reach another orbit of the same balance), with
+                // its tangents.
+                c.problem_mut().u.clone_from(&fp.u);
+                if let Err(e) = c.problem_mut().anchor_at(fp.omega, fp.parameter, &fp.u) {
+                    break CurveEnd::Failed(e.to_string());
+                }
+                progress(fp.parameter, fp.omega);
+                let outside = fp.omega < omega_window.0 || fp.omega > omega_window.1;
+                points.push(fp);
+                last = q;
+                if outside {
+                    break CurveEnd::LeftWindow {
+                        omega: points.last().expect("a point").omega,
+                    };
+                }
+                if let Some((order, located, angle)) = strong {
+                    break CurveEnd::Resonance {
+                        order,
+                        angle,
+                        located,
+                    };
+                }
+                if let Some(end) = c.termination().and_then(curve_end) {
+                    break end;
+                }
+            }
+            Ok(StepOutcome::Done(reason)) => break curve_end(reason).unwrap_or(CurveEnd::MaxSteps),
+            Err(e) => {
+                // Where the steps shrank to nothing, say whether psi has a kink there; if so,
+                // find the curve again beyond it on a circle round the last point.
+                let lp = points.last().expect("a point").clone();
+                let kink = matches!(e, ContError::StepTooSmall { .. })
+                    .then(|| c.problem_mut().kink(lp.omega, lp.parameter))
+                    .flatten();
+                let Some(jump) = kink else {
+                    break CurveEnd::Failed(e.to_string());
+                };
+                let failed = |why: &str| {
+                    CurveEnd::Failed(format!(
+                        "{e}: the test function has a kink within a difference step of the last point (its one-sided slopes differ by {:.0} %), so the corrector's differences are no derivative there (with the sampled AFT, a contact transition crossing a sample time; with either AFT, one where a contact appears or vanishes, a grazing); {why}",
+                        100.0 * jump
+                    ))
+                };
+                if corners.len() == MAX_CORNERS {
+                    break failed("the curve was not followed across it");
+                }
+                let scales = (settings.u_scale, settings.lambda_scale);
+                let radius = c.problem().kink_radius(lp.parameter, scales);
+                let Some((way_in, outside)) = way_in(&points, radius, scales) else {
+                    break failed("the curve is shorter than the circle round the kink");
+                };
+                let incoming = (-way_in.cos(), -way_in.sin());
+                let (w, p) = match across_kink(
+                    c.problem_mut(),
+                    (lp.omega, lp.parameter),
+                    way_in,
+                    radius,
+                    scales,
+                ) {
+                    Ok(x) => x,
+                    Err(why) => break failed(&why),
+                };
+                let mut problem = c.into_problem();
+                problem.fd_scale = 1.0;
+                problem.last_newton = None;
+                c = match Continuation::new(problem, &[w], p, 1.0, settings) {
+                    Ok(c) => c,
+                    Err(e2) => break failed(&format!("the curve beyond it did not start: {e2}")),
+                };
+                let q = c.current().clone();
+                let out = (
+                    (q.u[0] - lp.omega) / scales.0,
+                    (q.lambda - lp.parameter) / scales.1,
+                );
+                c.orient(&[out.0, out.1]);
+                let Some(fp) = point(&mut c, &q) else {
+                    break failed("the test function failed beyond it");
+                };
+                if let Err(e2) = c.problem_mut().anchor_at(fp.omega, fp.parameter, &fp.u) {
+                    break failed(&e2.to_string());
+                }
+                let cos = (incoming.0 * out.0 + incoming.1 * out.1)
+                    / (incoming.0.hypot(incoming.1) * out.0.hypot(out.1));
+                // The contacts on the two sides: at the last point outside the circle (the
+                // kink lies within a tenth of its radius from the last point) and beyond.
+                let q0 = &points[outside];
+                let before = c
+                    .problem_mut()
+                    .switching_instants(q0.omega, q0.parameter, &q0.u);
+                let after = c
+                    .problem_mut()
+                    .switching_instants(fp.omega, fp.parameter, &fp.u);
+                let corner = Corner {
+                    parameter: lp.parameter,
+                    omega: lp.omega,
+                    angle: cos.clamp(-1.0, 1.0).acos().to_degrees(),
+                    turns: incoming.1 * out.1 < 0.0,
+                    jump,
+                    switching: before.zip(after).map(|(a, b)| [a, b]),
+                    orbit: lp.u.clone(),
+                };
+                log::info!(
+                    "Floquet curve: across a kink at p = {}, Omega = {} (the direction turns by {:.1} degrees), on at p = {}, Omega = {}",
+                    corner.parameter,
+                    corner.omega,
+                    corner.angle,
+                    fp.parameter,
+                    fp.omega
+                );
+                // A turning point located within the circle comes from differences that
+                // straddle the kink; the corner is the curve's turn there.
+                let near = |t: &TurningPoint| {
+                    ((t.omega - lp.omega) / scales.0).hypot((t.parameter - lp.parameter) / scales.1)
+                        <= radius
+                };
+                turning.retain(|t| !near(t));
+                if corner.turns {
+                    turning.push(TurningPoint {
+                        parameter: corner.parameter,
+                        omega: corner.omega,
+                        located: false,
+                        orbit: corner.orbit.clone(),
+                    });
+                }
+                corners.push(corner);
+                progress(fp.parameter, fp.omega);
+                points.push(fp);
+                last = c.current().clone();
+            }
+        }
+    };
+    // An NS curve that stops with its pair next to +1 or -1 ends at a 1:1 or 1:2 resonance:
+    // there the pair becomes real (at +1 on a fold curve of the orbits, where the multipliers
+    // change like a square root and the steps shrink to nothing).
+    let end = match end {
+        CurveEnd::Failed(_) | CurveEnd::MaxSteps if ns => {
+            let lp = points.last().expect("a point");
+            let a = angle(&lp.multiplier).abs();
+            let order = if a < STRONG_END {
+                Some(1)
+            } else if std::f64::consts::PI - a < STRONG_END {
+                Some(2)
+            } else {
+                resonances
+                    .last()
+                    .filter(|r| r.order <= 2 && r.parameter == lp.parameter)
+                    .map(|r| r.order)
+            };
+            match order {
+                Some(order) => {
+                    if !resonances
+                        .iter()
+                        .any(|r| r.order == order && r.parameter == lp.parameter)
+                    {
+                        resonances.push(Resonance::at_end(order, lp));
+                    }
+                    CurveEnd::Resonance {
+                        order,
+                        angle: a,
+                        located: false,
+                    }
+                }
+                None => end,
+            }
+        }
+        e => e,
+    };
+    Ok(FloquetHalf {
+        points,
+        turning,
+        resonances,
+        marked,
+        corners,
+        end,
+    })
+}
