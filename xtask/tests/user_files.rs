@@ -4,8 +4,12 @@
 //! model files are refused with the JSON pointer of the field; the files of one run carry one
 //! run id.
 
+mod common;
+
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
+
+use common::{files_in, snapshot, stderr, xtask};
 
 fn root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
@@ -22,10 +26,6 @@ fn run_in(cwd: &Path, args: &[&str]) -> Output {
         .current_dir(cwd)
         .output()
         .expect("xtask runs")
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
 }
 
 /// Every path under `dir` (links not followed) with its bytes or link target, sorted.
@@ -635,4 +635,125 @@ fn the_files_of_a_run_carry_its_id() {
     let diagram = second.iter().find(|(n, _)| n == "diagram.json").unwrap();
     assert_ne!(mixed["run_id"].as_str().unwrap(), diagram.1);
     assert_eq!(run("1000"), first);
+}
+
+/// The output folder is replaced as one unit. A run killed at each step of the swap
+/// (`HBCONT_FAULT_AT`) leaves the old folder or the new one, complete, never a mix; the next
+/// run removes what the killed one left beside it; a folder that held more branches keeps no
+/// stale file; a user's folder is never replaced.
+#[test]
+fn the_output_folder_is_replaced_as_one_unit() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("out");
+    let o = out.to_str().unwrap();
+    let run = |fault: Option<&str>, max_period: &str| {
+        let mut c = Command::new(env!("CARGO_BIN_EXE_xtask"));
+        c.args([
+            "branches",
+            "--no-plots",
+            "--max-period",
+            max_period,
+            "--out",
+            o,
+        ])
+        .current_dir(Path::new(env!("CARGO_MANIFEST_DIR")).join(".."));
+        if let Some(f) = fault {
+            c.env("HBCONT_FAULT_AT", f);
+        }
+        c.output().unwrap()
+    };
+    let leftovers = || {
+        files_in(tmp.path())
+            .into_iter()
+            .filter(|n| n.starts_with(".out.staging-"))
+            .count()
+    };
+    assert!(run(None, "2").status.success());
+    let old = snapshot(&out);
+    assert!(old.iter().any(|f| f.0 == "p2-a.json"));
+    // The new run has no period-2 branch: p2-a.json must not survive it.
+    let fresh = tempfile::tempdir().unwrap();
+    let new_out = fresh.path().join("out");
+    let r = xtask(&[
+        "branches",
+        "--no-plots",
+        "--max-period",
+        "1",
+        "--out",
+        new_out.to_str().unwrap(),
+    ]);
+    assert!(r.status.success());
+    let new = snapshot(&new_out);
+    assert!(!new.iter().any(|f| f.0 == "p2-a.json"));
+    // Killed with every file staged: the old folder, untouched.
+    let r = run(Some("staged"), "1");
+    assert!(!r.status.success());
+    assert_eq!(snapshot(&out), old);
+    assert_eq!(leftovers(), 1);
+    // Killed right after the swap: the new folder, complete.
+    let r = run(Some("swapped"), "1");
+    assert!(!r.status.success());
+    assert_eq!(snapshot(&out), new);
+    assert_eq!(leftovers(), 1, "the killed run's old folder is left beside");
+    // The next run removes both runs' leftovers and writes the folder again.
+    assert!(run(None, "1").status.success());
+    assert_eq!(snapshot(&out), new);
+    assert_eq!(leftovers(), 0);
+    let v = xtask(&["schema", "--validate", o]);
+    assert!(v.status.success(), "{}", stderr(&v));
+    // A folder with a file hbcont did not write is refused before any work.
+    let mine = tmp.path().join("mine");
+    std::fs::create_dir(&mine).unwrap();
+    std::fs::write(mine.join("notes.txt"), "keep me").unwrap();
+    let r = xtask(&["branches", "--out", mine.to_str().unwrap()]);
+    assert!(!r.status.success());
+    assert!(
+        stderr(&r).contains("no `.hbcont-output` marker; it holds `notes.txt`"),
+        "{}",
+        stderr(&r)
+    );
+    assert_eq!(files_in(&mine), vec!["notes.txt".to_string()]);
+}
+
+/// Two runs into one folder: the second fails at once with the reason, the first completes.
+#[test]
+fn a_second_writer_to_one_folder_fails_at_once() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("out");
+    let o = out.to_str().unwrap();
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let first = Command::new(env!("CARGO_BIN_EXE_xtask"))
+        .args(["branches", "--out", o])
+        .current_dir(&root)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Wait until the first run holds the folder (its staging folder exists).
+    let start = std::time::Instant::now();
+    while !files_in(tmp.path())
+        .iter()
+        .any(|n| n.starts_with(".out.staging-"))
+    {
+        assert!(
+            start.elapsed().as_secs() < 30,
+            "the first run never claimed the folder"
+        );
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
+    let second = xtask(&["branches", "--out", o]);
+    let done = first.wait_with_output().unwrap();
+    assert!(!second.status.success());
+    assert!(
+        stderr(&second).contains("is being written by another run"),
+        "{}",
+        stderr(&second)
+    );
+    assert!(
+        done.status.success(),
+        "{}",
+        String::from_utf8_lossy(&done.stderr)
+    );
+    let v = xtask(&["schema", "--validate", o]);
+    assert!(v.status.success(), "{}", stderr(&v));
 }
