@@ -1,6 +1,8 @@
 //! Helpers shared by the command line's tests.
 #![allow(dead_code)]
 
+pub mod chart;
+
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
