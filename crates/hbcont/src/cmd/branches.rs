@@ -47,12 +47,12 @@ pub struct BranchesArgs {
     pub plot_dof: Option<String>,
     /// Discretisation preset: paper or converged.
     #[arg(long, default_value = "converged")]
-    pub preset: String,
+    pub preset: Preset,
     /// Fourier coefficients of the force: `sampled` (FFT on the preset's samples) or `events`
     /// (quadrature between the contact instants, exact to round-off; see docs/convergence.md);
     /// default: the preset's (`events` for `converged`, `sampled` for `paper`).
     #[arg(long)]
-    pub aft: Option<String>,
+    pub aft: Option<hb_core::Aft>,
     /// Highest period followed (1, 2, 4, ...; 2 follows the period-2 branches born on period 1).
     #[arg(long, default_value_t = 2, value_parser = super::count, allow_negative_numbers = true)]
     pub max_period: usize,
@@ -88,7 +88,7 @@ impl BranchesArgs {
             param_max: None,
             omega: None,
             plot_dof: None,
-            preset: "converged".into(),
+            preset: Preset::Converged,
             aft: None,
             max_period: 2,
             cage_multipliers: false,
@@ -165,7 +165,7 @@ fn validate(args: &BranchesArgs) -> Result<Preset> {
             args.max_period
         );
     }
-    Ok(args.preset.parse()?)
+    Ok(args.preset)
 }
 
 /// Reads the model, checks the options and computes the diagram; also returns the index of
@@ -265,7 +265,7 @@ fn request(args: &BranchesArgs, loaded: crate::io::Loaded) -> Result<(Request, u
         range,
         param: args.param.clone(),
         max_period: args.max_period,
-        aft: args.aft.as_deref().map(str::parse).transpose()?,
+        aft: args.aft,
     };
     Ok((req, plot_dof))
 }

@@ -39,7 +39,7 @@ pub struct ChartArgs {
     pub out: PathBuf,
     /// Discretisation preset: paper or converged.
     #[arg(long, default_value = "converged")]
-    pub preset: String,
+    pub preset: hb_core::Preset,
     /// Highest period of the diagram whose fold and PD points are followed (1 or 2).
     #[arg(long, default_value_t = 2, value_parser = super::count, allow_negative_numbers = true)]
     pub max_period: usize,
@@ -192,7 +192,7 @@ pub fn request(args: &ChartArgs, loaded: Loaded) -> Result<Request> {
     if !(1..=2).contains(&args.max_period) {
         bail!("invalid --max-period {}: must be 1 or 2", args.max_period);
     }
-    let preset = args.preset.parse()?;
+    let preset = args.preset;
     let (lo, hi) = super::omega_window(&loaded.model, args.omega_min, args.omega_max)?;
     loaded.parameter(&args.param)?;
     if let Some(v) = args

@@ -21,7 +21,7 @@ pub struct SolveArgs {
     pub period: usize,
     /// Discretisation preset: paper or converged.
     #[arg(long, default_value = "converged")]
-    pub preset: String,
+    pub preset: Preset,
     /// Model file (`--config` is the old name).
     #[arg(long = "model", alias = "config", default_value = crate::io::DEFAULT_CONFIG)]
     pub config: PathBuf,
@@ -45,7 +45,7 @@ pub struct SolveArgs {
     /// (quadrature between the contact instants, exact to round-off; see docs/convergence.md);
     /// default: the preset's (`events` for `converged`, `sampled` for `paper`).
     #[arg(long)]
-    pub aft: Option<String>,
+    pub aft: Option<hb_core::Aft>,
 }
 
 /// Checks the options against the model before any work: the preset.
@@ -57,7 +57,7 @@ pub fn check(args: &SolveArgs, loaded: &Loaded) -> Result<Preset> {
     if !(1..=2).contains(&args.period) {
         bail!("invalid --period {}: must be 1 or 2", args.period);
     }
-    let preset: Preset = args.preset.parse()?;
+    let preset = args.preset;
     // The largest systems of the job: the period-`nu` balance and its error estimate (samples
     // doubled), plus period 1 when `nu` = 2.
     let base = preset.discretisation(1);
@@ -152,7 +152,7 @@ pub fn solution(args: &SolveArgs, model: Model, preset: Preset) -> Result<Soluti
         preset,
         harmonics: args.harmonics,
         samples: args.samples,
-        aft: args.aft.as_deref().map(str::parse).transpose()?,
+        aft: args.aft,
     })?;
     let Solved {
         model,
