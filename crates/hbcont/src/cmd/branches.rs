@@ -138,20 +138,18 @@ fn range(args: &BranchesArgs, model: &Model) -> Result<Range> {
              it cannot be combined with --param {ptr}"
         );
     }
-    {
-        let (Some(a), Some(b), Some(w)) = (args.param_min, args.param_max, args.omega) else {
-            bail!("--param needs --param-min, --param-max and --omega");
-        };
-        super::check_value("--param-min", a)?;
-        super::check_value("--param-max", b)?;
-        super::check_omega("--omega", w)?;
-        super::check_range(("--param-min", a), ("--param-max", b))?;
-        Ok(Range {
-            min: a,
-            max: b,
-            omega: Some(w),
-        })
-    }
+    let (Some(a), Some(b), Some(w)) = (args.param_min, args.param_max, args.omega) else {
+        bail!("--param needs --param-min, --param-max and --omega");
+    };
+    super::check_value("--param-min", a)?;
+    super::check_value("--param-max", b)?;
+    super::check_omega("--omega", w)?;
+    super::check_range(("--param-min", a), ("--param-max", b))?;
+    Ok(Range {
+        min: a,
+        max: b,
+        omega: Some(w),
+    })
 }
 
 /// Checks the options before any work.

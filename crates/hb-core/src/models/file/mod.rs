@@ -221,8 +221,8 @@ const SVD_DOFS: usize = 1000;
 
 /// The mass matrix is symmetric positive definite: symmetric to round-off of its largest
 /// entry, every Cholesky pivot positive; errors name its field (a diagonal entry's own pointer
-/// where one is not positive).
-fn check_mass(mass: &Matrix, spec: &MatrixSpec, dofs: &[String]) -> Result<(), HbError> {
+/// where one is not positive). Returns the smallest Cholesky pivot.
+fn check_mass(mass: &Matrix, spec: &MatrixSpec, dofs: &[String]) -> Result<f64, HbError> {
     let allowed = "a mass matrix must be symmetric positive definite (every mass and inertia > 0)";
     let diag_pointer = |i: usize| match spec {
         MatrixSpec::Diagonal(_) => format!("/mass/diagonal/{i}"),
@@ -248,16 +248,16 @@ fn check_mass(mass: &Matrix, spec: &MatrixSpec, dofs: &[String]) -> Result<(), H
             ),
         ));
     }
-    if let Err((i, pivot)) = mass.cholesky_pivots() {
-        return Err(err(
+    match mass.cholesky_pivots() {
+        Ok((_, smallest)) => Ok(smallest),
+        Err((i, pivot)) => Err(err(
             "/mass",
             format!(
                 "not positive definite (Cholesky's pivot {pivot:e} at dof `{}`): {allowed}",
                 dofs[i]
             ),
-        ));
+        )),
     }
-    Ok(())
 }
 
 /// Notes on what a model file allows but its reader should know: a damping or stiffness
@@ -622,7 +622,7 @@ fn build(
         }
     }
     let mass = matrix("/mass", &spec.mass, n, read)?;
-    check_mass(&mass, &spec.mass, &spec.dofs)?;
+    let smallest_pivot = check_mass(&mass, &spec.mass, &spec.dofs)?;
     let (smax, smin) = if mass.is_diagonal() {
         // The singular values of a diagonal matrix are its entries' moduli (no O(n^3) SVD
         // for a lumped mass of thousands of dofs).
@@ -635,9 +635,8 @@ fn build(
     } else if n > SVD_DOFS {
         // A large consistent mass: Cholesky's pivots bound its eigenvalues (they lie between
         // the smallest and the largest), the SVD would take minutes.
-        let smin = mass.cholesky_pivots().map_or(0.0, |(_, d)| d);
         let smax = (0..n).map(|i| mass.get(i, i)).fold(0.0, f64::max);
-        (smax, smin)
+        (smax, smallest_pivot)
     } else {
         // A consistent mass: the SVD of a transient dense copy (the model keeps the CSR).
         let mut dense = nalgebra::DMatrix::zeros(n, n);
