@@ -66,12 +66,9 @@ fn crates_depend_only_downwards() {
             if ours.contains(&d.as_str()) {
                 assert!(may.contains(&d.as_str()), "{krate} must not depend on {d}");
             }
-            // The application layer (`crates/hbcont`) still reports through anyhow, like the
-            // binaries it serves; its own typed error is still to come.
-            if krate.starts_with("crates/")
-                && krate != "crates/hbcont-py"
-                && krate != "crates/hbcont"
-            {
+            // Only the repository's tool reports through anyhow; the application layer has its
+            // own error, and the extension chooses exceptions from its kind.
+            if krate.starts_with("crates/") {
                 assert_ne!(d, "anyhow", "{krate}: library crates return typed errors");
             }
         }
@@ -141,9 +138,10 @@ fn crate_imports(text: &str) -> Vec<String> {
 fn the_application_layer_is_layered() {
     let src = root().join("crates/hbcont/src");
     // `error` is the leaf every module reports through.
-    let allowed: [(&str, &[&str]); 5] = [
+    let allowed: [(&str, &[&str]); 6] = [
         ("error.rs", &["error"]),
-        ("jobs", &["jobs", "error"]),
+        ("memory.rs", &["error"]),
+        ("jobs", &["jobs", "memory", "error"]),
         ("wire", &["wire", "jobs", "error"]),
         ("plot", &["plot", "jobs", "io", "error"]),
         ("io.rs", &["jobs", "error"]),
@@ -175,4 +173,35 @@ fn the_application_layer_is_layered() {
             }
         }
     }
+}
+
+/// The command line's parser stays in the binary's layer: no module of the library below
+/// `cmd` (requests, jobs, documents, plots, files) names clap, and the Python extension's
+/// manifest has no clap (nor does it get it through `hbcont`, whose `cli` feature it leaves
+/// off).
+#[test]
+fn clap_stays_in_the_command_line() {
+    let src = root().join("crates/hbcont/src");
+    let mut files = Vec::new();
+    sources(&src, &mut files);
+    for (path, text) in &files {
+        if path.contains("/cmd/") || path.ends_with("/main.rs") {
+            continue;
+        }
+        assert!(!text.contains("clap"), "{path} names clap");
+    }
+    assert!(
+        !dependencies("crates/hbcont-py").iter().any(|d| d == "clap"),
+        "crates/hbcont-py must not depend on clap"
+    );
+    let manifest = std::fs::read_to_string(root().join("crates/hbcont/Cargo.toml")).unwrap();
+    assert!(
+        manifest.contains("clap = { workspace = true, optional = true }"),
+        "clap is the `cli` feature's"
+    );
+    let workspace = std::fs::read_to_string(root().join("Cargo.toml")).unwrap();
+    assert!(
+        workspace.contains("hbcont = { path = \"crates/hbcont\", default-features = false }"),
+        "the extension takes hbcont without its command line"
+    );
 }

@@ -3,7 +3,7 @@
 use cont::stability::{orbit_stability, StabilitySettings};
 use hb_core::models::file::model_from_str;
 use hb_core::models::{Bearing, BearingParams, Duffing, DuffingParams, Model};
-use hb_core::{newton, Discretisation, HarmonicBalance, Preset, System};
+use hb_core::{newton, Discretisation, FastPaths, HarmonicBalance, Preset, System};
 use nalgebra::{Complex, DMatrix, DVector};
 
 fn load(name: &str) -> Model {
@@ -360,8 +360,12 @@ impl System for Dense {
     ) {
         self.0.force_and_tangents(phi, q, qd, f, kq, kqd)
     }
-    // The phase's sine and cosine as the event quadrature hands them.
-    fn switching_at(&self, phi: f64, sin_cos: (f64, f64), q: &[f64], out: &mut [f64]) {
+    fn fast_paths(&self) -> Option<&dyn FastPaths> {
+        Some(self)
+    }}
+
+/// The phase's sine and cosine as the event quadrature hands them.
+impl FastPaths for Dense {    fn switching_at(&self, phi: f64, sin_cos: (f64, f64), q: &[f64], out: &mut [f64]) {
         self.0.switching_at(phi, sin_cos, q, out)
     }
     fn force_at(&self, phi: f64, sin_cos: (f64, f64), q: &[f64], qd: &[f64], f: &mut [f64]) {

@@ -1,15 +1,16 @@
 """The jobs: ``solve``, ``branches``, ``simulate``, ``sweep``.
 
-Each runs the command line's own job in Rust with the GIL released, on options given as
-keyword arguments named like the command line's flags (``omega_min=500`` is
-``--omega-min 500``, ``no_plots=True`` is ``--no-plots``), so each option means, defaults and
-is checked exactly as there: a bad one raises ``ValueError`` with the CLI's message.
+Each runs the command line's own job in Rust with the GIL released. The keyword arguments,
+named like the command line's flags (``omega_min=500`` is ``--omega-min 500``), become the
+job's typed request in Rust (numbers may be numpy scalars), so each option means, defaults
+and is checked exactly as there: a bad value raises ``ValueError`` with the CLI's message, an
+unknown keyword ``TypeError`` with the job's list.
 """
 
 from __future__ import annotations
 
 import warnings
-from typing import Any, Callable, List, Optional
+from typing import Any, Callable, Optional
 
 from . import _hbcont
 from ._model import Model
@@ -18,35 +19,18 @@ from ._results import Chart, Diagram, Orbit, Simulation, Sweep
 Progress = Optional[Callable[..., Any]]
 
 
-def _flag_value(value: Any) -> str:
-    if isinstance(value, float):
-        return repr(value)  # shortest text that reads back to the same double
-    if hasattr(value, "item"):  # numpy scalars
-        return _flag_value(value.item())
-    return str(value)
-
-
 #: Options of the command line that write files or print; the Python jobs return documents.
 _NOT_HERE = {"out", "plot", "json", "no_plots", "model", "config"}
 
 
-def _argv(options: dict) -> List[str]:
+def _options(options: dict) -> dict:
     here = sorted(_NOT_HERE & set(options))
     if here:
         raise ValueError(
             f"option `{here[0]}` is the command line's: the Python jobs write no files (use "
             "`.to_json()` or `.files()`) and take the model as their first argument"
         )
-    argv: List[str] = []
-    for key, value in options.items():
-        if value is None or value is False:
-            continue
-        flag = "--" + key.replace("_", "-")
-        if value is True:
-            argv.append(flag)
-        else:
-            argv += [flag, _flag_value(value)]
-    return argv
+    return options
 
 
 def _model(model: Optional[Model]) -> Model:
@@ -89,8 +73,8 @@ def solve(model: Optional[Model] = None, *, omega: float, **options: Any) -> Orb
     ``preset`` (``"converged"`` or ``"paper"``), ``harmonics``, ``samples``,
     ``cage_multipliers``. Raises ``ConvergenceError`` when Newton fails (with its numbers)."""
     m = _model(model)
-    files = _hbcont.run("solve", _argv({"omega": omega, **options}), m._source())
-    return Orbit(files[0][1])
+    text, fields = _hbcont.solve(m._handle(), _options({"omega": omega, **options}))
+    return Orbit(text, fields)
 
 
 def branches(
@@ -109,10 +93,10 @@ def branches(
     m = _model(model)
     callback, close = _bar(progress)
     try:
-        files = dict(_hbcont.run("branches", _argv(options), m._source(), callback))
+        files, fields = _hbcont.branches(m._handle(), _options(options), callback)
     finally:
         close()
-    d = Diagram(files)
+    d = Diagram(dict(files), fields)
     if not d.complete:
         warnings.warn(
             "incomplete diagram: " + "; ".join(p["reason"] for p in d.problems),
@@ -128,8 +112,8 @@ def simulate(model: Optional[Model] = None, *, omega: float, **options: Any) -> 
     ``max_periods``, ``transient``, ``steps_per_period``, ``lyapunov_error``,
     ``lyapunov_relative``, ``max_transient``, ``max_motion_period``, ``spectrum``."""
     m = _model(model)
-    files = _hbcont.run("simulate", _argv({"omega": omega, **options}), m._source())
-    return Simulation(files[0][1])
+    text, fields = _hbcont.simulate(m._handle(), _options({"omega": omega, **options}))
+    return Simulation(text, fields)
 
 
 def sweep(model: Optional[Model] = None, *, progress: Progress = None, **options: Any) -> Sweep:
@@ -139,10 +123,10 @@ def sweep(model: Optional[Model] = None, *, progress: Progress = None, **options
     m = _model(model)
     callback, close = _bar(progress, total=0)
     try:
-        files = _hbcont.run("sweep", _argv(options), m._source(), callback)
+        text, fields = _hbcont.sweep(m._handle(), _options(options), callback)
     finally:
         close()
-    return Sweep(files[0][1])
+    return Sweep(text, fields)
 
 
 def chart(
@@ -161,9 +145,8 @@ def chart(
     point exactly), ``max_period`` (1 or 2), ``preset``. ``progress(curve_id, parameter,
     omega)``."""
     m = _model(model)
-    at = options.pop("at", None)
-    if at is not None:
-        options["at"] = ",".join(_flag_value(float(v)) for v in at)
-    args = _argv({"param": param, "param_min": param_min, "param_max": param_max, **options})
-    files = _hbcont.run("chart", args, m._source(), None if progress is True else progress)
-    return Chart(files[0][1])
+    options = {"param": param, "param_min": param_min, "param_max": param_max, **options}
+    text, fields = _hbcont.chart(
+        m._handle(), _options(options), None if progress is True else progress
+    )
+    return Chart(text, fields)

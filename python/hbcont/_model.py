@@ -132,7 +132,7 @@ class Model:
             self._label = name or "<arrays>"
         else:
             raise ValueError(f"a model is a file path, a dict or arrays, not {type(source).__name__}")
-        _hbcont.check_model(self._text, self._base, self._label)
+        self._loaded = _hbcont.load(self._text, self._base, self._label)
 
     @property
     def definition(self) -> dict:
@@ -149,6 +149,12 @@ class Model:
         """`(text, base folder, label)` for the extension."""
         return (self._text, self._base, self._label)
 
+    def _handle(self) -> "_hbcont.LoadedModel":
+        """The model as the extension read and checked it (once; again after unpickling)."""
+        if self._loaded is None:
+            self._loaded = _hbcont.load(self._text, self._base, self._label)
+        return self._loaded
+
     def __repr__(self) -> str:
         return f"Model({self._label!r}, dofs={self.dofs})"
 
@@ -158,3 +164,4 @@ class Model:
     def __setstate__(self, state: dict) -> None:
         self._text, self._base, self._label = state["text"], state["base"], state["label"]
         self._path = state.get("path")
+        self._loaded = None

@@ -12,20 +12,20 @@ from typing import Dict, List, Optional
 import numpy as np
 
 
-def _complex(values: List[dict]) -> np.ndarray:
-    return np.array([complex(v["re"], v["im"]) for v in values], dtype=complex)
-
-
-def _named(points: List[dict], key: str, dofs: List[str]) -> Dict[str, np.ndarray]:
-    return {d: np.array([p[key][d] for p in points], dtype=float) for d in dofs}
-
-
 class _Document:
-    """A JSON document of the command line."""
+    """A JSON document of the command line, with its fields (built in Rust from the document's
+    own numbers); the text is parsed only when ``.json`` is asked for."""
 
     def __init__(self, text: str) -> None:
         self._text = text
-        self.json: dict = json.loads(text)
+        self._json: Optional[dict] = None
+
+    @property
+    def json(self) -> dict:
+        """The parsed document, for anything not wrapped here."""
+        if self._json is None:
+            self._json = json.loads(self._text)
+        return self._json
 
     def to_json(self) -> str:
         """The document exactly as the command line writes it."""
@@ -44,57 +44,64 @@ class Orbit(_Document):
     ``error_estimate`` (dict).
     """
 
-    def __init__(self, text: str, point: Optional[dict] = None) -> None:
-        if point is None:
-            super().__init__(text)
-            point = self.json
-        else:
-            self._text = text
-            self.json = point
-        self.omega: float = point["omega"]
-        self.parameter: float = point["parameter"]
-        self.period = point.get("period")
-        self.dofs: List[str] = list(point["dofs"])
-        self.mean = {d: point["dofs"][d]["mean"] for d in self.dofs}
-        self.cos = {d: np.array(point["dofs"][d]["cos"], dtype=float) for d in self.dofs}
-        self.sin = {d: np.array(point["dofs"][d]["sin"], dtype=float) for d in self.dofs}
-        self.peak: Dict[str, float] = dict(point["peak"])
-        self.amplitude: Dict[str, float] = dict(point["amplitude"])
-        self.multipliers = _complex(point["multipliers"])
-        self.stable: bool = point["stable"]
-        self.error_estimate = point.get("error_estimate")
+    def __init__(
+        self, text: Optional[str], fields: dict, branch: Optional["Branch"] = None, index: int = 0
+    ) -> None:
+        super().__init__(text)  # type: ignore[arg-type]
+        self._branch, self._index = branch, index
+        self.omega: float = fields["omega"]
+        self.parameter: float = fields["parameter"]
+        self.period = fields["period"]
+        self.dofs: List[str] = list(fields["dofs"])
+        self.mean: Dict[str, float] = fields["mean"]
+        self.cos: Dict[str, np.ndarray] = fields["cos"]
+        self.sin: Dict[str, np.ndarray] = fields["sin"]
+        self.peak: Dict[str, float] = fields["peak"]
+        self.amplitude: Dict[str, float] = fields["amplitude"]
+        self.multipliers: np.ndarray = fields["multipliers"]
+        self.stable: bool = fields["stable"]
+        self.error_estimate = fields["error_estimate"]
+
+    @property
+    def json(self) -> dict:
+        if self._json is None and self._text is None and self._branch is not None:
+            self._json = self._branch.json["points"][self._index]
+        return super().json
+
+    def to_json(self) -> str:
+        """The document as the command line writes it (a branch's point: its object)."""
+        if self._text is None:
+            return json.dumps(self.json)
+        return self._text
 
 
 class Branch(_Document):
     """One branch of a diagram (its ``<id>.json`` file).
 
     Arrays over the branch's points: ``omega``, ``parameter``, ``peak[d]``, ``amplitude[d]``,
-    ``multipliers`` (points x 2n, complex), ``leading_modulus``, ``stable`` (bool); also ``id``,
-    ``period``, ``termination``, and ``points`` (each an :class:`Orbit`).
+    ``multipliers`` (points x multipliers, complex; NaN where a point has fewer than the most),
+    ``leading_modulus``, ``stable`` (bool); also ``id``, ``period``, ``termination``, and
+    ``points`` (each an :class:`Orbit`).
     """
 
-    def __init__(self, text: str) -> None:
+    def __init__(self, text: str, fields: dict) -> None:
         super().__init__(text)
-        d = self.json
-        pts = d["points"]
-        self.id: str = d["id"]
-        self.period: int = d["period"]
-        self.termination: str = d["termination"]
-        dofs = list(pts[0]["dofs"]) if pts else []
-        self.omega = np.array([p["omega"] for p in pts], dtype=float)
-        self.parameter = np.array([p["parameter"] for p in pts], dtype=float)
-        self.peak = _named(pts, "peak", dofs)
-        self.amplitude = _named(pts, "amplitude", dofs)
-        self.multipliers = np.array(
-            [[complex(m["re"], m["im"]) for m in p["multipliers"]] for p in pts], dtype=complex
-        ).reshape(len(pts), -1)
-        self.leading_modulus = np.array([p["leading_modulus"] for p in pts], dtype=float)
-        self.stable = np.array([p["stable"] for p in pts], dtype=bool)
+        self.id: str = fields["id"]
+        self.period: int = fields["period"]
+        self.termination: str = fields["termination"]
+        self.omega: np.ndarray = fields["omega"]
+        self.parameter: np.ndarray = fields["parameter"]
+        self.peak: Dict[str, np.ndarray] = fields["peak"]
+        self.amplitude: Dict[str, np.ndarray] = fields["amplitude"]
+        self.multipliers: np.ndarray = fields["multipliers"]
+        self.leading_modulus: np.ndarray = fields["leading_modulus"]
+        self.stable: np.ndarray = fields["stable"]
+        self._points = [Orbit(None, p, self, i) for i, p in enumerate(fields["points"])]
 
     @property
     def points(self) -> List[Orbit]:
         """The branch's orbits."""
-        return [Orbit(json.dumps(p), p) for p in self.json["points"]]
+        return self._points
 
     def __len__(self) -> int:
         return len(self.omega)
@@ -106,17 +113,17 @@ class SpecialPoint:
     discretisation error, ``None`` for branch points), ``multiplier`` (complex), ``peak``,
     ``child`` (the branch switched onto, for a pd point) and the whole entry as ``json``."""
 
-    def __init__(self, entry: dict) -> None:
-        self.json = entry
-        self.id: str = entry["id"]
-        self.kind: str = entry["kind"]
-        self.branch: str = entry["branch"]
-        self.omega: float = entry["omega"]
-        self.parameter: float = entry["parameter"]
-        self.parameter_error: Optional[float] = entry.get("parameter_error")
-        self.multiplier = complex(entry["multiplier"]["re"], entry["multiplier"]["im"])
-        self.peak: Dict[str, float] = dict(entry["peak"])
-        self.child = entry.get("child")
+    def __init__(self, fields: dict) -> None:
+        self.json: dict = fields["json"]
+        self.id: str = fields["id"]
+        self.kind: str = fields["kind"]
+        self.branch: str = fields["branch"]
+        self.omega: float = fields["omega"]
+        self.parameter: float = fields["parameter"]
+        self.parameter_error: Optional[float] = fields["parameter_error"]
+        self.multiplier: complex = fields["multiplier"]
+        self.peak: Dict[str, float] = fields["peak"]
+        self.child = fields["child"]
 
     def __repr__(self) -> str:
         return f"SpecialPoint({self.id!r}, {self.kind!r}, branch={self.branch!r}, parameter={self.parameter!r})"
@@ -131,18 +138,19 @@ class Diagram(_Document):
     plots are the CLI's), ``to_json()`` diagram.json itself.
     """
 
-    def __init__(self, files: Dict[str, str]) -> None:
+    def __init__(self, files: Dict[str, str], fields: dict) -> None:
         super().__init__(files["diagram.json"])
         self._files = dict(files)
-        d = self.json
         self.branches: Dict[str, Branch] = {
-            b["id"]: Branch(files[b["file"]]) for b in d["branches"]
+            id: Branch(files[f"{id}.json"], b) for id, b in fields["branches"].items()
         }
-        self.special_points: List[SpecialPoint] = [SpecialPoint(s) for s in d["special_points"]]
-        self.complete: bool = d["complete"]
-        self.problems: List[dict] = d["problems"]
-        self.zones: List[dict] = d["zones"]
-        self.settings: dict = d["settings"]
+        self.special_points: List[SpecialPoint] = [
+            SpecialPoint(s) for s in fields["special_points"]
+        ]
+        self.complete: bool = fields["complete"]
+        self.problems: List[dict] = fields["problems"]
+        self.zones: List[dict] = fields["zones"]
+        self.settings: dict = fields["settings"]
 
     def files(self) -> Dict[str, str]:
         """Every JSON file of the run, by name, as the command line writes them."""
@@ -161,24 +169,19 @@ class Simulation(_Document):
     (1/s), ``lyapunov_monodromy``, ``poincare`` (points x 2n: q then q' at each period),
     ``spectrum_frequency`` and ``spectrum_amplitude``, ``settled``, ``transient_periods``."""
 
-    def __init__(self, text: str) -> None:
+    def __init__(self, text: str, fields: dict) -> None:
         super().__init__(text)
-        d = self.json
-        self.omega: float = d["omega"]
-        self.motion: str = d["motion"]
-        self.lyapunov: float = d["lyapunov"]
-        self.lyapunov_error = d.get("lyapunov_error")
-        self.lyapunov_monodromy = d.get("lyapunov_monodromy")
-        self.settled: bool = d["settled"]
-        self.transient_periods: int = d["transient_periods"]
-        pts = d["poincare"]
-        dofs = list(pts[0]["q"]) if pts else []
-        self.dofs: List[str] = dofs
-        self.poincare = np.array(
-            [[p["q"][n] for n in dofs] + [p["qd"][n] for n in dofs] for p in pts], dtype=float
-        ).reshape(len(pts), 2 * len(dofs))
-        self.spectrum_frequency = np.array(d["spectrum_frequency"], dtype=float)
-        self.spectrum_amplitude = np.array(d["spectrum_amplitude"], dtype=float)
+        self.omega: float = fields["omega"]
+        self.motion: str = fields["motion"]
+        self.lyapunov: float = fields["lyapunov"]
+        self.lyapunov_error = fields["lyapunov_error"]
+        self.lyapunov_monodromy = fields["lyapunov_monodromy"]
+        self.settled: bool = fields["settled"]
+        self.transient_periods: int = fields["transient_periods"]
+        self.dofs: List[str] = list(fields["dofs"])
+        self.poincare: np.ndarray = fields["poincare"]
+        self.spectrum_frequency: np.ndarray = fields["spectrum_frequency"]
+        self.spectrum_amplitude: np.ndarray = fields["spectrum_amplitude"]
 
 
 class SweepDirection:
@@ -186,25 +189,23 @@ class SweepDirection:
     absent), ``settled``, ``transient_periods``; ``motion`` (list of str) and ``x`` (list of
     arrays: the Poincare x samples at each speed)."""
 
-    def __init__(self, points: List[dict]) -> None:
-        self.omega = np.array([p["omega"] for p in points], dtype=float)
-        self.lyapunov = np.array([p["lyapunov"] for p in points], dtype=float)
-        self.lyapunov_error = np.array(
-            [p.get("lyapunov_error", np.nan) for p in points], dtype=float
-        )
-        self.settled = np.array([p["settled"] for p in points], dtype=bool)
-        self.transient_periods = np.array([p["transient_periods"] for p in points], dtype=np.int64)
-        self.motion: List[str] = [p["motion"] for p in points]
-        self.x: List[np.ndarray] = [np.array(p["x"], dtype=float) for p in points]
+    def __init__(self, fields: dict) -> None:
+        self.omega: np.ndarray = fields["omega"]
+        self.lyapunov: np.ndarray = fields["lyapunov"]
+        self.lyapunov_error: np.ndarray = fields["lyapunov_error"]
+        self.settled: np.ndarray = fields["settled"]
+        self.transient_periods: np.ndarray = fields["transient_periods"]
+        self.motion: List[str] = list(fields["motion"])
+        self.x: List[np.ndarray] = list(fields["x"])
 
 
 class Sweep(_Document):
     """A brute-force sweep (``sweep``): ``up`` and ``down``, each a :class:`SweepDirection`."""
 
-    def __init__(self, text: str) -> None:
+    def __init__(self, text: str, fields: dict) -> None:
         super().__init__(text)
-        self.up = SweepDirection(self.json["up"])
-        self.down = SweepDirection(self.json["down"])
+        self.up = SweepDirection(fields["up"])
+        self.down = SweepDirection(fields["down"])
 
 
 class Curve:
@@ -217,20 +218,19 @@ class Curve:
     ``ends``, and ``at`` (its points exactly at the requested values: arrays ``omega``,
     ``parameter``)."""
 
-    def __init__(self, entry: dict) -> None:
-        self.json = entry
-        self.id: str = entry["id"]
-        self.kind: str = entry["kind"]
-        self.period: int = entry["period"]
-        self.through: List[str] = list(entry["through"])
-        self.start = (float(entry["start"]["parameter"]), float(entry["start"]["omega"]))
-        pts = entry["points"]
-        self.omega = np.array([p["omega"] for p in pts], dtype=float)
-        self.parameter = np.array([p["parameter"] for p in pts], dtype=float)
-        self.multiplier = _complex([p["multiplier"] for p in pts])
-        self.ends: List[str] = list(entry["ends"])
-        self.at_omega = np.array([p["omega"] for p in entry["at"]], dtype=float)
-        self.at_parameter = np.array([p["parameter"] for p in entry["at"]], dtype=float)
+    def __init__(self, fields: dict) -> None:
+        self.json: dict = fields["json"]
+        self.id: str = fields["id"]
+        self.kind: str = fields["kind"]
+        self.period: int = fields["period"]
+        self.through: List[str] = list(fields["through"])
+        self.start = tuple(fields["start"])
+        self.omega: np.ndarray = fields["omega"]
+        self.parameter: np.ndarray = fields["parameter"]
+        self.multiplier: np.ndarray = fields["multiplier"]
+        self.ends: List[str] = list(fields["ends"])
+        self.at_omega: np.ndarray = fields["at_omega"]
+        self.at_parameter: np.ndarray = fields["at_parameter"]
 
     def __repr__(self) -> str:
         return f"Curve({self.id!r}, {self.kind!r}, period={self.period}, points={len(self.omega)})"
@@ -243,10 +243,9 @@ class Chart(_Document):
     critical multipliers as dicts with ``re`` and ``im``), ``parameter`` (the pointer) and its
     ``value`` in the model."""
 
-    def __init__(self, text: str) -> None:
+    def __init__(self, text: str, fields: dict) -> None:
         super().__init__(text)
-        d = self.json
-        self.parameter: str = d["parameter"]
-        self.value: float = d["value"]
-        self.curves: Dict[str, Curve] = {c["id"]: Curve(c) for c in d["curves"]}
-        self.codim2: List[dict] = d["codim2"]
+        self.parameter: str = fields["parameter"]
+        self.value: float = fields["value"]
+        self.curves: Dict[str, Curve] = {id: Curve(c) for id, c in fields["curves"].items()}
+        self.codim2: List[dict] = fields["codim2"]

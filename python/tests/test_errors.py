@@ -40,14 +40,29 @@ def test_bad_options_raise_the_cli_message(cli, call, flags):
     if flags is not None:
         r = cli(*flags, "--out", "/nonexistent/never-written", check=False) if flags[0] in ("branches", "sweep") else cli(*flags, check=False)
         assert r.returncode != 0
-        # clap's messages carry usage lines; the first line is the one Python gives.
+        # clap's messages carry usage lines; the first line is the CLI's message. The checks
+        # of the library give the same words to both; a word clap parses (the preset) names
+        # the option each way and gives the same reason after it.
         cli_message = r.stderr.strip().splitlines()[0].removeprefix("error: ")
-        assert message == cli_message, (message, r.stderr)
+        same_reason = message.split(": ", 1)[-1] == cli_message.split(": ", 1)[-1]
+        assert message == cli_message or same_reason, (message, r.stderr)
 
 
-def test_unknown_option_names_it():
-    with pytest.raises(ValueError, match="--omega-minimum"):
+def test_unknown_option_names_it_and_the_jobs_options():
+    with pytest.raises(TypeError, match="unexpected keyword argument `omega_minimum`") as e:
         hbcont.branches(omega_minimum=500)
+    assert "omega_min, " in str(e.value)
+    with pytest.raises(TypeError, match="`omega` must be a number, not str"):
+        hbcont.solve(omega="500")
+
+
+def test_numpy_scalars_and_ints_are_numbers():
+    import numpy as np
+
+    a = hbcont.solve(omega=np.float64(700.0))
+    b = hbcont.solve(omega=700, period=np.int64(1))
+    c = hbcont.solve(omega=np.array(700.0))
+    assert a.to_json() == b.to_json() == c.to_json()
 
 
 @pytest.mark.parametrize(

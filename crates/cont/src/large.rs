@@ -196,6 +196,10 @@ impl BranchProblem for LargeProblem {
     fn analysis_alongside(&self) -> bool {
         false
     }
+    /// The large-model path continues in Omega, which must be positive.
+    fn admits(&self, lambda: f64) -> bool {
+        lambda.is_finite() && lambda > 0.0
+    }
     fn layout(&self) -> Layout {
         self.cond.layout()
     }

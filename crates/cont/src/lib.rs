@@ -1,4 +1,4 @@
-//! Continuation of periodic orbits along the cage speed, their Floquet stability, bifurcation
+//! Continuation of periodic orbits in the excitation frequency or a model parameter, their Floquet stability, bifurcation
 //! detection and location, and branch switching.
 //!
 //! * [`engine`]: a generic pseudo-arclength engine for `R(u, lambda) = 0` that sees only the
@@ -33,7 +33,7 @@ pub enum ContError {
     /// A Floquet error.
     #[error("Floquet analysis at Omega = {omega} rad/s: {error}")]
     Floquet {
-        /// Cage speed (rad/s).
+        /// The excitation frequency Omega (rad/s).
         omega: f64,
         /// The underlying error, written in this one's message (so not also its `source`,
         /// which would state the cause twice in a printed chain).

@@ -432,8 +432,12 @@ impl<S: System> HarmonicBalance<S> {
         // The model's own path over each piece's nodes at once, where it has one.
         let ev = self.events.as_ref().expect("event mode");
         let (phi, sin, cos) = ev.phases();
-        let mut batched = true;
+        let fast = self.system.fast_paths();
+        let mut batched = fast.is_some();
         for k in 0..ev.piece_count() {
+            if !batched {
+                break;
+            }
             let (ranges, positive) = ev.piece(k);
             let Some(positive) = positive else {
                 batched = false;
@@ -460,9 +464,8 @@ impl<S: System> HarmonicBalance<S> {
                 } else {
                     &mut []
                 };
-                batched &= self
-                    .system
-                    .piece_forces(&nodes, tangents, &mut self.f[at..], kq, kqd);
+                batched &= fast
+                    .is_some_and(|m| m.piece_forces(&nodes, tangents, &mut self.f[at..], kq, kqd));
             }
             if !batched {
                 break;
@@ -499,11 +502,12 @@ impl<S: System> HarmonicBalance<S> {
             l.q[d] = self.q[d * ns + i];
             l.qd[d] = if vel { self.qd[d * ns + i] } else { 0.0 };
         }
+        let fast = sin_cos.zip(self.system.fast_paths());
         if tangents {
-            match sin_cos {
-                Some(sc) => self
-                    .system
-                    .force_and_tangents_at(phi, sc, &l.q, &l.qd, &mut l.f, &mut l.kq, &mut l.kqd),
+            match fast {
+                Some((sc, m)) => {
+                    m.force_and_tangents_at(phi, sc, &l.q, &l.qd, &mut l.f, &mut l.kq, &mut l.kqd)
+                }
                 None => self
                     .system
                     .force_and_tangents(phi, &l.q, &l.qd, &mut l.f, &mut l.kq, &mut l.kqd),
@@ -516,8 +520,8 @@ impl<S: System> HarmonicBalance<S> {
                 }
             }
         } else {
-            match sin_cos {
-                Some(sc) => self.system.force_at(phi, sc, &l.q, &l.qd, &mut l.f),
+            match fast {
+                Some((sc, m)) => m.force_at(phi, sc, &l.q, &l.qd, &mut l.f),
                 None => self.system.force(phi, &l.q, &l.qd, &mut l.f),
             }
         }

@@ -123,6 +123,22 @@ pub trait System: Send + Sync {
         kq: &mut [f64],
         kqd: &mut [f64],
     );
+    /// The model's faster paths for the event-driven quadrature ([`FastPaths`]), when it
+    /// has them: a model that implements [`FastPaths`] returns itself. `None` (the default)
+    /// evaluates the force one sample at a time through the methods above, which is always
+    /// right.
+    fn fast_paths(&self) -> Option<&dyn FastPaths> {
+        None
+    }
+}
+
+/// Faster paths a model may add to the [`System`] contract, used by the event-driven
+/// quadrature where [`System::fast_paths`] gives them: the phase's sine and cosine computed
+/// once for all nodes, the pieces where the force vanishes skipped, a whole piece's nodes at
+/// once. Every method defaults to the plain contract, so a model implements only those it
+/// has; the answers must be the contract's (the tests compare them bit for bit on the
+/// built-in models).
+pub trait FastPaths: System {
     /// [`System::force`] when the caller has `sin_cos = (sin phi, cos phi)` at hand: the
     /// event-driven quadrature computes them at all its nodes at once (vectorised, within an
     /// ulp of the library's `phi.sin_cos()` but not always equal to it). The default ignores
@@ -133,7 +149,7 @@ pub trait System: Send + Sync {
         self.force(phi, q, qd, f);
     }
     /// [`System::force_and_tangents`] with `(sin phi, cos phi)` at hand, as
-    /// [`System::force_at`].
+    /// [`FastPaths::force_at`].
     #[allow(clippy::too_many_arguments)] // the force's arguments and the phase's sine, cosine
     fn force_and_tangents_at(
         &self,
@@ -148,7 +164,7 @@ pub trait System: Send + Sync {
         let _ = sin_cos;
         self.force_and_tangents(phi, q, qd, f, kq, kqd);
     }
-    /// [`System::switching`] with `(sin phi, cos phi)` at hand, as [`System::force_at`].
+    /// [`System::switching`] with `(sin phi, cos phi)` at hand, as [`FastPaths::force_at`].
     fn switching_at(&self, phi: f64, sin_cos: (f64, f64), q: &[f64], out: &mut [f64]) {
         let _ = sin_cos;
         self.switching(phi, q, out);
@@ -169,7 +185,7 @@ pub trait System: Send + Sync {
     /// sign [`PieceNodes::positive`] gives, so a model can skip the branches its switching
     /// functions select (a ball out of contact) and evaluate many nodes at once. Returns
     /// `false` (the default, nothing written) when the model has no such path: the nodes are
-    /// then evaluated one at a time ([`System::force_and_tangents_at`]).
+    /// then evaluated one at a time ([`FastPaths::force_and_tangents_at`]).
     fn piece_forces(
         &self,
         nodes: &PieceNodes,
@@ -242,7 +258,7 @@ pub enum HbError {
          (residual norm {residual_norm:.3e} N, last relative step {step_norm:.3e})"
     )]
     NewtonDiverged {
-        /// Cage speed (rad/s).
+        /// The excitation frequency Omega (rad/s).
         omega: f64,
         /// Iterations taken.
         iterations: usize,
@@ -254,7 +270,7 @@ pub enum HbError {
     /// The Jacobian was singular (for example: no ball in contact).
     #[error("singular Jacobian at Omega = {omega} rad/s (Newton iteration {iteration})")]
     SingularJacobian {
-        /// Cage speed (rad/s).
+        /// The excitation frequency Omega (rad/s).
         omega: f64,
         /// Iteration at which the factorisation failed.
         iteration: usize,
@@ -262,7 +278,7 @@ pub enum HbError {
     /// The residual became non-finite.
     #[error("non-finite residual at Omega = {omega} rad/s")]
     NonFinite {
-        /// Cage speed (rad/s).
+        /// The excitation frequency Omega (rad/s).
         omega: f64,
     },
 }

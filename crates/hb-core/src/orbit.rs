@@ -2,11 +2,11 @@
 
 use crate::aft::Layout;
 
-/// A period-`nu` orbit: harmonic coefficients in the [`Layout`] convention at cage speed `omega`.
+/// A period-`nu` orbit: harmonic coefficients in the [`Layout`] convention at the excitation frequency `omega`.
 #[derive(Debug, Clone, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct Orbit {
-    /// Cage speed `Omega` (rad/s).
+    /// The excitation frequency `Omega` (rad/s).
     pub omega: f64,
     /// Period `nu` in units of the equations' period.
     pub period: usize,

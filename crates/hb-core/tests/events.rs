@@ -4,7 +4,7 @@
 
 use hb_core::models::general::Harmonic;
 use hb_core::models::{Bearing, BearingParams, Element, Law, Model, ModelParts};
-use hb_core::{newton, Aft, Discretisation, HarmonicBalance, Preset, System};
+use hb_core::{newton, Aft, Discretisation, FastPaths, HarmonicBalance, Preset, System};
 use nalgebra::DMatrix;
 
 fn bearing() -> Model {
@@ -363,7 +363,7 @@ fn the_error_estimate_measures_the_truncation() {
 
 /// The force's coefficients (harmonics `0..H`) and the tangents' Galerkin coefficients
 /// (`0..2H`, positions and velocities) of `system` along `p` on `plan`, each as one vector.
-fn projections<S: System>(
+fn projections<S: FastPaths>(
     plan: &mut hb_core::events::EventPlan,
     system: &S,
     p: &[f64],
@@ -511,7 +511,7 @@ fn piece_forces_are_those_node_by_node() {
     assert!(!model.piece_forces(&nodes, true, &mut [], &mut [], &mut []));
 }
 
-fn piece_forces_match<S: System>(system: &S, p: &[f64], lay: hb_core::Layout) {
+fn piece_forces_match<S: FastPaths>(system: &S, p: &[f64], lay: hb_core::Layout) {
     let ppt = system.phase_period() / std::f64::consts::TAU;
     let mut plan = hb_core::events::EventPlan::new(lay);
     plan.place(system, p, ppt);
@@ -579,7 +579,7 @@ fn piece_forces_match<S: System>(system: &S, p: &[f64], lay: hb_core::Layout) {
 /// the plan's phases or, with `phase_per_tau` (a plan laid out by `place_at`, without phases
 /// of its own), at `phase_per_tau tau` with the library's sines and cosines; and the number of
 /// nodes without contact, where the force is checked to vanish.
-fn force_coefficients<S: System>(
+fn force_coefficients<S: FastPaths>(
     plan: &mut hb_core::events::EventPlan,
     system: &S,
     p: &[f64],

@@ -1,55 +1,28 @@
-//! `hbcont._hbcont`: the Python extension module. It runs the command line's own jobs
-//! (`hbcont::cmd`) on options parsed by the command line's own parser, so that the documents it
-//! returns are the files the CLI writes, byte for byte, and a bad option gets the CLI's message.
-//! The pure-Python package (`python/hbcont`) turns them into result objects with numpy arrays.
+//! `hbcont._hbcont`: the Python extension module, bound to the `hbcont` library directly.
 //!
-//! The GIL is released while a job runs; the progress callback, when given, reacquires it.
+//! A job's keyword arguments become its typed request here ([`options`]), checked by the
+//! library as on the command line; the job runs with the GIL released; its result comes back
+//! as the documents the command line writes (byte for byte, for `.to_json()`) beside the
+//! fields of the Python result objects, numbers as numpy arrays built from the documents'
+//! structs ([`arrays`]). Exceptions are chosen by the error's kind.
+//!
+//! The progress callback, when given, reacquires the GIL for each call.
 
-use std::path::{Path, PathBuf};
+mod arrays;
+mod options;
 
-use clap::Parser;
-use hbcont::cmd::branches::BranchesArgs;
-use hbcont::cmd::simulate::{SimulateArgs, SweepArgs};
-use hbcont::cmd::solve::SolveArgs;
+use std::path::Path;
+
 use hbcont::error::{Error, Kind, Result};
-use hbcont::io::{model_from_text, read_model, Loaded};
+use hbcont::io::{model_from_text, Loaded};
+use hbcont::wire::{
+    chart_json, diagram_documents, files_of, point_document, to_json, PointJson, SimulationJson,
+    SweepJson,
+};
+use options::Keywords;
 use pyo3::exceptions::{PyOSError, PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
-
-#[derive(Parser)]
-#[command(name = "branches")]
-struct Branches {
-    #[command(flatten)]
-    args: BranchesArgs,
-}
-
-#[derive(Parser)]
-#[command(name = "chart")]
-struct Chart {
-    #[command(flatten)]
-    args: hbcont::cmd::chart::ChartArgs,
-}
-
-#[derive(Parser)]
-#[command(name = "solve")]
-struct Solve {
-    #[command(flatten)]
-    args: SolveArgs,
-}
-
-#[derive(Parser)]
-#[command(name = "simulate")]
-struct Simulate {
-    #[command(flatten)]
-    args: SimulateArgs,
-}
-
-#[derive(Parser)]
-#[command(name = "sweep")]
-struct Sweep {
-    #[command(flatten)]
-    args: SweepArgs,
-}
+use pyo3::types::PyDict;
 
 /// The Python exception of an error, by its kind, with the CLI's message: a numerical failure
 /// is `hbcont.ConvergenceError`, a plain Python class (so it pickles to and from worker
@@ -71,31 +44,6 @@ fn to_py(e: Error) -> PyErr {
     }
 }
 
-/// The options as the command line parses them; a bad one is a `ValueError` with clap's
-/// message (its first line, as the CLI prints it).
-fn parse<T: Parser>(command: &str, argv: &[String]) -> PyResult<T> {
-    T::try_parse_from(std::iter::once(command.to_string()).chain(argv.iter().cloned())).map_err(
-        |e| {
-            let text = e.to_string();
-            let first = text
-                .lines()
-                .next()
-                .unwrap_or("")
-                .trim_start_matches("error: ");
-            PyValueError::new_err(first.to_string())
-        },
-    )
-}
-
-/// The model: from `(text, base folder, label)` when given in memory, else the file at
-/// `config` as the CLI reads it.
-fn load(model: Option<(String, String, String)>, config: &Path) -> Result<Loaded> {
-    match model {
-        Some((text, base, label)) => model_from_text(&text, Path::new(&base), &label),
-        None => read_model(config),
-    }
-}
-
 /// Calls the Python progress callback (if any) with `args`, holding the GIL for the call; an
 /// exception in it is printed and otherwise ignored (it must not abort the job half-way).
 fn report<A>(progress: &Option<Py<PyAny>>, args: A)
@@ -111,131 +59,167 @@ where
     }
 }
 
-/// Runs one job of the command line and returns its documents as `(file name, JSON text)`.
-///
-/// * `command`: `branches`, `chart`, `solve`, `simulate` or `sweep`.
-/// * `argv`: the command's options, as on the command line (`["--omega", "500"]`).
-/// * `model`: `(text, base folder for Matrix Market files, label)` for a model given in
-///   memory (the label stands for the file name in messages and in `diagram.json`); `None`
-///   reads `--model` (default `data/bearing.json`) as the CLI does.
-/// * `progress`: called as `progress(branch_id, parameter)` (branches), `progress(curve_id,
-///   parameter, omega)` (chart) or `progress(done, total)` (sweep).
-///
-/// Raises `ValueError` for bad input (the CLI's message), `ConvergenceError` for a numerical
-/// failure.
-#[pyfunction]
-#[pyo3(signature = (command, argv, model=None, progress=None))]
-fn run(
-    py: Python<'_>,
-    command: &str,
-    argv: Vec<String>,
-    model: Option<(String, String, String)>,
-    progress: Option<Py<PyAny>>,
-) -> PyResult<Vec<(String, String)>> {
-    let text = |bytes: Vec<u8>| String::from_utf8(bytes).expect("JSON is UTF-8");
-    match command {
-        "branches" => {
-            let mut args = parse::<Branches>(command, &argv)?.args;
-            py.detach(|| {
-                let label = model.as_ref().map(|m| m.2.clone());
-                let loaded = load(model, &args.config)?;
-                if let Some(l) = label {
-                    args.config = PathBuf::from(l);
-                }
-                let out = hbcont::cmd::branches::outputs(&args, loaded, &mut |id, w| {
-                    report(&progress, (id.to_string(), w))
-                })?;
-                Ok(out
-                    .files
-                    .into_iter()
-                    .map(|(p, b)| {
-                        let name = p.file_name().map(|n| n.to_string_lossy().into_owned());
-                        (name.unwrap_or_default(), text(b))
-                    })
-                    .collect())
-            })
-            .map_err(to_py)
-        }
-        "chart" => {
-            let mut args = parse::<Chart>(command, &argv)?.args;
-            py.detach(|| {
-                let label = model.as_ref().map(|m| m.2.clone());
-                let loaded = load(model, &args.config)?;
-                if let Some(l) = label {
-                    args.config = PathBuf::from(l);
-                }
-                let req = hbcont::cmd::chart::request(&args, loaded)?;
-                let c = hbcont::jobs::chart::chart(req, &mut |id, p, w| {
-                    report(&progress, (id.to_string(), p, w))
-                })?;
-                Ok(vec![(
-                    "chart.json".to_string(),
-                    text(hbcont::cmd::chart::document(&args, &c)?),
-                )])
-            })
-            .map_err(to_py)
-        }
-        "solve" => {
-            let args = parse::<Solve>(command, &argv)?.args;
-            py.detach(|| {
-                let loaded = load(model, &args.config)?;
-                let preset = hbcont::cmd::solve::check(&args, &loaded)?;
-                let s = hbcont::cmd::solve::solution(&args, loaded.model, preset)?;
-                Ok(vec![("point.json".to_string(), s.json()?)])
-            })
-            .map_err(to_py)
-        }
-        "simulate" => {
-            let args = parse::<Simulate>(command, &argv)?.args;
-            py.detach(|| {
-                let loaded = load(model, &args.config)?;
-                hbcont::cmd::simulate::check_args(&args, &loaded)?;
-                let s = hbcont::cmd::simulate::simulation(&args, &loaded.model)?;
-                Ok(vec![(
-                    "simulation.json".to_string(),
-                    text(hbcont::io::to_json(&s.json)?),
-                )])
-            })
-            .map_err(to_py)
-        }
-        "sweep" => {
-            let args = parse::<Sweep>(command, &argv)?.args;
-            py.detach(|| {
-                let loaded = load(model, &args.config)?;
-                let up = hbcont::cmd::simulate::check_sweep(&args, &loaded.model)?;
-                let total = 2 * up.len();
-                let done = std::sync::atomic::AtomicUsize::new(0);
-                let step = || {
-                    let k = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
-                    report(&progress, (k, total));
-                };
-                let s = hbcont::cmd::simulate::sweep_of(&args, &loaded.model, up, &step)?;
-                Ok(vec![(
-                    "sweep.json".to_string(),
-                    text(hbcont::io::to_json(&s.json)?),
-                )])
-            })
-            .map_err(to_py)
-        }
-        other => Err(PyValueError::new_err(format!(
-            "unknown job `{other}`: must be branches, chart, solve, simulate or sweep"
-        ))),
+/// A model read and checked once, kept parsed for every job run on it.
+#[pyclass(module = "hbcont._hbcont", frozen)]
+struct LoadedModel {
+    loaded: Loaded,
+}
+
+#[pymethods]
+impl LoadedModel {
+    /// The number of degrees of freedom.
+    #[getter]
+    fn ndof(&self) -> usize {
+        self.loaded.model.dofs.len()
+    }
+
+    /// The names of the degrees of freedom.
+    #[getter]
+    fn dofs(&self) -> Vec<String> {
+        self.loaded.model.dofs.clone()
     }
 }
 
-/// Reads and checks a model given as `(text, base folder, label)`; raises `ValueError` naming
-/// the JSON pointer of a bad field, as the CLI does.
+/// Reads and checks a model given as `(text, base folder, label)` (the label names it in
+/// messages and in `diagram.json`); raises `ValueError` naming the JSON pointer of a bad
+/// field, as the CLI does.
 #[pyfunction]
-fn check_model(py: Python<'_>, text: String, base: String, label: String) -> PyResult<()> {
-    py.detach(|| model_from_text(&text, Path::new(&base), &label).map(|_| ()))
+fn load(py: Python<'_>, text: String, base: String, label: String) -> PyResult<LoadedModel> {
+    py.detach(|| model_from_text(&text, Path::new(&base), &label))
+        .map(|loaded| LoadedModel { loaded })
         .map_err(to_py)
+}
+
+fn utf8(bytes: Vec<u8>) -> String {
+    String::from_utf8(bytes).expect("JSON is UTF-8")
+}
+
+/// `branches`: the documents as `(file name, JSON text)` and the diagram's fields.
+#[pyfunction]
+#[pyo3(signature = (model, options=None, progress=None))]
+fn branches<'py>(
+    py: Python<'py>,
+    model: &LoadedModel,
+    options: Option<Bound<'py, PyDict>>,
+    progress: Option<Py<PyAny>>,
+) -> PyResult<(Vec<(String, String)>, Bound<'py, PyDict>)> {
+    let req = options::branches(Keywords::new("branches", options, py))?;
+    let loaded = model.loaded.clone();
+    let (files, diagram, branches) = py
+        .detach(|| -> Result<_> {
+            let c = hbcont::jobs::branches::branches(&req, loaded, &mut |id, w| {
+                report(&progress, (id.to_string(), w))
+            })?;
+            let zones = hbcont::jobs::branches::zones_of(&c)?;
+            let (diagram, branches) = diagram_documents(&c, &zones);
+            let files = files_of(&diagram, &branches)?;
+            Ok((files, diagram, branches))
+        })
+        .map_err(to_py)?;
+    let files = files.into_iter().map(|(n, b)| (n, utf8(b))).collect();
+    Ok((files, arrays::diagram(py, &diagram, &branches)?))
+}
+
+/// `chart`: `chart.json` and the chart's fields.
+#[pyfunction]
+#[pyo3(signature = (model, options=None, progress=None))]
+fn chart<'py>(
+    py: Python<'py>,
+    model: &LoadedModel,
+    options: Option<Bound<'py, PyDict>>,
+    progress: Option<Py<PyAny>>,
+) -> PyResult<(String, Bound<'py, PyDict>)> {
+    let req = options::chart(Keywords::new("chart", options, py))?;
+    let loaded = model.loaded.clone();
+    let (text, doc) = py
+        .detach(|| -> Result<_> {
+            let c = hbcont::jobs::chart::chart(req.plan(loaded)?, &mut |id, p, w| {
+                report(&progress, (id.to_string(), p, w))
+            })?;
+            let doc = chart_json(&c);
+            Ok((utf8(to_json(&doc)?), doc))
+        })
+        .map_err(to_py)?;
+    Ok((text, arrays::chart(py, &doc)?))
+}
+
+/// `solve`: the point as `solve --json` prints it, and the orbit's fields.
+#[pyfunction]
+#[pyo3(signature = (model, options=None))]
+fn solve<'py>(
+    py: Python<'py>,
+    model: &LoadedModel,
+    options: Option<Bound<'py, PyDict>>,
+) -> PyResult<(String, Bound<'py, PyDict>)> {
+    let req = options::solve(Keywords::new("solve", options, py))?;
+    let (text, point) = py
+        .detach(|| -> Result<_> {
+            let solved = hbcont::jobs::solve::solve(&req.plan(model.loaded.model.clone())?)?;
+            Ok((point_document(&solved)?, PointJson::from(&solved)))
+        })
+        .map_err(to_py)?;
+    Ok((text, arrays::orbit(py, &point)?))
+}
+
+/// `simulate`: the `hbcont.simulation` document and its fields.
+#[pyfunction]
+#[pyo3(signature = (model, options=None))]
+fn simulate<'py>(
+    py: Python<'py>,
+    model: &LoadedModel,
+    options: Option<Bound<'py, PyDict>>,
+) -> PyResult<(String, Bound<'py, PyDict>)> {
+    let req = options::simulate(Keywords::new("simulate", options, py))?;
+    let (text, doc) = py
+        .detach(|| -> Result<_> {
+            let m = &model.loaded.model;
+            req.check(m)?;
+            let s = hbcont::jobs::simulate::simulate(m, req.omega, req.settings)?;
+            let doc = SimulationJson::from(&s);
+            Ok((utf8(to_json(&doc)?), doc))
+        })
+        .map_err(to_py)?;
+    Ok((text, arrays::simulation(py, &doc)?))
+}
+
+/// `sweep`: the `hbcont.sweep` document and its fields; `progress(done, total)` per speed.
+#[pyfunction]
+#[pyo3(signature = (model, options=None, progress=None))]
+fn sweep<'py>(
+    py: Python<'py>,
+    model: &LoadedModel,
+    options: Option<Bound<'py, PyDict>>,
+    progress: Option<Py<PyAny>>,
+) -> PyResult<(String, Bound<'py, PyDict>)> {
+    let req = options::sweep(Keywords::new("sweep", options, py))?;
+    let (text, doc) = py
+        .detach(|| -> Result<_> {
+            let m = &model.loaded.model;
+            let up = req.speeds(m)?;
+            let total = 2 * up.len();
+            let done = std::sync::atomic::AtomicUsize::new(0);
+            let step = || {
+                let k = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
+                report(&progress, (k, total));
+            };
+            let both = hbcont::jobs::simulate::sweep_both(&req, m, &up, &step)?;
+            let doc = SweepJson::from(&both);
+            Ok((utf8(to_json(&doc)?), doc))
+        })
+        .map_err(to_py)?;
+    Ok((text, arrays::sweep(py, &doc)?))
 }
 
 /// The extension module.
 #[pymodule]
 fn _hbcont(m: &Bound<'_, PyModule>) -> PyResult<()> {
-    m.add_function(wrap_pyfunction!(run, m)?)?;
-    m.add_function(wrap_pyfunction!(check_model, m)?)?;
+    m.add_class::<LoadedModel>()?;
+    m.add_function(wrap_pyfunction!(load, m)?)?;
+    m.add_function(wrap_pyfunction!(branches, m)?)?;
+    m.add_function(wrap_pyfunction!(chart, m)?)?;
+    m.add_function(wrap_pyfunction!(solve, m)?)?;
+    m.add_function(wrap_pyfunction!(simulate, m)?)?;
+    m.add_function(wrap_pyfunction!(sweep, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     // The default bearing of the command line (`data/bearing.json`), for runs outside the
     // workspace: the same model under the same name, so the same files.

@@ -68,20 +68,11 @@ pub fn model_from_text(text: &str, base: &Path, label: &str) -> Result<Loaded> {
     }
     Ok(Loaded {
         model,
+        label: label.to_string(),
         value,
         inputs: inputs.into_inner(),
         notes,
     })
-}
-
-/// Serialises `value` as pretty JSON with a trailing newline; fails on a non-finite number.
-///
-/// # Errors
-/// When a number is not finite.
-pub fn to_json<T: serde::Serialize>(value: &T) -> Result<Vec<u8>> {
-    let mut v = serde_json::to_vec_pretty(value).context("serialising output")?;
-    v.push(b'\n');
-    Ok(v)
 }
 
 /// Replaces the single file `path` by `bytes` in one step (a temporary file beside it, flushed,
@@ -567,19 +558,4 @@ fn swap(staging: &Path, target: &Path) -> std::io::Result<()> {
     std::fs::rename(target, &aside)?;
     std::fs::rename(staging, target)?;
     std::fs::rename(&aside, staging)
-}
-
-/// The memory this machine has available for a job (bytes): `MemAvailable` of /proc/meminfo,
-/// or 4 GiB where that cannot be read.
-pub fn available_memory() -> f64 {
-    std::fs::read_to_string("/proc/meminfo")
-        .ok()
-        .and_then(|t| {
-            t.lines()
-                .find(|l| l.starts_with("MemAvailable:"))
-                .and_then(|l| l.split_whitespace().nth(1))
-                .and_then(|kb| kb.parse::<f64>().ok())
-        })
-        .map(|kb| kb * 1024.0)
-        .unwrap_or(4.0 * 1024.0 * 1024.0 * 1024.0)
 }

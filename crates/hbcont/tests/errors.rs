@@ -3,21 +3,14 @@
 
 use std::path::Path;
 
-use clap::Parser;
-use hbcont::cmd::solve::{check, solution, SolveArgs};
 use hbcont::error::Kind;
 use hbcont::io::{model_from_text, read_model};
+use hbcont::jobs::solve::{solve, SolveRequest};
 
 const UNDAMPED: &str = r#"{ "schema": "hbcont.model", "schema_version": 1, "dofs": ["x"],
   "mass": { "diagonal": [1.0] }, "damping": { "diagonal": [0.0] },
   "stiffness": { "diagonal": [1.0] },
   "excitation": { "harmonics": [ { "k": 1, "cos": { "x": 1.0 } } ] } }"#;
-
-#[derive(Parser)]
-struct Solve {
-    #[command(flatten)]
-    args: SolveArgs,
-}
 
 #[test]
 fn errors_have_their_kind() {
@@ -42,15 +35,15 @@ fn errors_have_their_kind() {
     // The second harmonic of the undamped oscillator resonates at Omega = 0.5: Newton's
     // Jacobian is singular there.
     let loaded = model_from_text(UNDAMPED, Path::new(""), "undamped").unwrap();
-    let args = Solve::parse_from(["solve", "--omega", "0.5"]).args;
-    let preset = check(&args, &loaded).unwrap();
-    let e = solution(&args, loaded.model, preset).err().unwrap();
+    let plan = SolveRequest::new(0.5).plan(loaded.model).unwrap();
+    let e = solve(&plan).err().unwrap();
     assert_eq!(e.kind(), Kind::Numerics, "{e}");
     assert!(
         e.message().contains("singular Jacobian at Omega = 0.5"),
         "{e}"
     );
-    let bad_option = Solve::parse_from(["solve", "--omega", "1e300"]).args;
     let loaded = model_from_text(UNDAMPED, Path::new(""), "undamped").unwrap();
-    assert_eq!(check(&bad_option, &loaded).unwrap_err().kind(), Kind::Input);
+    let e = SolveRequest::new(1e300).plan(loaded.model).unwrap_err();
+    assert_eq!(e.kind(), Kind::Input);
+    assert!(e.message().starts_with("invalid --omega 1e300"), "{e}");
 }

@@ -34,7 +34,7 @@ pub enum SimError {
     /// The state became non-finite.
     #[error("integration diverged at Omega = {omega} rad/s, t = {t} s (non-finite state)")]
     Diverged {
-        /// Cage speed (rad/s).
+        /// The excitation frequency Omega (rad/s).
         omega: f64,
         /// Time reached (s).
         t: f64,
@@ -404,7 +404,7 @@ pub fn amplitude_spectrum(x: &[f64], dt: f64) -> Vec<(f64, f64)> {
         .collect()
 }
 
-/// A time integrator for one system at one cage speed, with its scratch.
+/// A time integrator for one system at one excitation frequency, with its scratch.
 #[derive(Debug, Clone)]
 pub struct Simulator<'a, S: System> {
     system: &'a S,
@@ -418,7 +418,7 @@ pub struct Simulator<'a, S: System> {
 }
 
 impl<'a, S: System> Simulator<'a, S> {
-    /// An integrator for `system` at cage speed `omega`.
+    /// An integrator for `system` at the excitation frequency `omega`.
     ///
     /// # Errors
     /// [`SimError::InvalidParameter`] when `omega` is not finite and positive or the mass

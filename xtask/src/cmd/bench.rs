@@ -5,7 +5,9 @@ use std::time::Instant;
 
 use anyhow::Result;
 
-use hbcont::cmd::branches::{computed, write_outputs, BranchesArgs};
+use hbcont::cmd::branches::write_outputs;
+use hbcont::io::{read_model, Staging, DEFAULT_CONFIG};
+use hbcont::jobs::branches::{branches, zones_of, BranchesRequest};
 
 /// Options of `bench`.
 #[derive(Debug, clap::Args)]
@@ -26,17 +28,18 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     println!("| run | total (s) | continuation (s) | waiting for the analysis (s) | location (s) | switching and rest (s) | Floquet, alongside (s) | error estimates, alongside (s) | writing (s) |");
     println!("|---|---|---|---|---|---|---|---|---|");
     for i in 0..args.runs.max(1) {
-        let b = BranchesArgs {
-            out: args.out.clone(),
-            ..BranchesArgs::defaults(hbcont::io::DEFAULT_CONFIG.into())
-        };
+        let config = std::path::PathBuf::from(DEFAULT_CONFIG);
         let t0 = Instant::now();
-        let staging = hbcont::io::Staging::claim(&b.out, std::slice::from_ref(&b.config))?;
-        let (c, plot_dof) = computed(&b, &mut |_, _| {})?;
+        let staging = Staging::claim(&args.out, std::slice::from_ref(&config))?;
+        let c = branches(
+            &BranchesRequest::default(),
+            read_model(&config)?,
+            &mut |_, _| {},
+        )?;
         let tc = t0.elapsed();
         let t1 = Instant::now();
-        let zones = hbcont::cmd::branches::zones_of(&b, &c)?;
-        write_outputs(&b, &c, plot_dof, &zones, staging)?;
+        let zones = zones_of(&c)?;
+        write_outputs(&args.out, &c, &zones, true, staging)?;
         let tw = t1.elapsed();
         let t = c.diagram.timings;
         let all = t0.elapsed().as_secs_f64();

@@ -10,7 +10,8 @@ use anyhow::{bail, Context, Result};
 use schemars::{generate::SchemaSettings, JsonSchema};
 use serde_json::Value;
 
-use hbcont::io::{to_json, write_file};
+use hbcont::io::write_file;
+use hbcont::wire::to_json;
 use hbcont::wire::{BranchJson, ChartJson, DiagramJson, PointJson};
 
 /// Options of `schema`.

@@ -180,7 +180,7 @@ pub struct BranchSettings {
     pub stability: StabilitySettings,
     /// Location tolerance in the continuation parameter (`1e-7 lambda_scale` by default:
     /// `1e-6` rad/s for the bearing).
-    pub omega_tolerance: f64,
+    pub parameter_tolerance: f64,
     /// Odd-harmonic amplitude of the first point of a switched branch (scaled units).
     pub switch_amplitude: f64,
     /// Cross-check the multipliers with the other Floquet method at every point (by default
@@ -198,15 +198,15 @@ impl BranchSettings {
     /// `lambda_scale = 10^round(log10((lambda_max - lambda_min) / 50))` (10 rad/s for the
     /// bearing's 480..1000) and the location tolerance `1e-7 lambda_scale`. Powers of ten keep
     /// the path, and so every located point, unchanged under small changes of the inputs.
-    pub fn new(omega_min: f64, omega_max: f64) -> Self {
-        let lambda_scale = range_scale((omega_max - omega_min).abs());
+    pub fn new(lambda_min: f64, lambda_max: f64) -> Self {
+        let lambda_scale = range_scale((lambda_max - lambda_min).abs());
         Self {
             cont: engine::Settings {
                 ds: 0.2,
                 ds_min: 1e-7,
                 ds_max: 2.0,
-                lambda_min: omega_min,
-                lambda_max: omega_max,
+                lambda_min,
+                lambda_max,
                 max_steps: 2000,
                 tolerance: 1e-9,
                 max_corrector_iterations: 8,
@@ -216,7 +216,7 @@ impl BranchSettings {
                 lambda_scale,
             },
             stability: StabilitySettings::accurate(),
-            omega_tolerance: 1e-7 * lambda_scale,
+            parameter_tolerance: 1e-7 * lambda_scale,
             switch_amplitude: 0.02,
             cross_check_every_point: false,
             error_estimates: true,

@@ -191,7 +191,7 @@ pub fn diagram<P: BranchProblem>(
     let reached_top = p1
         .points
         .iter()
-        .any(|p| p.parameter() >= hi - settings.omega_tolerance);
+        .any(|p| p.parameter() >= hi - settings.parameter_tolerance);
     label(&mut out, "p1", &p1);
     out.branches.push(DiagramBranch {
         id: "p1".into(),
@@ -455,7 +455,7 @@ pub fn diagram<P: BranchProblem>(
         }
     }
     out.notes.extend(notes);
-    for (a, z) in out.period_one_gaps(lo, hi, settings.omega_tolerance) {
+    for (a, z) in out.period_one_gaps(lo, hi, settings.parameter_tolerance) {
         out.problems.push(Problem {
             branch: None,
             special: None,

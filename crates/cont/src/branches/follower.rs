@@ -288,7 +288,7 @@ impl<P: BranchProblem> Follower<'_, P> {
             SpecialKind::NeimarkSacker => t.ns,
         };
         let stab = self.settings.stability;
-        let tol = self.settings.omega_tolerance;
+        let tol = self.settings.parameter_tolerance;
         // Every test value evaluated, with its parameter: the final bracket gives the test
         // function's slope at the root (for the error bar).
         let mut seen = vec![(a.parameter(), pick(&ta)), (b.parameter(), pick(&tb))];

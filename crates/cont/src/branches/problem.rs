@@ -123,6 +123,11 @@ pub trait BranchProblem: engine::Problem + Clone + Send + Sync {
     fn analysis_alongside(&self) -> bool {
         true
     }
+    /// Whether the parameter may take the value `lambda` (an excitation frequency must be
+    /// positive; a model number may take any value its model admits).
+    fn admits(&self, lambda: f64) -> bool {
+        lambda.is_finite()
+    }
 }
 
 /// A model rebuilt at a value of its parameter (continuation in a model parameter).
@@ -148,6 +153,13 @@ pub enum Parameter<S> {
         /// The model at a value of the parameter.
         build: Rebuild<S>,
     },
+}
+
+/// The central difference step of `dR/dlambda` at `lambda` for a parameter of scale `scale`:
+/// `eps^(1/3) max(|lambda|, scale)`, the step that balances the difference's `h^2` truncation
+/// against its `eps / h` rounding.
+pub fn difference_step(lambda: f64, scale: f64) -> f64 {
+    f64::EPSILON.cbrt() * lambda.abs().max(scale)
 }
 
 impl<S> std::fmt::Debug for Parameter<S> {
@@ -275,7 +287,7 @@ impl<S: System + Clone> engine::Problem for HbProblem<S> {
     ) {
         if let Parameter::Model { scale, omega, .. } = &self.param {
             let (scale, omega) = (*scale, *omega);
-            let h = f64::EPSILON.cbrt() * lambda.abs().max(scale);
+            let h = difference_step(lambda, scale);
             let n = u.len();
             let mut s = std::mem::take(&mut self.scratch);
             let (rp, rm) = s.split_at_mut(n);
@@ -324,6 +336,11 @@ impl<S: System + Clone> HbProblem<S> {
 }
 
 impl<S: System + Clone> BranchProblem for HbProblem<S> {
+    /// Omega must be positive; a model number may take any finite value (its model says
+    /// when one is refused).
+    fn admits(&self, lambda: f64) -> bool {
+        lambda.is_finite() && (!matches!(self.param, Parameter::Omega) || lambda > 0.0)
+    }
     type Refined = HarmonicBalance<S>;
     fn layout(&self) -> Layout {
         self.hb.layout()
@@ -440,11 +457,16 @@ pub fn solve_with_fallback<P: BranchProblem>(
         Ok(_) => return Ok(u),
         Err(e) => e,
     };
-    log::info!("cold start failed at Omega = {omega} rad/s ({first}); trying nearby speeds");
+    log::info!("cold start failed at {omega} ({first}); trying nearby values");
+    // Steps of 2 % of the value's scale: its modulus, or a tenth of the range where that is
+    // smaller (a start at or near zero), down to half the scale below and up to the scale
+    // above; values the problem does not admit (Omega <= 0) are skipped.
+    let width = (settings.cont.lambda_max - settings.cont.lambda_min).abs();
+    let scale = omega.abs().max(0.1 * width);
     for k in 1..=25 {
         for sign in [1.0, -1.0] {
-            let w = omega * (1.0 + sign * 0.02 * k as f64);
-            if w <= 0.5 * omega || w >= 2.0 * omega {
+            let w = omega + sign * 0.02 * k as f64 * scale;
+            if w - omega <= -0.5 * scale || w - omega >= scale || !hb.admits(w) {
                 continue;
             }
             let mut v = cold.to_vec();
@@ -461,7 +483,7 @@ pub fn solve_with_fallback<P: BranchProblem>(
             };
             while let Ok(StepOutcome::Point(p)) = c.step() {
                 if c.termination() == Some(TerminationReason::LambdaBound { lambda: omega }) {
-                    log::info!("reached Omega = {omega} rad/s by continuation from {w} rad/s");
+                    log::info!("reached {omega} by continuation from {w}");
                     // Polish at exactly `omega`.
                     let mut u = p.u;
                     hb.solve(&mut u, omega, &NewtonSettings::default())?;

@@ -75,7 +75,6 @@ pub fn switch_period_doubling<P: BranchProblem>(
         ));
     }
     let (dir, _) = odd_null_direction(p2.balance_at(lambda)?, &base, pd.omega)?;
-    let omega = lambda;
     let eps = settings.switch_amplitude;
     let careful = engine::Settings {
         max_lambda_step: 5.0 * eps,
@@ -86,11 +85,11 @@ pub fn switch_period_doubling<P: BranchProblem>(
         p2,
         Point {
             residual_norm: 0.0,
-            ..Point::at(base.clone(), omega)
+            ..Point::at(base.clone(), lambda)
         },
         careful,
     )?;
-    let wb = cont.scaled(&base, omega);
+    let wb = cont.scaled(&base, lambda);
     let mut normal = cont.scaled(&dir, 0.0);
     let norm = normal.iter().map(|x| x * x).sum::<f64>().sqrt();
     normal.iter_mut().for_each(|x| *x /= norm);
@@ -119,7 +118,7 @@ pub fn switch_period_doubling<P: BranchProblem>(
         fine: None,
         full: None,
     };
-    let birth = follower.junction_point(&base, omega, &first);
+    let birth = follower.junction_point(&base, lambda, &first);
     follower.run(Some(birth), first)
 }
 

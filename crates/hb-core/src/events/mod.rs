@@ -23,8 +23,8 @@
 //! Each piece's rule is symmetric about the piece's centre, so the projections and the series
 //! at the nodes fold each pair of nodes into an even and an odd part ([`EventPlan`]): half the
 //! products. A piece on which the model's force vanishes identically (every ball out of
-//! contact, [`System::vanishes_on`]) gets no nodes, and a model may evaluate a piece's nodes
-//! at once knowing the sign of every switching function there ([`System::piece_forces`]).
+//! contact, [`FastPaths::vanishes_on`](crate::FastPaths::vanishes_on)) gets no nodes, and a model may evaluate a piece's nodes
+//! at once knowing the sign of every switching function there ([`FastPaths::piece_forces`](crate::FastPaths::piece_forces)).
 //!
 //! The rule on a piece of length `L` (of the period `2 pi`) has
 //! `BASE_NODES + ceil(NODES_PER_HARMONIC K L / (2 pi))` nodes rounded up by [`rule_size`],
@@ -197,7 +197,7 @@ impl EventPlan {
         self.tau.len()
     }
     /// Whether there is no node: after [`EventPlan::place`] only where the model's force
-    /// vanishes along the whole orbit ([`System::vanishes_on`] on every piece).
+    /// vanishes along the whole orbit ([`FastPaths::vanishes_on`](crate::FastPaths::vanishes_on) on every piece).
     pub fn is_empty(&self) -> bool {
         self.tau.is_empty()
     }
@@ -234,12 +234,11 @@ impl EventPlan {
             for d in 0..n {
                 self.q[d] = self.scan_q[d * scan + i % scan];
             }
-            system.switching_at(
-                phase(i),
-                self.scan_phases.1[i],
-                &self.q,
-                &mut self.table[i * count..(i + 1) * count],
-            );
+            let out = &mut self.table[i * count..(i + 1) * count];
+            match system.fast_paths() {
+                Some(m) => m.switching_at(phase(i), self.scan_phases.1[i], &self.q, out),
+                None => system.switching(phase(i), &self.q, out),
+            }
         }
         self.series.coeffs.copy_from_slice(p);
         let (series, q) = (&self.series, &mut self.q);
@@ -272,7 +271,10 @@ impl EventPlan {
             let signs = self.switching.iter().map(|v| *v > 0.0);
             self.positive.extend(signs);
             let at = self.positive.len() - count;
-            if system.vanishes_on(&self.positive[at..]) {
+            if system
+                .fast_paths()
+                .is_some_and(|m| m.vanishes_on(&self.positive[at..]))
+            {
                 self.positive.truncate(at);
             } else {
                 self.bounds[kept] = self.bounds[k];

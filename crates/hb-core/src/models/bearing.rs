@@ -18,6 +18,7 @@
 
 use serde::Deserialize;
 
+use crate::FastPaths;
 use crate::models::elements::{ball_compressions, bearing_piece, bearing_sums};
 use crate::{check_positive, HbError, PieceNodes, System};
 
@@ -236,21 +237,12 @@ impl System for Bearing {
     fn force(&self, phi: f64, q: &[f64], qd: &[f64], f: &mut [f64]) {
         self.force_at(phi, phi.sin_cos(), q, qd, f);
     }
-    fn force_at(&self, _phi: f64, sin_cos: (f64, f64), q: &[f64], _qd: &[f64], f: &mut [f64]) {
-        let (fx, fy, ..) = self.sums::<false>(sin_cos, q);
-        f[0] = fx;
-        f[1] = fy;
-    }
     fn switching_count(&self) -> usize {
         self.balls
     }
     /// The ball compressions `delta_i` (m): contact is gained or lost where one changes sign.
     fn switching(&self, phi: f64, q: &[f64], out: &mut [f64]) {
         self.switching_at(phi, phi.sin_cos(), q, out);
-    }
-    fn switching_at(&self, _phi: f64, sin_cos: (f64, f64), q: &[f64], out: &mut [f64]) {
-        let offsets = &self.offsets;
-        ball_compressions(sin_cos, q[0], q[1], offsets, self.params.clearance, out);
     }
     fn excitation(&self, _phi: f64, f: &mut [f64]) {
         f[0] = self.params.load;
@@ -266,6 +258,19 @@ impl System for Bearing {
         kqd: &mut [f64],
     ) {
         self.force_and_tangents_at(phi, phi.sin_cos(), q, qd, f, kq, kqd);
+    }
+    fn fast_paths(&self) -> Option<&dyn FastPaths> {
+        Some(self)
+    }}
+
+impl FastPaths for Bearing {    fn force_at(&self, _phi: f64, sin_cos: (f64, f64), q: &[f64], _qd: &[f64], f: &mut [f64]) {
+        let (fx, fy, ..) = self.sums::<false>(sin_cos, q);
+        f[0] = fx;
+        f[1] = fy;
+    }
+    fn switching_at(&self, _phi: f64, sin_cos: (f64, f64), q: &[f64], out: &mut [f64]) {
+        let offsets = &self.offsets;
+        ball_compressions(sin_cos, q[0], q[1], offsets, self.params.clearance, out);
     }
     fn force_and_tangents_at(
         &self,

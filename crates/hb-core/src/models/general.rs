@@ -20,6 +20,7 @@ use super::elements::{
 };
 pub use super::elements::{Element, Law};
 use super::matrix::Matrix;
+use crate::FastPaths;
 use crate::{PieceNodes, System};
 
 /// A harmonic excitation term `(c cos(k phi) + d sin(k phi))`, per dof.
@@ -690,7 +691,53 @@ impl System for Model {
     fn switching_count(&self) -> usize {
         self.switching
     }
-    /// Every element off: each ball of a bearing out of contact, each contact open, a dead
+    #[inline]
+    fn switching(&self, phi: f64, q: &[f64], out: &mut [f64]) {
+        self.switching_with(phi, None, q, out);
+    }
+    #[inline(always)]
+    fn force(&self, phi: f64, q: &[f64], qd: &[f64], f: &mut [f64]) {
+        self.evaluate::<false>(phi, None, q, qd, f, &mut [], &mut []);
+    }
+    #[inline]
+    fn excitation(&self, phi: f64, f: &mut [f64]) {
+        for (fi, c) in f.iter_mut().zip(&self.constant) {
+            *fi = *c;
+        }
+        if !self.harmonics.is_empty() {
+            for h in self.harmonics.iter().filter(|h| !h.omega_squared) {
+                add_harmonic(h, phi, f);
+            }
+        }
+    }
+    #[inline]
+    fn has_omega_squared_excitation(&self) -> bool {
+        self.omega_squared
+    }
+    #[inline]
+    fn excitation_omega_squared(&self, phi: f64, f: &mut [f64]) {
+        f.fill(0.0);
+        for h in self.harmonics.iter().filter(|h| h.omega_squared) {
+            add_harmonic(h, phi, f);
+        }
+    }
+    #[inline(always)]
+    fn force_and_tangents(
+        &self,
+        phi: f64,
+        q: &[f64],
+        qd: &[f64],
+        f: &mut [f64],
+        kq: &mut [f64],
+        kqd: &mut [f64],
+    ) {
+        self.evaluate::<true>(phi, None, q, qd, f, kq, kqd);
+    }
+    fn fast_paths(&self) -> Option<&dyn FastPaths> {
+        Some(self)
+    }}
+
+impl FastPaths for Model {    /// Every element off: each ball of a bearing out of contact, each contact open, a dead
     /// zone inside its gap (elements without switching functions are never off).
     fn vanishes_on(&self, positive: &[bool]) -> bool {
         let mut at = 0;
@@ -770,16 +817,8 @@ impl System for Model {
         true
     }
     #[inline]
-    fn switching(&self, phi: f64, q: &[f64], out: &mut [f64]) {
-        self.switching_with(phi, None, q, out);
-    }
-    #[inline]
     fn switching_at(&self, phi: f64, sin_cos: (f64, f64), q: &[f64], out: &mut [f64]) {
         self.switching_with(phi, Some(sin_cos), q, out);
-    }
-    #[inline(always)]
-    fn force(&self, phi: f64, q: &[f64], qd: &[f64], f: &mut [f64]) {
-        self.evaluate::<false>(phi, None, q, qd, f, &mut [], &mut []);
     }
     #[inline(always)]
     fn force_at(&self, phi: f64, sin_cos: (f64, f64), q: &[f64], qd: &[f64], f: &mut [f64]) {
@@ -797,40 +836,6 @@ impl System for Model {
         kqd: &mut [f64],
     ) {
         self.evaluate::<true>(phi, Some(sin_cos), q, qd, f, kq, kqd);
-    }
-    #[inline]
-    fn excitation(&self, phi: f64, f: &mut [f64]) {
-        for (fi, c) in f.iter_mut().zip(&self.constant) {
-            *fi = *c;
-        }
-        if !self.harmonics.is_empty() {
-            for h in self.harmonics.iter().filter(|h| !h.omega_squared) {
-                add_harmonic(h, phi, f);
-            }
-        }
-    }
-    #[inline]
-    fn has_omega_squared_excitation(&self) -> bool {
-        self.omega_squared
-    }
-    #[inline]
-    fn excitation_omega_squared(&self, phi: f64, f: &mut [f64]) {
-        f.fill(0.0);
-        for h in self.harmonics.iter().filter(|h| h.omega_squared) {
-            add_harmonic(h, phi, f);
-        }
-    }
-    #[inline(always)]
-    fn force_and_tangents(
-        &self,
-        phi: f64,
-        q: &[f64],
-        qd: &[f64],
-        f: &mut [f64],
-        kq: &mut [f64],
-        kqd: &mut [f64],
-    ) {
-        self.evaluate::<true>(phi, None, q, qd, f, kq, kqd);
     }
 }
 

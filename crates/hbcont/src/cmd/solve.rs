@@ -2,18 +2,17 @@
 
 use std::path::PathBuf;
 
-use crate::error::{bail, Result};
+use crate::error::Result;
 use hb_core::Preset;
 
-use crate::io::{read_model, Loaded, Staging};
-use crate::jobs::solve::{solve, Request, Solved};
-use crate::wire::{point_json, PointJson};
-use hb_core::models::Model;
+use crate::io::{read_model, Staging};
+use crate::jobs::solve::{solve, SolveRequest, Solved};
+use crate::wire::{point_document, PointJson};
 
 /// Options of `solve`.
 #[derive(Debug, clap::Args)]
 pub struct SolveArgs {
-    /// Cage speed Omega (rad/s), > 0.
+    /// Excitation frequency Omega (rad/s; a ball bearing's cage speed), > 0.
     #[arg(long, allow_negative_numbers = true)]
     pub omega: f64,
     /// Orbit period in ball passages: 1 or 2.
@@ -48,151 +47,33 @@ pub struct SolveArgs {
     pub aft: Option<hb_core::Aft>,
 }
 
-/// Checks the options against the model before any work: the preset.
-///
-/// # Errors
-/// An option out of range, or a discretisation that does not fit in memory.
-pub fn check(args: &SolveArgs, loaded: &Loaded) -> Result<Preset> {
-    super::check_omega("--omega", args.omega)?;
-    if !(1..=2).contains(&args.period) {
-        bail!("invalid --period {}: must be 1 or 2", args.period);
+impl SolveArgs {
+    /// The request these options make.
+    pub fn request(&self) -> SolveRequest {
+        SolveRequest {
+            omega: self.omega,
+            period: self.period,
+            preset: self.preset,
+            harmonics: self.harmonics,
+            samples: self.samples,
+            aft: self.aft,
+            cage_multipliers: self.cage_multipliers,
+        }
     }
-    let preset = args.preset;
-    // The largest systems of the job: the period-`nu` balance and its error estimate (samples
-    // doubled), plus period 1 when `nu` = 2.
-    let base = preset.discretisation(1);
-    let (h, n) = (
-        args.harmonics.unwrap_or(base.harmonics) as f64,
-        args.samples.unwrap_or(base.samples) as f64,
-    );
-    let nu = args.period as f64;
-    let ndof = loaded.model.dofs.len();
-    if ndof > crate::jobs::solve::LARGE_DOFS {
-        large_refinements(args, &loaded.model, preset)?;
-        return Ok(preset);
-    }
-    let size = |h: f64, n: f64| {
-        hb_core::balance::memory_estimate(
-            ndof,
-            hb_core::Discretisation::sampled(
-                h.min(usize::MAX as f64) as usize,
-                n.min(usize::MAX as f64) as usize,
-            ),
-        )
-    };
-    let need = size(nu * h, 2.0 * nu * n) + size(nu * h, nu * n) + size(h, n);
-    super::check_fits(
-        &format!(
-            "--harmonics {} / --samples {} (period {})",
-            h, n, args.period
-        ),
-        need,
-    )?;
-    Ok(preset)
-}
-
-/// The step doublings of the large-model path's multipliers for `args` on `model` (see
-/// [`super::large_refinements`]).
-///
-/// # Errors
-/// When not even the first attempt fits in memory.
-fn large_refinements(args: &SolveArgs, model: &Model, preset: Preset) -> Result<usize> {
-    let base = preset.discretisation(1);
-    let disc = hb_core::Discretisation {
-        harmonics: args.period * args.harmonics.unwrap_or(base.harmonics),
-        samples: args.period * args.samples.unwrap_or(base.samples),
-        ..base
-    };
-    super::large_refinements(
-        &format!(
-            "--harmonics {} / --samples {} for {} dofs (large-model path)",
-            disc.harmonics,
-            disc.samples,
-            model.dofs.len()
-        ),
-        model,
-        disc,
-        super::refined_condensed(model, disc),
-    )
-}
-
-/// One solved orbit with its point object (what `--json` prints).
-pub struct Solution {
-    /// The orbit, its balance, multipliers and estimate.
-    pub solved: Solved,
-    /// The point object.
-    pub point: PointJson,
-}
-
-impl Solution {
-    /// The point object as `solve --json` prints it.
-    ///
-    /// # Errors
-    /// A non-finite number.
-    pub fn json(&self) -> Result<String> {
-        Ok(serde_json::to_string_pretty(&self.point)? + "\n")
-    }
-}
-
-/// Solves the orbit of `args` on `model` (options checked by [`check`]).
-///
-/// # Errors
-/// Newton failure with its numbers, or no period-2 orbit at Omega.
-pub fn solution(args: &SolveArgs, model: Model, preset: Preset) -> Result<Solution> {
-    let large_refinements = if model.dofs.len() > crate::jobs::solve::FASTER_LARGE_DOFS {
-        large_refinements(args, &model, preset)?
-    } else {
-        0
-    };
-    let solved = solve(&Request {
-        large_refinements,
-        model,
-        omega: args.omega,
-        period: args.period,
-        preset,
-        harmonics: args.harmonics,
-        samples: args.samples,
-        aft: args.aft,
-    })?;
-    let Solved {
-        model,
-        period,
-        disc,
-        report: rep,
-        orbit,
-        stability: stab,
-        error: err,
-        ..
-    } = &solved;
-    let mut point = point_json(
-        model,
-        &model.dofs,
-        args.omega,
-        orbit,
-        stab,
-        rep.iterations,
-        rep.residual_norm,
-        Some(err),
-        args.cage_multipliers,
-    );
-    point.period = Some(*period);
-    point.harmonics = Some(disc.harmonics);
-    point.samples = Some(disc.samples);
-    point.aft = Some(disc.aft.name());
-    Ok(Solution { solved, point })
 }
 
 /// Runs `solve`.
 pub fn run(args: &SolveArgs) -> Result<()> {
     let loaded = read_model(&args.config)?;
-    let preset = check(args, &loaded)?;
+    let plan = args.request().plan(loaded.model)?;
+    let preset = plan.request.preset;
     let si = hb_core::models::file::is_bearing_file(&loaded.value);
     let mut staging = args
         .plot
         .as_deref()
         .map(|dir| Staging::claim(dir, &loaded.inputs))
         .transpose()?;
-    let solution = solution(args, loaded.model, preset)?;
+    let solved = solve(&plan)?;
     let Solved {
         model,
         period,
@@ -202,10 +83,11 @@ pub fn run(args: &SolveArgs) -> Result<()> {
         stability: stab,
         error: err,
         coexisting: (count, stable),
-    } = &solution.solved;
+        ..
+    } = &solved;
     let (disc, period) = (*disc, *period);
     let (count, stable) = (*count, *stable);
-    let point = &solution.point;
+    let point = &PointJson::from(&solved);
     if count > 1 {
         eprintln!(
             "note: {count} period-{} orbits coexist at Omega = {} rad/s; reporting {} one",
@@ -230,7 +112,7 @@ pub fn run(args: &SolveArgs) -> Result<()> {
         staging.commit()?;
     }
     if args.json {
-        print!("{}", solution.json()?);
+        print!("{}", point_document(&solved)?);
         return Ok(());
     }
     println!(

@@ -1,6 +1,6 @@
 //! The branch diagram of a model: typed results, no files.
 
-use crate::error::{Context, Result};
+use crate::error::{bail, Context, Result};
 use cont::branches::{
     diagram, BranchEnd, BranchProblem, BranchSettings, Diagram, HbProblem, Parameter,
 };
@@ -8,6 +8,7 @@ use cont::discretisation::{discretisation_for, DiscretisationChoice};
 use cont::stability::StabilitySettings;
 use hb_core::{HarmonicBalance, Preset};
 
+use super::checks::{check_count, check_omega, check_range, check_value, omega_window};
 use super::model::Loaded;
 use super::solve::{large_path, large_problem, LARGE_DOFS};
 
@@ -38,11 +39,285 @@ pub struct Computed {
     pub param: Option<String>,
     /// How the discretisation was chosen.
     pub choice: DiscretisationChoice,
+    /// What the request asked of the results.
+    pub options: Options,
 }
 
-/// What to compute: the diagram of `loaded` over `range`.
+/// What a request asks of a computed diagram's files and plots.
+#[derive(Debug, Clone, Copy)]
+pub struct Options {
+    /// Highest period followed.
+    pub max_period: usize,
+    /// The multipliers over the cage period in the files too.
+    pub cage_multipliers: bool,
+    /// Time-domain samples in the danger zones.
+    pub zones: Option<super::zones::Sampling>,
+    /// The index of the dof drawn in the plots.
+    pub plot_dof: usize,
+}
+
+/// What `branches` computes: the period-1 and period-2 branches of a model with their
+/// stability and special points. Every field has the command line's default
+/// ([`Default`]); [`BranchesRequest::plan`] checks it against a model before any work.
+///
+/// ```
+/// use hbcont::jobs::branches::BranchesRequest;
+/// let req = BranchesRequest::default().omega_range(600.0, 650.0).max_period(1);
+/// assert_eq!(req.omega_max, Some(650.0));
+/// ```
+#[derive(Debug, Clone, PartialEq)]
+pub struct BranchesRequest {
+    /// Lower end of the Omega range (default: the model file's `omega.min`, else 480).
+    pub omega_min: Option<f64>,
+    /// Upper end of the Omega range (default: the model file's `omega.max`, else 1000).
+    pub omega_max: Option<f64>,
+    /// Continue in the model number at this JSON pointer at the fixed `omega`, instead of in
+    /// Omega.
+    pub param: Option<String>,
+    /// Start of the parameter range (with `param`).
+    pub param_min: Option<f64>,
+    /// End of the parameter range (with `param`).
+    pub param_max: Option<f64>,
+    /// The fixed Omega (with `param`).
+    pub omega: Option<f64>,
+    /// The dof drawn in the plots (default: the first).
+    pub plot_dof: Option<String>,
+    /// Discretisation preset.
+    pub preset: Preset,
+    /// The AFT instead of the preset's.
+    pub aft: Option<hb_core::Aft>,
+    /// Highest period followed (1, 2, 4, 8 or 16).
+    pub max_period: usize,
+    /// Also write the multipliers over the cage period.
+    pub cage_multipliers: bool,
+    /// In every danger zone, integrate in the time domain at `zone_samples` speeds.
+    pub zones: bool,
+    /// Time-domain samples per danger zone (with `zones`; default 3).
+    pub zone_samples: Option<usize>,
+    /// Width to which each edge of a chaotic window is bisected (with `zones`; rad/s;
+    /// default 0.5).
+    pub zone_resolution: Option<f64>,
+}
+
+impl Default for BranchesRequest {
+    fn default() -> Self {
+        Self {
+            omega_min: None,
+            omega_max: None,
+            param: None,
+            param_min: None,
+            param_max: None,
+            omega: None,
+            plot_dof: None,
+            preset: Preset::Converged,
+            aft: None,
+            max_period: 2,
+            cage_multipliers: false,
+            zones: false,
+            zone_samples: None,
+            zone_resolution: None,
+        }
+    }
+}
+
+impl BranchesRequest {
+    /// Continuation in Omega over `min .. max`.
+    #[must_use]
+    pub fn omega_range(mut self, min: f64, max: f64) -> Self {
+        (self.omega_min, self.omega_max) = (Some(min), Some(max));
+        self
+    }
+
+    /// Continuation in the model number at the JSON pointer `pointer` over `min .. max` at
+    /// the fixed `omega`.
+    #[must_use]
+    pub fn parameter(mut self, pointer: &str, min: f64, max: f64, omega: f64) -> Self {
+        self.param = Some(pointer.to_string());
+        (self.param_min, self.param_max, self.omega) = (Some(min), Some(max), Some(omega));
+        self
+    }
+
+    /// The discretisation preset.
+    #[must_use]
+    pub fn preset(mut self, preset: Preset) -> Self {
+        self.preset = preset;
+        self
+    }
+
+    /// The AFT instead of the preset's.
+    #[must_use]
+    pub fn aft(mut self, aft: hb_core::Aft) -> Self {
+        self.aft = Some(aft);
+        self
+    }
+
+    /// The highest period followed.
+    #[must_use]
+    pub fn max_period(mut self, max_period: usize) -> Self {
+        self.max_period = max_period;
+        self
+    }
+
+    /// The multipliers over the cage period too.
+    #[must_use]
+    pub fn cage_multipliers(mut self, yes: bool) -> Self {
+        self.cage_multipliers = yes;
+        self
+    }
+
+    /// Time-domain samples in the danger zones: `samples` per zone, chaotic windows' edges
+    /// bisected to `resolution` (rad/s).
+    #[must_use]
+    pub fn zones(mut self, samples: usize, resolution: f64) -> Self {
+        self.zones = true;
+        (self.zone_samples, self.zone_resolution) = (Some(samples), Some(resolution));
+        self
+    }
+
+    /// The dof drawn in the plots.
+    #[must_use]
+    pub fn plot_dof(mut self, dof: &str) -> Self {
+        self.plot_dof = Some(dof.to_string());
+        self
+    }
+
+    /// The range of the run from the request and the model file.
+    fn range(&self, model: &hb_core::models::Model) -> Result<Range> {
+        let Some(ptr) = &self.param else {
+            let given: Vec<&str> = [
+                ("--param-min", self.param_min.is_some()),
+                ("--param-max", self.param_max.is_some()),
+                ("--omega", self.omega.is_some()),
+            ]
+            .iter()
+            .filter_map(|&(n, g)| g.then_some(n))
+            .collect();
+            if !given.is_empty() {
+                bail!(
+                    "{} given without --param: they belong to a continuation in a model number \
+                     (--param POINTER --param-min A --param-max B --omega W); a continuation in \
+                     Omega takes --omega-min and --omega-max (one orbit at one speed: `solve --omega`)",
+                    given.join(", ")
+                );
+            }
+            let (lo, hi) = omega_window(model, self.omega_min, self.omega_max)?;
+            return Ok(Range {
+                min: lo,
+                max: hi,
+                omega: None,
+            });
+        };
+        if self.omega_min.is_some() || self.omega_max.is_some() {
+            bail!(
+                "--omega-min and --omega-max set the range of a continuation in Omega; with \
+                 --param {ptr}, Omega is fixed by --omega"
+            );
+        }
+        if self.zones {
+            bail!(
+                "--zones maps a continuation in Omega (the time-domain samples are taken at speeds); \
+                 it cannot be combined with --param {ptr}"
+            );
+        }
+        let (Some(a), Some(b), Some(w)) = (self.param_min, self.param_max, self.omega) else {
+            bail!("--param needs --param-min, --param-max and --omega");
+        };
+        check_value("--param-min", a)?;
+        check_value("--param-max", b)?;
+        check_omega("--omega", w)?;
+        check_range(("--param-min", a), ("--param-max", b))?;
+        Ok(Range {
+            min: a,
+            max: b,
+            omega: Some(w),
+        })
+    }
+
+    /// Checks the request against the model `loaded` before any work (every option, the
+    /// parameter's pointer and the model at the range's ends, the memory): the job to run.
+    ///
+    /// # Errors
+    /// An option out of range or in conflict with another, naming it and what is allowed.
+    pub fn plan(&self, loaded: Loaded) -> Result<Plan> {
+        if !self.zones && (self.zone_samples.is_some() || self.zone_resolution.is_some()) {
+            bail!("--zone-samples and --zone-resolution set the time-domain samples of --zones: give --zones too, or neither");
+        }
+        if !(self.max_period >= 1 && self.max_period.is_power_of_two() && self.max_period <= 16) {
+            bail!(
+                "invalid --max-period {}: must be 1, 2, 4, 8 or 16",
+                self.max_period
+            );
+        }
+        if let Some(n) = self.zone_samples {
+            check_count("--zone-samples", n, 1)?;
+        }
+        if let Some(r) = self.zone_resolution {
+            if !(r.is_finite() && r > 0.0) {
+                bail!("invalid --zone-resolution {r}: must be a finite number > 0 (rad/s)");
+            }
+        }
+        let preset = self.preset;
+        let (ndof, large) = (loaded.model.dofs.len(), super::solve::LARGE_DOFS);
+        if self.zones && ndof > large {
+            bail!(
+                "invalid --zones for a model of {ndof} dofs: the time-domain samples of the zones \
+                 run on the dense path (up to {large} dofs) so far"
+            );
+        }
+        let plot_dof = match &self.plot_dof {
+            None => 0,
+            Some(d) => loaded
+                .model
+                .dofs
+                .iter()
+                .position(|n| n == d)
+                .with_context(|| {
+                    format!(
+                        "invalid --plot-dof `{d}`: must be one of {}",
+                        loaded.model.dofs.join(", ")
+                    )
+                })?,
+        };
+        let range = self.range(&loaded.model)?;
+        // The parameter's pointer and the model at the range's ends, checked before any work.
+        parameter(&loaded, self.param.as_deref(), range)?;
+        let large_refinements = if ndof > super::solve::FASTER_LARGE_DOFS {
+            let disc = preset.discretisation(self.max_period.max(1));
+            super::checks::large_refinements(
+                &format!(
+                    "--max-period {} for {ndof} dofs (large-model path)",
+                    self.max_period
+                ),
+                &loaded.model,
+                disc,
+                super::checks::refined_condensed(&loaded.model, disc),
+            )?
+        } else {
+            0
+        };
+        let zones = self.zones.then(|| super::zones::Sampling {
+            samples: self.zone_samples.unwrap_or(3),
+            resolution: self.zone_resolution.unwrap_or(0.5),
+            settings: super::zones::SAMPLE_SETTINGS,
+        });
+        Ok(Plan {
+            large_refinements,
+            loaded,
+            preset,
+            range,
+            param: self.param.clone(),
+            max_period: self.max_period,
+            aft: self.aft,
+            cage_multipliers: self.cage_multipliers,
+            zones,
+            plot_dof,
+        })
+    }
+}
+
+/// The checked job of a [`BranchesRequest`] on its model.
 #[derive(Debug, Clone)]
-pub struct Request {
+pub struct Plan {
     /// The model.
     pub loaded: Loaded,
     /// The preset.
@@ -58,6 +333,12 @@ pub struct Request {
     /// On the large-model path: the step doublings the leading multipliers may take (as the
     /// memory allows; [`cont::large::LargeStability::refinements`]).
     pub large_refinements: usize,
+    /// The multipliers over the cage period in the files too.
+    pub cage_multipliers: bool,
+    /// Time-domain samples in the danger zones (`None`: the zones without samples).
+    pub zones: Option<super::zones::Sampling>,
+    /// The index of the dof drawn in the plots.
+    pub plot_dof: usize,
 }
 
 /// The model at the start of the range and the continuation parameter: Omega, or the number
@@ -81,7 +362,7 @@ pub fn parameter(
     // The continuation needs the model at the end of the range and on both sides of
     // every point for dR/dp (the central difference's step): say so with the model's
     // own reason rather than as a corrector that does not converge.
-    let h = f64::EPSILON.cbrt() * range.min.abs().max(scale);
+    let h = cont::branches::difference_step(range.min, scale);
     for x in [range.min + h, range.min - h, range.max] {
         build(x).with_context(|| {
             format!(
@@ -105,8 +386,8 @@ pub fn parameter(
 ///
 /// # Errors
 /// A parameter pointer that is not a number, a failed start.
-pub fn compute(req: Request, progress: &mut dyn FnMut(&str, f64)) -> Result<Computed> {
-    let Request {
+pub fn compute(plan: Plan, progress: &mut dyn FnMut(&str, f64)) -> Result<Computed> {
+    let Plan {
         loaded,
         preset,
         range,
@@ -114,7 +395,16 @@ pub fn compute(req: Request, progress: &mut dyn FnMut(&str, f64)) -> Result<Comp
         max_period,
         aft,
         large_refinements,
-    } = req;
+        cage_multipliers,
+        zones,
+        plot_dof,
+    } = plan;
+    let options = Options {
+        max_period,
+        cage_multipliers,
+        zones,
+        plot_dof,
+    };
     let (model, param) = parameter(&loaded, param_pointer.as_deref(), range)?;
     let omega_start = range.omega.unwrap_or(range.min);
     let ndof = model.dofs.len();
@@ -142,6 +432,7 @@ pub fn compute(req: Request, progress: &mut dyn FnMut(&str, f64)) -> Result<Comp
             settings,
             param: param_pointer,
             choice,
+            options,
         });
     }
     let mut choice = discretisation_for(&model, preset, omega_start)
@@ -187,7 +478,20 @@ pub fn compute(req: Request, progress: &mut dyn FnMut(&str, f64)) -> Result<Comp
         settings,
         param: param_pointer,
         choice,
+        options,
     })
+}
+
+/// The diagram of `req` on the model `loaded`: [`BranchesRequest::plan`], then [`compute`].
+///
+/// # Errors
+/// An invalid request, a failed start.
+pub fn branches(
+    req: &BranchesRequest,
+    loaded: Loaded,
+    progress: &mut dyn FnMut(&str, f64),
+) -> Result<Computed> {
+    compute(req.plan(loaded)?, progress)
 }
 
 /// The diagram of `problem` over `range` from the cold start `cold`: the first orbit (robust
@@ -246,4 +550,22 @@ pub fn end_label(e: &BranchEnd, parameter: &str) -> String {
             format!("joined the period-1 branch from the other end at {parameter} = {w}")
         }
     }
+}
+
+/// The zones of the diagram; with time-domain samples asked for (continuation in Omega), the
+/// samples in the danger zones (300 transient periods grown until settled, 100 to 2000
+/// sampled until the exponent's error is 1 1/s or 1 %, 128 RK4 steps per period).
+///
+/// # Errors
+/// A time-domain failure at a sample.
+pub fn zones_of(c: &Computed) -> Result<Vec<super::zones::Zone>> {
+    let (lo, hi) = (c.range.min.min(c.range.max), c.range.min.max(c.range.max));
+    let sampling = c.options.zones.filter(|_| c.param.is_none());
+    let model = sampling.is_some().then_some(&c.loaded.model);
+    let sampling = sampling.unwrap_or(super::zones::Sampling {
+        samples: 3,
+        resolution: 0.5,
+        settings: super::zones::SAMPLE_SETTINGS,
+    });
+    super::zones::zones(&c.diagram, lo, hi, model, sampling)
 }

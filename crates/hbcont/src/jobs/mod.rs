@@ -3,6 +3,7 @@
 //! `plot`.
 
 pub mod branches;
+pub mod checks;
 pub mod chart;
 pub mod model;
 pub mod simulate;

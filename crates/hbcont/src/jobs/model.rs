@@ -3,7 +3,7 @@
 
 use crate::error::{Context, Result};
 use cont::branches::Rebuild;
-use hb_core::models::file::model_from_value;
+use hb_core::models::file::Lens;
 use hb_core::models::Model;
 use serde_json::Value;
 
@@ -13,6 +13,8 @@ use serde_json::Value;
 pub struct Loaded {
     /// The model.
     pub model: Model,
+    /// What it was read from, as the files and messages name it (the model file's path).
+    pub label: String,
     /// The file's JSON, Matrix Market files inlined as triplets.
     pub value: Value,
     /// The files it was read from (the model file first, then its Matrix Market files), which
@@ -25,31 +27,16 @@ pub struct Loaded {
 
 impl Loaded {
     /// The number at the JSON pointer `pointer` and a rebuild of the model with another value
-    /// there.
+    /// there (a [`Lens`] on the parsed file: no JSON is read again per value).
     ///
     /// # Errors
-    /// When the pointer does not resolve to a number.
+    /// When the pointer does not resolve to a number of the model.
     pub fn parameter(&self, pointer: &str) -> Result<(f64, Rebuild<Model>)> {
-        let v = self
-            .value
-            .pointer(pointer)
-            .and_then(Value::as_f64)
-            .with_context(|| {
-                format!("--param `{pointer}` does not point to a number of the model file (an RFC 6901 JSON pointer such as /elements/0/gap or /load)")
-            })?;
-        let base = self.value.clone();
-        let ptr = pointer.to_string();
-        let no_files =
-            |_: &str| -> std::result::Result<String, String> { Err("files are inlined".into()) };
-        let build: Rebuild<Model> = std::sync::Arc::new(move |x: f64| {
-            let mut v = base.clone();
-            if let Some(slot) = v.pointer_mut(&ptr) {
-                *slot = serde_json::Number::from_f64(x)
-                    .map(Value::Number)
-                    .unwrap_or(Value::Null);
-            }
-            model_from_value(&v, &no_files)
-        });
-        Ok((v, build))
+        let lens = Lens::new(&self.value, pointer)?.with_context(|| {
+            format!("--param `{pointer}` does not point to a number of the model file (an RFC 6901 JSON pointer such as /elements/0/gap or /load)")
+        })?;
+        let value = lens.value();
+        let build: Rebuild<Model> = std::sync::Arc::new(move |x: f64| lens.model_at(x));
+        Ok((value, build))
     }
 }

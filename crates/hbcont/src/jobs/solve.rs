@@ -1,6 +1,7 @@
 //! One periodic orbit at one Omega: typed results, no files.
 
-use crate::error::{Context, Result};
+use crate::error::{bail, Context, Result};
+use super::checks::{check_count, check_omega};
 use cont::branches::{
     orbits_at, solve_with_fallback, BranchProblem, BranchSettings, HbProblem, OrbitOnBranch,
 };
@@ -11,23 +12,138 @@ use hb_core::models::Model;
 use hb_core::newton::{ErrorEstimate, NewtonReport};
 use hb_core::{Discretisation, HarmonicBalance, Orbit, Preset};
 
-/// What to solve.
-#[derive(Debug, Clone)]
-pub struct Request {
-    /// The model.
-    pub model: Model,
-    /// Cage speed (rad/s).
+/// What `solve` computes: one periodic orbit at one Omega with its multipliers and error
+/// estimate. [`SolveRequest::new`] has the command line's defaults.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SolveRequest {
+    /// Omega (rad/s), > 0.
     pub omega: f64,
     /// Orbit period in excitation periods: 1 or 2.
     pub period: usize,
     /// Discretisation preset.
     pub preset: Preset,
-    /// Period-1 harmonics instead of the preset's (period 2 uses twice as many).
+    /// Period-1 harmonics instead of the preset's (period 2 uses twice as many), >= 1.
     pub harmonics: Option<usize>,
-    /// Period-1 samples instead of the preset's (period 2 uses twice as many).
+    /// Period-1 samples instead of the preset's (period 2 uses twice as many), > 2 harmonics.
     pub samples: Option<usize>,
     /// The AFT instead of the discretisation's.
     pub aft: Option<hb_core::Aft>,
+    /// Also report the multipliers over the cage period.
+    pub cage_multipliers: bool,
+}
+
+impl SolveRequest {
+    /// The period-1 orbit at `omega`, with the command line's defaults otherwise.
+    pub fn new(omega: f64) -> Self {
+        Self {
+            omega,
+            period: 1,
+            preset: Preset::Converged,
+            harmonics: None,
+            samples: None,
+            aft: None,
+            cage_multipliers: false,
+        }
+    }
+
+    /// The orbit's period (1 or 2).
+    #[must_use]
+    pub fn period(mut self, period: usize) -> Self {
+        self.period = period;
+        self
+    }
+
+    /// The discretisation preset.
+    #[must_use]
+    pub fn preset(mut self, preset: Preset) -> Self {
+        self.preset = preset;
+        self
+    }
+
+    /// Period-1 harmonics and samples instead of the preset's.
+    #[must_use]
+    pub fn discretisation(mut self, harmonics: usize, samples: usize) -> Self {
+        (self.harmonics, self.samples) = (Some(harmonics), Some(samples));
+        self
+    }
+
+    /// Checks the request against the model `loaded` before any work: the job to run.
+    ///
+    /// # Errors
+    /// An option out of range, or a discretisation that does not fit in memory.
+    pub fn plan(&self, model: Model) -> Result<Plan> {
+        check_omega("--omega", self.omega)?;
+        if !(1..=2).contains(&self.period) {
+            bail!("invalid --period {}: must be 1 or 2", self.period);
+        }
+        if let Some(h) = self.harmonics {
+            check_count("--harmonics", h, 1)?;
+        }
+        if let Some(n) = self.samples {
+            check_count("--samples", n, 1)?;
+        }
+        let preset = self.preset;
+        let base = preset.discretisation(1);
+        let (h, n) = (
+            self.harmonics.unwrap_or(base.harmonics),
+            self.samples.unwrap_or(base.samples),
+        );
+        let ndof = model.dofs.len();
+        let large_refinements = if ndof > FASTER_LARGE_DOFS {
+            let disc = Discretisation {
+                harmonics: self.period * h,
+                samples: self.period * n,
+                ..base
+            };
+            super::checks::large_refinements(
+                &format!(
+                    "--harmonics {} / --samples {} for {ndof} dofs (large-model path)",
+                    disc.harmonics, disc.samples,
+                ),
+                &model,
+                disc,
+                super::checks::refined_condensed(&model, disc),
+            )?
+        } else {
+            0
+        };
+        if ndof <= LARGE_DOFS {
+            // The largest systems of the job: the period-`nu` balance and its error estimate
+            // (samples doubled), plus period 1 when `nu` = 2.
+            let (h, n, nu) = (h as f64, n as f64, self.period as f64);
+            let size = |h: f64, n: f64| {
+                hb_core::balance::memory_estimate(
+                    ndof,
+                    Discretisation::sampled(
+                        h.min(usize::MAX as f64) as usize,
+                        n.min(usize::MAX as f64) as usize,
+                    ),
+                )
+            };
+            let need = size(nu * h, 2.0 * nu * n) + size(nu * h, nu * n) + size(h, n);
+            crate::memory::check_fits(
+                &format!(
+                    "--harmonics {} / --samples {} (period {})",
+                    h, n, self.period
+                ),
+                need,
+            )?;
+        }
+        Ok(Plan {
+            model,
+            request: self.clone(),
+            large_refinements,
+        })
+    }
+}
+
+/// The checked job of a [`SolveRequest`] on its model.
+#[derive(Debug, Clone)]
+pub struct Plan {
+    /// The model.
+    pub model: Model,
+    /// The request, checked.
+    pub request: SolveRequest,
     /// On the large-model path: the step doublings the leading multipliers may take (as the
     /// memory allows; [`cont::large::LargeStability::refinements`]).
     pub large_refinements: usize,
@@ -71,6 +187,10 @@ pub fn large_path(model: &Model, preset: Preset, in_omega: bool) -> bool {
 pub struct Solved {
     /// The model.
     pub model: Model,
+    /// Omega (rad/s).
+    pub omega: f64,
+    /// Whether the point reports the multipliers over the cage period too.
+    pub cage_multipliers: bool,
     /// The orbit's period in excitation periods.
     pub period: usize,
     /// Its discretisation.
@@ -97,31 +217,31 @@ pub struct Solved {
 ///
 /// # Errors
 /// Newton failure with its numbers, or no period-2 orbit at `omega`.
-pub fn solve(req: &Request) -> Result<Solved> {
-    let omega = req.omega;
-    let large = large_path(&req.model, req.preset, true);
+pub fn solve(req: &Plan) -> Result<Solved> {
+    let omega = req.request.omega;
+    let large = large_path(&req.model, req.request.preset, true);
     let mut choice = if large {
-        DiscretisationChoice::Preset(req.preset.discretisation(1))
+        DiscretisationChoice::Preset(req.request.preset.discretisation(1))
     } else {
-        discretisation_for(&req.model, req.preset, omega)
+        discretisation_for(&req.model, req.request.preset, omega)
             .with_context(|| format!("choosing the discretisation at Omega = {omega}"))?
     };
-    if let Some(aft) = req.aft {
+    if let Some(aft) = req.request.aft {
         choice = choice.with_aft(aft);
     }
     let mut disc1 = choice.period1();
-    disc1.harmonics = req.harmonics.unwrap_or(disc1.harmonics);
-    disc1.samples = req.samples.unwrap_or(disc1.samples);
-    let disc2 = if req.harmonics.is_some() || req.samples.is_some() {
+    disc1.harmonics = req.request.harmonics.unwrap_or(disc1.harmonics);
+    disc1.samples = req.request.samples.unwrap_or(disc1.samples);
+    let disc2 = if req.request.harmonics.is_some() || req.request.samples.is_some() {
         Discretisation {
             harmonics: 2 * disc1.harmonics,
             samples: 2 * disc1.samples,
             ..disc1
         }
     } else {
-        choice.period(2, req.preset)
+        choice.period(2, req.request.preset)
     };
-    let stability = match req.preset {
+    let stability = match req.request.preset {
         Preset::Paper => StabilitySettings::paper(),
         Preset::Converged => StabilitySettings::accurate(),
     };
@@ -163,11 +283,11 @@ pub fn large_problem(
 fn solve_on<P: BranchProblem>(
     mut problem: P,
     cold: &[f64],
-    req: &Request,
+    req: &Plan,
     disc2: Discretisation,
     settings: &StabilitySettings,
 ) -> Result<Solved> {
-    let omega = req.omega;
+    let omega = req.request.omega;
     let mut u1 = solve_with_fallback(
         &mut problem,
         cold,
@@ -178,10 +298,10 @@ fn solve_on<P: BranchProblem>(
     let report1 = problem
         .solve(&mut u1, omega, &Default::default())
         .context("period-1 orbit")?;
-    let (mut problem, u, report, coexisting) = if req.period == 1 {
+    let (mut problem, u, report, coexisting) = if req.request.period == 1 {
         (problem, u1, report1, (1, 0))
     } else {
-        let (p2, o, coexisting) = period_two(&problem, cold, &req.model, omega, disc2, req.preset)?;
+        let (p2, o, coexisting) = period_two(&problem, cold, &req.model, omega, disc2, req.request.preset)?;
         (p2, o.u, o.report, coexisting)
     };
     let orbit = problem.orbit(&u, omega)?;
@@ -192,6 +312,8 @@ fn solve_on<P: BranchProblem>(
         period: problem.period(),
         disc: problem.discretisation(),
         model: req.model.clone(),
+        omega,
+        cage_multipliers: req.request.cage_multipliers,
         report,
         orbit,
         stability,

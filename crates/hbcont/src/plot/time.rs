@@ -250,18 +250,34 @@ pub fn simulation_plots(
     Ok(())
 }
 
-/// Plots of a sweep: `bifurcation` (Poincaré x against Ω, up and down), `lyapunov`, and
-/// `overlay` (the sweep with the HB branches' stroboscopic x, stable solid dots, unstable hollow).
+/// Plots of a sweep: `bifurcation` (Poincaré section of the first dof against Ω, up and
+/// down), `lyapunov`, and `overlay` (the sweep with the HB branches' stroboscopic first dof,
+/// stable solid dots, unstable hollow). `dof` names the first dof; a six-field bearing file
+/// (`bearing`) is labelled in its own terms (cage speed, x in µm once per ball passage).
 pub fn sweep_plots(
     staging: &mut Staging,
     dir: &Path,
-    up: &Sweep,
-    down: &Sweep,
+    (up, down): (&Sweep, &Sweep),
     hb: Option<&Computed>,
+    (dof, bearing): (&str, bool),
 ) -> Result<()> {
+    let unit = if bearing { 1e6 } else { 1.0 };
+    let (omega_label, y_label, title) = if bearing {
+        (
+            "cage speed Ω (rad/s)".to_string(),
+            "x at ball-passage instants (µm)".to_string(),
+            "Brute-force bifurcation diagram (Poincaré x once per ball passage)".to_string(),
+        )
+    } else {
+        (
+            "excitation frequency Ω".to_string(),
+            format!("{dof} once per excitation period"),
+            format!("Brute-force bifurcation diagram (Poincaré section of {dof})"),
+        )
+    };
     let cloud = |r: &Sweep| -> Vec<(f64, f64)> {
         r.iter()
-            .flat_map(|(w, x, _, _, _, _, _)| x.iter().map(move |v| (*w, v * 1e6)))
+            .flat_map(|(w, x, _, _, _, _, _)| x.iter().map(move |v| (*w, v * unit)))
             .collect()
     };
     let (cu, cd) = (cloud(up), cloud(down));
@@ -275,7 +291,7 @@ pub fn sweep_plots(
                 let (mut q, mut qd) = (vec![0.0; nd], vec![0.0; nd]);
                 for k in 0..p.orbit.period {
                     p.orbit.eval(k as f64 * tv, &mut q, &mut qd);
-                    hb_pts.push((p.omega(), q[0] * 1e6, p.stability.stable()));
+                    hb_pts.push((p.omega(), q[0] * unit, p.stability.stable()));
                 }
             }
         }
@@ -297,7 +313,7 @@ pub fn sweep_plots(
                     if with_hb {
                         "Poincaré sections and HB branches"
                     } else {
-                        "Brute-force bifurcation diagram (Poincaré x once per ball passage)"
+                        title.as_str()
                     },
                     ("sans-serif", 22),
                 )
@@ -306,11 +322,7 @@ pub fn sweep_plots(
                 .y_label_area_size(80)
                 .build_cartesian_2d(xr.0..xr.1, yr.0..yr.1)
                 .map_err(|e| drawing!("plot: {e:?}"))?;
-            mesh!(
-                chart,
-                "cage speed Ω (rad/s)",
-                "x at ball-passage instants (µm)"
-            );
+            mesh!(chart, omega_label.as_str(), y_label.as_str());
             let (c0, c1) = (colour(0), colour(1));
             chart
                 .draw_series(cu.iter().map(|&p| Circle::new(p, 1, c0.filled())))
@@ -360,7 +372,7 @@ pub fn sweep_plots(
             .y_label_area_size(80)
             .build_cartesian_2d(xr.0..xr.1, yr.0..yr.1)
             .map_err(|e| drawing!("plot: {e:?}"))?;
-        mesh!(chart, "cage speed Ω (rad/s)", "λ_max (1/s)");
+        mesh!(chart, omega_label.as_str(), "λ_max (1/s)");
         chart
             .draw_series(LineSeries::new([(xr.0, 0.0), (xr.1, 0.0)], BLACK.mix(0.5)))
             .map_err(|e| drawing!("plot: {e:?}"))?;

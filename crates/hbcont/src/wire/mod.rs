@@ -7,8 +7,13 @@ use std::borrow::Cow;
 use schemars::{json_schema, JsonSchema, Schema, SchemaGenerator};
 use serde::{Serialize, Serializer};
 
+mod branches;
+mod chart;
 mod point;
-pub use point::{complexes, peaks, point_json};
+mod simulate;
+pub use branches::{diagram_documents, diagram_files, files_of};
+pub use chart::{chart_document, chart_json, curve_end_label};
+pub use point::{complexes, peaks, point_document, point_json};
 
 /// Version of the diagram and branch schemas (and of `solve --json`): 2 carries the dofs by
 /// name (`dofs`, `peak`, `amplitude`) and the continuation `parameter`.
@@ -477,7 +482,7 @@ pub struct SimulationJson {
     pub schema: &'static str,
     /// Schema version.
     pub schema_version: u32,
-    /// Cage speed (rad/s).
+    /// The excitation frequency Omega (rad/s).
     pub omega: Num,
     /// Transient periods used: `--transient`, grown in windows of 32 until the last two
     /// windows of Poincare points agree, up to `--max-transient`.
@@ -533,7 +538,7 @@ pub struct SimulationJson {
 #[derive(Debug, Clone, Serialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct SweepPoint {
-    /// Cage speed (rad/s).
+    /// The excitation frequency Omega (rad/s).
     pub omega: Num,
     /// Poincare samples of x (m).
     pub x: Vec<Num>,
@@ -584,7 +589,7 @@ mod tests {
             };
             let err = serde_json::to_string(&s).unwrap_err().to_string();
             assert!(err.contains("non-finite"), "{err}");
-            assert!(crate::io::to_json(&s).is_err());
+            assert!(super::to_json(&s).is_err());
         }
         assert_eq!(serde_json::to_string(&Num(2.5e-5)).unwrap(), "0.000025");
     }
@@ -741,6 +746,17 @@ pub struct Codim2Json {
     pub switching_instants: Option<[usize; 2]>,
 }
 
+/// Serialises `value` as pretty JSON with a trailing newline; fails on a non-finite number.
+///
+/// # Errors
+/// When a number is not finite.
+pub fn to_json<T: serde::Serialize>(value: &T) -> crate::error::Result<Vec<u8>> {
+    use crate::error::Context;
+    let mut v = serde_json::to_vec_pretty(value).context("serialising output")?;
+    v.push(b'\n');
+    Ok(v)
+}
+
 /// The run id's value while the files are serialised, replaced by [`stamp_run_id`].
 pub const RUN_ID_BLANK: &str = "0000000000000000";
 
@@ -749,7 +765,7 @@ pub const RUN_ID_BLANK: &str = "0000000000000000";
 ///
 /// # Errors
 /// When a file has no blank `run_id` field.
-pub fn stamp_run_id(files: &mut [(std::path::PathBuf, Vec<u8>)]) -> crate::error::Result<()> {
+pub fn stamp_run_id(files: &mut [(String, Vec<u8>)]) -> crate::error::Result<()> {
     let mut h: u64 = 0xcbf2_9ce4_8422_2325;
     for (_, bytes) in files.iter() {
         for &b in bytes {
@@ -762,7 +778,7 @@ pub fn stamp_run_id(files: &mut [(std::path::PathBuf, Vec<u8>)]) -> crate::error
         let at = bytes
             .windows(field.len())
             .position(|w| w == field.as_bytes())
-            .ok_or_else(|| crate::error::input!("`{}` has no run_id to stamp", path.display()))?;
+            .ok_or_else(|| crate::error::input!("`{path}` has no run_id to stamp"))?;
         let start = at + field.len() - 1 - RUN_ID_BLANK.len();
         bytes[start..start + RUN_ID_BLANK.len()].copy_from_slice(id.as_bytes());
     }

@@ -105,3 +105,33 @@ pub fn point_json<S: System>(
         tangent_parameter: None,
     }
 }
+
+impl From<&crate::jobs::solve::Solved> for PointJson {
+    /// The point object of one solved orbit (what `solve --json` prints).
+    fn from(s: &crate::jobs::solve::Solved) -> Self {
+        let mut point = point_json(
+            &s.model,
+            &s.model.dofs,
+            s.omega,
+            &s.orbit,
+            &s.stability,
+            s.report.iterations,
+            s.report.residual_norm,
+            Some(&s.error),
+            s.cage_multipliers,
+        );
+        point.period = Some(s.period);
+        point.harmonics = Some(s.disc.harmonics);
+        point.samples = Some(s.disc.samples);
+        point.aft = Some(s.disc.aft.name());
+        point
+    }
+}
+
+/// The point object of one solved orbit as `solve --json` prints it.
+///
+/// # Errors
+/// A non-finite number.
+pub fn point_document(s: &crate::jobs::solve::Solved) -> crate::error::Result<String> {
+    Ok(serde_json::to_string_pretty(&PointJson::from(s))? + "\n")
+}

@@ -14,7 +14,9 @@ use super::matrix::Matrix;
 use super::BearingParams;
 use crate::HbError;
 
+mod lens;
 mod spec;
+pub use lens::Lens;
 pub use spec::*;
 
 fn err(pointer: impl Into<String>, message: impl Into<String>) -> HbError {
@@ -181,21 +183,25 @@ pub fn model_from_value(
         ));
     }
     if is_bearing_file(value) {
-        let params: BearingParams = deserialize(value)?;
-        params.validate().map_err(|e| match e {
-            HbError::InvalidParameter {
-                field,
-                value,
-                allowed,
-            } => err(format!("/{field}"), format!("{value}: must be {allowed}")),
-            other => other,
-        })?;
-        return Ok(Model::from_bearing(&params));
+        return bearing_model(&deserialize(value)?);
     }
     check_matrix_forms(value)?;
     check_elements(value)?;
     let spec: ModelSpec = deserialize(value)?;
     build(&spec, read)
+}
+
+/// The model of a six-field bearing file, its fields checked (errors at their pointers).
+fn bearing_model(params: &BearingParams) -> Result<Model, HbError> {
+    params.validate().map_err(|e| match e {
+        HbError::InvalidParameter {
+            field,
+            value,
+            allowed,
+        } => err(format!("/{field}"), format!("{value}: must be {allowed}")),
+        other => other,
+    })?;
+    Ok(Model::from_bearing(params))
 }
 
 fn deserialize<T: serde::de::DeserializeOwned>(value: &Value) -> Result<T, HbError> {

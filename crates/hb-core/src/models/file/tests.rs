@@ -262,3 +262,90 @@ fn errors_name_the_pointer() {
     let (p, msg) = error_of("{ \"schema\": ");
     assert!(p == "/schema" && msg.contains("line 1"), "{p}: {msg}");
 }
+
+/// A model with every element type, modulation and each matrix form, for the lens.
+const EVERY_ELEMENT: &str = r#"{
+  "schema": "hbcont.model", "schema_version": 1, "dofs": ["x", "y", "z"],
+  "mass": { "diagonal": [1.0, 2.0, 1.5] },
+  "damping": { "triplets": [[0, 0, 0.1], [1, 1, 0.2], [2, 2, 0.1]] },
+  "stiffness": { "dense": [[2.0, -1.0, 0.0], [-1.0, 2.0, -1.0], [0.0, -1.0, 2.0]] },
+  "gyroscopic": { "dense": [[0.0, 0.1, 0.0], [-0.1, 0.0, 0.0], [0.0, 0.0, 0.0]] },
+  "excitation": { "constant": { "x": 0.5 },
+    "harmonics": [ { "k": 1, "cos": { "x": 1.0 }, "sin": { "y": 0.2 } } ] },
+  "elements": [
+    { "type": "ball_bearing", "dofs": ["x", "y"], "balls": 8, "clearance": 1e-3,
+      "contact_stiffness": 100.0 },
+    { "type": "linear_spring", "direction": { "z": 1.0 }, "stiffness": 0.3,
+      "modulation": [ { "k": 2, "cos": 0.1, "sin": 0.05 } ] },
+    { "type": "unilateral_spring", "direction": { "x": 1.0, "z": -1.0 }, "gap": 0.5,
+      "stiffness": 10.0 },
+    { "type": "hertz_contact", "direction": { "y": 1.0 }, "gap": 0.4, "stiffness": 20.0,
+      "exponent": 1.5 },
+    { "type": "dead_zone_spring", "direction": { "z": 1.0 }, "gap": 0.2, "stiffness": 1.0 },
+    { "type": "cubic_spring", "direction": { "x": 1.0 }, "stiffness": 0.5 },
+    { "type": "tanh_friction", "direction": { "y": 1.0 }, "limit": 0.1, "velocity_scale": 0.01 }
+  ],
+  "omega": { "min": 0.5, "max": 2.0 }
+}"#;
+
+/// Every number of `v` with its pointer.
+fn numbers(v: &Value, at: String, out: &mut Vec<(String, f64)>) {
+    match v {
+        Value::Number(n) => out.push((at, n.as_f64().unwrap())),
+        Value::Array(a) => {
+            for (i, x) in a.iter().enumerate() {
+                numbers(x, format!("{at}/{i}"), out);
+            }
+        }
+        Value::Object(o) => {
+            for (k, x) in o {
+                numbers(x, format!("{at}/{}", token(k)), out);
+            }
+        }
+        _ => {}
+    }
+}
+
+/// The lens builds exactly the model the reader builds from the file with the number changed
+/// (or refuses it with the same error), at every number of several files; the only numbers it
+/// does not reach are the schema's version and the triplets' indices.
+#[test]
+fn the_lens_builds_the_readers_model_at_every_number() {
+    let files = [
+        EVERY_ELEMENT,
+        TWO_MASS,
+        include_str!("../../../../../data/models/gear-pair.json"),
+        include_str!("../../../../../data/models/duffing.json"),
+        include_str!("../../../../../data/models/bearing.json"),
+        include_str!("../../../../../data/bearing.json"),
+    ];
+    let mut checked = 0;
+    for text in files {
+        let value: Value = serde_json::from_str(text).unwrap();
+        let mut all = Vec::new();
+        numbers(&value, String::new(), &mut all);
+        for (pointer, v) in all {
+            let Some(lens) = Lens::new(&value, &pointer).unwrap() else {
+                let index = pointer.contains("/triplets/") && !pointer.ends_with("/2");
+                assert!(
+                    pointer == "/schema_version" || index,
+                    "no lens at {pointer}"
+                );
+                continue;
+            };
+            assert_eq!(lens.value(), v);
+            // A small change, a large one, and values the reader refuses for some fields.
+            for x in [v, v * 1.25 + 0.125, -v - 1.0, 0.0, 2.5] {
+                let mut patched = value.clone();
+                *patched.pointer_mut(&pointer).unwrap() = serde_json::json!(x);
+                match (lens.model_at(x), model_from_value(&patched, &no_files)) {
+                    (Ok(a), Ok(b)) => assert_eq!(a, b, "{pointer} = {x}"),
+                    (Err(a), Err(b)) => assert_eq!(a.to_string(), b.to_string(), "{pointer} = {x}"),
+                    (a, b) => panic!("{pointer} = {x}: lens {a:?}, reader {b:?}"),
+                }
+                checked += 1;
+            }
+        }
+    }
+    assert!(checked > 300, "{checked}");
+}

@@ -14,12 +14,120 @@ use hb_core::{HarmonicBalance, Preset};
 use nalgebra::Complex;
 use rayon::prelude::*;
 
-use super::branches::{compute, Computed, Range, Request as DiagramRequest};
+use super::branches::{compute, Computed, Plan as DiagramRequest, Range};
+use super::checks::{check_range, check_value, omega_window, within_dense_path};
 use super::model::Loaded;
 
-/// What to chart.
+/// What `chart` computes: every fold and period-doubling point of the diagram at the
+/// model's value of `param`, followed as a curve in the (Omega, parameter) plane over
+/// `param_min .. param_max`. [`ChartRequest::new`] has the command line's defaults.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ChartRequest {
+    /// The model number charted against Omega (a JSON pointer).
+    pub param: String,
+    /// Lower end of the parameter's window.
+    pub param_min: f64,
+    /// Upper end of the parameter's window.
+    pub param_max: f64,
+    /// Lower end of the Omega window (default: the model file's `omega.min`, else 480).
+    pub omega_min: Option<f64>,
+    /// Upper end of the Omega window (default: the model file's `omega.max`, else 1000).
+    pub omega_max: Option<f64>,
+    /// Discretisation preset.
+    pub preset: Preset,
+    /// Highest period of the diagram whose fold and PD points are followed (1 or 2).
+    pub max_period: usize,
+    /// Parameter values at which every curve gets a point located exactly.
+    pub at: Vec<f64>,
+    /// Levels of the parameter at which the stability regions are sampled (0: none).
+    pub regions: usize,
+    /// Levels of Omega at which the model is continued in the parameter (0: none).
+    pub omega_levels: usize,
+}
+
+impl ChartRequest {
+    /// The chart of `param` over `min .. max`, with the command line's defaults otherwise.
+    pub fn new(param: &str, min: f64, max: f64) -> Self {
+        Self {
+            param: param.to_string(),
+            param_min: min,
+            param_max: max,
+            omega_min: None,
+            omega_max: None,
+            preset: Preset::Converged,
+            max_period: 2,
+            at: Vec::new(),
+            regions: 12,
+            omega_levels: 0,
+        }
+    }
+
+    /// The Omega window.
+    #[must_use]
+    pub fn omega_range(mut self, min: f64, max: f64) -> Self {
+        (self.omega_min, self.omega_max) = (Some(min), Some(max));
+        self
+    }
+
+    /// The parameter values where every curve gets a point exactly.
+    #[must_use]
+    pub fn at(mut self, values: &[f64]) -> Self {
+        self.at = values.to_vec();
+        self
+    }
+
+    /// The levels of the stability regions (0: none).
+    #[must_use]
+    pub fn regions(mut self, levels: usize) -> Self {
+        self.regions = levels;
+        self
+    }
+
+    /// Checks the request against the model `loaded` before any work: the job to run.
+    ///
+    /// # Errors
+    /// An option out of range, a pointer that is not a number of the model file.
+    pub fn plan(&self, loaded: Loaded) -> Result<Plan> {
+        within_dense_path("chart", &loaded.model)?;
+        check_value("--param-min", self.param_min)?;
+        check_value("--param-max", self.param_max)?;
+        check_range(
+            ("--param-min", self.param_min),
+            ("--param-max", self.param_max),
+        )?;
+        if !(1..=2).contains(&self.max_period) {
+            bail!("invalid --max-period {}: must be 1 or 2", self.max_period);
+        }
+        let (lo, hi) = omega_window(&loaded.model, self.omega_min, self.omega_max)?;
+        loaded.parameter(&self.param)?;
+        if let Some(v) = self
+            .at
+            .iter()
+            .find(|v| !(v.is_finite() && self.param_min <= **v && **v <= self.param_max))
+        {
+            bail!(
+                "invalid --at {v}: must lie in --param-min {} .. --param-max {}",
+                self.param_min,
+                self.param_max
+            );
+        }
+        Ok(Plan {
+            loaded,
+            preset: self.preset,
+            omega: (lo, hi),
+            param: self.param.clone(),
+            range: (self.param_min, self.param_max),
+            max_period: self.max_period,
+            marks: self.at.clone(),
+            regions: self.regions,
+            omega_levels: self.omega_levels,
+        })
+    }
+}
+
+/// The checked job of a [`ChartRequest`] on its model.
 #[derive(Debug, Clone)]
-pub struct Request {
+pub struct Plan {
     /// The model.
     pub loaded: Loaded,
     /// The preset.
@@ -175,6 +283,12 @@ pub struct Chart {
     pub regions: Vec<Region>,
     /// The parameter's window.
     pub window: (f64, f64),
+    /// The parameter's JSON pointer.
+    pub param: String,
+    /// Highest period of the diagram whose points were followed.
+    pub max_period: usize,
+    /// The levels asked for: of the parameter (stability regions) and of Omega (seeds).
+    pub levels: (usize, usize),
 }
 
 /// The model with `value` at `pointer`.
@@ -186,6 +300,7 @@ fn at_value(loaded: &Loaded, pointer: &str, value: f64) -> Result<Loaded> {
     }
     Ok(Loaded {
         model: build(value)?,
+        label: loaded.label.clone(),
         value: v,
         inputs: loaded.inputs.clone(),
         notes: loaded.notes.clone(),
@@ -193,7 +308,7 @@ fn at_value(loaded: &Loaded, pointer: &str, value: f64) -> Result<Loaded> {
 }
 
 /// The diagram of `loaded` over the chart's Omega window, up to its period.
-fn diagram(req: &Request, loaded: Loaded, progress: &mut dyn FnMut(&str, f64)) -> Result<Computed> {
+fn diagram(req: &Plan, loaded: Loaded, progress: &mut dyn FnMut(&str, f64)) -> Result<Computed> {
     compute(
         DiagramRequest {
             loaded,
@@ -207,6 +322,9 @@ fn diagram(req: &Request, loaded: Loaded, progress: &mut dyn FnMut(&str, f64)) -
             max_period: req.max_period,
             aft: None,
             large_refinements: 0,
+            cage_multipliers: false,
+            zones: None,
+            plot_dof: 0,
         },
         progress,
     )
@@ -228,7 +346,7 @@ fn merged(mut v: Vec<(f64, f64)>) -> Vec<(f64, f64)> {
 /// The regions at `levels` evenly spread levels of the parameter (band centres), each from
 /// the diagram's zones there, with that diagram; a level whose diagram fails is left out with
 /// a warning.
-fn regions(req: &Request) -> Vec<(Region, Computed)> {
+fn regions(req: &Plan) -> Vec<(Region, Computed)> {
     let (pmin, pmax) = req.range;
     let height = (pmax - pmin) / req.regions.max(1) as f64;
     let levels: Vec<Option<(Region, Computed)>> = level_centres(pmin, pmax, req.regions)
@@ -316,7 +434,7 @@ type Report<'a> = &'a (dyn Fn(&str, f64, f64) + Sync);
 /// # Errors
 /// The model's value of the parameter outside its window, an invalid pointer, a failed
 /// diagram, or a curve whose start does not converge.
-pub fn chart(req: Request, progress: &mut dyn FnMut(&str, f64, f64)) -> Result<Chart> {
+pub fn chart(req: Plan, progress: &mut dyn FnMut(&str, f64, f64)) -> Result<Chart> {
     let (tx, rx) = std::sync::mpsc::channel::<(String, f64, f64)>();
     std::thread::scope(|scope| {
         let worker = scope.spawn(move || {
@@ -342,7 +460,7 @@ mod tracer;
 use tracer::*;
 
 /// [`chart`] on the worker thread, reporting through `report`.
-fn charted(req: Request, report: Report<'_>) -> Result<Chart> {
+fn charted(req: Plan, report: Report<'_>) -> Result<Chart> {
     let (value, build) = req.loaded.parameter(&req.param)?;
     let (pmin, pmax) = req.range;
     if !(pmin <= value && value <= pmax) {
@@ -381,12 +499,15 @@ fn charted(req: Request, report: Report<'_>) -> Result<Chart> {
         problems,
         regions,
         window: req.range,
+        param: req.param.clone(),
+        max_period: req.max_period,
+        levels: (req.regions, req.omega_levels),
     })
 }
 
 /// What the curves of a chart of `base` (the diagram at the model's `value`) share.
 fn tracer<'a>(
-    req: &'a Request,
+    req: &'a Plan,
     base: &Computed,
     value: f64,
     build: cont::branches::Rebuild<hb_core::models::Model>,
@@ -424,7 +545,7 @@ fn tracer<'a>(
 /// The diagrams of the continuation in the parameter over its window at `omega_levels`
 /// evenly spread levels of Omega (band centres), each with its Omega; a level whose diagram
 /// fails is left out with a warning.
-fn omega_levels(req: &Request) -> Vec<(f64, Computed)> {
+fn omega_levels(req: &Plan) -> Vec<(f64, Computed)> {
     let levels: Vec<Option<(f64, Computed)>> =
         level_centres(req.omega.0, req.omega.1, req.omega_levels)
             .into_par_iter()
@@ -442,6 +563,9 @@ fn omega_levels(req: &Request) -> Vec<(f64, Computed)> {
                         max_period: req.max_period,
                         aft: None,
                         large_refinements: 0,
+                        cage_multipliers: false,
+                        zones: None,
+                        plot_dof: 0,
                     },
                     &mut |_, _| {},
                 )

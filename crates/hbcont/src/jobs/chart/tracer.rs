@@ -5,7 +5,7 @@ use super::*;
 /// What every curve of one chart shares.
 #[derive(Clone)]
 pub(super) struct Tracer<'a> {
-    pub(super) req: &'a Request,
+    pub(super) req: &'a super::Plan,
     pub(super) build: cont::branches::Rebuild<hb_core::models::Model>,
     /// The model's value of the parameter.
     pub(super) value: f64,
