@@ -38,6 +38,13 @@ pub(super) fn pd_test(
     Some((crate::branches::det_m_plus_i(values), pair))
 }
 
+/// The product of a pair of multipliers less one, `Re(mu1 mu2) - 1`: zero where the pair is a
+/// double `+1` or `-1` (the two nearest +1 on a fold curve: a 1:1 resonance; the two nearest
+/// -1 on a PD curve: a 1:2 resonance), and where the next nearest merely changes.
+pub fn pair_product_less_one(pair: &[nalgebra::Complex<f64>; 2]) -> f64 {
+    (pair[0] * pair[1]).re - 1.0
+}
+
 /// The two multipliers nearest `target` (the nearer first; a complex one's conjugate second),
 /// or `None` when there are fewer than two.
 pub fn nearest_two(

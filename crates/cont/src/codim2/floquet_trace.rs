@@ -378,7 +378,7 @@ pub fn trace_floquet<S: System + Clone>(
                 } else {
                     // A 1:2 resonance on a PD curve: the next multiplier crosses -1 there too
                     // (the pair's product passes 1); the curve goes on.
-                    let g = |pair: &[nalgebra::Complex<f64>; 2]| (pair[0] * pair[1]).re - 1.0;
+                    let g = pair_product_less_one;
                     let (ga, gb) = (g(&points.last().expect("a point").pair), g(&fp.pair));
                     if ga * gb < 0.0 {
                         let located =

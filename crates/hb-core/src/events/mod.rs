@@ -230,12 +230,13 @@ impl EventPlan {
                 (0..=scan).map(|i| phase(i).sin_cos()).collect(),
             );
         }
+        let fast = system.fast_paths();
         for i in 0..=scan {
             for d in 0..n {
                 self.q[d] = self.scan_q[d * scan + i % scan];
             }
             let out = &mut self.table[i * count..(i + 1) * count];
-            match system.fast_paths() {
+            match fast {
                 Some(m) => m.switching_at(phase(i), self.scan_phases.1[i], &self.q, out),
                 None => system.switching(phase(i), &self.q, out),
             }
@@ -271,10 +272,7 @@ impl EventPlan {
             let signs = self.switching.iter().map(|v| *v > 0.0);
             self.positive.extend(signs);
             let at = self.positive.len() - count;
-            if system
-                .fast_paths()
-                .is_some_and(|m| m.vanishes_on(&self.positive[at..]))
-            {
+            if fast.is_some_and(|m| m.vanishes_on(&self.positive[at..])) {
                 self.positive.truncate(at);
             } else {
                 self.bounds[kept] = self.bounds[k];

@@ -132,26 +132,23 @@ pub fn chart_plots(
             for t in &k.codim2 {
                 let at = EmptyElement::at((t.omega, t.parameter));
                 let font = ("sans-serif", 14).into_font();
-                let drawn = match t.kind.as_str() {
-                    "turning" => chart.draw_series([at
+                use crate::jobs::chart::Codim2Kind as K;
+                let drawn = match t.kind {
+                    K::Turning => chart.draw_series([at
                         + Circle::new((0, 0), 6, BLACK.filled())
                         + Text::new(format!("{} {}", k.id, number(t.parameter)), (9, -16), font)]),
-                    "corner" => chart.draw_series([
+                    K::Corner => chart.draw_series([
                         at + Rectangle::new([(-5, -5), (5, 5)], BLACK.stroke_width(2))
                     ]),
-                    "fold-flip" => chart.draw_series([at
+                    K::FoldFlip => chart.draw_series([at
                         + Cross::new((0, 0), 6, BLACK.stroke_width(2))
                         + Text::new("fold-flip".to_string(), (9, 4), font)]),
-                    "degenerate-pd" => chart.draw_series([at
+                    K::DegeneratePd => chart.draw_series([at
                         + Circle::new((0, 0), 6, BLACK.stroke_width(2))
                         + Text::new("GPD".to_string(), (9, 4), font)]),
-                    resonance => chart.draw_series([at
+                    K::Resonance(order) => chart.draw_series([at
                         + TriangleMarker::new((0, 0), 7, BLACK.filled())
-                        + Text::new(
-                            resonance.trim_start_matches("resonance-").to_string(),
-                            (9, 4),
-                            font,
-                        )]),
+                        + Text::new(format!("1:{order}"), (9, 4), font)]),
                 };
                 drawn.map_err(e)?;
             }

@@ -112,7 +112,7 @@ pub fn chart_json(c: &Chart) -> ChartJson {
             .iter()
             .flat_map(|k| {
                 k.codim2.iter().map(|p| Codim2Json {
-                    kind: p.kind.clone(),
+                    kind: p.kind.label(),
                     curve: k.id.clone(),
                     omega: Num(p.omega),
                     parameter: Num(p.parameter),

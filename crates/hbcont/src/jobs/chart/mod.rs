@@ -209,11 +209,40 @@ pub struct Curve {
     pub marked: Vec<Point>,
 }
 
+/// The kind of a codimension-2 point of a curve.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Codim2Kind {
+    /// A turning point in the parameter.
+    Turning,
+    /// A fold-flip: a multiplier at -1 on a fold curve.
+    FoldFlip,
+    /// A strong resonance `1:order` (1 to 4).
+    Resonance(u32),
+    /// A degenerate period doubling, where the orbits' odd harmonics vanish.
+    DegeneratePd,
+    /// A kink of a Floquet curve's test function (a grazing).
+    Corner,
+}
+
+impl Codim2Kind {
+    /// Its name in `chart.json`: `turning`, `fold-flip`, `resonance-1:k`, `degenerate-pd`,
+    /// `corner`.
+    pub fn label(self) -> String {
+        match self {
+            Self::Turning => "turning".into(),
+            Self::FoldFlip => "fold-flip".into(),
+            Self::Resonance(k) => format!("resonance-1:{k}"),
+            Self::DegeneratePd => "degenerate-pd".into(),
+            Self::Corner => "corner".into(),
+        }
+    }
+}
+
 /// A codimension-2 point of a curve.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Codim2 {
-    /// `turning`, `fold-flip`, `resonance-1:1` .. `resonance-1:4` or `corner`.
-    pub kind: String,
+    /// Its kind.
+    pub kind: Codim2Kind,
     /// Omega (rad/s).
     pub omega: f64,
     /// The parameter.
@@ -241,14 +270,16 @@ struct FoldTests {
     pair: [Complex<f64>; 2],
 }
 
-fn critical(m: &Multipliers, kind: CurveKind, what: &str) -> Vec<Complex<f64>> {
+fn critical(m: &Multipliers, kind: CurveKind, what: Codim2Kind) -> Vec<Complex<f64>> {
     let of = |k: SpecialKind| cont::branches::critical(k, m);
     // The two multipliers nearest `target` (a double one at a 1:1 or 1:2 resonance).
     let double = |target: f64| nearest_two(&m.values, target).map_or_else(Vec::new, Vec::from);
     match what {
-        "fold-flip" => return vec![of(SpecialKind::Fold), of(SpecialKind::PeriodDoubling)],
-        "resonance-1:1" => return double(1.0),
-        "resonance-1:2" => return double(-1.0),
+        Codim2Kind::FoldFlip => {
+            return vec![of(SpecialKind::Fold), of(SpecialKind::PeriodDoubling)]
+        }
+        Codim2Kind::Resonance(1) => return double(1.0),
+        Codim2Kind::Resonance(2) => return double(-1.0),
         _ => {}
     }
     match kind {
@@ -647,7 +678,7 @@ fn one_to_one_on_folds(curves: &mut [Curve], scales: (f64, f64)) {
         .flat_map(|c| {
             c.codim2
                 .iter()
-                .filter(|x| x.kind == "resonance-1:1" && x.located)
+                .filter(|x| x.kind == Codim2Kind::Resonance(1) && x.located)
                 .map(move |x| (c.period, x.clone()))
         })
         .collect();
@@ -659,7 +690,7 @@ fn one_to_one_on_folds(curves: &mut [Curve], scales: (f64, f64)) {
         for x in c
             .codim2
             .iter_mut()
-            .filter(|x| x.kind == "resonance-1:1" && !x.located)
+            .filter(|x| x.kind == Codim2Kind::Resonance(1) && !x.located)
         {
             let near = on_folds.iter().find(|(q, f)| {
                 *q == period

@@ -123,7 +123,7 @@ impl Tracer<'_> {
         halved: &[TurningPoint],
     ) -> Result<Vec<Codim2>> {
         let mut hb_at = hb.clone();
-        let mut point = |what: String,
+        let mut point = |what: Codim2Kind,
                          omega: f64,
                          p: f64,
                          located: bool,
@@ -137,11 +137,12 @@ impl Tracer<'_> {
                 let st =
                     orbit_stability(hb_at.system(), &o, &self.stability).with_context(|| {
                         format!(
-                            "multipliers at the {what} point at {} = {p}",
+                            "multipliers at the {} point at {} = {p}",
+                            what.label(),
                             self.req.param
                         )
                     })?;
-                critical(&st.multipliers, kind, &what)
+                critical(&st.multipliers, kind, what)
             };
             Ok::<_, crate::error::Error>(Codim2 {
                 kind: what,
@@ -155,7 +156,7 @@ impl Tracer<'_> {
         let mut out = Vec::new();
         for t in turning {
             out.push(point(
-                "turning".into(),
+                Codim2Kind::Turning,
                 t.omega,
                 t.parameter,
                 t.located,
@@ -165,9 +166,9 @@ impl Tracer<'_> {
         }
         for r in resonances {
             let what = if r.order == 0 {
-                "fold-flip".to_string()
+                Codim2Kind::FoldFlip
             } else {
-                format!("resonance-1:{}", r.order)
+                Codim2Kind::Resonance(r.order)
             };
             out.push(point(
                 what,
@@ -180,7 +181,7 @@ impl Tracer<'_> {
         }
         for h in halved {
             out.push(point(
-                "degenerate-pd".into(),
+                Codim2Kind::DegeneratePd,
                 h.omega,
                 h.parameter,
                 h.located,
@@ -190,7 +191,7 @@ impl Tracer<'_> {
         }
         for c in corners {
             out.push(point(
-                "corner".into(),
+                Codim2Kind::Corner,
                 c.omega,
                 c.parameter,
                 false,
@@ -385,7 +386,7 @@ impl Tracer<'_> {
             let pair = nearest_two(values, 1.0).unwrap_or([Complex::new(f64::NAN, 0.0); 2]);
             let tests = FoldTests {
                 flip: pd_test,
-                double: (pair[0] * pair[1]).re - 1.0,
+                double: cont::codim2::pair_product_less_one(&pair),
                 pair,
             };
             if let Ok(mut m) = analysed.lock() {
