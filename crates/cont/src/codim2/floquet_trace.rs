@@ -3,23 +3,6 @@
 
 use super::*;
 
-/// A point of a Floquet curve.
-#[derive(Debug, Clone, PartialEq)]
-#[cfg_attr(feature = "serde", derive(serde::Serialize))]
-pub struct FloquetPoint {
-    /// The parameter.
-    pub parameter: f64,
-    /// Omega (rad/s).
-    pub omega: f64,
-    /// The critical multiplier.
-    pub multiplier: nalgebra::Complex<f64>,
-    /// The critical pair: the multiplier nearest `-1` and the next nearest (PD), the pair
-    /// whose product is 1 (NS).
-    pub pair: [nalgebra::Complex<f64>; 2],
-    /// The orbit's coefficients.
-    pub u: Vec<f64>,
-}
-
 /// A strong resonance on an NS curve: the critical pair's angle passes `2 pi / order`
 /// (`order` 3 or 4), or the pair becomes real at `+1` (1:1) or `-1` (1:2), which ends the
 /// curve.
@@ -41,7 +24,7 @@ pub struct Resonance {
 
 impl Resonance {
     /// A 1:1 or 1:2 resonance where an NS curve ends, at its last point `lp` (not located).
-    pub(super) fn at_end(order: u32, lp: &FloquetPoint) -> Self {
+    pub(super) fn at_end(order: u32, lp: &CurvePoint) -> Self {
         Self {
             order,
             parameter: lp.parameter,
@@ -50,24 +33,6 @@ impl Resonance {
             orbit: lp.u.clone(),
         }
     }
-}
-
-/// One half of a Floquet curve.
-#[derive(Debug, Clone, PartialEq)]
-#[cfg_attr(feature = "serde", derive(serde::Serialize))]
-pub struct FloquetHalf {
-    /// Its points from the start.
-    pub points: Vec<FloquetPoint>,
-    /// Turning points in the parameter.
-    pub turning: Vec<TurningPoint>,
-    /// Strong resonances on an NS curve.
-    pub resonances: Vec<Resonance>,
-    /// Points exactly at the requested parameter values.
-    pub marked: Vec<FloquetPoint>,
-    /// The kinks of the test function it stepped across.
-    pub corners: Vec<Corner>,
-    /// Why it ended.
-    pub end: CurveEnd,
 }
 
 /// A corner of a Floquet curve: a kink of its test function (where a contact appears or
@@ -263,12 +228,12 @@ pub(super) fn across_kink<S: System + Clone>(
 /// round its last point, coming in, with the index of the last point outside the circle;
 /// `None` when the whole path lies inside it.
 pub(super) fn way_in(
-    points: &[FloquetPoint],
+    points: &[CurvePoint],
     radius: f64,
     scales: (f64, f64),
 ) -> Option<(f64, usize)> {
     let c = points.last()?;
-    let off = |q: &FloquetPoint| {
+    let off = |q: &CurvePoint| {
         (
             (q.omega - c.omega) / scales.0,
             (q.parameter - c.parameter) / scales.1,
@@ -288,350 +253,331 @@ pub(super) fn way_in(
     None
 }
 
-/// Traces a [`FloquetCurve`] from `(omega0, p0)` in `direction` of p, as [`trace`] does.
-///
-/// # Errors
-/// The start does not converge.
-#[allow(clippy::too_many_arguments)]
-pub fn trace_floquet<S: System + Clone>(
-    problem: FloquetCurve<S>,
-    omega0: f64,
-    p0: f64,
-    direction: f64,
-    settings: engine::Settings,
-    omega_window: (f64, f64),
-    p_tolerance: f64,
-    marks: &[f64],
-    progress: &mut dyn FnMut(f64, f64),
-) -> Result<FloquetHalf, ContError> {
-    let ns = problem.condition == FloquetCondition::NeimarkSacker;
-    let mut c = Continuation::new(problem, &[omega0], p0, direction, settings)?;
-    let point = |c: &mut Continuation<FloquetCurve<S>>, q: &Point| -> Option<FloquetPoint> {
+/// Half the trace of `M` on the critical pair's plane: +1 at a 1:1 resonance, -1 at 1:2.
+fn kappa(pair: &[nalgebra::Complex<f64>; 2]) -> f64 {
+    0.5 * (pair[0] + pair[1]).re
+}
+
+/// The argument of a multiplier.
+fn angle(m: &nalgebra::Complex<f64>) -> f64 {
+    m.im.atan2(m.re)
+}
+
+/// The critical multipliers of a Floquet curve's point (every one has them).
+fn critical_of(p: &CurvePoint) -> Critical {
+    p.critical.expect("a Floquet curve's point has its critical multipliers")
+}
+
+impl<S: System + Clone> Traceable for FloquetCurve<S> {
+    const MARKS_FIRST: bool = false;
+
+    fn unknowns_at(&self, _u: &[f64], omega: f64) -> Vec<f64> {
+        vec![omega]
+    }
+
+    fn omega_of(&self, z: &[f64]) -> f64 {
+        z[0]
+    }
+
+    fn curve_point(c: &mut Continuation<Self>, q: &Point) -> Option<CurvePoint> {
         let (w, p) = (q.u[0], q.lambda);
         let a = c.problem_mut().analysed(w, p, true).ok()?;
-        Some(FloquetPoint {
+        Some(CurvePoint {
             parameter: p,
             omega: w,
-            multiplier: a.multiplier,
-            pair: a.pair,
             u: a.u,
+            tangent_parameter: q.tangent_lambda(),
+            critical: Some(Critical {
+                multiplier: a.multiplier,
+                pair: a.pair,
+            }),
         })
-    };
-    // Half the trace of M on the critical pair's plane: +1 at a 1:1 resonance, -1 at 1:2.
-    let kappa = |pair: &[nalgebra::Complex<f64>; 2]| 0.5 * (pair[0] + pair[1]).re;
-    let mut last = c.current().clone();
-    let Some(first) = point(&mut c, &last) else {
-        return Err(ContError::Singular { lambda: p0 });
-    };
-    let angle = |m: &nalgebra::Complex<f64>| m.im.atan2(m.re);
-    c.problem_mut()
-        .anchor_at(first.omega, first.parameter, &first.u)?;
-    let mut points = vec![first];
-    let (mut turning, mut resonances, mut marked) = (Vec::new(), Vec::new(), Vec::new());
-    let mut corners: Vec<Corner> = Vec::new();
-    let end = loop {
-        match c.step() {
-            Ok(StepOutcome::Point(q)) => {
-                let Some(fp) = point(&mut c, &q) else {
-                    if ns {
-                        // The pair became real: a 1:1 or 1:2 resonance at the last point.
-                        let lp = points.last().expect("a point");
-                        let order = if lp.multiplier.re > 0.0 { 1 } else { 2 };
-                        resonances.push(Resonance::at_end(order, lp));
-                    }
-                    break CurveEnd::Failed("the critical multiplier left its kind".into());
+    }
+
+    fn turning_orbit(c: &mut Continuation<Self>, at: &Point) -> Vec<f64> {
+        c.problem_mut().orbit_at(at.u[0], at.lambda)
+    }
+
+    fn started(c: &mut Continuation<Self>, first: &CurvePoint) -> Result<(), ContError> {
+        c.problem_mut()
+            .anchor_at(first.omega, first.parameter, &first.u)
+    }
+
+    /// On an NS curve, a 1:1 or 1:2 resonance: half the pair's trace crosses +1 or -1, and
+    /// beyond it the pair is real (a neutral saddle, no NS point). The curve ends there: the
+    /// rest of the step is cut at the located point. On a PD curve, a 1:2 resonance: the next
+    /// multiplier crosses -1 there too (the pair's product passes 1); the curve goes on.
+    fn step_events(
+        c: &mut Continuation<Self>,
+        half: &mut HalfCurve,
+        last: &Point,
+        q: &mut Point,
+        fp: &mut CurvePoint,
+        p_tolerance: f64,
+    ) -> StepEvents {
+        let prev = critical_of(half.points.last().expect("a point"));
+        if c.problem().condition == FloquetCondition::NeimarkSacker {
+            let before = kappa(&prev.pair);
+            for (order, target) in [(1u32, 1.0), (2, -1.0)] {
+                let (ga, gb) = (before - target, kappa(&critical_of(fp).pair) - target);
+                if ga * gb >= 0.0 {
+                    continue;
+                }
+                let located = c.locate::<ContError>(last, q, ga, gb, p_tolerance, |c, x| {
+                    let a = c.problem_mut().analysed(x.u[0], x.lambda, false)?;
+                    Ok(kappa(&a.pair) - target)
+                });
+                let Some((at, ok, afp)) = located
+                    .ok()
+                    .and_then(|(at, _, ok)| Self::curve_point(c, &at).map(|f| (at, ok, f)))
+                else {
+                    break;
                 };
-                // A 1:1 or 1:2 resonance on an NS curve: half the pair's trace crosses +1 or
-                // -1, and beyond it the pair is real (a neutral saddle, no NS point). The
-                // curve ends there: the rest of this step is cut at the located point.
-                let (mut q, mut fp) = (q, fp);
-                let mut strong = None;
-                if ns {
-                    let before = kappa(&points.last().expect("a point").pair);
-                    for (order, target) in [(1u32, 1.0), (2, -1.0)] {
-                        let (ga, gb) = (before - target, kappa(&fp.pair) - target);
-                        if ga * gb >= 0.0 {
-                            continue;
-                        }
-                        let located =
-                            c.locate::<ContError>(&last, &q, ga, gb, p_tolerance, |c, x| {
-                                let a = c.problem_mut().analysed(x.u[0], x.lambda, false)?;
-                                Ok(kappa(&a.pair) - target)
-                            });
-                        let Some((at, ok, afp)) = located
-                            .ok()
-                            .and_then(|(at, _, ok)| point(&mut c, &at).map(|f| (at, ok, f)))
-                        else {
-                            break;
-                        };
-                        resonances.push(Resonance {
-                            order,
-                            parameter: afp.parameter,
-                            omega: afp.omega,
+                half.resonances.push(Resonance {
+                    order,
+                    parameter: afp.parameter,
+                    omega: afp.omega,
+                    located: ok,
+                    orbit: afp.u.clone(),
+                });
+                let strong = CurveEnd::Resonance {
+                    order,
+                    angle: angle(&critical_of(&afp).multiplier).abs(),
+                    located: ok,
+                };
+                (*q, *fp) = (at, afp);
+                return StepEvents::EndAfter(strong);
+            }
+        } else {
+            let g = pair_product_less_one;
+            let (ga, gb) = (g(&prev.pair), g(&critical_of(fp).pair));
+            if ga * gb < 0.0 {
+                let located = c.locate::<ContError>(last, q, ga, gb, p_tolerance, |c, x| {
+                    let a = c.problem_mut().analysed(x.u[0], x.lambda, false)?;
+                    Ok(g(&a.pair))
+                });
+                if let Ok((at, _, ok)) = located {
+                    let found = c.problem_mut().analysed(at.u[0], at.lambda, false);
+                    // Not where the next nearest multiplier merely changed (two others
+                    // equally far from -1 on either side of it).
+                    if let Some(a) = found
+                        .ok()
+                        .filter(|a| a.pair.iter().all(|m| (m + 1.0).norm() < DOUBLE))
+                    {
+                        half.resonances.push(Resonance {
+                            order: 2,
+                            parameter: at.lambda,
+                            omega: at.u[0],
                             located: ok,
-                            orbit: afp.u.clone(),
+                            orbit: a.u,
                         });
-                        strong = Some((order, ok, angle(&afp.multiplier).abs()));
-                        (q, fp) = (at, afp);
-                        break;
-                    }
-                } else {
-                    // A 1:2 resonance on a PD curve: the next multiplier crosses -1 there too
-                    // (the pair's product passes 1); the curve goes on.
-                    let g = pair_product_less_one;
-                    let (ga, gb) = (g(&points.last().expect("a point").pair), g(&fp.pair));
-                    if ga * gb < 0.0 {
-                        let located =
-                            c.locate::<ContError>(&last, &q, ga, gb, p_tolerance, |c, x| {
-                                let a = c.problem_mut().analysed(x.u[0], x.lambda, false)?;
-                                Ok(g(&a.pair))
-                            });
-                        if let Ok((at, _, ok)) = located {
-                            let found = c.problem_mut().analysed(at.u[0], at.lambda, false);
-                            // Not where the next nearest multiplier merely changed (two
-                            // others equally far from -1 on either side of it).
-                            if let Some(a) = found
-                                .ok()
-                                .filter(|a| a.pair.iter().all(|m| (m + 1.0).norm() < DOUBLE))
-                            {
-                                resonances.push(Resonance {
-                                    order: 2,
-                                    parameter: at.lambda,
-                                    omega: at.u[0],
-                                    located: ok,
-                                    orbit: a.u,
-                                });
-                            }
-                        }
                     }
                 }
-                if let Some((at, ok)) = turning_point(&mut c, &last, &q, p_tolerance) {
+            }
+        }
+        StepEvents::Continue
+    }
+
+    /// On an NS curve, the 1:3 and 1:4 resonances: the pair's angle passes `2 pi / order`.
+    fn after_turning(
+        c: &mut Continuation<Self>,
+        half: &mut HalfCurve,
+        last: &Point,
+        q: &Point,
+        fp: &CurvePoint,
+        p_tolerance: f64,
+    ) {
+        if c.problem().condition != FloquetCondition::NeimarkSacker {
+            return;
+        }
+        let prev = critical_of(half.points.last().expect("a point"));
+        for order in [3u32, 4] {
+            let target = std::f64::consts::TAU / order as f64;
+            let (ga, gb) = (
+                angle(&prev.multiplier) - target,
+                angle(&critical_of(fp).multiplier) - target,
+            );
+            if ga * gb < 0.0 {
+                let located = c.locate::<ContError>(last, q, ga, gb, p_tolerance, |c, x| {
+                    let (_, m) = c.problem_mut().evaluate(x.u[0], x.lambda, false)?;
+                    Ok(angle(&m) - target)
+                });
+                if let Ok((at, _, ok)) = located {
                     let orbit = c.problem_mut().orbit_at(at.u[0], at.lambda);
-                    turning.push(TurningPoint {
+                    half.resonances.push(Resonance {
+                        order,
                         parameter: at.lambda,
                         omega: at.u[0],
                         located: ok,
                         orbit,
                     });
                 }
-                let prev = points.last().expect("a point").clone();
-                if ns {
-                    for order in [3u32, 4] {
-                        let target = std::f64::consts::TAU / order as f64;
-                        let (ga, gb) = (
-                            angle(&prev.multiplier) - target,
-                            angle(&fp.multiplier) - target,
-                        );
-                        if ga * gb < 0.0 {
-                            let located =
-                                c.locate::<ContError>(&last, &q, ga, gb, p_tolerance, |c, x| {
-                                    let (_, m) =
-                                        c.problem_mut().evaluate(x.u[0], x.lambda, false)?;
-                                    Ok(angle(&m) - target)
-                                });
-                            if let Ok((at, _, ok)) = located {
-                                let orbit = c.problem_mut().orbit_at(at.u[0], at.lambda);
-                                resonances.push(Resonance {
-                                    order,
-                                    parameter: at.lambda,
-                                    omega: at.u[0],
-                                    located: ok,
-                                    orbit,
-                                });
-                            }
-                        }
-                    }
-                }
-                for &v in marks {
-                    if passes(&last, &q, v) {
-                        if let Ok(at) = c.point_at_parameter(&last, &q, v) {
-                            if let Some(mp) = point(&mut c, &at) {
-                                marked.push(mp);
-                            }
-                        }
-                    }
-                }
-                log::debug!(
-                    "Floquet curve point p = {}, Omega = {}: {} corrector iterations, next ds {:.3e}",
-                    fp.parameter,
-                    fp.omega,
-                    q.iterations,
-                    c.step_length()
-                );
-                // The warm start back on the newest point's orbit (a Newton solve from the
-                // last location's orbit could reach another orbit of the same balance), with
-                // its tangents.
-                c.problem_mut().u.clone_from(&fp.u);
-                if let Err(e) = c.problem_mut().anchor_at(fp.omega, fp.parameter, &fp.u) {
-                    break CurveEnd::Failed(e.to_string());
-                }
-                progress(fp.parameter, fp.omega);
-                let outside = fp.omega < omega_window.0 || fp.omega > omega_window.1;
-                points.push(fp);
-                last = q;
-                if outside {
-                    break CurveEnd::LeftWindow {
-                        omega: points.last().expect("a point").omega,
-                    };
-                }
-                if let Some((order, located, angle)) = strong {
-                    break CurveEnd::Resonance {
-                        order,
-                        angle,
-                        located,
-                    };
-                }
-                if let Some(end) = c.termination().and_then(curve_end) {
-                    break end;
-                }
-            }
-            Ok(StepOutcome::Done(reason)) => break curve_end(reason).unwrap_or(CurveEnd::MaxSteps),
-            Err(e) => {
-                // Where the steps shrank to nothing, say whether psi has a kink there; if so,
-                // find the curve again beyond it on a circle round the last point.
-                let lp = points.last().expect("a point").clone();
-                let kink = matches!(e, ContError::StepTooSmall { .. })
-                    .then(|| c.problem_mut().kink(lp.omega, lp.parameter))
-                    .flatten();
-                let Some(jump) = kink else {
-                    break CurveEnd::Failed(e.to_string());
-                };
-                let failed = |why: &str| {
-                    CurveEnd::Failed(format!(
-                        "{e}: the test function has a kink within a difference step of the last point (its one-sided slopes differ by {:.0} %), so the corrector's differences are no derivative there (with the sampled AFT, a contact transition crossing a sample time; with either AFT, one where a contact appears or vanishes, a grazing); {why}",
-                        100.0 * jump
-                    ))
-                };
-                if corners.len() == MAX_CORNERS {
-                    break failed("the curve was not followed across it");
-                }
-                let scales = (settings.u_scale, settings.lambda_scale);
-                let radius = c.problem().kink_radius(lp.parameter, scales);
-                let Some((way_in, outside)) = way_in(&points, radius, scales) else {
-                    break failed("the curve is shorter than the circle round the kink");
-                };
-                let incoming = (-way_in.cos(), -way_in.sin());
-                let (w, p) = match across_kink(
-                    c.problem_mut(),
-                    (lp.omega, lp.parameter),
-                    way_in,
-                    radius,
-                    scales,
-                ) {
-                    Ok(x) => x,
-                    Err(why) => break failed(&why),
-                };
-                let mut problem = c.into_problem();
-                problem.fd_scale = 1.0;
-                problem.last_newton = None;
-                c = match Continuation::new(problem, &[w], p, 1.0, settings) {
-                    Ok(c) => c,
-                    Err(e2) => break failed(&format!("the curve beyond it did not start: {e2}")),
-                };
-                let q = c.current().clone();
-                let out = (
-                    (q.u[0] - lp.omega) / scales.0,
-                    (q.lambda - lp.parameter) / scales.1,
-                );
-                c.orient(&[out.0, out.1]);
-                let Some(fp) = point(&mut c, &q) else {
-                    break failed("the test function failed beyond it");
-                };
-                if let Err(e2) = c.problem_mut().anchor_at(fp.omega, fp.parameter, &fp.u) {
-                    break failed(&e2.to_string());
-                }
-                let cos = (incoming.0 * out.0 + incoming.1 * out.1)
-                    / (incoming.0.hypot(incoming.1) * out.0.hypot(out.1));
-                // The contacts on the two sides: at the last point outside the circle (the
-                // kink lies within a tenth of its radius from the last point) and beyond.
-                let q0 = &points[outside];
-                let before = c
-                    .problem_mut()
-                    .switching_instants(q0.omega, q0.parameter, &q0.u);
-                let after = c
-                    .problem_mut()
-                    .switching_instants(fp.omega, fp.parameter, &fp.u);
-                let corner = Corner {
-                    parameter: lp.parameter,
-                    omega: lp.omega,
-                    angle: cos.clamp(-1.0, 1.0).acos().to_degrees(),
-                    turns: incoming.1 * out.1 < 0.0,
-                    jump,
-                    switching: before.zip(after).map(|(a, b)| [a, b]),
-                    orbit: lp.u.clone(),
-                };
-                log::info!(
-                    "Floquet curve: across a kink at p = {}, Omega = {} (the direction turns by {:.1} degrees), on at p = {}, Omega = {}",
-                    corner.parameter,
-                    corner.omega,
-                    corner.angle,
-                    fp.parameter,
-                    fp.omega
-                );
-                // A turning point located within the circle comes from differences that
-                // straddle the kink; the corner is the curve's turn there.
-                let near = |t: &TurningPoint| {
-                    ((t.omega - lp.omega) / scales.0).hypot((t.parameter - lp.parameter) / scales.1)
-                        <= radius
-                };
-                turning.retain(|t| !near(t));
-                if corner.turns {
-                    turning.push(TurningPoint {
-                        parameter: corner.parameter,
-                        omega: corner.omega,
-                        located: false,
-                        orbit: corner.orbit.clone(),
-                    });
-                }
-                corners.push(corner);
-                progress(fp.parameter, fp.omega);
-                points.push(fp);
-                last = c.current().clone();
             }
         }
-    };
-    // An NS curve that stops with its pair next to +1 or -1 ends at a 1:1 or 1:2 resonance:
-    // there the pair becomes real (at +1 on a fold curve of the orbits, where the multipliers
-    // change like a square root and the steps shrink to nothing).
-    let end = match end {
-        CurveEnd::Failed(_) | CurveEnd::MaxSteps if ns => {
-            let lp = points.last().expect("a point");
-            let a = angle(&lp.multiplier).abs();
-            let order = if a < STRONG_END {
-                Some(1)
-            } else if std::f64::consts::PI - a < STRONG_END {
-                Some(2)
-            } else {
-                resonances
-                    .last()
-                    .filter(|r| r.order <= 2 && r.parameter == lp.parameter)
-                    .map(|r| r.order)
-            };
-            match order {
-                Some(order) => {
-                    if !resonances
-                        .iter()
-                        .any(|r| r.order == order && r.parameter == lp.parameter)
-                    {
-                        resonances.push(Resonance::at_end(order, lp));
-                    }
-                    CurveEnd::Resonance {
-                        order,
-                        angle: a,
-                        located: false,
-                    }
-                }
-                None => end,
-            }
+    }
+
+    /// The warm start back on the newest point's orbit (a Newton solve from the last
+    /// location's orbit could reach another orbit of the same balance), with its tangents.
+    fn accept(c: &mut Continuation<Self>, fp: &CurvePoint) -> Result<(), CurveEnd> {
+        c.problem_mut().u.clone_from(&fp.u);
+        c.problem_mut()
+            .anchor_at(fp.omega, fp.parameter, &fp.u)
+            .map_err(|e| CurveEnd::Failed(e.to_string()))
+    }
+
+    /// The pair became real: on an NS curve a 1:1 or 1:2 resonance at the last point.
+    fn lost(c: &Continuation<Self>, half: &mut HalfCurve) -> CurveEnd {
+        if c.problem().condition == FloquetCondition::NeimarkSacker {
+            let lp = half.points.last().expect("a point");
+            let order = if critical_of(lp).multiplier.re > 0.0 { 1 } else { 2 };
+            half.resonances.push(Resonance::at_end(order, lp));
         }
-        e => e,
-    };
-    Ok(FloquetHalf {
-        points,
-        turning,
-        resonances,
-        marked,
-        corners,
-        end,
-    })
+        CurveEnd::Failed("the critical multiplier left its kind".into())
+    }
+
+    /// Where the steps shrank to nothing, whether psi has a kink there; if so, the curve
+    /// found again beyond it on a circle round the last point.
+    fn recover(
+        c: &mut Continuation<Self>,
+        half: &mut HalfCurve,
+        last: &mut Point,
+        e: ContError,
+        settings: &engine::Settings,
+        progress: &mut dyn FnMut(f64, f64),
+    ) -> Result<(), CurveEnd> {
+        let lp = half.points.last().expect("a point").clone();
+        let kink = matches!(e, ContError::StepTooSmall { .. })
+            .then(|| c.problem_mut().kink(lp.omega, lp.parameter))
+            .flatten();
+        let Some(jump) = kink else {
+            return Err(CurveEnd::Failed(e.to_string()));
+        };
+        let failed = |why: &str| {
+            CurveEnd::Failed(format!(
+                "{e}: the test function has a kink within a difference step of the last point (its one-sided slopes differ by {:.0} %), so the corrector's differences are no derivative there (with the sampled AFT, a contact transition crossing a sample time; with either AFT, one where a contact appears or vanishes, a grazing); {why}",
+                100.0 * jump
+            ))
+        };
+        if half.corners.len() == MAX_CORNERS {
+            return Err(failed("the curve was not followed across it"));
+        }
+        let scales = (settings.u_scale, settings.lambda_scale);
+        let radius = c.problem().kink_radius(lp.parameter, scales);
+        let Some((way_in, outside)) = way_in(&half.points, radius, scales) else {
+            return Err(failed("the curve is shorter than the circle round the kink"));
+        };
+        let incoming = (-way_in.cos(), -way_in.sin());
+        let (w, p) = across_kink(
+            c.problem_mut(),
+            (lp.omega, lp.parameter),
+            way_in,
+            radius,
+            scales,
+        )
+        .map_err(|why| failed(&why))?;
+        c.problem_mut().fd_scale = 1.0;
+        c.problem_mut().last_newton = None;
+        c.restart(&[w], p, 1.0)
+            .map_err(|e2| failed(&format!("the curve beyond it did not start: {e2}")))?;
+        let q = c.current().clone();
+        let out = (
+            (q.u[0] - lp.omega) / scales.0,
+            (q.lambda - lp.parameter) / scales.1,
+        );
+        c.orient(&[out.0, out.1]);
+        let fp = Self::curve_point(c, &q).ok_or_else(|| failed("the test function failed beyond it"))?;
+        c.problem_mut()
+            .anchor_at(fp.omega, fp.parameter, &fp.u)
+            .map_err(|e2| failed(&e2.to_string()))?;
+        let cos = (incoming.0 * out.0 + incoming.1 * out.1)
+            / (incoming.0.hypot(incoming.1) * out.0.hypot(out.1));
+        // The contacts on the two sides: at the last point outside the circle (the kink lies
+        // within a tenth of its radius from the last point) and beyond.
+        let q0 = &half.points[outside];
+        let before = c
+            .problem_mut()
+            .switching_instants(q0.omega, q0.parameter, &q0.u);
+        let after = c
+            .problem_mut()
+            .switching_instants(fp.omega, fp.parameter, &fp.u);
+        let corner = Corner {
+            parameter: lp.parameter,
+            omega: lp.omega,
+            angle: cos.clamp(-1.0, 1.0).acos().to_degrees(),
+            turns: incoming.1 * out.1 < 0.0,
+            jump,
+            switching: before.zip(after).map(|(a, b)| [a, b]),
+            orbit: lp.u.clone(),
+        };
+        log::info!(
+            "Floquet curve: across a kink at p = {}, Omega = {} (the direction turns by {:.1} degrees), on at p = {}, Omega = {}",
+            corner.parameter,
+            corner.omega,
+            corner.angle,
+            fp.parameter,
+            fp.omega
+        );
+        // A turning point located within the circle comes from differences that straddle
+        // the kink; the corner is the curve's turn there.
+        let near = |t: &TurningPoint| {
+            ((t.omega - lp.omega) / scales.0).hypot((t.parameter - lp.parameter) / scales.1)
+                <= radius
+        };
+        half.turning.retain(|t| !near(t));
+        if corner.turns {
+            half.turning.push(TurningPoint {
+                parameter: corner.parameter,
+                omega: corner.omega,
+                located: false,
+                orbit: corner.orbit.clone(),
+            });
+        }
+        half.corners.push(corner);
+        progress(fp.parameter, fp.omega);
+        half.points.push(fp);
+        *last = c.current().clone();
+        Ok(())
+    }
+
+    /// An NS curve that stops with its pair next to +1 or -1 ends at a 1:1 or 1:2 resonance:
+    /// there the pair becomes real (at +1 on a fold curve of the orbits, where the multipliers
+    /// change like a square root and the steps shrink to nothing).
+    fn finish(c: &Continuation<Self>, half: &mut HalfCurve, end: CurveEnd) -> CurveEnd {
+        let ns = c.problem().condition == FloquetCondition::NeimarkSacker;
+        match end {
+            CurveEnd::Failed(_) | CurveEnd::MaxSteps if ns => {
+                let lp = half.points.last().expect("a point");
+                let a = angle(&critical_of(lp).multiplier).abs();
+                let order = if a < STRONG_END {
+                    Some(1)
+                } else if std::f64::consts::PI - a < STRONG_END {
+                    Some(2)
+                } else {
+                    half.resonances
+                        .last()
+                        .filter(|r| r.order <= 2 && r.parameter == lp.parameter)
+                        .map(|r| r.order)
+                };
+                match order {
+                    Some(order) => {
+                        if !half
+                            .resonances
+                            .iter()
+                            .any(|r| r.order == order && r.parameter == lp.parameter)
+                        {
+                            let r = Resonance::at_end(order, lp);
+                            half.resonances.push(r);
+                        }
+                        CurveEnd::Resonance {
+                            order,
+                            angle: a,
+                            located: false,
+                        }
+                    }
+                    None => end,
+                }
+            }
+            e => e,
+        }
+    }
 }

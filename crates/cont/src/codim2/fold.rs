@@ -375,21 +375,6 @@ impl<S: System + Clone> engine::Problem for CurveProblem<S> {
     }
 }
 
-/// A point of a curve.
-#[derive(Debug, Clone, PartialEq)]
-#[cfg_attr(feature = "serde", derive(serde::Serialize))]
-pub struct CurvePoint {
-    /// The model parameter.
-    pub parameter: f64,
-    /// Omega (rad/s).
-    pub omega: f64,
-    /// The HB coefficients of the critical orbit.
-    pub u: Vec<f64>,
-    /// The parameter's component of the curve's tangent (scaled; changes sign at a turning
-    /// point).
-    pub tangent_parameter: f64,
-}
-
 /// Why a curve ended.
 #[derive(Debug, Clone, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize))]
@@ -444,78 +429,6 @@ pub struct TurningPoint {
     pub located: bool,
     /// The HB coefficients of the orbit there (empty where the orbit was not computed).
     pub orbit: Vec<f64>,
-}
-
-/// One half of a curve traced from its start in one direction of the parameter.
-#[derive(Debug, Clone, PartialEq)]
-#[cfg_attr(feature = "serde", derive(serde::Serialize))]
-pub struct HalfCurve {
-    /// Its points, from the start.
-    pub points: Vec<CurvePoint>,
-    /// Its turning points in the parameter.
-    pub turning: Vec<TurningPoint>,
-    /// Its points located exactly at the requested parameter values (`marks`), in order.
-    pub marked: Vec<CurvePoint>,
-    /// Where the caller's test functions change sign along it, located to the parameter
-    /// tolerance (on a fold curve: its fold-flip and 1:1 points).
-    pub sign_changes: Vec<SignChange>,
-    /// Where it ended at a degenerate period doubling of the orbits of half its period
-    /// ([`CurveEnd::PeriodHalved`]; its last point).
-    pub halved: Option<TurningPoint>,
-    /// Why it ended.
-    pub end: CurveEnd,
-}
-
-/// Test functions of a curve's points, `(p, Omega, u) -> values` (`None` where they cannot
-/// be evaluated), whose sign changes [`trace`] locates, each value on its own.
-pub type PointTest<'a> = &'a mut dyn FnMut(f64, f64, &[f64]) -> Option<Vec<f64>>;
-
-/// Where one of [`trace`]'s test functions changes sign.
-#[derive(Debug, Clone, PartialEq)]
-#[cfg_attr(feature = "serde", derive(serde::Serialize))]
-pub struct SignChange {
-    /// Which value of the test.
-    pub test: usize,
-    /// The point, located to the parameter tolerance (or not: `located`).
-    pub at: TurningPoint,
-}
-
-/// How a curve ends when the continuation stops for `reason` (`None`: it did not stop by
-/// itself).
-pub(super) fn curve_end(reason: TerminationReason) -> Option<CurveEnd> {
-    match reason {
-        TerminationReason::LambdaBound { lambda } => {
-            Some(CurveEnd::ParameterBound { parameter: lambda })
-        }
-        TerminationReason::ClosedLoop => Some(CurveEnd::Closed),
-        TerminationReason::MaxSteps => Some(CurveEnd::MaxSteps),
-        _ => None,
-    }
-}
-
-/// The turning point in the parameter between the adjacent points `a` and `b`, when the
-/// tangent's parameter component changes sign between them: the located point and whether
-/// it met `p_tolerance`.
-pub(super) fn turning_point<P: engine::Problem>(
-    c: &mut Continuation<P>,
-    a: &Point,
-    b: &Point,
-    p_tolerance: f64,
-) -> Option<(Point, bool)> {
-    let sign = a.tangent_lambda() * b.tangent_lambda();
-    if sign.is_nan() || sign >= 0.0 {
-        return None;
-    }
-    c.locate::<ContError>(
-        a,
-        b,
-        a.tangent_lambda(),
-        b.tangent_lambda(),
-        p_tolerance,
-        |_, x| Ok(x.tangent_lambda()),
-    )
-    .ok()
-    .map(|(at, _, ok)| (at, ok))
 }
 
 /// Where the step to `q` (orbit `u_q` at `(p_q, Omega_q)`) of a curve of period-2 (4, ...)
@@ -595,6 +508,7 @@ pub(super) fn odd_zero(a: &CurvePoint, b: &CurvePoint, odd: &[usize]) -> CurvePo
         omega: at_zero(a.omega, b.omega),
         u,
         tangent_parameter: f64::NAN,
+        critical: None,
     }
 }
 
@@ -620,170 +534,101 @@ pub(super) fn halving_short_of(points: &[CurvePoint], odd: &[usize]) -> Option<C
     Some(odd_zero(a, b, odd))
 }
 
-/// Whether the step from `a` to `b` passes the parameter value `v` (or ends on it).
-pub(super) fn passes(a: &Point, b: &Point, v: f64) -> bool {
-    (a.lambda - v) * (b.lambda - v) < 0.0 || b.lambda == v
+/// The odd harmonics of a period-2 (4, ...) curve's orbits, which vanish where they become
+/// orbits of half the period; `None` for period 1.
+fn odd_of<S: System + Clone>(p: &CurveProblem<S>) -> Option<Vec<usize>> {
+    (p.hb.period() > 1).then(|| odd_indices(p.hb.layout()))
 }
 
-/// Traces the curve of `problem` from `(u0, omega0)` at `p0` in the direction `direction`
-/// (`+1` or `-1` in p) within `settings`' parameter bounds and the Omega window
-/// `[omega_min, omega_max]`, locating its turning points in p to `p_tolerance`, a point
-/// exactly at each value of `marks` it passes (to `p_tolerance`), and, with `test`, the sign
-/// changes of `test`'s values between its points (to `p_tolerance`;
-/// [`HalfCurve::sign_changes`]).
-///
-/// # Errors
-/// The start does not converge on the defining system.
-#[allow(clippy::too_many_arguments)]
-pub fn trace<S: System + Clone>(
-    problem: CurveProblem<S>,
-    u0: &[f64],
-    omega0: f64,
-    p0: f64,
-    direction: f64,
-    settings: engine::Settings,
-    omega_window: (f64, f64),
-    p_tolerance: f64,
-    marks: &[f64],
-    mut test: Option<PointTest<'_>>,
-    progress: &mut dyn FnMut(f64, f64),
-) -> Result<HalfCurve, ContError> {
-    let z0 = problem.unknowns(u0, omega0);
-    if log::log_enabled!(log::Level::Debug) {
-        let mut problem = problem.clone();
-        let mut r = vec![0.0; z0.len()];
-        engine::Problem::residual(&mut problem, &z0, p0, &mut r);
-        let n = z0.len() - 1;
-        log::debug!(
-            "{:?} curve start at Omega = {omega0}: |R| = {:.3e}, g = {:.3e}",
-            problem.kind,
-            r[..n].iter().fold(0.0_f64, |m, x| m.max(x.abs())),
-            r[n]
-        );
+impl<S: System + Clone> Traceable for CurveProblem<S> {
+    const MARKS_FIRST: bool = true;
+
+    fn unknowns_at(&self, u: &[f64], omega: f64) -> Vec<f64> {
+        self.unknowns(u, omega)
     }
-    let mut c = Continuation::new(problem, &z0, p0, direction, settings)?;
-    let point = |c: &Continuation<CurveProblem<S>>, q: &Point| {
+
+    fn omega_of(&self, z: &[f64]) -> f64 {
+        self.omega(z)
+    }
+
+    fn curve_point(c: &mut Continuation<Self>, q: &Point) -> Option<CurvePoint> {
         let n = q.u.len() - 1;
-        CurvePoint {
+        Some(CurvePoint {
             parameter: q.lambda,
             omega: c.problem().omega(&q.u),
             u: q.u[..n].to_vec(),
             tangent_parameter: q.tangent_lambda(),
-        }
-    };
-    let mut last = c.current().clone();
-    let mut points = vec![point(&c, &last)];
-    let mut turning = Vec::new();
-    let mut marked = Vec::new();
-    let mut sign_changes = Vec::new();
-    let tested = |t: &mut Option<PointTest<'_>>, cp: &CurvePoint| -> Vec<f64> {
-        t.as_mut()
-            .and_then(|f| f(cp.parameter, cp.omega, &cp.u))
-            .unwrap_or_default()
-    };
-    let mut g_last = tested(&mut test, &points[0]);
-    // The odd harmonics of period-2 (4, ...) orbits, which vanish where they become orbits of
-    // half the period.
-    let odd = (c.problem().hb.period() > 1).then(|| odd_indices(c.problem().hb.layout()));
-    let mut halved = None;
-    let end = loop {
-        match c.step() {
-            Ok(StepOutcome::Point(q)) => {
-                let halving = odd
-                    .as_ref()
-                    .and_then(|odd| period_halving(&points, &point(&c, &q), odd, p_tolerance));
-                if let Some(h) = halving {
-                    let located = h.tangent_parameter == 0.0;
-                    log::info!(
-                        "curve: the orbits' odd harmonics vanish at p = {}, Omega = {} (located: {located})",
-                        h.parameter,
-                        h.omega
-                    );
-                    halved = Some(halved_end(&mut points, h, located));
-                    break CurveEnd::PeriodHalved { located };
-                }
+            critical: None,
+        })
+    }
 
-                log::debug!(
-                    "curve point p = {}, Omega = {}: {} corrector iterations, next ds {:.3e}",
-                    q.lambda,
-                    c.problem().omega(&q.u),
-                    q.iterations,
-                    c.step_length()
-                );
-                for &v in marks {
-                    if passes(&last, &q, v) {
-                        if let Ok(at) = c.point_at_parameter(&last, &q, v) {
-                            marked.push(point(&c, &at));
-                        }
-                    }
-                }
-                if let Some((at, ok)) = turning_point(&mut c, &last, &q, p_tolerance) {
-                    let n = at.u.len() - 1;
-                    turning.push(TurningPoint {
-                        parameter: at.lambda,
-                        omega: c.problem().omega(&at.u),
-                        located: ok,
-                        orbit: at.u[..n].to_vec(),
-                    });
-                }
-                let cp = point(&c, &q);
-                let g = tested(&mut test, &cp);
-                for (i, (&ga, &gb)) in g_last.iter().zip(&g).enumerate() {
-                    if ga * gb >= 0.0 {
-                        continue;
-                    }
-                    let located = c.locate::<ContError>(&last, &q, ga, gb, p_tolerance, |c, x| {
-                        let xp = point(c, x);
-                        Ok(tested(&mut test, &xp).get(i).copied().unwrap_or(f64::NAN))
-                    });
-                    if let Ok((at, _, ok)) = located {
-                        let xp = point(&c, &at);
-                        sign_changes.push(SignChange {
-                            test: i,
-                            at: TurningPoint {
-                                parameter: xp.parameter,
-                                omega: xp.omega,
-                                located: ok,
-                                orbit: xp.u,
-                            },
-                        });
-                    }
-                }
-                g_last = g;
-                progress(cp.parameter, cp.omega);
-                let outside = cp.omega < omega_window.0 || cp.omega > omega_window.1;
-                points.push(cp);
-                last = q;
-                if outside {
-                    break CurveEnd::LeftWindow {
-                        omega: points.last().expect("a point").omega,
-                    };
-                }
-                if let Some(end) = c.termination().and_then(curve_end) {
-                    break end;
-                }
-            }
-            Ok(StepOutcome::Done(reason)) => break curve_end(reason).unwrap_or(CurveEnd::MaxSteps),
-            Err(e) => {
-                if let Some(h) = odd.as_ref().and_then(|odd| halving_short_of(&points, odd)) {
-                    log::info!(
-                        "curve: stopped short of where the orbits' odd harmonics vanish, extrapolated to p = {}, Omega = {} ({e})",
-                        h.parameter,
-                        h.omega
-                    );
-                    halved = Some(halved_end(&mut points, h, false));
-                    break CurveEnd::PeriodHalved { located: false };
-                }
-                break CurveEnd::Failed(e.to_string());
-            }
+    fn turning_orbit(_: &mut Continuation<Self>, at: &Point) -> Vec<f64> {
+        at.u[..at.u.len() - 1].to_vec()
+    }
+
+    fn started(c: &mut Continuation<Self>, first: &CurvePoint) -> Result<(), ContError> {
+        if log::log_enabled!(log::Level::Debug) {
+            let mut problem = c.problem().clone();
+            let z0 = c.current().u.clone();
+            let mut r = vec![0.0; z0.len()];
+            engine::Problem::residual(&mut problem, &z0, first.parameter, &mut r);
+            let n = z0.len() - 1;
+            log::debug!(
+                "{:?} curve start at Omega = {}: |R| = {:.3e}, g = {:.3e}",
+                problem.kind,
+                first.omega,
+                r[..n].iter().fold(0.0_f64, |m, x| m.max(x.abs())),
+                r[n]
+            );
         }
-    };
-    Ok(HalfCurve {
-        points,
-        turning,
-        marked,
-        sign_changes,
-        halved,
-        end,
-    })
+        Ok(())
+    }
+
+    fn step_events(
+        c: &mut Continuation<Self>,
+        half: &mut HalfCurve,
+        _last: &Point,
+        _q: &mut Point,
+        fp: &mut CurvePoint,
+        p_tolerance: f64,
+    ) -> StepEvents {
+        let halving = odd_of(c.problem())
+            .and_then(|odd| period_halving(&half.points, fp, &odd, p_tolerance));
+        let Some(h) = halving else {
+            return StepEvents::Continue;
+        };
+        let located = h.tangent_parameter == 0.0;
+        log::info!(
+            "curve: the orbits' odd harmonics vanish at p = {}, Omega = {} (located: {located})",
+            h.parameter,
+            h.omega
+        );
+        half.halved = Some(halved_end(&mut half.points, h, located));
+        StepEvents::EndBefore(CurveEnd::PeriodHalved { located })
+    }
+
+    fn lost(_: &Continuation<Self>, _: &mut HalfCurve) -> CurveEnd {
+        CurveEnd::Failed("the curve's point could not be formed".into())
+    }
+
+    fn recover(
+        c: &mut Continuation<Self>,
+        half: &mut HalfCurve,
+        _last: &mut Point,
+        e: ContError,
+        _settings: &engine::Settings,
+        _progress: &mut dyn FnMut(f64, f64),
+    ) -> Result<(), CurveEnd> {
+        let short = odd_of(c.problem()).and_then(|odd| halving_short_of(&half.points, &odd));
+        if let Some(h) = short {
+            log::info!(
+                "curve: stopped short of where the orbits' odd harmonics vanish, extrapolated to p = {}, Omega = {} ({e})",
+                h.parameter,
+                h.omega
+            );
+            half.halved = Some(halved_end(&mut half.points, h, false));
+            return Err(CurveEnd::PeriodHalved { located: false });
+        }
+        Err(CurveEnd::Failed(e.to_string()))
+    }
 }

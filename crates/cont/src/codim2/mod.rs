@@ -31,6 +31,8 @@ use crate::ContError;
 mod floquet;
 mod floquet_trace;
 mod fold;
+mod trace;
 pub use floquet::*;
 pub use floquet_trace::*;
 pub use fold::*;
+pub use trace::*;

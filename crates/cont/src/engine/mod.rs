@@ -135,18 +135,51 @@ impl<P: Problem> Continuation<P> {
     ) -> Result<Self, ContError> {
         settings.validate()?;
         let mut c = Self::bare(problem, settings);
-        let n = c.problem.dim();
+        c.restart(u0, lambda0, direction)?;
+        Ok(c)
+    }
+
+    /// Starts again, on the same problem in its present state, at `(u0, lambda0)`, as
+    /// [`Continuation::new`] starts (a curve found again beyond a point the steps could not
+    /// pass).
+    ///
+    /// # Errors
+    /// [`ContError::CorrectorFailed`] when the start does not converge.
+    pub fn restart(&mut self, u0: &[f64], lambda0: f64, direction: f64) -> Result<(), ContError> {
+        let n = self.problem.dim();
+        let fresh = Self::bare_state(n);
+        (self.first, self.last) = (fresh.0.clone(), fresh.0);
+        (self.ds, self.steps, self.done) = (self.settings.ds, 0, None);
+        (self.r, self.jl, self.ju) = (fresh.1, vec![0.0; n], DMatrix::zeros(n, n));
+        (self.defer, self.pool) = (false, Pool::default());
         let mut normal = vec![0.0; n + 1];
         normal[n] = 1.0;
-        let w0 = c.scaled(u0, lambda0);
-        let mut p = c.correct(&w0, &normal, lambda0 / settings.lambda_scale)?;
+        let w0 = self.scaled(u0, lambda0);
+        let mut p = self.correct(&w0, &normal, lambda0 / self.settings.lambda_scale)?;
         if direction < 0.0 {
             p.tangent.iter_mut().for_each(|t| *t = -*t);
             p.det_sign = -p.det_sign;
         }
-        c.first = p.clone();
-        c.last = p;
-        Ok(c)
+        self.first = p.clone();
+        self.last = p;
+        Ok(())
+    }
+
+    /// The empty point and residual of a continuation of dimension `n` before its start.
+    fn bare_state(n: usize) -> (Point, Vec<f64>) {
+        (
+            Point {
+                u: vec![],
+                lambda: 0.0,
+                tangent: vec![],
+                iterations: 0,
+                residual_norm: 0.0,
+                det_sign: 1.0,
+                arclength: 0.0,
+                factors: None,
+            },
+            vec![0.0; n],
+        )
     }
 
     /// Starts from a converged point (for example one found by [`Continuation::correct`] on a
@@ -164,16 +197,7 @@ impl<P: Problem> Continuation<P> {
 
     fn bare(problem: P, settings: Settings) -> Self {
         let n = problem.dim();
-        let empty = Point {
-            u: vec![],
-            lambda: 0.0,
-            tangent: vec![],
-            iterations: 0,
-            residual_norm: 0.0,
-            det_sign: 1.0,
-            arclength: 0.0,
-            factors: None,
-        };
+        let (empty, r) = Self::bare_state(n);
         Self {
             problem,
             settings,
@@ -182,7 +206,7 @@ impl<P: Problem> Continuation<P> {
             ds: settings.ds,
             steps: 0,
             done: None,
-            r: vec![0.0; n],
+            r,
             jl: vec![0.0; n],
             ju: DMatrix::zeros(n, n),
             defer: false,

@@ -5,8 +5,8 @@
 use crate::error::{bail, Context, Result};
 use cont::branches::SpecialKind;
 use cont::codim2::{
-    nearest_two, trace, trace_floquet, Corner, CurveEnd, CurveKind, CurveProblem, FloquetCondition,
-    FloquetCurve, FloquetHalf, HalfCurve, Resonance, TurningPoint, DOUBLE,
+    nearest_two, trace, Corner, CurveEnd, CurveKind, CurveProblem, FloquetCondition, FloquetCurve,
+    HalfCurve, Resonance, TurningPoint, DOUBLE,
 };
 use cont::stability::{orbit_stability, StabilitySettings};
 use floquet::Multipliers;

@@ -270,7 +270,7 @@ impl Tracer<'_> {
             FloquetCondition::NeimarkSacker
         };
         let marks = self.curve_marks();
-        let [down, up]: [FloquetHalf; 2] = both_ways(
+        let [down, up]: [HalfCurve; 2] = both_ways(
             |dir| {
                 let problem = FloquetCurve::new(
                     condition,
@@ -289,8 +289,9 @@ impl Tracer<'_> {
                 fs.max_steps = 200;
                 fs.ds_min = 1e-5;
                 fs.max_corrector_iterations = 8;
-                trace_floquet(
+                trace(
                     problem,
+                    u,
                     omega,
                     self.value,
                     dir,
@@ -298,15 +299,16 @@ impl Tracer<'_> {
                     self.window,
                     1e-7 * self.p_scale,
                     &marks,
+                    None,
                     &mut |p, w| (self.report)(&id, p, w),
                 )
             },
             || Self::what(kind, special, omega),
         )?;
-        let conv = |p: &cont::codim2::FloquetPoint| Point {
+        let conv = |p: &cont::codim2::CurvePoint| Point {
             omega: p.omega,
             parameter: p.parameter,
-            multiplier: p.multiplier,
+            multiplier: p.critical.map_or(Complex::new(f64::NAN, f64::NAN), |c| c.multiplier),
         };
         let points: Vec<Point> = joined(&down.points, &up.points, true)
             .iter()
