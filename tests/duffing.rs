@@ -5,7 +5,9 @@
 use cont::branches::{follow, BranchEnd, BranchSettings, SpecialKind};
 use cont::engine::Settings;
 use hb_core::models::{Duffing, DuffingParams};
+use cont::stability::{orbit_stability, StabilitySettings};
 use hb_core::{newton, Discretisation, HarmonicBalance};
+use nalgebra::Complex;
 
 /// Single-harmonic balance of `m x'' + c x' + k x + k3 x^3 = F cos(w t)`:
 /// `G(A, w) = [s^2 + (c w)^2] A^2 - F^2 = 0`, `s = k - m w^2 + 3/4 k3 A^2`. On the response
@@ -480,4 +482,45 @@ fn a_panic_in_the_continuation_ends_the_analysis_thread() {
         .expect("follow returned or panicked within a minute");
     assert!(panicked, "the planned panic reached the caller");
     assert!(calls.load(Ordering::Relaxed) > 1_500);
+}
+
+/// Strongly damped over a long period: pyHarm's tutorial Duffing (`c = 0.3`, `k = k3 = F = 1`)
+/// at speeds down to 0.01 rad/s, where the multipliers are `e^(-c T / 2)`, 1e-41 at 0.01. The
+/// accurate multipliers are computed (the coarse Magnus products overflow at first) and obey
+/// Liouville's identity, `mu_1 mu_2 = det M = exp(-c T / m)`, and the product of Hsu's agrees.
+#[test]
+fn floquet_of_a_strongly_damped_orbit_over_a_long_period() {
+    let p = DuffingParams {
+        mass: 1.0,
+        damping: 0.3,
+        stiffness: 1.0,
+        cubic: 1.0,
+        force: 1.0,
+    };
+    let model = Duffing::new(p).unwrap();
+    for omega in [0.01, 0.03, 0.1, 0.15] {
+        let mut hb =
+            HarmonicBalance::new(model.clone(), 1, Discretisation::sampled(16, 128)).unwrap();
+        let mut u = vec![0.0; hb.layout().len()];
+        newton::solve(&mut hb, &mut u, omega, &Default::default()).unwrap();
+        let orbit = newton::orbit(&hb, &u, omega);
+        let period = std::f64::consts::TAU / omega;
+        let liouville = (-p.damping * period / p.mass).exp();
+        for settings in [StabilitySettings::accurate(), StabilitySettings::paper()] {
+            let s = orbit_stability(&model, &orbit, &settings)
+                .unwrap_or_else(|e| panic!("Omega = {omega}: {e}"));
+            let det: Complex<f64> = s.multipliers.values.iter().product();
+            // The methods' tolerances are absolute (what decides stability): relative to
+            // multipliers of 1e-41 they still give three digits.
+            assert!(
+                (det - liouville).norm() <= 1e-3 * liouville,
+                "Omega = {omega}: det {det} against exp(-c T) = {liouville:e}"
+            );
+            for mu in &s.multipliers.values {
+                let bar = s.accurate_error.unwrap_or(0.0) + 1e-3 * liouville.sqrt();
+                assert!((mu.norm() - liouville.sqrt()).abs() <= bar, "Omega = {omega}: {mu}");
+            }
+            assert!(s.stable() && s.converged, "Omega = {omega}");
+        }
+    }
 }

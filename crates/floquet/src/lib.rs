@@ -59,6 +59,15 @@ pub enum FloquetError {
     /// The eigenvalue computation failed.
     #[error("eigenvalue computation of the monodromy matrix failed")]
     Eigen,
+    /// The product of the step exponentials overflowed up to the step limit: steps too long
+    /// for the system's time scales over the whole period.
+    #[error("the monodromy matrix overflowed with up to {steps} Magnus steps over the period {period} s (steps too long against the system's time scales; raise the step limit)")]
+    Overflow {
+        /// Steps of the last attempt.
+        steps: usize,
+        /// The period (s).
+        period: f64,
+    },
 }
 
 /// Hsu's method settings: `n_j` Taylor terms, `Nbar` steps per period.
@@ -393,12 +402,31 @@ pub fn magnus<const N: usize>(
     let richardson = 2f64.powi(p) - 1.0;
     let (confirm, next_order) = (2f64.powi(p + 1), 2f64.powi(p + 2) - 1.0);
     let mut n = settings.initial_steps;
+    let finite = |m: &SMatrix<f64, N, N>| m.iter().all(|v| v.is_finite());
+    let overflow = |n: usize| FloquetError::Overflow {
+        steps: n * intervals,
+        period,
+    };
+    // Steps long against the system's time scales (a long period of a slowly forced, strongly
+    // damped system: many natural periods per excitation period) can overflow the coarse
+    // products' step exponentials: the steps are halved until the product is finite.
     let mut prev = magnus_product(&mut a, &knots, graded, n, settings.order)?;
+    while !finite(&prev) {
+        if 2 * n * intervals > settings.max_steps {
+            return Err(overflow(n));
+        }
+        n *= 2;
+        prev = magnus_product(&mut a, &knots, graded, n, settings.order)?;
+    }
     let mut prev_extrapolated: Option<(SMatrix<f64, N, N>, Multipliers)> = None;
     let mut prev_change = f64::NAN;
     loop {
         n *= 2;
         let next = magnus_product(&mut a, &knots, graded, n, settings.order)?;
+        if !finite(&next) {
+            // Finite with half the steps, not with these: no convergence to speak of.
+            return Err(overflow(n));
+        }
         let extrapolated = next + (next - prev) / richardson;
         let mult = Multipliers::of(&extrapolated)?;
         if let Some((pe, pm)) = &prev_extrapolated {

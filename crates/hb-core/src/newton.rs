@@ -78,13 +78,32 @@ pub fn solve<B: Balance + ?Sized>(
         if r.iter().any(|v| !v.is_finite()) {
             return Err(HbError::NonFinite { omega });
         }
-        let lu = crate::dense::Lu::new(jac.clone());
-        let dp = lu
-            .solve(&DVector::from_column_slice(&r))
-            .ok_or(HbError::SingularJacobian {
-                omega,
-                iteration: it,
-            })?;
+        let singular = HbError::SingularJacobian {
+            omega,
+            iteration: it,
+        };
+        let rv = DVector::from_column_slice(&r);
+        let mut lu = crate::dense::Lu::new(jac.clone());
+        let mut dp = lu.solve(&rv);
+        // A Jacobian singular where the iteration starts, as for a model whose stiffness
+        // vanishes at rest (a cubic spring alone, at zero amplitude): the step of the Jacobian
+        // shifted by 1e-12 of its largest entry moves along its regular directions only (a zero
+        // column of a zero residual stays put). The solution itself must have a regular
+        // Jacobian: an iteration that ends on a shifted one is refused (an orbit that is not
+        // isolated, such as an undamped resonance of an unforced harmonic).
+        let shifted = dp.is_none();
+        if shifted {
+            let shift = 1e-12 * jac.amax();
+            if shift > 0.0 && shift.is_finite() {
+                let mut j = jac.clone();
+                for i in 0..n {
+                    j[(i, i)] += shift;
+                }
+                lu = crate::dense::Lu::new(j);
+                dp = lu.solve(&rv);
+            }
+        }
+        let dp = dp.ok_or_else(|| singular.clone())?;
         let dp: Vec<f64> = dp.iter().map(|v| -v).collect();
         let scale = inf_norm(p).max(settings.scale_floor);
         let dp_norm = inf_norm(&dp);
@@ -93,6 +112,9 @@ pub fn solve<B: Balance + ?Sized>(
             return Err(HbError::NonFinite { omega });
         }
         if last_step <= settings.step_tolerance {
+            if shifted {
+                return Err(singular);
+            }
             for (pi, d) in p.iter_mut().zip(&dp) {
                 *pi += d;
             }
@@ -115,7 +137,7 @@ pub fn solve<B: Balance + ?Sized>(
                     if bar_norm <= (1.0 - 0.25 * lambda) * dp_norm {
                         p.copy_from_slice(&trial);
                         // A full step whose simplified correction is already negligible: done.
-                        if lambda == 1.0 && bar_norm <= settings.step_tolerance * scale {
+                        if lambda == 1.0 && bar_norm <= settings.step_tolerance * scale && !shifted {
                             for (pi, b) in p.iter_mut().zip(bar.iter()) {
                                 *pi -= b;
                             }

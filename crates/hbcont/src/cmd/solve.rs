@@ -142,7 +142,12 @@ pub fn run(args: &SolveArgs) -> Result<()> {
         period, point.floquet.method
     );
     for m in &stab.multipliers.values {
-        println!("  {:+.10} {:+.10}i   |mu| = {:.10}", m.re, m.im, m.norm());
+        if m.norm() >= 1e-4 {
+            println!("  {:+.10} {:+.10}i   |mu| = {:.10}", m.re, m.im, m.norm());
+        } else {
+            // Strongly damped over a long period: the digits are in the exponent.
+            println!("  {:+.10e} {:+.10e}i   |mu| = {:.10e}", m.re, m.im, m.norm());
+        }
     }
     if args.cage_multipliers {
         match cont::stability::cage_multipliers(model, orbit, &stab.multipliers) {
