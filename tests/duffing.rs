@@ -524,3 +524,45 @@ fn floquet_of_a_strongly_damped_orbit_over_a_long_period() {
         }
     }
 }
+
+/// A model without linear stiffness (a cubic spring alone) has a singular Jacobian at rest:
+/// no stiffness acts on the mean. Newton from zero now steps along the regular directions and
+/// ends on the orbit of the single-harmonic balance's closed form (exact for one harmonic on
+/// 8 samples); an orbit whose own Jacobian is singular is still refused (the undamped
+/// oscillator with its second harmonic at resonance, an unforced free oscillation).
+#[test]
+fn newton_starts_where_the_jacobian_is_singular_at_rest() {
+    let p = DuffingParams {
+        mass: 1.0,
+        damping: 0.1,
+        stiffness: 0.0,
+        cubic: 1.0,
+        force: 0.5,
+    };
+    let model = Duffing::new(p).unwrap();
+    for w in [2.0, 3.0] {
+        let mut hb = HarmonicBalance::new(model.clone(), 1, Discretisation::sampled(1, 8)).unwrap();
+        let mut u = vec![0.0; hb.layout().len()];
+        newton::solve(&mut hb, &mut u, w, &Default::default()).unwrap();
+        let lay = hb.layout();
+        let a = u[lay.cos(0, 1)].hypot(u[lay.sin(0, 1)]);
+        let closed = closed_form_amplitudes(&p, w);
+        assert!(
+            closed.iter().any(|c| (a - c).abs() <= 1e-9 * c),
+            "Omega = {w}: amplitude {a} against {closed:?}"
+        );
+        assert!(u[lay.mean(0)].abs() <= 1e-12, "mean {}", u[lay.mean(0)]);
+    }
+    let undamped = hb_core::models::file::model_from_str(
+        r#"{ "schema": "hbcont.model", "schema_version": 1, "dofs": ["x"],
+          "mass": { "diagonal": [1.0] }, "damping": { "diagonal": [0.0] },
+          "stiffness": { "diagonal": [1.0] },
+          "excitation": { "harmonics": [ { "k": 1, "cos": { "x": 1.0 } } ] } }"#,
+        &|_| Err("no files".into()),
+    )
+    .unwrap();
+    let mut hb = HarmonicBalance::new(undamped, 1, Discretisation::sampled(4, 16)).unwrap();
+    let mut u = vec![0.0; hb.layout().len()];
+    let e = newton::solve(&mut hb, &mut u, 0.5, &Default::default()).unwrap_err();
+    assert!(matches!(e, hb_core::HbError::SingularJacobian { .. }), "{e}");
+}

@@ -193,6 +193,27 @@ pub fn discretisation_for(
     preset: hb_core::Preset,
     omega: f64,
 ) -> Result<DiscretisationChoice, HbError> {
+    let means = model.static_guess();
+    let from = hb_core::Layout {
+        ndof: means.len(),
+        harmonics: 0,
+    };
+    discretisation_from(model, preset, omega, &means, from)
+}
+
+/// [`discretisation_for`] with the automatic choice started from the coefficients `start`
+/// of layout `from` (an orbit from the time domain, where Newton does not converge from the
+/// static estimate).
+///
+/// # Errors
+/// As [`discretisation_for`].
+pub fn discretisation_from(
+    model: &Model,
+    preset: hb_core::Preset,
+    omega: f64,
+    start: &[f64],
+    from: hb_core::Layout,
+) -> Result<DiscretisationChoice, HbError> {
     let has_bearing = model
         .elements()
         .iter()
@@ -201,7 +222,7 @@ pub fn discretisation_for(
         return Ok(DiscretisationChoice::Preset(preset.discretisation(1)));
     }
     let auto = hb_core::preset::AutoDiscretisation::default();
-    let c = auto.choose(model, omega, &model.static_guess())?;
+    let c = auto.choose_from(model, omega, start, from)?;
     if !c.met {
         log::warn!(
             "discretisation target {:e} not met within H <= {}, N <= {}: truncation {:.2e}, {} {:.2e} (H = {}, N = {}, {} AFT)",

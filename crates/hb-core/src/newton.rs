@@ -83,25 +83,19 @@ pub fn solve<B: Balance + ?Sized>(
             iteration: it,
         };
         let rv = DVector::from_column_slice(&r);
-        let mut lu = crate::dense::Lu::new(jac.clone());
-        let mut dp = lu.solve(&rv);
         // A Jacobian singular where the iteration starts, as for a model whose stiffness
-        // vanishes at rest (a cubic spring alone, at zero amplitude): the step of the Jacobian
-        // shifted by 1e-12 of its largest entry moves along its regular directions only (a zero
-        // column of a zero residual stays put). The solution itself must have a regular
-        // Jacobian: an iteration that ends on a shifted one is refused (an orbit that is not
-        // isolated, such as an undamped resonance of an unforced harmonic).
+        // vanishes at rest (a cubic spring alone, at zero amplitude): the least-squares step
+        // of least norm moves along its regular directions only (singular values below 1e-10
+        // of the largest count as zero, so round-off in the others does not move the orbit).
+        // The solution itself must have a regular Jacobian: an iteration that ends on a
+        // singular one is refused (an orbit that is not isolated, such as an undamped
+        // resonance of an unforced harmonic).
+        let mut lu = Solver::Lu(crate::dense::Lu::new(jac.clone()));
+        let mut dp = lu.solve(&rv);
         let shifted = dp.is_none();
-        if shifted {
-            let shift = 1e-12 * jac.amax();
-            if shift > 0.0 && shift.is_finite() {
-                let mut j = jac.clone();
-                for i in 0..n {
-                    j[(i, i)] += shift;
-                }
-                lu = crate::dense::Lu::new(j);
-                dp = lu.solve(&rv);
-            }
+        if shifted && jac.iter().all(|v| v.is_finite()) {
+            lu = Solver::least_squares(&jac);
+            dp = lu.solve(&rv);
         }
         let dp = dp.ok_or_else(|| singular.clone())?;
         let dp: Vec<f64> = dp.iter().map(|v| -v).collect();
@@ -171,6 +165,28 @@ pub fn solve<B: Balance + ?Sized>(
         residual_norm: inf_norm(&r),
         step_norm: last_step,
     })
+}
+
+/// The linear solves of one Newton iteration: the LU of the Jacobian, or, where it is
+/// singular, its least-squares solution of least norm.
+enum Solver {
+    Lu(crate::dense::Lu),
+    LeastSquares(nalgebra::linalg::SVD<f64, nalgebra::Dyn, nalgebra::Dyn>, f64),
+}
+
+impl Solver {
+    fn least_squares(jac: &DMatrix<f64>) -> Self {
+        let svd = jac.clone().svd(true, true);
+        let largest = svd.singular_values.max();
+        Solver::LeastSquares(svd, 1e-10 * largest)
+    }
+
+    fn solve(&self, b: &DVector<f64>) -> Option<DVector<f64>> {
+        match self {
+            Solver::Lu(lu) => lu.solve(b),
+            Solver::LeastSquares(svd, eps) => svd.solve(b, *eps).ok(),
+        }
+    }
 }
 
 /// A-posteriori discretisation error of a solution, from one Newton correction on a grid with

@@ -304,12 +304,27 @@ impl AutoDiscretisation {
         omega: f64,
         means: &[f64],
     ) -> Result<Chosen, crate::HbError> {
-        let mut disc = Discretisation::sampled(4, 32);
         let start_layout = crate::Layout {
             ndof: means.len(),
             harmonics: 0,
         };
-        let (mut hb, mut u) = solve_at(system, disc, omega, means, start_layout)?;
+        self.choose_from(system, omega, means, start_layout)
+    }
+
+    /// [`AutoDiscretisation::choose`] from the coefficients `start` of layout `from` (an
+    /// orbit from the time domain, where Newton does not converge from the means).
+    ///
+    /// # Errors
+    /// As [`AutoDiscretisation::choose`].
+    pub fn choose_from<S: crate::System + Clone>(
+        &self,
+        system: &S,
+        omega: f64,
+        start: &[f64],
+        from: crate::Layout,
+    ) -> Result<Chosen, crate::HbError> {
+        let mut disc = Discretisation::sampled(4, 32);
+        let (mut hb, mut u) = solve_at(system, disc, omega, start, from)?;
         loop {
             let lay = hb.layout();
             let scale = u.iter().fold(0.0_f64, |m, v| m.max(v.abs()));

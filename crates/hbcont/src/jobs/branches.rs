@@ -10,6 +10,7 @@ use hb_core::{HarmonicBalance, Preset};
 
 use super::checks::{check_count, check_omega, check_range, check_value, omega_window};
 use super::model::Loaded;
+use super::simulate::time_domain_start;
 use super::solve::{large_path, large_problem, LARGE_DOFS};
 
 /// The continuation range: `(lambda_min, lambda_max, fixed Omega)`.
@@ -422,8 +423,9 @@ pub fn compute(plan: Plan, progress: &mut dyn FnMut(&str, f64)) -> Result<Comput
             choice = choice.with_aft(aft);
         }
         let (problem, cold) = large_problem(&model, choice.period1(), large_refinements)?;
-        let (diagram, settings) =
-            diagram_of(problem, &cold, range, preset, &choice, max_period, progress)?;
+        let (diagram, settings) = diagram_of(
+            problem, &cold, None, range, preset, &choice, max_period, progress,
+        )?;
         return Ok(Computed {
             loaded,
             range,
@@ -435,8 +437,20 @@ pub fn compute(plan: Plan, progress: &mut dyn FnMut(&str, f64)) -> Result<Comput
             options,
         });
     }
-    let mut choice = discretisation_for(&model, preset, omega_start)
-        .with_context(|| format!("choosing the discretisation at Omega = {omega_start}"))?;
+    let mut choice = match discretisation_for(&model, preset, omega_start) {
+        Ok(c) => c,
+        Err(e) => {
+            // Newton does not converge from the static estimate: from the orbit the time
+            // domain settles on.
+            log::info!("the discretisation's start failed at Omega = {omega_start} ({e}); from the time domain");
+            let (start, from) = time_domain_start(&model, omega_start, 8, 64)
+                .with_context(|| format!("choosing the discretisation at Omega = {omega_start}: {e}"))?;
+            cont::discretisation::discretisation_from(&model, preset, omega_start, &start, from)
+                .with_context(|| {
+                    format!("choosing the discretisation at Omega = {omega_start} (from the time domain)")
+                })?
+        }
+    };
     if let Some(aft) = aft {
         choice = choice.with_aft(aft);
     }
@@ -447,8 +461,20 @@ pub fn compute(plan: Plan, progress: &mut dyn FnMut(&str, f64)) -> Result<Comput
         let hb1 = HarmonicBalance::new(model.clone(), 1, choice.period1())?;
         let cold = hb1.system().cold_start(hb1.layout());
         let problem = HbProblem::new(hb1, param.clone());
-        let (d, settings) =
-            diagram_of(problem, &cold, range, preset, &choice, max_period, progress)?;
+        let rescue = TimeDomain {
+            model: &model,
+            omega: omega_start,
+        };
+        let (d, settings) = diagram_of(
+            problem,
+            &cold,
+            Some(&rescue),
+            range,
+            preset,
+            &choice,
+            max_period,
+            progress,
+        )?;
         let omega_mode = matches!(param, Parameter::Omega);
         match choice.refined(&d, &model, omega_mode, aft.is_some()) {
             Some(finer) if finer.period1() == choice.period1() => {
@@ -494,11 +520,19 @@ pub fn branches(
     compute(req.plan(loaded)?, progress)
 }
 
+/// The model whose motion in the time domain gives a start where Newton fails.
+struct TimeDomain<'a> {
+    model: &'a hb_core::models::Model,
+    omega: f64,
+}
+
 /// The diagram of `problem` over `range` from the cold start `cold`: the first orbit (robust
 /// start), the settings with the scales of that orbit, the branches.
+#[allow(clippy::too_many_arguments)]
 fn diagram_of<P: BranchProblem>(
     mut problem: P,
     cold: &[f64],
+    rescue: Option<&TimeDomain<'_>>,
     range: Range,
     preset: Preset,
     choice: &DiscretisationChoice,
@@ -506,13 +540,33 @@ fn diagram_of<P: BranchProblem>(
     progress: &mut dyn FnMut(&str, f64),
 ) -> Result<(Diagram, BranchSettings)> {
     let (lo, hi) = (range.min.min(range.max), range.min.max(range.max));
-    let u0 = cont::branches::solve_with_fallback(
+    let start = cont::branches::solve_with_fallback(
         &mut problem,
         cold,
         range.min,
         &BranchSettings::new(lo, hi),
-    )
-    .with_context(|| format!("period-1 orbit at the start, parameter = {}", range.min))?;
+    );
+    let u0 = match (start, rescue) {
+        (Ok(u), _) => u,
+        (Err(e), Some(td)) => {
+            log::info!("the start failed at {} ({e}); from the time domain", range.min);
+            let lay = problem.layout();
+            let samples = (8 * lay.harmonics).max(64);
+            let (u, from) = time_domain_start(td.model, td.omega, lay.harmonics, samples)
+                .with_context(|| format!("period-1 orbit at the start, parameter = {}: {e}", range.min))?;
+            let mut u = hb_core::layout::rebase(&u, from, lay, 1);
+            problem
+                .solve(&mut u, range.min, &Default::default())
+                .with_context(|| {
+                    format!("period-1 orbit at the start, parameter = {}, from the time domain (Newton failed from the static estimate: {e})", range.min)
+                })?;
+            u
+        }
+        (Err(e), None) => {
+            return Err(crate::error::Error::from(e))
+                .with_context(|| format!("period-1 orbit at the start, parameter = {}", range.min))
+        }
+    };
     let mut settings = BranchSettings::new(lo, hi).scales_for(&u0, problem.layout());
     if preset == Preset::Paper {
         settings.stability = StabilitySettings::paper();
