@@ -4,13 +4,12 @@ use crate::error::{bail, Context, Result};
 use cont::branches::{
     diagram, BranchEnd, BranchProblem, BranchSettings, Diagram, HbProblem, Parameter,
 };
-use cont::discretisation::{discretisation_for, DiscretisationChoice};
+use cont::discretisation::DiscretisationChoice;
 use cont::stability::StabilitySettings;
 use hb_core::{HarmonicBalance, Preset};
 
 use super::checks::{check_count, check_omega, check_range, check_value, omega_window};
 use super::model::Loaded;
-use super::simulate::time_domain_start;
 use super::solve::{large_path, large_problem, LARGE_DOFS};
 
 /// The continuation range: `(lambda_min, lambda_max, fixed Omega)`.
@@ -437,20 +436,7 @@ pub fn compute(plan: Plan, progress: &mut dyn FnMut(&str, f64)) -> Result<Comput
             options,
         });
     }
-    let mut choice = match discretisation_for(&model, preset, omega_start) {
-        Ok(c) => c,
-        Err(e) => {
-            // Newton does not converge from the static estimate: from the orbit the time
-            // domain settles on.
-            log::info!("the discretisation's start failed at Omega = {omega_start} ({e}); from the time domain");
-            let (start, from) = time_domain_start(&model, omega_start, 8, 64)
-                .with_context(|| format!("choosing the discretisation at Omega = {omega_start}: {e}"))?;
-            cont::discretisation::discretisation_from(&model, preset, omega_start, &start, from)
-                .with_context(|| {
-                    format!("choosing the discretisation at Omega = {omega_start} (from the time domain)")
-                })?
-        }
-    };
+    let mut choice = super::start::choose_discretisation(&model, preset, omega_start)?;
     if let Some(aft) = aft {
         choice = choice.with_aft(aft);
     }
@@ -510,6 +496,23 @@ pub fn compute(plan: Plan, progress: &mut dyn FnMut(&str, f64)) -> Result<Comput
 
 /// The diagram of `req` on the model `loaded`: [`BranchesRequest::plan`], then [`compute`].
 ///
+/// ```
+/// use hbcont::jobs::branches::{branches, zones_of, BranchesRequest};
+/// let text = r#"{ "schema": "hbcont.model", "schema_version": 1, "dofs": ["x"],
+///   "mass": { "diagonal": [1.0] }, "damping": { "diagonal": [0.05] },
+///   "stiffness": { "diagonal": [1.0] },
+///   "excitation": { "harmonics": [ { "k": 1, "cos": { "x": 0.1 } } ] },
+///   "elements": [ { "type": "cubic_spring", "direction": { "x": 1.0 }, "stiffness": 0.1 } ] }"#;
+/// let model = hbcont::io::model_from_text(text, std::path::Path::new(""), "duffing")?;
+/// let req = BranchesRequest::default().omega_range(0.5, 2.0).max_period(1);
+/// let diagram = branches(&req, model, &mut |_, _| {})?;
+/// let folds = diagram.diagram.specials.iter().filter(|s| s.id.starts_with("fold")).count();
+/// assert_eq!(folds, 2); // the hardening response's two folds
+/// let files = hbcont::wire::diagram_files(&diagram, &zones_of(&diagram)?)?; // diagram.json, p1.json
+/// assert_eq!(files[0].0, "diagram.json");
+/// # Ok::<(), hbcont::error::Error>(())
+/// ```
+///
 /// # Errors
 /// An invalid request, a failed start.
 pub fn branches(
@@ -540,33 +543,14 @@ fn diagram_of<P: BranchProblem>(
     progress: &mut dyn FnMut(&str, f64),
 ) -> Result<(Diagram, BranchSettings)> {
     let (lo, hi) = (range.min.min(range.max), range.min.max(range.max));
-    let start = cont::branches::solve_with_fallback(
+    let u0 = super::start::first_orbit(
         &mut problem,
         cold,
         range.min,
         &BranchSettings::new(lo, hi),
-    );
-    let u0 = match (start, rescue) {
-        (Ok(u), _) => u,
-        (Err(e), Some(td)) => {
-            log::info!("the start failed at {} ({e}); from the time domain", range.min);
-            let lay = problem.layout();
-            let samples = (8 * lay.harmonics).max(64);
-            let (u, from) = time_domain_start(td.model, td.omega, lay.harmonics, samples)
-                .with_context(|| format!("period-1 orbit at the start, parameter = {}: {e}", range.min))?;
-            let mut u = hb_core::layout::rebase(&u, from, lay, 1);
-            problem
-                .solve(&mut u, range.min, &Default::default())
-                .with_context(|| {
-                    format!("period-1 orbit at the start, parameter = {}, from the time domain (Newton failed from the static estimate: {e})", range.min)
-                })?;
-            u
-        }
-        (Err(e), None) => {
-            return Err(crate::error::Error::from(e))
-                .with_context(|| format!("period-1 orbit at the start, parameter = {}", range.min))
-        }
-    };
+        rescue.map(|td| (td.model, td.omega)),
+    )
+    .with_context(|| format!("period-1 orbit at the start, parameter = {}", range.min))?;
     let mut settings = BranchSettings::new(lo, hi).scales_for(&u0, problem.layout());
     if preset == Preset::Paper {
         settings.stability = StabilitySettings::paper();

@@ -8,4 +8,5 @@ pub mod chart;
 pub mod model;
 pub mod simulate;
 pub mod solve;
+pub mod start;
 pub mod zones;

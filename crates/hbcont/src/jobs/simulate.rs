@@ -99,7 +99,7 @@ impl Settings {
         )
     }
 
-    fn until(&self) -> Until {
+    pub(super) fn until(&self) -> Until {
         Until {
             min_periods: self.periods,
             max_periods: self.max_periods.max(self.periods),
@@ -116,7 +116,7 @@ impl Settings {
 pub const SETTLE_WINDOW: usize = 32;
 
 /// The start of a time integration: the static estimate, at rest.
-fn start_state(model: &Model) -> Vec<f64> {
+pub(super) fn start_state(model: &Model) -> Vec<f64> {
     let mut y = model.static_guess();
     y.resize(2 * model.ndof(), 0.0);
     y
@@ -380,58 +380,4 @@ pub fn sweep_both(
         down: down_runs,
         settings,
     })
-}
-
-/// A start for Newton from the time domain: `model` integrated at `omega` from the static
-/// estimate at rest until its Poincare points settle (the zones' settings: 300 periods grown
-/// up to 3000), then one excitation period sampled at `samples` points (as many RK4 steps);
-/// their Fourier coefficients up to `harmonics`, per dof, in the layout of period-1 orbits
-/// (`hb_core::layout`). Where Newton does not converge from the static estimate (a softening
-/// or stiffness-free model far from rest), the attractor the motion settles on does.
-///
-/// # Errors
-/// A diverged integration, or one that does not settle within the cap.
-pub fn time_domain_start(
-    model: &Model,
-    omega: f64,
-    harmonics: usize,
-    samples: usize,
-) -> Result<(Vec<f64>, hb_core::Layout)> {
-    let s = super::zones::SAMPLE_SETTINGS;
-    let mut sim = Simulator::new(model, omega)?;
-    let p = sim.poincare_until(
-        0.0,
-        &start_state(model),
-        s.steps_per_period,
-        s.transient,
-        Until {
-            min_periods: 32,
-            max_periods: 32,
-            ..s.until()
-        },
-    )?;
-    if !p.settled {
-        bail!(
-            "no time-domain start at Omega = {omega}: the motion did not settle within {} periods",
-            p.transient_periods
-        );
-    }
-    let n = model.ndof();
-    let h = sim.period() / samples as f64;
-    let (mut y, mut t) = (p.state.clone(), p.t);
-    let mut q = vec![vec![0.0; samples]; n];
-    for i in 0..samples {
-        for (d, qd) in q.iter_mut().enumerate() {
-            qd[i] = y[d];
-        }
-        t = sim.rk4(t, &mut y, h, 1)?;
-    }
-    let layout = hb_core::Layout { ndof: n, harmonics };
-    let mut plan = hb_core::AftPlan::new(n, harmonics, samples)?;
-    let mut u = vec![0.0; layout.len()];
-    let bl = layout.block();
-    for (d, qd) in q.iter().enumerate() {
-        plan.to_freq(qd, &mut u[d * bl..(d + 1) * bl]);
-    }
-    Ok((u, layout))
 }

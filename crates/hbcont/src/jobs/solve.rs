@@ -3,9 +3,9 @@
 use crate::error::{bail, Context, Result};
 use super::checks::{check_count, check_omega};
 use cont::branches::{
-    orbits_at, solve_with_fallback, BranchProblem, BranchSettings, HbProblem, OrbitOnBranch,
+    orbits_at, BranchProblem, BranchSettings, HbProblem, OrbitOnBranch,
 };
-use cont::discretisation::{discretisation_for, DiscretisationChoice};
+use cont::discretisation::DiscretisationChoice;
 use cont::large::LargeProblem;
 use cont::stability::{StabilityReport, StabilitySettings};
 use hb_core::models::Model;
@@ -223,8 +223,7 @@ pub fn solve(req: &Plan) -> Result<Solved> {
     let mut choice = if large {
         DiscretisationChoice::Preset(req.request.preset.discretisation(1))
     } else {
-        discretisation_for(&req.model, req.request.preset, omega)
-            .with_context(|| format!("choosing the discretisation at Omega = {omega}"))?
+        super::start::choose_discretisation(&req.model, req.request.preset, omega)?
     };
     if let Some(aft) = req.request.aft {
         choice = choice.with_aft(aft);
@@ -288,11 +287,16 @@ fn solve_on<P: BranchProblem>(
     settings: &StabilitySettings,
 ) -> Result<Solved> {
     let omega = req.request.omega;
-    let mut u1 = solve_with_fallback(
+    // The time domain's orbit where Newton fails, on the dense path (the large one's unknowns
+    // are the condensed dofs').
+    let dense = problem.layout().ndof == req.model.dofs.len();
+    let rescue = dense.then_some((&req.model, omega));
+    let mut u1 = super::start::first_orbit(
         &mut problem,
         cold,
         omega,
         &BranchSettings::new(omega / 2.0, omega * 2.0),
+        rescue,
     )
     .context("period-1 orbit")?;
     let report1 = problem
