@@ -136,3 +136,46 @@ def test_a_tqdm_bar(monkeypatch):
     assert len(bars) == 1
     # One tick per point followed, closed at the end.
     assert bars[0].n >= len(d.branches["p1"])
+
+
+def test_keyboard_interrupt_from_a_progress_callback_ends_the_job():
+    calls = []
+
+    def stop(*args):
+        calls.append(args)
+        if len(calls) == 3:
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        hbcont.branches(progress=stop)
+    assert len(calls) == 3  # raised at once, not after the diagram
+    # The extension is still usable afterwards.
+    assert hbcont.branches(omega_min=600, omega_max=650).complete
+
+
+def test_ctrl_c_interrupts_a_long_job():
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    script = (
+        "import hbcont, sys\n"
+        "print('start', flush=True)\n"
+        "try:\n"
+        "    hbcont.sweep(step=0.25)\n"
+        "except KeyboardInterrupt:\n"
+        "    print('interrupted', flush=True)\n"
+        "    sys.exit(3)\n"
+    )
+    p = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, text=True)
+    assert p.stdout.readline().strip() == "start"
+    time.sleep(1.0)
+    sent = time.perf_counter()
+    p.send_signal(signal.SIGINT)
+    code = p.wait(timeout=30)
+    waited = time.perf_counter() - sent
+    assert code == 3 and p.stdout.read().strip() == "interrupted", code
+    # The sweep takes a minute or more (2081 speeds each way); the interrupt ends it at the
+    # next speed (about 30 ms; the bound is for a loaded machine).
+    assert waited < 10.0, waited

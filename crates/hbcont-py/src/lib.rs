@@ -12,6 +12,7 @@ mod arrays;
 mod options;
 
 use std::path::Path;
+use std::sync::Mutex;
 
 use hbcont::error::{Error, Kind, Result};
 use hbcont::io::{model_from_text, Loaded};
@@ -44,18 +45,97 @@ fn to_py(e: Error) -> PyErr {
     }
 }
 
-/// Calls the Python progress callback (if any) with `args`, holding the GIL for the call; an
-/// exception in it is printed and otherwise ignored (it must not abort the job half-way).
-fn report<A>(progress: &Option<Py<PyAny>>, args: A)
-where
-    A: for<'py> pyo3::call::PyCallArgs<'py>,
-{
-    if let Some(cb) = progress {
-        Python::attach(|py| {
-            if let Err(e) = cb.call1(py, args) {
-                e.print(py);
+/// The unwinding payload of a job interrupted from Python (Ctrl-C, or a progress callback
+/// that raised `KeyboardInterrupt`).
+struct Interrupted;
+
+/// What a running job shares with the Python thread that waits for it: the Python progress
+/// callback, and the exception of an interruption once there is one.
+struct Control {
+    progress: Option<Py<PyAny>>,
+    interrupt: Mutex<Option<PyErr>>,
+}
+
+impl Control {
+    fn new(progress: Option<Py<PyAny>>) -> Self {
+        Self {
+            progress,
+            interrupt: Mutex::new(None),
+        }
+    }
+
+    /// Reports progress (from any of the job's threads): calls the Python callback, if any,
+    /// holding the GIL for the call; an interruption (Ctrl-C, seen by the waiting thread, or
+    /// `KeyboardInterrupt` from the callback) unwinds the job from here. Any other exception
+    /// in the callback is printed and otherwise ignored (it must not abort the job half-way).
+    fn report<A>(&self, args: A)
+    where
+        A: for<'py> pyo3::call::PyCallArgs<'py>,
+    {
+        if let Some(cb) = &self.progress {
+            Python::attach(|py| {
+                if let Err(e) = cb.call1(py, args) {
+                    if e.is_instance_of::<pyo3::exceptions::PyKeyboardInterrupt>(py) {
+                        self.interrupt_with(e);
+                    } else {
+                        e.print(py);
+                    }
+                }
+            });
+        }
+        if self.interrupted() {
+            std::panic::panic_any(Interrupted);
+        }
+    }
+
+    fn interrupt_with(&self, e: PyErr) {
+        let mut slot = self.interrupt.lock().unwrap_or_else(|p| p.into_inner());
+        slot.get_or_insert(e);
+    }
+
+    fn interrupted(&self) -> bool {
+        self.interrupt
+            .lock()
+            .map(|s| s.is_some())
+            .unwrap_or(true)
+    }
+}
+
+/// Runs `job` on a thread of its own, the GIL released, while this (Python's) thread checks
+/// for signals every 20 ms: Ctrl-C interrupts the job at its next progress report (its
+/// threads unwind and end; the jobs write no files) and raises `KeyboardInterrupt` here, as
+/// does a progress callback that raises it.
+fn run_job<T: Send>(
+    py: Python<'_>,
+    control: &Control,
+    job: impl FnOnce() -> Result<T> + Send,
+) -> PyResult<T> {
+    let outcome = py.detach(|| {
+        std::thread::scope(|s| {
+            let waiter = std::thread::current();
+            let worker = s.spawn(move || {
+                let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(job));
+                waiter.unpark();
+                r
+            });
+            while !worker.is_finished() {
+                std::thread::park_timeout(std::time::Duration::from_millis(20));
+                if let Err(e) = Python::attach(|py| py.check_signals()) {
+                    control.interrupt_with(e);
+                }
             }
-        });
+            worker.join().unwrap_or_else(|p| Err(p))
+        })
+    });
+    let interrupt = control
+        .interrupt
+        .lock()
+        .unwrap_or_else(|p| p.into_inner())
+        .take();
+    match (outcome, interrupt) {
+        (_, Some(e)) => Err(e),
+        (Ok(r), None) => r.map_err(to_py),
+        (Err(payload), None) => std::panic::resume_unwind(payload),
     }
 }
 
@@ -105,17 +185,16 @@ fn branches<'py>(
 ) -> PyResult<(Vec<(String, String)>, Bound<'py, PyDict>)> {
     let req = options::branches(Keywords::new("branches", options, py))?;
     let loaded = model.loaded.clone();
-    let (files, diagram, branches) = py
-        .detach(|| -> Result<_> {
-            let c = hbcont::jobs::branches::branches(&req, loaded, &mut |id, w| {
-                report(&progress, (id.to_string(), w))
-            })?;
-            let zones = hbcont::jobs::branches::zones_of(&c)?;
-            let (diagram, branches) = diagram_documents(&c, &zones);
-            let files = files_of(&diagram, &branches)?;
-            Ok((files, diagram, branches))
-        })
-        .map_err(to_py)?;
+    let control = Control::new(progress);
+    let (files, diagram, branches) = run_job(py, &control, || {
+        let c = hbcont::jobs::branches::branches(&req, loaded, &mut |id, w| {
+            control.report((id.to_string(), w))
+        })?;
+        let zones = hbcont::jobs::branches::zones_of(&c)?;
+        let (diagram, branches) = diagram_documents(&c, &zones);
+        let files = files_of(&diagram, &branches)?;
+        Ok((files, diagram, branches))
+    })?;
     let files = files.into_iter().map(|(n, b)| (n, utf8(b))).collect();
     Ok((files, arrays::diagram(py, &diagram, &branches)?))
 }
@@ -131,15 +210,14 @@ fn chart<'py>(
 ) -> PyResult<(String, Bound<'py, PyDict>)> {
     let req = options::chart(Keywords::new("chart", options, py))?;
     let loaded = model.loaded.clone();
-    let (text, doc) = py
-        .detach(|| -> Result<_> {
-            let c = hbcont::jobs::chart::chart(req.plan(loaded)?, &mut |id, p, w| {
-                report(&progress, (id.to_string(), p, w))
-            })?;
-            let doc = chart_json(&c);
-            Ok((utf8(to_json(&doc)?), doc))
-        })
-        .map_err(to_py)?;
+    let control = Control::new(progress);
+    let (text, doc) = run_job(py, &control, || {
+        let c = hbcont::jobs::chart::chart(req.plan(loaded)?, &mut |id, p, w| {
+            control.report((id.to_string(), p, w))
+        })?;
+        let doc = chart_json(&c);
+        Ok((utf8(to_json(&doc)?), doc))
+    })?;
     Ok((text, arrays::chart(py, &doc)?))
 }
 
@@ -152,6 +230,7 @@ fn solve<'py>(
     options: Option<Bound<'py, PyDict>>,
 ) -> PyResult<(String, Bound<'py, PyDict>)> {
     let req = options::solve(Keywords::new("solve", options, py))?;
+    // One orbit reports no progress to interrupt at: it runs on this thread.
     let (text, point) = py
         .detach(|| -> Result<_> {
             let solved = hbcont::jobs::solve::solve(&req.plan(model.loaded.model.clone())?)?;
@@ -192,27 +271,33 @@ fn sweep<'py>(
     progress: Option<Py<PyAny>>,
 ) -> PyResult<(String, Bound<'py, PyDict>)> {
     let req = options::sweep(Keywords::new("sweep", options, py))?;
-    let (text, doc) = py
-        .detach(|| -> Result<_> {
-            let m = &model.loaded.model;
-            let up = req.speeds(m)?;
-            let total = 2 * up.len();
-            let done = std::sync::atomic::AtomicUsize::new(0);
-            let step = || {
-                let k = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
-                report(&progress, (k, total));
-            };
-            let both = hbcont::jobs::simulate::sweep_both(&req, m, &up, &step)?;
-            let doc = SweepJson::from(&both);
-            Ok((utf8(to_json(&doc)?), doc))
-        })
-        .map_err(to_py)?;
+    let control = Control::new(progress);
+    let (text, doc) = run_job(py, &control, || {
+        let m = &model.loaded.model;
+        let up = req.speeds(m)?;
+        let total = 2 * up.len();
+        let done = std::sync::atomic::AtomicUsize::new(0);
+        let step = || {
+            let k = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
+            control.report((k, total));
+        };
+        let both = hbcont::jobs::simulate::sweep_both(&req, m, &up, &step)?;
+        let doc = SweepJson::from(&both);
+        Ok((utf8(to_json(&doc)?), doc))
+    })?;
     Ok((text, arrays::sweep(py, &doc)?))
 }
 
 /// The extension module.
 #[pymodule]
 fn _hbcont(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    // An interruption unwinds a job without the panic message (this module's own hook).
+    let default = std::panic::take_hook();
+    std::panic::set_hook(Box::new(move |info| {
+        if info.payload().downcast_ref::<Interrupted>().is_none() {
+            default(info);
+        }
+    }));
     m.add_class::<LoadedModel>()?;
     m.add_function(wrap_pyfunction!(load, m)?)?;
     m.add_function(wrap_pyfunction!(branches, m)?)?;
