@@ -20,13 +20,18 @@ def _matrix(value: Any, field: str) -> Any:
         return dict(value)
     if hasattr(value, "tocoo") and hasattr(value, "nnz"):
         coo = value.tocoo()
+        if np.iscomplexobj(coo.data):
+            raise ValueError(f"{field}: complex entries; a model's matrices are real")
         coo.sum_duplicates()
         return {
             "triplets": [
                 [int(i), int(j), float(v)] for i, j, v in zip(coo.row, coo.col, coo.data)
             ]
         }
-    a = np.asarray(value, dtype=float)
+    raw = np.asarray(value)
+    if np.iscomplexobj(raw):
+        raise ValueError(f"{field}: complex entries; a model's matrices are real")
+    a = np.asarray(raw, dtype=float)
     if a.ndim == 1:
         return {"diagonal": [float(v) for v in a]}
     if a.ndim == 2:
@@ -79,9 +84,33 @@ class Model:
         omega: Optional[Union[Sequence[float], Mapping[str, Any]]] = None,
         base_dir: Optional[PathLike] = None,
     ) -> None:
+        given = {
+            k: v
+            for k, v in (
+                ("damping", damping),
+                ("stiffness", stiffness),
+                ("gyroscopic", gyroscopic),
+                ("dofs", dofs),
+                ("excitation", excitation),
+                ("omega", omega),
+            )
+            if v is not None
+        }
+        if elements:
+            given["elements"] = elements
+        if name:
+            given["name"] = name
         arrays = mass is not None
         if source is not None and arrays:
             raise ValueError("give either a model file or dict, or the arrays (mass=...), not both")
+        if not arrays and given:
+            # Without `mass` these would build nothing (they were ignored, and the model was
+            # the default bearing or the file as it is).
+            what = "the model file or dict" if source is not None else "the default bearing"
+            raise ValueError(
+                f"{', '.join(sorted(given))} given without mass=...: a model from arrays needs "
+                f"its mass matrix; {what} takes none of them (edit the file or dict instead)"
+            )
         self._path: Optional[str] = None
         if source is None and not arrays:
             self._text = _hbcont.DEFAULT_MODEL

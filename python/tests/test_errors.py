@@ -179,3 +179,18 @@ def test_ctrl_c_interrupts_a_long_job():
     # The sweep takes a minute or more (2081 speeds each way); the interrupt ends it at the
     # next speed (about 30 ms; the bound is for a loaded machine).
     assert waited < 10.0, waited
+
+
+def test_arrays_without_mass_or_beside_a_file_are_refused():
+    import numpy as np
+
+    # These used to build the default bearing, or the file as it is, without a word.
+    with pytest.raises(ValueError, match="stiffness given without mass"):
+        hbcont.Model(stiffness=np.eye(2), damping=np.eye(2))
+    with pytest.raises(ValueError, match="omega given without mass"):
+        hbcont.Model("data/models/duffing.json", omega=(0.1, 0.2))
+    with pytest.raises(ValueError, match="mass: complex entries"):
+        hbcont.Model(mass=np.array([1.0 + 1.0j]))
+    scipy_sparse = pytest.importorskip("scipy.sparse")
+    with pytest.raises(ValueError, match="stiffness: complex entries"):
+        hbcont.Model(mass=[1.0], stiffness=scipy_sparse.csr_matrix(np.array([[1.0 + 2.0j]])))
