@@ -566,3 +566,43 @@ fn newton_starts_where_the_jacobian_is_singular_at_rest() {
     let e = newton::solve(&mut hb, &mut u, 0.5, &Default::default()).unwrap_err();
     assert!(matches!(e, hb_core::HbError::SingularJacobian { .. }), "{e}");
 }
+
+/// `branches` with the user's discretisation (`--harmonics 1 --samples 8`, through the typed
+/// request) on a model file of the hardening Duffing: its folds are the closed form's of the
+/// single-harmonic balance, and the diagram says its discretisation is `given`.
+#[test]
+fn a_given_discretisation_gives_the_single_harmonic_folds() {
+    let p = hardening();
+    let text = format!(
+        r#"{{ "schema": "hbcont.model", "schema_version": 1, "dofs": ["x"],
+          "mass": {{ "diagonal": [{}] }}, "damping": {{ "diagonal": [{}] }},
+          "stiffness": {{ "diagonal": [{}] }},
+          "excitation": {{ "harmonics": [ {{ "k": 1, "cos": {{ "x": {} }} }} ] }},
+          "elements": [ {{ "type": "cubic_spring", "direction": {{ "x": 1.0 }}, "stiffness": {} }} ] }}"#,
+        p.mass, p.damping, p.stiffness, p.force, p.cubic
+    );
+    let loaded = hbcont::io::model_from_text(&text, std::path::Path::new(""), "duffing").unwrap();
+    let req = hbcont::jobs::branches::BranchesRequest::default()
+        .omega_range(0.5, 2.0)
+        .discretisation(1, 8)
+        .max_period(1);
+    let c = hbcont::jobs::branches::branches(&req, loaded, &mut |_, _| {}).unwrap();
+    let mut folds: Vec<f64> = c
+        .diagram
+        .specials
+        .iter()
+        .filter(|s| s.special.kind == SpecialKind::Fold)
+        .map(|s| s.special.parameter)
+        .collect();
+    folds.sort_by(f64::total_cmp);
+    let mut closed = closed_form_folds(&p);
+    closed.sort_by(f64::total_cmp);
+    assert_eq!(folds.len(), closed.len(), "{folds:?} against {closed:?}");
+    for (f, c) in folds.iter().zip(&closed) {
+        assert!((f - c).abs() <= 1e-7 * c, "fold {f} against the closed form's {c}");
+    }
+    let files = hbcont::wire::diagram_files(&c, &[]).unwrap();
+    let diagram: serde_json::Value = serde_json::from_slice(&files[0].1).unwrap();
+    assert_eq!(diagram["settings"]["discretisation"], "given");
+    assert_eq!(diagram["settings"]["harmonics_p1"], 1);
+}

@@ -219,3 +219,10 @@ def test_a_large_model_from_sparse_arrays_equals_the_cli(cli, tmp_path):
     assert json.loads(o.to_json())["floquet"]["method"] == "arnoldi-sdirk3"
     assert o.to_json() == ref
     assert o.multipliers.shape[0] >= 4 and o.stable
+
+
+def test_a_given_discretisation_equals_the_cli(cli, tmp_path):
+    files = cli_files(cli, tmp_path, "--omega-min", "600", "--omega-max", "650", "--harmonics", "8", "--samples", "256")
+    d = hbcont.branches(omega_min=600, omega_max=650, harmonics=8, samples=256)
+    assert d.files() == files
+    assert d.settings["discretisation"] == "given" and d.settings["harmonics_p1"] == 8

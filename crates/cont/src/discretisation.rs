@@ -14,6 +14,9 @@ pub enum DiscretisationChoice {
     /// The preset's values (the published one, or the bearing's committed convergence study,
     /// which holds for every model with a ball bearing).
     Preset(hb_core::Discretisation),
+    /// The user's harmonics and samples of period 1 (period `nu` uses `nu` times both, which
+    /// embeds period 1 exactly); never refined.
+    Given(hb_core::Discretisation),
     /// Chosen from the a-posteriori error estimate of a model nobody has studied.
     Auto {
         /// The choice.
@@ -142,6 +145,7 @@ impl DiscretisationChoice {
     pub fn with_aft(self, aft: hb_core::Aft) -> Self {
         match self {
             Self::Preset(d) => Self::Preset(d.with_aft(aft)),
+            Self::Given(d) => Self::Given(d.with_aft(aft)),
             Self::Auto {
                 discretisation,
                 target,
@@ -158,6 +162,7 @@ impl DiscretisationChoice {
     pub fn period1(&self) -> hb_core::Discretisation {
         match *self {
             Self::Preset(d)
+            | Self::Given(d)
             | Self::Auto {
                 discretisation: d, ..
             } => d,
@@ -169,7 +174,8 @@ impl DiscretisationChoice {
         match (self, preset) {
             (Self::Preset(d), p) => p.discretisation(nu).with_aft(d.aft),
             (
-                Self::Auto {
+                Self::Given(d)
+                | Self::Auto {
                     discretisation: d, ..
                 },
                 _,

@@ -179,6 +179,8 @@ pub fn branches(mut k: Keywords<'_>) -> PyResult<BranchesRequest> {
         plot_dof: k.text("plot_dof")?,
         preset: k.word("preset")?.unwrap_or(d.preset),
         aft: k.word("aft")?,
+        harmonics: k.count("harmonics")?,
+        samples: k.count("samples")?,
         max_period: k.count("max_period")?.unwrap_or(d.max_period),
         cage_multipliers: k.flag("cage_multipliers")?.unwrap_or(d.cage_multipliers),
         zones: k.flag("zones")?.unwrap_or(d.zones),

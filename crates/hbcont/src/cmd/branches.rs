@@ -50,6 +50,14 @@ pub struct BranchesArgs {
     /// default: the preset's (`events` for `converged`, `sampled` for `paper`).
     #[arg(long)]
     pub aft: Option<hb_core::Aft>,
+    /// Period-1 harmonics instead of the preset's or the automatic choice's (period nu uses nu
+    /// times as many; the diagram's discretisation is then `given`, never refined), >= 1.
+    #[arg(long, value_parser = super::count, allow_negative_numbers = true)]
+    pub harmonics: Option<usize>,
+    /// Period-1 samples with `--harmonics` (default: the chosen samples, or 8 H rounded up to a
+    /// power of two when more), > 2 * harmonics.
+    #[arg(long, value_parser = super::count, allow_negative_numbers = true)]
+    pub samples: Option<usize>,
     /// Highest period followed (1, 2, 4, ...; 2 follows the period-2 branches born on period 1).
     #[arg(long, default_value_t = 2, value_parser = super::count, allow_negative_numbers = true)]
     pub max_period: usize,
@@ -86,6 +94,8 @@ impl BranchesArgs {
             plot_dof: self.plot_dof.clone(),
             preset: self.preset,
             aft: self.aft,
+            harmonics: self.harmonics,
+            samples: self.samples,
             max_period: self.max_period,
             cage_multipliers: self.cage_multipliers,
             zones: self.zones,

@@ -86,6 +86,12 @@ pub struct BranchesRequest {
     pub preset: Preset,
     /// The AFT instead of the preset's.
     pub aft: Option<hb_core::Aft>,
+    /// Period-1 harmonics instead of the preset's or the automatic choice's (period `nu` uses
+    /// `nu` times as many); the discretisation is then the user's, never refined.
+    pub harmonics: Option<usize>,
+    /// Period-1 samples instead of the preset's or the automatic choice's (with `harmonics`
+    /// alone: the chosen samples, or `8 H` rounded up to a power of two when more).
+    pub samples: Option<usize>,
     /// Highest period followed (1, 2, 4, 8 or 16).
     pub max_period: usize,
     /// Also write the multipliers over the cage period.
@@ -111,6 +117,8 @@ impl Default for BranchesRequest {
             plot_dof: None,
             preset: Preset::Converged,
             aft: None,
+            harmonics: None,
+            samples: None,
             max_period: 2,
             cage_multipliers: false,
             zones: false,
@@ -148,6 +156,14 @@ impl BranchesRequest {
     #[must_use]
     pub fn aft(mut self, aft: hb_core::Aft) -> Self {
         self.aft = Some(aft);
+        self
+    }
+
+    /// Period-1 harmonics and samples of the user's instead of the preset's or the automatic
+    /// choice's.
+    #[must_use]
+    pub fn discretisation(mut self, harmonics: usize, samples: usize) -> Self {
+        (self.harmonics, self.samples) = (Some(harmonics), Some(samples));
         self
     }
 
@@ -251,6 +267,15 @@ impl BranchesRequest {
         if let Some(n) = self.zone_samples {
             check_count("--zone-samples", n, 1)?;
         }
+        if let Some(h) = self.harmonics {
+            check_count("--harmonics", h, 1)?;
+        }
+        if let Some(n) = self.samples {
+            check_count("--samples", n, 1)?;
+            if self.harmonics.is_none() {
+                bail!("--samples needs --harmonics: the samples are the user's only with the harmonics");
+            }
+        }
         if let Some(r) = self.zone_resolution {
             if !(r.is_finite() && r > 0.0) {
                 bail!("invalid --zone-resolution {r}: must be a finite number > 0 (rad/s)");
@@ -281,8 +306,43 @@ impl BranchesRequest {
         let range = self.range(&loaded.model)?;
         // The parameter's pointer and the model at the range's ends, checked before any work.
         parameter(&loaded, self.param.as_deref(), range)?;
+        let given = self.harmonics.map(|h| hb_core::Discretisation {
+            harmonics: h,
+            samples: self
+                .samples
+                .unwrap_or_else(|| (8 * h).next_power_of_two().max(preset.discretisation(1).samples)),
+            ..preset.discretisation(1)
+        });
+        if let Some(d) = given {
+            // The largest systems of the job: the highest period's balance and its error
+            // estimate (samples doubled), before anything is allocated.
+            let nu = self.max_period as f64;
+            let size = |h: f64, n: f64| {
+                hb_core::balance::memory_estimate(
+                    ndof,
+                    hb_core::Discretisation::sampled(
+                        h.min(usize::MAX as f64) as usize,
+                        n.min(usize::MAX as f64) as usize,
+                    ),
+                )
+            };
+            let (h, n) = (d.harmonics as f64, d.samples as f64);
+            if ndof <= large {
+                crate::memory::check_fits(
+                    &format!("--harmonics {h} / --samples {n} (up to period {nu})"),
+                    size(nu * h, 2.0 * nu * n) + size(nu * h, nu * n),
+                )?;
+            }
+        }
         let large_refinements = if ndof > super::solve::FASTER_LARGE_DOFS {
-            let disc = preset.discretisation(self.max_period.max(1));
+            let disc = match given {
+                Some(d) => hb_core::Discretisation {
+                    harmonics: self.max_period * d.harmonics,
+                    samples: self.max_period * d.samples,
+                    ..d
+                },
+                None => preset.discretisation(self.max_period.max(1)),
+            };
             super::checks::large_refinements(
                 &format!(
                     "--max-period {} for {ndof} dofs (large-model path)",
@@ -311,6 +371,7 @@ impl BranchesRequest {
             cage_multipliers: self.cage_multipliers,
             zones,
             plot_dof,
+            given,
         })
     }
 }
@@ -339,6 +400,8 @@ pub struct Plan {
     pub zones: Option<super::zones::Sampling>,
     /// The index of the dof drawn in the plots.
     pub plot_dof: usize,
+    /// The user's period-1 discretisation (`None`: the preset's or the automatic choice).
+    pub given: Option<hb_core::Discretisation>,
 }
 
 /// The model at the start of the range and the continuation parameter: Omega, or the number
@@ -398,6 +461,7 @@ pub fn compute(plan: Plan, progress: &mut dyn FnMut(&str, f64)) -> Result<Comput
         cage_multipliers,
         zones,
         plot_dof,
+        given,
     } = plan;
     let options = Options {
         max_period,
@@ -417,7 +481,10 @@ pub fn compute(plan: Plan, progress: &mut dyn FnMut(&str, f64)) -> Result<Comput
                  than {LARGE_DOFS} dofs) follows branches in Omega only so far"
             );
         }
-        let mut choice = DiscretisationChoice::Preset(preset.discretisation(1));
+        let mut choice = match given {
+            Some(d) => DiscretisationChoice::Given(d),
+            None => DiscretisationChoice::Preset(preset.discretisation(1)),
+        };
         if let Some(aft) = aft {
             choice = choice.with_aft(aft);
         }
@@ -436,7 +503,10 @@ pub fn compute(plan: Plan, progress: &mut dyn FnMut(&str, f64)) -> Result<Comput
             options,
         });
     }
-    let mut choice = super::start::choose_discretisation(&model, preset, omega_start)?;
+    let mut choice = match given {
+        Some(d) => DiscretisationChoice::Given(d),
+        None => super::start::choose_discretisation(&model, preset, omega_start)?,
+    };
     if let Some(aft) = aft {
         choice = choice.with_aft(aft);
     }

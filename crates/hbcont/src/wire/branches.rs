@@ -41,6 +41,7 @@ pub fn diagram_documents(c: &Computed, zones: &[Zone]) -> (DiagramJson, Vec<Bran
     let disc1 = c.choice.period1();
     let (discretisation, discretisation_target) = match c.choice {
         DiscretisationChoice::Preset(_) => ("preset", None),
+        DiscretisationChoice::Given(_) => ("given", None),
         DiscretisationChoice::Auto { target, met, .. } => (
             if met { "auto" } else { "auto-target-not-met" },
             Some(Num(target)),

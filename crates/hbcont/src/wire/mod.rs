@@ -286,8 +286,9 @@ pub struct SettingsJson {
     #[serde(skip_serializing_if = "Option::is_none")]
     pub omega: Option<Num>,
     /// How the period-1 discretisation was chosen: `preset` (the preset's values),
-    /// `auto` (from the error estimate, target met) or `auto-target-not-met`.
-    #[schemars(extend("enum" = ["preset", "auto", "auto-target-not-met"]))]
+    /// `given` (`--harmonics` and `--samples`), `auto` (from the error estimate, target met)
+    /// or `auto-target-not-met`.
+    #[schemars(extend("enum" = ["preset", "given", "auto", "auto-target-not-met"]))]
     pub discretisation: &'static str,
     /// The target of the relative discretisation error (`auto` only).
     #[serde(skip_serializing_if = "Option::is_none")]

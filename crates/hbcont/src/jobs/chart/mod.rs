@@ -356,6 +356,7 @@ fn diagram(req: &Plan, loaded: Loaded, progress: &mut dyn FnMut(&str, f64)) -> R
             cage_multipliers: false,
             zones: None,
             plot_dof: 0,
+            given: None,
         },
         progress,
     )
@@ -597,6 +598,7 @@ fn omega_levels(req: &Plan) -> Vec<(f64, Computed)> {
                         cage_multipliers: false,
                         zones: None,
                         plot_dof: 0,
+                        given: None,
                     },
                     &mut |_, _| {},
                 )
