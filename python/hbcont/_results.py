@@ -74,6 +74,14 @@ class Orbit(_Document):
             return json.dumps(self.json)
         return self._text
 
+    def __repr__(self) -> str:
+        peaks = ", ".join(f"{d}={v:.6g}" for d, v in self.peak.items())
+        lead = abs(self.multipliers[0]) if len(self.multipliers) else float("nan")
+        return (
+            f"<Orbit period {self.period or (self._branch.period if self._branch else 1)} at Omega = {self.omega:.10g}: peak {peaks}; "
+            f"{'stable' if self.stable else 'unstable'}, |mu_1| = {lead:.6g}>"
+        )
+
 
 class Branch(_Document):
     """One branch of a diagram (its ``<id>.json`` file).
@@ -105,6 +113,15 @@ class Branch(_Document):
 
     def __len__(self) -> int:
         return len(self.omega)
+
+    def __repr__(self) -> str:
+        span = (
+            f"{self.parameter[0]:.6g} -> {self.parameter[-1]:.6g}" if len(self) else "no points"
+        )
+        return (
+            f"<Branch {self.id!r}, period {self.period}, {len(self)} points "
+            f"({int(self.stable.sum())} stable), parameter {span}: {self.termination}>"
+        )
 
 
 class SpecialPoint:
@@ -156,6 +173,16 @@ class Diagram(_Document):
         """Every JSON file of the run, by name, as the command line writes them."""
         return dict(self._files)
 
+    def __repr__(self) -> str:
+        kinds: Dict[str, int] = {}
+        for sp in self.special_points:
+            kinds[sp.kind] = kinds.get(sp.kind, 0) + 1
+        specials = ", ".join(f"{n} {k}" for k, n in kinds.items()) or "no special points"
+        return (
+            f"<Diagram: {len(self.branches)} branches ({', '.join(self.branches)}), {specials}"
+            f"{'' if self.complete else '; INCOMPLETE: ' + '; '.join(p['reason'] for p in self.problems)}>"
+        )
+
     def special(self, id: str) -> SpecialPoint:
         """The special point with this id (``"pd-1"``)."""
         for s in self.special_points:
@@ -183,6 +210,13 @@ class Simulation(_Document):
         self.spectrum_frequency: np.ndarray = fields["spectrum_frequency"]
         self.spectrum_amplitude: np.ndarray = fields["spectrum_amplitude"]
 
+    def __repr__(self) -> str:
+        err = "" if self.lyapunov_error is None else f" +- {self.lyapunov_error:.2g}"
+        return (
+            f"<Simulation at Omega = {self.omega:.10g}: {self.motion}, largest Lyapunov "
+            f"exponent {self.lyapunov:.4g}{err} 1/s, {len(self.poincare)} Poincare points>"
+        )
+
 
 class SweepDirection:
     """One direction of a sweep: arrays ``omega``, ``lyapunov``, ``lyapunov_error`` (NaN where
@@ -206,6 +240,12 @@ class Sweep(_Document):
         super().__init__(text)
         self.up = SweepDirection(fields["up"])
         self.down = SweepDirection(fields["down"])
+
+    def __repr__(self) -> str:
+        w = self.up.omega
+        span = f"{w[0]:.6g} .. {w[-1]:.6g}" if len(w) else "no speeds"
+        chaotic = sum(m == "chaotic" for m in self.up.motion + self.down.motion)
+        return f"<Sweep {span}: {len(w)} speeds each way, {chaotic} chaotic runs>"
 
 
 class Curve:
@@ -249,3 +289,13 @@ class Chart(_Document):
         self.value: float = fields["value"]
         self.curves: Dict[str, Curve] = {id: Curve(c) for id, c in fields["curves"].items()}
         self.codim2: List[dict] = fields["codim2"]
+
+    def __repr__(self) -> str:
+        kinds: Dict[str, int] = {}
+        for c in self.curves.values():
+            kinds[c.kind] = kinds.get(c.kind, 0) + 1
+        curves = ", ".join(f"{n} {k}" for k, n in kinds.items()) or "no curves"
+        return (
+            f"<Chart of {self.parameter} (model value {self.value:.6g}): {curves}, "
+            f"{len(self.codim2)} codimension-2 points>"
+        )

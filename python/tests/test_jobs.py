@@ -226,3 +226,19 @@ def test_a_given_discretisation_equals_the_cli(cli, tmp_path):
     d = hbcont.branches(omega_min=600, omega_max=650, harmonics=8, samples=256)
     assert d.files() == files
     assert d.settings["discretisation"] == "given" and d.settings["harmonics_p1"] == 8
+
+
+
+def test_results_say_what_they_are():
+    d = hbcont.branches(omega_min=600, omega_max=650, max_period=1)
+    assert repr(d).startswith("<Diagram: 1 branches (p1), ")
+    b = d.branches["p1"]
+    assert repr(b).startswith(f"<Branch 'p1', period 1, {len(b)} points (")
+    assert "600 -> 650" in repr(b)
+    o = hbcont.solve(omega=500.0)
+    assert repr(o).startswith("<Orbit period 1 at Omega = 500: peak x=")
+    assert ("stable" in repr(o)) and "|mu_1| = " in repr(o)
+    full = hbcont.branches()
+    assert repr(full.branches["p2-a"].points[0]).startswith("<Orbit period 2 at Omega = ")
+    s = hbcont.simulate(omega=500.0, periods=10, max_periods=10)
+    assert repr(s).startswith("<Simulation at Omega = 500: ")
