@@ -68,12 +68,14 @@ pub struct ExcitationSpec {
 #[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(deny_unknown_fields)]
 pub struct ModulationSpec {
-    /// Order `k >= 1`.
+    /// Order `k` (an integer >= 1): the term varies as `cos(k phi)`, `sin(k phi)` with the
+    /// excitation angle `phi = Omega t`.
     pub k: f64,
-    /// Relative cosine amplitude.
+    /// Relative cosine amplitude: `k(phi) = stiffness (1 + sum (cos cos(k phi) + sin sin(k
+    /// phi)))` (default 0).
     #[serde(default)]
     pub cos: f64,
-    /// Relative sine amplitude.
+    /// Relative sine amplitude (default 0).
     #[serde(default)]
     pub sin: f64,
 }
@@ -87,36 +89,41 @@ fn default_exponent() -> f64 {
 #[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(tag = "type", rename_all = "snake_case")]
 pub enum ElementSpec {
-    /// Rotor-bearing force on two dofs.
+    /// A ball bearing on two dofs `(x, y)`: ball `i` at `theta_i = 2 pi (i-1)/balls + phi`,
+    /// compression `d_i = x cos theta_i + y sin theta_i - clearance`, force
+    /// `contact_stiffness max(d_i, 0)^exponent` along `(cos theta_i, sin theta_i)`.
     BallBearing(BallBearingSpec),
-    /// `k(phi) u`.
+    /// A linear spring along `u = w . q`: force `k(phi) u` along `w` (with `modulation`, a
+    /// parametric spring or a gear mesh).
     LinearSpring(LinearSpringSpec),
-    /// `k(phi) max(u - gap, 0)`.
+    /// A one-sided spring (a stop): force `k(phi) max(u - gap, 0)` along `w`.
     UnilateralSpring(UnilateralSpringSpec),
-    /// `k max(u - gap, 0)^exponent`.
+    /// A Hertz contact: force `stiffness max(u - gap, 0)^exponent` along `w`.
     HertzContact(HertzContactSpec),
-    /// Backlash.
+    /// Backlash (a dead zone of half-width `gap`): force `k(phi) (u - gap)` for `u > gap`,
+    /// `k(phi) (u + gap)` for `u < -gap`, 0 between.
     DeadZoneSpring(DeadZoneSpringSpec),
-    /// `k u^3`.
+    /// A cubic spring: force `stiffness u^3` along `w` (hardening for stiffness > 0).
     CubicSpring(CubicSpringSpec),
-    /// `limit tanh(u' / velocity_scale)`.
+    /// Smoothed Coulomb friction: force `limit tanh(u' / velocity_scale)` along `w`.
     TanhFriction(TanhFrictionSpec),
 }
 
-/// Rotor-bearing force on two dofs.
+/// A ball bearing on two dofs (the flagship's element; `model.md`).
 #[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
 #[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(deny_unknown_fields)]
 pub struct BallBearingSpec {
-    /// `[x, y]` dof names.
+    /// The names of the `x` and `y` dofs (the bearing's centre displacements, m).
     pub(super) dofs: Vec<String>,
-    /// Number of balls.
+    /// Number of balls: an integer from 1 to 1000. The ball-passage period is
+    /// `2 pi / (balls Omega)`.
     pub(super) balls: f64,
-    /// Radial clearance.
+    /// Radial clearance (m), >= 0.
     pub(super) clearance: f64,
-    /// Contact stiffness.
+    /// Contact stiffness (N/m^exponent), > 0.
     pub(super) contact_stiffness: f64,
-    /// Contact exponent.
+    /// Contact exponent, >= 1 (default 1.5, Hertz point contact).
     #[serde(default = "default_exponent")]
     pub(super) exponent: f64,
 }
@@ -126,11 +133,13 @@ pub struct BallBearingSpec {
 #[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(deny_unknown_fields)]
 pub struct LinearSpringSpec {
-    /// Direction.
+    /// The direction `w`: dof name -> weight; the element acts on `u = w . q` (for example
+    /// `{"q1": 1, "q3": -1}`, the relative displacement of q1 and q3) and its force `w f`.
     pub(super) direction: BTreeMap<String, f64>,
-    /// Stiffness.
+    /// Stiffness `k` (N/m in SI units), any finite number (negative: a softening spring).
     pub(super) stiffness: f64,
-    /// Modulation.
+    /// Stiffness modulation terms (default none): `k(phi) = stiffness (1 + sum (cos_k cos(k
+    /// phi) + sin_k sin(k phi)))`.
     #[serde(default)]
     pub(super) modulation: Vec<ModulationSpec>,
 }
@@ -140,13 +149,16 @@ pub struct LinearSpringSpec {
 #[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(deny_unknown_fields)]
 pub struct UnilateralSpringSpec {
-    /// Direction.
+    /// The direction `w`: dof name -> weight; the element acts on `u = w . q` (for example
+    /// `{"q1": 1, "q3": -1}`, the relative displacement of q1 and q3) and its force `w f`.
     pub(super) direction: BTreeMap<String, f64>,
-    /// Gap.
+    /// Gap (units of `u`): contact where `u > gap`; any finite number (negative: a
+    /// preload).
     pub(super) gap: f64,
-    /// Stiffness.
+    /// Stiffness `k` (N/m in SI units), > 0.
     pub(super) stiffness: f64,
-    /// Modulation.
+    /// Stiffness modulation terms (default none): `k(phi) = stiffness (1 + sum (cos_k cos(k
+    /// phi) + sin_k sin(k phi)))`.
     #[serde(default)]
     pub(super) modulation: Vec<ModulationSpec>,
 }
@@ -156,13 +168,15 @@ pub struct UnilateralSpringSpec {
 #[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(deny_unknown_fields)]
 pub struct HertzContactSpec {
-    /// Direction.
+    /// The direction `w`: dof name -> weight; the element acts on `u = w . q` (for example
+    /// `{"q1": 1, "q3": -1}`, the relative displacement of q1 and q3) and its force `w f`.
     pub(super) direction: BTreeMap<String, f64>,
-    /// Gap.
+    /// Gap (units of `u`): contact where `u > gap`; any finite number (negative: a
+    /// preload).
     pub(super) gap: f64,
-    /// Stiffness.
+    /// Stiffness (N/m^exponent in SI units), > 0.
     pub(super) stiffness: f64,
-    /// Exponent.
+    /// Contact exponent, >= 1 (1.5: Hertz point contact).
     pub(super) exponent: f64,
 }
 
@@ -171,13 +185,15 @@ pub struct HertzContactSpec {
 #[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(deny_unknown_fields)]
 pub struct DeadZoneSpringSpec {
-    /// Direction.
+    /// The direction `w`: dof name -> weight; the element acts on `u = w . q` (for example
+    /// `{"q1": 1, "q3": -1}`, the relative displacement of q1 and q3) and its force `w f`.
     pub(super) direction: BTreeMap<String, f64>,
-    /// Half-width.
+    /// Half-width of the dead zone (units of `u`), >= 0.
     pub(super) gap: f64,
-    /// Stiffness.
+    /// Stiffness `k` (N/m in SI units), > 0.
     pub(super) stiffness: f64,
-    /// Modulation.
+    /// Stiffness modulation terms (default none): `k(phi) = stiffness (1 + sum (cos_k cos(k
+    /// phi) + sin_k sin(k phi)))`.
     #[serde(default)]
     pub(super) modulation: Vec<ModulationSpec>,
 }
@@ -187,9 +203,10 @@ pub struct DeadZoneSpringSpec {
 #[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(deny_unknown_fields)]
 pub struct CubicSpringSpec {
-    /// Direction.
+    /// The direction `w`: dof name -> weight; the element acts on `u = w . q` (for example
+    /// `{"q1": 1, "q3": -1}`, the relative displacement of q1 and q3) and its force `w f`.
     pub(super) direction: BTreeMap<String, f64>,
-    /// Stiffness.
+    /// Stiffness (N/m^3 in SI units), any finite number (negative: softening).
     pub(super) stiffness: f64,
 }
 
@@ -198,11 +215,13 @@ pub struct CubicSpringSpec {
 #[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(deny_unknown_fields)]
 pub struct TanhFrictionSpec {
-    /// Direction.
+    /// The direction `w`: dof name -> weight; the element acts on `u = w . q` (for example
+    /// `{"q1": 1, "q3": -1}`, the relative displacement of q1 and q3) and its force `w f`.
     pub(super) direction: BTreeMap<String, f64>,
-    /// Friction force limit.
+    /// The friction force's limit (N in SI units), >= 0.
     pub(super) limit: f64,
-    /// Velocity scale.
+    /// The velocity of `u'` over which the force rises to about three quarters of `limit`
+    /// (units of `u` per second), > 0: smaller is closer to Coulomb's law and stiffer.
     pub(super) velocity_scale: f64,
 }
 
