@@ -4,8 +4,8 @@
 
 use cont::branches::{follow, BranchEnd, BranchSettings, SpecialKind};
 use cont::engine::Settings;
-use hb_core::models::{Duffing, DuffingParams};
 use cont::stability::{orbit_stability, StabilitySettings};
+use hb_core::models::{Duffing, DuffingParams};
 use hb_core::{newton, Discretisation, HarmonicBalance};
 use nalgebra::Complex;
 
@@ -518,7 +518,10 @@ fn floquet_of_a_strongly_damped_orbit_over_a_long_period() {
             );
             for mu in &s.multipliers.values {
                 let bar = s.accurate_error.unwrap_or(0.0) + 1e-3 * liouville.sqrt();
-                assert!((mu.norm() - liouville.sqrt()).abs() <= bar, "Omega = {omega}: {mu}");
+                assert!(
+                    (mu.norm() - liouville.sqrt()).abs() <= bar,
+                    "Omega = {omega}: {mu}"
+                );
             }
             assert!(s.stable() && s.converged, "Omega = {omega}");
         }
@@ -564,7 +567,10 @@ fn newton_starts_where_the_jacobian_is_singular_at_rest() {
     let mut hb = HarmonicBalance::new(undamped, 1, Discretisation::sampled(4, 16)).unwrap();
     let mut u = vec![0.0; hb.layout().len()];
     let e = newton::solve(&mut hb, &mut u, 0.5, &Default::default()).unwrap_err();
-    assert!(matches!(e, hb_core::HbError::SingularJacobian { .. }), "{e}");
+    assert!(
+        matches!(e, hb_core::HbError::SingularJacobian { .. }),
+        "{e}"
+    );
 }
 
 /// `branches` with the user's discretisation (`--harmonics 1 --samples 8`, through the typed
@@ -599,7 +605,10 @@ fn a_given_discretisation_gives_the_single_harmonic_folds() {
     closed.sort_by(f64::total_cmp);
     assert_eq!(folds.len(), closed.len(), "{folds:?} against {closed:?}");
     for (f, c) in folds.iter().zip(&closed) {
-        assert!((f - c).abs() <= 1e-7 * c, "fold {f} against the closed form's {c}");
+        assert!(
+            (f - c).abs() <= 1e-7 * c,
+            "fold {f} against the closed form's {c}"
+        );
     }
     let files = hbcont::wire::diagram_files(&c, &[]).unwrap();
     let diagram: serde_json::Value = serde_json::from_slice(&files[0].1).unwrap();

@@ -362,10 +362,12 @@ impl System for Dense {
     }
     fn fast_paths(&self) -> Option<&dyn FastPaths> {
         Some(self)
-    }}
+    }
+}
 
 /// The phase's sine and cosine as the event quadrature hands them.
-impl FastPaths for Dense {    fn switching_at(&self, phi: f64, sin_cos: (f64, f64), q: &[f64], out: &mut [f64]) {
+impl FastPaths for Dense {
+    fn switching_at(&self, phi: f64, sin_cos: (f64, f64), q: &[f64], out: &mut [f64]) {
         self.0.switching_at(phi, sin_cos, q, out)
     }
     fn force_at(&self, phi: f64, sin_cos: (f64, f64), q: &[f64], qd: &[f64], f: &mut [f64]) {

@@ -131,7 +131,8 @@ pub fn solve<B: Balance + ?Sized>(
                     if bar_norm <= (1.0 - 0.25 * lambda) * dp_norm {
                         p.copy_from_slice(&trial);
                         // A full step whose simplified correction is already negligible: done.
-                        if lambda == 1.0 && bar_norm <= settings.step_tolerance * scale && !shifted {
+                        if lambda == 1.0 && bar_norm <= settings.step_tolerance * scale && !shifted
+                        {
                             for (pi, b) in p.iter_mut().zip(bar.iter()) {
                                 *pi -= b;
                             }
@@ -171,7 +172,10 @@ pub fn solve<B: Balance + ?Sized>(
 /// singular, its least-squares solution of least norm.
 enum Solver {
     Lu(crate::dense::Lu),
-    LeastSquares(nalgebra::linalg::SVD<f64, nalgebra::Dyn, nalgebra::Dyn>, f64),
+    LeastSquares(
+        nalgebra::linalg::SVD<f64, nalgebra::Dyn, nalgebra::Dyn>,
+        f64,
+    ),
 }
 
 impl Solver {

@@ -35,7 +35,10 @@ fn array<'py>(
 }
 
 /// A float64 array.
-pub fn floats<'py>(py: Python<'py>, v: impl IntoIterator<Item = f64>) -> PyResult<Bound<'py, PyAny>> {
+pub fn floats<'py>(
+    py: Python<'py>,
+    v: impl IntoIterator<Item = f64>,
+) -> PyResult<Bound<'py, PyAny>> {
     let bytes: Vec<u8> = v.into_iter().flat_map(f64::to_ne_bytes).collect();
     array(py, &bytes, "f8", None)
 }
@@ -164,7 +167,10 @@ pub fn branch<'py>(py: Python<'py>, b: &BranchJson) -> PyResult<Bound<'py, PyDic
         .map(|p| p.peak.0.iter().map(|(n, _)| n).collect())
         .unwrap_or_default();
     for (key, of) in [
-        ("peak", (|p: &PointJson| &p.peak) as fn(&PointJson) -> &Named<Num>),
+        (
+            "peak",
+            (|p: &PointJson| &p.peak) as fn(&PointJson) -> &Named<Num>,
+        ),
         ("amplitude", |p: &PointJson| &p.amplitude),
     ] {
         let per = PyDict::new(py);

@@ -94,10 +94,7 @@ impl Control {
     }
 
     fn interrupted(&self) -> bool {
-        self.interrupt
-            .lock()
-            .map(|s| s.is_some())
-            .unwrap_or(true)
+        self.interrupt.lock().map(|s| s.is_some()).unwrap_or(true)
     }
 }
 

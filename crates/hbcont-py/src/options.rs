@@ -78,7 +78,9 @@ impl<'py> Keywords<'py> {
         let Some(v) = self.take(key)? else {
             return Ok(None);
         };
-        if v.is_instance_of::<PyBool>() || !(v.is_instance_of::<PyInt>() || v.hasattr("__index__")?) {
+        if v.is_instance_of::<PyBool>()
+            || !(v.is_instance_of::<PyInt>() || v.hasattr("__index__")?)
+        {
             return Err(self.type_error(key, "an integer", &v));
         }
         let i: i128 = v
@@ -193,7 +195,11 @@ pub fn branches(mut k: Keywords<'_>) -> PyResult<BranchesRequest> {
 
 /// `chart`'s keywords as a request.
 pub fn chart(mut k: Keywords<'_>) -> PyResult<ChartRequest> {
-    let (param, min, max) = (k.text("param")?, k.float("param_min")?, k.float("param_max")?);
+    let (param, min, max) = (
+        k.text("param")?,
+        k.float("param_min")?,
+        k.float("param_max")?,
+    );
     let (Some(param), Some(min), Some(max)) = (param, min, max) else {
         return Err(PyTypeError::new_err(
             "chart() needs `param` (a JSON pointer), `param_min` and `param_max`",

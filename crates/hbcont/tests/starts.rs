@@ -28,7 +28,11 @@ fn a_branch_starts_from_the_time_domain_where_newton_fails() {
     let p1 = &c.diagram.branches[0].branch;
     let (first, last) = (p1.points.first().unwrap(), p1.points.last().unwrap());
     assert_eq!(first.parameter(), 0.0);
-    assert!((last.parameter() - 1.0).abs() < 1e-9, "{}", last.parameter());
+    assert!(
+        (last.parameter() - 1.0).abs() < 1e-9,
+        "{}",
+        last.parameter()
+    );
     // Newton from rest at the model's own stiffness 0.5: the branch passes its orbit.
     let solved = solve(&SolveRequest::new(1.0).plan(loaded.model.clone()).unwrap()).unwrap();
     let peak = solved.orbit.peak(0);

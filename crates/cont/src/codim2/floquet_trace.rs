@@ -265,7 +265,8 @@ fn angle(m: &nalgebra::Complex<f64>) -> f64 {
 
 /// The critical multipliers of a Floquet curve's point (every one has them).
 fn critical_of(p: &CurvePoint) -> Critical {
-    p.critical.expect("a Floquet curve's point has its critical multipliers")
+    p.critical
+        .expect("a Floquet curve's point has its critical multipliers")
 }
 
 impl<S: System + Clone> Traceable for FloquetCurve<S> {
@@ -429,7 +430,11 @@ impl<S: System + Clone> Traceable for FloquetCurve<S> {
     fn lost(c: &Continuation<Self>, half: &mut HalfCurve) -> CurveEnd {
         if c.problem().condition == FloquetCondition::NeimarkSacker {
             let lp = half.points.last().expect("a point");
-            let order = if critical_of(lp).multiplier.re > 0.0 { 1 } else { 2 };
+            let order = if critical_of(lp).multiplier.re > 0.0 {
+                1
+            } else {
+                2
+            };
             half.resonances.push(Resonance::at_end(order, lp));
         }
         CurveEnd::Failed("the critical multiplier left its kind".into())
@@ -464,7 +469,9 @@ impl<S: System + Clone> Traceable for FloquetCurve<S> {
         let scales = (settings.u_scale, settings.lambda_scale);
         let radius = c.problem().kink_radius(lp.parameter, scales);
         let Some((way_in, outside)) = way_in(&half.points, radius, scales) else {
-            return Err(failed("the curve is shorter than the circle round the kink"));
+            return Err(failed(
+                "the curve is shorter than the circle round the kink",
+            ));
         };
         let incoming = (-way_in.cos(), -way_in.sin());
         let (w, p) = across_kink(
@@ -485,7 +492,8 @@ impl<S: System + Clone> Traceable for FloquetCurve<S> {
             (q.lambda - lp.parameter) / scales.1,
         );
         c.orient(&[out.0, out.1]);
-        let fp = Self::curve_point(c, &q).ok_or_else(|| failed("the test function failed beyond it"))?;
+        let fp =
+            Self::curve_point(c, &q).ok_or_else(|| failed("the test function failed beyond it"))?;
         c.problem_mut()
             .anchor_at(fp.omega, fp.parameter, &fp.u)
             .map_err(|e2| failed(&e2.to_string()))?;

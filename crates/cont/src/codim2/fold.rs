@@ -592,8 +592,8 @@ impl<S: System + Clone> Traceable for CurveProblem<S> {
         fp: &mut CurvePoint,
         p_tolerance: f64,
     ) -> StepEvents {
-        let halving = odd_of(c.problem())
-            .and_then(|odd| period_halving(&half.points, fp, &odd, p_tolerance));
+        let halving =
+            odd_of(c.problem()).and_then(|odd| period_halving(&half.points, fp, &odd, p_tolerance));
         let Some(h) = halving else {
             return StepEvents::Continue;
         };

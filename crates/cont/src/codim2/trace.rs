@@ -226,9 +226,8 @@ pub fn trace<C: Traceable>(
                         continue;
                     }
                     let located = c.locate::<ContError>(&last, &q, ga, gb, p_tolerance, |c, x| {
-                        let xp = C::curve_point(c, x).ok_or(ContError::Singular {
-                            lambda: x.lambda,
-                        })?;
+                        let xp =
+                            C::curve_point(c, x).ok_or(ContError::Singular { lambda: x.lambda })?;
                         Ok(tested(&mut test, &xp).get(i).copied().unwrap_or(f64::NAN))
                     });
                     if let Ok((at, _, ok)) = located {
@@ -274,8 +273,7 @@ pub fn trace<C: Traceable>(
             }
             Ok(StepOutcome::Done(reason)) => break curve_end(reason).unwrap_or(CurveEnd::MaxSteps),
             Err(e) => {
-                if let Err(end) = C::recover(&mut c, &mut half, &mut last, e, &settings, progress)
-                {
+                if let Err(end) = C::recover(&mut c, &mut half, &mut last, e, &settings, progress) {
                     break end;
                 }
             }

@@ -18,8 +18,8 @@
 
 use serde::Deserialize;
 
-use crate::FastPaths;
 use crate::models::elements::{ball_compressions, bearing_piece, bearing_sums};
+use crate::FastPaths;
 use crate::{check_positive, HbError, PieceNodes, System};
 
 /// Bearing parameters (SI units), as read from a JSON configuration.
@@ -261,9 +261,11 @@ impl System for Bearing {
     }
     fn fast_paths(&self) -> Option<&dyn FastPaths> {
         Some(self)
-    }}
+    }
+}
 
-impl FastPaths for Bearing {    fn force_at(&self, _phi: f64, sin_cos: (f64, f64), q: &[f64], _qd: &[f64], f: &mut [f64]) {
+impl FastPaths for Bearing {
+    fn force_at(&self, _phi: f64, sin_cos: (f64, f64), q: &[f64], _qd: &[f64], f: &mut [f64]) {
         let (fx, fy, ..) = self.sums::<false>(sin_cos, q);
         f[0] = fx;
         f[1] = fy;

@@ -735,9 +735,11 @@ impl System for Model {
     }
     fn fast_paths(&self) -> Option<&dyn FastPaths> {
         Some(self)
-    }}
+    }
+}
 
-impl FastPaths for Model {    /// Every element off: each ball of a bearing out of contact, each contact open, a dead
+impl FastPaths for Model {
+    /// Every element off: each ball of a bearing out of contact, each contact open, a dead
     /// zone inside its gap (elements without switching functions are never off).
     fn vanishes_on(&self, positive: &[bool]) -> bool {
         let mut at = 0;

@@ -246,4 +246,3 @@ pub fn write_outputs(
     written.and(plotted)?;
     staging.commit()
 }
-

@@ -146,7 +146,12 @@ pub fn run(args: &SolveArgs) -> Result<()> {
             println!("  {:+.10} {:+.10}i   |mu| = {:.10}", m.re, m.im, m.norm());
         } else {
             // Strongly damped over a long period: the digits are in the exponent.
-            println!("  {:+.10e} {:+.10e}i   |mu| = {:.10e}", m.re, m.im, m.norm());
+            println!(
+                "  {:+.10e} {:+.10e}i   |mu| = {:.10e}",
+                m.re,
+                m.im,
+                m.norm()
+            );
         }
     }
     if args.cage_multipliers {

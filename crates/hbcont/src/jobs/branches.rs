@@ -308,9 +308,11 @@ impl BranchesRequest {
         parameter(&loaded, self.param.as_deref(), range)?;
         let given = self.harmonics.map(|h| hb_core::Discretisation {
             harmonics: h,
-            samples: self
-                .samples
-                .unwrap_or_else(|| (8 * h).next_power_of_two().max(preset.discretisation(1).samples)),
+            samples: self.samples.unwrap_or_else(|| {
+                (8 * h)
+                    .next_power_of_two()
+                    .max(preset.discretisation(1).samples)
+            }),
             ..preset.discretisation(1)
         });
         if let Some(d) = given {

@@ -3,8 +3,8 @@
 //! `plot`.
 
 pub mod branches;
-pub mod checks;
 pub mod chart;
+pub mod checks;
 pub mod model;
 pub mod simulate;
 pub mod solve;

@@ -1,7 +1,7 @@
 //! Time-domain jobs: one speed, and the sweep up and down: typed results, no files.
 
-use crate::error::{bail, Context, Result};
 use super::checks::{check_count, check_omega, check_range};
+use crate::error::{bail, Context, Result};
 use hb_core::models::Model;
 use hb_core::System;
 use sim::{amplitude_spectrum, classify_motion, Classified, Motion, Poincare, Simulator, Until};

@@ -1,10 +1,8 @@
 //! One periodic orbit at one Omega: typed results, no files.
 
-use crate::error::{bail, Context, Result};
 use super::checks::{check_count, check_omega};
-use cont::branches::{
-    orbits_at, BranchProblem, BranchSettings, HbProblem, OrbitOnBranch,
-};
+use crate::error::{bail, Context, Result};
+use cont::branches::{orbits_at, BranchProblem, BranchSettings, HbProblem, OrbitOnBranch};
 use cont::discretisation::DiscretisationChoice;
 use cont::large::LargeProblem;
 use cont::stability::{StabilityReport, StabilitySettings};
@@ -305,7 +303,8 @@ fn solve_on<P: BranchProblem>(
     let (mut problem, u, report, coexisting) = if req.request.period == 1 {
         (problem, u1, report1, (1, 0))
     } else {
-        let (p2, o, coexisting) = period_two(&problem, cold, &req.model, omega, disc2, req.request.preset)?;
+        let (p2, o, coexisting) =
+            period_two(&problem, cold, &req.model, omega, disc2, req.request.preset)?;
         (p2, o.u, o.report, coexisting)
     };
     let orbit = problem.orbit(&u, omega)?;

@@ -124,4 +124,3 @@ pub fn chart_json(c: &Chart) -> ChartJson {
             .collect(),
     }
 }
-

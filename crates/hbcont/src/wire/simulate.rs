@@ -1,6 +1,8 @@
 //! The documents of the time domain: `hbcont.simulation` and `hbcont.sweep`.
 
-use super::{nums, Named, Num, PoincareJson, SimulationJson, SweepJson, SweepPoint, SCHEMA_VERSION};
+use super::{
+    nums, Named, Num, PoincareJson, SimulationJson, SweepJson, SweepPoint, SCHEMA_VERSION,
+};
 use crate::jobs::simulate::{Simulation, Sweep, SweepBoth};
 
 impl From<&Simulation> for SimulationJson {

@@ -92,7 +92,9 @@ fn element_number<'a>(e: &'a mut ElementSpec, t: &[&str]) -> Option<&'a mut f64>
         },
         (E::LinearSpring(s), ["stiffness"]) => Some(&mut s.stiffness),
         (E::LinearSpring(s), ["direction", d]) => map_number(&mut s.direction, d),
-        (E::LinearSpring(s), ["modulation", rest @ ..]) => modulation_number(&mut s.modulation, rest),
+        (E::LinearSpring(s), ["modulation", rest @ ..]) => {
+            modulation_number(&mut s.modulation, rest)
+        }
         (E::UnilateralSpring(s), ["gap"]) => Some(&mut s.gap),
         (E::UnilateralSpring(s), ["stiffness"]) => Some(&mut s.stiffness),
         (E::UnilateralSpring(s), ["direction", d]) => map_number(&mut s.direction, d),
@@ -168,8 +170,10 @@ impl Lens {
     /// # Errors
     /// A file the reader refuses.
     pub fn new(value: &Value, pointer: &str) -> Result<Option<Self>, HbError> {
-        let (Some(tokens), Some(v)) = (tokens(pointer), value.pointer(pointer).and_then(Value::as_f64))
-        else {
+        let (Some(tokens), Some(v)) = (
+            tokens(pointer),
+            value.pointer(pointer).and_then(Value::as_f64),
+        ) else {
             return Ok(None);
         };
         let source = if super::is_bearing_file(value) {

@@ -308,7 +308,9 @@ impl Tracer<'_> {
         let conv = |p: &cont::codim2::CurvePoint| Point {
             omega: p.omega,
             parameter: p.parameter,
-            multiplier: p.critical.map_or(Complex::new(f64::NAN, f64::NAN), |c| c.multiplier),
+            multiplier: p
+                .critical
+                .map_or(Complex::new(f64::NAN, f64::NAN), |c| c.multiplier),
         };
         let points: Vec<Point> = joined(&down.points, &up.points, true)
             .iter()
