@@ -87,7 +87,6 @@ pub fn run(args: &SolveArgs) -> Result<()> {
     } = &solved;
     let (disc, period) = (*disc, *period);
     let (count, stable) = (*count, *stable);
-    let point = &PointJson::from(&solved);
     if count > 1 {
         eprintln!(
             "note: {count} period-{} orbits coexist at Omega = {} rad/s; reporting {} one",
@@ -139,7 +138,8 @@ pub fn run(args: &SolveArgs) -> Result<()> {
     }
     println!(
         "Floquet multipliers over {} ball passage(s) ({}):",
-        period, point.floquet.method
+        period,
+        PointJson::from(&solved).floquet.method
     );
     for m in &stab.multipliers.values {
         if m.norm() >= 1e-4 {

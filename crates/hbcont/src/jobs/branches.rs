@@ -306,28 +306,19 @@ impl BranchesRequest {
         let range = self.range(&loaded.model)?;
         // The parameter's pointer and the model at the range's ends, checked before any work.
         parameter(&loaded, self.param.as_deref(), range)?;
+        let base = preset.discretisation(1);
         let given = self.harmonics.map(|h| hb_core::Discretisation {
             harmonics: h,
-            samples: self.samples.unwrap_or_else(|| {
-                (8 * h)
-                    .next_power_of_two()
-                    .max(preset.discretisation(1).samples)
-            }),
-            ..preset.discretisation(1)
+            samples: self
+                .samples
+                .unwrap_or_else(|| (8 * h).next_power_of_two().max(base.samples)),
+            ..base
         });
         if let Some(d) = given {
             // The largest systems of the job: the highest period's balance and its error
             // estimate (samples doubled), before anything is allocated.
             let nu = self.max_period as f64;
-            let size = |h: f64, n: f64| {
-                hb_core::balance::memory_estimate(
-                    ndof,
-                    hb_core::Discretisation::sampled(
-                        h.min(usize::MAX as f64) as usize,
-                        n.min(usize::MAX as f64) as usize,
-                    ),
-                )
-            };
+            let size = |h, n| super::checks::dense_balance_bytes(ndof, h, n);
             let (h, n) = (d.harmonics as f64, d.samples as f64);
             if ndof <= large {
                 crate::memory::check_fits(
@@ -519,14 +510,10 @@ pub fn compute(plan: Plan, progress: &mut dyn FnMut(&str, f64)) -> Result<Comput
         let hb1 = HarmonicBalance::new(model.clone(), 1, choice.period1())?;
         let cold = hb1.system().cold_start(hb1.layout());
         let problem = HbProblem::new(hb1, param.clone());
-        let rescue = TimeDomain {
-            model: &model,
-            omega: omega_start,
-        };
         let (d, settings) = diagram_of(
             problem,
             &cold,
-            Some(&rescue),
+            Some((&model, omega_start)),
             range,
             preset,
             &choice,
@@ -595,19 +582,13 @@ pub fn branches(
     compute(req.plan(loaded)?, progress)
 }
 
-/// The model whose motion in the time domain gives a start where Newton fails.
-struct TimeDomain<'a> {
-    model: &'a hb_core::models::Model,
-    omega: f64,
-}
-
 /// The diagram of `problem` over `range` from the cold start `cold`: the first orbit (robust
 /// start), the settings with the scales of that orbit, the branches.
 #[allow(clippy::too_many_arguments)]
 fn diagram_of<P: BranchProblem>(
     mut problem: P,
     cold: &[f64],
-    rescue: Option<&TimeDomain<'_>>,
+    rescue: Option<(&hb_core::models::Model, f64)>,
     range: Range,
     preset: Preset,
     choice: &DiscretisationChoice,
@@ -620,7 +601,7 @@ fn diagram_of<P: BranchProblem>(
         cold,
         range.min,
         &BranchSettings::new(lo, hi),
-        rescue.map(|td| (td.model, td.omega)),
+        rescue,
     )
     .with_context(|| format!("period-1 orbit at the start, parameter = {}", range.min))?;
     let mut settings = BranchSettings::new(lo, hi).scales_for(&u0, problem.layout());

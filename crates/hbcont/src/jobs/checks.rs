@@ -141,6 +141,18 @@ pub fn large_refinements(
     }
 }
 
+/// Bytes of the dense balance of `ndof` dofs with `harmonics` and `samples` (as numbers, so
+/// that an absurd request saturates instead of overflowing before the check).
+pub fn dense_balance_bytes(ndof: usize, harmonics: f64, samples: f64) -> f64 {
+    hb_core::balance::memory_estimate(
+        ndof,
+        hb_core::Discretisation::sampled(
+            harmonics.min(usize::MAX as f64) as usize,
+            samples.min(usize::MAX as f64) as usize,
+        ),
+    )
+}
+
 /// Bytes of the condensed balance with twice the harmonics and samples of `disc` (the error
 /// estimates' and error bars' refined systems), without its integration.
 pub fn refined_condensed(model: &Model, disc: hb_core::Discretisation) -> f64 {

@@ -109,15 +109,7 @@ impl SolveRequest {
             // The largest systems of the job: the period-`nu` balance and its error estimate
             // (samples doubled), plus period 1 when `nu` = 2.
             let (h, n, nu) = (h as f64, n as f64, self.period as f64);
-            let size = |h: f64, n: f64| {
-                hb_core::balance::memory_estimate(
-                    ndof,
-                    Discretisation::sampled(
-                        h.min(usize::MAX as f64) as usize,
-                        n.min(usize::MAX as f64) as usize,
-                    ),
-                )
-            };
+            let size = |h, n| super::checks::dense_balance_bytes(ndof, h, n);
             let need = size(nu * h, 2.0 * nu * n) + size(nu * h, nu * n) + size(h, n);
             crate::memory::check_fits(
                 &format!(

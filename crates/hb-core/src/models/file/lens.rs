@@ -37,7 +37,7 @@ fn tokens(pointer: &str) -> Option<Vec<String>> {
     )
 }
 
-fn index<T>(v: &mut [T], t: &str) -> Option<usize> {
+fn index<T>(v: &[T], t: &str) -> Option<usize> {
     let i: usize = t.parse().ok()?;
     (i < v.len() && t == i.to_string()).then_some(i)
 }
