@@ -483,16 +483,12 @@ fn solve_with_the_event_driven_aft() {
     );
 }
 
-/// A diagram says where its stability changes with no special point to explain it: with the
-/// event-driven AFT the period-2 branch's leading multiplier crosses +1 between two consecutive
-/// points next to pd-1 with no special point located between them, and diagram.json's notes
-/// name that interval; the branch file's multipliers at its ends lie on both sides of the unit
-/// circle. The first of the two points is 2.4e-4 rad/s from pd-1, whose error bar is 1e-4
-/// rad/s: its odd harmonics are smaller than their error (relative error 0.67), and with twice
-/// the harmonics its leading multiplier moves outside the circle (0.9999983 to 1.0000056), so
-/// the note says the change lies within the discretisation error.
+/// A count of multipliers outside the unit circle that changes next to a multiplier on the
+/// circle is no unexplained change: with the event-driven AFT the period-2 branch starts at
+/// pd-1 with its leading multiplier +1 (the parent's -1, squared), 0.9999983 at its first
+/// point and outside the circle beyond it; the diagram has no note about it.
 #[test]
-fn unexplained_stability_changes_are_noted() {
+fn a_switched_branch_s_first_multiplier_on_the_circle_is_explained() {
     let dir = std::env::temp_dir().join(format!("hbcont-note-{}", std::process::id()));
     let o = xtask(&[
         "branches",
@@ -508,37 +504,76 @@ fn unexplained_stability_changes_are_noted() {
     };
     let d = read("diagram.json");
     assert_eq!(d["settings"]["aft"], "events");
-    let notes: Vec<String> = d["notes"]
+    assert_eq!(d["notes"].as_array().unwrap().len(), 0, "{}", d["notes"]);
+    let b = read("p2-a.json");
+    let leading = |i: usize| -> f64 {
+        let m = &b["points"][i]["multipliers"][0];
+        m["re"].as_f64().unwrap().hypot(m["im"].as_f64().unwrap())
+    };
+    assert!((leading(0) - 1.0).abs() < 1e-5, "{}", leading(0));
+    assert!(leading(2) > 1.0 + 1e-5, "{}", leading(2));
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+/// A step the multipliers' step control cannot resolve is named in the notes: on the undamped
+/// Mathieu-Duffing oscillator's period-2 branch p2-a the pair of multipliers comes within 2e-5
+/// of -1 near Omega = 1.6144 and turns back (a tangency of the PD test function, or a tongue
+/// narrower than 12 halvings of the step resolve); the note names the step, no wider than 1e-4,
+/// and its ends' multipliers lie within 1e-4 of -1.
+#[test]
+fn an_unresolved_step_is_noted() {
+    let tmp = tempfile::tempdir().unwrap();
+    let model = tmp.path().join("mathieu.json");
+    std::fs::write(
+        &model,
+        r#"{ "schema": "hbcont.model", "schema_version": 1, "dofs": ["x"],
+  "mass": { "dense": [[1.0]] }, "damping": { "dense": [[0.0]] },
+  "stiffness": { "dense": [[0.0]] },
+  "elements": [
+    { "type": "linear_spring", "direction": { "x": 1.0 }, "stiffness": 1.0,
+      "modulation": [ { "k": 1, "cos": 0.4 } ] },
+    { "type": "cubic_spring", "direction": { "x": 1.0 }, "stiffness": 0.1 } ],
+  "omega": { "min": 0.45, "max": 2.6 } }"#,
+    )
+    .unwrap();
+    let dir = tmp.path().join("out");
+    let o = xtask(&[
+        "branches",
+        "--model",
+        model.to_str().unwrap(),
+        "--no-plots",
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let read = |f: &str| -> serde_json::Value {
+        serde_json::from_slice(&std::fs::read(dir.join(f)).unwrap()).unwrap()
+    };
+    let d = read("diagram.json");
+    let notes: Vec<&str> = d["notes"]
         .as_array()
         .unwrap()
         .iter()
-        .map(|n| n.as_str().unwrap().to_string())
+        .map(|n| n.as_str().unwrap())
         .collect();
     let note = notes
         .iter()
-        .find(|n| n.starts_with("p2-a: the number of multipliers outside"))
+        .find(|n| n.starts_with("p2-a: 1 step(s) where a special point may hide"))
         .unwrap_or_else(|| panic!("{notes:?}"));
-    assert!(note.contains("(within the discretisation error"), "{note}");
-    let pd1 = d["special_points"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .find(|s| s["id"] == "pd-1")
-        .unwrap();
-    let bar = pd1["parameter_error"].as_f64().unwrap();
-    assert!(bar > 5e-5 && bar < 2e-4, "{bar}");
+    assert!(note.contains("after 12 halvings"), "{note}");
     let between: Vec<f64> = note
         .split("parameter = ")
         .nth(1)
         .unwrap()
-        .split(" (")
+        .split(": ")
         .next()
         .unwrap()
         .split(" and ")
         .map(|v| v.parse().unwrap())
         .collect();
+    assert!((between[1] - between[0]).abs() < 1e-4, "{between:?}");
     let b = read("p2-a.json");
-    let leading = |w: f64| -> f64 {
+    for w in between {
         let p = b["points"]
             .as_array()
             .unwrap()
@@ -546,15 +581,7 @@ fn unexplained_stability_changes_are_noted() {
             .find(|p| p["omega"].as_f64().unwrap() == w)
             .expect("a branch point at the noted parameter");
         let m = &p["multipliers"][0];
-        m["re"].as_f64().unwrap().hypot(m["im"].as_f64().unwrap())
-    };
-    let (a, z) = (leading(between[0]), leading(between[1]));
-    assert!((a - 1.0) * (z - 1.0) < 0.0, "{a} and {z}");
-    let specials = d["special_points"].as_array().unwrap();
-    let (lo, hi) = (between[0].min(between[1]), between[0].max(between[1]));
-    assert!(specials.iter().all(|s| {
-        let w = s["omega"].as_f64().unwrap();
-        w < lo || w > hi
-    }));
-    std::fs::remove_dir_all(&dir).ok();
+        let mu = (m["re"].as_f64().unwrap() + 1.0).hypot(m["im"].as_f64().unwrap());
+        assert!(mu < 1e-4, "|mu + 1| = {mu} at {w}");
+    }
 }

@@ -106,6 +106,7 @@ impl LeadingMultipliers {
             accurate_steps: Some(self.steps.2),
             hsu_steps: None,
             converged: self.converged,
+            rotations: Vec::new(),
         }
     }
 }

@@ -119,6 +119,12 @@ pub struct StabilityReport {
     /// were not computed (Hsu alone has no estimate of its own). Special points are located
     /// only between points with converged multipliers.
     pub converged: bool,
+    /// The multipliers' angles unwrapped, ascending: `Im(lambda) T` for the exponents
+    /// `lambda` (upper half-plane) of the period-averaged `A(t)` whose multipliers
+    /// `exp(lambda T)` lie near the unit circle (`|Re(lambda)| T <= ln 20`). A multiplier's own
+    /// angle is known only modulo `2 pi`; these say how far the angles turn between two points,
+    /// for the branches' step control. Empty on the large-model path.
+    pub rotations: Vec<f64>,
 }
 
 impl StabilitySettings {
@@ -245,6 +251,29 @@ impl<'a, S: System> Linearised<'a, S> {
         hb_core::events::switching_roots(count, period, scan, scale, &table, eval)
     }
 
+    /// [`StabilityReport::rotations`]: `A(t)` averaged over `2 max(H, 8)` equally spaced times
+    /// of the period (the averaged system's exponents approximate the Floquet exponents up to
+    /// their imaginary part's multiple of `2 pi / T`, which is what the multipliers lose).
+    fn rotations<const D: usize>(&self) -> Vec<f64> {
+        let period = self.orbit.duration();
+        let samples = 2 * self.orbit.layout.harmonics.max(8);
+        let mut a = self.a_matrix::<D>();
+        let mut mean = SMatrix::<f64, D, D>::zeros();
+        for i in 0..samples {
+            mean += a(period * i as f64 / samples as f64);
+        }
+        mean /= samples as f64;
+        let near = 20.0_f64.ln();
+        let mut out: Vec<f64> = DMatrix::from_column_slice(D, D, mean.as_slice())
+            .complex_eigenvalues()
+            .iter()
+            .filter(|l| l.im > 0.0 && l.is_finite() && (l.re * period).abs() <= near)
+            .map(|l| l.im * period)
+            .collect();
+        out.sort_by(f64::total_cmp);
+        out
+    }
+
     fn hsu_steps(&self, settings: &StabilitySettings) -> usize {
         let cages = self.orbit.period as f64 * self.system.phase_period() / std::f64::consts::TAU;
         ((settings.hsu_steps_per_cage_period as f64 * cages).round() as usize).max(1)
@@ -327,6 +356,7 @@ impl<'a, S: System> Linearised<'a, S> {
             accurate_steps: acc.as_ref().map(|a| a.steps),
             hsu_steps: hsu.as_ref().map(|_| hsu_steps),
             converged,
+            rotations: self.rotations::<D>(),
         })
     }
 }

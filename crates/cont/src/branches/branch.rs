@@ -168,6 +168,22 @@ pub struct Branch {
     pub specials: Vec<SpecialPoint>,
     /// How it ended.
     pub end: BranchEnd,
+    /// Steps the multipliers' step control could not resolve within its limits
+    /// ([`super::MultiplierSteps`]).
+    pub unresolved: Vec<Unresolved>,
+}
+
+/// A step of a branch that the multipliers' step control left unresolved: between the
+/// parameters `from` and `to`, with the reason it would have been cut again.
+#[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
+pub struct Unresolved {
+    /// The parameter at the step's first point.
+    pub from: f64,
+    /// The parameter at its second.
+    pub to: f64,
+    /// Why it is unresolved.
+    pub reason: String,
 }
 
 /// Settings of branch computations.
@@ -190,6 +206,8 @@ pub struct BranchSettings {
     /// refined discretisation, [`hb_core::newton::refined`]) and every located fold, PD and NS
     /// point its error bar ([`SpecialPoint::error`]).
     pub error_estimates: bool,
+    /// The step control on the multipliers, after the continuation: [`super::MultiplierSteps`].
+    pub multiplier_steps: super::MultiplierSteps,
 }
 
 impl BranchSettings {
@@ -220,6 +238,7 @@ impl BranchSettings {
             switch_amplitude: 0.02,
             cross_check_every_point: false,
             error_estimates: true,
+            multiplier_steps: super::MultiplierSteps::default(),
         }
     }
 

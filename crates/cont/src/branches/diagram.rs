@@ -5,6 +5,7 @@ use hb_core::newton::{NewtonReport, NewtonSettings};
 use hb_core::Discretisation;
 
 use super::follower::hidden_period_doublings;
+use super::test_functions::{on_circle, outside};
 use super::{
     follow, odd_fraction, solve_with_fallback, switch_period_doubling, Branch, BranchEnd,
     BranchPoint, BranchProblem, BranchSettings, SpecialKind, SpecialPoint, Timings,
@@ -423,6 +424,18 @@ pub fn diagram<P: BranchProblem>(
             ));
         }
     }
+    for b in &out.branches {
+        if let Some(u) = b.branch.unresolved.first() {
+            out.notes.push(format!(
+                "{}: {} step(s) where a special point may hide, left unresolved by the multipliers' step control, first between parameter = {} and {}: {}",
+                b.id,
+                b.branch.unresolved.len(),
+                u.from,
+                u.to,
+                u.reason
+            ));
+        }
+    }
     let mut notes = Vec::new();
     for b in &out.branches {
         let (mut missed, mut resolved) = (Vec::new(), Vec::new());
@@ -470,11 +483,6 @@ pub fn diagram<P: BranchProblem>(
 /// resolved by the discretisation (nor, then, its stability).
 const UNRESOLVED_FIRST_HARMONIC: f64 = 0.1;
 
-/// How many multipliers lie outside the unit circle by more than 1e-6.
-fn outside(m: &floquet::Multipliers) -> usize {
-    m.values.iter().filter(|m| m.norm() > 1.0 + 1e-6).count()
-}
-
 /// Whether the change in the number of multipliers outside the unit circle between the
 /// consecutive points `a` and `b` of a branch of `problem` lies within the discretisation
 /// error: the first harmonic of one of the points is uncertain by more than
@@ -516,6 +524,7 @@ fn within_discretisation_error<P: BranchProblem>(
 /// located between them: the index of the first of the two.
 fn unexplained_stability_changes(branch: &super::Branch) -> Vec<usize> {
     let outside = |p: &super::BranchPoint| outside(&p.stability.multipliers);
+    let on_circle = |p: &super::BranchPoint| on_circle(&p.stability.multipliers);
     branch
         .points
         .windows(2)
@@ -523,6 +532,8 @@ fn unexplained_stability_changes(branch: &super::Branch) -> Vec<usize> {
         .filter(|(i, w)| {
             w[0].stability.converged
                 && w[1].stability.converged
+                && !on_circle(&w[0])
+                && !on_circle(&w[1])
                 && outside(&w[0]) != outside(&w[1])
                 && !branch.specials.iter().any(|s| s.after == *i)
         })

@@ -1,7 +1,7 @@
 //! The branch follower: continuation step by step, every point analysed (multipliers, error
 //! estimate), special points detected and located, the branch's end decided.
 
-use super::test_functions::{critical, multiplier_tests, off_circle, tests_of, Tests};
+use super::test_functions::{critical, multiplier_tests, tests_of, unit_product_gap, Tests};
 use super::{
     odd_fraction, odd_indices, Branch, BranchEnd, BranchPoint, BranchProblem, BranchSettings,
     SpecialKind, SpecialPoint, Timings,
@@ -80,6 +80,33 @@ fn analysed<P: BranchProblem>(
         stability,
         error,
     })
+}
+
+/// `|tau_lambda|` (the unit tangent's parameter component, scaled) at or below which its sign
+/// is rounding.
+const FOLD_NOISE: f64 = 1e-10;
+
+/// The multipliers of the orbit at the point `p` of the continuation `c` (without the
+/// cross-check).
+fn multipliers_at<P: BranchProblem>(
+    c: &mut Continuation<P>,
+    p: &Point,
+    stab: &StabilitySettings,
+) -> Result<floquet::Multipliers, ContError> {
+    let orbit = c.problem_mut().orbit(&p.u, p.lambda)?;
+    let settings = StabilitySettings {
+        cross_check: false,
+        ..*stab
+    };
+    Ok(c.problem().stability(&p.u, &orbit, &settings)?.multipliers)
+}
+
+/// `Re prod (mu - 1)`: changes sign where a real multiplier crosses +1.
+fn plus_one_test(m: &floquet::Multipliers) -> f64 {
+    m.values
+        .iter()
+        .fold(nalgebra::Complex::new(1.0, 0.0), |p, mu| p * (mu - 1.0))
+        .re
 }
 
 /// The error estimate of an analysed point `b` on `fine`; one that fails (a singular refined
@@ -299,16 +326,8 @@ impl<P: BranchProblem> Follower<'_, P> {
                         SpecialKind::Fold => p.tangent_lambda(),
                         SpecialKind::BranchPoint => p.det_sign,
                         _ => {
-                            let orbit = c.problem_mut().orbit(&p.u, p.lambda)?;
-                            let s = c.problem().stability(
-                                &p.u,
-                                &orbit,
-                                &StabilitySettings {
-                                    cross_check: false,
-                                    ..stab
-                                },
-                            )?;
-                            let (pd, ns) = multiplier_tests(&s.multipliers);
+                            let m = multipliers_at(c, p, &stab)?;
+                            let (pd, ns) = multiplier_tests(&m);
                             if kind == SpecialKind::PeriodDoubling {
                                 pd
                             } else {
@@ -340,6 +359,17 @@ impl<P: BranchProblem> Follower<'_, P> {
                 None
             }
         };
+        let error = if kind == SpecialKind::BranchPoint && self.settings.error_estimates {
+            self.branch_point_error(a, b, &at).or_else(|e| {
+                log::warn!(
+                    "no error bar for the branch point at {}: {e}",
+                    at.parameter()
+                );
+                Ok::<_, ContError>(None)
+            })?
+        } else {
+            error
+        };
         Ok(SpecialPoint {
             kind,
             omega: at.omega(),
@@ -353,6 +383,33 @@ impl<P: BranchProblem> Follower<'_, P> {
             at,
             test_value: value,
         })
+    }
+
+    /// The error bar of the branch point `at` located between `a` and `b` where the balance's
+    /// Jacobian is singular: its distance from the root of `Re prod (mu - 1)` of the accurate
+    /// multipliers (where a multiplier of the orbit itself is +1) when that test changes sign
+    /// between `a` and `b` too, the two being the same point up to the discretisation error;
+    /// none otherwise.
+    fn branch_point_error(
+        &mut self,
+        a: &BranchPoint,
+        b: &BranchPoint,
+        at: &BranchPoint,
+    ) -> Result<Option<f64>, ContError> {
+        let (fa, fb) = (
+            plus_one_test(&a.stability.multipliers),
+            plus_one_test(&b.stability.multipliers),
+        );
+        if !(a.stability.converged && b.stability.converged && fa * fb < 0.0) {
+            return Ok(None);
+        }
+        let stab = self.settings.stability;
+        let tol = self.settings.parameter_tolerance;
+        let (q, _, _) = self.cont.locate(&a.point, &b.point, fa, fb, tol, |c, p| {
+            Ok::<f64, ContError>(plus_one_test(&multipliers_at(c, p, &stab)?))
+        })?;
+        // The root of the multipliers is known to the location tolerance.
+        Ok(Some((q.lambda - at.parameter()).abs() + tol))
     }
 
     /// The system of the error bars ([`BranchProblem::refined_fully`]) and the problem.
@@ -511,8 +568,34 @@ impl<P: BranchProblem> Follower<'_, P> {
     ) -> Result<Vec<SpecialPoint>, ContError> {
         let (ta, tb) = (tests_of(a), tests_of(b));
         let mut found = Vec::new();
-        if ta.fold * tb.fold < 0.0 {
-            found.push(self.locate(SpecialKind::Fold, a, b, after)?);
+        // A branch that runs at constant parameter (the period-doubled orbits at a parametric
+        // resonance of a linear range, whose amplitude is free) has `tau_lambda` at rounding
+        // on one side or both: its sign changes there are no folds.
+        let turning = ta.fold.abs().min(tb.fold.abs()) > FOLD_NOISE;
+        if ta.fold * tb.fold < 0.0 && !turning {
+            log::debug!(
+                "tau_lambda changes sign between {} and {} at rounding ({:.1e}, {:.1e}): the branch runs at constant parameter, no fold",
+                a.parameter(),
+                b.parameter(),
+                ta.fold,
+                tb.fold
+            );
+        }
+        if ta.fold * tb.fold < 0.0 && turning {
+            let fold = self.locate(SpecialKind::Fold, a, b, after)?;
+            // A turn that moves the parameter by no more than rounding is the same: a branch
+            // at constant parameter whose tangent's small parameter component is noise.
+            let turn = (fold.parameter - a.parameter())
+                .abs()
+                .max((fold.parameter - b.parameter()).abs());
+            if turn > 1e-12 * fold.parameter.abs().max(1.0) {
+                found.push(fold);
+            } else {
+                log::debug!(
+                    "no fold at {}: the parameter turns by {turn:.1e} only (rounding)",
+                    fold.parameter
+                );
+            }
         }
         if ta.bp * tb.bp < 0.0 {
             found.push(self.locate(SpecialKind::BranchPoint, a, b, after)?);
@@ -530,15 +613,17 @@ impl<P: BranchProblem> Follower<'_, P> {
         if trusted && ta.pd * tb.pd < 0.0 {
             found.push(self.locate(SpecialKind::PeriodDoubling, a, b, after)?);
         }
-        // A conservative system (or any whose complex pairs stay on the unit circle) zeroes
-        // the bialternate product at every point, so its sign is rounding: an NS crossing needs
-        // a complex pair off the circle, beyond the acceptance tolerance, on at least one side.
+        // A conservative system zeroes the bialternate product at every point (its complex
+        // pairs stay on the unit circle, its real pairs are `mu, 1/mu`), so its sign is
+        // rounding: an NS crossing needs the pair nearest unit product off it, beyond the
+        // acceptance tolerance, on at least one side.
         let on_circle = |p: &BranchPoint| {
-            off_circle(&p.stability.multipliers) <= self.settings.stability.multiplier_tolerance
+            unit_product_gap(&p.stability.multipliers)
+                <= self.settings.stability.multiplier_tolerance
         };
         if trusted && ta.ns * tb.ns < 0.0 && on_circle(a) && on_circle(b) {
             log::debug!(
-                "the NS test function changes sign between {} and {} with every complex pair on the unit circle: no crossing",
+                "the NS test function changes sign between {} and {} with a pair of unit product on both sides: no crossing",
                 a.parameter(),
                 b.parameter()
             );
@@ -664,6 +749,11 @@ impl<P: BranchProblem> Follower<'_, P> {
                 (Role::Start | Role::Junction, Ok(b)) => points.push(b),
             }
         }
+        let unresolved = self.resolve_steps(&mut points, &mut pending);
+        // The new points' error estimates, on both cores.
+        if let Err(e) = self.estimate_all(&mut points) {
+            log::warn!("no error estimates for the points of the multipliers' step control: {e}");
+        }
         let (specials, end) = match self.detect_all(&pending, &points) {
             Ok(specials) => (specials, end),
             Err((i, specials, e)) => {
@@ -679,7 +769,121 @@ impl<P: BranchProblem> Follower<'_, P> {
             points,
             specials,
             end,
+            unresolved,
         })
+    }
+
+    /// The step control on the multipliers ([`super::resolve`]): the steps of `pending` that
+    /// are to be cut are halved, each new point analysed (on the two cores, by copies of the
+    /// continuation: the same numbers as one at a time) and inserted into `points` (and its
+    /// two halves into `pending`), until none is cut or a limit is reached; the steps still
+    /// cut are returned. A half that cannot be corrected or analysed leaves its step as it was,
+    /// returned with the reason.
+    fn resolve_steps(
+        &mut self,
+        points: &mut Vec<BranchPoint>,
+        pending: &mut Vec<usize>,
+    ) -> Vec<super::Unresolved> {
+        use rayon::prelude::*;
+        let bounds = self.settings.multiplier_steps;
+        let tolerance = self.settings.stability.multiplier_tolerance;
+        let t0 = std::time::Instant::now();
+        let mut budget = 2 * points.len() + 256;
+        // Per point, the step after it: whether it is a continuation step, still open to
+        // cuts, and how often it has been halved.
+        #[derive(Clone, Copy)]
+        struct Step {
+            open: bool,
+            halvings: u32,
+        }
+        let mut steps: Vec<Option<Step>> = vec![None; points.len()];
+        for &i in pending.iter() {
+            steps[i] = Some(Step {
+                open: true,
+                halvings: 0,
+            });
+        }
+        let mut out: Vec<super::Unresolved> = Vec::new();
+        let unresolved = |a: &BranchPoint, b: &BranchPoint, reason: String| super::Unresolved {
+            from: a.parameter(),
+            to: b.parameter(),
+            reason,
+        };
+        loop {
+            let cuts: Vec<(usize, super::resolve::Cut)> = (0..points.len().saturating_sub(1))
+                .filter(|&i| steps[i].is_some_and(|s| s.open))
+                .filter_map(|i| {
+                    let before = i.checked_sub(1).map(|j| &points[j]);
+                    let (a, b) = (&points[i], &points[i + 1]);
+                    let after = points.get(i + 2);
+                    super::resolve::cut(before, a, b, after, &bounds, tolerance).map(|c| (i, c))
+                })
+                .collect();
+            let (go, stop): (Vec<_>, Vec<_>) = cuts
+                .into_iter()
+                .partition(|&(i, _)| steps[i].is_some_and(|s| s.halvings < bounds.halvings));
+            let exhausted = go.len() > budget;
+            for &(i, c) in stop.iter().chain(if exhausted { &go[..] } else { &[] }) {
+                let reason = format!(
+                    "{} after {} halvings",
+                    c.describe(),
+                    steps[i].map_or(0, |s| s.halvings)
+                );
+                out.push(unresolved(&points[i], &points[i + 1], reason));
+                steps[i] = steps[i].map(|s| Step { open: false, ..s });
+            }
+            if go.is_empty() || exhausted {
+                break;
+            }
+            budget -= go.len();
+            let (settings, cont, fine) = (self.settings, &self.cont, &self.fine);
+            let halves: Vec<Result<BranchPoint, ContError>> = go
+                .par_iter()
+                .map(|&(i, _)| {
+                    let (a, b) = (&points[i], &points[i + 1]);
+                    let mut cont = cont.clone();
+                    let mut fine = fine.clone();
+                    let mut timings = Timings::default();
+                    let s = 0.5 * (b.point.arclength - a.point.arclength);
+                    let p = cont.point_at(&a.point, s)?;
+                    let problem = cont.problem_mut();
+                    analysed(problem, &mut fine, settings, &mut timings, p, false, false)
+                })
+                .collect();
+            // Inserted from the back, so that the indices in front stay valid.
+            for (&(i, c), half) in go.iter().zip(halves).rev() {
+                let step = steps[i].expect("a continuation step");
+                match half {
+                    Ok(h) => {
+                        log::debug!(
+                            "step {} .. {} halved: {}",
+                            points[i].parameter(),
+                            points[i + 1].parameter(),
+                            c.describe()
+                        );
+                        points.insert(i + 1, h);
+                        let half = Some(Step {
+                            open: true,
+                            halvings: step.halvings + 1,
+                        });
+                        steps[i] = half;
+                        steps.insert(i + 1, half);
+                    }
+                    Err(e) => {
+                        let reason = format!("{}; its middle point failed: {e}", c.describe());
+                        out.push(unresolved(&points[i], &points[i + 1], reason));
+                        steps[i] = Some(Step {
+                            open: false,
+                            ..step
+                        });
+                    }
+                }
+            }
+        }
+        *pending = (0..steps.len()).filter(|&i| steps[i].is_some()).collect();
+        self.timings.location += t0.elapsed();
+        out.sort_by(|x, y| x.from.total_cmp(&y.from));
+        out
     }
 
     /// The continuation from `a` until the branch ends, each point given to the analysis

@@ -41,14 +41,31 @@ pub(super) fn multiplier_tests(m: &Multipliers) -> (f64, f64) {
     (pd, ns.re)
 }
 
-/// How far the complex multiplier nearest the unit circle lies from it (`| |mu| - 1 |`);
-/// infinite when no multiplier is complex.
-pub(super) fn off_circle(m: &Multipliers) -> f64 {
-    m.values
-        .iter()
-        .filter(|v| v.im.abs() > 1e-6)
-        .map(|v| (v.norm() - 1.0).abs())
-        .fold(f64::INFINITY, f64::min)
+/// How many multipliers lie outside the unit circle by more than 1e-6.
+pub(super) fn outside(m: &Multipliers) -> usize {
+    m.values.iter().filter(|m| m.norm() > 1.0 + 1e-6).count()
+}
+
+/// Whether a multiplier lies within 1e-5 of the unit circle: the count [`outside`] is
+/// undecided there (a switched branch's first point, whose multiplier is the parent's -1
+/// squared).
+pub(super) fn on_circle(m: &Multipliers) -> bool {
+    m.values.iter().any(|m| (m.norm() - 1.0).abs() <= 1e-5)
+}
+
+/// How far the pair of multipliers whose product is nearest 1 lies from unit product
+/// (`min |1 - mu_i mu_j|`, the smallest factor of the bialternate product); infinite for
+/// fewer than two multipliers. A conjugate pair on the unit circle and a real pair `mu, 1/mu`
+/// (a conservative system's) both have it zero.
+pub(super) fn unit_product_gap(m: &Multipliers) -> f64 {
+    let v = &m.values;
+    let mut gap = f64::INFINITY;
+    for i in 0..v.len() {
+        for j in i + 1..v.len() {
+            gap = gap.min((1.0 - v[i] * v[j]).norm());
+        }
+    }
+    gap
 }
 
 impl Tests {
