@@ -112,18 +112,30 @@ impl Diagram {
     }
 }
 
-/// The first index of `b`'s points that lies on `a` (within `tol` of one of its segments, in
-/// the continuation's scaled coordinates): where a second period-1 piece reaches the first.
-fn joins(a: &Branch, b: &Branch, cont: &crate::engine::Settings, tol: f64) -> Option<usize> {
+/// The first index of `b`'s points that lies on `a`: where a second period-1 piece reaches
+/// the first. A point within `1e-3` of one of `a`'s chords (in the continuation's scaled
+/// coordinates) does; one within a quarter of the chord's length of it, at a parameter inside
+/// the chord's, does when `a`'s orbit corrected at its parameter from the chord is that point
+/// (within 1e-6): a chord of a long step departs from the curve by more than any fixed
+/// tolerance.
+fn joins<P: BranchProblem>(
+    a: &Branch,
+    b: &Branch,
+    problem: &P,
+    settings: &BranchSettings,
+) -> Option<usize> {
+    let cont = &settings.cont;
     let scale = |u: &[f64], l: f64| cont.scaled(u, l);
     let wa: Vec<Vec<f64>> = a
         .points
         .iter()
         .map(|p| scale(&p.point.u, p.point.lambda))
         .collect();
+    let norm = |v: &[f64]| v.iter().map(|x| x * x).sum::<f64>().sqrt();
+    let mut corrector: Option<crate::engine::Continuation<P>> = None;
     b.points.iter().position(|p| {
         let w = scale(&p.point.u, p.point.lambda);
-        wa.windows(2).any(|s| {
+        wa.windows(2).enumerate().any(|(i, s)| {
             let (d, e): (Vec<f64>, Vec<f64>) = (
                 s[1].iter().zip(&s[0]).map(|(x, y)| x - y).collect(),
                 w.iter().zip(&s[0]).map(|(x, y)| x - y).collect(),
@@ -134,14 +146,56 @@ fn joins(a: &Branch, b: &Branch, cont: &crate::engine::Settings, tol: f64) -> Op
             } else {
                 0.0
             };
-            e.iter()
-                .zip(&d)
-                .map(|(x, y)| (x - t * y).powi(2))
-                .sum::<f64>()
-                .sqrt()
-                < tol
+            let off: Vec<f64> = e.iter().zip(&d).map(|(x, y)| x - t * y).collect();
+            let dist = norm(&off);
+            if dist < 1e-3 {
+                return true;
+            }
+            let (pa, pb) = (&a.points[i].point, &a.points[i + 1].point);
+            let inside = (p.point.lambda - pa.lambda) * (p.point.lambda - pb.lambda) < 0.0;
+            if !(inside && dist <= 0.25 * dd.sqrt()) {
+                return false;
+            }
+            let c = match corrector.as_mut() {
+                Some(c) => c,
+                None => {
+                    let made =
+                        crate::engine::Continuation::from_point(problem.clone(), pa.clone(), *cont);
+                    match made {
+                        Ok(c) => corrector.insert(c),
+                        Err(_) => return false,
+                    }
+                }
+            };
+            match c.point_at_parameter(pa, pb, p.point.lambda) {
+                Ok(q) => {
+                    let wq = scale(&q.u, q.lambda);
+                    let gap: Vec<f64> = wq.iter().zip(&w).map(|(x, y)| x - y).collect();
+                    norm(&gap) <= 1e-6 * (1.0 + norm(&w))
+                }
+                Err(_) => false,
+            }
         })
     })
+}
+
+/// Whether two special points are one: of one kind, within ten location tolerances `tol` of
+/// each other in the parameter, their orbits within 1e-4 (scaled, relative) of each other.
+fn same_special(
+    a: &SpecialPoint,
+    b: &SpecialPoint,
+    cont: &crate::engine::Settings,
+    tol: f64,
+) -> bool {
+    let (wa, wb) = (
+        cont.scaled(&a.at.point.u, a.at.point.lambda),
+        cont.scaled(&b.at.point.u, b.at.point.lambda),
+    );
+    let norm = |v: &mut dyn Iterator<Item = f64>| v.map(|x| x * x).sum::<f64>().sqrt();
+    let gap = norm(&mut wa.iter().zip(&wb).map(|(x, y)| x - y));
+    a.kind == b.kind
+        && (a.parameter - b.parameter).abs() <= 10.0 * tol
+        && gap <= 1e-4 * (1.0 + norm(&mut wa.iter().copied()))
 }
 
 /// Computes the period-1 branch from the solution `u0` at `omega_min` (of `hb1`) up to
@@ -208,12 +262,20 @@ pub fn diagram<P: BranchProblem>(
             .and_then(|u| follow(top, &u, hi, -1.0, settings, &mut |w| progress("p1-b", w)))
         {
             Ok(mut b) => {
-                if let Some(k) = joins(&out.branches[0].branch, &b, &settings.cont, 1e-3) {
+                if let Some(k) = joins(&out.branches[0].branch, &b, &hb1, settings) {
                     let at = b.points[k].point.arclength;
                     b.points.truncate(k + 1);
                     b.specials.retain(|s| s.at.point.arclength <= at);
                     b.end = BranchEnd::Joined(b.points[k].parameter());
                 }
+                // A special point of the first piece met again is listed once.
+                let first = &out.branches[0].branch;
+                b.specials.retain(|s| {
+                    !first
+                        .specials
+                        .iter()
+                        .any(|f| same_special(f, s, &settings.cont, settings.parameter_tolerance))
+                });
                 out.timings += b.timings;
                 label(&mut out, "p1-b", &b);
                 out.branches.push(DiagramBranch {
@@ -686,4 +748,47 @@ pub fn orbits_at<P: BranchProblem>(
         }
     }
     Ok(found)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::branches::{follow, HbProblem};
+    use hb_core::models::{Duffing, DuffingParams};
+    use hb_core::{newton, Discretisation, HarmonicBalance};
+
+    /// A second piece of one curve joins the first at its first point inside the first's span,
+    /// however long the first's steps: the hardening Duffing oscillator followed up from 0.5 to
+    /// 0.9 (below its resonance, one orbit per Omega) with steps up to 20, and down from 2.0
+    /// through both folds with the default steps.
+    #[test]
+    fn a_second_piece_joins_the_first_however_long_its_steps() {
+        let p = DuffingParams {
+            mass: 1.0,
+            damping: 0.05,
+            stiffness: 1.0,
+            cubic: 0.5,
+            force: 0.1,
+        };
+        let hb = HarmonicBalance::new(Duffing::new(p).unwrap(), 1, Discretisation::sampled(5, 32))
+            .unwrap();
+        let start = |w: f64| {
+            let mut hb = hb.clone();
+            let mut u = vec![0.0; hb.layout().len()];
+            newton::solve(&mut hb, &mut u, w, &Default::default()).unwrap();
+            u
+        };
+        let u0 = start(0.5);
+        let mut long = BranchSettings::new(0.5, 0.9).scales_for(&u0, hb.layout());
+        long.cont.ds_max = 20.0;
+        long.cont.ds = 5.0;
+        long.cont.max_angle = 1.0;
+        let problem = HbProblem::in_omega(hb.clone());
+        let a = follow(problem.clone(), &u0, 0.5, 1.0, &long, &mut |_| {}).unwrap();
+        let down = BranchSettings::new(0.5, 2.0).scales_for(&u0, hb.layout());
+        let b = follow(problem.clone(), &start(2.0), 2.0, -1.0, &down, &mut |_| {}).unwrap();
+        let top = a.points.iter().map(|p| p.parameter()).fold(0.0, f64::max);
+        let expected = b.points.iter().position(|p| p.parameter() < top).unwrap();
+        assert_eq!(joins(&a, &b, &problem, &long), Some(expected));
+    }
 }
