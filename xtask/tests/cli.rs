@@ -579,7 +579,8 @@ fn bad_model_input_names_the_pointer() {
 
 /// A model nobody has studied gets its discretisation from the error estimate: the Duffing
 /// file's small orbit at 0.5 needs 4 harmonics (what `solve` uses there), the resonance along
-/// the branch needs more, and the branch files carry the raised values.
+/// the branch needs more, and the branch files carry the raised values. The bearing (either
+/// file form) keeps its study's values; another bearing starts from them, checked likewise.
 #[test]
 fn discretisation_is_chosen_and_raised_along_the_branch() {
     let m = "data/models/duffing.json";
@@ -630,6 +631,36 @@ fn discretisation_is_chosen_and_raised_along_the_branch() {
         ),
         (Some("preset"), Some(16), Some(1024))
     );
+    // Another bearing (half the load) starts from the study's values and is checked along
+    // its branches like any model: `auto`, never coarser.
+    let variant = tmp.path().join("half-load.json");
+    std::fs::write(
+        &variant,
+        std::fs::read_to_string(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../data/models/bearing.json"
+        ))
+        .unwrap()
+        .replace("\"x\": 6.0", "\"x\": 3.0"),
+    )
+    .unwrap();
+    let out = tmp.path().join("v");
+    let o = xtask(&[
+        "branches",
+        "--model",
+        variant.to_str().unwrap(),
+        "--max-period",
+        "1",
+        "--no-plots",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let d: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("diagram.json")).unwrap()).unwrap();
+    assert_eq!(d["settings"]["discretisation"], "auto");
+    assert!(d["settings"]["harmonics_p1"].as_u64().unwrap() >= 16);
+    assert!(d["settings"]["samples_p1"].as_u64().unwrap() >= 1024);
 }
 
 /// The gear pair's backlash opens near its folds: the chosen discretisation's sampling error is

@@ -11,8 +11,8 @@ use crate::branches::Diagram;
 #[derive(Debug, Clone, Copy, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub enum DiscretisationChoice {
-    /// The preset's values (the published one, or the bearing's committed convergence study,
-    /// which holds for every model with a ball bearing).
+    /// The preset's values (the published one, or the studied bearing's committed convergence
+    /// study).
     Preset(hb_core::Discretisation),
     /// The user's harmonics and samples of period 1 (period `nu` uses `nu` times both, which
     /// embeds period 1 exactly); never refined.
@@ -189,8 +189,11 @@ impl DiscretisationChoice {
 }
 
 /// The period-1 discretisation of `model` at `omega` for `preset`: the converged preset uses
-/// the bearing's convergence study for models with a ball bearing and chooses from the error
-/// estimate for any other model ([`hb_core::preset::AutoDiscretisation`], target 1e-5).
+/// the convergence study of the studied bearing (its six-field file or the same model in the
+/// general form) for it alone; another model with a ball bearing starts from the study's
+/// values as an automatic choice, checked and raised along the diagram
+/// ([`DiscretisationChoice::refined`]); any other model's is chosen from the error estimate
+/// ([`hb_core::preset::AutoDiscretisation`], target 1e-5).
 ///
 /// # Errors
 /// When Newton fails at the first discretisation tried (at `omega`).
@@ -220,14 +223,37 @@ pub fn discretisation_from(
     start: &[f64],
     from: hb_core::Layout,
 ) -> Result<DiscretisationChoice, HbError> {
+    // The preset's convergence study holds for the studied bearing alone; any other model,
+    // a ball bearing with other values included, gets the automatic choice.
+    // (Its name and default range aside: the six-field file and its general form are one.)
+    let physics = |m: &Model| {
+        let mut m = m.clone();
+        m.name.clear();
+        m.omega_range = None;
+        m
+    };
+    let flagship = physics(model)
+        == physics(&Model::from_bearing(
+            &hb_core::models::BearingParams::default(),
+        ));
+    if preset == hb_core::Preset::Paper || flagship {
+        return Ok(DiscretisationChoice::Preset(preset.discretisation(1)));
+    }
+    let auto = hb_core::preset::AutoDiscretisation::default();
     let has_bearing = model
         .elements()
         .iter()
         .any(|e| matches!(e, hb_core::models::Element::BallBearing { .. }));
-    if preset == hb_core::Preset::Paper || has_bearing {
-        return Ok(DiscretisationChoice::Preset(preset.discretisation(1)));
+    if has_bearing {
+        // Another bearing: the study's discretisation as the first, checked along the
+        // diagram's branches and raised where their estimates or the special points' error
+        // bars call for it ([`DiscretisationChoice::refined`]).
+        return Ok(DiscretisationChoice::Auto {
+            discretisation: preset.discretisation(1),
+            target: auto.target,
+            met: true,
+        });
     }
-    let auto = hb_core::preset::AutoDiscretisation::default();
     let c = auto.choose_from(model, omega, start, from)?;
     if !c.met {
         log::warn!(
