@@ -241,7 +241,7 @@ pub fn refined<S: System + Clone>(hb: &HarmonicBalance<S>) -> Result<HarmonicBal
 /// what is left is the truncation), twice the harmonics as well.
 pub fn refined_discretisation(disc: crate::Discretisation, events: bool) -> crate::Discretisation {
     let harmonics = if disc.aft == crate::Aft::Events && events {
-        2 * disc.harmonics
+        finer_harmonics(disc.harmonics)
     } else {
         disc.harmonics
     };
@@ -350,11 +350,19 @@ pub fn refined_fully<S: System + Clone>(
     hb.with(hb.period(), fully_refined(hb))
 }
 
-/// The discretisation of [`refined_fully`]: twice the harmonics and twice the samples.
+/// The harmonics of a refinement of `h`: twice them, and at least two more (from one
+/// harmonic, twice gives only the second, which an odd-symmetric orbit (a Duffing
+/// oscillator's) does not have: its refinement would see no change at all).
+pub fn finer_harmonics(h: usize) -> usize {
+    (2 * h).max(h + 2)
+}
+
+/// The discretisation of [`refined_fully`]: twice the harmonics ([`finer_harmonics`]) and twice
+/// the samples.
 pub fn fully_refined<S: System>(hb: &HarmonicBalance<S>) -> crate::Discretisation {
     let disc = hb.discretisation();
     crate::Discretisation {
-        harmonics: 2 * disc.harmonics,
+        harmonics: finer_harmonics(disc.harmonics),
         samples: 2 * disc.samples,
         ..disc
     }

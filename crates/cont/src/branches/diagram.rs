@@ -486,6 +486,21 @@ pub fn diagram<P: BranchProblem>(
             ));
         }
     }
+    // A fold of the balance is one of the orbit when a multiplier of its linearisation is +1
+    // there (up to the square-root sensitivity of the multiplier at a fold to the
+    // discretisation's shift of it); a critical multiplier far from +1 says the balance's
+    // fold is not the orbit's.
+    for s in &out.specials {
+        let mu = s.special.multiplier;
+        if s.special.kind == SpecialKind::Fold
+            && ((mu - 1.0).norm() > FOLD_MULTIPLIER || mu.im.abs() > 1e-3)
+        {
+            out.notes.push(format!(
+                "{}: its critical multiplier {:.6}{:+.6}i is not within {FOLD_MULTIPLIER} of +1: a fold of the balance that the orbit's linearisation does not confirm (an orbit not resolved by the discretisation, or a non-smooth one); compare with twice the harmonics",
+                s.id, mu.re, mu.im
+            ));
+        }
+    }
     for b in &out.branches {
         if let Some(u) = b.branch.unresolved.first() {
             out.notes.push(format!(
@@ -540,6 +555,10 @@ pub fn diagram<P: BranchProblem>(
     }
     Ok(out)
 }
+
+/// How far from +1 a fold's critical multiplier may lie before the fold is noted as
+/// unconfirmed by the linearisation.
+const FOLD_MULTIPLIER: f64 = 0.05;
 
 /// The relative error estimate of a point's first harmonic above which its orbit is not
 /// resolved by the discretisation (nor, then, its stability).
