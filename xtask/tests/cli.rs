@@ -633,31 +633,11 @@ fn discretisation_is_chosen_and_raised_along_the_branch() {
     );
     // Another bearing (half the load) starts from the study's values and is checked along
     // its branches like any model: `auto`, never coarser.
-    let variant = tmp.path().join("half-load.json");
-    std::fs::write(
-        &variant,
-        std::fs::read_to_string(concat!(
-            env!("CARGO_MANIFEST_DIR"),
-            "/../data/models/bearing.json"
-        ))
-        .unwrap()
-        .replace("\"x\": 6.0", "\"x\": 3.0"),
-    )
-    .unwrap();
-    let out = tmp.path().join("v");
-    let o = xtask(&[
-        "branches",
-        "--model",
-        variant.to_str().unwrap(),
-        "--max-period",
-        "1",
-        "--no-plots",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
-    assert!(o.status.success(), "{}", stderr(&o));
-    let d: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("diagram.json")).unwrap()).unwrap();
+    let mut half = common::chart::read(
+        &Path::new(env!("CARGO_MANIFEST_DIR")).join("../data/models/bearing.json"),
+    );
+    half["excitation"]["constant"]["x"] = 3.0.into();
+    let d = common::chart::diagram_of(tmp.path(), "half-load", &half, &["--max-period", "1"]);
     assert_eq!(d["settings"]["discretisation"], "auto");
     assert!(d["settings"]["harmonics_p1"].as_u64().unwrap() >= 16);
     assert!(d["settings"]["samples_p1"].as_u64().unwrap() >= 1024);

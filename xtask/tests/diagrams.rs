@@ -523,9 +523,7 @@ fn a_switched_branch_s_first_multiplier_on_the_circle_is_explained() {
 #[test]
 fn an_unresolved_step_is_noted() {
     let tmp = tempfile::tempdir().unwrap();
-    let model = tmp.path().join("mathieu.json");
-    std::fs::write(
-        &model,
+    let model: serde_json::Value = serde_json::from_str(
         r#"{ "schema": "hbcont.model", "schema_version": 1, "dofs": ["x"],
   "mass": { "dense": [[1.0]] }, "damping": { "dense": [[0.0]] },
   "stiffness": { "dense": [[0.0]] },
@@ -536,20 +534,7 @@ fn an_unresolved_step_is_noted() {
   "omega": { "min": 0.45, "max": 2.6 } }"#,
     )
     .unwrap();
-    let dir = tmp.path().join("out");
-    let o = xtask(&[
-        "branches",
-        "--model",
-        model.to_str().unwrap(),
-        "--no-plots",
-        "--out",
-        dir.to_str().unwrap(),
-    ]);
-    assert!(o.status.success(), "{}", stderr(&o));
-    let read = |f: &str| -> serde_json::Value {
-        serde_json::from_slice(&std::fs::read(dir.join(f)).unwrap()).unwrap()
-    };
-    let d = read("diagram.json");
+    let d = common::chart::diagram_of(tmp.path(), "mathieu", &model, &[]);
     let notes: Vec<&str> = d["notes"]
         .as_array()
         .unwrap()
@@ -572,7 +557,7 @@ fn an_unresolved_step_is_noted() {
         .map(|v| v.parse().unwrap())
         .collect();
     assert!((between[1] - between[0]).abs() < 1e-4, "{between:?}");
-    let b = read("p2-a.json");
+    let b = common::chart::read(&tmp.path().join("b-mathieu").join("p2-a.json"));
     for w in between {
         let p = b["points"]
             .as_array()

@@ -1,7 +1,9 @@
 //! The branch follower: continuation step by step, every point analysed (multipliers, error
 //! estimate), special points detected and located, the branch's end decided.
 
-use super::test_functions::{critical, multiplier_tests, tests_of, unit_product_gap, Tests};
+use super::test_functions::{
+    critical, det_m_minus_i, multiplier_tests, ns_at_rounding, tests_of, Tests,
+};
 use super::{
     odd_fraction, odd_indices, Branch, BranchEnd, BranchPoint, BranchProblem, BranchSettings,
     SpecialKind, SpecialPoint, Timings,
@@ -99,14 +101,6 @@ fn multipliers_at<P: BranchProblem>(
         ..*stab
     };
     Ok(c.problem().stability(&p.u, &orbit, &settings)?.multipliers)
-}
-
-/// `Re prod (mu - 1)`: changes sign where a real multiplier crosses +1.
-fn plus_one_test(m: &floquet::Multipliers) -> f64 {
-    m.values
-        .iter()
-        .fold(nalgebra::Complex::new(1.0, 0.0), |p, mu| p * (mu - 1.0))
-        .re
 }
 
 /// The error estimate of an analysed point `b` on `fine`; one that fails (a singular refined
@@ -397,8 +391,8 @@ impl<P: BranchProblem> Follower<'_, P> {
         at: &BranchPoint,
     ) -> Result<Option<f64>, ContError> {
         let (fa, fb) = (
-            plus_one_test(&a.stability.multipliers),
-            plus_one_test(&b.stability.multipliers),
+            det_m_minus_i(&a.stability.multipliers.values),
+            det_m_minus_i(&b.stability.multipliers.values),
         );
         if !(a.stability.converged && b.stability.converged && fa * fb < 0.0) {
             return Ok(None);
@@ -406,7 +400,7 @@ impl<P: BranchProblem> Follower<'_, P> {
         let stab = self.settings.stability;
         let tol = self.settings.parameter_tolerance;
         let (q, _, _) = self.cont.locate(&a.point, &b.point, fa, fb, tol, |c, p| {
-            Ok::<f64, ContError>(plus_one_test(&multipliers_at(c, p, &stab)?))
+            Ok::<f64, ContError>(det_m_minus_i(&multipliers_at(c, p, &stab)?.values))
         })?;
         // The root of the multipliers is known to the location tolerance.
         Ok(Some((q.lambda - at.parameter()).abs() + tol))
@@ -613,15 +607,15 @@ impl<P: BranchProblem> Follower<'_, P> {
         if trusted && ta.pd * tb.pd < 0.0 {
             found.push(self.locate(SpecialKind::PeriodDoubling, a, b, after)?);
         }
-        // A conservative system zeroes the bialternate product at every point (its complex
-        // pairs stay on the unit circle, its real pairs are `mu, 1/mu`), so its sign is
-        // rounding: an NS crossing needs the pair nearest unit product off it, beyond the
-        // acceptance tolerance, on at least one side.
-        let on_circle = |p: &BranchPoint| {
-            unit_product_gap(&p.stability.multipliers)
-                <= self.settings.stability.multiplier_tolerance
-        };
-        if trusted && ta.ns * tb.ns < 0.0 && on_circle(a) && on_circle(b) {
+        // An NS crossing needs the pair nearest unit product off it, beyond the acceptance
+        // tolerance, on at least one side (a conservative system's sign is rounding).
+        let tolerance = self.settings.stability.multiplier_tolerance;
+        let rounding = ns_at_rounding(
+            &a.stability.multipliers,
+            &b.stability.multipliers,
+            tolerance,
+        );
+        if trusted && ta.ns * tb.ns < 0.0 && rounding {
             log::debug!(
                 "the NS test function changes sign between {} and {} with a pair of unit product on both sides: no crossing",
                 a.parameter(),

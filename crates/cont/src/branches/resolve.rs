@@ -25,9 +25,8 @@
 //!
 //! [`StabilityReport::rotations`]: crate::stability::StabilityReport::rotations
 
-use super::test_functions::{self, tests_of, unit_product_gap};
+use super::test_functions::{self, tests_of};
 use super::BranchPoint;
-use nalgebra::Complex;
 
 /// Bounds of the multipliers' motion per step.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -128,10 +127,12 @@ fn smooth_tests(p: &BranchPoint) -> Vec<(&'static str, Value)> {
         .max(p.stability.method_difference.unwrap_or(0.0))
         .max(1e-14);
     let product = |shift: f64| {
-        let g = m
-            .iter()
-            .fold(Complex::new(1.0, 0.0), |acc, mu| acc * (mu + shift));
-        // d g / d mu_i = g / (mu_i + shift): the first-order error.
+        let g = if shift > 0.0 {
+            test_functions::det_m_plus_i(m)
+        } else {
+            test_functions::det_m_minus_i(m)
+        };
+        // d g / d mu_i = prod_{j != i} (mu_j + shift): the first-order error.
         let noise = m
             .iter()
             .map(|mu| {
@@ -142,7 +143,7 @@ fn smooth_tests(p: &BranchPoint) -> Vec<(&'static str, Value)> {
                 others * err
             })
             .sum::<f64>();
-        Value { g: g.re, noise }
+        Value { g, noise }
     };
     let mut moduli: Vec<f64> = m.iter().map(|mu| mu.norm()).collect();
     moduli.sort_by(|x, y| y.total_cmp(x));
@@ -231,11 +232,12 @@ pub(super) fn cut(
     // location finds; the modulus and count bounds are for the steps that look quiet (an NS
     // test between pairs of unit product on both sides is rounding: a conservative system's).
     let (sa, sb) = (tests_of(a), tests_of(b));
-    let rounding = |p: &BranchPoint| unit_product_gap(&p.stability.multipliers) <= tolerance;
+    let (ma, mb) = (&a.stability.multipliers, &b.stability.multipliers);
+    let rounding = test_functions::ns_at_rounding(ma, mb, tolerance);
     let quiet = !(sa.fold * sb.fold < 0.0
         || sa.bp * sb.bp < 0.0
         || sa.pd * sb.pd < 0.0
-        || (sa.ns * sb.ns < 0.0 && !(rounding(a) && rounding(b))));
+        || (sa.ns * sb.ns < 0.0 && !rounding));
     let m = modulus_change(a, b);
     if quiet && m > bounds.modulus {
         return Some(Cut::Modulus(m));
@@ -278,7 +280,6 @@ pub(super) fn cut(
     }
     // A multiplier on the circle at an end (a branch's birth at a period-doubling point, where
     // its multiplier is +1) leaves the count undecided there, whatever the step.
-    let (ma, mb) = (&a.stability.multipliers, &b.stability.multipliers);
     let count = test_functions::outside(ma) != test_functions::outside(mb);
     if quiet && count && !test_functions::on_circle(ma) && !test_functions::on_circle(mb) {
         return Some(Cut::Count);

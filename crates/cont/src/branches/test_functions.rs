@@ -19,10 +19,28 @@ pub(super) struct Tests {
 /// `values`: real, and it changes sign when a real multiplier crosses -1. Branches, the PD
 /// curves of `codim2` and the chart's fold-flip test all use it.
 pub fn det_m_plus_i(values: &[Complex<f64>]) -> f64 {
+    shifted_product(values, 1.0)
+}
+
+/// `det(M - I) = Re prod (mu - 1)`: changes sign where a real multiplier crosses +1.
+pub(super) fn det_m_minus_i(values: &[Complex<f64>]) -> f64 {
+    shifted_product(values, -1.0)
+}
+
+/// `Re prod (mu + shift)`.
+fn shifted_product(values: &[Complex<f64>], shift: f64) -> f64 {
     values
         .iter()
-        .fold(Complex::new(1.0, 0.0), |p, mu| p * (mu + 1.0))
+        .fold(Complex::new(1.0, 0.0), |p, mu| p * (mu + shift))
         .re
+}
+
+/// Whether a sign change of the NS test function between points with the multipliers `a` and
+/// `b` is rounding: both have a pair of unit product within `tolerance`
+/// ([`unit_product_gap`]), as a conservative system has at every point (its complex pairs on
+/// the unit circle, its real pairs `mu, 1/mu`), which zeroes the bialternate product.
+pub(super) fn ns_at_rounding(a: &Multipliers, b: &Multipliers, tolerance: f64) -> bool {
+    unit_product_gap(a) <= tolerance && unit_product_gap(b) <= tolerance
 }
 
 pub(super) fn multiplier_tests(m: &Multipliers) -> (f64, f64) {
