@@ -295,6 +295,76 @@ fn the_transient_is_extended_until_settled() {
     );
 }
 
+/// The classes of `simulate` where the motion is slow to reveal itself on the bearing.
+/// * 696.5 rad/s, 1 rad/s below pd-1: the period-1 orbit is stable with a multiplier -0.988
+///   (the balance's Floquet), so its points alternate for thousands of periods; every second
+///   one repeats long before consecutive ones do, yet the orbit is period 1.
+/// * 500 rad/s over 2000 periods: the Poincare points of the settled orbit stay within 1e-9
+///   of their scale (the times summed step by step drifted them by 3e-10 per period).
+/// * 914.375 rad/s, weak chaos: the exponent is positive beyond three errors while windows
+///   of 32 points do not agree yet; it is chaotic, not unsettled.
+#[test]
+fn slow_motions_are_classified_by_their_limit() {
+    let run = |args: &[&str]| -> serde_json::Value {
+        let o = xtask(args);
+        assert!(o.status.success(), "{}", stderr(&o));
+        serde_json::from_slice(&o.stdout).unwrap()
+    };
+    let num = |v: &serde_json::Value| v.as_f64().unwrap();
+    let hb = run(&["solve", "--omega", "696.5", "--json"]);
+    let mu = &hb["multipliers"][0];
+    assert!(hb["stable"] == true && num(&mu["im"]) == 0.0, "{hb}");
+    assert!((-0.995..-0.98).contains(&num(&mu["re"])), "{mu}");
+    let near_pd = run(&["simulate", "--omega", "696.5", "--json"]);
+    assert_eq!(
+        (near_pd["motion"].clone(), near_pd["settled"].clone()),
+        ("period-1".into(), true.into())
+    );
+    let long = run(&[
+        "simulate",
+        "--omega",
+        "500",
+        "--periods",
+        "2000",
+        "--max-periods",
+        "2000",
+        "--json",
+    ]);
+    assert_eq!(long["motion"], "period-1");
+    let points: Vec<Vec<f64>> = long["poincare"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|p| {
+            vec![
+                num(&p["q"]["x"]),
+                num(&p["q"]["y"]),
+                num(&p["qd"]["x"]),
+                num(&p["qd"]["y"]),
+            ]
+        })
+        .collect();
+    assert_eq!(points.len(), 2000);
+    let scale = points.iter().flatten().fold(0.0_f64, |m, x| m.max(x.abs()));
+    let drift = points
+        .iter()
+        .flat_map(|p| p.iter().zip(&points[0]).map(|(a, b)| (a - b).abs()))
+        .fold(0.0_f64, f64::max);
+    assert!(drift <= 1e-9 * scale, "drift {drift:e} of {scale:e}");
+    let weak = run(&[
+        "simulate",
+        "--omega",
+        "914.375",
+        "--steps-per-period",
+        "128",
+        "--max-periods",
+        "2000",
+        "--json",
+    ]);
+    assert_eq!(weak["motion"], "chaotic", "{weak}");
+    assert!(num(&weak["lyapunov"]) > 3.0 * num(&weak["lyapunov_error"]));
+}
+
 /// The zones cover the range without gap or overlap; each edge is a special point of a branch
 /// whose stability changes there, or a range end, or (where the stability flag changes between
 /// two points with no special point between them: multipliers within round-off of the unit

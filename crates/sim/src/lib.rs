@@ -82,7 +82,10 @@ pub struct Poincare {
     pub growth: Vec<f64>,
     /// Transient periods used (grown past the requested ones until settled, see [`Until`]).
     pub transient_periods: usize,
-    /// Whether the settledness test passed (always with the test off).
+    /// Whether the motion settled (always with the test off): the transient's last two windows
+    /// agreed ([`Until::settle_window`]), and so do the two halves of the sampled points (the
+    /// attractor test: a chaotic transient that falls onto an orbit while it is sampled, or an
+    /// orbit still approached, fails it).
     pub settled: bool,
     /// dof-0 displacement at every step of the sampled periods (for spectra).
     pub samples: Vec<f64>,
@@ -137,9 +140,95 @@ pub fn settled(a: &[Vec<f64>], b: &[Vec<f64>]) -> bool {
             .all(|(x, y)| (x - y).abs() <= 1e-6 * scale.max(f64::MIN_POSITIVE))
     };
     if b.iter().all(|p| a.iter().any(|q| near(p, q))) {
-        return true;
+        let tol = 1e-6 * scale.max(f64::MIN_POSITIVE);
+        let joined: Vec<Vec<f64>> = a.iter().chain(b).cloned().collect();
+        if converged_period(&joined, a.len(), tol).is_some() {
+            return true;
+        }
     }
     stationary(a, b, dim, 0.1, 0.2)
+}
+
+/// The smallest period `k <= max_k` of the cycle the Poincare points have converged to within
+/// `tol` (largest coordinate), if any: the last point within `tol` of the cycle's limit
+/// ([`cycle_tail`]), and either every `|P_j - P_(j+k)| <= tol` (at least two repeats) or the
+/// differences decaying geometrically to it. A period-1 orbit still alternating under a
+/// multiplier near -1 is period 1 once its points are within `tol` of it, and period 2 never.
+pub fn converged_period(points: &[Vec<f64>], max_k: usize, tol: f64) -> Option<usize> {
+    (1..=max_k).find(|&k| {
+        let (tail, fitted) = cycle_tail(points, k);
+        tail <= tol
+            && (fitted
+                || (points.len() > 2 * k
+                    && (0..points.len() - k).all(|j| {
+                        points[j]
+                            .iter()
+                            .zip(&points[j + k])
+                            .all(|(x, y)| (x - y).abs() <= tol)
+                    })))
+    })
+}
+
+/// How far the last Poincare points still are from the `k`-cycle they approach (largest
+/// coordinate): with `e_j = P_(j+k) - P_j` and the approach `P_j = L_j + c mu^j v` of the
+/// slowest decaying mode, `e_(j+1) = mu e_j` and `L_j - P_j = -e_j / (mu^k - 1)`, so the last
+/// point is `|mu^k e_(n-1-k)| / |1 - mu^k|` from its limit. `mu` is
+/// fitted by least squares over the last 16 differences; where that fit is poor (a complex
+/// pair, or noise), the bound `rho^k |e| / (1 - rho^k)` with the differences' geometric rate of
+/// decay `rho` is used. A multiplier -0.988 leaves consecutive points of a period-1 orbit
+/// alternating long after each second point repeats: the tail for `k = 2` is then the
+/// alternation itself, not the tiny difference `e_j`. Infinite when the differences do not
+/// decay; the differences themselves when they are below `1e-10` of the state's scale (the
+/// rounding of a period's integration, where no rate can be fitted). Also whether the
+/// geometric fit held (a residual within a tenth of the differences).
+pub fn cycle_tail(points: &[Vec<f64>], k: usize) -> (f64, bool) {
+    let n = points.len();
+    if k == 0 || n < k + 3 {
+        return (f64::INFINITY, false);
+    }
+    let first = (n - k).saturating_sub(16);
+    let e: Vec<Vec<f64>> = (first..n - k)
+        .map(|j| {
+            points[j + k]
+                .iter()
+                .zip(&points[j])
+                .map(|(x, y)| x - y)
+                .collect()
+        })
+        .collect();
+    let max_abs = |v: &[f64]| v.iter().fold(0.0_f64, |m, x| m.max(x.abs()));
+    let last = max_abs(&e[e.len() - 1]);
+    let scale = points.iter().flatten().fold(0.0_f64, |m, x| m.max(x.abs()));
+    if last <= 1e-10 * scale {
+        return (last, false);
+    }
+    let dot = |u: &[f64], v: &[f64]| u.iter().zip(v).map(|(x, y)| x * y).sum::<f64>();
+    let (num, den) = e.windows(2).fold((0.0, 0.0), |(a, b), w| {
+        (a + dot(&w[1], &w[0]), b + dot(&w[0], &w[0]))
+    });
+    let mu = num / den;
+    let residual: f64 = e
+        .windows(2)
+        .map(|w| {
+            w[1].iter()
+                .zip(&w[0])
+                .map(|(x, y)| (x - mu * y).powi(2))
+                .sum::<f64>()
+        })
+        .sum();
+    let total: f64 = e.windows(2).map(|w| dot(&w[1], &w[1])).sum();
+    if mu.is_finite() && mu.abs() < 1.0 && residual <= 0.01 * total {
+        let muk = mu.powi(k as i32);
+        return (last * muk.abs() / (1.0 - muk).abs(), true);
+    }
+    let early = max_abs(&e[0]);
+    let rho = (last / early).powf(1.0 / (e.len() - 1) as f64);
+    if rho.is_finite() && rho < 1.0 {
+        let rhok = rho.powi(k as i32);
+        (last * rhok / (1.0 - rhok), false)
+    } else {
+        (f64::INFINITY, false)
+    }
 }
 
 /// Whether two windows of Poincare points of an expanding motion (positive exponent beyond its
@@ -160,6 +249,31 @@ pub fn settled_chaotic(a: &[Vec<f64>], b: &[Vec<f64>]) -> bool {
         (4.0 * (2.0 / n).sqrt()).max(0.1),
         (4.0 / n.sqrt()).max(0.2),
     )
+}
+
+/// Whether two consecutive stretches `a` and `b` of Poincare points, with the perturbation's
+/// logarithmic growth over both periods of length `period`, sample one attractor. Contracting
+/// motion (exponent negative beyond three errors) approaches a periodic orbit: its points must
+/// have converged to a cycle within `1e-6` of the state's scale ([`converged_period`]), for
+/// windows of similar means and spreads are also a slow approach (a multiplier of 0.998 changes
+/// the spread by a tenth in 50 periods). Otherwise [`settled`], or for expanding motion
+/// [`settled_chaotic`].
+fn same_attractor(a: &[Vec<f64>], b: &[Vec<f64>], growth: &[f64], period: f64) -> bool {
+    if a.is_empty() || b.is_empty() {
+        return false;
+    }
+    let rate = growth.iter().sum::<f64>() / (growth.len() as f64 * period);
+    let error = lyapunov_error(growth, period);
+    if rate < -3.0 * error {
+        let joined: Vec<Vec<f64>> = a.iter().chain(b).cloned().collect();
+        let scale = joined
+            .iter()
+            .flatten()
+            .fold(0.0_f64, |m, x| m.max(x.abs()))
+            .max(f64::MIN_POSITIVE);
+        return converged_period(&joined, joined.len() / 2, 1e-6 * scale).is_some();
+    }
+    settled(a, b) || (rate > 3.0 * error && settled_chaotic(a, b))
 }
 
 /// Means within `mean_tol` and spreads within `spread_tol` of the mean spread, per coordinate.
@@ -277,10 +391,14 @@ pub fn curve_test(points: &[Vec<f64>]) -> f64 {
 
 /// The class of a sampled motion from its Poincare points, its largest Lyapunov exponent and
 /// the exponent's error (1/s), with the evidence:
-/// * `unsettled` when the transient did not settle;
+/// * `unsettled` when the transient did not settle (or the sampled points fail the attractor
+///   test, see [`Poincare::settled`]) and the exponent is not positive beyond three errors;
 /// * `period-k` for the smallest `k <= max_period` with `|P_j - P_(j+k)| <= rtol max|P|` for
-///   every `j`;
-/// * `chaotic` when the exponent is positive beyond three times its error;
+///   every `j` and the points converged to that cycle within the same tolerance, or with the
+///   differences decaying geometrically to within it ([`converged_period`]: period 1, not 2,
+///   while a multiplier near -1 still decays);
+/// * `chaotic` when the exponent is positive beyond three times its error, settled or not
+///   (weak chaos wanders too slowly for two windows of 32 points to agree);
 /// * `quasi-periodic` when it is zero within three times its error, that error met its target
 ///   (`target_met`: an exponent of 127 +- 63 1/s is "zero within its error" too, and was
 ///   called quasi-periodic in a chaotic window), and the points lie on a closed curve
@@ -313,13 +431,20 @@ pub fn classify_motion(
         distinct_points: distinct.len(),
         curve_test,
     };
-    if !settled {
+    let error = if error.is_finite() {
+        error
+    } else {
+        f64::INFINITY
+    };
+    let expanding = lyapunov - 3.0 * error > 0.0;
+    if !settled && !expanding {
         return with(Motion::Unsettled, None);
     }
-    for k in 1..=max_period {
-        if points.len() > 2 * k && (0..points.len() - k).all(|j| same(&points[j], &points[j + k])) {
-            return with(Motion::Periodic(k), None);
-        }
+    if let Some(k) = converged_period(points, max_period, rtol * scale) {
+        return with(Motion::Periodic(k), None);
+    }
+    if !settled {
+        return with(Motion::Chaotic, None);
     }
     // The closed-curve test in the plane of the first two coordinates and in the phase plane of
     // the first one (a torus section may cross itself in one projection); the better counts.
@@ -333,12 +458,7 @@ pub fn classify_motion(
             })
             .fold(f64::INFINITY, f64::min)
     });
-    let error = if error.is_finite() {
-        error
-    } else {
-        f64::INFINITY
-    };
-    if lyapunov - 3.0 * error > 0.0 {
+    if expanding {
         with(Motion::Chaotic, curve)
     } else if target_met && lyapunov.abs() <= 3.0 * error && curve.is_some_and(|c| c < 0.1) {
         with(Motion::QuasiPeriodic, curve)
@@ -510,9 +630,9 @@ impl<'a, S: System> Simulator<'a, S> {
         positive("step", h)?;
         positive_count("steps", steps)?;
         let mut t = t0;
-        for _ in 0..steps {
+        for i in 0..steps {
             self.rk4_step(t, y, h, false);
-            t += h;
+            t = t0 + (i + 1) as f64 * h;
             if !y.iter().all(|v| v.is_finite()) {
                 return Err(SimError::Diverged {
                     omega: self.omega,
@@ -743,21 +863,43 @@ impl<'a, S: System> Simulator<'a, S> {
         let mut recent: std::collections::VecDeque<Vec<f64>> = Default::default();
         let mut recent_growth: std::collections::VecDeque<f64> = Default::default();
         let mut is_settled = window == 0;
+        // The attractor test on the sampled points' halves; when it fails while the cap on the
+        // transient allows, the sampled periods become transient and sampling starts again.
+        let attractor = |points: &[Vec<f64>], growth: &[f64]| {
+            let (a, b) = points.split_at(points.len() / 2);
+            same_attractor(a, b, growth, period)
+        };
         loop {
             let done = p - transient.min(p);
-            if p >= transient && done >= until.max_periods.max(until.min_periods) {
-                break;
-            }
-            if p >= transient && done >= until.min_periods && done % until.min_periods == 0 {
+            let mut stop = p >= transient && done >= until.max_periods.max(until.min_periods);
+            if !stop && p >= transient && done >= until.min_periods && done % until.min_periods == 0
+            {
                 let mean = growth.iter().sum::<f64>() / (growth.len() as f64 * period);
                 let error = lyapunov_error(&growth, period);
-                if error <= until.absolute.max(until.relative * mean.abs()) {
+                stop = error <= until.absolute.max(until.relative * mean.abs());
+            }
+            if stop {
+                if window > 0
+                    && is_settled
+                    && p + window <= until.max_transient
+                    && !attractor(&points, &growth)
+                {
+                    transient = p;
+                    growth.clear();
+                    points.clear();
+                    samples.clear();
+                    trace.clear();
+                } else {
                     break;
                 }
             }
-            for _ in 0..steps_per_period {
-                self.rk4_step(t, &mut y, h, true);
-                t += h;
+            // Times from the period's count, not summed step by step: the sum's rounding
+            // shifts the stroboscopic phase steadily, a drift of the Poincare points of
+            // 3e-10 of their scale per period that no cycle survives.
+            let start = t0 + p as f64 * period;
+            for i in 0..steps_per_period {
+                self.rk4_step(start + i as f64 * h, &mut y, h, true);
+                t = start + (i + 1) as f64 * h;
                 if p >= transient {
                     samples.push(y[0]);
                     trace.extend_from_slice(&y[..self.n]);
@@ -803,10 +945,7 @@ impl<'a, S: System> Simulator<'a, S> {
                         recent.iter().skip(window).cloned().collect(),
                     );
                     let g: Vec<f64> = recent_growth.iter().copied().collect();
-                    let rate = g.iter().sum::<f64>() / (g.len() as f64 * period);
-                    let expanding = rate > 3.0 * lyapunov_error(&g, period);
-                    is_settled = recent.len() == 2 * window
-                        && (settled(&a, &b) || (expanding && settled_chaotic(&a, &b)));
+                    is_settled = recent.len() == 2 * window && same_attractor(&a, &b, &g, period);
                     if !is_settled && transient + window <= until.max_transient {
                         transient += window;
                     }
@@ -817,6 +956,9 @@ impl<'a, S: System> Simulator<'a, S> {
         let log_sum: f64 = growth.iter().sum();
         let lyapunov = log_sum / (growth.len() as f64 * period);
         let error = lyapunov_error(&growth, period);
+        if window > 0 && is_settled {
+            is_settled = attractor(&points, &growth);
+        }
         Ok(Poincare {
             points,
             lyapunov,

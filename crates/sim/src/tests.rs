@@ -143,6 +143,53 @@ fn settledness_of_windows() {
     assert!(!settled_chaotic(&decaying[..16], &decaying[16..]));
 }
 
+/// A period-1 orbit approached under a multiplier -0.988 (`P_j = L + a mu^j v`): its points
+/// alternate, so every second one repeats within 1e-6 long before consecutive ones do. The
+/// cycle it converges to is period 1, once the alternation is below the tolerance, and no
+/// period while it is above; a true period-2 orbit approached the same way stays period 2.
+#[test]
+fn a_decaying_alternation_is_period_one() {
+    let mu = -0.988_f64;
+    let approach = |a: f64, period_two: f64| -> Vec<Vec<f64>> {
+        (0..100)
+            .map(|j| {
+                let d = a * mu.powi(j);
+                let flip = if j % 2 == 0 { period_two } else { -period_two };
+                vec![1.0 + d + flip, 0.5 - d]
+            })
+            .collect()
+    };
+    let tol = 1e-6;
+    let near = approach(1.5e-6, 0.0);
+    let end = 1.5e-6 * mu.abs().powi(99);
+    assert!(
+        2.0 * end < tol && 2.0 * 1.5e-6 > tol,
+        "a window where only the limit decides"
+    );
+    assert!(
+        (0..98).all(|j| (near[j][0] - near[j + 2][0]).abs() <= tol),
+        "every second point repeats within the tolerance"
+    );
+    let (tail, fitted) = cycle_tail(&near, 1);
+    assert!(
+        fitted && (tail - end).abs() <= 1e-3 * end,
+        "{tail} against {end}"
+    );
+    assert_eq!(converged_period(&near, 16, tol), Some(1));
+    assert_eq!(
+        classify_motion(&near, -10.0, 0.1, true, true, 16, tol).motion,
+        Motion::Periodic(1)
+    );
+    let far = approach(2e-4, 0.0);
+    assert_eq!(
+        converged_period(&far, 16, tol),
+        None,
+        "still alternating by 1e-4"
+    );
+    let two = approach(1.5e-6, 1e-3);
+    assert_eq!(converged_period(&two, 16, tol), Some(2));
+}
+
 /// The monodromy of the free damped oscillator over one period: both multipliers have
 /// the modulus `exp(-c T / 2)`, and their product is Liouville's `exp(-c T)`, to RK4's
 /// fourth order in the step (the error falls 16-fold when the steps double).
