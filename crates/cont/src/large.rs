@@ -604,12 +604,32 @@ pub fn leading_multipliers(
     settings: &LargeStability,
 ) -> Result<LeadingMultipliers, ContError> {
     let mut attempt = *settings;
+    let started = std::time::Instant::now();
     for refinement in 0..=settings.refinements {
         let mut got = attempt_multipliers(cond, p, omega, &attempt)?;
         let accepted = got.error <= settings.tolerance;
         got.converged &= accepted;
         if accepted || refinement == settings.refinements {
+            if !accepted {
+                log::warn!(
+                    "leading multipliers at Omega = {omega} not converged: error {:.3e} (tolerance {:.1e}) with {} steps per period after {refinement} doublings, the limit",
+                    got.error,
+                    settings.tolerance,
+                    attempt.steps
+                );
+            }
             return Ok(got);
+        }
+        let elapsed = started.elapsed().as_secs_f64();
+        if elapsed >= crate::stability::SLOW_POINT_SECONDS {
+            log::warn!(
+                "leading multipliers at Omega = {omega}: error {:.3e} > {:.1e} after {elapsed:.0} s; doubling to {} steps per period ({} of {} doublings)",
+                got.error,
+                settings.tolerance,
+                2 * attempt.steps,
+                refinement + 1,
+                settings.refinements
+            );
         }
         log::debug!(
             "leading multipliers at Omega = {omega}: error {:.3e} > {:.3e} with {} steps (integration {:.3e}, Arnoldi {:.3e} after {} actions), doubling",

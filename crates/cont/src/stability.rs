@@ -52,7 +52,8 @@ pub struct StabilitySettings {
     /// The acceptance rule, one for every point: the accurate method's multiplier error
     /// estimate must be at most this (absolute). A point that fails is computed again with the
     /// monodromy tolerance 100 times tighter and 4 times the step limit, up to `refinements`
-    /// times; if it still fails, it is kept, marked unconverged with its estimate.
+    /// times and within a budget of steps set by the number of states; if it still fails, it
+    /// is kept, marked unconverged with its estimate, and the log says which limit stopped it.
     pub multiplier_tolerance: f64,
     /// Refinements tried before a point is marked unconverged.
     pub refinements: usize,
@@ -83,6 +84,84 @@ impl StabilitySettings {
             refinements: 2,
         }
     }
+}
+
+/// The accurate multipliers of one point by `attempt` (the Magnus product with the settings
+/// given), refined until the acceptance rule holds: each refinement with the monodromy
+/// tolerance 100 times tighter and the step limit 4 times larger, up to
+/// `settings.refinements` and within [`magnus_budget`] for `states` states. Returns the last
+/// attempt, whether it meets the rule, and the steps spent. A limit reached is logged with its
+/// reason; a point still refining after [`SLOW_POINT_SECONDS`] says so before each refinement.
+fn refine<const N: usize>(
+    settings: &StabilitySettings,
+    states: usize,
+    omega: f64,
+    mut attempt: impl FnMut(&Magnus) -> Result<floquet::Accurate<N>, ContError>,
+) -> Result<(floquet::Accurate<N>, bool), ContError> {
+    let mut magnus = settings.magnus;
+    let budget = magnus_budget(&settings.magnus, settings.refinements, states);
+    let (mut refinement, mut spent) = (0, 0_usize);
+    let started = std::time::Instant::now();
+    loop {
+        magnus.max_steps = magnus.max_steps.min(budget - spent).max(1);
+        let a = attempt(&magnus)?;
+        spent = spent.saturating_add(a.steps);
+        // The acceptance rule is on the multipliers: a monodromy tolerance tightened for a
+        // refinement and stalled at round-off is no reason to go on, or to mark multipliers
+        // unconverged whose own estimate meets the rule.
+        let ok = a.multiplier_error <= settings.multiplier_tolerance;
+        let exhausted = spent >= budget;
+        if ok || refinement >= settings.refinements || exhausted {
+            if !ok {
+                let why = if exhausted {
+                    format!("the budget of {budget} Magnus steps for {states} states is spent")
+                } else {
+                    format!("after {refinement} refinements")
+                };
+                log::warn!(
+                    "multipliers at Omega = {omega} not converged: estimated error {:.3e} (tolerance {:.1e}) after {spent} steps: {why}",
+                    a.multiplier_error,
+                    settings.multiplier_tolerance,
+                );
+            }
+            return Ok((a, ok));
+        }
+        refinement += 1;
+        let elapsed = started.elapsed().as_secs_f64();
+        if elapsed >= SLOW_POINT_SECONDS {
+            log::warn!(
+                "multipliers at Omega = {omega}: refinement {refinement} of {} after {elapsed:.0} s and {spent} of {budget} Magnus steps (estimated error {:.3e}, tolerance {:.1e})",
+                settings.refinements,
+                a.multiplier_error,
+                settings.multiplier_tolerance
+            );
+        }
+        magnus.tolerance *= 1e-2;
+        magnus.max_steps = settings
+            .magnus
+            .max_steps
+            .saturating_mul(4usize.saturating_pow(refinement as u32));
+    }
+}
+
+/// Seconds of one point's multipliers after which each further refinement says so in the log.
+pub(crate) const SLOW_POINT_SECONDS: f64 = 5.0;
+
+/// The Magnus steps one point may take over all its attempts, for `states` states (`2 n`):
+/// the first attempt's limit and each refinement's four times more, as for the bearing's 4
+/// states, scaled by `(4 / states)^3` (a step's exponential costs `states^3`), at least 2^14.
+/// A six-dof model (12 states) thus spends at most what the bearing does, not 27 times more:
+/// 2.4 to 3.6 million steps per point made one such model run past ten minutes.
+fn magnus_budget(magnus: &Magnus, refinements: usize, states: usize) -> usize {
+    let full: usize = (0..=refinements)
+        .map(|r| {
+            magnus
+                .max_steps
+                .saturating_mul(4usize.saturating_pow(r as u32))
+        })
+        .fold(0, usize::saturating_add);
+    let scale = (4.0 / states.max(1) as f64).powi(3).min(1.0);
+    ((full as f64 * scale) as usize).max(1 << 14)
 }
 
 impl Default for StabilitySettings {
@@ -306,26 +385,9 @@ impl<'a, S: System> Linearised<'a, S> {
         let acc = if want_acc {
             let bps = self.breakpoints();
             log::debug!("breakpoints {:?} of period {}", bps, period);
-            let mut magnus = settings.magnus;
-            let mut attempt = 0;
-            loop {
-                let a = floquet::magnus(self.a_matrix::<D>(), period, &bps, &magnus).map_err(fl)?;
-                let ok = a.converged && a.multiplier_error <= settings.multiplier_tolerance;
-                if ok || attempt >= settings.refinements {
-                    if !ok {
-                        log::warn!(
-                            "multipliers at Omega = {omega} not converged: estimated error {:.3e} (tolerance {:.1e}) after {} steps and {attempt} refinements",
-                            a.multiplier_error,
-                            settings.multiplier_tolerance,
-                            a.steps
-                        );
-                    }
-                    break Some((a, ok));
-                }
-                attempt += 1;
-                magnus.tolerance *= 1e-2;
-                magnus.max_steps = magnus.max_steps.saturating_mul(4);
-            }
+            Some(refine(settings, D, omega, |magnus| {
+                floquet::magnus(self.a_matrix::<D>(), period, &bps, magnus).map_err(fl)
+            })?)
         } else {
             None
         };
@@ -408,6 +470,49 @@ mod tests {
     use super::*;
     use hb_core::models::{Element, Law, Model, ModelParts};
     use hb_core::Layout;
+
+    /// The refinements' work is bounded by the states' count: an attempt that never meets the
+    /// rule gets the bearing's limits for 4 states (2^18, then 4 and 16 times more) and, for
+    /// 12 states, no more steps in all than `(4/12)^3` of theirs; multipliers whose estimate
+    /// meets the rule are accepted even where the monodromy's own tolerance was not met.
+    #[test]
+    fn refinements_stay_within_the_budget_of_their_size() {
+        let fake = |error: f64, converged: bool| {
+            move |magnus: &Magnus| -> Result<floquet::Accurate<2>, ContError> {
+                let m = SMatrix::<f64, 2, 2>::new(0.5, 0.0, 0.0, 0.25);
+                Ok(floquet::Accurate {
+                    monodromy: m,
+                    steps: magnus.max_steps,
+                    error,
+                    multipliers: floquet::Multipliers::of(&m).unwrap(),
+                    multiplier_error: error,
+                    converged,
+                })
+            }
+        };
+        let settings = StabilitySettings::accurate();
+        let run = |states: usize, error: f64, converged: bool| {
+            let mut limits = Vec::new();
+            let mut f = fake(error, converged);
+            let (_, ok) = refine(&settings, states, 1.0, |m| {
+                limits.push(m.max_steps);
+                f(m)
+            })
+            .unwrap();
+            (ok, limits)
+        };
+        let (ok, limits) = run(4, 1e-3, false);
+        assert!(!ok);
+        assert_eq!(limits, vec![1 << 18, 1 << 20, 1 << 22]);
+        let (ok, limits) = run(12, 1e-3, false);
+        let full: usize = (1 << 18) + (1 << 20) + (1 << 22);
+        assert!(!ok);
+        assert!(limits.iter().sum::<usize>() <= full / 27, "{limits:?}");
+        assert_eq!(
+            run(12, 1e-9, false),
+            (true, vec![(1_usize << 18).min(full / 27)])
+        );
+    }
 
     /// A contact shorter than the scan spacing, between two scan times, is found: its two
     /// switching times are the closed-form roots of `cos(tau - 0.1) = gap`.
