@@ -215,9 +215,11 @@ fn floquet_step_limit_mid_branch_marks_the_points() {
     let mut u = vec![0.0; hb.layout().len()];
     newton::solve(&mut hb, &mut u, w1, &Default::default()).unwrap();
     let mut settings = BranchSettings::new(w0, w1).scales_for(&u, hb.layout());
-    // A step limit that the start meets is exceeded part-way; no refinement allowed.
+    // A step limit that the start meets is exceeded part-way; no refinement allowed. The
+    // acceptance rule is on the multipliers' estimate, so it is the one made tight.
     settings.stability.magnus.max_steps = 48;
     settings.stability.magnus.tolerance = 1e-12;
+    settings.stability.multiplier_tolerance = 1e-12;
     settings.stability.refinements = 0;
     let branch = follow(
         cont::branches::HbProblem::in_omega(hb),

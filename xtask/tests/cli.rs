@@ -645,8 +645,9 @@ fn discretisation_is_chosen_and_raised_along_the_branch() {
 
 /// The gear pair's backlash opens near its folds: the chosen discretisation's sampling error is
 /// above the target there, and the event-driven AFT, exact between the contact instants, meets
-/// it at the first samples' cost (`--aft sampled` stops at the 4096 samples' limit without
-/// meeting it). The two AFTs' folds agree within the folds' error bars.
+/// it with the samples that carry the harmonics (`--aft sampled` stops at the 4096 samples'
+/// limit without meeting it). At the same harmonics the two AFTs' folds agree within the sum
+/// of their error bars.
 #[test]
 fn the_automatic_discretisation_takes_the_event_driven_aft_at_a_gap() {
     let m = "data/models/gear-pair.json";
@@ -678,10 +679,23 @@ fn the_automatic_discretisation_takes_the_event_driven_aft_at_a_gap() {
             d["settings"]["samples_p1"].as_u64().unwrap(),
         )
     };
-    assert_eq!(settings(&events), ("auto".into(), "events".into(), 32));
+    let h = events["settings"]["harmonics_p1"].as_u64().unwrap();
+    assert_eq!(settings(&events), ("auto".into(), "events".into(), 8 * h));
     assert_eq!(
         settings(&sampled),
         ("auto-target-not-met".into(), "sampled".into(), 4096)
+    );
+    let same_h = h.to_string();
+    let sampled = run(
+        "sh",
+        &[
+            "--aft",
+            "sampled",
+            "--harmonics",
+            &same_h,
+            "--samples",
+            "4096",
+        ],
     );
     let folds = |d: &serde_json::Value| -> Vec<(f64, f64)> {
         d["special_points"]
@@ -699,10 +713,10 @@ fn the_automatic_discretisation_takes_the_event_driven_aft_at_a_gap() {
     };
     let (fe, fs) = (folds(&events), folds(&sampled));
     assert_eq!((fe.len(), fs.len()), (2, 2), "{fe:?} {fs:?}");
-    for ((we, ee), (ws, _)) in fe.iter().zip(&fs) {
+    for ((we, ee), (ws, es)) in fe.iter().zip(&fs) {
         assert!(
-            (we - ws).abs() <= *ee,
-            "fold {we} vs {ws} (error bar {ee:e})"
+            (we - ws).abs() <= ee + es,
+            "fold {we} vs {ws} (error bars {ee:e}, {es:e})"
         );
     }
 }
@@ -852,5 +866,107 @@ fn counts_are_bounded_and_negative_numbers_reach_the_range_check() {
         stderr(&r).contains("singular Jacobian at Omega = 500"),
         "{}",
         stderr(&r)
+    );
+}
+
+/// With the event-driven AFT a point's estimate is its truncation, judged along the whole
+/// branch: the gear pair (contact loss in the mesh) is raised from 4 harmonics, where points
+/// near its folds were 2e-2 off, until every period-1 point meets the target; its period-2
+/// bridge across the parametric tongue, at constant Omega, has its estimates normal to the
+/// branch (at fixed Omega the correction of a singular Jacobian gave 0.36 beside 1e-10). Its
+/// folds move by no more than their bars (or 1e-7) when the harmonics are doubled. The
+/// two-mass unilateral model reaches the limits: its points above the target are marked and
+/// the notes name them and the special points located among them.
+#[test]
+fn points_above_the_discretisation_target_are_marked_and_named() {
+    let tmp = tempfile::tempdir().unwrap();
+    let run = |model: &str, dir: &str, extra: &[&str]| -> serde_json::Value {
+        let out = tmp.path().join(dir);
+        let mut args = vec!["branches", "--model", model, "--no-plots", "--out"];
+        args.push(out.to_str().unwrap());
+        args.extend_from_slice(extra);
+        let o = xtask(&args);
+        assert!(o.status.success(), "{}", stderr(&o));
+        let read = |f: &str| -> serde_json::Value {
+            serde_json::from_str(&std::fs::read_to_string(out.join(f)).unwrap()).unwrap()
+        };
+        let mut d = read("diagram.json");
+        let ids: Vec<String> = d["branches"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|b| b["id"].as_str().unwrap().to_string())
+            .collect();
+        d["files"] = ids.iter().map(|id| read(&format!("{id}.json"))).collect();
+        d
+    };
+    let marked = |d: &serde_json::Value, branch: &str| -> usize {
+        d["files"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .filter(|f| f["id"] == branch)
+            .flat_map(|f| f["points"].as_array().unwrap())
+            .filter(|p| p["error_estimate"]["above_target"] == true)
+            .count()
+    };
+    let gear = run("data/models/gear-pair.json", "g", &[]);
+    let h = gear["settings"]["harmonics_p1"].as_u64().unwrap();
+    assert_eq!(gear["settings"]["discretisation"], "auto");
+    assert!(h > 4, "{h}");
+    assert_eq!((marked(&gear, "p1"), marked(&gear, "p2-a")), (0, 0));
+    assert!(
+        gear["notes"].as_array().unwrap().iter().all(|n| !n
+            .as_str()
+            .unwrap()
+            .contains("above the discretisation target")),
+        "{}",
+        gear["notes"]
+    );
+    let twice = (2 * h).to_string();
+    let finer = run("data/models/gear-pair.json", "g2", &["--harmonics", &twice]);
+    let folds = |d: &serde_json::Value| -> Vec<(f64, f64)> {
+        d["special_points"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .filter(|s| s["kind"] == "fold" && s["branch"] == "p1")
+            .map(|s| {
+                (
+                    s["parameter"].as_f64().unwrap(),
+                    s["parameter_error"].as_f64().unwrap_or(0.0),
+                )
+            })
+            .collect()
+    };
+    let (a, b) = (folds(&gear), folds(&finer));
+    assert_eq!(a.len(), 2);
+    assert_eq!(a.len(), b.len());
+    for ((w, bar), (w2, _)) in a.iter().zip(&b) {
+        assert!(
+            (w - w2).abs() <= bar.max(1e-7),
+            "{w} +- {bar:e} against {w2}"
+        );
+    }
+    let two = run("data/models/two-mass-unilateral.json", "t", &[]);
+    assert_eq!(two["settings"]["discretisation"], "auto-target-not-met");
+    let notes: Vec<&str> = two["notes"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|n| n.as_str().unwrap())
+        .collect();
+    let n1 = marked(&two, "p1");
+    assert!(n1 > 0);
+    assert!(
+        notes.iter().any(|n| n.starts_with(&format!("p1: {n1} of "))
+            && n.contains("above the discretisation target")),
+        "{notes:?}"
+    );
+    assert!(
+        notes
+            .iter()
+            .any(|n| n.starts_with("fold-1: located between points whose error estimates exceed")),
+        "{notes:?}"
     );
 }

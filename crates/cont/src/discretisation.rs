@@ -5,7 +5,84 @@
 use hb_core::models::Model;
 use hb_core::HbError;
 
-use crate::branches::Diagram;
+use crate::branches::{BranchEnd, BranchPoint, Diagram, DiagramBranch};
+
+/// The relative discretisation error estimate of a point: its largest coefficient change under
+/// the refinement over its largest coefficient (`None` without an estimate or for the zero
+/// orbit).
+pub fn relative_error(p: &BranchPoint) -> Option<f64> {
+    let scale = p.point.u.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
+    match &p.error {
+        Some(e) if scale > 0.0 => Some(e.absolute / scale),
+        _ => None,
+    }
+}
+
+/// Whether point `i` of branch `b` has an error estimate above `target` ([`relative_error`]).
+/// The ends of a switched branch at its parent's PD points are not judged: their orbit is the
+/// parent's (estimated there), and the balance of the doubled period is singular at them, so
+/// one correction of it says nothing (0.2 on the gear pair's bridge, 1e-15 a step inside).
+pub fn above_target(b: &DiagramBranch, i: usize, target: f64) -> bool {
+    let born = i == 0 && b.parent.is_some();
+    let returned = i + 1 == b.branch.points.len() && matches!(b.branch.end, BranchEnd::Returned(_));
+    !born
+        && !returned
+        && b.branch
+            .points
+            .get(i)
+            .and_then(relative_error)
+            .is_some_and(|e| e > target)
+}
+
+/// What a reader must know about the points of `d` whose error estimate exceeds `target`
+/// ([`relative_error`]): per branch how many and where, with the largest; per special point
+/// located between two points of which one exceeds it, that its place may be off by more
+/// than its bar. Empty when every estimate meets the target.
+pub fn above_target_notes(d: &Diagram, target: f64, parameter: &str) -> Vec<String> {
+    let mut notes = Vec::new();
+    for b in &d.branches {
+        let over: Vec<&BranchPoint> = (0..b.branch.points.len())
+            .filter(|&i| above_target(b, i, target))
+            .map(|i| &b.branch.points[i])
+            .collect();
+        if over.is_empty() {
+            continue;
+        }
+        let (lo, hi) = over
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), p| {
+                (l.min(p.parameter()), h.max(p.parameter()))
+            });
+        let worst = over
+            .iter()
+            .filter_map(|p| relative_error(p))
+            .fold(0.0_f64, f64::max);
+        notes.push(format!(
+            "{}: {} of {} points ({parameter} {lo} .. {hi}) have error estimates above the discretisation target {target:e} (largest {worst:.2e}; marked `above_target`): their orbits and multipliers may be wrong by that much",
+            b.id,
+            over.len(),
+            b.branch.points.len(),
+        ));
+    }
+    for s in &d.specials {
+        let Some(b) = d.branches.iter().find(|b| b.id == s.branch) else {
+            continue;
+        };
+        let i = s.special.after;
+        let worst = [i, i + 1]
+            .iter()
+            .filter(|&&j| above_target(b, j, target))
+            .filter_map(|&j| relative_error(&b.branch.points[j]))
+            .fold(0.0_f64, f64::max);
+        if worst > 0.0 {
+            notes.push(format!(
+                "{}: located between points whose error estimates exceed the discretisation target {target:e} (up to {worst:.2e}): its {parameter} may be off by more than its bar",
+                s.id
+            ));
+        }
+    }
+    notes
+}
 
 /// How the period-1 discretisation of a model was chosen.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -73,11 +150,14 @@ impl DiscretisationChoice {
         // the harmonics is largest: where the truncation matters most.
         let (mut sampled, mut sampled_p1, mut sampled_at) = (0.0_f64, 0.0_f64, None);
         let (mut tail, mut worst) = (0.0_f64, None);
+        let mut exact_p1 = 0.0_f64;
         for b in &d.branches {
             for p in &b.branch.points {
                 let scale = p.point.u.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
-                if let (Some(e), true, false) = (&p.error, scale > 0.0, exact) {
-                    let relative = e.absolute / scale;
+                if let (Some(relative), true, 1) = (relative_error(p), exact, b.branch.period) {
+                    exact_p1 = exact_p1.max(relative);
+                }
+                if let (Some(relative), false) = (relative_error(p), exact) {
                     sampled = sampled.max(relative);
                     if b.branch.period == 1 && relative > sampled_p1 {
                         (sampled_p1, sampled_at) = (relative, Some(p));
@@ -108,6 +188,9 @@ impl DiscretisationChoice {
             }
             _ => false,
         };
+        // With the event-driven AFT a period-1 point's estimate is its truncation: the
+        // harmonics are raised where it exceeds the target anywhere along the branch.
+        let truncation_above = truncation_above || exact_p1 > target;
         if sampled <= target && !truncation_above {
             return None;
         }

@@ -289,6 +289,77 @@ pub fn error_estimate_with<B: Balance + ?Sized>(
     refined_solution_with(fine, lay, p, omega, coarse).map(|(_, e)| e)
 }
 
+/// [`error_estimate_on`] with `Omega` free and the correction kept orthogonal to `direction`
+/// (the branch's tangent in the unknowns, coarse layout): one Newton step of the bordered
+/// system `[J, dR/dOmega; t^T, 0] [d; dOmega] = [R; 0]`. Where the branch turns or runs at
+/// constant `Omega` (a fold, a period-2 bridge across a tongue), `J` alone is singular and the
+/// correction at fixed `Omega` jumps along the branch by far more than the discretisation
+/// error (0.36 on the gear pair's bridge, whose error is 1e-10 a step away); the bordered
+/// correction measures the distance to the refined branch instead.
+///
+/// # Errors
+/// [`HbError::SingularJacobian`] when the bordered matrix cannot be factorised.
+pub fn error_estimate_normal<B: Balance + ?Sized>(
+    fine: &mut B,
+    lay: crate::Layout,
+    p: &[f64],
+    omega: f64,
+    direction: &[f64],
+) -> Result<ErrorEstimate, HbError> {
+    let flay = fine.layout();
+    let Refined { pf, r, drw, jac } = Refined::at(fine, lay, p, omega)?;
+    let n = flay.len();
+    let t = crate::layout::rebase(direction, lay, flay, 1);
+    let norm = t.iter().map(|v| v * v).sum::<f64>().sqrt();
+    let singular = HbError::SingularJacobian {
+        omega,
+        iteration: 0,
+    };
+    if !(norm.is_finite() && norm > 0.0) {
+        recycle(jac);
+        return Err(singular);
+    }
+    let mut bordered = DMatrix::zeros(n + 1, n + 1);
+    bordered.view_mut((0, 0), (n, n)).copy_from(&jac);
+    recycle(jac);
+    for i in 0..n {
+        bordered[(i, n)] = drw[i];
+        bordered[(n, i)] = t[i] / norm;
+    }
+    let mut rhs = DVector::zeros(n + 1);
+    rhs.rows_mut(0, n).copy_from_slice(&r);
+    let delta = crate::dense::Lu::new(bordered)
+        .solve(&rhs)
+        .ok_or(singular)?;
+    Ok(estimate_of(&pf, &delta.as_slice()[..n], lay, flay))
+}
+
+/// The error estimate of the correction `delta` of `pf` (both in the refined layout `flay`).
+fn estimate_of(
+    pf: &[f64],
+    delta: &[f64],
+    lay: crate::Layout,
+    flay: crate::Layout,
+) -> ErrorEstimate {
+    let (mut mean, mut first) = (0.0_f64, 0.0_f64);
+    for d in 0..lay.ndof {
+        let m = pf[flay.mean(d)].abs();
+        if m > 0.0 {
+            mean = mean.max(delta[flay.mean(d)].abs() / m);
+        }
+        let (c, s) = (pf[flay.cos(d, 1)], pf[flay.sin(d, 1)]);
+        let a = c.hypot(s);
+        if a > 0.0 {
+            first = first.max(delta[flay.cos(d, 1)].hypot(delta[flay.sin(d, 1)]) / a);
+        }
+    }
+    ErrorEstimate {
+        mean,
+        first_harmonic: first,
+        absolute: delta.iter().fold(0.0_f64, |m, v| m.max(v.abs())),
+    }
+}
+
 /// A coarse solution written in a refined layout, with the refined residual, `dR/dOmega` and
 /// Jacobian there.
 struct Refined {
@@ -404,23 +475,7 @@ fn refined_solution_with<B: Balance + ?Sized>(
             .solve(&DVector::from_column_slice(&r))
             .ok_or(singular)?
     };
-    let (mut mean, mut first) = (0.0_f64, 0.0_f64);
-    for d in 0..lay.ndof {
-        let m = pf[flay.mean(d)].abs();
-        if m > 0.0 {
-            mean = mean.max(delta[flay.mean(d)].abs() / m);
-        }
-        let (c, s) = (pf[flay.cos(d, 1)], pf[flay.sin(d, 1)]);
-        let a = c.hypot(s);
-        if a > 0.0 {
-            first = first.max(delta[flay.cos(d, 1)].hypot(delta[flay.sin(d, 1)]) / a);
-        }
-    }
-    let estimate = ErrorEstimate {
-        mean,
-        first_harmonic: first,
-        absolute: delta.amax(),
-    };
+    let estimate = estimate_of(&pf, delta.as_slice(), lay, flay);
     let corrected = pf.iter().zip(delta.iter()).map(|(a, d)| a - d).collect();
     Ok((corrected, estimate))
 }

@@ -171,6 +171,11 @@ impl<S> std::fmt::Debug for Parameter<S> {
     }
 }
 
+/// A point whose tangent's `Omega` component is below this (scaled, of a unit tangent) has its
+/// error estimated normal to the branch ([`newton::error_estimate_normal`]): at fixed `Omega`
+/// the correction there is that of a nearly singular Jacobian.
+const STEEP_TANGENT: f64 = 0.1;
+
 /// The HB equations of one period as a continuation [`engine::Problem`] in a [`Parameter`].
 #[derive(Debug, Clone)]
 pub struct HbProblem<S> {
@@ -403,6 +408,19 @@ impl<S: System + Clone> BranchProblem for HbProblem<S> {
     ) -> Result<ErrorEstimate, ContError> {
         self.hold(fine, point.lambda)?;
         let omega = HbProblem::omega(self, point.lambda);
+        let n = point.u.len();
+        if matches!(self.param, Parameter::Omega)
+            && point.tangent.len() == n + 1
+            && point.tangent_lambda().abs() < STEEP_TANGENT
+        {
+            return Ok(newton::error_estimate_normal(
+                fine,
+                self.hb.layout(),
+                &point.u,
+                omega,
+                &point.tangent[..n],
+            )?);
+        }
         // Without factors the solve declines at once and the block is factorised.
         let coarse = |y: &[f64]| point.solve_jacobian(y);
         Ok(newton::error_estimate_with(

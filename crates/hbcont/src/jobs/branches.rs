@@ -541,7 +541,7 @@ pub fn compute(plan: Plan, progress: &mut dyn FnMut(&str, f64)) -> Result<Comput
             None => break (d, settings),
         }
     };
-    Ok(Computed {
+    let mut computed = Computed {
         loaded,
         range,
         preset,
@@ -550,7 +550,16 @@ pub fn compute(plan: Plan, progress: &mut dyn FnMut(&str, f64)) -> Result<Comput
         param: param_pointer,
         choice,
         options,
-    })
+    };
+    if let DiscretisationChoice::Auto { target, .. } = choice {
+        let notes = cont::discretisation::above_target_notes(
+            &computed.diagram,
+            target,
+            computed.parameter_name(),
+        );
+        computed.diagram.notes.extend(notes);
+    }
+    Ok(computed)
 }
 
 /// The diagram of `req` on the model `loaded`: [`BranchesRequest::plan`], then [`compute`].

@@ -173,7 +173,8 @@ pub fn diagram_documents(c: &Computed, zones: &[Zone]) -> (DiagramJson, Vec<Bran
             .branch
             .points
             .par_iter()
-            .map(|bp| {
+            .enumerate()
+            .map(|(i, bp)| {
                 let mut pj = point_json(
                     model,
                     dofs,
@@ -185,6 +186,11 @@ pub fn diagram_documents(c: &Computed, zones: &[Zone]) -> (DiagramJson, Vec<Bran
                     bp.error.as_ref(),
                     c.options.cage_multipliers,
                 );
+                if let (Some(e), DiscretisationChoice::Auto { target, .. }) =
+                    (pj.error_estimate.as_mut(), c.choice)
+                {
+                    e.above_target = cont::discretisation::above_target(b, i, target);
+                }
                 pj.arclength = Some(Num(bp.point.arclength));
                 pj.tangent_parameter = Some(Num(bp.point.tangent_lambda()));
                 pj

@@ -116,6 +116,10 @@ pub struct ErrorJson {
     pub first_harmonic_relative: Num,
     /// Largest absolute change of any coefficient (m).
     pub absolute: Num,
+    /// `absolute` over the largest coefficient exceeds the automatic discretisation's target
+    /// (present only then, on branch points; `notes` names where).
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub above_target: bool,
 }
 
 /// How the multipliers were computed, and their error bars.

@@ -100,6 +100,7 @@ pub fn point_json<S: System>(
             mean_relative: Num(e.mean),
             first_harmonic_relative: Num(e.first_harmonic),
             absolute: Num(e.absolute),
+            above_target: false,
         }),
         arclength: None,
         tangent_parameter: None,
