@@ -95,11 +95,12 @@ impl StabilitySettings {
 fn refine<const N: usize>(
     settings: &StabilitySettings,
     states: usize,
+    intervals: usize,
     omega: f64,
     mut attempt: impl FnMut(&Magnus) -> Result<floquet::Accurate<N>, ContError>,
 ) -> Result<(floquet::Accurate<N>, bool), ContError> {
     let mut magnus = settings.magnus;
-    let budget = magnus_budget(&settings.magnus, settings.refinements, states);
+    let budget = magnus_budget(&settings.magnus, settings.refinements, states, intervals);
     let (mut refinement, mut spent) = (0, 0_usize);
     let started = std::time::Instant::now();
     loop {
@@ -114,7 +115,7 @@ fn refine<const N: usize>(
         if ok || refinement >= settings.refinements || exhausted {
             if !ok {
                 let why = if exhausted {
-                    format!("the budget of {budget} Magnus steps for {states} states is spent")
+                    format!("the budget of {budget} Magnus steps for {states} states and {intervals} smooth pieces is spent")
                 } else {
                     format!("after {refinement} refinements")
                 };
@@ -147,12 +148,15 @@ fn refine<const N: usize>(
 /// Seconds of one point's multipliers after which each further refinement says so in the log.
 pub(crate) const SLOW_POINT_SECONDS: f64 = 5.0;
 
-/// The Magnus steps one point may take over all its attempts, for `states` states (`2 n`):
-/// the first attempt's limit and each refinement's four times more, as for the bearing's 4
-/// states, scaled by `(4 / states)^3` (a step's exponential costs `states^3`), at least 2^14.
-/// A six-dof model (12 states) thus spends at most what the bearing does, not 27 times more:
-/// 2.4 to 3.6 million steps per point made one such model run past ten minutes.
-fn magnus_budget(magnus: &Magnus, refinements: usize, states: usize) -> usize {
+/// The Magnus steps one point may take over all its attempts, for `states` states (`2 n`) and
+/// `intervals` smooth pieces of the period (between the switching times): the first attempt's
+/// limit and each refinement's four times more, scaled by `(4 / states)^3` (a step's
+/// exponential costs `states^3`), and at most [`STEPS_PER_INTERVAL`] per piece; at least 2^14.
+/// The bearing's points take 72 to 432 steps. A six-dof model (12 states) spends at most what
+/// the bearing may, not 27 times more (2.4 to 3.6 million steps per point made one such model
+/// run past ten minutes); a piece whose exponents converge only to first order (a Hertz
+/// contact's square root where the period holds many) gets no more than it can use.
+fn magnus_budget(magnus: &Magnus, refinements: usize, states: usize, intervals: usize) -> usize {
     let full: usize = (0..=refinements)
         .map(|r| {
             magnus
@@ -161,8 +165,15 @@ fn magnus_budget(magnus: &Magnus, refinements: usize, states: usize) -> usize {
         })
         .fold(0, usize::saturating_add);
     let scale = (4.0 / states.max(1) as f64).powi(3).min(1.0);
-    ((full as f64 * scale) as usize).max(1 << 14)
+    let sized = ((full as f64 * scale) as usize).min(STEPS_PER_INTERVAL.saturating_mul(intervals));
+    sized.max(1 << 14)
 }
+
+/// The Magnus steps a point may spend per smooth piece of its period over all its attempts:
+/// Gauss-Magnus-6 on a smooth piece meets 1e-9 in tens of steps; where it needs thousands, its
+/// convergence is of first order (a square-root switch), and 8192 steps (an error of about
+/// 1e-4) is what more steps can still buy at that order within a second.
+const STEPS_PER_INTERVAL: usize = 1 << 13;
 
 impl Default for StabilitySettings {
     fn default() -> Self {
@@ -385,7 +396,7 @@ impl<'a, S: System> Linearised<'a, S> {
         let acc = if want_acc {
             let bps = self.breakpoints();
             log::debug!("breakpoints {:?} of period {}", bps, period);
-            Some(refine(settings, D, omega, |magnus| {
+            Some(refine(settings, D, bps.len() + 1, omega, |magnus| {
                 floquet::magnus(self.a_matrix::<D>(), period, &bps, magnus).map_err(fl)
             })?)
         } else {
@@ -471,9 +482,10 @@ mod tests {
     use hb_core::models::{Element, Law, Model, ModelParts};
     use hb_core::Layout;
 
-    /// The refinements' work is bounded by the states' count: an attempt that never meets the
-    /// rule gets the bearing's limits for 4 states (2^18, then 4 and 16 times more) and, for
-    /// 12 states, no more steps in all than `(4/12)^3` of theirs; multipliers whose estimate
+    /// The refinements' work is bounded by the states' and smooth pieces' counts: an attempt
+    /// that never meets the rule gets the bearing's limits for 4 states (2^18, then 4 and 16
+    /// times more) and, for 12 states, no more steps in all than `(4/12)^3` of theirs, and no
+    /// more than 8192 per smooth piece of the period; multipliers whose estimate
     /// meets the rule are accepted even where the monodromy's own tolerance was not met.
     #[test]
     fn refinements_stay_within_the_budget_of_their_size() {
@@ -491,16 +503,18 @@ mod tests {
             }
         };
         let settings = StabilitySettings::accurate();
-        let run = |states: usize, error: f64, converged: bool| {
+        let run_in = |states: usize, intervals: usize, error: f64, converged: bool| {
             let mut limits = Vec::new();
             let mut f = fake(error, converged);
-            let (_, ok) = refine(&settings, states, 1.0, |m| {
+            let (_, ok) = refine(&settings, states, intervals, 1.0, |m| {
                 limits.push(m.max_steps);
                 f(m)
             })
             .unwrap();
             (ok, limits)
         };
+        let run =
+            |states: usize, error: f64, converged: bool| run_in(states, 1000, error, converged);
         let (ok, limits) = run(4, 1e-3, false);
         assert!(!ok);
         assert_eq!(limits, vec![1 << 18, 1 << 20, 1 << 22]);
@@ -512,6 +526,11 @@ mod tests {
             run(12, 1e-9, false),
             (true, vec![(1_usize << 18).min(full / 27)])
         );
+        // Seventeen smooth pieces (8 balls in contact once each over a cage period): no more
+        // than 8192 steps each in all.
+        let (ok, limits) = run_in(4, 17, 1e-3, false);
+        assert!(!ok);
+        assert!(limits.iter().sum::<usize>() <= 17 << 13, "{limits:?}");
     }
 
     /// A contact shorter than the scan spacing, between two scan times, is found: its two
