@@ -297,6 +297,15 @@ impl<P: Problem> Continuation<P> {
         self.correct_with(w0, normal, c, false, false)
     }
 
+    /// The size of the forces at `u`: `max |J_u u|` with the last Jacobian (the linear forces
+    /// the residual balances).
+    fn force_scale(&self, u: &[f64]) -> f64 {
+        let n = u.len();
+        (0..n)
+            .map(|i| (0..n).map(|j| self.ju[(i, j)] * u[j]).sum::<f64>().abs())
+            .fold(0.0_f64, f64::max)
+    }
+
     /// The corrector's right-hand side at `w`: the last residual (`self.r`) and the plane's
     /// equation `normal . w - c`.
     fn bordered_rhs(&self, normal: &[f64], w: &[f64], c: f64) -> DVector<f64> {
@@ -373,6 +382,28 @@ impl<P: Problem> Continuation<P> {
             let Some(mut dw) = lu.solve(&rhs) else {
                 return Err(ContError::Singular { lambda });
             };
+            // The last iteration, at a point whose residual is at rounding against the forces
+            // `J u` and which lies on the plane: on the curve. Newton's steps there stay large
+            // where the Jacobian is nearly singular (the event times of a contact that grazes
+            // its gap); the point is kept rather than the branch lost.
+            if it == self.settings.max_corrector_iterations {
+                log::debug!(
+                    "corrector's last iteration at lambda = {lambda}: residual {res:.3e}, forces {:.3e}, plane {:.3e}, step {:.3e}",
+                    self.force_scale(&u),
+                    rhs[n],
+                    dw.amax()
+                );
+            }
+            if it == self.settings.max_corrector_iterations
+                && rhs[n].abs() <= self.settings.tolerance
+                && res <= 64.0 * f64::EPSILON * self.force_scale(&u)
+            {
+                log::debug!(
+                    "corrector at lambda = {lambda}: residual {res:.3e} at rounding after {it} iterations, step {:.3e}: kept",
+                    dw.amax()
+                );
+                dw.fill(0.0);
+            }
             let mut damped = false;
             if dw[n].abs() > self.settings.max_lambda_step {
                 dw *= self.settings.max_lambda_step / dw[n].abs();
