@@ -6,26 +6,11 @@
 //! test function.
 
 use std::path::Path;
-use std::process::Command;
 
+mod common;
+
+use common::{read_json as read, xtask, Rng};
 use serde_json::Value;
-
-/// A small deterministic generator (SplitMix64), so the bearings are the same on every machine.
-struct Rng(u64);
-
-impl Rng {
-    fn next(&mut self) -> f64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^= z >> 31;
-        (z >> 11) as f64 / (1u64 << 53) as f64
-    }
-    fn log_uniform(&mut self, a: f64, b: f64) -> f64 {
-        (a.ln() + self.next() * (b.ln() - a.ln())).exp()
-    }
-}
 
 fn bearing(rng: &mut Rng) -> Value {
     serde_json::json!({
@@ -36,18 +21,6 @@ fn bearing(rng: &mut Rng) -> Value {
         "load": rng.log_uniform(1.0, 200.0),
         "damping": rng.log_uniform(20.0, 2000.0),
     })
-}
-
-fn xtask(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_xtask"))
-        .args(args)
-        .current_dir(Path::new(env!("CARGO_MANIFEST_DIR")).join(".."))
-        .output()
-        .expect("xtask runs")
-}
-
-fn read(p: &Path) -> Value {
-    serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap()
 }
 
 fn complex(v: &Value) -> (f64, f64) {

@@ -17,30 +17,12 @@
 //! * the schema validates the files, and no model runs past 300 s.
 
 use std::path::Path;
-use std::process::Command;
 use std::time::Instant;
 
+mod common;
+
+use common::{read_json as read, xtask, Rng};
 use serde_json::{json, Value};
-
-/// SplitMix64: the same models on every machine.
-struct Rng(u64);
-
-impl Rng {
-    fn next(&mut self) -> f64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^= z >> 31;
-        (z >> 11) as f64 / (1u64 << 53) as f64
-    }
-    fn log_uniform(&mut self, a: f64, b: f64) -> f64 {
-        (a.ln() + self.next() * (b.ln() - a.ln())).exp()
-    }
-    fn below(&mut self, n: usize) -> usize {
-        ((self.next() * n as f64) as usize).min(n - 1)
-    }
-}
 
 const TYPES: [&str; 6] = [
     "cubic_spring",
@@ -162,18 +144,6 @@ fn rotor(rng: &mut Rng) -> Value {
         ],
         "omega": { "min": 480.0, "max": 1000.0 }
     })
-}
-
-fn xtask(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_xtask"))
-        .args(args)
-        .current_dir(Path::new(env!("CARGO_MANIFEST_DIR")).join(".."))
-        .output()
-        .expect("xtask runs")
-}
-
-fn read(p: &Path) -> Value {
-    serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap()
 }
 
 fn num(v: &Value) -> f64 {
