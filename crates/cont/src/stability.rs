@@ -505,7 +505,7 @@ mod tests {
         let settings = StabilitySettings::accurate();
         let run_in = |states: usize, intervals: usize, error: f64, converged: bool| {
             let mut limits = Vec::new();
-            let mut f = fake(error, converged);
+            let f = fake(error, converged);
             let (_, ok) = refine(&settings, states, intervals, 1.0, |m| {
                 limits.push(m.max_steps);
                 f(m)
